@@ -1,0 +1,20 @@
+"""chatter-gym: chattering in sliding-mode control.
+
+Predict it with harmonic balance (:mod:`chatter_gym.hb`), measure it in accurate simulation
+(:func:`simulate`, one batched numba kernel), and learn gain schedules against it
+(``gymnasium.make("Chattering-v0")``).
+"""
+
+from .params import Disturbance, FirstOrderSMC, Loop, PowerFractional, SuperTwisting, TransferFunction
+from .simulate import SimulationResult, simulate, simulate_batch
+
+__all__ = ["Disturbance", "FirstOrderSMC", "Loop", "PowerFractional", "SuperTwisting", "TransferFunction",
+           "SimulationResult", "simulate", "simulate_batch"]
+__version__ = "0.1.0"
+
+# --- environment registration; the env module imports neither SB3 nor matplotlib
+import gymnasium as _gym  # noqa: E402
+
+if "Chattering-v0" not in _gym.registry:
+    _gym.register("Chattering-v0", entry_point="chatter_gym.envs.chattering:ChatteringEnv",
+                  vector_entry_point="chatter_gym.envs.vector:ChatteringVectorEnv", max_episode_steps=20)

@@ -1,0 +1,94 @@
+"""Validated constructor arguments of ``Chattering-v0``, shared by the single and the vector env."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from gymnasium import spaces
+
+from ..params import check_positive
+from .conditions import DEFAULT_RANGES, ConditionSampler
+from .spaces import DEFAULT_C1_RANGE, DEFAULT_C2_RANGE, DEFAULT_M_RANGE, ActionMap
+
+__all__ = ["EnvConfig", "OBSERVATIONS"]
+
+OBSERVATIONS = ("full", "measured")
+
+
+def _int_at_least(name: str, value, lo: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
+        raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
+    return int(value)
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """All constructor arguments of :class:`~chatter_gym.envs.ChatteringEnv` (documented there)."""
+
+    controller: str = "sta"
+    observation: str = "full"
+    mu_range: tuple[float, float] = DEFAULT_RANGES["mu"]
+    alpha_range: tuple[float, float] = DEFAULT_RANGES["alpha"]
+    Omega_range: tuple[float, float] = DEFAULT_RANGES["Omega"]
+    drift: float = 0.0
+    disturbance_scale: float = 1.0
+    w_amplitude: float = 1.0
+    w_power: float = 1.0
+    c1_range: tuple[float, float] = DEFAULT_C1_RANGE
+    c2_range: tuple[float, float] = DEFAULT_C2_RANGE
+    m_range: tuple[float, float] = DEFAULT_M_RANGE
+    periods: int = 16
+    settle_periods: int = 6
+    steps_per_period: int = 32
+    steps_per_disturbance_period: int = 16
+    sigma_bound: float = 1e3
+    divergence_penalty: float = 20.0
+    actions: ActionMap = field(init=False, repr=False, compare=False)
+    sampler: ConditionSampler = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.observation not in OBSERVATIONS:
+            raise ValueError(f"observation must be one of {OBSERVATIONS}, got {self.observation!r}")
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
+        set_("actions", ActionMap(self.controller, self.c1_range, self.c2_range, self.m_range))
+        set_("sampler", ConditionSampler(self.mu_range, self.alpha_range, self.Omega_range, self.drift))
+        for k in ("c1_range", "c2_range", "m_range"):
+            set_(k, getattr(self.actions, k))
+        for k in ("mu_range", "alpha_range", "Omega_range", "drift"):
+            set_(k, getattr(self.sampler, k))
+        scale = check_positive("disturbance_scale", self.disturbance_scale, allow_zero=True)
+        if scale > 1.0:
+            raise ValueError(f"disturbance_scale must lie in [0, 1] (F within the designer's bounds), "
+                             f"got {self.disturbance_scale!r}")
+        set_("disturbance_scale", scale)
+        wa = check_positive("w_amplitude", self.w_amplitude, allow_zero=True)
+        wp = check_positive("w_power", self.w_power, allow_zero=True)
+        if wa + wp == 0:
+            raise ValueError("w_amplitude and w_power must not both be 0")
+        set_("w_amplitude", wa)
+        set_("w_power", wp)
+        set_("periods", _int_at_least("periods", self.periods, 4))
+        set_("settle_periods", _int_at_least("settle_periods", self.settle_periods, 0))
+        if self.periods - self.settle_periods < 3:
+            raise ValueError(f"settle_periods must be <= periods - 3 = {self.periods - 3} (at least 3 "
+                             f"measured periods), got {self.settle_periods}")
+        set_("steps_per_period", _int_at_least("steps_per_period", self.steps_per_period, 8))
+        set_("steps_per_disturbance_period",
+             _int_at_least("steps_per_disturbance_period", self.steps_per_disturbance_period, 8))
+        set_("sigma_bound", check_positive("sigma_bound", self.sigma_bound))
+        pen = check_positive("divergence_penalty", self.divergence_penalty, allow_zero=True)
+        set_("divergence_penalty", pen)
+
+    @property
+    def obs_dim(self) -> int:
+        return 3 if self.observation == "full" else 3 + self.actions.dim
+
+    @property
+    def observation_space(self) -> spaces.Box:
+        return spaces.Box(-1.0, 1.0, shape=(self.obs_dim,), dtype=np.float32)
+
+    @property
+    def action_space(self) -> spaces.Box:
+        return self.actions.space

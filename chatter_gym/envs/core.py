@@ -1,0 +1,230 @@
+"""The batched core shared by :class:`ChatteringEnv` (N = 1) and :class:`ChatteringVectorEnv`.
+
+Physics lives in :class:`~chatter_gym.batch.LoopBatch`; this module only maps actions to kernel
+controller rows, keeps per-sub-env conditions and HB references, and turns the metrics of one
+``advance`` call into observations, rewards and infos. A single env is the 1-env case of this
+class, so single-versus-vector parity holds by construction (and is tested).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from .. import kernel
+from ..batch import LoopBatch
+from ..hb import design_sta
+from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
+from ..systems import controller_row
+from .config import EnvConfig
+from .spaces import squash_log
+
+__all__ = ["ChatteringCore", "INFO_KEYS", "AMPLITUDE_FLOOR"]
+
+#: A and P are floored at this fraction of A_ref, P_ref inside the log (reward stays finite).
+AMPLITUDE_FLOOR = 1e-9
+#: Below this many sub-envs the kernel call runs on one thread: the parallel launch of the
+#: OpenMP layer costs ~10 ms on a loaded 2-core machine (measured), far more than one interval.
+PARALLEL_MIN_ENVS = 8
+#: Classical initial designs (000 eqs. 3-4), applied during the warm-up interval of reset.
+_INIT_C1, _INIT_C2, _INIT_M = 1.5, 1.1, 1.1
+INFO_KEYS = ("amplitude", "frequency", "power", "sta", "k1", "k2", "M", "mu", "alpha", "Omega", "delta",
+             "Delta", "A_ref", "P_ref", "reward_amplitude", "reward_power", "diverged", "oscillating",
+             "robust", "t")
+# Per-loop structural arrays of LoopBatch that depend on mu (replaced when mu drifts).
+_STRUCTURE = ("A", "Bu", "Bf", "C", "Cu", "Du")
+_STA_ROW = controller_row(SuperTwisting(1.0, 1.0))
+_FOSMC_ROW = controller_row(FirstOrderSMC(1.0))
+
+
+def _install(batch: LoopBatch, sub: LoopBatch, idx: np.ndarray, names=None) -> None:
+    """Copy every per-loop array (or only ``names``) of ``sub`` into rows ``idx`` of ``batch``.
+
+    Generic over LoopBatch's attributes so that a per-loop array added to it later is carried
+    over too (tests/test_env_core.py checks the assumption)."""
+    for name, val in vars(sub).items():
+        if names is not None and name not in names:
+            continue
+        if isinstance(val, np.ndarray) and val.ndim >= 1 and val.shape[0] == sub.N:
+            getattr(batch, name)[idx] = val
+        elif isinstance(val, list) and len(val) == sub.N:
+            lst = getattr(batch, name)
+            for j, i in enumerate(idx):
+                lst[i] = val[j]
+
+
+class ChatteringCore:
+    """N sub-envs of ``Chattering-v0`` advanced together, one ``LoopBatch.advance`` per call."""
+
+    def __init__(self, config: EnvConfig, num_envs: int, record: bool = False):
+        self.cfg = config
+        self.N = int(num_envs)
+        self.record = bool(record)
+        self.batch: LoopBatch | None = None
+        self.rngs: list[np.random.Generator | None] = [None] * self.N
+        z = lambda: np.zeros(self.N)  # noqa: E731
+        self.mu, self.alpha, self.Omega, self.phase = z(), z(), z(), z()
+        self.A_ref, self.P_ref, self.T = z(), z(), z()
+        self.k1, self.k2, self.M = z(), z(), z()
+        self.sta = np.zeros(self.N, bool)
+        self.prev_action = np.zeros((self.N, config.actions.dim))
+        self.metrics: dict[str, np.ndarray] = {}
+        self.last_record: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ conditions
+    def _set_conditions(self, i: int, mu: float, alpha: float, Omega: float) -> float:
+        """Store the condition of sub-env i with its HB references; return its step size."""
+        Delta = alpha * Omega
+        dA = design_sta(Delta, mu=mu, objective="amplitude")
+        dP = design_sta(Delta, mu=mu, objective="power")
+        self.mu[i], self.alpha[i], self.Omega[i] = mu, alpha, Omega
+        self.A_ref[i], self.P_ref[i] = dA.amplitude, dP.power
+        Tc = 2 * math.pi / dA.frequency  # HB period at the amplitude-optimal gains
+        self.T[i] = self.cfg.periods * Tc
+        return min(Tc / self.cfg.steps_per_period, 2 * math.pi / Omega / self.cfg.steps_per_disturbance_period)
+
+    def begin_reset(self, idx, options=None) -> None:
+        """Draw new conditions for ``idx`` and install fresh loops (rng of each sub-env must be set).
+
+        The initial state: sigma0 = s A_ref (s uniform in +-[0.5, 2]), actuator at rest, and the STA
+        integrator at v0 = -F(0) (sliding-mode equilibrium of v), so the warm-up interval that
+        follows starts close to chattering, not in a reaching phase."""
+        idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))
+        loops, ctrls, dists, x0, dts, v0 = [], [], [], [], [], []
+        for i in idx:
+            c = self.cfg.sampler.sample(self.rngs[i], options)
+            dts.append(self._set_conditions(i, c["mu"], c["alpha"], c["Omega"]))
+            self.phase[i] = c["phase"]
+            a = self.cfg.disturbance_scale * c["alpha"]
+            x0.append(c.get("sigma0", c["sigma0_factor"] * self.A_ref[i]))
+            loops.append(Loop.second_order_actuator(c["mu"]))
+            dists.append(Disturbance(a, c["Omega"], c["phase"]))
+            Delta = c["alpha"] * c["Omega"]
+            if self.cfg.controller == "fosmc":
+                ctrl = FirstOrderSMC(_INIT_M * c["alpha"])
+                v0.append(0.0)  # u = -M sign(sigma) + v in the kernel: v must be 0 for a relay
+            else:
+                ctrl = SuperTwisting(_INIT_C1 * math.sqrt(Delta), _INIT_C2 * Delta)
+                v0.append(-a * math.sin(c["phase"]))
+            ctrls.append(ctrl)
+            self._store_gains(i, ctrl)
+            self.prev_action[i] = self.cfg.actions.gains_to_action(ctrl, c["alpha"], Delta)
+        sub = LoopBatch(loops, ctrls, dists, x0=np.array(x0), dt=np.array(dts))
+        sub.X[:, -1] = v0
+        if self.batch is None:
+            if len(idx) != self.N or np.any(idx != np.arange(self.N)):
+                raise RuntimeError("the first reset must reset every sub-env")
+            self.batch = sub
+        else:
+            _install(self.batch, sub, idx)
+
+    def _store_gains(self, i, ctrl) -> None:
+        sta = isinstance(ctrl, SuperTwisting)
+        self.sta[i] = sta
+        self.k1[i], self.k2[i] = (ctrl.k1, ctrl.k2) if sta else (0.0, 0.0)
+        self.M[i] = 0.0 if sta else ctrl.M
+
+    def apply_actions(self, idx, actions) -> None:
+        """Set the gains of sub-envs ``idx`` from ``actions`` (clipped into the box), vectorised."""
+        idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))
+        a = np.clip(np.asarray(actions, dtype=float).reshape(len(idx), -1), -1.0, 1.0)
+        if self.cfg.drift > 0:
+            self._drift(idx)
+        c = self.cfg.actions.coefficients(a)
+        Delta = self.alpha[idx] * self.Omega[idx]
+        sta = c["sta"]
+        # Entering FOSMC: the kernel's u includes v, and a relay has no integrator, so v := 0;
+        # entering STA afterwards starts its integrator from that 0 (the honest cost of a switch).
+        self.batch.X[idx[~sta], -1] = 0.0
+        rows = np.where(sta[:, None], _STA_ROW, _FOSMC_ROW)
+        rows[:, kernel.C_K1] = np.where(sta, c["c1"] * np.sqrt(Delta), 0.0)
+        rows[:, kernel.C_K2] = np.where(sta, c["c2"] * Delta, 0.0)
+        rows[:, kernel.C_M] = np.where(sta, 0.0, c["m"] * self.alpha[idx])
+        self.batch.ctrl[idx] = rows
+        self.sta[idx] = sta
+        self.k1[idx], self.k2[idx], self.M[idx] = rows[:, kernel.C_K1], rows[:, kernel.C_K2], rows[:, kernel.C_M]
+        self.prev_action[idx] = a
+
+    def _drift(self, idx: np.ndarray) -> None:
+        """Random-walk the conditions; a new mu gets a new realisation with sigma, ubar, dubar/dt
+        continuous, a new Omega keeps the disturbance phase Omega t + phi continuous."""
+        b = self.batch
+        for i in idx:
+            old = {"mu": self.mu[i], "alpha": self.alpha[i], "Omega": self.Omega[i]}
+            new = self.cfg.sampler.drifted(self.rngs[i], old)
+            dt = self._set_conditions(i, new["mu"], new["alpha"], new["Omega"])
+            sub = LoopBatch([Loop.second_order_actuator(new["mu"])], SuperTwisting(1.0, 1.0), dt=dt)
+            n = b.n
+            O_old = np.stack([b.C[i], b.Cu[i], b.Cu[i] @ b.A[i]])
+            O_new = np.stack([sub.C[0], sub.Cu[0], sub.Cu[0] @ sub.A[0]])
+            b.X[i, :n] = np.linalg.solve(O_new, O_old @ b.X[i, :n])
+            _install(b, sub, np.array([i]), names=_STRUCTURE + ("dt", "loops", "realizations"))
+            self.phase[i] += (old["Omega"] - new["Omega"]) * b.t[i]
+            b.dist[i] = [self.cfg.disturbance_scale * new["alpha"], new["Omega"], self.phase[i]]
+
+    # ------------------------------------------------------------------ simulation and outputs
+    def advance(self, active) -> None:
+        """One ``LoopBatch.advance``: the sub-envs in ``active`` (bool mask) run one decision
+        interval, measured after ``settle_periods``; the others stand still (0 steps)."""
+        active = np.asarray(active, bool)
+        T = np.where(active, self.T, 0.0)
+        frac = self.cfg.settle_periods / self.cfg.periods
+        meas = np.where(active, frac * self.T, np.inf)
+        rec_every = 0
+        if self.record:
+            rec_every = max(1, int(np.max(np.rint(T / self.batch.dt))) // 600)
+        threads = numba.get_num_threads()
+        if self.N < PARALLEL_MIN_ENVS:
+            numba.set_num_threads(1)  # thread-local in numba, restored right after the call
+        try:
+            m = self.batch.advance(T, measure_from=meas, record_every=rec_every)
+        finally:
+            numba.set_num_threads(threads)
+        m["sigma_end"] = self.batch.sigma
+        if not self.metrics:
+            self.metrics = {k: np.zeros_like(v) for k, v in m.items() if k != "record"}
+        for k in self.metrics:
+            self.metrics[k][active] = m[k][active]
+        if self.record and active[0]:
+            self.last_record = m["record"][0]
+
+    def observe(self, idx) -> np.ndarray:
+        idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))
+        if self.cfg.observation == "full":
+            cols = [squash_log(self.mu[idx], "mu"), squash_log(self.alpha[idx], "delta"),
+                    squash_log(self.alpha[idx] * self.Omega[idx], "Delta")]
+        else:
+            m = self.metrics
+            # a NaN measurement can only come from a diverged loop: observe it as +inf (edge +1)
+            g = lambda k: np.nan_to_num(m[k][idx], nan=np.inf)  # noqa: E731
+            cols = [squash_log(g("amplitude"), "amplitude"), squash_log(g("frequency"), "frequency"),
+                    squash_log(g("power"), "power")] + list(self.prev_action[idx].T)
+        return np.stack(cols, axis=-1).astype(np.float32)
+
+    def outcome(self, idx) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """Reward, terminated flag and info arrays of sub-envs ``idx`` after :meth:`advance`."""
+        idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))
+        cfg, m = self.cfg, self.metrics
+        A, P = m["amplitude"][idx], m["power"][idx]
+        ok = np.isfinite(A) & np.isfinite(P) & np.isfinite(m["sigma_end"][idx])
+        diverged = (m["diverged"][idx] | ~ok | (np.where(ok, A, 0) > cfg.sigma_bound)
+                    | (np.abs(np.where(ok, m["sigma_end"][idx], 0)) > cfg.sigma_bound))
+        Ar, Pr = self.A_ref[idx], self.P_ref[idx]
+        As = np.where(ok, np.maximum(A, AMPLITUDE_FLOOR * Ar), Ar)
+        Ps = np.where(ok, np.maximum(P, AMPLITUDE_FLOOR * Pr), Pr)
+        rA = -cfg.w_amplitude * np.log(As / Ar)
+        rP = -cfg.w_power * np.log(Ps / Pr)
+        reward = np.where(diverged, -cfg.divergence_penalty, rA + rP)
+        Delta = self.alpha[idx] * self.Omega[idx]
+        sta = self.sta[idx]
+        info = {"amplitude": np.where(ok, A, np.inf), "frequency": np.nan_to_num(m["frequency"][idx]),
+                "power": np.where(ok, P, np.inf), "sta": sta.copy(), "k1": self.k1[idx], "k2": self.k2[idx],
+                "M": self.M[idx], "mu": self.mu[idx], "alpha": self.alpha[idx], "Omega": self.Omega[idx],
+                "delta": self.alpha[idx], "Delta": Delta, "A_ref": Ar, "P_ref": Pr,
+                "reward_amplitude": np.where(diverged, 0.0, rA), "reward_power": np.where(diverged, 0.0, rP),
+                "diverged": diverged, "oscillating": m["oscillating"][idx].copy(),
+                "robust": np.where(sta, self.k2[idx] > Delta, self.M[idx] > self.alpha[idx]),
+                "t": self.batch.t[idx].copy()}
+        return reward.astype(float), diverged, info

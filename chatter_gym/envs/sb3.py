@@ -1,0 +1,99 @@
+"""stable-baselines3 ``VecEnv`` over the native Gymnasium vector env (SB3 is imported here only).
+
+SB3 expects same-step autoreset: the step that ends an episode returns the next episode's first
+observation and puts the last one in ``infos[i]["terminal_observation"]``, with
+``infos[i]["TimeLimit.truncated"]`` telling a time limit from a termination (for bootstrapping).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+from .vector import ChatteringVectorEnv
+
+__all__ = ["SB3VecEnv", "make_sb3_vec_env"]
+
+
+class SB3VecEnv(VecEnv):
+    """Wrap a :class:`ChatteringVectorEnv` in ``"same_step"`` autoreset mode as an SB3 ``VecEnv``."""
+
+    def __init__(self, venv: ChatteringVectorEnv):
+        if venv.autoreset_mode.name != "SAME_STEP":
+            raise ValueError("venv must use autoreset_mode='same_step' (SB3's convention)")
+        self.venv = venv
+        super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
+        self._actions: np.ndarray | None = None
+        self._seed_value: int | None = None
+
+    def reset(self) -> np.ndarray:
+        obs, info = self.venv.reset(seed=self._seed_value)
+        self._seed_value = None  # SB3 seeds once; later resets continue the streams
+        self.reset_infos = _split(info, self.num_envs)
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def step_wait(self):
+        obs, reward, terminated, truncated, info = self.venv.step(self._actions)
+        done = terminated | truncated
+        final_obs = info.get("final_obs")
+        infos = _split(info.get("final_info", info) if done.any() else info, self.num_envs)
+        live = _split(info, self.num_envs) if done.any() else infos
+        for i in range(self.num_envs):
+            if done[i]:
+                infos[i]["terminal_observation"] = final_obs[i]
+                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+                self.reset_infos[i] = live[i]
+            else:
+                infos[i] = live[i]
+        return obs, reward.astype(np.float32), done, infos
+
+    def seed(self, seed: int | None = None):
+        self._seed_value = seed
+        return [None if seed is None else seed + i for i in range(self.num_envs)]
+
+    def close(self) -> None:
+        self.venv.close()
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        return [getattr(self.venv, attr_name) for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        setattr(self.venv, attr_name, value)
+
+    def env_method(self, method_name: str, *args, indices=None, **kwargs) -> list[Any]:
+        return [getattr(self.venv, method_name)(*args, **kwargs) for _ in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self):
+        return [None] * self.num_envs
+
+
+def _split(info: dict, n: int) -> list[dict]:
+    """Gymnasium's dict of arrays (with ``_key`` masks) into SB3's list of per-env dicts."""
+    out: list[dict] = [{} for _ in range(n)]
+    for k, v in info.items():
+        if k.startswith("_") or k in ("final_obs", "final_info"):
+            continue
+        mask = info.get("_" + k, np.ones(n, bool))
+        for i in range(n):
+            if mask[i]:
+                out[i][k] = v[i].item() if hasattr(v[i], "item") else v[i]
+    return out
+
+
+def make_sb3_vec_env(num_envs: int = 8, seed: int | None = None, max_episode_steps: int = 20,
+                     **kwargs: Any) -> SB3VecEnv:
+    """An SB3 ``VecEnv`` of ``num_envs`` Chattering-v0 sub-envs (``kwargs``: env arguments)."""
+    venv = ChatteringVectorEnv(num_envs, max_episode_steps=max_episode_steps, autoreset_mode="same_step",
+                               **kwargs)
+    env = SB3VecEnv(venv)
+    if seed is not None:
+        env.seed(seed)
+    return env

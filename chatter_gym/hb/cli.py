@@ -1,0 +1,109 @@
+"""``chatter-gym hb`` and ``chatter-gym design`` subcommands (wired into ``chatter_gym.cli``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+
+from ..cli_common import add_controller_args, add_loop_args, controller_from_args, loop_from_args, print_json
+from ..params import FirstOrderSMC
+from .describing_functions import CONSTANTS
+from .design import OBJECTIVES, design_sta
+from .solver import harmonic_balance
+
+__all__ = ["add_hb_parser", "add_design_parser", "run_hb", "run_design"]
+
+
+def add_hb_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser("hb", help="harmonic-balance prediction of chattering (A, w, P, stability)",
+                              description="All periodic solutions of N(A, w) W(jw) = -1 for the given loop and "
+                                          "controller (the disturbance options only set STA default gains).")
+    add_loop_args(p)
+    add_controller_args(p)
+    p.add_argument("--method", choices=("df", "exact"), default="df",
+                   help="df: describing function; exact: exact relay orbit (fosmc only) (default df)")
+    p.add_argument("--constant", choices=CONSTANTS, default="exact",
+                   help="Gamma-function constant: exact, or the papers' rounded 1.1128 (default exact)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=run_hb)
+    return p
+
+
+def run_hb(args: argparse.Namespace) -> int:
+    try:
+        loop, ctrl = loop_from_args(args), controller_from_args(args)
+        if args.method == "exact" and not (isinstance(ctrl, FirstOrderSMC) and ctrl.boundary_layer == 0):
+            raise ValueError("--method exact needs --controller fosmc without --boundary-layer")
+        res = harmonic_balance(loop, ctrl, method=args.method, constant=args.constant)
+    except ValueError as e:
+        print(f"chatter-gym hb: error: {e}", file=sys.stderr)
+        return 2
+    if args.json:
+        print_json(res.to_dict())
+        return 0
+    print(f"W(s) = {list(res.W.num)} / {list(res.W.den)};  {res.nonlinearity!r};  method {res.method}")
+    if not res.exists:
+        print(f"no periodic solution: {res.reason}")
+    for s in res.solutions:
+        print(f"A = {s.amplitude:.6g}  w = {s.frequency:.6g} rad/s  P = {s.power:.6g}  "
+              f"{'stable' if s.stable else 'unstable'} (index {s.stability_index:.4g}, residual {s.residual:.1e})")
+    return 0
+
+
+def add_design_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser("design", help="STA gains minimising the HB amplitude or power (paper 000 III.E-F)",
+                              description="k2 = k2-factor * Delta and k1 minimising the predicted amplitude or "
+                                          "power; closed form for --mu, numerical for a general loop.")
+    add_loop_args(p)
+    p.add_argument("--delta", type=float, default=None, help="disturbance bound |F| <= delta (default alpha or 1)")
+    p.add_argument("--Delta", type=float, default=None,
+                   help="derivative bound |dF/dt| <= Delta (default alpha*Omega or 1)")
+    p.add_argument("--objective", choices=OBJECTIVES, default="amplitude", help="default amplitude")
+    p.add_argument("--k2-factor", type=float, default=1.1, help="k2 = factor * Delta (default 1.1)")
+    p.add_argument("--constant", choices=CONSTANTS, default="exact", help="Gamma-function constant (default exact)")
+    p.add_argument("--round", type=int, default=None, dest="round_coefficient",
+                   help="round k1/sqrt(Delta) to this many decimals, as the paper does (3)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=run_design)
+    return p
+
+
+def run_design(args: argparse.Namespace) -> int:
+    try:
+        loop = loop_from_args(args)
+        alpha = args.alpha if args.alpha > 0 else None
+        delta = args.delta if args.delta is not None else (alpha or 1.0)
+        Delta = args.Delta if args.Delta is not None else (alpha * args.Omega if alpha else 1.0)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            if loop.mu is not None:
+                d = design_sta(Delta, loop.mu, args.objective, delta=delta, k2_factor=args.k2_factor,
+                               constant=args.constant, round_coefficient=args.round_coefficient)
+                fosmc = harmonic_balance(loop, FirstOrderSMC(1.1 * delta)).predicted()
+            else:
+                d = design_sta(Delta, None, args.objective, delta=delta, k2_factor=args.k2_factor,
+                               constant=args.constant, loop=loop)
+                fosmc = harmonic_balance(loop, FirstOrderSMC(1.1 * delta)).predicted()
+    except ValueError as e:
+        print(f"chatter-gym design: error: {e}", file=sys.stderr)
+        return 2
+    out = d.to_dict()
+    out["fosmc"] = None if fosmc is None else {"M": 1.1 * delta, "amplitude": fosmc.amplitude,
+                                               "frequency": fosmc.frequency, "power": fosmc.power}
+    out["warnings"] = [str(w.message) for w in caught]
+    if args.json:
+        print_json(out)
+        return 0
+    print(f"STA design ({d.objective}): k1 = {d.k1:.6g} = {d.k1_coefficient:.4f} sqrt(Delta), k2 = {d.k2:.6g}")
+    if d.amplitude is not None:
+        print(f"  predicted A = {d.amplitude:.6g}, w = {d.frequency:.6g} rad/s, P = {d.power:.6g}")
+    print(f"  Remark 4 finite-time conditions: {d.finite_time}")
+    if fosmc is not None:
+        print(f"FOSMC M = 1.1 delta = {1.1 * delta:.6g}: A = {fosmc.amplitude:.6g}, w = {fosmc.frequency:.6g}, "
+              f"P = {fosmc.power:.6g}")
+    if d.mu_star_amplitude is not None and loop.mu is not None:
+        print(f"critical mu*: equal amplitude {d.mu_star_amplitude:.6g}, equal power {d.mu_star_power:.6g}")
+    for w in out["warnings"]:
+        print(f"warning: {w}")
+    return 0

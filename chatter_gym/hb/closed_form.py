@@ -1,0 +1,55 @@
+r"""Closed-form harmonic balance for paper 000's loop :math:`W(s) = 1/(s(\mu s+1)^2)` (eq. 6).
+
+Splitting eq. (8) into real and imaginary parts gives, for the relay (eqs. 12-14),
+
+.. math:: A = \frac{2M\mu}{\pi},\quad \omega = \frac{1}{\mu},\quad P = \frac{2M^2}{\pi^2},
+
+and for the super-twisting algorithm with :math:`a = (c\,k_1)^2`, :math:`S = a + 16k_2/\pi`
+(eqs. 16-18; :math:`c = c(1/2)`, 1.1128 in the paper),
+
+.. math:: A = \mu^2 K_A,\ K_A = \Big(\frac{S}{2\sqrt a}\Big)^2,\quad
+          \omega = \frac{K_\omega}{\mu},\ K_\omega = \sqrt{a/S},\quad
+          P = \frac{\mu^2}{32}\frac{S^3}{a}.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from ..params import check_positive
+from .describing_functions import power_constant
+
+__all__ = ["ClosedForm", "fosmc_closed_form", "sta_closed_form"]
+
+
+@dataclass(frozen=True)
+class ClosedForm:
+    amplitude: float
+    frequency: float
+    power: float
+    K_A: float | None = None
+    K_omega: float | None = None
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def fosmc_closed_form(M: float, mu: float) -> ClosedForm:
+    """Relay on :math:`1/(s(\\mu s+1)^2)`: 000 eqs. (12)-(14)."""
+    M, mu = check_positive("M", M), check_positive("mu", mu)
+    return ClosedForm(amplitude=2 * M * mu / math.pi,   # eq. (12)
+                      frequency=1 / mu,                 # eq. (13)
+                      power=2 * M * M / math.pi ** 2)   # eq. (14)
+
+
+def sta_closed_form(k1: float, k2: float, mu: float, constant: str = "exact") -> ClosedForm:
+    """Super-twisting (rho = 1/2) on :math:`1/(s(\\mu s+1)^2)`: 000 eqs. (16)-(18)."""
+    k1, k2, mu = check_positive("k1", k1), check_positive("k2", k2), check_positive("mu", mu)
+    a = (power_constant(0.5, constant) * k1) ** 2
+    S = a + 16 * k2 / math.pi
+    K_A = (0.5 * S / math.sqrt(a)) ** 2                 # eq. (16)
+    K_w = math.sqrt(a / S)                               # eq. (17)
+    return ClosedForm(amplitude=mu * mu * K_A, frequency=K_w / mu,
+                      power=mu * mu / 32 * S ** 3 / a,  # eq. (18)
+                      K_A=K_A, K_omega=K_w)

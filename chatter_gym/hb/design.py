@@ -1,0 +1,148 @@
+r"""STA gain design from the harmonic-balance prediction (000 sections III.E-F, IV).
+
+For :math:`W = 1/(s(\mu s+1)^2)` the amplitude (eq. 19) and power (eq. 22) are minimised over
+:math:`k_1` at fixed :math:`k_2` by
+
+.. math:: k_1 = \sqrt{\frac{16k_2}{\pi c^2}}\ \text{(eq. 20, } 2.028\sqrt{k_2}),\qquad
+          k_1 = \sqrt{\frac{8k_2}{\pi c^2}}\ \text{(eq. 23, } 1.434\sqrt{k_2}),
+
+and with :math:`k_2 = 1.1\Delta` these are Remarks 2-3's :math:`2.127\sqrt\Delta`, :math:`1.504\sqrt\Delta`
+(computed here, never copied). The printed predictions (e.g. :math:`P = 7.8464\Delta^2\mu^2`,
+Utkin's :math:`28246.93\mu^2`) are those of the *rounded* gain :math:`2.127\sqrt\Delta` with
+:math:`c = 1.1128`: reproduce them with ``round_coefficient=3, constant="paper"``.
+Critical actuator time constants: eqs. (26), (29). For a general loop the same objectives are
+minimised numerically over :math:`\log k_1` on the general solver's prediction.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import asdict, dataclass
+
+from scipy.optimize import minimize_scalar
+
+from ..params import SuperTwisting, check_positive
+from .closed_form import fosmc_closed_form, sta_closed_form
+from .describing_functions import power_constant
+
+__all__ = ["StaDesign", "k1_min_amplitude", "k1_min_power", "design_sta", "critical_mu",
+           "finite_time_conditions", "fosmc_prediction", "OBJECTIVES"]
+
+OBJECTIVES = ("amplitude", "power")
+
+
+def _objective(objective: str) -> str:
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+    return objective
+
+
+def k1_min_amplitude(k2: float, constant: str = "exact") -> float:
+    """eq. (20): the k1 minimising A/mu^2 (eq. 19) for given k2."""
+    return math.sqrt(16 * check_positive("k2", k2) / (math.pi * power_constant(0.5, constant) ** 2))
+
+
+def k1_min_power(k2: float, constant: str = "exact") -> float:
+    """eq. (23): the k1 minimising P/mu^2 (eq. 22) for given k2."""
+    return math.sqrt(8 * check_positive("k2", k2) / (math.pi * power_constant(0.5, constant) ** 2))
+
+
+def finite_time_conditions(k1: float, k2: float, Delta: float) -> dict:
+    """Remark 4 / eq. (25) (Moreno): k1 > sqrt(2 k2) (printed 1.414 sqrt(k2)) and k2 > Delta."""
+    ok1, ok2 = k1 > math.sqrt(2.0) * math.sqrt(k2), k2 > Delta
+    return {"k1_gt_sqrt2_sqrt_k2": ok1, "k2_gt_Delta": ok2, "finite_time_stable": ok1 and ok2}
+
+
+def critical_mu(M: float, k1: float, k2: float, objective: str = "amplitude", constant: str = "exact") -> float:
+    """mu* at which FOSMC (gain M) and STA (k1, k2) have equal predicted amplitude (eq. 26) or power (eq. 29)."""
+    M, k1, k2 = check_positive("M", M), check_positive("k1", k1), check_positive("k2", k2)
+    a = (power_constant(0.5, constant) * k1) ** 2
+    S = a + 16 * k2 / math.pi
+    if _objective(objective) == "amplitude":
+        return 8 * M * a / (math.pi * S ** 2)              # eq. (26)
+    return 8 * M * math.sqrt(a) / (math.pi * S ** 1.5)     # eq. (29)
+
+
+@dataclass(frozen=True)
+class StaDesign:
+    """A designed STA and its HB prediction; ``k1_coefficient = k1/sqrt(Delta)``."""
+
+    objective: str
+    k1: float
+    k2: float
+    k1_coefficient: float
+    Delta: float
+    mu: float | None
+    amplitude: float | None
+    frequency: float | None
+    power: float | None
+    finite_time: dict
+    mu_star_amplitude: float | None = None
+    mu_star_power: float | None = None
+    fosmc_M: float | None = None
+
+    @property
+    def controller(self) -> SuperTwisting:
+        return SuperTwisting(self.k1, self.k2)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def design_sta(Delta: float, mu: float | None = 0.01, objective: str = "amplitude", *, delta: float | None = None,
+               k2_factor: float = 1.1, constant: str = "exact", round_coefficient: int | None = None,
+               loop=None, k1_bounds: tuple[float, float] = (1e-3, 1e3)) -> StaDesign:
+    r"""Design :math:`k_2 = k_{2,f}\Delta` and :math:`k_1` minimising the HB ``objective``.
+
+    Without ``loop``: paper 000's loop, eqs. (20)/(23), predictions from eqs. (16)-(18) at ``mu``
+    (None: gains only). ``round_coefficient`` rounds :math:`k_1/\sqrt\Delta` as the paper does (3).
+    With ``delta`` the FOSMC gain :math:`M = 1.1\delta` and the critical :math:`\mu^*` are reported.
+    With ``loop`` (anything :func:`harmonic_balance` accepts): numerical minimisation of the stable
+    predicted amplitude/power over :math:`k_1 \in` ``k1_bounds`` times :math:`\sqrt{k_2}`.
+    A :class:`UserWarning` is issued when Remark 4's finite-time conditions fail.
+    """
+    Delta = check_positive("Delta", Delta)
+    k2 = check_positive("k2_factor", k2_factor) * Delta
+    objective = _objective(objective)
+    if loop is None:
+        k1 = (k1_min_amplitude if objective == "amplitude" else k1_min_power)(k2, constant)
+        if round_coefficient is not None:
+            k1 = round(k1 / math.sqrt(Delta), int(round_coefficient)) * math.sqrt(Delta)
+        pred = sta_closed_form(k1, k2, mu, constant) if mu is not None else None
+    else:
+        from .solver import harmonic_balance
+
+        def cost(u: float) -> float:
+            sol = harmonic_balance(loop, SuperTwisting(math.exp(u) * math.sqrt(k2), k2), constant=constant).predicted()
+            return math.inf if sol is None else math.log(getattr(sol, objective))
+
+        lo, hi = (math.log(check_positive("k1_bounds", v)) for v in k1_bounds)
+        r = minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
+        if not math.isfinite(r.fun):
+            raise ValueError("loop: the HB solver predicts no periodic solution for any k1 in k1_bounds")
+        if min(r.x - lo, hi - r.x) < 1e-6 * (hi - lo):
+            # e.g. relative degree 2: A and P fall monotonically as k1 grows, no finite optimum
+            raise ValueError(f"k1_bounds: the predicted {objective} has no interior minimum over k1 in "
+                             f"{k1_bounds} sqrt(k2) (monotone in k1)")
+        k1 = math.exp(r.x) * math.sqrt(k2)
+        pred = harmonic_balance(loop, SuperTwisting(k1, k2), constant=constant).predicted()
+        mu = getattr(loop, "mu", None)
+    ft = finite_time_conditions(k1, k2, Delta)
+    if not ft["finite_time_stable"]:
+        warnings.warn(f"design k1={k1:.6g}, k2={k2:.6g} violates Remark 4 (k1 > 1.414 sqrt(k2), k2 > Delta)",
+                      UserWarning, stacklevel=2)
+    M = mus_a = mus_p = None
+    if delta is not None:
+        M = 1.1 * check_positive("delta", delta)  # eq. (3)
+        mus_a = critical_mu(M, k1, k2, "amplitude", constant)
+        mus_p = critical_mu(M, k1, k2, "power", constant)
+    return StaDesign(objective, k1, k2, k1 / math.sqrt(Delta), Delta, mu,
+                     pred.amplitude if pred else None, pred.frequency if pred else None,
+                     pred.power if pred else None, ft, mus_a, mus_p, M)
+
+
+def fosmc_prediction(delta: float, mu: float):
+    """FOSMC with M = 1.1 delta (eq. 3) on paper 000's loop (eqs. 12-14)."""
+    return fosmc_closed_form(1.1 * check_positive("delta", delta), mu)
+

@@ -1,0 +1,97 @@
+"""Result objects of the harmonic-balance solver and the exact relay orbit (JSON-ready)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = ["PeriodicSolution", "HarmonicBalanceResult"]
+
+
+def _json(x: Any) -> Any:
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, complex):
+        return {"re": _json(x.real), "im": _json(x.imag)}
+    if isinstance(x, dict):
+        return {k: _json(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json(v) for v in x]
+    if hasattr(x, "item"):  # numpy scalar
+        return _json(x.item())
+    return x
+
+
+@dataclass(frozen=True)
+class PeriodicSolution:
+    r"""One predicted periodic motion :math:`\sigma \approx A\sin\omega t`.
+
+    ``power`` is :math:`P = A^2\omega^2/2` (000 eq. 10) for ``method="df"``, and the exact time
+    average of :math:`\dot\sigma^2` for ``method="exact"`` (then ``extra`` also holds
+    ``power_first_harmonic`` :math:`= A_1^2\omega^2/2`). ``stability_index`` is
+    :math:`\mathrm{Re}\,d\Delta\sigma/d\Delta a` (stable if < 0) for ``"df"`` and the largest
+    non-trivial Floquet multiplier modulus (stable if < 1) for ``"exact"``. ``residual`` is
+    :math:`|N(A,\omega)W(j\omega)+1|` (``"df"``) or the periodicity residual (``"exact"``).
+    """
+
+    amplitude: float
+    frequency: float
+    power: float
+    stable: bool
+    stability_index: float
+    residual: float
+    method: str = "df"
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def period(self) -> float:
+        return 2 * math.pi / self.frequency
+
+    def to_dict(self) -> dict:
+        d = {"amplitude": self.amplitude, "frequency": self.frequency, "power": self.power,
+             "stable": bool(self.stable), "stability_index": self.stability_index,
+             "residual": self.residual, "period": self.period, "method": self.method}
+        d.update(self.extra)
+        return _json(d)
+
+
+@dataclass(frozen=True)
+class HarmonicBalanceResult:
+    """All periodic solutions found for one loop and one nonlinearity.
+
+    ``reason`` explains an empty ``solutions`` (e.g. relative degree too low) and is ``""``
+    otherwise. ``W`` is the linear part, ``nonlinearity`` the describing function (``"df"``) or the
+    relay parameters (``"exact"``).
+    """
+
+    W: Any
+    nonlinearity: Any
+    method: str
+    solutions: tuple[PeriodicSolution, ...]
+    reason: str = ""
+
+    @property
+    def exists(self) -> bool:
+        return len(self.solutions) > 0
+
+    @property
+    def stable_solutions(self) -> tuple[PeriodicSolution, ...]:
+        return tuple(s for s in self.solutions if s.stable)
+
+    def predicted(self) -> PeriodicSolution | None:
+        """The chattering prediction: the stable solution of largest amplitude (None if none)."""
+        cands = self.stable_solutions or self.solutions
+        return max(cands, key=lambda s: s.amplitude) if cands else None
+
+    def to_dict(self) -> dict:
+        return _json({"method": self.method, "nonlinearity": repr(self.nonlinearity),
+                      "W": {"num": list(self.W.num), "den": list(self.W.den)},
+                      "exists": self.exists, "reason": self.reason,
+                      "solutions": [s.to_dict() for s in self.solutions]})
+
+    def plot(self, ax=None, **kwargs):
+        """Nyquist plot of W(jw), the -1/N curves and the solutions (needs the ``plot`` extra)."""
+        from ..plot import nyquist_plot
+
+        return nyquist_plot(self, ax=ax, **kwargs)

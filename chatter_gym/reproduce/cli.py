@@ -1,0 +1,56 @@
+"""``chatter-gym reproduce``: both papers' tables beside our HB and simulated values."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from ..cli_common import print_json
+from . import PAPERS, evaluate, registry
+
+__all__ = ["add_reproduce_parser", "run_reproduce"]
+
+
+def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser("reproduce", help="regenerate the tables of papers 000 and 002 beside the printed values",
+                              description="Every printed cell: published value, our HB value, our simulated value, "
+                                          "relative difference and status (reproduced / differs, with evidence).")
+    p.add_argument("--paper", default=None, metavar="PAPER",
+                   help=f"000 or 002 (or a full name: {', '.join(PAPERS.values())}); default both")
+    p.add_argument("--table", action="append", default=None, metavar="TABLE",
+                   help="only this table (I, II, III, IV, V, text, 'Example 1'); repeatable")
+    p.add_argument("--json", action="store_true", help='print {"cells": [...]} as JSON')
+    p.set_defaults(func=run_reproduce)
+    return p
+
+
+def _fmt(x) -> str:
+    if x is None:
+        return "-"
+    return x if isinstance(x, str) else f"{x:.6g}"
+
+
+def run_reproduce(args: argparse.Namespace) -> int:
+    try:
+        cells = registry(args.paper, args.table)
+    except ValueError as e:
+        print(f"chatter-gym reproduce: error: {e}", file=sys.stderr)
+        return 2
+    t0 = time.perf_counter()
+    evaluate(cells)
+    if args.json:
+        print_json({"cells": [c.to_dict() for c in cells]})
+        return 0
+    head = ("paper", "table", "row", "column", "quantity", "published", "hb", "simulated", "rel_err", "status")
+    rows = [(c.paper, c.table, c.row, c.column, c.quantity, _fmt(c.published), _fmt(c.hb_value), _fmt(c.sim_value),
+             "-" if c.rel_error is None else f"{c.rel_error:+.2e}", c.status) for c in cells]
+    width = [max(len(str(r[i])) for r in rows + [head]) for i in range(len(head))]
+    print("  ".join(h.ljust(w) for h, w in zip(head, width)))
+    for c, r in zip(cells, rows):
+        print("  ".join(str(v).ljust(w) for v, w in zip(r, width)))
+        if c.note:
+            print("      note: " + c.note)
+    n = sum(c.status == "reproduced" for c in cells)
+    print(f"\n{n}/{len(cells)} cells reproduced, {len(cells) - n} differ (with notes); {time.perf_counter() - t0:.1f} s")
+    return 0

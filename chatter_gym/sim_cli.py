@@ -1,0 +1,57 @@
+"""``chatter-gym simulate``: steady-state chattering of one loop by simulation."""
+
+from __future__ import annotations
+
+import argparse
+
+from .cli_common import (add_controller_args, add_loop_args, controller_from_args, disturbance_from_args,
+                         loop_from_args, print_json)
+from .simulate import DEFAULT_X0, simulate
+
+__all__ = ["add_simulate_parser", "run_simulate"]
+
+
+def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser("simulate", help="measure chattering in simulation",
+                              description="Simulate the closed loop until the chattering is steady "
+                                          "(or to --t-final) and report its amplitude, frequency and power.")
+    add_loop_args(p)
+    add_controller_args(p)
+    g = p.add_argument_group("simulation")
+    g.add_argument("--x0", type=float, default=DEFAULT_X0,
+                   help=f"initial sigma, actuator at rest (default {DEFAULT_X0}: any non-zero value starts "
+                        "the oscillation)")
+    g.add_argument("--t-final", type=float, default=None,
+                   help="simulate exactly [0, t_final] (default: until two windows agree)")
+    g.add_argument("--dt", type=float, default=None, help="step (default: automatic, see docs/simulation.md)")
+    g.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run_simulate)
+    return p
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    loop = loop_from_args(args)
+    r = simulate(loop, controller_from_args(args), disturbance_from_args(args), x0=args.x0,
+                 dt=args.dt, t_final=args.t_final)
+    d = r.to_dict()
+    if args.json:
+        print_json(d)
+        return 0
+    print(f"controller {args.controller}, W(s) = ({_poly(loop.W.num)}) / ({_poly(loop.W.den)})")
+    print(f"  amplitude (sup|sigma|)   {r.amplitude:.6e}")
+    print(f"  half peak-to-peak        {r.half_peak_to_peak:.6e}")
+    print(f"  first harmonic           {r.first_harmonic:.6e}")
+    print(f"  frequency                {r.frequency:.6f} rad/s")
+    print(f"  power  <dsigma/dt ^2>    {r.power:.6e}")
+    print(f"  power  A1^2 w^2 / 2      {r.power_first_harmonic:.6e}")
+    print(f"  window {r.window:.4g} s ({r.n_periods} periods) ending at t = {r.t_final:.6g} s, dt = {r.dt:.3e}")
+    flags = [k for k in ("steady", "diverged", "oscillating") if d[k]]
+    print(f"  flags: {', '.join(flags) or 'none'}; zeno steps {r.zeno_steps}")
+    return 0
+
+
+def _poly(c) -> str:
+    deg = len(c) - 1
+    terms = [f"{v:g}" + (f" s^{deg - i}" if deg - i > 1 else (" s" if deg - i == 1 else ""))
+             for i, v in enumerate(c) if v != 0]
+    return " + ".join(terms)

@@ -1,0 +1,162 @@
+r"""Steady-state chattering by simulation: :func:`simulate` and :func:`simulate_batch`.
+
+Transient criterion
+-------------------
+The run is cut into *windows* of equal length :math:`W` (:func:`window_length`: at least
+``periods`` predicted chattering periods and, with a disturbance, a whole number of its periods).
+After a warm-up window, windows are measured one after the other; the transient is over when two
+consecutive windows agree in amplitude, frequency and power to ``rtol`` (default ``1e-7`` without
+disturbance; with one the motion is in general only quasi-periodic and ``1e-3`` is used).
+The reported metrics are those of the last window, whole periods only
+(:mod:`chatter_gym.metrics`).  With an explicit ``t_final`` the run is exactly ``[0, t_final]`` and
+the last window ``[t_final - W, t_final]`` (``W <= t_final / 2``) is measured; ``steady`` then says
+whether it agreed with the window before it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .batch import LoopBatch
+from .metrics import METRIC_KEYS
+from .params import Disturbance, Loop
+from .systems import chattering_period_estimate
+
+__all__ = ["SimulationResult", "simulate", "simulate_batch", "window_length", "DEFAULT_X0"]
+
+#: Default initial sigma (actuator at rest): any sigma0 != 0 starts the oscillation; 1 is outside
+#: the chattering amplitude of every table case, so the run also shows the convergence to it.
+DEFAULT_X0 = 1.0
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Steady-state chattering measured in simulation (definitions: :mod:`chatter_gym.metrics`)."""
+
+    amplitude: float
+    half_peak_to_peak: float
+    first_harmonic: float
+    frequency: float
+    power: float
+    power_first_harmonic: float
+    power_window: float
+    n_periods: int
+    t_final: float
+    dt: float
+    window: float
+    steady: bool
+    diverged: bool
+    zeno_steps: int
+    oscillating: bool
+    trajectory: dict[str, np.ndarray] | None = field(default=None, repr=False, compare=False)
+
+    def to_dict(self, trajectory: bool = False) -> dict[str, Any]:
+        d = asdict(self)
+        traj = d.pop("trajectory")
+        if trajectory and traj is not None:
+            d["trajectory"] = {k: v.tolist() for k, v in traj.items()}
+        return d
+
+
+def window_length(loop: Loop, disturbance: Disturbance | None, periods: int = 20) -> float:
+    """Measurement window: ``periods`` estimated chattering periods, rounded up to a whole number of
+    disturbance periods when there is a disturbance."""
+    w = periods * chattering_period_estimate(loop)
+    if disturbance is not None and disturbance.alpha > 0:
+        Td = 2 * math.pi / disturbance.Omega
+        w = math.ceil(w / Td - 1e-9) * Td
+    return w
+
+
+def _result(m: dict, i: int, *, t_final, dt, window, steady, record=None) -> SimulationResult:
+    vals = {k: float(m[k][i]) for k in METRIC_KEYS}
+    return SimulationResult(**vals, n_periods=int(m["n_periods"][i]), t_final=float(t_final), dt=float(dt),
+                            window=float(window), steady=bool(steady), diverged=bool(m["diverged"][i]),
+                            zeno_steps=int(m["zeno_steps"][i]), oscillating=bool(m["oscillating"][i]),
+                            trajectory=record)
+
+
+def _agree(a: dict, b: dict, i: int, rtol: float) -> bool:
+    for k in ("amplitude", "frequency", "power"):
+        x, y = a[k][i], b[k][i]
+        if not (abs(x - y) <= rtol * max(abs(x), abs(y), 1e-300)):
+            return False
+    return bool(a["oscillating"][i] and b["oscillating"][i])
+
+
+def simulate_batch(loops, controllers, disturbances=None, x0=DEFAULT_X0, *, dt=None, t_final=None,
+                   periods: int = 20, rtol: float | None = None, max_windows: int = 200,
+                   record_every: int = 0, state0=None) -> list[SimulationResult]:
+    """Steady-state chattering of N loops in one batched run (see the module docstring).
+
+    ``loops``, ``controllers``, ``disturbances`` and ``x0`` broadcast to a common length N. All N
+    loops advance together in one kernel call per window; loops already steady are frozen.
+    ``record_every`` > 0 returns the last window's trajectory sampled every that many steps.
+    """
+    batch = LoopBatch(loops, controllers, disturbances, x0, dt=dt, state0=state0)
+    N = batch.N
+    W = np.array([window_length(lp, d, periods) for lp, d in zip(batch.loops, batch.disturbances)])
+    has_dist = np.array([d.alpha > 0 for d in batch.disturbances])
+    tol = np.where(has_dist, 1e-3, 1e-7) if rtol is None else np.full(N, float(rtol))
+    if t_final is not None:
+        tf = np.broadcast_to(np.asarray(t_final, dtype=float), (N,))
+        if not np.all((tf > 0) & np.isfinite(tf)):
+            raise ValueError(f"t_final must be finite and > 0, got {t_final!r}")
+        W = np.minimum(W, tf / 2)
+        lead = tf - 2 * W
+        if np.any(lead > 0):
+            batch.advance(np.maximum(lead, 0.0), measure_from=np.inf)
+        prev = batch.advance(W)
+        last = batch.advance(W, record_every=record_every)
+        steady = [_agree(prev, last, i, tol[i]) for i in range(N)]
+        return [_result(last, i, t_final=batch.t[i], dt=batch.dt[i], window=W[i], steady=steady[i],
+                        record=_record(last, i) if record_every else None) for i in range(N)]
+    batch.advance(W, measure_from=np.inf)  # warm-up
+    prev = batch.advance(W)
+    done = np.zeros(N, dtype=bool)
+    final: list[SimulationResult | None] = [None] * N
+    for _ in range(max_windows):
+        active = ~done & ~batch.diverged
+        if not active.any():
+            break
+        cur = batch.advance(np.where(active, W, 0.0), record_every=record_every)
+        for i in np.flatnonzero(active):
+            ok = _agree(prev, cur, i, tol[i])
+            if ok or batch.diverged[i] or not (cur["oscillating"][i] or prev["oscillating"][i]) and _still(prev, cur, i):
+                done[i] = True
+                final[i] = _result(cur, i, t_final=batch.t[i], dt=batch.dt[i], window=W[i], steady=ok,
+                                   record=_record(cur, i) if record_every else None)
+        prev = {k: np.where(active, cur[k], prev[k]) if k != "record" else cur[k] for k in cur}
+    for i in range(N):
+        if final[i] is None:
+            final[i] = _result(prev, i, t_final=batch.t[i], dt=batch.dt[i], window=W[i], steady=False,
+                               record=_record(prev, i) if record_every and "record" in prev else None)
+    return final  # type: ignore[return-value]
+
+
+def _still(prev: dict, cur: dict, i: int) -> bool:
+    """A loop that has stopped oscillating and whose amplitude no longer changes has converged
+    (to an equilibrium or an ideal sliding mode)."""
+    a, b = prev["amplitude"][i], cur["amplitude"][i]
+    return abs(a - b) <= 1e-9 * max(a, b, 1e-300) or b == 0.0
+
+
+def _record(m: dict, i: int) -> dict[str, np.ndarray]:
+    rec = m["record"][i]
+    ok = np.isfinite(rec[:, 0])
+    rec = rec[ok]
+    return {"t": rec[:, 0], "sigma": rec[:, 1], "u": rec[:, 2], "ubar": rec[:, 3]}
+
+
+def simulate(loop: Loop, controller, disturbance: Disturbance | None = None, *, x0: float = DEFAULT_X0,
+             dt: float | None = None, t_final: float | None = None, periods: int = 20,
+             rtol: float | None = None, max_windows: int = 200, record_every: int = 0,
+             state0=None) -> SimulationResult:
+    """Steady-state chattering of one loop (a batch of one: the same kernel as everything else)."""
+    return simulate_batch([loop], [controller], [disturbance or Disturbance()], [x0], dt=dt,
+                          t_final=t_final, periods=periods, rtol=rtol, max_windows=max_windows,
+                          record_every=record_every, state0=None if state0 is None else [state0])[0]
