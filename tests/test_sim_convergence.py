@@ -33,6 +33,7 @@ def halving_runs():
     fine = copy.deepcopy(batch)
     fine.dt = batch.dt / 2
     span = np.where([d.alpha > 0 for d in dists], 8 * Tc, 2 * W)
+    span = np.rint(span / batch.dt) * batch.dt  # whole coarse steps: the same window for both
     return labels, batch.advance(span), fine.advance(span)
 
 

@@ -1,0 +1,152 @@
+"""Hyperparameter files and command-line overrides for training (YAML is data, never code).
+
+The file ``agents/hyperparams/ppo.yml`` has a ``default:`` block and one block per env id; each
+block may carry ``presets: {name: {...}}``. The resolved configuration of a run is the deep merge
+
+    default  <  default.presets[preset]  <  env block  <  env block.presets[preset]  <  overrides
+
+Values on the command line (``key:value``) are parsed with :func:`yaml.safe_load` of the value
+string, so ``n_steps:64``, ``net_arch:[32,32]`` and ``c2_range:[1.1,8]`` are typed data; nothing is
+ever passed to ``eval``.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+__all__ = ["HYPERPARAMS_FILE", "ACTIVATIONS", "deep_merge", "parse_value", "parse_overrides",
+           "load_hyperparams", "policy_kwargs_from_config", "PPO_KEYS"]
+
+HYPERPARAMS_FILE = Path(__file__).with_name("hyperparams") / "ppo.yml"
+
+#: Activation functions by name (YAML holds names; the classes are looked up here).
+ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "LeakyReLU", "gelu": "GELU",
+               "silu": "SiLU"}
+
+#: Keys of a resolved config that are PPO constructor arguments (the rest configure the run).
+PPO_KEYS = ("learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range",
+            "ent_coef", "vf_coef", "max_grad_norm", "target_kl", "normalize_advantage", "use_sde",
+            "sde_sample_freq")
+
+
+def deep_merge(base: Mapping, update: Mapping) -> dict:
+    """``base`` updated by ``update``, recursing into nested mappings (inputs are not modified)."""
+    out = copy.deepcopy(dict(base))
+    for k, v in update.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
+            out[k] = deep_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def parse_value(text: str) -> Any:
+    """A command-line value as YAML data; numbers such as ``1e-3`` become floats.
+
+    PyYAML follows YAML 1.1, where ``1e-3`` (no dot) is a string; such a string that ``float``
+    accepts is converted, so ``learning_rate:1e-3`` means what it says.
+    """
+    value = yaml.safe_load(text)
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+    return value
+
+
+def parse_overrides(items: Iterable[str] | Mapping | None, name: str = "overrides") -> dict:
+    """``["key:value", ...]`` into a dict; a dotted key ``a.b:1`` sets a nested entry.
+
+    Raises
+    ------
+    ValueError
+        If an item has no ``:`` or an empty key.
+    """
+    if items is None:
+        return {}
+    if isinstance(items, Mapping):
+        return dict(items)
+    out: dict = {}
+    for item in items:
+        key, sep, text = str(item).partition(":")
+        key = key.strip()
+        if not sep or not key:
+            raise ValueError(f"{name}: expected key:value, got {item!r}")
+        node = out
+        *parents, leaf = key.split(".")
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = parse_value(text)
+    return out
+
+
+def _block(tree: Mapping, key: str, preset: str | None) -> dict:
+    block = dict(tree.get(key) or {})
+    presets = block.pop("presets", {}) or {}
+    if preset is not None and preset in presets:
+        block = deep_merge(block, presets[preset] or {})
+    return block
+
+
+def _preset_names(tree: Mapping) -> set[str]:
+    names: set[str] = set()
+    for block in tree.values():
+        if isinstance(block, Mapping):
+            names.update((block.get("presets") or {}).keys())
+    return names
+
+
+def load_hyperparams(env_id: str = "Chattering-v0", preset: str | None = None,
+                     overrides: Mapping | None = None, path: str | Path | None = None) -> dict:
+    """The resolved configuration for ``env_id`` (see the module docstring for the merge order).
+
+    Parameters
+    ----------
+    env_id : str
+        Block of the file to use on top of ``default``; an id without a block uses ``default``.
+    preset : str or None
+        Name of a preset (``"quick"``, ``"full"``, ...); ``None`` uses the blocks only.
+    overrides : mapping or None
+        Final overrides (already parsed), deep-merged last.
+    path : path or None
+        Hyperparameter file; default :data:`HYPERPARAMS_FILE`.
+
+    Raises
+    ------
+    ValueError
+        If ``preset`` is not defined anywhere in the file, or the file is not a mapping.
+    """
+    tree = yaml.safe_load(Path(path or HYPERPARAMS_FILE).read_text())
+    if not isinstance(tree, Mapping) or "default" not in tree:
+        raise ValueError(f"hyperparameter file {path or HYPERPARAMS_FILE} must be a mapping with a 'default' block")
+    if preset is not None and preset not in _preset_names(tree):
+        raise ValueError(f"preset must be one of {sorted(_preset_names(tree))}, got {preset!r}")
+    cfg = _block(tree, "default", preset)
+    if env_id != "default":
+        cfg = deep_merge(cfg, _block(tree, env_id, preset))
+    return deep_merge(cfg, overrides or {})
+
+
+def policy_kwargs_from_config(policy_kwargs: Mapping | None) -> dict:
+    """YAML ``policy_kwargs`` (plain data) into SB3 ``policy_kwargs`` (activation by name).
+
+    Raises
+    ------
+    ValueError
+        If ``activation_fn`` is not a name in :data:`ACTIVATIONS`.
+    """
+    import torch.nn as nn
+
+    kw = dict(policy_kwargs or {})
+    act = kw.get("activation_fn")
+    if act is not None:
+        if not isinstance(act, str) or act.lower() not in ACTIVATIONS:
+            raise ValueError(f"policy_kwargs.activation_fn must be one of {sorted(ACTIVATIONS)}, got {act!r}")
+        kw["activation_fn"] = getattr(nn, ACTIVATIONS[act.lower()])
+    return kw

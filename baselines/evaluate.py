@@ -1,0 +1,195 @@
+r"""Score any set of policies on pinned conditions of ``Chattering-v0``, on the same footing.
+
+For each (policy, condition): ``n_episodes`` episodes, sub-env ``e`` seeded ``seed + e`` for every
+policy (same phase, initial state and warm-up draw), the same simulator. Reported values are means
+over the episode's decision steps, then over episodes:
+
+``reward`` (per step; the oracle's objective), ``return`` (episode sum, SB3's ``evaluate_policy``),
+``amplitude`` (sup abs(sigma)), ``frequency`` [rad/s], ``power``, the gains ``k1, k2, M``,
+``sta_fraction``, and the HB prediction of the gains applied, ``hb_amplitude``, ``hb_frequency``,
+``hb_power`` (000's closed forms, eqs. 12-18, nominal F = 0); ``diverged`` is the fraction of
+diverged episodes (their A, P are left out of the means, their reward is the penalty).
+
+A policy is anything with SB3's ``predict``. Its ``controller`` attribute picks the env family
+(else inferred from an ``action_space``, else "sta"), an ``observation`` attribute the observation
+mode (else ``env_kwargs``'). ``set_conditions(condition)`` is called if present (policies that
+cannot observe the condition with ``"measured"``), and ``for_condition(condition, seed=,
+n_episodes=, env_kwargs=)`` if present replaces the policy on that condition (constant policies:
+``mu_star_rule``, ``oracle``). A ``str``/``Path`` value is a saved SB3 model
+(:class:`~baselines.saved.SavedModelPolicy`): pass trained agents by path when ``n_jobs > 1``.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import multiprocessing as mp
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from chatter_gym.hb import fosmc_closed_form, sta_closed_form
+
+from .rollout import episode_rewards, run_episodes
+from .saved import SavedModelPolicy, infer_family
+
+__all__ = ["default_conditions", "quick_conditions", "evaluate_policies", "RECORD_KEYS", "main"]
+
+RECORD_KEYS = ("policy", "controller", "set", "mu", "alpha", "Omega", "delta", "Delta", "reward", "reward_std",
+               "return", "amplitude", "frequency", "power", "k1", "k2", "M", "sta_fraction", "hb_amplitude",
+               "hb_frequency", "hb_power", "diverged", "n_episodes", "seed")
+
+
+def default_conditions() -> list[dict]:
+    """000's grid mu in {1e-3, 1e-2, 1e-1} x Omega in {1, 10, 100} (alpha = 1), then a sweep of
+    13 log-spaced mu in [1e-3, 1e-1] at Omega = 10 (crossing mu* = 0.0125 and 0.0192)."""
+    grid = [{"set": "grid", "mu": mu, "alpha": 1.0, "Omega": Om} for Om in (1.0, 10.0, 100.0)
+            for mu in (1e-3, 1e-2, 1e-1)]
+    sweep = [{"set": "sweep", "mu": float(mu), "alpha": 1.0, "Omega": 10.0} for mu in np.logspace(-3, -1, 13)
+             if not any(math.isclose(mu, g, rel_tol=1e-9) for g in (1e-3, 1e-2, 1e-1))]
+    return grid + sweep
+
+
+def quick_conditions() -> list[dict]:
+    """Three conditions (mu in {1e-3, 1e-2, 1e-1} at Omega = 10) for smoke runs."""
+    return [{"set": "quick", "mu": mu, "alpha": 1.0, "Omega": 10.0} for mu in (1e-3, 1e-2, 1e-1)]
+
+
+def _resolve(policy):
+    return SavedModelPolicy(policy) if isinstance(policy, (str, Path)) else policy
+
+
+def _family(policy) -> str:
+    c = getattr(policy, "controller", None)
+    if c is None and hasattr(policy, "action_space"):
+        c = infer_family(policy.action_space)[0]
+    return c or "sta"
+
+
+def _hb(sta: bool, k1: float, k2: float, M: float, mu: float):
+    try:
+        return sta_closed_form(k1, k2, mu) if sta else fosmc_closed_form(M, mu)
+    except ValueError:  # a zero gain has no HB orbit
+        return None
+
+
+def _mean(x: np.ndarray) -> float:
+    x = x[np.isfinite(x)]
+    return float(x.mean()) if x.size else math.nan
+
+
+def _record(name: str, family: str, cond: Mapping, steps: dict, n_episodes: int, seed: int) -> dict:
+    valid = steps["valid"]
+    ok = valid & ~steps["diverged"].astype(bool)
+    rewards = episode_rewards(steps)
+    hb = {"amplitude": [], "frequency": [], "power": []}
+    for t, e in zip(*np.nonzero(valid)):
+        p = _hb(bool(steps["sta"][t, e]), steps["k1"][t, e], steps["k2"][t, e], steps["M"][t, e], float(cond["mu"]))
+        for k in hb:
+            hb[k].append(getattr(p, k) if p else math.nan)
+    alpha = float(cond.get("alpha", 1.0))
+    rec = {"policy": name, "controller": family, "set": cond.get("set", ""), "mu": float(cond["mu"]),
+           "alpha": alpha, "Omega": float(cond["Omega"]), "delta": alpha, "Delta": alpha * float(cond["Omega"]),
+           "reward": float(rewards.mean()), "reward_std": float(rewards.std()),
+           "return": float(np.where(valid, steps["reward"], 0.0).sum(axis=0).mean())}
+    for k in ("amplitude", "frequency", "power"):
+        rec[k] = _mean(steps[k][ok])
+    for k in ("k1", "k2", "M"):
+        rec[k] = _mean(steps[k][valid])
+    rec["sta_fraction"] = _mean(steps["sta"][valid].astype(float))
+    for k, v in hb.items():
+        rec[f"hb_{k}"] = _mean(np.asarray(v, dtype=float))
+    rec.update(diverged=float(steps["diverged"].astype(bool).any(axis=0).mean()), n_episodes=n_episodes, seed=seed)
+    return rec
+
+
+def evaluate_condition(policies: Mapping, condition: Mapping, env_kwargs: Mapping | None, n_episodes: int,
+                       seed: int) -> list[dict]:
+    """Records of every policy on one condition (the per-process worker; picklable arguments)."""
+    env_kwargs = dict(env_kwargs or {})
+    seeds = [seed + e for e in range(n_episodes)]
+    out = []
+    for name, policy in policies.items():
+        policy = _resolve(policy)
+        if hasattr(policy, "for_condition"):
+            policy = policy.for_condition(condition, seed=seed, n_episodes=n_episodes, env_kwargs=env_kwargs)
+        if hasattr(policy, "set_conditions"):
+            policy.set_conditions(condition)
+        family = _family(policy)
+        kw = dict(env_kwargs)
+        kw["observation"] = getattr(policy, "observation", None) or kw.get("observation", "full")
+        steps = run_episodes(lambda obs: policy.predict(obs, deterministic=True)[0], condition, controller=family,
+                             env_kwargs=kw, seeds=seeds)
+        out.append(_record(name, family, condition, steps, n_episodes, seed))
+    return out
+
+
+def _init_worker(threads: int) -> None:
+    import numba
+
+    numba.set_num_threads(threads)  # n_jobs processes share the cores: no oversubscription
+
+
+def evaluate_policies(policies: Mapping[str, object], conditions: Sequence[Mapping] | None = None, *,
+                      env_kwargs: dict | None = None, n_episodes: int = 1, seed: int = 0, n_jobs: int = 1,
+                      progress: bool = False) -> list[dict]:
+    """One record (:data:`RECORD_KEYS`) per (policy, condition), in condition-major order.
+
+    Parameters
+    ----------
+    policies : mapping name -> predictor or path of a saved SB3 model
+    conditions : sequence of mappings with ``mu``, ``Omega`` (``alpha`` default 1; ``phase``,
+        ``sigma0`` pin those too). Default :func:`default_conditions`.
+    env_kwargs : env arguments (``controller`` is set per policy; ``max_episode_steps`` allowed).
+    n_episodes, seed : episodes per record; episode ``e`` uses seed ``seed + e`` for every policy.
+    n_jobs : worker processes (conditions in parallel; ``spawn`` context, numba threads split).
+    progress : tqdm bar over conditions.
+    """
+    if not policies:
+        raise ValueError("policies must name at least one policy")
+    if isinstance(n_episodes, bool) or not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1:
+        raise ValueError(f"n_episodes must be an integer >= 1, got {n_episodes!r}")
+    if isinstance(n_jobs, bool) or not isinstance(n_jobs, (int, np.integer)) or n_jobs < 1:
+        raise ValueError(f"n_jobs must be an integer >= 1, got {n_jobs!r}")
+    conds = [dict(c) for c in (default_conditions() if conditions is None else conditions)]
+    for c in conds:
+        if "mu" not in c or "Omega" not in c:
+            raise ValueError(f"conditions: each must give mu and Omega, got {c!r}")
+    pols = {str(k): _resolve(v) for k, v in policies.items()}
+    args = [(pols, c, env_kwargs, int(n_episodes), int(seed)) for c in conds]
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(conds), desc="evaluate", unit="cond")
+    results: list[list[dict] | None] = [None] * len(conds)
+    try:
+        if n_jobs == 1:
+            for i, a in enumerate(args):
+                results[i] = evaluate_condition(*a)
+                bar and bar.update()
+        else:
+            threads = max(1, (os.cpu_count() or 1) // n_jobs)
+            with cf.ProcessPoolExecutor(min(n_jobs, len(conds)), mp_context=mp.get_context("spawn"),
+                                        initializer=_init_worker, initargs=(threads,)) as ex:
+                futs = {ex.submit(evaluate_condition, *a): i for i, a in enumerate(args)}
+                for f in cf.as_completed(futs):
+                    results[futs[f]] = f.result()
+                    bar and bar.update()
+    finally:
+        if bar is not None:
+            bar.close()
+    return [r for rs in results for r in rs]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m baselines.evaluate``: the ``evaluate`` subcommand on its own."""
+    from .cli import main as cli_main
+
+    return cli_main(argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,70 @@
+"""Episodes of ``Chattering-v0`` on one pinned condition: the one simulation path shared by the
+evaluation and the oracle search (so the oracle's search value *is* its evaluated reward)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+import numpy as np
+
+from chatter_gym.envs import ChatteringVectorEnv
+from chatter_gym.envs.conditions import RESET_OPTIONS
+
+__all__ = ["DEFAULT_MAX_EPISODE_STEPS", "STEP_KEYS", "run_episodes", "episode_rewards", "split_env_kwargs"]
+
+DEFAULT_MAX_EPISODE_STEPS = 20  # as registered for Chattering-v0
+#: Per-step quantities collected from the env's info.
+STEP_KEYS = ("amplitude", "frequency", "power", "k1", "k2", "M", "sta", "diverged", "delta", "Delta")
+
+
+def split_env_kwargs(env_kwargs: Mapping | None) -> tuple[dict, int]:
+    """``(EnvConfig arguments, max_episode_steps)`` from env arguments that may hold the latter."""
+    kw = dict(env_kwargs or {})
+    steps = kw.pop("max_episode_steps", DEFAULT_MAX_EPISODE_STEPS)
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+        raise ValueError(f"max_episode_steps must be an integer >= 1, got {steps!r}")
+    kw.pop("render_mode", None)
+    return kw, int(steps)
+
+
+def run_episodes(act: Callable[[np.ndarray], np.ndarray], condition: Mapping, *, controller: str,
+                 env_kwargs: Mapping | None, seeds: list[int]) -> dict[str, np.ndarray]:
+    """Run one episode per seed in a :class:`ChatteringVectorEnv` pinned at ``condition``.
+
+    Sub-env ``i`` is seeded with ``seeds[i]`` (equal seeds give equal initial states and phases
+    whatever the policy or family: the sampler draws every random number regardless of options).
+
+    Returns ``reward`` and :data:`STEP_KEYS` arrays of shape ``(steps, n)`` and the bool mask
+    ``valid`` of the steps inside each episode (a diverged episode ends early)."""
+    kw, steps = split_env_kwargs(env_kwargs)
+    kw["controller"] = controller
+    options = {k: float(v) for k, v in condition.items() if k in RESET_OPTIONS}
+    if "mu" not in options or "Omega" not in options:
+        raise ValueError(f"condition must pin mu and Omega, got {dict(condition)!r}")
+    n = len(seeds)
+    env = ChatteringVectorEnv(n, max_episode_steps=steps, **kw)
+    try:
+        obs, _ = env.reset(seed=[int(s) for s in seeds], options=options)
+        out = {k: np.zeros((steps, n)) for k in ("reward",) + STEP_KEYS}
+        valid = np.zeros((steps, n), bool)
+        alive = np.ones(n, bool)
+        for t in range(steps):
+            a = np.asarray(act(obs), dtype=np.float32).reshape(n, -1)
+            obs, r, term, trunc, info = env.step(a)
+            valid[t] = alive
+            out["reward"][t] = r
+            for k in STEP_KEYS:
+                out[k][t] = info[k]
+            alive &= ~(term | trunc)
+            if not alive.any():
+                break
+    finally:
+        env.close()
+    out["valid"] = valid
+    return out
+
+
+def episode_rewards(steps: dict[str, np.ndarray]) -> np.ndarray:
+    """Mean reward per decision step of each episode (the quantity the oracle maximises)."""
+    v = steps["valid"]
+    return np.where(v, steps["reward"], 0.0).sum(axis=0) / np.maximum(v.sum(axis=0), 1)
