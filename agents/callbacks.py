@@ -11,6 +11,7 @@ from typing import Any
 
 import gymnasium as gym
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 __all__ = ["PinnedConditions", "make_pinned_vec_env", "TqdmCallback"]
@@ -42,8 +43,9 @@ def make_pinned_vec_env(conditions: Sequence[Mapping[str, float]], env_id: str =
     import chatter_gym  # noqa: F401 - registers the env id
 
     def factory(cond):
-        return lambda: PinnedConditions(gym.make(env_id, max_episode_steps=max_episode_steps, **env_kwargs),
-                                        cond, seed)
+        # Monitor: SB3's evaluate_policy reads episode returns from it (no wrapper warning)
+        return lambda: Monitor(PinnedConditions(gym.make(env_id, max_episode_steps=max_episode_steps,
+                                                         **env_kwargs), cond, seed))
 
     return DummyVecEnv([factory(c) for c in conditions])
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import shlex
 import sys
 import time
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -149,6 +150,9 @@ def train(env_id: str = "Chattering-v0", *, timesteps: int | None = None, seed: 
     remaining = cfg["timesteps"] - model.num_timesteps
     t0 = time.perf_counter()
     if remaining > 0:
+        # the eval env is a DummyVecEnv of pinned single envs, the training env the native vector
+        # env: different types on purpose, so SB3's "not of the same type" warning is noise here
+        warnings.filterwarnings("ignore", message="Training and eval env are not of the same type")
         model.learn(remaining, callback=_callbacks(cfg, out, cfg.get("eval_freq", 0), progress_bar, cfg["n_envs"]),
                     reset_num_timesteps=resume_from is None, tb_log_name="ppo")
     path = out / "model.zip"

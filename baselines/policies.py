@@ -44,6 +44,8 @@ from chatter_gym.envs import ActionMap, EnvConfig, unsquash_log
 from chatter_gym.hb import critical_mu
 from chatter_gym.params import FirstOrderSMC, SuperTwisting
 
+from .rollout import split_env_kwargs
+
 __all__ = ["Predictor", "GainRulePolicy", "StaPolicy", "FosmcPolicy", "MuStarRulePolicy", "ConstantActionPolicy",
            "BASELINE_NAMES", "make_baselines", "decode_conditions", "action_map_for"]
 
@@ -97,7 +99,8 @@ class GainRulePolicy:
     needs_conditions = False
 
     def __init__(self, name: str, controller: str, env_kwargs: Mapping | None = None):
-        cfg = EnvConfig(**{**dict(env_kwargs or {}), "controller": controller})
+        kw, _ = split_env_kwargs(env_kwargs)  # max_episode_steps is not an EnvConfig argument
+        cfg = EnvConfig(**{**kw, "controller": controller})
         self.name, self.controller = str(name), controller
         self.observation = cfg.observation
         self.action_map = cfg.actions

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from .. import kernel
@@ -25,9 +24,6 @@ __all__ = ["ChatteringCore", "INFO_KEYS", "AMPLITUDE_FLOOR"]
 
 #: A and P are floored at this fraction of A_ref, P_ref inside the log (reward stays finite).
 AMPLITUDE_FLOOR = 1e-9
-#: Below this many sub-envs the kernel call runs on one thread: the parallel launch of the
-#: OpenMP layer costs ~10 ms on a loaded 2-core machine (measured), far more than one interval.
-PARALLEL_MIN_ENVS = 8
 #: Classical initial designs (000 eqs. 3-4), applied during the warm-up interval of reset.
 _INIT_C1, _INIT_C2, _INIT_M = 1.5, 1.1, 1.1
 INFO_KEYS = ("amplitude", "frequency", "power", "sta", "k1", "k2", "M", "mu", "alpha", "Omega", "delta",
@@ -175,13 +171,8 @@ class ChatteringCore:
         rec_every = 0
         if self.record:
             rec_every = max(1, int(np.max(np.rint(T / self.batch.dt))) // 600)
-        threads = numba.get_num_threads()
-        if self.N < PARALLEL_MIN_ENVS:
-            numba.set_num_threads(1)  # thread-local in numba, restored right after the call
-        try:
-            m = self.batch.advance(T, measure_from=meas, record_every=rec_every)
-        finally:
-            numba.set_num_threads(threads)
+        # LoopBatch picks the one-thread kernel for small calls (thread-pool wake-up costs more)
+        m = self.batch.advance(T, measure_from=meas, record_every=rec_every)
         m["sigma_end"] = self.batch.sigma
         if not self.metrics:
             self.metrics = {k: np.zeros_like(v) for k, v in m.items() if k != "record"}

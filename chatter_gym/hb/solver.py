@@ -258,7 +258,7 @@ def stability_index(loop_or_W, controller_or_df, A: float, w: float, constant: s
 
 
 def harmonic_balance(loop_or_W, controller_or_df, method: str = "df", *, constant: str = "exact",
-                     scan: bool = True) -> HarmonicBalanceResult:
+                     scan: bool | None = None) -> HarmonicBalanceResult:
     r"""All periodic solutions of the loop ``loop_or_W`` closed by ``controller_or_df``.
 
     Parameters
@@ -270,8 +270,10 @@ def harmonic_balance(loop_or_W, controller_or_df, method: str = "df", *, constan
         (:func:`chatter_gym.hb.relay_orbit.relay_orbits`).
     constant : {"exact", "paper"}
         Gamma-function constant of the power DFs (see :mod:`.describing_functions`).
-    scan : bool
-        Run the log-grid scan in addition to the polynomial roots (always on when no polynomial form exists).
+    scan : bool or None
+        Run the log-grid scan in addition to the polynomial roots. Default ``None``: only when the
+        equation has no polynomial form (general rho); the polynomial's positive roots are every
+        candidate already (the hypothesis test checks this against a dense brute-force scan).
     """
     W = as_transfer_function(loop_or_W)
     if method not in ("df", "exact"):
@@ -289,7 +291,7 @@ def harmonic_balance(loop_or_W, controller_or_df, method: str = "df", *, constan
     P = _Problem(W, df)
     poly = P.polynomial()
     cands = [P.w0 * x for x in _positive_roots(poly)] if poly is not None else []
-    if scan or poly is None:
+    if poly is None or scan:
         cands += _brackets(P, refine=poly is None, known=cands)
     sols: list[PeriodicSolution] = []
     for w in sorted(cands):

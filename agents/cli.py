@@ -1,0 +1,139 @@
+"""Subcommands ``train``, ``compare`` and ``demo`` of ``chatter-gym`` (found by name by chatter_gym.cli)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+
+__all__ = ["add_train_parser", "add_compare_parser", "add_demo_parser", "build_train_parser"]
+
+
+def _train_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--env", default="Chattering-v0", help="Gymnasium env id (default: %(default)s)")
+    p.add_argument("--preset", default="quick", help="block of agents/hyperparams/ppo.yml: tiny, quick, full "
+                   "(default: %(default)s)")
+    p.add_argument("--timesteps", type=int, default=None, help="environment steps (default: the preset's)")
+    p.add_argument("--seed", type=int, default=0, help="PPO and env seed (default: %(default)s)")
+    p.add_argument("--n-envs", type=int, default=None, help="parallel sub-envs (default: the preset's)")
+    p.add_argument("--out", default="runs/ppo", help="output directory (default: %(default)s)")
+    p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY:VALUE",
+                   help="env arguments, values parsed as YAML, e.g. c2_range:[1.1,8] w_power:0.5")
+    p.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY:VALUE",
+                   help="config overrides, values parsed as YAML, e.g. learning_rate:3e-4 "
+                   "policy_kwargs.net_arch:[32,32]")
+    p.add_argument("--eval-freq", type=int, default=None, help="env steps between evaluations on the pinned "
+                   "held-out conditions (0: off; default: the preset's)")
+    p.add_argument("--tensorboard", action="store_true", help="log to OUT/tb (needs tensorboard)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--resume", default=None, metavar="PATH", help="checkpoint .zip to continue from")
+    p.add_argument("--verbose", type=int, default=0, help="SB3 verbosity (default: %(default)s)")
+
+
+def _train_kwargs(args) -> dict:
+    from .config import parse_overrides
+
+    return dict(env_id=args.env, preset=args.preset, timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
+                out_dir=args.out, env_kwargs=parse_overrides(args.env_kwargs, "--env-kwargs"),
+                hyperparams=parse_overrides(args.hyperparams, "--hyperparams"), eval_freq=args.eval_freq,
+                tensorboard=args.tensorboard, progress_bar=not args.no_progress, resume_from=args.resume,
+                verbose=args.verbose)
+
+
+def _run_train(args) -> int:
+    from .training import train
+
+    path = train(**_train_kwargs(args), command=shlex.join(["chatter-gym", *sys.argv[1:]]))
+    print(f"saved {path}")
+    return 0
+
+
+def build_train_parser(p: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
+    """The ``train`` arguments on ``p`` (a new parser for ``agents/train.py`` if None)."""
+    p = p or argparse.ArgumentParser(prog="python -m agents.train", description=_TRAIN_HELP)
+    _train_arguments(p)
+    p.set_defaults(func=_run_train)
+    return p
+
+
+_TRAIN_HELP = "Train PPO gain scheduling on Chattering-v0 (saves model.zip, config.yml, args.yml, command.txt)."
+
+
+def add_train_parser(subparsers) -> argparse.ArgumentParser:
+    """``chatter-gym train``."""
+    return build_train_parser(subparsers.add_parser("train", help="train a PPO gain schedule", description=_TRAIN_HELP))
+
+
+def _compare_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--n-jobs", type=int, default=2, help="worker processes (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=0, help="episode seed of the evaluation (default: %(default)s)")
+    p.add_argument("--n-episodes", type=int, default=1, help="episodes per condition (default: %(default)s)")
+    p.add_argument("--no-oracle", action="store_true", help="leave the simulation oracle out (fast)")
+    p.add_argument("--cache-dir", default=None, help="oracle cache (default: OUT/oracle_cache)")
+    p.add_argument("--no-plot", action="store_true", help="no gains.png")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+
+
+def _compare(args, model_dir, out) -> dict:
+    from .compare import compare
+
+    return compare(model_dir, n_jobs=args.n_jobs, seed=args.seed, out_dir=out, n_episodes=args.n_episodes,
+                   oracle=not args.no_oracle, cache_dir=args.cache_dir, plot=not args.no_plot,
+                   progress=not args.json)
+
+
+def _print_report(report: dict, as_json: bool) -> None:
+    from .report import summary_lines
+
+    if as_json:
+        print(json.dumps(report, indent=1, default=float))
+        return
+    s = report["summary"]
+    print("mean reward per step over held-out conditions:")
+    for name, v in s["mean_reward"].items():
+        print(f"  {name:18s} {v:+.3f}")
+    print("\n".join(summary_lines(s)))
+    print("report:", ", ".join(report["files"].values()))
+
+
+def _run_compare(args) -> int:
+    _print_report(_compare(args, args.model, args.out), args.json)
+    return 0
+
+
+def add_compare_parser(subparsers) -> argparse.ArgumentParser:
+    """``chatter-gym compare --model DIR``."""
+    p = subparsers.add_parser("compare", help="learned schedule vs every baseline on held-out conditions",
+                              description="Evaluate a trained model against the baselines on held-out conditions "
+                              "(a grid between and beyond the training ranges); writes compare.md, compare.json, "
+                              "gains.png.")
+    p.add_argument("--model", required=True, help="training output directory (with model.zip, config.yml)")
+    p.add_argument("--out", default=None, help="report directory (default: MODEL/compare)")
+    _compare_arguments(p)
+    p.set_defaults(func=_run_compare)
+    return p
+
+
+def _run_demo(args) -> int:
+    from .training import train
+
+    out = args.out
+    print(f"[demo] training PPO, preset {args.preset!r}, seed {args.seed} -> {out}")
+    train(preset=args.preset, seed=args.seed, out_dir=out, progress_bar=not args.json,
+          command=shlex.join(["chatter-gym", *sys.argv[1:]]))
+    print("[demo] comparing with the baselines on held-out conditions")
+    _print_report(_compare(args, out, None), args.json)
+    return 0
+
+
+def add_demo_parser(subparsers) -> argparse.ArgumentParser:
+    """``chatter-gym demo``: quick training, then the comparison table and plot."""
+    p = subparsers.add_parser("demo", help="the main job: quick PPO training + comparison with the baselines",
+                              description="Train PPO (preset quick), then compare it with every baseline on held-out "
+                              "conditions; prints the table and writes the report and gain plot.")
+    p.add_argument("--out", default="runs/demo", help="output directory (default: %(default)s)")
+    p.add_argument("--preset", default="quick", help="training preset (default: %(default)s)")
+    _compare_arguments(p)
+    p.set_defaults(func=_run_demo)
+    return p

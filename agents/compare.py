@@ -1,0 +1,148 @@
+r"""The learned schedule against every baseline on held-out conditions (``chatter-gym compare``).
+
+Held-out grid (:func:`heldout_conditions`): :math:`\mu \in \{5\cdot10^{-4}, 3\cdot10^{-3},
+1.5\cdot10^{-2}, 6\cdot10^{-2}, 0.2\}` x :math:`\Omega \in \{0.5, 3, 15, 60, 200\}`, alpha = 1, a
+fixed episode seed. Training draws mu, Omega log-uniformly from continuous ranges (default
+[1e-3, 1e-1] x [1, 100]), so no grid point is a training condition (probability 0); the inner 3 x 3
+points lie between the training samples, the outer ring (16 points) outside the training ranges.
+
+Summary (per-step reward of :func:`baselines.evaluate_policies`, one value per condition;
+``hb`` = max(sta_hb_amplitude, sta_hb_power) reward on that condition):
+
+* ``fraction_at_least_hb``: fraction of conditions with learned >= hb.
+* ``median_improvement_over_hb``: median over conditions of learned - hb (reward units).
+* ``oracle_share``: sum(learned - hb) / sum(oracle - hb), both sums over the conditions where
+  oracle > hb: the share of the oracle's total improvement over the best HB design that the learned
+  schedule captures (can be negative; ``None`` if the oracle never beats HB or was not run).
+  Pooling the sums keeps conditions where the oracle gains almost nothing from dominating;
+  ``oracle_share_median`` (median of the per-condition ratios) is reported beside it.
+* ``mean_reward``: policy name -> mean reward over the conditions.
+
+The same summary restricted to the conditions inside the training ranges is under ``in_range``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["HELDOUT_MU", "HELDOUT_OMEGA", "heldout_conditions", "summarize", "compare", "POLICY_ORDER"]
+
+HELDOUT_MU = (5e-4, 3e-3, 1.5e-2, 6e-2, 0.2)
+HELDOUT_OMEGA = (0.5, 3.0, 15.0, 60.0, 200.0)
+POLICY_ORDER = ("learned", "sta_classical", "sta_hb_amplitude", "sta_hb_power", "fosmc", "mu_star_rule", "oracle")
+_HB = ("sta_hb_amplitude", "sta_hb_power")
+
+
+def heldout_conditions(mu_range=(1e-3, 1e-1), Omega_range=(1.0, 100.0)) -> list[dict]:
+    """The held-out grid; ``set`` is ``"between"`` inside the training ranges, else ``"beyond"``."""
+    out = []
+    for Om in HELDOUT_OMEGA:
+        for mu in HELDOUT_MU:
+            inside = mu_range[0] <= mu <= mu_range[1] and Omega_range[0] <= Om <= Omega_range[1]
+            out.append({"set": "between" if inside else "beyond", "mu": mu, "alpha": 1.0, "Omega": Om})
+    return out
+
+
+def _key(r: Mapping) -> tuple:
+    return (r["mu"], r["alpha"], r["Omega"])
+
+
+def table_by_condition(records: Sequence[Mapping]) -> list[dict]:
+    """Records regrouped: one row per condition, ``row[policy] = record``, in first-seen order."""
+    rows: dict[tuple, dict] = {}
+    for r in records:
+        row = rows.setdefault(_key(r), {"mu": r["mu"], "alpha": r["alpha"], "Omega": r["Omega"],
+                                        "set": r.get("set", ""), "policies": {}})
+        row["policies"][r["policy"]] = dict(r)
+    return list(rows.values())
+
+
+def summarize(rows: Sequence[Mapping]) -> dict:
+    """The summary keys (module docstring) over ``rows`` of :func:`table_by_condition`."""
+    names = [n for n in POLICY_ORDER if all(n in r["policies"] for r in rows)]
+    rew = {n: np.array([r["policies"][n]["reward"] for r in rows], float) for n in names}
+    out = {"n_conditions": len(rows),
+           "mean_reward": {n: float(rew[n].mean()) if len(rows) else math.nan for n in names}}
+    if not rows or "learned" not in rew or not all(h in rew for h in _HB):
+        return {**out, "fraction_at_least_hb": None, "median_improvement_over_hb": None, "oracle_share": None,
+                "oracle_share_median": None}
+    hb = np.maximum(rew[_HB[0]], rew[_HB[1]])
+    gain = rew["learned"] - hb
+    out.update(fraction_at_least_hb=float(np.mean(gain >= 0)), median_improvement_over_hb=float(np.median(gain)),
+               oracle_share=None, oracle_share_median=None, n_oracle_above_hb=0)
+    if "oracle" in rew:
+        head = rew["oracle"] - hb
+        above = head > 0
+        out["n_oracle_above_hb"] = int(above.sum())
+        if above.any():
+            out["oracle_share"] = float(gain[above].sum() / head[above].sum())
+            out["oracle_share_median"] = float(np.median(gain[above] / head[above]))
+        out["oracle_at_least_hb"] = float(np.mean(head >= 0))
+    return out
+
+
+def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = None, n_jobs: int = 1, seed: int = 0,
+            out_dir: str | Path | None = None, n_episodes: int = 1, oracle: bool = True,
+            cache_dir: str | Path | None = None, plot: bool = True, progress: bool = False) -> dict:
+    """Evaluate ``model_dir/model.zip`` and every baseline on held-out conditions; write the report.
+
+    Parameters
+    ----------
+    model_dir : path
+        A directory written by :func:`agents.training.train` (``model.zip`` + ``config.yml``).
+    conditions : sequence of mappings or None
+        Default :func:`heldout_conditions` (from the training ranges in ``config.yml``).
+    n_jobs, seed, n_episodes : int
+        Passed to :func:`baselines.evaluate_policies` (episode ``e`` uses seed ``seed + e``).
+    out_dir : path or None
+        Where ``compare.md``, ``compare.json`` and ``gains.png`` go (default ``model_dir/compare``).
+    oracle : bool
+        Include the simulation oracle (slow on first use; cached in ``cache_dir``).
+    cache_dir : path or None
+        Oracle cache (default ``out_dir/oracle_cache``).
+    plot : bool
+        Write ``gains.png`` (needs matplotlib).
+
+    Returns
+    -------
+    dict
+        ``{"model", "env_kwargs", "seed", "conditions": rows, "records", "summary", "files"}``.
+    """
+    from baselines import evaluate_policies, make_baselines
+
+    from .report import plot_gains, write_markdown
+    from .training import load_config
+
+    model_dir = Path(model_dir)
+    cfg = load_config(model_dir)
+    # the learned policy acts through the action box it was trained in (e.g. c2 >= 1.1); the
+    # baselines map their gains through the same box, and the oracle searches the same box
+    env_kwargs = dict(cfg.get("env_kwargs") or {})
+    if conditions is None:
+        conditions = heldout_conditions(env_kwargs.get("mu_range", (1e-3, 1e-1)),
+                                        env_kwargs.get("Omega_range", (1.0, 100.0)))
+    out = Path(out_dir) if out_dir is not None else model_dir / "compare"
+    out.mkdir(parents=True, exist_ok=True)
+    policies = {"learned": str(model_dir / "model.zip"),
+                **make_baselines(env_kwargs, oracle=oracle, cache_dir=str(cache_dir or out / "oracle_cache"))}
+    records = evaluate_policies(policies, conditions, env_kwargs={**env_kwargs,
+                                "max_episode_steps": cfg.get("max_episode_steps", 20)},
+                                n_episodes=n_episodes, seed=seed, n_jobs=n_jobs, progress=progress)
+    rows = table_by_condition(records)
+    summary = summarize(rows)
+    summary["in_range"] = summarize([r for r in rows if r["set"] == "between"])
+    summary["beyond"] = summarize([r for r in rows if r["set"] == "beyond"])
+    report = {"model": str(model_dir), "env_kwargs": env_kwargs, "seed": seed, "n_episodes": n_episodes,
+              "summary": summary, "conditions": rows, "records": records, "files": {}}
+    report["files"]["json"] = str(out / "compare.json")
+    report["files"]["markdown"] = str(out / "compare.md")
+    if plot:
+        report["files"]["plot"] = str(plot_gains(rows, out / "gains.png"))
+    write_markdown(report, out / "compare.md")
+    (out / "compare.json").write_text(json.dumps(report, indent=1, default=float))
+    return report

@@ -1,0 +1,14 @@
+"""Reference policies for ``Chattering-v0`` (paper 000's designs and a simulation oracle) and the
+evaluation that scores any policy on pinned conditions (``chatter-gym evaluate``; docs/baselines.md)."""
+
+from .evaluate import RECORD_KEYS, default_conditions, evaluate_policies, quick_conditions
+from .oracle import OracleBudget, OraclePolicy, search_oracle
+from .policies import (BASELINE_NAMES, ConstantActionPolicy, FosmcPolicy, GainRulePolicy, MuStarRulePolicy,
+                       Predictor, StaPolicy, make_baselines)
+from .report import write_report
+from .saved import SavedModelPolicy
+
+__all__ = ["BASELINE_NAMES", "ConstantActionPolicy", "FosmcPolicy", "GainRulePolicy", "MuStarRulePolicy",
+           "OracleBudget", "OraclePolicy", "Predictor", "RECORD_KEYS", "SavedModelPolicy", "StaPolicy",
+           "default_conditions", "evaluate_policies", "make_baselines", "quick_conditions", "search_oracle",
+           "write_report"]

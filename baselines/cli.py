@@ -1,0 +1,114 @@
+"""``chatter-gym evaluate`` (also ``python -m baselines.evaluate``): score baselines and saved models."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+__all__ = ["add_evaluate_parser", "run_evaluate", "main"]
+
+CONDITION_SETS = ("default", "quick")
+
+
+def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
+    from .policies import BASELINE_NAMES
+
+    p = subparsers.add_parser("evaluate", help="score baselines and saved SB3 models on pinned conditions",
+                              description="Every policy on every condition from the same seeds and initial states; "
+                                          "writes evaluation.{md,csv,json,png} to --out. The oracle is searched on "
+                                          "the evaluation's seeds and cached (runs/oracle_cache/ or "
+                                          "$CHATTER_GYM_ORACLE_CACHE); a cold cache costs ~1 min on 2 cores.")
+    p.add_argument("--policies", nargs="+", default=None, metavar="NAME",
+                   help=f"baselines to score: {', '.join(BASELINE_NAMES)} or 'all' (default all, or none when "
+                        f"--model is given)")
+    p.add_argument("--model", action="append", default=[], metavar="PATH",
+                   help="a saved SB3 model (.zip; family and observation inferred from its spaces); repeatable")
+    p.add_argument("--algo", default="PPO", help="SB3 algorithm class of --model (default PPO)")
+    p.add_argument("--conditions", choices=CONDITION_SETS, default="default",
+                   help="default: 000's 3x3 grid plus a mu sweep at Omega=10 (19); quick: 3 (default default)")
+    p.add_argument("--n-episodes", type=int, default=1, help="episodes per policy and condition (default 1)")
+    p.add_argument("--n-jobs", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--seed", type=int, default=0, help="episode e uses seed SEED+e for every policy (default 0)")
+    p.add_argument("--observation", choices=("full", "measured"), default="full",
+                   help="observation mode of the env (default full; saved models use their own)")
+    p.add_argument("--oracle-cache", default=None, metavar="DIR", help="oracle cache directory")
+    p.add_argument("--out", default="runs/evaluate", metavar="DIR", help="report directory (default runs/evaluate)")
+    p.add_argument("--no-plot", action="store_true", help="skip evaluation.png")
+    p.add_argument("--json", action="store_true", help='print {"records": [...], "report": {...}} as JSON')
+    p.set_defaults(func=run_evaluate)
+    return p
+
+
+def _policies(args) -> dict:
+    from .policies import BASELINE_NAMES, make_baselines
+    from .saved import SavedModelPolicy
+
+    names = args.policies
+    if names is None:
+        names = [] if args.model else ["all"]
+    names = [n for item in names for n in item.split(",") if n]
+    if "all" in names:
+        names = list(BASELINE_NAMES)
+    bad = [n for n in names if n not in BASELINE_NAMES]
+    if bad:
+        raise ValueError(f"--policies: unknown {bad}; choose from {list(BASELINE_NAMES)} or 'all'")
+    env_kwargs = {"observation": args.observation}
+    base = make_baselines(env_kwargs, oracle="oracle" in names, cache_dir=args.oracle_cache)
+    pols: dict = {n: base[n] for n in names}
+    for path in args.model:
+        m = SavedModelPolicy(path, algo=args.algo)
+        pols[m.name if m.name not in pols else str(path)] = m
+    if not pols:
+        raise ValueError("--policies/--model: nothing to evaluate")
+    return pols
+
+
+def _clean(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_clean(v) for v in x]
+    return x
+
+
+def run_evaluate(args: argparse.Namespace) -> int:
+    from .evaluate import default_conditions, evaluate_policies, quick_conditions
+    from .report import reward_table, write_report
+
+    for name in ("n_episodes", "n_jobs"):
+        if getattr(args, name) < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    pols = _policies(args)
+    conds = default_conditions() if args.conditions == "default" else quick_conditions()
+    t0 = time.perf_counter()
+    records = evaluate_policies(pols, conds, env_kwargs={"observation": args.observation}, n_episodes=args.n_episodes,
+                                seed=args.seed, n_jobs=args.n_jobs, progress=not args.json)
+    seconds = time.perf_counter() - t0
+    paths = write_report(records, args.out, plot=not args.no_plot)
+    report = {"paths": {k: str(v) for k, v in paths.items()}, "seconds": round(seconds, 2),
+              "n_conditions": len(conds), "policies": list(pols), "seed": args.seed, "n_episodes": args.n_episodes}
+    if args.json:
+        json.dump(_clean({"records": records, "report": report}), sys.stdout, indent=2, allow_nan=False)
+        sys.stdout.write("\n")
+        return 0
+    print(reward_table(records))
+    print(f"\n{len(records)} records ({len(pols)} policies x {len(conds)} conditions) in {seconds:.1f} s; "
+          f"report: {', '.join(str(p) for p in paths.values())}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m baselines.evaluate")
+    sub = p.add_subparsers(dest="command")
+    add_evaluate_parser(sub)
+    args = p.parse_args(["evaluate", *(sys.argv[1:] if argv is None else argv)])
+    try:
+        return int(args.func(args) or 0)
+    except ValueError as e:
+        print(f"evaluate: error: {e}", file=sys.stderr)
+        return 2

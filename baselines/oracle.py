@@ -1,0 +1,241 @@
+r"""Simulation oracle: the constant gains that maximise the env's reward on one pinned condition.
+
+The yardstick for any schedule: for a condition (and the seeds it is scored on) the oracle is the
+best *constant* action over both families, STA :math:`(c_1, c_2)` and FOSMC :math:`m`, as measured
+by the same episodes :func:`baselines.evaluate.evaluate_policies` runs (:func:`~baselines.rollout.run_episodes`).
+
+Search (seeded, deterministic): (1) the constant baselines' actions (Levant, HB amplitude, HB power,
+FOSMC 1.1) and a coarse grid over the action box, evaluated in one batched vector env per family;
+(2) bounded Nelder-Mead on :math:`(a_{c1}, a_{c2})` from the best STA point and a bounded scalar
+search on :math:`a_m` around the best FOSMC point; (3) the best few points and the baselines
+re-scored through exactly the evaluation path, the maximum kept. Because the baselines are among
+the finalists, the oracle's reward is >= every constant baseline's on the seeds it was searched on
+(by construction; ``tests/test_baselines_oracle.py``). On other seeds it is only near-optimal.
+
+Results are cached as JSON per (condition, env arguments, seed, n_episodes, budget) in
+``cache_dir``: argument, else ``$CHATTER_GYM_ORACLE_CACHE``, else ``runs/oracle_cache/`` in the cwd.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize, minimize_scalar
+
+from .policies import ConstantActionPolicy, GainRulePolicy, make_baselines
+from .rollout import episode_rewards, run_episodes, split_env_kwargs
+
+__all__ = ["OracleBudget", "OraclePolicy", "search_oracle", "default_cache_dir", "ORACLE_VERSION"]
+
+ORACLE_VERSION = 1
+CACHE_ENV_VAR = "CHATTER_GYM_ORACLE_CACHE"
+_CONSTANT_BASELINES = ("sta_classical", "sta_hb_amplitude", "sta_hb_power", "fosmc")
+
+
+@dataclass(frozen=True)
+class OracleBudget:
+    """Search effort: ``grid`` x ``grid`` STA and ``fosmc_grid`` FOSMC start points, then at most
+    ``maxfev`` Nelder-Mead and ``fosmc_maxfev`` scalar evaluations; ``finalists`` re-scored."""
+
+    grid: int = 7
+    fosmc_grid: int = 9
+    maxfev: int = 60
+    fosmc_maxfev: int = 16
+    finalists: int = 3
+
+    def __post_init__(self) -> None:
+        for k, lo in (("grid", 2), ("fosmc_grid", 2), ("maxfev", 0), ("fosmc_maxfev", 0), ("finalists", 1)):
+            v = getattr(self, k)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+                raise ValueError(f"{k} must be an integer >= {lo}, got {v!r}")
+
+
+def default_cache_dir() -> Path:
+    return Path(os.environ.get(CACHE_ENV_VAR) or Path.cwd() / "runs" / "oracle_cache")
+
+
+def _jsonable(x):
+    if isinstance(x, Mapping):
+        return {str(k): _jsonable(v) for k, v in sorted(x.items())}
+    if isinstance(x, (list, tuple, np.ndarray)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    return x
+
+
+def _pins(condition: Mapping) -> dict:
+    keys = ("mu", "alpha", "Omega", "phase", "sigma0")
+    c = {k: float(condition[k]) for k in keys if k in condition}
+    c.setdefault("alpha", 1.0)
+    return c
+
+
+class _Scorer:
+    """Rewards of constant actions of one family on the condition (memoised, counted)."""
+
+    def __init__(self, condition, env_kwargs, seeds):
+        self.condition, self.env_kwargs, self.seeds = condition, env_kwargs, seeds
+        self.seen: dict[tuple, float] = {}
+
+    def batch(self, family: str, actions: np.ndarray) -> np.ndarray:
+        """Many candidates in one vector env (sub-env c*E + e: candidate c, seed e)."""
+        acts = np.asarray(actions, np.float32)
+        E = len(self.seeds)
+        tiled = np.repeat(acts, E, axis=0)
+        steps = run_episodes(lambda obs: tiled, self.condition, controller=family, env_kwargs=self.env_kwargs,
+                             seeds=[s for _ in acts for s in self.seeds])
+        r = episode_rewards(steps).reshape(len(acts), E).mean(axis=1)
+        for a, v in zip(acts, r):
+            self.seen.setdefault((family, tuple(a.tolist())), float(v))
+        return r
+
+    def exact(self, family: str, action) -> float:
+        """One candidate through exactly the evaluation path (an env of E sub-envs)."""
+        a = np.clip(np.asarray(action, np.float32).ravel(), -1, 1)
+        key = (family, tuple(a.tolist()))
+        steps = run_episodes(lambda obs: np.tile(a, (len(self.seeds), 1)), self.condition, controller=family,
+                             env_kwargs=self.env_kwargs, seeds=list(self.seeds))
+        self.seen[key] = v = float(episode_rewards(steps).mean())
+        return v
+
+    def __call__(self, family: str, action) -> float:
+        a = np.clip(np.asarray(action, np.float32).ravel(), -1, 1)
+        key = (family, tuple(a.tolist()))
+        return self.seen[key] if key in self.seen else self.exact(family, a)
+
+
+def _search(condition: dict, env_kwargs: dict, seeds: list[int], budget: OracleBudget) -> dict:
+    sc = _Scorer(condition, env_kwargs, seeds)
+    base = make_baselines(env_kwargs, oracle=False)
+    base_acts = {k: (base[k].controller, base[k].predict(np.zeros(3))[0]) for k in _CONSTANT_BASELINES}
+    # (1) start points, baselines first
+    g = np.linspace(-1.0, 1.0, budget.grid)
+    sta_pts = np.vstack([a for f, a in base_acts.values() if f == "sta"] + [np.array(np.meshgrid(g, g)).reshape(2, -1).T])
+    fos_pts = np.vstack([a for f, a in base_acts.values() if f == "fosmc"]
+                        + [np.linspace(-1.0, 1.0, budget.fosmc_grid)[:, None]])
+    r_sta, r_fos = sc.batch("sta", sta_pts), sc.batch("fosmc", fos_pts)
+    # (2) local refinement from the best start point of each family
+    x0 = sta_pts[int(np.argmax(r_sta))]
+    if budget.maxfev > 0:
+        h = 2.0 / (budget.grid - 1)
+        simplex = np.array([x0, x0 + [h, 0], x0 + [0, h]])
+        simplex = np.where(simplex > 1, simplex - 2 * h, simplex)
+        minimize(lambda x: -sc("sta", x), x0, method="Nelder-Mead", bounds=[(-1, 1), (-1, 1)],
+                 options={"maxfev": budget.maxfev, "initial_simplex": simplex, "xatol": 1e-3, "fatol": 1e-4})
+    m0 = float(fos_pts[int(np.argmax(r_fos)), 0])
+    if budget.fosmc_maxfev > 0:
+        h = 2.0 / (budget.fosmc_grid - 1)
+        minimize_scalar(lambda x: -sc("fosmc", [x]), bounds=(max(-1.0, m0 - h), min(1.0, m0 + h)), method="bounded",
+                        options={"maxiter": budget.fosmc_maxfev, "xatol": 1e-3})
+    # (3) finalists and baselines, re-scored exactly as the evaluation scores them
+    ranked = sorted(sc.seen.items(), key=lambda kv: -kv[1])[:budget.finalists]
+    finals = [(f, np.asarray(a, np.float32)) for (f, a), _ in ranked] + list(base_acts.values())
+    scores = [sc.exact(f, a) for f, a in finals]
+    base_scores = dict(zip(base_acts, scores[len(ranked):]))
+    best = int(np.argmax(scores))  # first maximum: a baseline ties only if it is the best
+    family, action = finals[best]
+    amap = base["sta_classical" if family == "sta" else "fosmc"].action_map
+    coef = amap.coefficients(action)
+    return {"controller": family, "action": [float(v) for v in action], "reward": float(scores[best]),
+            "c1": float(coef["c1"]) if family == "sta" else None, "c2": float(coef["c2"]) if family == "sta" else None,
+            "m": float(coef["m"]) if family == "fosmc" else None, "baseline_rewards": base_scores,
+            "n_evaluations": len(sc.seen)}
+
+
+def search_oracle(condition: Mapping, *, env_kwargs: Mapping | None = None, seed: int = 0, n_episodes: int = 1,
+                  budget: OracleBudget | None = None, cache_dir=None, refresh: bool = False) -> dict:
+    """The oracle's constant action on ``condition`` (cached JSON; see the module docstring).
+
+    Returns a dict with ``controller`` ("sta"/"fosmc"), ``action``, ``reward`` (mean reward per
+    step over episodes ``seed + e``), ``c1``/``c2`` or ``m``, ``baseline_rewards``, ``key``.
+    ``cache_dir=False`` disables the disk cache; ``refresh`` recomputes."""
+    budget = budget or OracleBudget()
+    if "mu" not in condition or "Omega" not in condition:
+        raise ValueError(f"condition must pin mu and Omega, got {dict(condition)!r}")
+    kw = {k: v for k, v in dict(env_kwargs or {}).items() if k not in ("controller", "observation", "render_mode")}
+    split_env_kwargs(kw)  # validates max_episode_steps early
+    pins = _pins(condition)
+    payload = _jsonable({"version": ORACLE_VERSION, "condition": {k: float(f"{v:.10g}") for k, v in pins.items()},
+                         "env_kwargs": kw, "seed": int(seed), "n_episodes": int(n_episodes), "budget": asdict(budget)})
+    key = hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:20]
+    path = None
+    if cache_dir is not False:
+        path = Path(cache_dir or default_cache_dir()) / f"oracle-{key}.json"
+        if path.exists() and not refresh:
+            data = json.loads(path.read_text())
+            if data.get("key") == key:
+                return data
+    t0 = time.perf_counter()
+    res = _search(pins, kw, [int(seed) + e for e in range(int(n_episodes))], budget)
+    data = {"key": key, **payload, **res, "seconds": round(time.perf_counter() - t0, 3)}
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(data, indent=1))
+        tmp.replace(path)  # atomic: parallel workers never read a half-written file
+    return data
+
+
+class OraclePolicy(GainRulePolicy):
+    """The oracle as a predictor (family ``hybrid``: either choice can be applied).
+
+    In :func:`~baselines.evaluate.evaluate_policies` it acts through :meth:`for_condition`, searched
+    on the evaluation's own seeds and scored in the chosen family's env. As a plain predictor it
+    decodes the condition from a ``"full"`` observation (rounded to 6 digits; or the condition
+    given to :meth:`set_conditions`), searches it with ``seed``/``n_episodes`` (cached) and returns
+    the hybrid action; in a hybrid env a FOSMC choice then starts after an STA warm-up, so its
+    reward can differ slightly from the searched one.
+    """
+
+    needs_conditions = True
+
+    def __init__(self, env_kwargs: Mapping | None = None, *, cache_dir=None, seed: int = 0, n_episodes: int = 1,
+                 budget: OracleBudget | None = None, name: str = "oracle"):
+        self._env_kwargs = {k: v for k, v in dict(env_kwargs or {}).items() if k != "controller"}
+        super().__init__(name, "hybrid", self._env_kwargs)
+        self.cache_dir, self.seed, self.n_episodes = cache_dir, int(seed), int(n_episodes)
+        self.budget = budget or OracleBudget()
+        self._memo: dict[tuple, dict] = {}
+
+    def result(self, condition: Mapping, *, seed: int | None = None, n_episodes: int | None = None,
+               env_kwargs: Mapping | None = None) -> dict:
+        """:func:`search_oracle` of ``condition`` (memoised in the process, cached on disk)."""
+        kw = self._env_kwargs if env_kwargs is None else {k: v for k, v in env_kwargs.items() if k != "controller"}
+        s = self.seed if seed is None else int(seed)
+        n = self.n_episodes if n_episodes is None else int(n_episodes)
+        memo_key = (json.dumps(_jsonable(_pins(condition))), json.dumps(_jsonable(kw)), s, n)
+        if memo_key not in self._memo:
+            self._memo[memo_key] = search_oracle(condition, env_kwargs=kw, seed=s, n_episodes=n, budget=self.budget,
+                                                 cache_dir=self.cache_dir)
+        return self._memo[memo_key]
+
+    def for_condition(self, condition: Mapping, **evaluation: Any) -> ConstantActionPolicy:
+        r = self.result(condition, **evaluation)
+        return ConstantActionPolicy(self.name, r["controller"], r["action"])
+
+    def _hybrid_action(self, mu: float, delta: float, Delta: float) -> np.ndarray:
+        r6 = lambda x: float(f"{x:.6g}")  # noqa: E731 - float32 observations decode to ~1e-7
+        r = self.result({"mu": r6(mu), "alpha": r6(delta), "Omega": r6(Delta / delta)})
+        a = r["action"]
+        return np.array([1.0, a[0], a[1], 0.0] if r["controller"] == "sta" else [-1.0, 0.0, 0.0, a[0]], np.float32)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.asarray(observation, dtype=float)
+        single = obs.ndim == 1
+        conds = self._batch_conditions(np.atleast_2d(obs))
+        acts = np.stack([self._hybrid_action(*row) for row in conds])
+        return (acts[0] if single else acts), state
+
+    def __getstate__(self):
+        d = dict(self.__dict__)
+        d["_memo"] = {}  # workers read the disk cache instead
+        return d
