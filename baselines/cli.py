@@ -103,10 +103,11 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m baselines.evaluate")
-    sub = p.add_subparsers(dest="command")
-    add_evaluate_parser(sub)
-    args = p.parse_args(["evaluate", *(sys.argv[1:] if argv is None else argv)])
+    """Entry point of ``python -m baselines.evaluate`` (the same options as ``chatter-gym evaluate``)."""
+    sub = argparse.ArgumentParser().add_subparsers()
+    p = add_evaluate_parser(sub)
+    p.prog = "python -m baselines.evaluate"
+    args = p.parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except ValueError as e:

@@ -19,6 +19,7 @@ Results are cached as JSON per (condition, env arguments, seed, n_episodes, budg
 from __future__ import annotations
 
 import hashlib
+import math
 import json
 import os
 import time
@@ -29,6 +30,8 @@ from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
+
+from chatter_gym.params import FirstOrderSMC, SuperTwisting
 
 from .policies import ConstantActionPolicy, GainRulePolicy, make_baselines
 from .rollout import episode_rewards, run_episodes, split_env_kwargs
@@ -222,18 +225,12 @@ class OraclePolicy(GainRulePolicy):
         r = self.result(condition, **evaluation)
         return ConstantActionPolicy(self.name, r["controller"], r["action"])
 
-    def _hybrid_action(self, mu: float, delta: float, Delta: float) -> np.ndarray:
+    def gains(self, mu: float, delta: float, Delta: float):
         r6 = lambda x: float(f"{x:.6g}")  # noqa: E731 - float32 observations decode to ~1e-7
         r = self.result({"mu": r6(mu), "alpha": r6(delta), "Omega": r6(Delta / delta)})
-        a = r["action"]
-        return np.array([1.0, a[0], a[1], 0.0] if r["controller"] == "sta" else [-1.0, 0.0, 0.0, a[0]], np.float32)
-
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        obs = np.asarray(observation, dtype=float)
-        single = obs.ndim == 1
-        conds = self._batch_conditions(np.atleast_2d(obs))
-        acts = np.stack([self._hybrid_action(*row) for row in conds])
-        return (acts[0] if single else acts), state
+        if r["controller"] == "sta":
+            return SuperTwisting(r["c1"] * math.sqrt(Delta), r["c2"] * Delta)
+        return FirstOrderSMC(r["m"] * delta)
 
     def __getstate__(self):
         d = dict(self.__dict__)

@@ -398,7 +398,7 @@ def _dip_below(ga, da, gb, db, H):
     return c0 + xm * (c1 + xm * (c2 + xm * c3)) <= 0.0, xm
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _track_extrema(met, sa, da, sb, db, H):
     if abs(sb) > met[M_SUP]:
         met[M_SUP] = abs(sb)
@@ -508,23 +508,7 @@ def _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bou
             if not (abs(W[R_ZB, q]) <= bound):
                 return kk, sig, dsig, 2
         if ar:
-            a = abs(sb)
-            if a > met[M_SUP]:
-                met[M_SUP] = a
-            if sb > met[M_MAX]:
-                met[M_MAX] = sb
-            if sb < met[M_MIN]:
-                met[M_MIN] = sb
-            if dsig * db < 0.0:
-                c0, c1, c2, c3 = _hermite(sig, dsig, sb, db, h)
-                x = _cubic_extremum(c0, c1, c2, c3)
-                p = c0 + x * (c1 + x * (c2 + x * c3))
-                if abs(p) > met[M_SUP]:
-                    met[M_SUP] = abs(p)
-                if p > met[M_MAX]:
-                    met[M_MAX] = p
-                if p < met[M_MIN]:
-                    met[M_MIN] = p
+            _track_extrema(met, sig, dsig, sb, db, h)
         for q in range(m):
             W[R_Z, q] = W[R_ZB, q]
             W[R_FA, q] = W[R_FB, q]

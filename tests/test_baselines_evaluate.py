@@ -55,7 +55,10 @@ def test_oracle_cache_hits_and_is_keyed_by_seed(oracle_records):
     assert len(files) == len(CONDS)
     r = search_oracle(CONDS[0], env_kwargs=SHORT, seed=5, n_episodes=2, budget=CHEAP, cache_dir=cache)
     o = next(x for x in records if x["policy"] == "oracle" and x["mu"] == CONDS[0]["mu"])
-    assert r["reward"] == o["reward"] and r["baseline_rewards"]["sta_classical"] <= r["reward"]
+    assert r["reward"] == o["reward"]
+    # the mechanism of the guarantee: the search scored the baselines exactly as the evaluation did
+    for name, value in r["baseline_rewards"].items():
+        assert value == next(x["reward"] for x in records if x["policy"] == name and x["mu"] == CONDS[0]["mu"])
     assert len(list(cache.glob("oracle-*.json"))) == len(CONDS)  # a hit: no new file
     other = search_oracle(CONDS[0], env_kwargs=SHORT, seed=6, n_episodes=2, budget=OracleBudget(grid=2, fosmc_grid=2,
                           maxfev=0, fosmc_maxfev=0, finalists=1), cache_dir=False)
