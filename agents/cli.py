@@ -45,7 +45,7 @@ def _run_train(args) -> int:
     from .training import train
 
     path = train(**_train_kwargs(args), command=shlex.join(["chatter-gym", *sys.argv[1:]]))
-    print(f"saved {path}")
+    print(f"saved {path}", file=sys.stderr)
     return 0
 
 
@@ -70,7 +70,7 @@ def _compare_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="episode seed of the evaluation (default: %(default)s)")
     p.add_argument("--n-episodes", type=int, default=1, help="episodes per condition (default: %(default)s)")
     p.add_argument("--no-oracle", action="store_true", help="leave the simulation oracle out (fast)")
-    p.add_argument("--cache-dir", default=None, help="oracle cache (default: OUT/oracle_cache)")
+    p.add_argument("--cache-dir", default=None, help="oracle cache (default: $CHATTER_GYM_ORACLE_CACHE or runs/oracle_cache)")
     p.add_argument("--no-plot", action="store_true", help="no gains.png")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
 
@@ -119,10 +119,11 @@ def _run_demo(args) -> int:
     from .training import train
 
     out = args.out
-    print(f"[demo] training PPO, preset {args.preset!r}, seed {args.seed} -> {out}")
+    # progress notes on stderr, so that --json leaves stdout parseable
+    print(f"[demo] training PPO, preset {args.preset!r}, seed {args.seed} -> {out}", file=sys.stderr)
     train(preset=args.preset, seed=args.seed, out_dir=out, progress_bar=not args.json,
           command=shlex.join(["chatter-gym", *sys.argv[1:]]))
-    print("[demo] comparing with the baselines on held-out conditions")
+    print("[demo] comparing with the baselines on held-out conditions", file=sys.stderr)
     _print_report(_compare(args, out, None), args.json)
     return 0
 

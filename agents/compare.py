@@ -17,6 +17,7 @@ Summary (per-step reward of :func:`baselines.evaluate_policies`, one value per c
   Pooling the sums keeps conditions where the oracle gains almost nothing from dominating;
   ``oracle_share_median`` (median of the per-condition ratios) is reported beside it.
 * ``mean_reward``: policy name -> mean reward over the conditions.
+* ``fraction_at_least_mu_star_rule``: fraction with learned >= the mu* rule (000's hybrid rule).
 
 The same summary restricted to the conditions inside the training ranges is under ``in_range``.
 """
@@ -33,7 +34,7 @@ import numpy as np
 __all__ = ["HELDOUT_MU", "HELDOUT_OMEGA", "heldout_conditions", "summarize", "compare", "POLICY_ORDER"]
 
 HELDOUT_MU = (5e-4, 3e-3, 1.5e-2, 6e-2, 0.2)
-HELDOUT_OMEGA = (0.5, 3.0, 15.0, 60.0, 200.0)
+HELDOUT_OMEGA = (0.5, 4.0, 12.0, 30.0, 300.0)
 POLICY_ORDER = ("learned", "sta_classical", "sta_hb_amplitude", "sta_hb_power", "fosmc", "mu_star_rule", "oracle")
 _HB = ("sta_hb_amplitude", "sta_hb_power")
 
@@ -75,6 +76,8 @@ def summarize(rows: Sequence[Mapping]) -> dict:
     gain = rew["learned"] - hb
     out.update(fraction_at_least_hb=float(np.mean(gain >= 0)), median_improvement_over_hb=float(np.median(gain)),
                oracle_share=None, oracle_share_median=None, n_oracle_above_hb=0)
+    if "mu_star_rule" in rew:  # the paper's own hybrid rule: the baseline a hybrid schedule must beat
+        out["fraction_at_least_mu_star_rule"] = float(np.mean(rew["learned"] >= rew["mu_star_rule"]))
     if "oracle" in rew:
         head = rew["oracle"] - hb
         above = head > 0
@@ -88,7 +91,8 @@ def summarize(rows: Sequence[Mapping]) -> dict:
 
 def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = None, n_jobs: int = 1, seed: int = 0,
             out_dir: str | Path | None = None, n_episodes: int = 1, oracle: bool = True,
-            cache_dir: str | Path | None = None, plot: bool = True, progress: bool = False) -> dict:
+            cache_dir: str | Path | None = None, oracle_kwargs: Mapping | None = None, plot: bool = True,
+            progress: bool = False) -> dict:
     """Evaluate ``model_dir/model.zip`` and every baseline on held-out conditions; write the report.
 
     Parameters
@@ -104,14 +108,19 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     oracle : bool
         Include the simulation oracle (slow on first use; cached in ``cache_dir``).
     cache_dir : path or None
-        Oracle cache (default ``out_dir/oracle_cache``).
+        Oracle cache (default: baselines' default, ``$CHATTER_GYM_ORACLE_CACHE`` or
+        ``runs/oracle_cache``, so repeated comparisons and demos share it).
+    oracle_kwargs : mapping or None
+        Extra arguments of :class:`baselines.OraclePolicy` (e.g. ``budget``).
     plot : bool
         Write ``gains.png`` (needs matplotlib).
 
     Returns
     -------
     dict
-        ``{"model", "env_kwargs", "seed", "conditions": rows, "records", "summary", "files"}``.
+        ``{"model", "env_kwargs", "seed", "n_episodes", "summary", "conditions", "files"}``; each row of
+        ``conditions`` has ``mu, alpha, Omega, set`` and ``policies``: name -> the full record of
+        :func:`baselines.evaluate_policies` (amplitude, power, reward, gains, HB predictions, ...).
     """
     from baselines import evaluate_policies, make_baselines
 
@@ -128,8 +137,9 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
                                         env_kwargs.get("Omega_range", (1.0, 100.0)))
     out = Path(out_dir) if out_dir is not None else model_dir / "compare"
     out.mkdir(parents=True, exist_ok=True)
+    cache = None if cache_dir is None else str(cache_dir)
     policies = {"learned": str(model_dir / "model.zip"),
-                **make_baselines(env_kwargs, oracle=oracle, cache_dir=str(cache_dir or out / "oracle_cache"))}
+                **make_baselines(env_kwargs, oracle=oracle, cache_dir=cache, **dict(oracle_kwargs or {}))}
     records = evaluate_policies(policies, conditions, env_kwargs={**env_kwargs,
                                 "max_episode_steps": cfg.get("max_episode_steps", 20)},
                                 n_episodes=n_episodes, seed=seed, n_jobs=n_jobs, progress=progress)
@@ -138,7 +148,7 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     summary["in_range"] = summarize([r for r in rows if r["set"] == "between"])
     summary["beyond"] = summarize([r for r in rows if r["set"] == "beyond"])
     report = {"model": str(model_dir), "env_kwargs": env_kwargs, "seed": seed, "n_episodes": n_episodes,
-              "summary": summary, "conditions": rows, "records": records, "files": {}}
+              "summary": summary, "conditions": rows, "files": {}}
     report["files"]["json"] = str(out / "compare.json")
     report["files"]["markdown"] = str(out / "compare.md")
     if plot:

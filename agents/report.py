@@ -6,7 +6,7 @@ import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-__all__ = ["write_markdown", "plot_gains", "summary_lines", "HB_C1", "HB_C2"]
+__all__ = ["write_markdown", "plot_gains", "summary_lines", "coefficients", "fosmc_coefficient", "HB_C1", "HB_C2"]
 
 #: HB-optimal constants of 000 (Remarks 2-3): k1 / sqrt(Delta) for amplitude and power, k2 / Delta.
 HB_C1 = {"amplitude": 2.127, "power": 1.504}
@@ -19,10 +19,27 @@ def _f(x, fmt=".3f") -> str:
     return format(x, fmt)
 
 
+def _pct(x):
+    return None if x is None else 100 * x
+
+
 def coefficients(rec: Mapping) -> tuple[float, float]:
-    """``(k1 / sqrt(Delta), k2 / Delta)`` of a record (NaN for FOSMC-only records)."""
+    """``(k1 / sqrt(Delta), k2 / Delta)`` over the STA steps of a record (NaN if it never used STA).
+
+    Records average the gains over all steps, with k1 = k2 = 0 on FOSMC steps; dividing by the
+    STA fraction gives the mean over the STA steps (so a hybrid episode is not shown as low gains).
+    """
+    f = float(rec.get("sta_fraction", 1.0))
+    if not f > 0:
+        return math.nan, math.nan
     D = float(rec["Delta"])
-    return float(rec["k1"]) / math.sqrt(D), float(rec["k2"]) / D
+    return float(rec["k1"]) / f / math.sqrt(D), float(rec["k2"]) / f / D
+
+
+def fosmc_coefficient(rec: Mapping) -> float:
+    """``M / delta`` over the FOSMC steps of a record (NaN if it never used FOSMC)."""
+    f = 1.0 - float(rec.get("sta_fraction", 1.0))
+    return float(rec["M"]) / f / float(rec["delta"]) if f > 0 else math.nan
 
 
 def summary_lines(summary: Mapping) -> list[str]:
@@ -30,11 +47,12 @@ def summary_lines(summary: Mapping) -> list[str]:
     n = summary.get("n_conditions", 0)
     frac = summary.get("fraction_at_least_hb")
     lines = [f"held-out conditions: {n}",
-             f"learned >= best HB design on {_f(None if frac is None else 100 * frac, '.0f')}% of them",
+             f"learned >= best HB design on {_f(_pct(frac), '.0f')}% of them",
              f"median improvement over best HB: {_f(summary.get('median_improvement_over_hb'))} (reward per step)",
              f"share of the oracle's improvement over HB captured: {_f(summary.get('oracle_share'), '.2f')} "
              f"(pooled; median of per-condition ratios {_f(summary.get('oracle_share_median'), '.2f')}, "
-             f"over {summary.get('n_oracle_above_hb', 0)} conditions where the oracle beats HB)"]
+             f"over {summary.get('n_oracle_above_hb', 0)} conditions where the oracle beats HB)",
+             f"learned >= mu* rule on {_f(_pct(summary.get('fraction_at_least_mu_star_rule')), '.0f')}% of them"]
     return lines
 
 
@@ -66,14 +84,20 @@ def write_markdown(report: Mapping, path: str | Path) -> Path:
                 b = max(range(len(vals)), key=lambda i: vals[i])
                 cells[b] = f"**{cells[b]}**"
             md.append(f"| {r['set']} | {r['mu']:g} | {r['Omega']:g} | " + " | ".join(cells) + " |")
-    md += ["", "## Learned gains", "", "| mu | Omega | Omega mu | k1/sqrt(Delta) | k2/Delta | oracle k1/sqrt(Delta) "
-           "| oracle k2/Delta |", "|---|---|---|---|---|---|---|"]
+    md += ["", "## Learned gains", "", "Mean over the STA steps (k1, k2) and the FOSMC steps (M); STA fraction "
+           "= share of decision steps on STA.", "",
+           "| mu | Omega | Omega mu | STA fraction | k1/sqrt(Delta) | k2/Delta | M/delta | oracle STA fraction "
+           "| oracle k1/sqrt(Delta) | oracle k2/Delta | oracle M/delta |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        c1, c2 = coefficients(r["policies"]["learned"])
-        o = r["policies"].get("oracle")
-        oc = coefficients(o) if o is not None else (None, None)
-        md.append(f"| {r['mu']:g} | {r['Omega']:g} | {r['mu'] * r['Omega']:.3g} | {c1:.3f} | {c2:.3f} "
-                  f"| {_f(oc[0])} | {_f(oc[1])} |")
+        cells = []
+        for name in ("learned", "oracle"):
+            rec = r["policies"].get(name)
+            if rec is None:
+                cells += ["n/a"] * 4
+                continue
+            c1, c2 = coefficients(rec)
+            cells += [_f(rec.get("sta_fraction"), ".2f"), _f(c1), _f(c2), _f(fosmc_coefficient(rec))]
+        md.append(f"| {r['mu']:g} | {r['Omega']:g} | {r['mu'] * r['Omega']:.3g} | " + " | ".join(cells) + " |")
     if "plot" in report.get("files", {}):
         md += ["", f"![learned gains]({Path(report['files']['plot']).name})"]
     p = Path(path)
@@ -115,7 +139,8 @@ def plot_gains(rows: Sequence[Mapping], path: str | Path) -> Path:
             ax.legend(fontsize=7)
     axes[0, 0].set_ylabel("k1 / sqrt(Delta)")
     axes[1, 0].set_ylabel("k2 / Delta")
-    fig.suptitle("Learned gains (o, lines) and oracle (x) beside the HB-optimal constants")
+    fig.suptitle("Learned STA gains (o, lines) and oracle (x) beside the HB-optimal constants\n"
+                 "(gaps: FOSMC chosen at that condition)", fontsize=10)
     fig.tight_layout()
     p = Path(path)
     fig.savefig(p, dpi=110)

@@ -517,6 +517,154 @@ def _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bou
     return k_stop, sig, dsig, 0
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _f3(x0, x1, x2, v, F, mode, cf):
+    """The right-hand side of :func:`_rhs` for n = 3 on scalars (cf: see :func:`_coefficients3`)."""
+    sig = cf[18] * x0 + cf[19] * x1 + cf[20] * x2
+    u = v
+    M = cf[21]
+    if M > 0.0:
+        u -= M * sig / cf[22] if mode == 0 else M * mode
+    k1 = cf[23]
+    if k1 > 0.0 and mode != 0:
+        a = mode * sig
+        if a > 0.0:
+            u -= k1 * mode * (math.sqrt(a) if cf[24] == 0.5 else a ** cf[24])
+    d0 = cf[0] * x0 + cf[1] * x1 + cf[2] * x2 + cf[9] * u + cf[12] * F
+    d1 = cf[3] * x0 + cf[4] * x1 + cf[5] * x2 + cf[10] * u + cf[13] * F
+    d2 = cf[6] * x0 + cf[7] * x1 + cf[8] * x2 + cf[11] * u + cf[14] * F
+    return d0, d1, d2, -cf[25] * mode, sig, cf[18] * d0 + cf[19] * d1 + cf[20] * d2
+
+
+@njit(cache=True, error_model="numpy")
+def _coefficients3(P):
+    """A (9), Bu (3), Bf (3), unused (3), C (3), M, eps, k1, rho, k2 of a 3-state loop as a tuple:
+    scalars the compiler keeps in registers, where array reads must be reloaded after every store
+    (it cannot prove that the work and parameter arrays do not alias)."""
+    ok = _ok(3)
+    return (P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13],
+            P[14], 0.0, 0.0, 0.0, P[15], P[16], P[17], P[ok + C_M], P[ok + C_EPS], P[ok + C_K1],
+            P[ok + C_RHO], P[ok + C_K2])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _acc_rates(sig, dsig, t, acc, tmark, tprev):
+    """Rates of the accumulators [Q, R, S, Cc] (see :func:`_rhs`)."""
+    d2 = dsig * dsig
+    q = d2 if (acc & 1) else 0.0
+    r = d2 if (acc & 2) else 0.0
+    s = 0.0
+    c = 0.0
+    if acc & 4:
+        phi = _TWO_PI * (t - tmark) / tprev
+        s = sig * math.sin(phi)
+        c = sig * math.cos(phi)
+    return q, r, s, c
+
+
+@njit(cache=True, error_model="numpy")
+def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound, look):
+    """:func:`_fast_steps` for 3-state loops (the paper-000 loop, 002's first-order actuator),
+    the same arithmetic on scalars. Leaves the state and f(state) in rows R_Z, R_FA."""
+    cf = _coefficients3(P)
+    ok = _ok(3)
+    eps = P[ok + C_EPS]
+    bh = P[ok + C_B]
+    od = ok + N_CTRL
+    alpha, Om, ph = P[od], P[od + 1], P[od + 2]
+    sh = math.sin(0.5 * Om * h)
+    ch = math.cos(0.5 * Om * h)
+    x0, x1, x2, v = W[R_Z, 0], W[R_Z, 1], W[R_Z, 2], W[R_Z, 3]
+    aQ, aR, aS, aC = W[R_Z, 4], W[R_Z, 5], W[R_Z, 6], W[R_Z, 7]
+    d0, d1, d2, dv = W[R_FA, 0], W[R_FA, 1], W[R_FA, 2], W[R_FA, 3]
+    rq, rr, rs, rc = W[R_FA, 4], W[R_FA, 5], W[R_FA, 6], W[R_FA, 7]
+    sig = cf[18] * x0 + cf[19] * x1 + cf[20] * x2
+    dsig = cf[18] * d0 + cf[19] * d1 + cf[20] * d2
+    s = 0.0
+    co = 1.0
+    sync = 0
+    status = 0
+    kk = k
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    while kk < k_stop:
+        ta = t0 + kk * h
+        Fh = 0.0
+        F1 = 0.0
+        if alpha != 0.0:
+            if sync == 0:
+                s = math.sin(Om * ta + ph)
+                co = math.cos(Om * ta + ph)
+                sync = _RESYNC
+            sync -= 1
+            s_h = s * ch + co * sh
+            c_h = co * ch - s * sh
+            s_1 = s_h * ch + c_h * sh
+            c_1 = c_h * ch - s_h * sh
+            Fh = alpha * s_h
+            F1 = alpha * s_1
+        e0, e1, e2, ev, sg2, ds2 = _f3(x0 + h2 * d0, x1 + h2 * d1, x2 + h2 * d2, v + h2 * dv, Fh, mode, cf)
+        g0, g1, g2, gv, sg3, ds3 = _f3(x0 + h2 * e0, x1 + h2 * e1, x2 + h2 * e2, v + h2 * ev, Fh, mode, cf)
+        p0, p1, p2, pv, sg4, ds4 = _f3(x0 + h * g0, x1 + h * g1, x2 + h * g2, v + h * gv, F1, mode, cf)
+        y0 = x0 + h6 * (d0 + 2.0 * e0 + 2.0 * g0 + p0)
+        y1 = x1 + h6 * (d1 + 2.0 * e1 + 2.0 * g1 + p1)
+        y2 = x2 + h6 * (d2 + 2.0 * e2 + 2.0 * g2 + p2)
+        yv = v + h6 * (dv + 2.0 * ev + 2.0 * gv + pv)
+        b0, b1, b2, bv, sb, db = _f3(y0, y1, y2, yv, F1, mode, cf)
+        if eps > 0.0:
+            if mode == 0:
+                cg = -1.0 if sb >= 0.0 else 1.0
+                dg = eps
+            else:
+                cg = float(mode)
+                dg = -eps
+        else:
+            cg = float(mode)
+            dg = bh
+        gb = cg * sb + dg
+        if gb <= 0.0:
+            status = 1
+            break
+        if cg * dsig < 0.0 and cg * db > 0.0:
+            dip, _ = _dip_below(cg * sig + dg, cg * dsig, gb, cg * db, h)
+            if dip:
+                status = 1
+                break
+        if look and cg * db < 0.0 and gb < -0.5 * h * cg * db:
+            status = 1
+            break
+        if not (np.isfinite(sb) and np.isfinite(db)):
+            status = 2
+            break
+        if not (abs(y0) <= bound and abs(y1) <= bound and abs(y2) <= bound and abs(yv) <= bound):
+            status = 2
+            break
+        if acc != 0:
+            q2, r2, s2, c2 = _acc_rates(sg2, ds2, ta + h2, acc, tmark, tprev)
+            q3, r3, s3, c3 = _acc_rates(sg3, ds3, ta + h2, acc, tmark, tprev)
+            q4, r4, s4, c4 = _acc_rates(sg4, ds4, ta + h, acc, tmark, tprev)
+            aQ += h6 * (rq + 2.0 * q2 + 2.0 * q3 + q4)
+            aR += h6 * (rr + 2.0 * r2 + 2.0 * r3 + r4)
+            aS += h6 * (rs + 2.0 * s2 + 2.0 * s3 + s4)
+            aC += h6 * (rc + 2.0 * c2 + 2.0 * c3 + c4)
+            rq, rr, rs, rc = _acc_rates(sb, db, ta + h, acc, tmark, tprev)
+        if ar:
+            _track_extrema(met, sig, dsig, sb, db, h)
+        x0, x1, x2, v = y0, y1, y2, yv
+        d0, d1, d2, dv = b0, b1, b2, bv
+        sig = sb
+        dsig = db
+        if alpha != 0.0:
+            s = s_1
+            co = c_1
+        kk += 1
+    W[R_Z, 0], W[R_Z, 1], W[R_Z, 2], W[R_Z, 3] = x0, x1, x2, v
+    W[R_Z, 4], W[R_Z, 5], W[R_Z, 6], W[R_Z, 7] = aQ, aR, aS, aC
+    W[R_FA, 0], W[R_FA, 1], W[R_FA, 2], W[R_FA, 3] = d0, d1, d2, dv
+    W[R_FA, 4], W[R_FA, 5], W[R_FA, 6], W[R_FA, 7] = rq, rr, rs, rc
+    return kk, sig, dsig, status
+
+
 @njit(cache=True, error_model="numpy")
 def _run_one(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bound,
              rec, rec_every, met):
@@ -585,8 +733,12 @@ def _run_one(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, t
             k_stop = min(k_stop, kmeas)
         if rec_every > 0:
             k_stop = min(k_stop, (k // rec_every + 1) * rec_every)
-        k, sig, dsig, status = _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar,
-                                           bound, msub_sing > 0)
+        if n == 3:
+            k, sig, dsig, status = _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar,
+                                                bound, msub_sing > 0)
+        else:
+            k, sig, dsig, status = _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar,
+                                               bound, msub_sing > 0)
         if status == 2:
             met[M_DIVERGED] = 1.0
             met[M_TDIV] = t0 + k * h

@@ -135,3 +135,17 @@ def test_cli_bad_input_exits_2_with_message():
     out = subprocess.run([sys.executable, "-m", "chatter_gym.cli", "simulate", "--mu", "-1"],
                          capture_output=True, text=True)
     assert out.returncode == 2 and "mu" in out.stderr
+
+
+@pytest.mark.parametrize("ctrl", [SuperTwisting(4.74, 11.0), FirstOrderSMC(1.1, hysteresis=1e-4)])
+def test_three_state_fast_path_matches_generic_path(ctrl):
+    """3-state loops take a scalar fast path; the same loop padded to 4 states by a cancelling
+    pole-zero pair (s+2)/(s+2) takes the generic one: same chattering to 1e-8."""
+    d = Disturbance(1.0, 10.0)
+    lp3 = Loop.second_order_actuator(0.01)
+    lp4 = Loop(TransferFunction((1.0, 2.0), (1.0, 2.0, 0.0)), lp3.actuator)
+    assert realize(lp3).n == 3 and realize(lp4).n == 4
+    r3, r4 = simulate_batch([lp3, lp4], [ctrl] * 2, [d] * 2, dt=2e-4, t_final=1.5)
+    for k in ("amplitude", "frequency", "power", "first_harmonic"):
+        a, b = getattr(r3, k), getattr(r4, k)
+        assert abs(a - b) <= 1e-8 * abs(b), k

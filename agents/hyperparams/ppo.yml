@@ -41,14 +41,20 @@ default:
       timesteps: 60000
     full:
       timesteps: 600000
+      eval_freq: 50000
+      checkpoint_freq: 200000
 
 Chattering-v0:
   env_kwargs:
-    # Robustness constraint: k2 >= 1.1 Delta, the margin every STA baseline uses (Levant and
-    # HB-optimal alike). Without it the reward can favour k2 < Delta when Omega*mu ~ 1, a design
-    # that loses the guarantee of exact convergence; the learned schedule would then win by
-    # giving up robustness. The oracle is run in the same action box (see docs/agents.md).
+    # The agent picks the family each step (STA or FOSMC), as the mu* rule and the oracle do:
+    # at large Omega*mu FOSMC beats every STA design by a wide margin under this reward.
+    controller: hybrid
+    # Robustness constraint: k2 >= 1.1 Delta and M >= 1.1 delta, the margin every baseline uses
+    # (Levant, HB-optimal, classical FOSMC). Without it the reward can favour k2 < Delta when
+    # Omega*mu ~ 1, a design that gives up exact compensation of the disturbance; the schedule
+    # would then win by giving up robustness. The oracle searches the same box (docs/agents.md).
     c2_range: [1.1, 8.0]
+    m_range: [1.1, 8.0]
   # Held-out conditions of the periodic evaluation (EvalCallback); alpha = 1, off the compare grid.
   eval_conditions:
     - {mu: 0.002, alpha: 1.0, Omega: 3.0}

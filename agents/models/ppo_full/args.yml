@@ -1,0 +1,12 @@
+env_id: Chattering-v0
+timesteps: null
+seed: 0
+n_envs: null
+preset: full
+env_kwargs: {}
+hyperparams: {}
+out_dir: agents/models/ppo_full
+tensorboard: false
+eval_freq: null
+progress_bar: false
+resume_from: null
