@@ -53,6 +53,7 @@ class LoopBatch:
         self.loops, self.controllers, self.disturbances = loops, controllers, disturbances
         self.realizations = [realize(lp) for lp in loops]
         n = max(r.n for r in self.realizations)
+        self.nx = np.array([r.n for r in self.realizations], dtype=np.int64)
         self.n = n
         self.A = np.zeros((N, n, n))
         self.Bu = np.zeros((N, n))
@@ -118,7 +119,7 @@ class LoopBatch:
         run = kernel.run_batch if (self.N > 1 and int(nsteps.sum()) >= PARALLEL_MIN_STEPS) else kernel.run_batch_serial
         run(self.X, self.modes, self.marks, self.A, self.Bu, self.Bf, self.C, self.Cu,
                          self.Du, self.ctrl, self.dist, self.t.copy(), self.dt, nsteps, tmeas,
-                         self.bound, rec, int(record_every), met)
+                         self.bound, rec, int(record_every), met, self.nx)
         div = met[:, kernel.M_DIVERGED] != 0
         self.t = np.where(div, met[:, kernel.M_TDIV], self.t + nsteps * self.dt)
         self.diverged |= div

@@ -80,8 +80,8 @@ def _ok(n):
 
 
 @njit(cache=True, error_model="numpy")
-def pack_parameters(A, Bu, Bf, C, Cu, Du, ctrl, dist, P):
-    n = A.shape[0]
+def pack_parameters(A, Bu, Bf, C, Cu, Du, ctrl, dist, P, n):
+    """P of a loop whose first n states are real (the rest is the batch's zero padding)."""
     for r in range(n):
         for c in range(n):
             P[r * n + c] = A[r, c]
@@ -667,14 +667,17 @@ def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound
 
 @njit(cache=True, error_model="numpy")
 def _run_one(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bound,
-             rec, rec_every, met):
-    n = A.shape[0]
+             rec, rec_every, met, n):
+    # n: this loop's own state dimension, so that its arithmetic does not depend on the padding
+    # to the batch's largest loop (a loop gives the same bits alone or in any batch)
+    npad = X.shape[0] - 1
     nz = n + N_EXTRA
     W = np.zeros((N_ROWS, nz))
     P = np.zeros(_ok(n) + N_CTRL + 3)
-    pack_parameters(A, Bu, Bf, C, Cu, Du, ctrl, dist, P)
-    for q in range(n + 1):
+    pack_parameters(A, Bu, Bf, C, Cu, Du, ctrl, dist, P, n)
+    for q in range(n):
         W[R_Z, q] = X[q]
+    W[R_Z, n] = X[npad]
     ok = _ok(n)
     mode = modes[0]
     tmark, tprev = marks[K_TMARK], marks[K_TPREV]
@@ -885,8 +888,9 @@ def _run_one(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, t
     met[M_NUP] = nup
     met[M_R] = W[R_Z, n + 2]
     met[M_TEND] = t
-    for q in range(n + 1):
+    for q in range(n):
         X[q] = W[R_Z, q]
+    X[npad] = W[R_Z, n]
     modes[0] = mode
     marks[K_TMARK] = tmark
     marks[K_TPREV] = tprev
@@ -894,7 +898,7 @@ def _run_one(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, t
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bound,
-              rec, rec_every, met):
+              rec, rec_every, met, nx):
     """Advance every loop of the batch in place, loops spread over the cores (see the module
     docstring).
 
@@ -903,18 +907,18 @@ def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, 
     ``A (N, n, n)``; ``Bu, Bf, C, Cu (N, n)``; ``Du (N,)``; ``ctrl (N, 7)``;
     ``dist (N, 3)`` = [alpha, Omega, phase]; ``t0, h, tmeas (N,)``; ``nsteps (N,)`` int64;
     ``rec (N, R, 4)`` = [t, sigma, u, ubar] every ``rec_every`` steps (0: none);
-    ``met (N, 16)`` output metrics.
+    ``met (N, 16)`` output metrics; ``nx (N,)`` int64 each loop's own state dimension.
     """
     for i in prange(X.shape[0]):
         _run_one(X[i], modes[i:i + 1], marks[i], A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i],
-                 dist[i], t0[i], h[i], nsteps[i], tmeas[i], bound, rec[i], rec_every, met[i])
+                 dist[i], t0[i], h[i], nsteps[i], tmeas[i], bound, rec[i], rec_every, met[i], nx[i])
 
 
 @njit(cache=True, error_model="numpy")
 def run_batch_serial(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bound,
-                     rec, rec_every, met):
+                     rec, rec_every, met, nx):
     """:func:`run_batch` on one thread: same per-loop code, so bit-identical results, without the
     thread-pool launch (which costs more than a small batch's work)."""
     for i in range(X.shape[0]):
         _run_one(X[i], modes[i:i + 1], marks[i], A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i],
-                 dist[i], t0[i], h[i], nsteps[i], tmeas[i], bound, rec[i], rec_every, met[i])
+                 dist[i], t0[i], h[i], nsteps[i], tmeas[i], bound, rec[i], rec_every, met[i], nx[i])
