@@ -76,13 +76,16 @@ def test_super_twisting_converges_faster_than_first_order():
 
 
 def test_disturbed_sta_is_chaotic():
-    """Why the disturbed cases are compared over a short span: at a *fixed* step, a 1e-15 change
-    of the plant state moves the sup over one disturbance period by far more than 1e-4."""
+    """Why the disturbed cases are compared over a short span: at a *fixed* step, a 1e-15 change of
+    the plant state grows to an O(1) difference in sigma within one disturbance period (while the
+    step comparison over 8 chattering periods agrees to < 1e-4)."""
     lp, d, c = Loop.second_order_actuator(0.001), Disturbance(1.0, 1.0), SuperTwisting(1.5, 1.1)
     batch = LoopBatch(lp, c, d)
     batch.advance(3 * window_length(lp, d), measure_from=np.inf)
     other = copy.deepcopy(batch)
     other.X[0, :-1] *= 1.0 + 1e-15
-    a = batch.advance(window_length(lp, d))
-    b = other.advance(window_length(lp, d))
-    assert abs(a["power"][0] - b["power"][0]) / a["power"][0] > 1e-4
+    a = batch.advance(window_length(lp, d), record_every=8)["record"][0]
+    b = other.advance(window_length(lp, d), record_every=8)["record"][0]
+    ok = np.isfinite(a[:, 1])
+    gap = np.abs(a[ok, 1] - b[ok, 1]).max() / np.abs(a[ok, 1]).max()
+    assert gap > 0.1
