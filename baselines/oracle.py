@@ -39,6 +39,20 @@ from .rollout import episode_rewards, run_episodes, split_env_kwargs
 __all__ = ["OracleBudget", "OraclePolicy", "search_oracle", "default_cache_dir", "ORACLE_VERSION"]
 
 ORACLE_VERSION = 1
+#: Sources whose change can change a measured reward; their hash is part of the cache key, so
+#: a cached oracle never outlives the simulator or env it was searched with.
+_PHYSICS_MODULES = ("chatter_gym.kernel", "chatter_gym.batch", "chatter_gym.systems", "chatter_gym.metrics",
+                    "chatter_gym.envs.core", "chatter_gym.envs.config", "chatter_gym.envs.spaces")
+
+
+def physics_fingerprint() -> str:
+    """Hash of the simulator and env sources (see ``_PHYSICS_MODULES``)."""
+    import importlib
+
+    h = hashlib.sha256()
+    for name in _PHYSICS_MODULES:
+        h.update(Path(importlib.import_module(name).__file__).read_bytes())
+    return h.hexdigest()[:16]
 CACHE_ENV_VAR = "CHATTER_GYM_ORACLE_CACHE"
 _CONSTANT_BASELINES = ("sta_classical", "sta_hb_amplitude", "sta_hb_power", "fosmc")
 
@@ -167,7 +181,7 @@ def search_oracle(condition: Mapping, *, env_kwargs: Mapping | None = None, seed
     kw = {k: v for k, v in dict(env_kwargs or {}).items() if k not in ("controller", "observation", "render_mode")}
     split_env_kwargs(kw)  # validates max_episode_steps early
     pins = _pins(condition)
-    payload = _jsonable({"version": ORACLE_VERSION, "condition": {k: float(f"{v:.10g}") for k, v in pins.items()},
+    payload = _jsonable({"version": ORACLE_VERSION, "physics": physics_fingerprint(), "condition": {k: float(f"{v:.10g}") for k, v in pins.items()},
                          "env_kwargs": kw, "seed": int(seed), "n_episodes": int(n_episodes), "budget": asdict(budget)})
     key = hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:20]
     path = None

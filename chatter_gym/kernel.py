@@ -437,6 +437,42 @@ def _control(W, zr, sig, P, n, mode):
     return u
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _disturbance_stages(s, co, sh, ch, alpha):
+    """Rotate (sin, cos) of the disturbance phase by half a step twice: F at t + h/2 and t + h,
+    and (sin, cos) at t + h."""
+    s_h = s * ch + co * sh
+    c_h = co * ch - s * sh
+    s_1 = s_h * ch + c_h * sh
+    c_1 = c_h * ch - s_h * sh
+    return alpha * s_h, alpha * s_1, s_1, c_1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _needs_care(mode, sig, dsig, sb, db, eps, bh, h, look):
+    """True if the plain step (sig, dsig) -> (sb, db) must go to the general handler: the event
+    function of the mode reached 0, may have dipped below 0 inside the step, or (``look``) is due
+    within h/2 after it."""
+    if eps > 0.0:
+        if mode == 0:
+            cg = -1.0 if sb >= 0.0 else 1.0
+            dg = eps
+        else:
+            cg = float(mode)
+            dg = -eps
+    else:
+        cg = float(mode)
+        dg = bh
+    gb = cg * sb + dg
+    if gb <= 0.0:
+        return True
+    if cg * dsig < 0.0 and cg * db > 0.0:
+        dip, _ = _dip_below(cg * sig + dg, cg * dsig, gb, cg * db, h)
+        if dip:
+            return True
+    return look and cg * db < 0.0 and gb < -0.5 * h * cg * db
+
+
 @njit(cache=True, error_model="numpy")
 def _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound, look):
     """Plain RK4 grid steps from k while nothing needs care: the hot loop, kept free of calls.
@@ -473,34 +509,10 @@ def _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bou
                 co = math.cos(Om * ta + ph)
                 sync = _RESYNC
             sync -= 1
-            s_h = s * ch + co * sh
-            c_h = co * ch - s * sh
-            s_1 = s_h * ch + c_h * sh
-            c_1 = c_h * ch - s_h * sh
-            Fh = alpha * s_h
-            F1 = alpha * s_1
-            s = s_1
-            co = c_1
+            Fh, F1, s, co = _disturbance_stages(s, co, sh, ch, alpha)
         _rk4(W, R_Z, R_FA, R_ZB, ta, h, Fh, F1, P, n, mode, acc, tmark, tprev)
         sb, db = _rhs(W, R_ZB, R_FB, P, n, ta + h, F1, mode, acc, tmark, tprev, -1.0)
-        if eps > 0.0:
-            if mode == 0:
-                cg = -1.0 if sb >= 0.0 else 1.0
-                dg = eps
-            else:
-                cg = float(mode)
-                dg = -eps
-        else:
-            cg = float(mode)
-            dg = bh
-        gb = cg * sb + dg
-        if gb <= 0.0:
-            return kk, sig, dsig, 1
-        if cg * dsig < 0.0 and cg * db > 0.0:
-            dip, _ = _dip_below(cg * sig + dg, cg * dsig, gb, cg * db, h)
-            if dip:
-                return kk, sig, dsig, 1
-        if look and cg * db < 0.0 and gb < -0.5 * h * cg * db:
+        if _needs_care(mode, sig, dsig, sb, db, eps, bh, h, look):
             return kk, sig, dsig, 1
         if not (np.isfinite(sb) and np.isfinite(db)):
             return kk, sig, dsig, 2
@@ -591,18 +603,15 @@ def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound
         ta = t0 + kk * h
         Fh = 0.0
         F1 = 0.0
+        s_1 = s
+        c_1 = co
         if alpha != 0.0:
             if sync == 0:
                 s = math.sin(Om * ta + ph)
                 co = math.cos(Om * ta + ph)
                 sync = _RESYNC
             sync -= 1
-            s_h = s * ch + co * sh
-            c_h = co * ch - s * sh
-            s_1 = s_h * ch + c_h * sh
-            c_1 = c_h * ch - s_h * sh
-            Fh = alpha * s_h
-            F1 = alpha * s_1
+            Fh, F1, s_1, c_1 = _disturbance_stages(s, co, sh, ch, alpha)
         e0, e1, e2, ev, sg2, ds2 = _f3(x0 + h2 * d0, x1 + h2 * d1, x2 + h2 * d2, v + h2 * dv, Fh, mode, cf)
         g0, g1, g2, gv, sg3, ds3 = _f3(x0 + h2 * e0, x1 + h2 * e1, x2 + h2 * e2, v + h2 * ev, Fh, mode, cf)
         p0, p1, p2, pv, sg4, ds4 = _f3(x0 + h * g0, x1 + h * g1, x2 + h * g2, v + h * gv, F1, mode, cf)
@@ -611,26 +620,7 @@ def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound
         y2 = x2 + h6 * (d2 + 2.0 * e2 + 2.0 * g2 + p2)
         yv = v + h6 * (dv + 2.0 * ev + 2.0 * gv + pv)
         b0, b1, b2, bv, sb, db = _f3(y0, y1, y2, yv, F1, mode, cf)
-        if eps > 0.0:
-            if mode == 0:
-                cg = -1.0 if sb >= 0.0 else 1.0
-                dg = eps
-            else:
-                cg = float(mode)
-                dg = -eps
-        else:
-            cg = float(mode)
-            dg = bh
-        gb = cg * sb + dg
-        if gb <= 0.0:
-            status = 1
-            break
-        if cg * dsig < 0.0 and cg * db > 0.0:
-            dip, _ = _dip_below(cg * sig + dg, cg * dsig, gb, cg * db, h)
-            if dip:
-                status = 1
-                break
-        if look and cg * db < 0.0 and gb < -0.5 * h * cg * db:
+        if _needs_care(mode, sig, dsig, sb, db, eps, bh, h, look):
             status = 1
             break
         if not (np.isfinite(sb) and np.isfinite(db)):
@@ -654,9 +644,8 @@ def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound
         d0, d1, d2, dv = b0, b1, b2, bv
         sig = sb
         dsig = db
-        if alpha != 0.0:
-            s = s_1
-            co = c_1
+        s = s_1
+        co = c_1
         kk += 1
     W[R_Z, 0], W[R_Z, 1], W[R_Z, 2], W[R_Z, 3] = x0, x1, x2, v
     W[R_Z, 4], W[R_Z, 5], W[R_Z, 6], W[R_Z, 7] = aQ, aR, aS, aC
