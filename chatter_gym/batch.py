@@ -105,11 +105,13 @@ class LoopBatch:
     def sigma(self) -> np.ndarray:
         return np.einsum("ij,ij->i", self.C, self.X[:, :self.n])
 
-    def advance(self, duration, measure_from=0.0, record_every: int = 0):
+    def advance(self, duration, measure_from=0.0, record_every: int = 0, first_harmonic: bool = True):
         """Advance every loop by ``duration`` (rounded to whole steps), measuring from
         ``measure_from`` after the current time. Returns a dict of metric arrays (see
         :func:`~chatter_gym.metrics.chattering_metrics`) and, if ``record_every``, the record
-        ``(N, R, 4)`` = [t, sigma, u, ubar] as ``"record"``. Diverged loops stay frozen."""
+        ``(N, R, 4)`` = [t, sigma, u, ubar] as ``"record"``. Diverged loops stay frozen.
+        ``first_harmonic=False`` skips its projection (``first_harmonic`` and
+        ``power_first_harmonic`` are then 0), which saves two trigonometric calls per RK stage."""
         duration = np.broadcast_to(np.asarray(duration, dtype=float), (self.N,))
         nsteps = np.where(self.diverged, 0, np.maximum(np.rint(duration / self.dt), 0)).astype(np.int64)
         tmeas = self.t + np.broadcast_to(np.asarray(measure_from, dtype=float), (self.N,))
@@ -119,7 +121,7 @@ class LoopBatch:
         run = kernel.run_batch if (self.N > 1 and int(nsteps.sum()) >= PARALLEL_MIN_STEPS) else kernel.run_batch_serial
         run(self.X, self.modes, self.marks, self.A, self.Bu, self.Bf, self.C, self.Cu,
                          self.Du, self.ctrl, self.dist, self.t.copy(), self.dt, nsteps, tmeas,
-                         self.bound, rec, int(record_every), met, self.nx)
+                         self.bound, rec, int(record_every), met, self.nx, bool(first_harmonic))
         div = met[:, kernel.M_DIVERGED] != 0
         self.t = np.where(div, met[:, kernel.M_TDIV], self.t + nsteps * self.dt)
         self.diverged |= div

@@ -225,8 +225,24 @@ def _stretch(x, m, s0, s1):
     if s0 and s1:
         return _ibeta_mm(x, m)
     if s0:
-        return x ** m, m * x ** (m - 1)
-    return 1.0 - (1.0 - x) ** m, m * (1.0 - x) ** (m - 1)
+        p = _ipow(x, m - 1)
+        return p * x, m * p
+    p = _ipow(1.0 - x, m - 1)
+    return 1.0 - p * (1.0 - x), m * p
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _ipow(x, m):
+    """x**m for a small integer m >= 0 by multiplication (pow() dominated the stretched steps)."""
+    p = 1.0
+    for _ in range(m):
+        p *= x
+    return p
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rpow(x, rho):
+    return math.sqrt(x) if rho == 0.5 else x ** rho
 
 
 @njit(cache=True, error_model="numpy")
@@ -243,7 +259,7 @@ def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, 
     rho = P[_ok(n) + C_RHO]
     lin = abs(msub * rho - 1.0) < 1e-9
     cm = 1.0 / (msub * _beta_mm(msub)) if (s0 and s1) else 1.0
-    qq = max(mode * _sigma(W, za, P, n), 0.0) ** rho
+    qq = _rpow(max(mode * _sigma(W, za, P, n), 0.0), rho)
     kq1 = 0.0
     kq2 = 0.0
     kq3 = 0.0
@@ -284,11 +300,13 @@ def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, 
             for q in range(nz):
                 W[dst, q] *= sc
             if ths == 0.0 and s0:
-                kq = (max(mode * dsg, 0.0) * H * cm) ** rho if lin else 0.0
+                kq = _rpow(max(mode * dsg, 0.0) * H * cm, rho) if lin else 0.0
             elif ths == 1.0 and s1:
-                kq = -((max(-mode * dsg, 0.0) * H * cm) ** rho) if lin else 0.0
+                kq = -_rpow(max(-mode * dsg, 0.0) * H * cm, rho) if lin else 0.0
             elif qs > 0.0:
-                kq = sc * rho * qs ** (1.0 - 1.0 / rho) * mode * dsg
+                # q^(1 - 1/rho) = q^(1 - m) when m rho = 1
+                qf = 1.0 / _ipow(qs, msub - 1) if lin else qs ** (1.0 - 1.0 / rho)
+                kq = sc * rho * qf * mode * dsg
             else:
                 kq = 0.0
             if stage == 0:
@@ -656,7 +674,7 @@ def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound
 
 @njit(cache=True, error_model="numpy")
 def _run_one(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bound,
-             rec, rec_every, met, n):
+             rec, rec_every, met, n, harmonic):
     # n: this loop's own state dimension, so that its arithmetic does not depend on the padding
     # to the batch's largest loop (a loop gives the same bits alone or in any batch)
     npad = X.shape[0] - 1
@@ -863,7 +881,7 @@ def _run_one(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, t
                         met[M_TLAST] = te
                         met[M_Q] = W[R_Z, n + 1]
                     nup += 1
-                ah = aq and tprev > 0.0
+                ah = harmonic and aq and tprev > 0.0
                 acc = (1 if aq else 0) | (2 if ar else 0) | (4 if ah else 0)
             mode = new_mode
             met[M_NEV] += 1.0
@@ -887,7 +905,7 @@ def _run_one(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, t
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bound,
-              rec, rec_every, met, nx):
+              rec, rec_every, met, nx, harmonic):
     """Advance every loop of the batch in place, loops spread over the cores (see the module
     docstring).
 
@@ -896,18 +914,19 @@ def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, 
     ``A (N, n, n)``; ``Bu, Bf, C, Cu (N, n)``; ``Du (N,)``; ``ctrl (N, 7)``;
     ``dist (N, 3)`` = [alpha, Omega, phase]; ``t0, h, tmeas (N,)``; ``nsteps (N,)`` int64;
     ``rec (N, R, 4)`` = [t, sigma, u, ubar] every ``rec_every`` steps (0: none);
-    ``met (N, 16)`` output metrics; ``nx (N,)`` int64 each loop's own state dimension.
+    ``met (N, 16)`` output metrics; ``nx (N,)`` int64 each loop's own state dimension;
+    ``harmonic``: accumulate the first harmonic (two trigonometric calls per stage) or not.
     """
     for i in prange(X.shape[0]):
         _run_one(X[i], modes[i:i + 1], marks[i], A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i],
-                 dist[i], t0[i], h[i], nsteps[i], tmeas[i], bound, rec[i], rec_every, met[i], nx[i])
+                 dist[i], t0[i], h[i], nsteps[i], tmeas[i], bound, rec[i], rec_every, met[i], nx[i], harmonic)
 
 
 @njit(cache=True, error_model="numpy")
 def run_batch_serial(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bound,
-                     rec, rec_every, met, nx):
+                     rec, rec_every, met, nx, harmonic):
     """:func:`run_batch` on one thread: same per-loop code, so bit-identical results, without the
     thread-pool launch (which costs more than a small batch's work)."""
     for i in range(X.shape[0]):
         _run_one(X[i], modes[i:i + 1], marks[i], A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i],
-                 dist[i], t0[i], h[i], nsteps[i], tmeas[i], bound, rec[i], rec_every, met[i], nx[i])
+                 dist[i], t0[i], h[i], nsteps[i], tmeas[i], bound, rec[i], rec_every, met[i], nx[i], harmonic)

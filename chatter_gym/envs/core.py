@@ -172,7 +172,8 @@ class ChatteringCore:
         if self.record:
             rec_every = max(1, int(np.max(np.rint(T / self.batch.dt))) // 600)
         # LoopBatch picks the one-thread kernel for small calls (thread-pool wake-up costs more)
-        m = self.batch.advance(T, measure_from=meas, record_every=rec_every)
+        # the env uses neither the first harmonic nor its power: skip their projection
+        m = self.batch.advance(T, measure_from=meas, record_every=rec_every, first_harmonic=False)
         m["sigma_end"] = self.batch.sigma
         if not self.metrics:
             self.metrics = {k: np.zeros_like(v) for k, v in m.items() if k != "record"}
