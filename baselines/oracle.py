@@ -41,7 +41,9 @@ __all__ = ["OracleBudget", "OraclePolicy", "search_oracle", "default_cache_dir",
 ORACLE_VERSION = 1
 #: Sources whose change can change a measured reward; their hash is part of the cache key, so
 #: a cached oracle never outlives the simulator or env it was searched with.
-_PHYSICS_MODULES = ("chatter_gym.kernel", "chatter_gym.batch", "chatter_gym.systems", "chatter_gym.metrics",
+_PHYSICS_MODULES = ("chatter_gym.kernel", "chatter_gym.kernel_layout", "chatter_gym.kernel_steps",
+                    "chatter_gym.kernel_stretch", "chatter_gym.kernel_events", "chatter_gym.kernel_fast",
+                    "chatter_gym.batch", "chatter_gym.systems", "chatter_gym.metrics",
                     "chatter_gym.envs.core", "chatter_gym.envs.config", "chatter_gym.envs.spaces")
 
 

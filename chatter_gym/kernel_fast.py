@@ -1,0 +1,230 @@
+"""The hot loop: plain RK4 grid steps while nothing needs care, generic and for 3-state loops."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .kernel_events import _dip_below, _track_extrema
+from .kernel_layout import (C_B, C_EPS, C_K1, C_K2, C_M, C_RHO, N_CTRL, R_FA, R_FB, R_Z, R_ZB, _RESYNC,
+                            _TWO_PI)
+from .kernel_steps import _ok, _rhs, _rk4
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _disturbance_stages(s, co, sh, ch, alpha):
+    """Rotate (sin, cos) of the disturbance phase by half a step twice: F at t + h/2 and t + h,
+    and (sin, cos) at t + h."""
+    s_h = s * ch + co * sh
+    c_h = co * ch - s * sh
+    s_1 = s_h * ch + c_h * sh
+    c_1 = c_h * ch - s_h * sh
+    return alpha * s_h, alpha * s_1, s_1, c_1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _needs_care(mode, sig, dsig, sb, db, eps, bh, h, look):
+    """True if the plain step (sig, dsig) -> (sb, db) must go to the general handler: the event
+    function of the mode reached 0, may have dipped below 0 inside the step, or (``look``) is due
+    within h/2 after it."""
+    if eps > 0.0:
+        if mode == 0:
+            cg = -1.0 if sb >= 0.0 else 1.0
+            dg = eps
+        else:
+            cg = float(mode)
+            dg = -eps
+    else:
+        cg = float(mode)
+        dg = bh
+    gb = cg * sb + dg
+    if gb <= 0.0:
+        return True
+    if cg * dsig < 0.0 and cg * db > 0.0:
+        dip, _ = _dip_below(cg * sig + dg, cg * dsig, gb, cg * db, h)
+        if dip:
+            return True
+    return look and cg * db < 0.0 and gb < -0.5 * h * cg * db
+
+
+@njit(cache=True, error_model="numpy")
+def _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound, look):
+    """Plain RK4 grid steps from k while nothing needs care: the hot loop, kept free of calls.
+
+    The disturbance at the stage times comes from a rotation of (sin, cos) of its phase,
+    recomputed directly every _RESYNC steps. Returns (k, sigma, dsigma, status): status 0
+    reached k_stop; 1 the step from k needs the general handler (state left at step k);
+    2 the step from k diverged."""
+    nz = W.shape[1]
+    m = nz if acc != 0 else n + 1
+    ok = _ok(n)
+    eps = P[ok + C_EPS]
+    bh = P[ok + C_B]
+    od = ok + N_CTRL
+    alpha, Om, ph = P[od], P[od + 1], P[od + 2]
+    sh = math.sin(0.5 * Om * h)
+    ch = math.cos(0.5 * Om * h)
+    oc = n * n + 2 * n
+    sig = 0.0
+    dsig = 0.0
+    for c in range(n):
+        sig += P[oc + c] * W[R_Z, c]
+        dsig += P[oc + c] * W[R_FA, c]
+    s = 0.0
+    co = 1.0
+    sync = 0
+    for kk in range(k, k_stop):
+        ta = t0 + kk * h
+        Fh = 0.0
+        F1 = 0.0
+        if alpha != 0.0:
+            if sync == 0:
+                s = math.sin(Om * ta + ph)
+                co = math.cos(Om * ta + ph)
+                sync = _RESYNC
+            sync -= 1
+            Fh, F1, s, co = _disturbance_stages(s, co, sh, ch, alpha)
+        _rk4(W, R_Z, R_FA, R_ZB, ta, h, Fh, F1, P, n, mode, acc, tmark, tprev)
+        sb, db = _rhs(W, R_ZB, R_FB, P, n, ta + h, F1, mode, acc, tmark, tprev, -1.0)
+        if _needs_care(mode, sig, dsig, sb, db, eps, bh, h, look):
+            return kk, sig, dsig, 1
+        if not (np.isfinite(sb) and np.isfinite(db)):
+            return kk, sig, dsig, 2
+        for q in range(n + 1):
+            if not (abs(W[R_ZB, q]) <= bound):
+                return kk, sig, dsig, 2
+        if ar:
+            _track_extrema(met, sig, dsig, sb, db, h)
+        for q in range(m):
+            W[R_Z, q] = W[R_ZB, q]
+            W[R_FA, q] = W[R_FB, q]
+        sig = sb
+        dsig = db
+    return k_stop, sig, dsig, 0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _f3(x0, x1, x2, v, F, mode, cf):
+    """The right-hand side of :func:`_rhs` for n = 3 on scalars (cf: see :func:`_coefficients3`)."""
+    sig = cf[18] * x0 + cf[19] * x1 + cf[20] * x2
+    u = v
+    M = cf[21]
+    if M > 0.0:
+        u -= M * sig / cf[22] if mode == 0 else M * mode
+    k1 = cf[23]
+    if k1 > 0.0 and mode != 0:
+        a = mode * sig
+        if a > 0.0:
+            u -= k1 * mode * (math.sqrt(a) if cf[24] == 0.5 else a ** cf[24])
+    d0 = cf[0] * x0 + cf[1] * x1 + cf[2] * x2 + cf[9] * u + cf[12] * F
+    d1 = cf[3] * x0 + cf[4] * x1 + cf[5] * x2 + cf[10] * u + cf[13] * F
+    d2 = cf[6] * x0 + cf[7] * x1 + cf[8] * x2 + cf[11] * u + cf[14] * F
+    return d0, d1, d2, -cf[25] * mode, sig, cf[18] * d0 + cf[19] * d1 + cf[20] * d2
+
+
+@njit(cache=True, error_model="numpy")
+def _coefficients3(P):
+    """A (9), Bu (3), Bf (3), unused (3), C (3), M, eps, k1, rho, k2 of a 3-state loop as a tuple:
+    scalars the compiler keeps in registers, where array reads must be reloaded after every store
+    (it cannot prove that the work and parameter arrays do not alias)."""
+    ok = _ok(3)
+    return (P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13],
+            P[14], 0.0, 0.0, 0.0, P[15], P[16], P[17], P[ok + C_M], P[ok + C_EPS], P[ok + C_K1],
+            P[ok + C_RHO], P[ok + C_K2])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _acc_rates(sig, dsig, t, acc, tmark, tprev):
+    """Rates of the accumulators [Q, R, S, Cc] (see :func:`_rhs`)."""
+    d2 = dsig * dsig
+    q = d2 if (acc & 1) else 0.0
+    r = d2 if (acc & 2) else 0.0
+    s = 0.0
+    c = 0.0
+    if acc & 4:
+        phi = _TWO_PI * (t - tmark) / tprev
+        s = sig * math.sin(phi)
+        c = sig * math.cos(phi)
+    return q, r, s, c
+
+
+@njit(cache=True, error_model="numpy")
+def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound, look):
+    """:func:`_fast_steps` for 3-state loops (the paper-000 loop, 002's first-order actuator),
+    the same arithmetic on scalars. Leaves the state and f(state) in rows R_Z, R_FA."""
+    cf = _coefficients3(P)
+    ok = _ok(3)
+    eps = P[ok + C_EPS]
+    bh = P[ok + C_B]
+    od = ok + N_CTRL
+    alpha, Om, ph = P[od], P[od + 1], P[od + 2]
+    sh = math.sin(0.5 * Om * h)
+    ch = math.cos(0.5 * Om * h)
+    x0, x1, x2, v = W[R_Z, 0], W[R_Z, 1], W[R_Z, 2], W[R_Z, 3]
+    aQ, aR, aS, aC = W[R_Z, 4], W[R_Z, 5], W[R_Z, 6], W[R_Z, 7]
+    d0, d1, d2, dv = W[R_FA, 0], W[R_FA, 1], W[R_FA, 2], W[R_FA, 3]
+    rq, rr, rs, rc = W[R_FA, 4], W[R_FA, 5], W[R_FA, 6], W[R_FA, 7]
+    sig = cf[18] * x0 + cf[19] * x1 + cf[20] * x2
+    dsig = cf[18] * d0 + cf[19] * d1 + cf[20] * d2
+    s = 0.0
+    co = 1.0
+    sync = 0
+    status = 0
+    kk = k
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    while kk < k_stop:
+        ta = t0 + kk * h
+        Fh = 0.0
+        F1 = 0.0
+        s_1 = s
+        c_1 = co
+        if alpha != 0.0:
+            if sync == 0:
+                s = math.sin(Om * ta + ph)
+                co = math.cos(Om * ta + ph)
+                sync = _RESYNC
+            sync -= 1
+            Fh, F1, s_1, c_1 = _disturbance_stages(s, co, sh, ch, alpha)
+        e0, e1, e2, ev, sg2, ds2 = _f3(x0 + h2 * d0, x1 + h2 * d1, x2 + h2 * d2, v + h2 * dv, Fh, mode, cf)
+        g0, g1, g2, gv, sg3, ds3 = _f3(x0 + h2 * e0, x1 + h2 * e1, x2 + h2 * e2, v + h2 * ev, Fh, mode, cf)
+        p0, p1, p2, pv, sg4, ds4 = _f3(x0 + h * g0, x1 + h * g1, x2 + h * g2, v + h * gv, F1, mode, cf)
+        y0 = x0 + h6 * (d0 + 2.0 * e0 + 2.0 * g0 + p0)
+        y1 = x1 + h6 * (d1 + 2.0 * e1 + 2.0 * g1 + p1)
+        y2 = x2 + h6 * (d2 + 2.0 * e2 + 2.0 * g2 + p2)
+        yv = v + h6 * (dv + 2.0 * ev + 2.0 * gv + pv)
+        b0, b1, b2, bv, sb, db = _f3(y0, y1, y2, yv, F1, mode, cf)
+        if _needs_care(mode, sig, dsig, sb, db, eps, bh, h, look):
+            status = 1
+            break
+        if not (np.isfinite(sb) and np.isfinite(db)):
+            status = 2
+            break
+        if not (abs(y0) <= bound and abs(y1) <= bound and abs(y2) <= bound and abs(yv) <= bound):
+            status = 2
+            break
+        if acc != 0:
+            q2, r2, s2, c2 = _acc_rates(sg2, ds2, ta + h2, acc, tmark, tprev)
+            q3, r3, s3, c3 = _acc_rates(sg3, ds3, ta + h2, acc, tmark, tprev)
+            q4, r4, s4, c4 = _acc_rates(sg4, ds4, ta + h, acc, tmark, tprev)
+            aQ += h6 * (rq + 2.0 * q2 + 2.0 * q3 + q4)
+            aR += h6 * (rr + 2.0 * r2 + 2.0 * r3 + r4)
+            aS += h6 * (rs + 2.0 * s2 + 2.0 * s3 + s4)
+            aC += h6 * (rc + 2.0 * c2 + 2.0 * c3 + c4)
+            rq, rr, rs, rc = _acc_rates(sb, db, ta + h, acc, tmark, tprev)
+        if ar:
+            _track_extrema(met, sig, dsig, sb, db, h)
+        x0, x1, x2, v = y0, y1, y2, yv
+        d0, d1, d2, dv = b0, b1, b2, bv
+        sig = sb
+        dsig = db
+        s = s_1
+        co = c_1
+        kk += 1
+    W[R_Z, 0], W[R_Z, 1], W[R_Z, 2], W[R_Z, 3] = x0, x1, x2, v
+    W[R_Z, 4], W[R_Z, 5], W[R_Z, 6], W[R_Z, 7] = aQ, aR, aS, aC
+    W[R_FA, 0], W[R_FA, 1], W[R_FA, 2], W[R_FA, 3] = d0, d1, d2, dv
+    W[R_FA, 4], W[R_FA, 5], W[R_FA, 6], W[R_FA, 7] = rq, rr, rs, rc
+    return kk, sig, dsig, status

@@ -1,0 +1,152 @@
+"""The vector field of one loop on packed arrays: parameter vector P, work rows W, RK4 step.
+
+P = [A (n*n, row-major), Bu (n), Bf (n), C (n), Cu (n), Du, ctrl (7), dist (3)]; a state row of W
+is [X (n), v, Q, R, S, Cc] (see :mod:`chatter_gym.kernel`).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .kernel_layout import (C_EPS, C_K1, C_K2, C_M, C_RHO, N_CTRL, R_K2, R_K3, R_K4, R_TMP,
+                            _TWO_PI)
+
+
+@njit(cache=True, error_model="numpy")
+def _ok(n):
+    """Offset of ctrl in P."""
+    return n * n + 4 * n + 1
+
+
+@njit(cache=True, error_model="numpy")
+def pack_parameters(A, Bu, Bf, C, Cu, Du, ctrl, dist, P, n):
+    """P of a loop whose first n states are real (the rest is the batch's zero padding)."""
+    for r in range(n):
+        for c in range(n):
+            P[r * n + c] = A[r, c]
+    o = n * n
+    for r in range(n):
+        P[o + r] = Bu[r]
+        P[o + n + r] = Bf[r]
+        P[o + 2 * n + r] = C[r]
+        P[o + 3 * n + r] = Cu[r]
+    P[o + 4 * n] = Du
+    ok = _ok(n)
+    for j in range(N_CTRL):
+        P[ok + j] = ctrl[j]
+    for j in range(3):
+        P[ok + N_CTRL + j] = dist[j]
+
+
+@njit(cache=True, error_model="numpy")
+def _disturbance(P, n, t):
+    od = _ok(n) + N_CTRL
+    a = P[od]
+    return a * math.sin(P[od + 1] * t + P[od + 2]) if a != 0.0 else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _sigma(W, zr, P, n):
+    oc = n * n + 2 * n
+    s = 0.0
+    for c in range(n):
+        s += P[oc + c] * W[zr, c]
+    return s
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rhs(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv):
+    """Right-hand side of row ``zr`` into row ``dr`` in mode ``mode`` with disturbance value ``F``;
+    returns (sigma, dsigma/dt). A state row is [X (n), v, Q, R, S, Cc].
+
+    ``qv >= 0`` is the value of :math:`|\\sigma|^\\rho` to use (carried as its own variable in stretched
+    sub-steps, where computing it from the stage state would be ill-conditioned); ``qv < 0``: from
+    the state. ``acc`` is the bit mask of active accumulators: 1 Q, 2 R, 4 harmonic.
+    """
+    ob = n * n
+    of = ob + n
+    oc = of + n
+    ok = _ok(n)
+    sig = 0.0
+    for c in range(n):
+        sig += P[oc + c] * W[zr, c]
+    M = P[ok + C_M]
+    k1 = P[ok + C_K1]
+    u = W[zr, n]
+    if M > 0.0:
+        if mode == 0:
+            u -= M * sig / P[ok + C_EPS]
+        else:
+            u -= M * mode
+    if k1 > 0.0 and mode != 0:
+        if qv >= 0.0:
+            u -= k1 * mode * qv
+        else:
+            a = mode * sig
+            if a > 0.0:  # beyond the switching point the frozen-mode term is continued by 0
+                rho = P[ok + C_RHO]
+                u -= k1 * mode * (math.sqrt(a) if rho == 0.5 else a ** rho)
+    dsig = 0.0
+    for r in range(n):
+        xd = P[ob + r] * u + P[of + r] * F
+        for c in range(n):
+            xd += P[r * n + c] * W[zr, c]
+        W[dr, r] = xd
+        dsig += P[oc + r] * xd
+    W[dr, n] = -P[ok + C_K2] * mode
+    if acc != 0:
+        d2 = dsig * dsig
+        W[dr, n + 1] = d2 if (acc & 1) else 0.0
+        W[dr, n + 2] = d2 if (acc & 2) else 0.0
+        if acc & 4:
+            phi = _TWO_PI * (t - tmark) / tprev
+            W[dr, n + 3] = sig * math.sin(phi)
+            W[dr, n + 4] = sig * math.cos(phi)
+        else:
+            W[dr, n + 3] = 0.0
+            W[dr, n + 4] = 0.0
+    return sig, dsig
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rk4(W, za, fa, zb, ta, H, Fh, F1, P, n, mode, acc, tmark, tprev):
+    """Classical RK4 step from row za (with f(za) in row fa) into row zb; only the components in
+    use are integrated (the accumulators are idle outside the measurement window)."""
+    nz = W.shape[1]
+    m = nz if acc != 0 else n + 1
+    h2 = 0.5 * H
+    for q in range(m):
+        W[R_TMP, q] = W[za, q] + h2 * W[fa, q]
+    _rhs(W, R_TMP, R_K2, P, n, ta + h2, Fh, mode, acc, tmark, tprev, -1.0)
+    for q in range(m):
+        W[R_TMP, q] = W[za, q] + h2 * W[R_K2, q]
+    _rhs(W, R_TMP, R_K3, P, n, ta + h2, Fh, mode, acc, tmark, tprev, -1.0)
+    for q in range(m):
+        W[R_TMP, q] = W[za, q] + H * W[R_K3, q]
+    _rhs(W, R_TMP, R_K4, P, n, ta + H, F1, mode, acc, tmark, tprev, -1.0)
+    h6 = H / 6.0
+    for q in range(m):
+        W[zb, q] = W[za, q] + h6 * (W[fa, q] + 2.0 * W[R_K2, q] + 2.0 * W[R_K3, q] + W[R_K4, q])
+    for q in range(m, nz):
+        W[zb, q] = W[za, q]
+
+
+@njit(cache=True, error_model="numpy")
+def _copy_row(W, src, dst):
+    for q in range(W.shape[1]):
+        W[dst, q] = W[src, q]
+
+
+@njit(cache=True, error_model="numpy")
+def _control(W, zr, sig, P, n, mode):
+    """Control u(t) (for the record only; the dynamics compute it inline in _rhs)."""
+    ok = _ok(n)
+    u = W[zr, n]
+    M = P[ok + C_M]
+    if M > 0.0:
+        u -= M * sig / P[ok + C_EPS] if mode == 0 else M * mode
+    if P[ok + C_K1] > 0.0 and mode != 0 and mode * sig > 0.0:
+        u -= P[ok + C_K1] * mode * (mode * sig) ** P[ok + C_RHO]
+    return u

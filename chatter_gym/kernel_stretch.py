@@ -1,0 +1,158 @@
+"""Sub-steps next to a switch of the |sigma|^rho term: RK4 in a stretched time variable.
+
+With t - t_event ~ theta^m and m rho integral the solution is a power series in theta; q = |sigma|^rho
+is carried as a variable of its own (see :mod:`chatter_gym.kernel`).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .kernel_layout import C_RHO, R_K1, R_K2, R_K3, R_K4, R_TMP, R_Y
+from .kernel_steps import _disturbance, _ok, _rhs, _rk4, _sigma
+
+
+@njit(cache=True, error_model="numpy")
+def _ibeta_mm(x, m):
+    """Regularised incomplete beta I_x(m, m) and its derivative (a polynomial of degree 2m-1)."""
+    n = 2 * m - 1
+    val = 0.0
+    c = 1.0  # binomial C(n, j), built up incrementally
+    for j in range(0, n + 1):
+        if j >= m:
+            val += c * x ** j * (1.0 - x) ** (n - j)
+        c = c * (n - j) / (j + 1)
+    # derivative x^(m-1) (1-x)^(m-1) / B(m, m), with B(m, m) = ((m-1)!)^2 / (2m-1)!
+    der = x ** (m - 1) * (1.0 - x) ** (m - 1) / _beta_mm(m)
+    return val, der
+
+
+@njit(cache=True, error_model="numpy")
+def _beta_mm(m):
+    b = 1.0
+    for j in range(m, 2 * m):
+        b /= j
+    for j in range(1, m):
+        b *= j
+    return b
+
+
+@njit(cache=True, error_model="numpy")
+def _stretch(x, m, s0, s1):
+    """Map theta -> (t - ta)/H and its derivative: theta^m if only the start is an event,
+    1 - (1-theta)^m if only the end is, I_theta(m, m) if both are. With t - t_event ~ theta^m
+    the solution is a power series in theta (in (t - t_event)^(1/m))."""
+    if s0 and s1:
+        return _ibeta_mm(x, m)
+    if s0:
+        p = _ipow(x, m - 1)
+        return p * x, m * p
+    p = _ipow(1.0 - x, m - 1)
+    return 1.0 - p * (1.0 - x), m * p
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _ipow(x, m):
+    """x**m for a small integer m >= 0 by multiplication (pow() dominated the stretched steps)."""
+    p = 1.0
+    for _ in range(m):
+        p *= x
+    return p
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rpow(x, rho):
+    return math.sqrt(x) if rho == 0.5 else x ** rho
+
+
+@njit(cache=True, error_model="numpy")
+def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, tprev):
+    """RK4 in the stretched variable theta, t = ta + H phi(theta) (see :func:`_stretch`).
+
+    q = (s sigma)^rho is carried as a variable of its own: smooth in theta, whereas
+    (s sigma_stage)^rho of an RK stage state is not (infinite slope at sigma = 0).
+    dq/dtheta = H phi' rho q^(1 - 1/rho) s dsigma, and at an end that is an event its limit
+    -+(s dsigma H c_m)^rho when m rho = 1 (c_m: t - t_event ~ c_m theta^m)."""
+    nz = W.shape[1]
+    for q in range(nz):
+        W[R_Y, q] = W[za, q]
+    rho = P[_ok(n) + C_RHO]
+    lin = abs(msub * rho - 1.0) < 1e-9
+    cm = 1.0 / (msub * _beta_mm(msub)) if (s0 and s1) else 1.0
+    qq = _rpow(max(mode * _sigma(W, za, P, n), 0.0), rho)
+    kq1 = 0.0
+    kq2 = 0.0
+    kq3 = 0.0
+    kq4 = 0.0
+    dth = 1.0 / nth
+    for j in range(nth):
+        th = j * dth
+        for stage in range(4):
+            if stage == 0:
+                ths = th
+                qs = qq
+                for q in range(nz):
+                    W[R_TMP, q] = W[R_Y, q]
+                dst = R_K1
+            elif stage == 1:
+                ths = th + 0.5 * dth
+                qs = qq + 0.5 * dth * kq1
+                for q in range(nz):
+                    W[R_TMP, q] = W[R_Y, q] + 0.5 * dth * W[R_K1, q]
+                dst = R_K2
+            elif stage == 2:
+                ths = th + 0.5 * dth
+                qs = qq + 0.5 * dth * kq2
+                for q in range(nz):
+                    W[R_TMP, q] = W[R_Y, q] + 0.5 * dth * W[R_K2, q]
+                dst = R_K3
+            else:
+                ths = 1.0 if j == nth - 1 else th + dth
+                qs = qq + dth * kq3
+                for q in range(nz):
+                    W[R_TMP, q] = W[R_Y, q] + dth * W[R_K3, q]
+                dst = R_K4
+            phi, dphi = _stretch(ths, msub, s0, s1)
+            ts = ta + H * phi
+            _, dsg = _rhs(W, R_TMP, dst, P, n, ts, _disturbance(P, n, ts), mode, acc, tmark, tprev,
+                          max(qs, 0.0))
+            sc = H * dphi
+            for q in range(nz):
+                W[dst, q] *= sc
+            if ths == 0.0 and s0:
+                kq = _rpow(max(mode * dsg, 0.0) * H * cm, rho) if lin else 0.0
+            elif ths == 1.0 and s1:
+                kq = -_rpow(max(-mode * dsg, 0.0) * H * cm, rho) if lin else 0.0
+            elif qs > 0.0:
+                # q^(1 - 1/rho) = q^(1 - m) when m rho = 1
+                qf = 1.0 / _ipow(qs, msub - 1) if lin else qs ** (1.0 - 1.0 / rho)
+                kq = sc * rho * qf * mode * dsg
+            else:
+                kq = 0.0
+            if stage == 0:
+                kq1 = kq
+            elif stage == 1:
+                kq2 = kq
+            elif stage == 2:
+                kq3 = kq
+            else:
+                kq4 = kq
+        for q in range(nz):
+            W[R_Y, q] += dth / 6.0 * (W[R_K1, q] + 2.0 * W[R_K2, q] + 2.0 * W[R_K3, q] + W[R_K4, q])
+        qq += dth / 6.0 * (kq1 + 2.0 * kq2 + 2.0 * kq3 + kq4)
+    for q in range(nz):
+        W[zb, q] = W[R_Y, q]
+
+
+@njit(cache=True, error_model="numpy")
+def _advance(W, za, fa, zb, fb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, tprev):
+    """One (sub-)step of length H from row za into row zb, f(zb) into row fb; returns
+    (sigma_b, dsigma_b). ``msub > 0``: stretched variable, singular start ``s0`` / end ``s1``."""
+    if msub == 0:
+        _rk4(W, za, fa, zb, ta, H, _disturbance(P, n, ta + 0.5 * H), _disturbance(P, n, ta + H), P, n,
+             mode, acc, tmark, tprev)
+    else:
+        _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, tprev)
+    return _rhs(W, zb, fb, P, n, ta + H, _disturbance(P, n, ta + H), mode, acc, tmark, tprev, -1.0)
