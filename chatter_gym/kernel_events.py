@@ -89,20 +89,21 @@ def _dip_below(ga, da, gb, db, H):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _record_extremum(met, x):
+    if abs(x) > met[M_SUP]:
+        met[M_SUP] = abs(x)
+    if x > met[M_MAX]:
+        met[M_MAX] = x
+    if x < met[M_MIN]:
+        met[M_MIN] = x
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _track_extrema(met, sa, da, sb, db, H):
-    if abs(sb) > met[M_SUP]:
-        met[M_SUP] = abs(sb)
-    if sb > met[M_MAX]:
-        met[M_MAX] = sb
-    if sb < met[M_MIN]:
-        met[M_MIN] = sb
+    """sup |sigma|, max and min over a step: its end point, and the extremum of its Hermite cubic
+    when dsigma changes sign inside it."""
+    _record_extremum(met, sb)
     if da * db < 0.0:
         c0, c1, c2, c3 = _hermite(sa, da, sb, db, H)
         x = _cubic_extremum(c0, c1, c2, c3)
-        p = c0 + x * (c1 + x * (c2 + x * c3))
-        if abs(p) > met[M_SUP]:
-            met[M_SUP] = abs(p)
-        if p > met[M_MAX]:
-            met[M_MAX] = p
-        if p < met[M_MIN]:
-            met[M_MIN] = p
+        _record_extremum(met, c0 + x * (c1 + x * (c2 + x * c3)))

@@ -14,14 +14,21 @@ from .kernel_steps import _ok, _rhs, _rk4
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _disturbance_stages(s, co, sh, ch, alpha):
-    """Rotate (sin, cos) of the disturbance phase by half a step twice: F at t + h/2 and t + h,
-    and (sin, cos) at t + h."""
+def _disturbance_stages(s, co, sync, ta, alpha, Om, ph, sh, ch):
+    """F at t + h/2 and t + h from (sin, cos) of the disturbance phase at t, rotated by half a step
+    twice (sh, ch = sin, cos of Omega h/2); the phase is recomputed directly when ``sync`` reaches
+    0, every _RESYNC steps. Returns (F(t + h/2), F(t + h), sin and cos at t + h, sync)."""
+    if alpha == 0.0:
+        return 0.0, 0.0, s, co, sync
+    if sync == 0:
+        s = math.sin(Om * ta + ph)
+        co = math.cos(Om * ta + ph)
+        sync = _RESYNC
     s_h = s * ch + co * sh
     c_h = co * ch - s * sh
     s_1 = s_h * ch + c_h * sh
     c_1 = c_h * ch - s_h * sh
-    return alpha * s_h, alpha * s_1, s_1, c_1
+    return alpha * s_h, alpha * s_1, s_1, c_1, sync - 1
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -77,15 +84,7 @@ def _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bou
     sync = 0
     for kk in range(k, k_stop):
         ta = t0 + kk * h
-        Fh = 0.0
-        F1 = 0.0
-        if alpha != 0.0:
-            if sync == 0:
-                s = math.sin(Om * ta + ph)
-                co = math.cos(Om * ta + ph)
-                sync = _RESYNC
-            sync -= 1
-            Fh, F1, s, co = _disturbance_stages(s, co, sh, ch, alpha)
+        Fh, F1, s, co, sync = _disturbance_stages(s, co, sync, ta, alpha, Om, ph, sh, ch)
         _rk4(W, R_Z, R_FA, R_ZB, ta, h, Fh, F1, P, n, mode, acc, tmark, tprev)
         sb, db = _rhs(W, R_ZB, R_FB, P, n, ta + h, F1, mode, acc, tmark, tprev, -1.0)
         if _needs_care(mode, sig, dsig, sb, db, eps, bh, h, look):
@@ -177,17 +176,9 @@ def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound
     h6 = h / 6.0
     while kk < k_stop:
         ta = t0 + kk * h
-        Fh = 0.0
-        F1 = 0.0
-        s_1 = s
-        c_1 = co
-        if alpha != 0.0:
-            if sync == 0:
-                s = math.sin(Om * ta + ph)
-                co = math.cos(Om * ta + ph)
-                sync = _RESYNC
-            sync -= 1
-            Fh, F1, s_1, c_1 = _disturbance_stages(s, co, sh, ch, alpha)
+        # (sin, cos) advance before the step is accepted: a rejected step returns, and the next
+        # call recomputes the phase directly
+        Fh, F1, s, co, sync = _disturbance_stages(s, co, sync, ta, alpha, Om, ph, sh, ch)
         e0, e1, e2, ev, sg2, ds2 = _f3(x0 + h2 * d0, x1 + h2 * d1, x2 + h2 * d2, v + h2 * dv, Fh, mode, cf)
         g0, g1, g2, gv, sg3, ds3 = _f3(x0 + h2 * e0, x1 + h2 * e1, x2 + h2 * e2, v + h2 * ev, Fh, mode, cf)
         p0, p1, p2, pv, sg4, ds4 = _f3(x0 + h * g0, x1 + h * g1, x2 + h * g2, v + h * gv, F1, mode, cf)
@@ -220,8 +211,6 @@ def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound
         d0, d1, d2, dv = b0, b1, b2, bv
         sig = sb
         dsig = db
-        s = s_1
-        co = c_1
         kk += 1
     W[R_Z, 0], W[R_Z, 1], W[R_Z, 2], W[R_Z, 3] = x0, x1, x2, v
     W[R_Z, 4], W[R_Z, 5], W[R_Z, 6], W[R_Z, 7] = aQ, aR, aS, aC

@@ -126,7 +126,8 @@ def simulate_batch(loops, controllers, disturbances=None, x0=DEFAULT_X0, *, dt=N
         cur = batch.advance(np.where(active, W, 0.0), record_every=record_every)
         for i in np.flatnonzero(active):
             ok = _agree(prev, cur, i, tol[i])
-            if ok or batch.diverged[i] or not (cur["oscillating"][i] or prev["oscillating"][i]) and _still(prev, cur, i):
+            stopped = not (cur["oscillating"][i] or prev["oscillating"][i]) and _still(prev, cur, i)
+            if ok or batch.diverged[i] or stopped:
                 done[i] = True
                 final[i] = _result(cur, i, t_final=batch.t[i], dt=batch.dt[i], window=W[i], steady=ok,
                                    record=_record(cur, i) if record_every else None)

@@ -94,23 +94,13 @@ def realize(loop: Loop) -> Realization:
 
 def phase_crossover(loop: Loop) -> float | None:
     r"""Lowest frequency where :math:`\arg W(j\omega) = -\pi` (the relay's chattering frequency by the
-    describing function), or ``None`` if the phase never reaches :math:`-\pi`."""
-    W = loop.W
-    mags = np.abs(np.concatenate([W.poles(), W.zeros()]))
-    mags = mags[mags > 0]
-    lo = (mags.min() if mags.size else 1.0) * 1e-3
-    hi = (mags.max() if mags.size else 1.0) * 1e3
-    w = np.geomspace(lo, hi, 4000)
-    ph = np.unwrap(np.angle(W(1j * w)))
-    # the integrators' -pi/2 are constant; a crossing of -pi is a sign change of ph + pi
-    d = ph + math.pi
-    idx = np.flatnonzero((d[:-1] > 0) & (d[1:] <= 0))
-    if idx.size == 0:
-        return None
-    k = idx[0]
-    # linear interpolation in log w is plenty: the step size needs only a rough period
-    f = d[k] / (d[k] - d[k + 1])
-    return float(np.exp(np.log(w[k]) + f * (np.log(w[k + 1]) - np.log(w[k]))))
+    describing function), or ``None`` if the phase never reaches :math:`-\pi`: the harmonic
+    balance of an ideal relay, solved once in :mod:`chatter_gym.hb`."""
+    from .hb import harmonic_balance  # the HB package imports only params: no cycle
+    from .hb.describing_functions import IdealRelay
+
+    sols = harmonic_balance(loop, IdealRelay(1.0)).solutions
+    return min(s.frequency for s in sols) if sols else None
 
 
 def fastest_time_constant(loop: Loop) -> float:
