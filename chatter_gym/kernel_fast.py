@@ -10,7 +10,7 @@ from numba import njit
 from .kernel_events import _dip_below, _track_extrema
 from .kernel_layout import (C_B, C_EPS, C_K1, C_K2, C_M, C_RHO, N_CTRL, R_FA, R_FB, R_Z, R_ZB, _RESYNC,
                             _TWO_PI)
-from .kernel_steps import _ok, _rhs, _rk4
+from .kernel_steps import _ok, _rhs, _rk4, _rpow
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -116,7 +116,7 @@ def _f3(x0, x1, x2, v, F, mode, cf):
     if k1 > 0.0 and mode != 0:
         a = mode * sig
         if a > 0.0:
-            u -= k1 * mode * (math.sqrt(a) if cf[24] == 0.5 else a ** cf[24])
+            u -= k1 * mode * _rpow(a, cf[24])
     d0 = cf[0] * x0 + cf[1] * x1 + cf[2] * x2 + cf[9] * u + cf[12] * F
     d1 = cf[3] * x0 + cf[4] * x1 + cf[5] * x2 + cf[10] * u + cf[13] * F
     d2 = cf[6] * x0 + cf[7] * x1 + cf[8] * x2 + cf[11] * u + cf[14] * F

@@ -57,6 +57,21 @@ def _sigma(W, zr, P, n):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _ipow(x, m):
+    """x**m for a small integer m >= 0 by multiplication (pow() dominated the stretched steps)."""
+    p = 1.0
+    for _ in range(m):
+        p *= x
+    return p
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rpow(x, rho):
+    """|sigma|^rho: sqrt for the super-twisting exponent, pow otherwise."""
+    return math.sqrt(x) if rho == 0.5 else x ** rho
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _rhs(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv):
     """Right-hand side of row ``zr`` into row ``dr`` in mode ``mode`` with disturbance value ``F``;
     returns (sigma, dsigma/dt). A state row is [X (n), v, Q, R, S, Cc].
@@ -87,7 +102,7 @@ def _rhs(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv):
             a = mode * sig
             if a > 0.0:  # beyond the switching point the frozen-mode term is continued by 0
                 rho = P[ok + C_RHO]
-                u -= k1 * mode * (math.sqrt(a) if rho == 0.5 else a ** rho)
+                u -= k1 * mode * _rpow(a, rho)
     dsig = 0.0
     for r in range(n):
         xd = P[ob + r] * u + P[of + r] * F
@@ -148,5 +163,5 @@ def _control(W, zr, sig, P, n, mode):
     if M > 0.0:
         u -= M * sig / P[ok + C_EPS] if mode == 0 else M * mode
     if P[ok + C_K1] > 0.0 and mode != 0 and mode * sig > 0.0:
-        u -= P[ok + C_K1] * mode * (mode * sig) ** P[ok + C_RHO]
+        u -= P[ok + C_K1] * mode * _rpow(mode * sig, P[ok + C_RHO])
     return u

@@ -6,12 +6,10 @@ is carried as a variable of its own (see :mod:`chatter_gym.kernel`).
 
 from __future__ import annotations
 
-import math
-
 from numba import njit
 
 from .kernel_layout import C_RHO, R_K1, R_K2, R_K3, R_K4, R_TMP, R_Y
-from .kernel_steps import _disturbance, _ok, _rhs, _rk4, _sigma
+from .kernel_steps import _disturbance, _ipow, _ok, _rhs, _rk4, _rpow, _sigma
 
 
 @njit(cache=True, error_model="numpy")
@@ -51,20 +49,6 @@ def _stretch(x, m, s0, s1):
         return p * x, m * p
     p = _ipow(1.0 - x, m - 1)
     return 1.0 - p * (1.0 - x), m * p
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _ipow(x, m):
-    """x**m for a small integer m >= 0 by multiplication (pow() dominated the stretched steps)."""
-    p = 1.0
-    for _ in range(m):
-        p *= x
-    return p
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _rpow(x, rho):
-    return math.sqrt(x) if rho == 0.5 else x ** rho
 
 
 @njit(cache=True, error_model="numpy")
