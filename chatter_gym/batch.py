@@ -50,7 +50,8 @@ class LoopBatch:
         if not (bound > 0 and math.isfinite(bound)):
             raise ValueError(f"bound must be finite and > 0, got {bound!r}")
         self.N = N
-        self.loops, self.controllers, self.disturbances = loops, controllers, disturbances
+        # the controllers live only in the kernel rows self.ctrl (set_controllers), so they cannot go stale
+        self.loops, self.disturbances = loops, disturbances
         self.realizations = [realize(lp) for lp in loops]
         n = max(r.n for r in self.realizations)
         self.nx = np.array([r.n for r in self.realizations], dtype=np.int64)
@@ -99,7 +100,6 @@ class LoopBatch:
         controllers = _broadcast(controllers, len(idx), "controllers")
         for j, i in enumerate(idx):
             self.ctrl[i] = controller_row(controllers[j])
-            self.controllers[i] = controllers[j]
 
     @property
     def sigma(self) -> np.ndarray:
