@@ -9,7 +9,7 @@ import pytest
 from chatter_gym.batch import LoopBatch
 from chatter_gym.params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
 from chatter_gym.simulate import simulate_batch, window_length
-from chatter_gym.systems import chattering_period_estimate, step_size
+from chatter_gym.systems import chattering_period_estimate
 
 from paper_cases import table_cases
 

@@ -3,7 +3,6 @@ orbit against the simulator to 1e-5 (issue 2)."""
 
 import math
 
-import numpy as np
 import pytest
 
 from chatter_gym import Disturbance, FirstOrderSMC, Loop, SuperTwisting, simulate_batch
