@@ -1,4 +1,4 @@
-"""``chatter-gym evaluate`` (also ``python -m baselines.evaluate``): score baselines and saved models."""
+"""``chatter-gym evaluate`` (also ``python -m baselines``): score baselines and saved models."""
 
 from __future__ import annotations
 
@@ -8,14 +8,17 @@ import math
 import sys
 import time
 
+from .evaluate import default_conditions, evaluate_policies, quick_conditions
+from .registry import BASELINE_NAMES, make_baselines
+from .report import reward_table, write_report
+from .saved import SavedModelPolicy
+
 __all__ = ["add_evaluate_parser", "run_evaluate", "main"]
 
 CONDITION_SETS = ("default", "quick")
 
 
 def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
-    from .policies import BASELINE_NAMES
-
     p = subparsers.add_parser("evaluate", help="score baselines and saved SB3 models on pinned conditions",
                               description="Every policy on every condition from the same seeds and initial states; "
                                           "writes evaluation.{md,csv,json,png} to --out. The oracle is searched on "
@@ -43,9 +46,6 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _policies(args) -> dict:
-    from .policies import BASELINE_NAMES, make_baselines
-    from .saved import SavedModelPolicy
-
     names = args.policies
     if names is None:
         names = [] if args.model else ["all"]
@@ -77,9 +77,6 @@ def _clean(x):
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
-    from .evaluate import default_conditions, evaluate_policies, quick_conditions
-    from .report import reward_table, write_report
-
     for name in ("n_episodes", "n_jobs"):
         if getattr(args, name) < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
@@ -103,10 +100,10 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``python -m baselines.evaluate`` (the same options as ``chatter-gym evaluate``)."""
+    """Entry point of ``python -m baselines`` (the same options as ``chatter-gym evaluate``)."""
     sub = argparse.ArgumentParser().add_subparsers()
     p = add_evaluate_parser(sub)
-    p.prog = "python -m baselines.evaluate"
+    p.prog = "python -m baselines"
     args = p.parse_args(argv)
     try:
         return int(args.func(args) or 0)

@@ -36,7 +36,7 @@ from .report import write_report
 from .rollout import episode_rewards, run_episodes
 from .saved import SavedModelPolicy, infer_family
 
-__all__ = ["default_conditions", "quick_conditions", "evaluate_policies", "write_report", "RECORD_KEYS", "main"]
+__all__ = ["default_conditions", "quick_conditions", "evaluate_policies", "write_report", "RECORD_KEYS"]
 
 RECORD_KEYS = ("policy", "controller", "set", "mu", "alpha", "Omega", "delta", "Delta", "reward", "reward_std",
                "return", "amplitude", "frequency", "power", "k1", "k2", "M", "sta_fraction", "hb_amplitude",
@@ -183,14 +183,3 @@ def evaluate_policies(policies: Mapping[str, object], conditions: Sequence[Mappi
         if bar is not None:
             bar.close()
     return [r for rs in results for r in rs]
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m baselines.evaluate``: the ``evaluate`` subcommand on its own."""
-    from .cli import main as cli_main
-
-    return cli_main(argv)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -10,7 +10,7 @@ FOSMC 1.1) and a coarse grid over the action box, evaluated in one batched vecto
 search on :math:`a_m` around the best FOSMC point; (3) the best few points and the baselines
 re-scored through exactly the evaluation path, the maximum kept. Because the baselines are among
 the finalists, the oracle's reward is >= every constant baseline's on the seeds it was searched on
-(by construction; ``tests/test_baselines_oracle.py``). On other seeds it is only near-optimal.
+(by construction; ``tests/baselines/test_baselines_oracle.py``). On other seeds it is only near-optimal.
 
 Results are cached as JSON per (condition, env arguments, seed, n_episodes, budget) in
 ``cache_dir``: argument, else ``$CHATTER_GYM_ORACLE_CACHE``, else ``runs/oracle_cache/`` in the cwd.
@@ -19,8 +19,8 @@ Results are cached as JSON per (condition, env arguments, seed, n_episodes, budg
 from __future__ import annotations
 
 import hashlib
-import math
 import json
+import math
 import os
 import time
 from collections.abc import Mapping
@@ -33,30 +33,32 @@ from scipy.optimize import minimize, minimize_scalar
 
 from chatter_gym.params import FirstOrderSMC, SuperTwisting
 
-from .policies import ConstantActionPolicy, GainRulePolicy, make_baselines
+from .policies import CONSTANT_BASELINES, ConstantActionPolicy, GainRulePolicy, constant_baselines
 from .rollout import episode_rewards, run_episodes, split_env_kwargs
 
 __all__ = ["OracleBudget", "OraclePolicy", "search_oracle", "default_cache_dir", "ORACLE_VERSION"]
 
 ORACLE_VERSION = 1
-#: Sources whose change can change a measured reward; their hash is part of the cache key, so
-#: a cached oracle never outlives the simulator or env it was searched with.
-_PHYSICS_MODULES = ("chatter_gym.kernel", "chatter_gym.kernel_layout", "chatter_gym.kernel_steps",
-                    "chatter_gym.kernel_stretch", "chatter_gym.kernel_events", "chatter_gym.kernel_fast",
-                    "chatter_gym.batch", "chatter_gym.systems", "chatter_gym.metrics",
-                    "chatter_gym.envs.core", "chatter_gym.envs.config", "chatter_gym.envs.spaces")
+#: Sources whose change can change a measured reward, as paths (directories whole) relative to the
+#: project's root: their hash is part of the cache key, so a cached oracle never outlives the
+#: simulator, HB references, env or search it was made with.
+PHYSICS_SOURCES = ("chatter_gym/sim", "chatter_gym/envs", "chatter_gym/hb", "chatter_gym/params.py",
+                   "baselines/rollout.py", "baselines/policies.py", "baselines/oracle.py")
+_ROOT = Path(__file__).resolve().parent.parent
 
 
-def physics_fingerprint() -> str:
-    """Hash of the simulator and env sources (see ``_PHYSICS_MODULES``)."""
-    import importlib
-
+def physics_fingerprint(root: Path = _ROOT) -> str:
+    """Hash of every ``.py`` file under :data:`PHYSICS_SOURCES` (names and contents, sorted)."""
     h = hashlib.sha256()
-    for name in _PHYSICS_MODULES:
-        h.update(Path(importlib.import_module(name).__file__).read_bytes())
+    for entry in PHYSICS_SOURCES:
+        p = root / entry
+        files = sorted(p.rglob("*.py")) if p.is_dir() else [p]
+        for f in files:
+            h.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()[:16]
+
+
 CACHE_ENV_VAR = "CHATTER_GYM_ORACLE_CACHE"
-_CONSTANT_BASELINES = ("sta_classical", "sta_hb_amplitude", "sta_hb_power", "fosmc")
 
 
 @dataclass(frozen=True)
@@ -134,8 +136,8 @@ class _Scorer:
 
 def _search(condition: dict, env_kwargs: dict, seeds: list[int], budget: OracleBudget) -> dict:
     sc = _Scorer(condition, env_kwargs, seeds)
-    base = make_baselines(env_kwargs, oracle=False)
-    base_acts = {k: (base[k].controller, base[k].predict(np.zeros(3))[0]) for k in _CONSTANT_BASELINES}
+    base = constant_baselines(env_kwargs)
+    base_acts = {k: (base[k].controller, base[k].predict(np.zeros(3))[0]) for k in CONSTANT_BASELINES}
     # (1) start points, baselines first
     g = np.linspace(-1.0, 1.0, budget.grid)
     sta_pts = np.vstack([a for f, a in base_acts.values() if f == "sta"] + [np.array(np.meshgrid(g, g)).reshape(2, -1).T])
@@ -183,8 +185,9 @@ def search_oracle(condition: Mapping, *, env_kwargs: Mapping | None = None, seed
     kw = {k: v for k, v in dict(env_kwargs or {}).items() if k not in ("controller", "observation", "render_mode")}
     split_env_kwargs(kw)  # validates max_episode_steps early
     pins = _pins(condition)
-    payload = _jsonable({"version": ORACLE_VERSION, "physics": physics_fingerprint(), "condition": {k: float(f"{v:.10g}") for k, v in pins.items()},
-                         "env_kwargs": kw, "seed": int(seed), "n_episodes": int(n_episodes), "budget": asdict(budget)})
+    payload = _jsonable({"version": ORACLE_VERSION, "physics": physics_fingerprint(),
+                         "condition": {k: float(f"{v:.10g}") for k, v in pins.items()}, "env_kwargs": kw,
+                         "seed": int(seed), "n_episodes": int(n_episodes), "budget": asdict(budget)})
     key = hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:20]
     path = None
     if cache_dir is not False:

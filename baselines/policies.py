@@ -16,7 +16,7 @@ key                           family    gains
 ============================  ========  =====================================================
 
 The coefficients 1.5, 1.1, 2.127, 1.504 are the paper's (rounded) *design rules* and define the
-baselines; ``tests/test_baselines_rules.py`` checks them against :func:`chatter_gym.hb.design_sta`.
+baselines; ``tests/baselines/test_baselines_rules.py`` checks them against :func:`chatter_gym.hb.design_sta`.
 :math:`\mu^*` is computed by :func:`chatter_gym.hb.critical_mu` for the gains in use.
 
 Observations. With ``observation="full"`` the condition is decoded from the observation
@@ -47,9 +47,10 @@ from chatter_gym.params import FirstOrderSMC, SuperTwisting
 from .rollout import split_env_kwargs
 
 __all__ = ["Predictor", "GainRulePolicy", "StaPolicy", "FosmcPolicy", "MuStarRulePolicy", "ConstantActionPolicy",
-           "BASELINE_NAMES", "make_baselines", "decode_conditions", "action_map_for"]
+           "CONSTANT_BASELINES", "constant_baselines", "rule_env_kwargs", "decode_conditions", "action_map_for"]
 
-BASELINE_NAMES = ("sta_classical", "sta_hb_amplitude", "sta_hb_power", "fosmc", "mu_star_rule", "oracle")
+#: The rules whose action does not depend on the condition (:func:`constant_baselines`).
+CONSTANT_BASELINES = ("sta_classical", "sta_hb_amplitude", "sta_hb_power", "fosmc")
 #: Paper 000's rounded design coefficients (k1/sqrt(Delta), k2/Delta, M/delta).
 LEVANT_C1, HB_AMPLITUDE_C1, HB_POWER_C1, K2_FACTOR, M_FACTOR = 1.5, 2.127, 1.504, 1.1, 1.1
 #: Used when a constant-coefficient rule acts without a known condition (the action does not depend on it).
@@ -207,7 +208,7 @@ class MuStarRulePolicy(GainRulePolicy):
             return FirstOrderSMC(M_FACTOR * delta)
         return SuperTwisting(self.c1 * math.sqrt(Delta), K2_FACTOR * Delta)
 
-    def for_condition(self, condition: Mapping, **evaluation: Any) -> "ConstantActionPolicy":
+    def for_condition(self, condition: Mapping, **evaluation: Any) -> ConstantActionPolicy:
         """The rule's choice at ``condition`` as a constant policy of the chosen family
         (``evaluation``: the evaluator's seed etc., not needed by a fixed rule)."""
         mu, delta, Delta = _condition_triple(condition)
@@ -237,22 +238,19 @@ class ConstantActionPolicy:
         return f"ConstantActionPolicy(name={self.name!r}, controller={self.controller!r}, action={self.action})"
 
 
-def make_baselines(env_kwargs: dict | None = None, *, oracle: bool = True, cache_dir=None,
-                   **oracle_kwargs: Any) -> dict[str, Predictor]:
-    """The baselines of issue 5, keyed by :data:`BASELINE_NAMES` (``oracle`` only if ``oracle``).
-
-    ``env_kwargs`` are the env's arguments (``controller`` is ignored: each policy has its own
-    family); ``cache_dir`` and ``oracle_kwargs`` go to :class:`baselines.oracle.OraclePolicy`."""
-    kw = {k: v for k, v in dict(env_kwargs or {}).items() if k != "controller"}
-    out: dict[str, Predictor] = {
+def constant_baselines(env_kwargs: dict | None = None) -> dict[str, GainRulePolicy]:
+    """The constant-coefficient rules of paper 000 (:data:`CONSTANT_BASELINES`; the same action at
+    every condition), keyed by name. ``env_kwargs``: the env's arguments (``controller`` is ignored:
+    each policy has its own family). The full registry is :func:`baselines.registry.make_baselines`."""
+    kw = rule_env_kwargs(env_kwargs)
+    return {
         "sta_classical": StaPolicy("sta_classical", LEVANT_C1, K2_FACTOR, kw),
         "sta_hb_amplitude": StaPolicy("sta_hb_amplitude", HB_AMPLITUDE_C1, K2_FACTOR, kw),
         "sta_hb_power": StaPolicy("sta_hb_power", HB_POWER_C1, K2_FACTOR, kw),
         "fosmc": FosmcPolicy("fosmc", M_FACTOR, kw),
-        "mu_star_rule": MuStarRulePolicy("mu_star_rule", "amplitude", kw),
     }
-    if oracle:
-        from .oracle import OraclePolicy
 
-        out["oracle"] = OraclePolicy(kw, cache_dir=cache_dir, **oracle_kwargs)
-    return out
+
+def rule_env_kwargs(env_kwargs: dict | None) -> dict:
+    """The env arguments a rule keeps: all but ``controller`` (each rule acts in its own family)."""
+    return {k: v for k, v in dict(env_kwargs or {}).items() if k != "controller"}

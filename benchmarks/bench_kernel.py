@@ -28,7 +28,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from chatter_gym import Disturbance, Loop, SuperTwisting
-from chatter_gym.batch import LoopBatch
+from chatter_gym.sim import LoopBatch
 
 MU, K1, K2, OMEGA = 0.01, 1.5 * math.sqrt(10.0), 11.0, 10.0
 LOOP, CTRL, DIST = Loop.second_order_actuator(MU), SuperTwisting(K1, K2), Disturbance(1.0, OMEGA)
@@ -130,7 +130,7 @@ def main() -> None:
 
     # equal accuracy against solve_ivp: final state after T, against the kernel at dt/16. T is
     # short (about 2 chattering periods) because this disturbed loop is chaotic: over longer
-    # horizons a 1e-15 perturbation grows to O(1) (tests/test_sim_convergence.py), and the
+    # horizons a 1e-15 perturbation grows to O(1) (tests/sim/test_sim_convergence.py), and the
     # comparison would measure the dynamics instead of the integrators.
     base = LoopBatch(LOOP, CTRL, DIST)
     T = round(0.25 / base.dt[0]) * base.dt[0]  # on the grid of every step compared

@@ -6,9 +6,9 @@ Predict it with harmonic balance (:mod:`chatter_gym.hb`), measure it in accurate
 """
 
 from .params import Disturbance, FirstOrderSMC, Loop, PowerFractional, SuperTwisting, TransferFunction
-from .simulate import SimulationResult, simulate, simulate_batch
+from .sim import LoopBatch, SimulationResult, simulate, simulate_batch
 
-__all__ = ["Disturbance", "FirstOrderSMC", "Loop", "PowerFractional", "SuperTwisting", "TransferFunction",
+__all__ = ["Disturbance", "FirstOrderSMC", "Loop", "PowerFractional", "SuperTwisting", "TransferFunction", "LoopBatch",
            "SimulationResult", "simulate", "simulate_batch"]
 __version__ = "0.1.0"
 

@@ -87,7 +87,7 @@ class TransferFunction:
         object.__setattr__(self, "den", den)
 
     @classmethod
-    def from_any(cls, obj: Any, name: str = "system") -> "TransferFunction":
+    def from_any(cls, obj: Any, name: str = "system") -> TransferFunction:
         """Build from a ``TransferFunction``, a ``(num, den)`` pair, a scipy.signal LTI object
         or a python-control ``TransferFunction`` (duck-typed: no import of either library)."""
         if isinstance(obj, TransferFunction):
@@ -128,7 +128,7 @@ class TransferFunction:
     def __call__(self, s: complex | np.ndarray) -> complex | np.ndarray:
         return np.polyval(self.num, s) / np.polyval(self.den, s)
 
-    def __mul__(self, other: "TransferFunction") -> "TransferFunction":
+    def __mul__(self, other: TransferFunction) -> TransferFunction:
         return TransferFunction(tuple(np.polymul(self.num, other.num)), tuple(np.polymul(self.den, other.den)))
 
     def poles(self) -> np.ndarray:
@@ -163,14 +163,14 @@ class Loop:
             object.__setattr__(self, "mu", check_positive("mu", self.mu))
 
     @classmethod
-    def second_order_actuator(cls, mu: float) -> "Loop":
+    def second_order_actuator(cls, mu: float) -> Loop:
         r"""The loop of ``perez-ventura-fridman`` eqs. (1), (5): plant :math:`1/s`, actuator
         :math:`1/(\mu s+1)^2`, so :math:`W(s) = 1/(s(\mu s+1)^2)` (eq. 6)."""
         mu = check_positive("mu", mu)
         return cls(TransferFunction((1.0,), (1.0, 0.0)), TransferFunction((1.0,), (mu * mu, 2.0 * mu, 1.0)), mu=mu)
 
     @classmethod
-    def from_coefficients(cls, plant_num, plant_den, actuator_num=(1.0,), actuator_den=(1.0,)) -> "Loop":
+    def from_coefficients(cls, plant_num, plant_den, actuator_num=(1.0,), actuator_den=(1.0,)) -> Loop:
         return cls(TransferFunction(tuple(plant_num), tuple(plant_den)),
                    TransferFunction(tuple(actuator_num), tuple(actuator_den)))
 
@@ -242,7 +242,7 @@ class FirstOrderSMC:
             raise ValueError("hysteresis and boundary_layer cannot both be > 0")
 
     @classmethod
-    def classical(cls, delta: float) -> "FirstOrderSMC":
+    def classical(cls, delta: float) -> FirstOrderSMC:
         """Gain of eq. (3): :math:`M = 1.1\\,\\delta`."""
         return cls(1.1 * check_positive("delta", delta))
 
@@ -264,7 +264,7 @@ class SuperTwisting:
         object.__setattr__(self, "rho", _check_rho(self.rho))
 
     @classmethod
-    def classical(cls, Delta: float) -> "SuperTwisting":
+    def classical(cls, Delta: float) -> SuperTwisting:
         """Levant's gains, eq. (4): :math:`k_1 = 1.5\\sqrt{\\Delta}`, :math:`k_2 = 1.1\\Delta`."""
         Delta = check_positive("Delta", Delta)
         return cls(1.5 * math.sqrt(Delta), 1.1 * Delta)

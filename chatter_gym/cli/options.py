@@ -12,7 +12,7 @@ import math
 import sys
 from typing import Any
 
-from .params import Disturbance, FirstOrderSMC, Loop, PowerFractional, SuperTwisting
+from ..params import Disturbance, FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 
 __all__ = ["add_loop_args", "add_controller_args", "loop_from_args", "controller_from_args",
            "disturbance_from_args", "print_json"]

@@ -6,8 +6,7 @@
 from .chattering import ChatteringEnv
 from .conditions import DEFAULT_RANGES, ConditionSampler
 from .config import EnvConfig
-from .spaces import (CONTROLLERS, OBS_SCALES, ActionMap, action_to_gains, gains_to_action, squash_log,
-                     unsquash_log)
+from .spaces import CONTROLLERS, OBS_SCALES, ActionMap, action_to_gains, gains_to_action, squash_log, unsquash_log
 from .vector import ChatteringVectorEnv
 
 __all__ = ["ChatteringEnv", "ChatteringVectorEnv", "EnvConfig", "ActionMap", "ConditionSampler",

@@ -26,7 +26,7 @@ class ChatteringEnv(gym.Env):
     *chatter*. The operating condition :math:`(\mu, \alpha, \Omega)` changes from episode to
     episode; at each decision step the agent sets the controller gains for the next interval.
     The designer knows the bounds :math:`\delta = \alpha \ge |F|` and :math:`\Delta = \alpha\Omega
-    \ge |\dot F|`. The physics is :class:`~chatter_gym.batch.LoopBatch` (event-located RK4).
+    \ge |\dot F|`. The physics is :class:`~chatter_gym.sim.LoopBatch` (event-located RK4).
 
     ``controller="sta"``: super-twisting, :math:`u = -k_1|\sigma|^{1/2}\mathrm{sign}\,\sigma + v`,
     :math:`\dot v = -k_2\,\mathrm{sign}\,\sigma` (eq. 4). ``"fosmc"``: relay
@@ -84,7 +84,7 @@ class ChatteringEnv(gym.Env):
 
     with :math:`A = \sup|\sigma|` and :math:`P` the mean of :math:`\dot\sigma^2` over whole
     chattering periods of the measured part (``"amplitude"``, ``"power"`` of
-    :mod:`chatter_gym.metrics`); :math:`A_{ref}` is the HB amplitude at the amplitude-optimal STA
+    :mod:`chatter_gym.sim.metrics`); :math:`A_{ref}` is the HB amplitude at the amplitude-optimal STA
     gains and :math:`P_{ref}` the HB power at the power-optimal ones (:math:`k_2 = 1.1\Delta`,
     000 Remarks 2-3), for the current condition, whatever the controller family. Each term is 0
     "as predicted for its HB-optimal design"; with both weights the HB designs themselves score

@@ -1,6 +1,6 @@
 """The batched core shared by :class:`ChatteringEnv` (N = 1) and :class:`ChatteringVectorEnv`.
 
-Physics lives in :class:`~chatter_gym.batch.LoopBatch`; this module only maps actions to kernel
+Physics lives in :class:`~chatter_gym.sim.LoopBatch`; this module only maps actions to kernel
 controller rows, keeps per-sub-env conditions and HB references, and turns the metrics of one
 ``advance`` call into observations, rewards and infos. A single env is the 1-env case of this
 class, so single-versus-vector parity holds by construction (and is tested).
@@ -12,11 +12,10 @@ import math
 
 import numpy as np
 
-from .. import kernel
-from ..batch import LoopBatch
 from ..hb import design_sta
 from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
-from ..systems import controller_row
+from ..sim import LoopBatch
+from ..sim.controllers import C_K1, C_K2, C_M, controller_row
 from .config import EnvConfig
 from .spaces import squash_log
 
@@ -39,7 +38,7 @@ def _install(batch: LoopBatch, sub: LoopBatch, idx: np.ndarray, names=None) -> N
     """Copy every per-loop array (or only ``names``) of ``sub`` into rows ``idx`` of ``batch``.
 
     Generic over LoopBatch's attributes so that a per-loop array added to it later is carried
-    over too (tests/test_env_core.py checks the assumption)."""
+    over too (tests/envs/test_env_core.py checks the assumption)."""
     for name, val in vars(sub).items():
         if names is not None and name not in names:
             continue
@@ -135,12 +134,12 @@ class ChatteringCore:
         # entering STA afterwards starts its integrator from that 0 (the honest cost of a switch).
         self.batch.X[idx[~sta], -1] = 0.0
         rows = np.where(sta[:, None], _STA_ROW, _FOSMC_ROW)
-        rows[:, kernel.C_K1] = np.where(sta, c["c1"] * np.sqrt(Delta), 0.0)
-        rows[:, kernel.C_K2] = np.where(sta, c["c2"] * Delta, 0.0)
-        rows[:, kernel.C_M] = np.where(sta, 0.0, c["m"] * self.alpha[idx])
+        rows[:, C_K1] = np.where(sta, c["c1"] * np.sqrt(Delta), 0.0)
+        rows[:, C_K2] = np.where(sta, c["c2"] * Delta, 0.0)
+        rows[:, C_M] = np.where(sta, 0.0, c["m"] * self.alpha[idx])
         self.batch.ctrl[idx] = rows
         self.sta[idx] = sta
-        self.k1[idx], self.k2[idx], self.M[idx] = rows[:, kernel.C_K1], rows[:, kernel.C_K2], rows[:, kernel.C_M]
+        self.k1[idx], self.k2[idx], self.M[idx] = rows[:, C_K1], rows[:, C_K2], rows[:, C_M]
         self.prev_action[idx] = a
 
     def _drift(self, idx: np.ndarray) -> None:

@@ -29,7 +29,7 @@ def _with_masks(info: dict) -> dict:
 class ChatteringVectorEnv(VectorEnv):
     """``num_envs`` copies of :class:`~chatter_gym.envs.ChatteringEnv` (same arguments, same spec).
 
-    Each step is one :meth:`LoopBatch.advance <chatter_gym.batch.LoopBatch.advance>` for all
+    Each step is one :meth:`LoopBatch.advance <chatter_gym.sim.LoopBatch.advance>` for all
     sub-envs (no Python loop over sub-envs except at resets and with drift). Sub-env ``i`` seeded
     with ``seed + i`` is step-for-step identical to a single env seeded with ``seed + i``.
 

@@ -6,7 +6,7 @@ import argparse
 import sys
 import warnings
 
-from ..cli_common import add_controller_args, add_loop_args, controller_from_args, loop_from_args, print_json
+from ..cli.options import add_controller_args, add_loop_args, controller_from_args, loop_from_args, print_json
 from ..params import FirstOrderSMC
 from .describing_functions import CONSTANTS
 from .design import OBJECTIVES, design_sta

@@ -25,6 +25,7 @@ from scipy.optimize import minimize_scalar
 from ..params import SuperTwisting, check_positive
 from .closed_form import fosmc_closed_form, sta_closed_form
 from .describing_functions import power_constant
+from .solver import harmonic_balance
 
 __all__ = ["StaDesign", "k1_min_amplitude", "k1_min_power", "design_sta", "critical_mu",
            "finite_time_conditions", "fosmc_prediction", "OBJECTIVES"]
@@ -111,8 +112,6 @@ def design_sta(Delta: float, mu: float | None = 0.01, objective: str = "amplitud
             k1 = round(k1 / math.sqrt(Delta), int(round_coefficient)) * math.sqrt(Delta)
         pred = sta_closed_form(k1, k2, mu, constant) if mu is not None else None
     else:
-        from .solver import harmonic_balance
-
         def cost(u: float) -> float:
             sol = harmonic_balance(loop, SuperTwisting(math.exp(u) * math.sqrt(k2), k2), constant=constant).predicted()
             return math.inf if sol is None else math.log(getattr(sol, objective))

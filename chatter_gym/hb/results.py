@@ -6,6 +6,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from .plot import nyquist_plot
+
 __all__ = ["PeriodicSolution", "HarmonicBalanceResult"]
 
 
@@ -92,6 +94,4 @@ class HarmonicBalanceResult:
 
     def plot(self, ax=None, **kwargs):
         """Nyquist plot of W(jw), the -1/N curves and the solutions (needs the ``plot`` extra)."""
-        from ..plot import nyquist_plot
-
         return nyquist_plot(self, ax=ax, **kwargs)

@@ -37,8 +37,15 @@ import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
 from ..params import FirstOrderSMC, Loop, TransferFunction, check_positive
-from .describing_functions import (DescribingFunction, IdealRelay, RelayWithHysteresis, Saturation,
-                                   SuperTwistingDF, describing_function)
+from .describing_functions import (
+    DescribingFunction,
+    IdealRelay,
+    RelayWithHysteresis,
+    Saturation,
+    SuperTwistingDF,
+    describing_function,
+)
+from .relay_orbit import relay_orbits
 from .results import HarmonicBalanceResult, PeriodicSolution
 
 __all__ = ["harmonic_balance", "stability_index", "as_transfer_function", "BALANCE_TOL"]
@@ -280,8 +287,6 @@ def harmonic_balance(loop_or_W, controller_or_df, method: str = "df", *, constan
         raise ValueError(f"method must be 'df' or 'exact', got {method!r}")
     df = describing_function(controller_or_df, constant)
     if method == "exact":
-        from .relay_orbit import relay_orbits
-
         if isinstance(controller_or_df, FirstOrderSMC) and controller_or_df.boundary_layer == 0:
             return relay_orbits(W, controller_or_df.M, controller_or_df.hysteresis)
         if isinstance(df, (IdealRelay, RelayWithHysteresis)) and not isinstance(controller_or_df, FirstOrderSMC):

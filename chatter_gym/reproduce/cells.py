@@ -10,8 +10,9 @@ the printed one (:func:`decide`); ``note`` holds the evidence gathered for cells
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 __all__ = ["SimSpec", "Cell", "decide", "printed_tolerance", "PAPERS", "paper_key"]
 
@@ -30,7 +31,7 @@ def paper_key(name: str) -> str:
 
 @dataclass(frozen=True)
 class SimSpec:
-    """One simulation: ``kind="steady"`` runs :func:`~chatter_gym.simulate.simulate_batch` (transient
+    """One simulation: ``kind="steady"`` runs :func:`~chatter_gym.sim.simulate_batch` (transient
     criterion of that module); ``kind="limsup"`` runs the disturbed loop for ``windows`` measurement
     windows after a warm-up and records sup|sigma| per window (:mod:`.runner`). ``dt_factor``
     scales the default step (the convergence checks use 1/2). ``output`` ``"x1"`` asks for the sup
@@ -75,8 +76,8 @@ class Cell:
     tol: float | None = None
     digits: str | None = None
     note: str = ""
-    expect: Callable[["Cell"], bool] | None = None
-    explain: Callable[["Cell"], str] | None = None
+    expect: Callable[[Cell], bool] | None = None
+    explain: Callable[[Cell], str] | None = None
     extra_sims: dict[str, SimSpec] = field(default_factory=dict)
     extra_results: dict[str, Any] = field(default_factory=dict, init=False, repr=False)
     hb_value: float | None = field(default=None, init=False)

@@ -6,7 +6,7 @@ import argparse
 import sys
 import time
 
-from ..cli_common import print_json
+from ..cli.options import print_json
 from . import PAPERS, evaluate, registry
 
 __all__ = ["add_reproduce_parser", "run_reproduce"]

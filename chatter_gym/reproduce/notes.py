@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import math
 
+from .printed000 import MUS_I, OMEGAS, TABLE_I
+
 __all__ = ["scaling_note", "table4_alternative", "normalised", "convergence_note"]
 
 
@@ -37,8 +39,6 @@ def scaling_note(cell) -> str:
     """Table I: the printed cells sharing this cell's mu*Omega, normalised, beside ours."""
     if cell.status == "reproduced":
         return ""
-    from .paper000 import MUS_I, OMEGAS, TABLE_I
-
     ctrl, mu, Om = _parse(cell)
     group = [(m, O, float(TABLE_I[(ctrl, m)][j])) for m in MUS_I for j, O in enumerate(OMEGAS)
              if math.isclose(m * O, mu * Om, rel_tol=1e-9)]

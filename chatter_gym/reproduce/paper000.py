@@ -10,35 +10,23 @@ from __future__ import annotations
 
 import math
 
-from ..hb import critical_mu, design_sta, fosmc_closed_form, k1_min_amplitude, k1_min_power, relay_orbits
-from ..hb import sta_closed_form
+from ..hb import (
+    critical_mu,
+    design_sta,
+    fosmc_closed_form,
+    k1_min_amplitude,
+    k1_min_power,
+    relay_orbits,
+    sta_closed_form,
+)
 from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
 from .cells import Cell, SimSpec
 from .notes import TABLE_IV_ALT, scaling_note, table4_alternative
+from .printed000 import MU_IV, OMEGAS, TABLE_I, TABLE_II, TABLE_III, TABLE_IV, TABLE_V, TABLE_V_MU
 
 __all__ = ["cells_000"]
 
 P = "000"
-MUS_I = (1e-1, 1e-2, 1e-3)
-OMEGAS = (1.0, 10.0, 100.0)
-# Table I: value printed for (controller, mu, Omega), as printed (the digits set the precision)
-TABLE_I = {("FOSMC", 1e-1): ("1.366e-1", "1.692e-1", "0.934e-1"), ("FOSMC", 1e-2): ("1.092e-2", "1.361e-2", "1.692e-2"),
-           ("FOSMC", 1e-3): ("1.064e-3", "1.096e-3", "1.362e-3"), ("STA", 1e-1): ("1.243e-1", "8.663e-1", "6.4041"),
-           ("STA", 1e-2): ("9.431e-4", "1.302e-2", "8.694e-2"), ("STA", 1e-3): ("8.915e-6", "9.445e-5", "1.343e-3")}
-TABLE_II = {1.5: ("6.314e-3", "57.632", "6.620e-2", "6.395e-3", "57.099", "6.786e-2"),
-            2.127: ("5.602e-3", "70.711", "7.846e-2", "5.653e-3", "70.299", "8.009e-2"),
-            2.5: ("5.750e-3", "76.164", "9.589e-2", "5.799e-3", "75.781", "9.784e-2")}
-TABLE_III = {1.0: ("9.447e-3", "42.547", "8.078e-2", "9.688e-3", "41.789", "8.416e-2"),
-             1.504: ("6.302e-3", "57.735", "6.620e-2", "6.383e-3", "57.203", "6.781e-2"),
-             2.0: ("5.623e-3", "68.502", "7.420e-2", "5.676e-3", "68.076", "7.573e-2")}
-TABLE_IV = {("FOSMC", "mu_1"): ("1.6326", "1.6224e-1", "1.6226e-2"), ("FOSMC", "mu*"): ("1.7644e-1", "1.9018e-2", "1.8969e-3"),
-            ("FOSMC", "mu_2"): ("9.4217e-2", "9.4311e-3", "9.4872e-4"), ("STA", "mu_1"): ("2.2492", "2.6933e-1", "2.7061e-2"),
-            ("STA", "mu*"): ("1.3229e-1", "1.3516e-2", "1.3518e-3"), ("STA", "mu_2"): ("4.8421e-2", "4.8374e-3", "4.8573e-4")}
-MU_IV = {"mu_1": 0.25, "mu*": 0.125, "mu_2": 0.0833}  # eq. (33) and (32): mu = c / Omega
-TABLE_V_MU = (0.2, 0.1768, 0.125, 0.1)
-TABLE_V = {("FOSMC", "A"): ("8.6899", "7.6819", "5.4312", "4.3450"), ("FOSMC", "w"): ("4.8900", "5.5317", "7.8240", "9.7800"),
-           ("FOSMC", "P"): ("926.899",) * 4, ("STA", "A"): ("13.5615", "10.5999", "5.2987", "3.3911"),
-           ("STA", "w"): ("3.5153", "3.9764", "5.6242", "7.0302"), ("STA", "P"): ("1152.394", "900.6406", "450.360", "288.2422")}
 QTY = {"A": "amplitude", "w": "frequency", "P": "power"}
 SIM_TOL = 1e-3     # Tables II, III, V simulated: 0.1%
 TABLE_I_TOL = 5e-3  # Table I: 0.5%

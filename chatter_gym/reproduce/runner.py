@@ -2,13 +2,13 @@ r"""Batched evaluation of the registry: every HB value, then all simulations in 
 as possible.
 
 * ``steady`` specs (undisturbed loops: 000 Tables II, III, V and 002) go into **one**
-  :func:`~chatter_gym.simulate.simulate_batch` call (its transient criterion: two consecutive
+  :func:`~chatter_gym.sim.simulate_batch` call (its transient criterion: two consecutive
   windows agree to 1e-7).
 * ``limsup`` specs (the disturbed loops of 000 Tables I and IV) go into **one**
-  :class:`~chatter_gym.batch.LoopBatch`. With a disturbance the motion is in general
+  :class:`~chatter_gym.sim.LoopBatch`. With a disturbance the motion is in general
   quasi-periodic, so sup|sigma| over one window is not a steady number: it wanders from window to
   window (e.g. by 40% at mu*Omega = 0.1 for STA). After a warm-up we measure ``LIMSUP_WINDOWS``
-  windows of :func:`~chatter_gym.simulate.window_length` (20 chattering periods rounded up to whole
+  windows of :func:`~chatter_gym.sim.window_length` (20 chattering periods rounded up to whole
   disturbance periods) and report the sup over all of them (an estimate of lim sup |sigma|, the
   "accuracy" of the output) together with the smallest per-window sup (how much a shorter run could
   have reported instead).
@@ -23,10 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..batch import LoopBatch
 from ..params import Disturbance
-from ..simulate import simulate, simulate_batch, window_length
-from ..systems import step_size
+from ..sim import LoopBatch, simulate, simulate_batch, step_size, window_length
 from .cells import Cell, decide
 
 __all__ = ["LimsupResult", "evaluate", "run_limsup", "x1_amplitude", "LIMSUP_WINDOWS", "WARMUP"]

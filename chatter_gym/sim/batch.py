@@ -1,6 +1,7 @@
 r"""``LoopBatch``: N independent loops packed for the kernel, advanced in place.
 
-This is the only entry to the physics (:mod:`chatter_gym.kernel`): :func:`~chatter_gym.simulate`,
+This is the only entry to the physics (the private kernel :mod:`chatter_gym.sim._kernel`, imported
+by no other module): :func:`~chatter_gym.simulate`,
 the environment, the evaluation scripts and the CLI all go through it.
 """
 
@@ -11,10 +12,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from . import kernel
+from ..params import Disturbance, Loop
+from ._kernel import layout
+from ._kernel.driver import run_batch, run_batch_serial
+from .controllers import controller_row, initial_mode
 from .metrics import chattering_metrics
-from .params import Disturbance, Loop
-from .systems import controller_row, initial_mode, realize, step_size
+from .realization import realize
+from .stepsize import step_size
 
 __all__ = ["LoopBatch", "DEFAULT_STATE_BOUND"]
 
@@ -32,7 +36,7 @@ class LoopBatch:
     loops, controllers, disturbances : sequences of length N (a single object is broadcast)
     x0 : initial sigma for each loop (actuator at rest, least-norm plant state), default 1
     state0 : optional (N, n_i) initial linear states (overrides ``x0``) in canonical coordinates
-    dt : step(s); default :func:`~chatter_gym.systems.step_size` of each loop
+    dt : step(s); default :func:`~chatter_gym.sim.stepsize.step_size` of each loop
     bound : divergence bound on every state component
     """
 
@@ -75,7 +79,7 @@ class LoopBatch:
                 self.X[i, :k] = np.linalg.solve(r.T, s)
             else:
                 self.X[i, :k] = r.state_from_sigma(x0[i])
-        self.ctrl = np.zeros((N, kernel.N_CTRL))
+        self.ctrl = np.zeros((N, layout.N_CTRL))
         self.set_controllers(controllers)
         self.dist = np.array([[d.alpha, d.Omega, d.phase] for d in disturbances], dtype=float).reshape(N, 3)
         if dt is None:
@@ -87,7 +91,7 @@ class LoopBatch:
         sig0 = np.einsum("ij,ij->i", self.C, self.X[:, :n])
         self.modes = np.array([initial_mode(c, s) for c, s in zip(controllers, sig0)], dtype=np.int64)
         self.marks = np.zeros((N, 2))
-        self.marks[:, kernel.K_TMARK] = -1e300
+        self.marks[:, layout.K_TMARK] = -1e300
         self.t = np.zeros(N)
         self.bound = float(bound)
         self.diverged = np.zeros(N, dtype=bool)
@@ -108,7 +112,7 @@ class LoopBatch:
     def advance(self, duration, measure_from=0.0, record_every: int = 0, first_harmonic: bool = True):
         """Advance every loop by ``duration`` (rounded to whole steps), measuring from
         ``measure_from`` after the current time. Returns a dict of metric arrays (see
-        :func:`~chatter_gym.metrics.chattering_metrics`) and, if ``record_every``, the record
+        :func:`~chatter_gym.sim.metrics.chattering_metrics`) and, if ``record_every``, the record
         ``(N, R, 4)`` = [t, sigma, u, ubar] as ``"record"``. Diverged loops stay frozen.
         ``first_harmonic=False`` skips its projection (``first_harmonic`` and
         ``power_first_harmonic`` are then 0), which saves two trigonometric calls per RK stage."""
@@ -117,15 +121,15 @@ class LoopBatch:
         tmeas = self.t + np.broadcast_to(np.asarray(measure_from, dtype=float), (self.N,))
         R = int(nsteps.max() // record_every + 1) if record_every > 0 else 1
         rec = np.full((self.N, R, 4), np.nan)
-        met = np.zeros((self.N, kernel.N_METRICS))
-        run = kernel.run_batch if (self.N > 1 and int(nsteps.sum()) >= PARALLEL_MIN_STEPS) else kernel.run_batch_serial
+        met = np.zeros((self.N, layout.N_METRICS))
+        run = run_batch if (self.N > 1 and int(nsteps.sum()) >= PARALLEL_MIN_STEPS) else run_batch_serial
         run(self.X, self.modes, self.marks, self.A, self.Bu, self.Bf, self.C, self.Cu,
                          self.Du, self.ctrl, self.dist, self.t.copy(), self.dt, nsteps, tmeas,
                          self.bound, rec, int(record_every), met, self.nx, bool(first_harmonic))
-        div = met[:, kernel.M_DIVERGED] != 0
-        self.t = np.where(div, met[:, kernel.M_TDIV], self.t + nsteps * self.dt)
+        div = met[:, layout.M_DIVERGED] != 0
+        self.t = np.where(div, met[:, layout.M_TDIV], self.t + nsteps * self.dt)
         self.diverged |= div
-        out = chattering_metrics(met)
+        out = chattering_metrics({name: met[:, j] for j, name in enumerate(layout.METRIC_COLUMNS)})
         out["diverged"] = self.diverged.copy()
         if record_every > 0:
             out["record"] = rec

@@ -25,9 +25,9 @@ frequency 0, first harmonic 0, and ``power`` falls back to ``power_window``.
 
 from __future__ import annotations
 
-import numpy as np
+from collections.abc import Mapping
 
-from . import kernel as K
+import numpy as np
 
 __all__ = ["chattering_metrics", "METRIC_KEYS"]
 
@@ -35,23 +35,22 @@ METRIC_KEYS = ("amplitude", "half_peak_to_peak", "first_harmonic", "frequency", 
                "power_first_harmonic", "power_window")
 
 
-def chattering_metrics(met: np.ndarray) -> dict[str, np.ndarray]:
-    """Turn the kernel's raw ``(N, 16)`` measurement array into named metric arrays."""
-    met = np.atleast_2d(met)
-    nup = met[:, K.M_NUP]
-    span = met[:, K.M_TLAST] - met[:, K.M_TFIRST]
+def chattering_metrics(raw: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Turn the kernel's raw measurements (one array per column, named as in
+    :meth:`~chatter_gym.sim.LoopBatch.advance`'s ``raw`` mapping) into named metric arrays."""
+    nup = raw["n_up"]
+    span = raw["t_last"] - raw["t_first"]
     osc = (nup >= 2) & np.isfinite(span) & (span > 0)
-    wspan = met[:, K.M_TEND] - met[:, K.M_TR0]
+    wspan = raw["t_end"] - raw["t_window_start"]
     with np.errstate(invalid="ignore", divide="ignore"):
-        power_window = np.where(wspan > 0, met[:, K.M_R] / np.where(wspan > 0, wspan, 1.0), 0.0)
+        power_window = np.where(wspan > 0, raw["r"] / np.where(wspan > 0, wspan, 1.0), 0.0)
         safe_span = np.where(osc, span, 1.0)
         frequency = np.where(osc, 2 * np.pi * (nup - 1) / safe_span, 0.0)
-        power = np.where(osc, met[:, K.M_Q] / safe_span, power_window)
-        hcnt = met[:, K.M_HCNT]
-        first = np.where(hcnt > 0, met[:, K.M_HSUM] / np.where(hcnt > 0, hcnt, 1.0), 0.0)
-    amp = met[:, K.M_SUP]
-    hp2p = np.where(np.isfinite(met[:, K.M_MAX]) & np.isfinite(met[:, K.M_MIN]),
-                    0.5 * (met[:, K.M_MAX] - met[:, K.M_MIN]), 0.0)
+        power = np.where(osc, raw["q"] / safe_span, power_window)
+        hcnt = raw["harmonic_count"]
+        first = np.where(hcnt > 0, raw["harmonic_sum"] / np.where(hcnt > 0, hcnt, 1.0), 0.0)
+    amp = raw["sup"]
+    hp2p = np.where(np.isfinite(raw["max"]) & np.isfinite(raw["min"]), 0.5 * (raw["max"] - raw["min"]), 0.0)
     return {
         "amplitude": amp,
         "half_peak_to_peak": hp2p,
@@ -62,8 +61,8 @@ def chattering_metrics(met: np.ndarray) -> dict[str, np.ndarray]:
         "power_window": power_window,
         "oscillating": osc,
         "n_periods": np.where(osc, nup - 1, 0).astype(np.int64),
-        "events": met[:, K.M_NEV].astype(np.int64),
-        "zeno_steps": met[:, K.M_ZENO].astype(np.int64),
-        "t_window_start": met[:, K.M_TR0],
-        "t_end": met[:, K.M_TEND],
+        "events": raw["n_events"].astype(np.int64),
+        "zeno_steps": raw["zeno"].astype(np.int64),
+        "t_window_start": raw["t_window_start"],
+        "t_end": raw["t_end"],
     }

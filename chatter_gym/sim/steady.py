@@ -8,7 +8,7 @@ After a warm-up window, windows are measured one after the other; the transient 
 consecutive windows agree in amplitude, frequency and power to ``rtol`` (default ``1e-7`` without
 disturbance; with one the motion is in general only quasi-periodic and ``1e-3`` is used).
 The reported metrics are those of the last window, whole periods only
-(:mod:`chatter_gym.metrics`).  With an explicit ``t_final`` the run is exactly ``[0, t_final]`` and
+(:mod:`chatter_gym.sim.metrics`).  With an explicit ``t_final`` the run is exactly ``[0, t_final]`` and
 the last window ``[t_final - W, t_final]`` (``W <= t_final / 2``) is measured; ``steady`` then says
 whether it agreed with the window before it.
 """
@@ -21,10 +21,10 @@ from typing import Any
 
 import numpy as np
 
+from ..params import Disturbance, Loop
 from .batch import LoopBatch
 from .metrics import METRIC_KEYS
-from .params import Disturbance, Loop
-from .systems import chattering_period_estimate
+from .stepsize import chattering_period_estimate
 
 __all__ = ["SimulationResult", "simulate", "simulate_batch", "window_length", "DEFAULT_X0"]
 
@@ -35,7 +35,7 @@ DEFAULT_X0 = 1.0
 
 @dataclass(frozen=True)
 class SimulationResult:
-    """Steady-state chattering measured in simulation (definitions: :mod:`chatter_gym.metrics`)."""
+    """Steady-state chattering measured in simulation (definitions: :mod:`chatter_gym.sim.metrics`)."""
 
     amplitude: float
     half_peak_to_peak: float

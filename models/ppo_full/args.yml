@@ -5,7 +5,7 @@ n_envs: null
 preset: full
 env_kwargs: {}
 hyperparams: {}
-out_dir: agents/models/ppo_full
+out_dir: models/ppo_full
 tensorboard: false
 eval_freq: null
 progress_bar: false

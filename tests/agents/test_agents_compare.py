@@ -41,10 +41,9 @@ def test_heldout_grid_is_off_the_training_samples():
 
 
 def test_compare_tiny_model_writes_complete_report(tmp_path):
-    from baselines import OracleBudget
-
     from agents.compare import compare
     from agents.training import train
+    from baselines import OracleBudget
 
     run = tmp_path / "run"
     train(preset="tiny", timesteps=128, n_envs=2, seed=0, out_dir=run, eval_freq=0,

@@ -5,13 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from chatter_gym.batch import LoopBatch
 from chatter_gym.envs import ChatteringEnv
-from chatter_gym.envs.core import _FOSMC_ROW, _STA_ROW, ChatteringCore, _install
 from chatter_gym.envs.config import EnvConfig
+from chatter_gym.envs.core import _FOSMC_ROW, _STA_ROW, ChatteringCore, _install
 from chatter_gym.hb import design_sta
 from chatter_gym.params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
-from chatter_gym.systems import controller_row
+from chatter_gym.sim import LoopBatch, controller_row
 
 
 def _settled_step(env, ctrl, n=3, options=None):

@@ -88,7 +88,7 @@ def test_sb3_adapter_reports_terminal_observation_and_trains_ppo():
 
     env = make_sb3_vec_env(4, seed=0, max_episode_steps=5)
     env.reset()
-    for k in range(5):
+    for _ in range(5):
         obs, r, done, infos = env.step(np.zeros((4, 2)))
     assert done.all() and all(i["TimeLimit.truncated"] for i in infos)
     assert all(i["terminal_observation"].shape == obs.shape[1:] for i in infos)

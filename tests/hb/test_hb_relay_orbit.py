@@ -3,11 +3,11 @@ import math
 import numpy as np
 import pytest
 import scipy.signal as ss
+from hb_helpers import printed
 from scipy.integrate import solve_ivp
 
 from chatter_gym.hb import harmonic_balance, relay_orbits
 from chatter_gym.params import FirstOrderSMC, Loop, TransferFunction
-from hb_helpers import printed
 
 RES = {}
 

@@ -3,13 +3,23 @@ import math
 import numpy as np
 import pytest
 import scipy.signal as ss
+from hb_helpers import printed
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from chatter_gym.hb import (BALANCE_TOL, IdealRelay, PowerFractionalDF, RelayWithHysteresis, Saturation,
-                            SuperTwistingDF, fosmc_closed_form, harmonic_balance, sta_closed_form, stability_index)
+from chatter_gym.hb import (
+    BALANCE_TOL,
+    IdealRelay,
+    PowerFractionalDF,
+    RelayWithHysteresis,
+    Saturation,
+    SuperTwistingDF,
+    fosmc_closed_form,
+    harmonic_balance,
+    sta_closed_form,
+    stability_index,
+)
 from chatter_gym.params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting, TransferFunction
-from hb_helpers import printed
 
 PLANT = ((1.0, 1.0), (1.0, 1.0, 1.0))                      # 002 Example 1
 ACT1 = ((1.0,), (0.01, 1.0))

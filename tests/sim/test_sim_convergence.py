@@ -5,13 +5,10 @@ import copy
 
 import numpy as np
 import pytest
-
-from chatter_gym.batch import LoopBatch
-from chatter_gym.params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
-from chatter_gym.simulate import simulate_batch, window_length
-from chatter_gym.systems import chattering_period_estimate
-
 from paper_cases import table_cases
+
+from chatter_gym.params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
+from chatter_gym.sim import LoopBatch, chattering_period_estimate, simulate_batch, window_length
 
 CASES = table_cases()
 

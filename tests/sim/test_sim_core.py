@@ -9,10 +9,18 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from chatter_gym import (Disturbance, FirstOrderSMC, Loop, PowerFractional, SuperTwisting, TransferFunction,
-                         simulate, simulate_batch)
-from chatter_gym.batch import LoopBatch
-from chatter_gym.systems import realize
+from chatter_gym import (
+    Disturbance,
+    FirstOrderSMC,
+    Loop,
+    PowerFractional,
+    SuperTwisting,
+    TransferFunction,
+    simulate,
+    simulate_batch,
+)
+from chatter_gym.sim import LoopBatch, realize
+from chatter_gym.sim import batch as batch_mod
 
 CASES = [
     (Loop.second_order_actuator(0.01), SuperTwisting(4.74, 11.0), Disturbance(1.0, 10.0)),
@@ -32,8 +40,6 @@ def test_batch_equals_single_runs_bit_for_bit():
 
 def test_batch_parallel_and_serial_kernels_agree():
     """The thread-parallel kernel and the one-thread kernel run the same per-loop code."""
-    from chatter_gym import batch as batch_mod
-
     loops, ctrls, dists = zip(*(CASES * 8))
     a = LoopBatch(loops, ctrls, dists)
     b = LoopBatch(loops, ctrls, dists)

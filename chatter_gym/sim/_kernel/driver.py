@@ -48,15 +48,47 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .kernel_events import _cubic_root, _dip_below, _event_fn, _hermite, _next_mode, _track_extrema
-from .kernel_fast import _fast_steps, _fast_steps3
-from .kernel_layout import *  # noqa: F401,F403  (the array layout is part of this module's interface)
-from .kernel_layout import (C_B, C_EPS, C_K1, C_MSUB, K_TMARK, K_TPREV, M_DIVERGED, M_HCNT, M_HSUM, M_MAX, M_MIN,
-                            M_NEV, M_NUP, M_Q, M_R, M_SUP, M_TDIV, M_TEND, M_TFIRST, M_TLAST, M_TR0, M_ZENO,
-                            N_CTRL, N_EXTRA, N_METRICS, N_ROWS, R_FA, R_FB, R_FC, R_Z, R_ZB, R_ZC,
-                            _MAX_EVENTS_PER_STEP, _MAX_NEWTON)
-from .kernel_steps import _control, _copy_row, _disturbance, _ok, _rhs, pack_parameters
-from .kernel_stretch import _advance
+from .events import _cubic_root, _dip_below, _event_fn, _hermite, _next_mode, _track_extrema
+from .fast import _fast_steps, _fast_steps3
+from .field import _control, _disturbance, _ok, _rhs, pack_parameters
+from .layout import (
+    _MAX_EVENTS_PER_STEP,
+    _MAX_NEWTON,
+    C_B,
+    C_EPS,
+    C_K1,
+    C_MSUB,
+    K_TMARK,
+    K_TPREV,
+    M_DIVERGED,
+    M_HCNT,
+    M_HSUM,
+    M_MAX,
+    M_MIN,
+    M_NEV,
+    M_NUP,
+    M_Q,
+    M_R,
+    M_SUP,
+    M_TDIV,
+    M_TEND,
+    M_TFIRST,
+    M_TLAST,
+    M_TR0,
+    M_ZENO,
+    N_CTRL,
+    N_EXTRA,
+    N_METRICS,
+    N_ROWS,
+    R_FA,
+    R_FB,
+    R_FC,
+    R_Z,
+    R_ZB,
+    R_ZC,
+)
+from .steps import _copy_row
+from .stretch import _advance
 
 
 @njit(cache=True, error_model="numpy")
@@ -213,7 +245,7 @@ def _run_one(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, t
             lo, hi = 0.0, xhi * H
             tau = x * H
             sc, dc = sig, dsig
-            for it in range(_MAX_NEWTON):
+            for _it in range(_MAX_NEWTON):
                 if tau <= 0.0:
                     _copy_row(W, R_Z, R_ZC)
                     _copy_row(W, R_FA, R_FC)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from numba import njit
 
-from .kernel_layout import C_B, C_EPS, M_MAX, M_MIN, M_SUP
-from .kernel_steps import _ok
+from .field import _ok
+from .layout import C_B, C_EPS, M_MAX, M_MIN, M_SUP
 
 
 @njit(cache=True, error_model="numpy")

@@ -7,10 +7,10 @@ import math
 import numpy as np
 from numba import njit
 
-from .kernel_events import _dip_below, _track_extrema
-from .kernel_layout import (C_B, C_EPS, C_K1, C_K2, C_M, C_RHO, N_CTRL, R_FA, R_FB, R_Z, R_ZB, _RESYNC,
-                            _TWO_PI)
-from .kernel_steps import _ok, _rhs, _rk4, _rpow
+from .events import _dip_below, _track_extrema
+from .field import _ok, _rhs, _rpow
+from .layout import _RESYNC, _TWO_PI, C_B, C_EPS, C_K1, C_K2, C_M, C_RHO, N_CTRL, R_FA, R_FB, R_Z, R_ZB
+from .steps import _rk4
 
 
 @njit(cache=True, error_model="numpy", inline="always")

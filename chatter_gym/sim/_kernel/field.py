@@ -1,7 +1,7 @@
-"""The vector field of one loop on packed arrays: parameter vector P, work rows W, RK4 step.
+"""The vector field of one loop on packed arrays: parameter vector P and work rows W.
 
 P = [A (n*n, row-major), Bu (n), Bf (n), C (n), Cu (n), Du, ctrl (7), dist (3)]; a state row of W
-is [X (n), v, Q, R, S, Cc] (see :mod:`chatter_gym.kernel`).
+is [X (n), v, Q, R, S, Cc] (see :mod:`chatter_gym.sim._kernel.driver`).
 """
 
 from __future__ import annotations
@@ -10,8 +10,7 @@ import math
 
 from numba import njit
 
-from .kernel_layout import (C_EPS, C_K1, C_K2, C_M, C_RHO, N_CTRL, R_K2, R_K3, R_K4, R_TMP,
-                            _TWO_PI)
+from .layout import _TWO_PI, C_EPS, C_K1, C_K2, C_M, C_RHO, N_CTRL
 
 
 @njit(cache=True, error_model="numpy")
@@ -123,35 +122,6 @@ def _rhs(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv):
             W[dr, n + 3] = 0.0
             W[dr, n + 4] = 0.0
     return sig, dsig
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _rk4(W, za, fa, zb, ta, H, Fh, F1, P, n, mode, acc, tmark, tprev):
-    """Classical RK4 step from row za (with f(za) in row fa) into row zb; only the components in
-    use are integrated (the accumulators are idle outside the measurement window)."""
-    nz = W.shape[1]
-    m = nz if acc != 0 else n + 1
-    h2 = 0.5 * H
-    for q in range(m):
-        W[R_TMP, q] = W[za, q] + h2 * W[fa, q]
-    _rhs(W, R_TMP, R_K2, P, n, ta + h2, Fh, mode, acc, tmark, tprev, -1.0)
-    for q in range(m):
-        W[R_TMP, q] = W[za, q] + h2 * W[R_K2, q]
-    _rhs(W, R_TMP, R_K3, P, n, ta + h2, Fh, mode, acc, tmark, tprev, -1.0)
-    for q in range(m):
-        W[R_TMP, q] = W[za, q] + H * W[R_K3, q]
-    _rhs(W, R_TMP, R_K4, P, n, ta + H, F1, mode, acc, tmark, tprev, -1.0)
-    h6 = H / 6.0
-    for q in range(m):
-        W[zb, q] = W[za, q] + h6 * (W[fa, q] + 2.0 * W[R_K2, q] + 2.0 * W[R_K3, q] + W[R_K4, q])
-    for q in range(m, nz):
-        W[zb, q] = W[za, q]
-
-
-@njit(cache=True, error_model="numpy")
-def _copy_row(W, src, dst):
-    for q in range(W.shape[1]):
-        W[dst, q] = W[src, q]
 
 
 @njit(cache=True, error_model="numpy")

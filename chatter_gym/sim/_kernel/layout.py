@@ -5,13 +5,16 @@ from __future__ import annotations
 
 import math
 
-# columns of the controller parameter array
-C_M, C_K1, C_K2, C_RHO, C_B, C_EPS, C_MSUB = range(7)
-N_CTRL = 7
+# columns of the controller parameter array: the controller encoding defines them
+from ..controllers import C_B, C_EPS, C_K1, C_K2, C_M, C_MSUB, C_RHO, N_CTRL  # noqa: E402,F401
+
 # columns of the metrics array
 (M_NUP, M_TFIRST, M_TLAST, M_Q, M_SUP, M_MAX, M_MIN, M_HSUM, M_HCNT, M_R, M_TR0, M_NEV,
  M_ZENO, M_DIVERGED, M_TDIV, M_TEND) = range(16)
 N_METRICS = 16
+#: names of the metric columns, in column order (the raw measurements handed to sim.metrics)
+METRIC_COLUMNS = ("n_up", "t_first", "t_last", "q", "sup", "max", "min", "harmonic_sum", "harmonic_count", "r",
+                  "t_window_start", "n_events", "zeno", "diverged", "t_diverged", "t_end")
 # columns of the marker memory (persists across calls, as the state does)
 K_TMARK, K_TPREV = 0, 1
 

@@ -1,15 +1,16 @@
 """Sub-steps next to a switch of the |sigma|^rho term: RK4 in a stretched time variable.
 
 With t - t_event ~ theta^m and m rho integral the solution is a power series in theta; q = |sigma|^rho
-is carried as a variable of its own (see :mod:`chatter_gym.kernel`).
+is carried as a variable of its own (see :mod:`chatter_gym.sim._kernel.driver`).
 """
 
 from __future__ import annotations
 
 from numba import njit
 
-from .kernel_layout import C_RHO, R_K1, R_K2, R_K3, R_K4, R_TMP, R_Y
-from .kernel_steps import _disturbance, _ipow, _ok, _rhs, _rk4, _rpow, _sigma
+from .field import _disturbance, _ipow, _ok, _rhs, _rpow, _sigma
+from .layout import C_RHO, R_K1, R_K2, R_K3, R_K4, R_TMP, R_Y
+from .steps import _rk4
 
 
 @njit(cache=True, error_model="numpy")
