@@ -14,6 +14,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from chatter_gym.envs.registration import ENV_ID, EPISODE_STEPS
+
 __all__ = ["PinnedConditions", "make_pinned_vec_env", "TqdmCallback"]
 
 
@@ -33,8 +35,8 @@ class PinnedConditions(gym.Wrapper):
         return self.env.reset(seed=self.pinned_seed, options={**self.condition, **(options or {})})
 
 
-def make_pinned_vec_env(conditions: Sequence[Mapping[str, float]], env_id: str = "Chattering-v0",
-                        seed: int = 0, max_episode_steps: int = 20, **env_kwargs: Any) -> DummyVecEnv:
+def make_pinned_vec_env(conditions: Sequence[Mapping[str, float]], env_id: str = ENV_ID,
+                        seed: int = 0, max_episode_steps: int = EPISODE_STEPS, **env_kwargs: Any) -> DummyVecEnv:
     """A ``DummyVecEnv`` with one sub-env per condition.
 
     With ``n_eval_episodes = len(conditions)``, SB3's ``evaluate_policy`` runs exactly one episode

@@ -7,11 +7,13 @@ import json
 import shlex
 import sys
 
+from chatter_gym.envs.registration import ENV_ID
+
 __all__ = ["add_train_parser", "add_compare_parser", "add_demo_parser", "build_train_parser"]
 
 
 def _train_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--env", default="Chattering-v0", help="Gymnasium env id (default: %(default)s)")
+    p.add_argument("--env", default=ENV_ID, help="Gymnasium env id (default: %(default)s)")
     p.add_argument("--preset", default="quick", help="block of agents/hyperparams/ppo.yml: tiny, quick, full "
                    "(default: %(default)s)")
     p.add_argument("--timesteps", type=int, default=None, help="environment steps (default: the preset's)")
@@ -57,7 +59,7 @@ def build_train_parser(p: argparse.ArgumentParser | None = None) -> argparse.Arg
     return p
 
 
-_TRAIN_HELP = "Train PPO gain scheduling on Chattering-v0 (saves model.zip, config.yml, args.yml, command.txt)."
+_TRAIN_HELP = f"Train PPO gain scheduling on {ENV_ID} (saves model.zip, config.yml, args.yml, command.txt)."
 
 
 def add_train_parser(subparsers) -> argparse.ArgumentParser:

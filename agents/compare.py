@@ -1,10 +1,11 @@
 r"""The learned schedule against every baseline on held-out conditions (``chatter-gym compare``).
 
 Held-out grid (:func:`heldout_conditions`): :math:`\mu \in \{5\cdot10^{-4}, 3\cdot10^{-3},
-1.5\cdot10^{-2}, 6\cdot10^{-2}, 0.2\}` x :math:`\Omega \in \{0.5, 3, 15, 60, 200\}`, alpha = 1, a
-fixed episode seed. Training draws mu, Omega log-uniformly from continuous ranges (default
-[1e-3, 1e-1] x [1, 100]), so no grid point is a training condition (probability 0); the inner 3 x 3
-points lie between the training samples, the outer ring (16 points) outside the training ranges.
+1.5\cdot10^{-2}, 6\cdot10^{-2}, 0.2\}` x :math:`\Omega \in \{0.5, 4, 12, 30, 300\}`
+(``HELDOUT_MU``, ``HELDOUT_OMEGA``), alpha = 1, a fixed episode seed. Training draws mu, Omega
+log-uniformly from continuous ranges (default [1e-3, 1e-1] x [1, 100]), so no grid point is a
+training condition (probability 0); the inner 3 x 3 points lie between the training samples, the
+outer ring (16 points) outside the training ranges.
 
 Summary (per-step reward of :func:`baselines.evaluate_policies`, one value per condition;
 ``hb`` = max(sta_hb_amplitude, sta_hb_power) reward on that condition):
@@ -30,6 +31,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+
+from chatter_gym.envs.registration import EPISODE_STEPS
 
 __all__ = ["HELDOUT_MU", "HELDOUT_OMEGA", "heldout_conditions", "summarize", "compare", "POLICY_ORDER"]
 
@@ -141,7 +144,7 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     policies = {"learned": str(model_dir / "model.zip"),
                 **make_baselines(env_kwargs, oracle=oracle, cache_dir=cache, **dict(oracle_kwargs or {}))}
     records = evaluate_policies(policies, conditions, env_kwargs={**env_kwargs,
-                                "max_episode_steps": cfg.get("max_episode_steps", 20)},
+                                "max_episode_steps": cfg.get("max_episode_steps", EPISODE_STEPS)},
                                 n_episodes=n_episodes, seed=seed, n_jobs=n_jobs, progress=progress)
     rows = table_by_condition(records)
     summary = summarize(rows)

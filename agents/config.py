@@ -19,6 +19,8 @@ from typing import Any
 
 import yaml
 
+from chatter_gym.envs.registration import ENV_ID
+
 __all__ = ["HYPERPARAMS_FILE", "ACTIVATIONS", "deep_merge", "parse_value", "parse_overrides",
            "load_hyperparams", "policy_kwargs_from_config", "PPO_KEYS"]
 
@@ -102,7 +104,7 @@ def _preset_names(tree: Mapping) -> set[str]:
     return names
 
 
-def load_hyperparams(env_id: str = "Chattering-v0", preset: str | None = None,
+def load_hyperparams(env_id: str = ENV_ID, preset: str | None = None,
                      overrides: Mapping | None = None, path: str | Path | None = None) -> dict:
     """The resolved configuration for ``env_id`` (see the module docstring for the merge order).
 

@@ -6,11 +6,12 @@ import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from chatter_gym.designs import HB_C1, K2_FACTOR
+
 __all__ = ["write_markdown", "plot_gains", "summary_lines", "coefficients", "fosmc_coefficient", "HB_C1", "HB_C2"]
 
 #: HB-optimal constants of 000 (Remarks 2-3): k1 / sqrt(Delta) for amplitude and power, k2 / Delta.
-HB_C1 = {"amplitude": 2.127, "power": 1.504}
-HB_C2 = 1.1
+HB_C2 = K2_FACTOR
 
 
 def _f(x, fmt=".3f") -> str:

@@ -17,12 +17,15 @@ from pathlib import Path
 
 import yaml
 
+from chatter_gym.envs.registration import ENV_ID
+from chatter_gym.validation import check_int
+
 from .config import PPO_KEYS, deep_merge, load_hyperparams, policy_kwargs_from_config
 
 __all__ = ["train", "resolve_config", "load_model", "load_config", "make_training_env"]
 
 
-def resolve_config(env_id: str = "Chattering-v0", *, preset: str | None = None, timesteps: int | None = None,
+def resolve_config(env_id: str = ENV_ID, *, preset: str | None = None, timesteps: int | None = None,
                    seed: int = 0, n_envs: int | None = None, env_kwargs: Mapping | None = None,
                    hyperparams: Mapping | None = None, eval_freq: int | None = None) -> dict:
     """The full configuration of a run: file blocks, then ``hyperparams``, then explicit arguments."""
@@ -35,8 +38,7 @@ def resolve_config(env_id: str = "Chattering-v0", *, preset: str | None = None, 
     cfg = load_hyperparams(env_id, preset, over)
     cfg.update(env_id=env_id, preset=preset, seed=int(seed))
     for key in ("timesteps", "n_envs", "max_episode_steps"):
-        if not isinstance(cfg.get(key), int) or isinstance(cfg[key], bool) or cfg[key] < 1:
-            raise ValueError(f"{key} must be an integer >= 1, got {cfg.get(key)!r}")
+        check_int(key, cfg.get(key), 1)
     unknown = set(cfg) - set(PPO_KEYS) - {"policy", "policy_kwargs", "timesteps", "n_envs", "max_episode_steps",
                                           "torch_threads", "eval_freq", "checkpoint_freq", "eval_seed",
                                           "env_kwargs", "eval_conditions", "env_id", "preset", "seed"}
@@ -47,7 +49,7 @@ def resolve_config(env_id: str = "Chattering-v0", *, preset: str | None = None, 
 
 def make_training_env(cfg: Mapping):
     """The SB3 ``VecEnv`` of a configuration (native vector env with the SB3 adapter)."""
-    if cfg["env_id"] != "Chattering-v0":
+    if cfg["env_id"] != ENV_ID:
         from stable_baselines3.common.env_util import make_vec_env
 
         return make_vec_env(cfg["env_id"], n_envs=cfg["n_envs"], seed=cfg["seed"],
@@ -80,7 +82,7 @@ def _callbacks(cfg: Mapping, out: Path, eval_freq: int, progress_bar: bool, n_en
     return cbs
 
 
-def train(env_id: str = "Chattering-v0", *, timesteps: int | None = None, seed: int = 0, n_envs: int | None = None,
+def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, n_envs: int | None = None,
           preset: str | None = "quick", env_kwargs: Mapping | None = None, hyperparams: Mapping | None = None,
           out_dir: str | Path = "runs/ppo", tensorboard: bool = False, eval_freq: int | None = None,
           progress_bar: bool = False, resume_from: str | Path | None = None, command: str | None = None,

@@ -4,16 +4,8 @@ evaluation that scores any policy on pinned conditions (``chatter-gym evaluate``
 
 from .evaluate import RECORD_KEYS, default_conditions, evaluate_policies, quick_conditions
 from .oracle import OracleBudget, OraclePolicy, search_oracle
-from .policies import (
-                       CONSTANT_BASELINES,
-                       ConstantActionPolicy,
-                       FosmcPolicy,
-                       GainRulePolicy,
-                       MuStarRulePolicy,
-                       Predictor,
-                       StaPolicy,
-                       constant_baselines,
-)
+from .policies import (CONSTANT_BASELINES, ConstantActionPolicy, FosmcPolicy, GainRulePolicy, MuStarRulePolicy,
+                       Predictor, StaPolicy, constant_baselines)
 from .registry import BASELINE_NAMES, make_baselines
 from .report import write_report
 from .saved import SavedModelPolicy

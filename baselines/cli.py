@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
+
+from chatter_gym.validation import jsonable
 
 from .evaluate import default_conditions, evaluate_policies, quick_conditions
 from .registry import BASELINE_NAMES, make_baselines
@@ -66,16 +67,6 @@ def _policies(args) -> dict:
     return pols
 
 
-def _clean(x):
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, list):
-        return [_clean(v) for v in x]
-    return x
-
-
 def run_evaluate(args: argparse.Namespace) -> int:
     for name in ("n_episodes", "n_jobs"):
         if getattr(args, name) < 1:
@@ -90,7 +81,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     report = {"paths": {k: str(v) for k, v in paths.items()}, "seconds": round(seconds, 2),
               "n_conditions": len(conds), "policies": list(pols), "seed": args.seed, "n_episodes": args.n_episodes}
     if args.json:
-        json.dump(_clean({"records": records, "report": report}), sys.stdout, indent=2, allow_nan=False)
+        json.dump(jsonable({"records": records, "report": report}), sys.stdout, indent=2, allow_nan=False)
         sys.stdout.write("\n")
         return 0
     print(reward_table(records))

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from chatter_gym.hb import fosmc_closed_form, sta_closed_form
+from chatter_gym.validation import check_int
 
 from .report import write_report
 from .rollout import episode_rewards, run_episodes
@@ -150,10 +151,8 @@ def evaluate_policies(policies: Mapping[str, object], conditions: Sequence[Mappi
     """
     if not policies:
         raise ValueError("policies must name at least one policy")
-    if isinstance(n_episodes, bool) or not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1:
-        raise ValueError(f"n_episodes must be an integer >= 1, got {n_episodes!r}")
-    if isinstance(n_jobs, bool) or not isinstance(n_jobs, (int, np.integer)) or n_jobs < 1:
-        raise ValueError(f"n_jobs must be an integer >= 1, got {n_jobs!r}")
+    check_int("n_episodes", n_episodes, 1)
+    check_int("n_jobs", n_jobs, 1)
     conds = [dict(c) for c in (default_conditions() if conditions is None else conditions)]
     for c in conds:
         if "mu" not in c or "Omega" not in c:

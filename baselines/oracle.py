@@ -10,7 +10,9 @@ FOSMC 1.1) and a coarse grid over the action box, evaluated in one batched vecto
 search on :math:`a_m` around the best FOSMC point; (3) the best few points and the baselines
 re-scored through exactly the evaluation path, the maximum kept. Because the baselines are among
 the finalists, the oracle's reward is >= every constant baseline's on the seeds it was searched on
-(by construction; ``tests/baselines/test_baselines_oracle.py``). On other seeds it is only near-optimal.
+(by construction; tests/baselines/test_baselines_evaluate.py,
+``test_records_have_the_schema_and_the_oracle_beats_every_baseline``). On other seeds it is only
+near-optimal.
 
 Results are cached as JSON per (condition, env arguments, seed, n_episodes, budget) in
 ``cache_dir``: argument, else ``$CHATTER_GYM_ORACLE_CACHE``, else ``runs/oracle_cache/`` in the cwd.
@@ -32,6 +34,8 @@ import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
 from chatter_gym.params import FirstOrderSMC, SuperTwisting
+from chatter_gym.validation import check_int
+from chatter_gym.validation import jsonable as _jsonable
 
 from .policies import CONSTANT_BASELINES, ConstantActionPolicy, GainRulePolicy, constant_baselines
 from .rollout import episode_rewards, run_episodes, split_env_kwargs
@@ -74,23 +78,11 @@ class OracleBudget:
 
     def __post_init__(self) -> None:
         for k, lo in (("grid", 2), ("fosmc_grid", 2), ("maxfev", 0), ("fosmc_maxfev", 0), ("finalists", 1)):
-            v = getattr(self, k)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-                raise ValueError(f"{k} must be an integer >= {lo}, got {v!r}")
+            check_int(k, getattr(self, k), lo)
 
 
 def default_cache_dir() -> Path:
     return Path(os.environ.get(CACHE_ENV_VAR) or Path.cwd() / "runs" / "oracle_cache")
-
-
-def _jsonable(x):
-    if isinstance(x, Mapping):
-        return {str(k): _jsonable(v) for k, v in sorted(x.items())}
-    if isinstance(x, (list, tuple, np.ndarray)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    return x
 
 
 def _pins(condition: Mapping) -> dict:

@@ -40,6 +40,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from chatter_gym.designs import HB_AMPLITUDE_C1, HB_POWER_C1, K2_FACTOR, LEVANT_C1, M_FACTOR
 from chatter_gym.envs import ActionMap, EnvConfig, unsquash_log
 from chatter_gym.hb import critical_mu
 from chatter_gym.params import FirstOrderSMC, SuperTwisting
@@ -51,8 +52,6 @@ __all__ = ["Predictor", "GainRulePolicy", "StaPolicy", "FosmcPolicy", "MuStarRul
 
 #: The rules whose action does not depend on the condition (:func:`constant_baselines`).
 CONSTANT_BASELINES = ("sta_classical", "sta_hb_amplitude", "sta_hb_power", "fosmc")
-#: Paper 000's rounded design coefficients (k1/sqrt(Delta), k2/Delta, M/delta).
-LEVANT_C1, HB_AMPLITUDE_C1, HB_POWER_C1, K2_FACTOR, M_FACTOR = 1.5, 2.127, 1.504, 1.1, 1.1
 #: Used when a constant-coefficient rule acts without a known condition (the action does not depend on it).
 _NOMINAL = (1e-2, 1.0, 1.0)
 

@@ -10,7 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
+from chatter_gym.designs import HB_AMPLITUDE_C1, HB_C1, HB_POWER_C1, K2_FACTOR, M_FACTOR
 from chatter_gym.hb import critical_mu, fosmc_closed_form, sta_closed_form
+from chatter_gym.validation import jsonable
 
 __all__ = ["write_report", "reward_table", "records_table"]
 
@@ -66,15 +68,16 @@ def _plot(records: Sequence[dict], path: Path) -> Path:
     delta, Delta = alpha, alpha * Om
     mus = np.logspace(math.log10(min(r["mu"] for r in rs)) - 0.2, math.log10(max(r["mu"] for r in rs)) + 0.2, 200)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    curves = {"HB FOSMC M=1.1 delta": lambda mu: fosmc_closed_form(1.1 * delta, mu),
-              "HB STA 2.127 (amplitude)": lambda mu: sta_closed_form(2.127 * math.sqrt(Delta), 1.1 * Delta, mu),
-              "HB STA 1.504 (power)": lambda mu: sta_closed_form(1.504 * math.sqrt(Delta), 1.1 * Delta, mu)}
+    curves = {f"HB FOSMC M={M_FACTOR} delta": lambda mu: fosmc_closed_form(M_FACTOR * delta, mu),
+              f"HB STA {HB_AMPLITUDE_C1} (amplitude)":
+                  lambda mu: sta_closed_form(HB_AMPLITUDE_C1 * math.sqrt(Delta), K2_FACTOR * Delta, mu),
+              f"HB STA {HB_POWER_C1} (power)":
+                  lambda mu: sta_closed_form(HB_POWER_C1 * math.sqrt(Delta), K2_FACTOR * Delta, mu)}
     for ax, q in zip(axes, ("amplitude", "power")):
         for (label, f), ls in zip(curves.items(), ("-", "--", ":")):
             ax.plot(mus, [getattr(f(m), q) for m in mus], "k", ls=ls, lw=1, label=label)
         obj = "amplitude" if q == "amplitude" else "power"
-        c1 = 2.127 if obj == "amplitude" else 1.504
-        mstar = critical_mu(1.1 * delta, c1 * math.sqrt(Delta), 1.1 * Delta, obj)
+        mstar = critical_mu(M_FACTOR * delta, HB_C1[obj] * math.sqrt(Delta), K2_FACTOR * Delta, obj)
         ax.axvline(mstar, color="0.6", lw=0.8)
         ax.text(mstar, ax.get_ylim()[0], f" mu*={mstar:.3g}", color="0.4", fontsize=8, va="bottom")
         for p in dict.fromkeys(r["policy"] for r in rs):
@@ -109,8 +112,7 @@ def write_report(records: Sequence[dict], out_dir, *, plot: bool = True) -> dict
         w.writeheader()
         w.writerows(records)
     # NaN is not JSON: write null
-    clean = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()} for r in records]
-    paths["json"].write_text(json.dumps({"records": clean}, indent=1))
+    paths["json"].write_text(json.dumps({"records": jsonable(records)}, indent=1))
     if plot:
         paths["plot"] = _plot(records, out / "evaluation.png")
     return paths

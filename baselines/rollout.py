@@ -7,12 +7,13 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from chatter_gym.envs import ChatteringVectorEnv
+from chatter_gym.envs import EPISODE_STEPS, ChatteringVectorEnv
 from chatter_gym.envs.conditions import RESET_OPTIONS
+from chatter_gym.validation import check_int
 
 __all__ = ["DEFAULT_MAX_EPISODE_STEPS", "STEP_KEYS", "run_episodes", "episode_rewards", "split_env_kwargs"]
 
-DEFAULT_MAX_EPISODE_STEPS = 20  # as registered for Chattering-v0
+DEFAULT_MAX_EPISODE_STEPS = EPISODE_STEPS  # as registered
 #: Per-step quantities collected from the env's info.
 STEP_KEYS = ("amplitude", "frequency", "power", "k1", "k2", "M", "sta", "diverged", "delta", "Delta")
 
@@ -21,8 +22,7 @@ def split_env_kwargs(env_kwargs: Mapping | None) -> tuple[dict, int]:
     """``(EnvConfig arguments, max_episode_steps)`` from env arguments that may hold the latter."""
     kw = dict(env_kwargs or {})
     steps = kw.pop("max_episode_steps", DEFAULT_MAX_EPISODE_STEPS)
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-        raise ValueError(f"max_episode_steps must be an integer >= 1, got {steps!r}")
+    steps = check_int("max_episode_steps", steps, 1)
     kw.pop("render_mode", None)
     return kw, int(steps)
 

@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 import chatter_gym  # noqa: F401
-from chatter_gym.envs import ChatteringEnv, ChatteringVectorEnv
+from chatter_gym.envs import ENV_ID, ChatteringEnv, ChatteringVectorEnv
 
 
 class ConstantCostVecEnv(ChatteringVectorEnv):
@@ -35,7 +35,7 @@ class ConstantCostVecEnv(ChatteringVectorEnv):
 
 
 def bench_single(steps: int) -> float:
-    env = gym.make("Chattering-v0")
+    env = gym.make(ENV_ID)
     env.action_space.seed(0)
     env.reset(seed=0)
     t0 = time.perf_counter()
@@ -47,7 +47,7 @@ def bench_single(steps: int) -> float:
 
 
 def bench_vector(n: int, steps: int) -> float:
-    venv = gym.make_vec("Chattering-v0", num_envs=n)
+    venv = gym.make_vec(ENV_ID, num_envs=n)
     venv.action_space.seed(0)
     venv.reset(seed=0)
     calls = max(1, steps // n)

@@ -13,8 +13,6 @@ __all__ = ["Disturbance", "FirstOrderSMC", "Loop", "PowerFractional", "SuperTwis
 __version__ = "0.1.0"
 
 # --- environment registration; the env module imports neither SB3 nor matplotlib
-import gymnasium as _gym  # noqa: E402
+from .envs.registration import register as _register  # noqa: E402
 
-if "Chattering-v0" not in _gym.registry:
-    _gym.register("Chattering-v0", entry_point="chatter_gym.envs.chattering:ChatteringEnv",
-                  vector_entry_point="chatter_gym.envs.vector:ChatteringVectorEnv", max_episode_steps=20)
+_register()

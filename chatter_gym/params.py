@@ -22,6 +22,9 @@ from typing import Any
 
 import numpy as np
 
+from .designs import K2_FACTOR, LEVANT_C1, M_FACTOR
+from .validation import check_finite, check_positive
+
 __all__ = [
     "TransferFunction",
     "Loop",
@@ -33,26 +36,6 @@ __all__ = [
     "check_finite",
     "check_positive",
 ]
-
-
-def check_finite(name: str, value: Any) -> float:
-    """Return ``value`` as a float, or raise ``ValueError`` if it is not a finite real."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}")
-    return x
-
-
-def check_positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
-    """Return ``value`` as a float, or raise ``ValueError`` unless it is finite and > 0 (>= 0)."""
-    x = check_finite(name, value)
-    if x < 0 or (x == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be finite and {bound}, got {value!r}")
-    return x
 
 
 def _coefficients(name: str, coeffs: Any) -> tuple[float, ...]:
@@ -244,7 +227,7 @@ class FirstOrderSMC:
     @classmethod
     def classical(cls, delta: float) -> FirstOrderSMC:
         """Gain of eq. (3): :math:`M = 1.1\\,\\delta`."""
-        return cls(1.1 * check_positive("delta", delta))
+        return cls(M_FACTOR * check_positive("delta", delta))
 
 
 @dataclass(frozen=True)
@@ -267,7 +250,7 @@ class SuperTwisting:
     def classical(cls, Delta: float) -> SuperTwisting:
         """Levant's gains, eq. (4): :math:`k_1 = 1.5\\sqrt{\\Delta}`, :math:`k_2 = 1.1\\Delta`."""
         Delta = check_positive("Delta", Delta)
-        return cls(1.5 * math.sqrt(Delta), 1.1 * Delta)
+        return cls(LEVANT_C1 * math.sqrt(Delta), K2_FACTOR * Delta)
 
 
 @dataclass(frozen=True)

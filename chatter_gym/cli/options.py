@@ -12,6 +12,7 @@ import math
 import sys
 from typing import Any
 
+from ..designs import K2_FACTOR, LEVANT_C1
 from ..params import Disturbance, FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 
 __all__ = ["add_loop_args", "add_controller_args", "loop_from_args", "controller_from_args",
@@ -81,8 +82,8 @@ def controller_from_args(args: argparse.Namespace):
         return PowerFractional(args.beta, 1.0 / 3.0 if args.rho is None else args.rho)
     # STA defaults: Levant's classical gains for the given disturbance (Delta = 1 if none)
     Delta = dist.Delta if dist.Delta > 0 else 1.0
-    k1 = 1.5 * math.sqrt(Delta) if args.k1 is None else args.k1
-    k2 = 1.1 * Delta if args.k2 is None else args.k2
+    k1 = LEVANT_C1 * math.sqrt(Delta) if args.k1 is None else args.k1
+    k2 = K2_FACTOR * Delta if args.k2 is None else args.k2
     return SuperTwisting(k1, k2, 0.5 if args.rho is None else args.rho)
 
 

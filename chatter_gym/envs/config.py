@@ -7,19 +7,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from gymnasium import spaces
 
-from ..params import check_positive
+from ..validation import check_int as _int_at_least
+from ..validation import check_positive
 from .conditions import DEFAULT_RANGES, ConditionSampler
 from .spaces import DEFAULT_C1_RANGE, DEFAULT_C2_RANGE, DEFAULT_M_RANGE, ActionMap
 
 __all__ = ["EnvConfig", "OBSERVATIONS"]
 
 OBSERVATIONS = ("full", "measured")
-
-
-def _int_at_least(name: str, value, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
-        raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
-    return int(value)
 
 
 @dataclass(frozen=True)

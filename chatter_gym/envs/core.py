@@ -1,9 +1,10 @@
 """The batched core shared by :class:`ChatteringEnv` (N = 1) and :class:`ChatteringVectorEnv`.
 
-Physics lives in :class:`~chatter_gym.sim.LoopBatch`; this module only maps actions to kernel
-controller rows, keeps per-sub-env conditions and HB references, and turns the metrics of one
-``advance`` call into observations, rewards and infos. A single env is the 1-env case of this
-class, so single-versus-vector parity holds by construction (and is tested).
+Physics lives in :class:`~chatter_gym.sim.LoopBatch`, the only writer of the kernel's arrays; this
+module only maps actions to gains (:meth:`LoopBatch.set_gains`), keeps per-sub-env conditions and
+HB references, and turns the metrics of one ``advance`` call into observations, rewards and
+infos. A single env is the 1-env case of this class, so single-versus-vector parity holds by
+construction (and is tested).
 """
 
 from __future__ import annotations
@@ -12,10 +13,10 @@ import math
 
 import numpy as np
 
+from ..designs import K2_FACTOR, LEVANT_C1, M_FACTOR
 from ..hb import design_sta
 from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
 from ..sim import LoopBatch
-from ..sim.controllers import C_K1, C_K2, C_M, controller_row
 from .config import EnvConfig
 from .spaces import squash_log
 
@@ -23,31 +24,9 @@ __all__ = ["ChatteringCore", "INFO_KEYS", "AMPLITUDE_FLOOR"]
 
 #: A and P are floored at this fraction of A_ref, P_ref inside the log (reward stays finite).
 AMPLITUDE_FLOOR = 1e-9
-#: Classical initial designs (000 eqs. 3-4), applied during the warm-up interval of reset.
-_INIT_C1, _INIT_C2, _INIT_M = 1.5, 1.1, 1.1
 INFO_KEYS = ("amplitude", "frequency", "power", "sta", "k1", "k2", "M", "mu", "alpha", "Omega", "delta",
              "Delta", "A_ref", "P_ref", "reward_amplitude", "reward_power", "diverged", "oscillating",
              "robust", "t")
-# Per-loop structural arrays of LoopBatch that depend on mu (replaced when mu drifts).
-_STRUCTURE = ("A", "Bu", "Bf", "C", "Cu", "Du")
-_STA_ROW = controller_row(SuperTwisting(1.0, 1.0))
-_FOSMC_ROW = controller_row(FirstOrderSMC(1.0))
-
-
-def _install(batch: LoopBatch, sub: LoopBatch, idx: np.ndarray, names=None) -> None:
-    """Copy every per-loop array (or only ``names``) of ``sub`` into rows ``idx`` of ``batch``.
-
-    Generic over LoopBatch's attributes so that a per-loop array added to it later is carried
-    over too (tests/envs/test_env_core.py checks the assumption)."""
-    for name, val in vars(sub).items():
-        if names is not None and name not in names:
-            continue
-        if isinstance(val, np.ndarray) and val.ndim >= 1 and val.shape[0] == sub.N:
-            getattr(batch, name)[idx] = val
-        elif isinstance(val, list) and len(val) == sub.N:
-            lst = getattr(batch, name)
-            for j, i in enumerate(idx):
-                lst[i] = val[j]
 
 
 class ChatteringCore:
@@ -98,22 +77,21 @@ class ChatteringCore:
             dists.append(Disturbance(a, c["Omega"], c["phase"]))
             Delta = c["alpha"] * c["Omega"]
             if self.cfg.controller == "fosmc":
-                ctrl = FirstOrderSMC(_INIT_M * c["alpha"])
+                ctrl = FirstOrderSMC(M_FACTOR * c["alpha"])  # the classical designs (000 eqs. 3-4) warm up
                 v0.append(0.0)  # u = -M sign(sigma) + v in the kernel: v must be 0 for a relay
             else:
-                ctrl = SuperTwisting(_INIT_C1 * math.sqrt(Delta), _INIT_C2 * Delta)
+                ctrl = SuperTwisting(LEVANT_C1 * math.sqrt(Delta), K2_FACTOR * Delta)
                 v0.append(-a * math.sin(c["phase"]))
             ctrls.append(ctrl)
             self._store_gains(i, ctrl)
             self.prev_action[i] = self.cfg.actions.gains_to_action(ctrl, c["alpha"], Delta)
-        sub = LoopBatch(loops, ctrls, dists, x0=np.array(x0), dt=np.array(dts))
-        sub.X[:, -1] = v0
+        sub = LoopBatch(loops, ctrls, dists, x0=np.array(x0), dt=np.array(dts), v0=np.array(v0))
         if self.batch is None:
             if len(idx) != self.N or np.any(idx != np.arange(self.N)):
                 raise RuntimeError("the first reset must reset every sub-env")
             self.batch = sub
         else:
-            _install(self.batch, sub, idx)
+            self.batch.assign(idx, sub)
 
     def _store_gains(self, i, ctrl) -> None:
         sta = isinstance(ctrl, SuperTwisting)
@@ -130,34 +108,26 @@ class ChatteringCore:
         c = self.cfg.actions.coefficients(a)
         Delta = self.alpha[idx] * self.Omega[idx]
         sta = c["sta"]
-        # Entering FOSMC: the kernel's u includes v, and a relay has no integrator, so v := 0;
-        # entering STA afterwards starts its integrator from that 0 (the honest cost of a switch).
-        self.batch.X[idx[~sta], -1] = 0.0
-        rows = np.where(sta[:, None], _STA_ROW, _FOSMC_ROW)
-        rows[:, C_K1] = np.where(sta, c["c1"] * np.sqrt(Delta), 0.0)
-        rows[:, C_K2] = np.where(sta, c["c2"] * Delta, 0.0)
-        rows[:, C_M] = np.where(sta, 0.0, c["m"] * self.alpha[idx])
-        self.batch.ctrl[idx] = rows
+        # entering FOSMC zeroes the integrator v, so entering STA afterwards starts it from 0 (the
+        # honest cost of a switch; LoopBatch.set_gains)
+        k1, k2, M = c["c1"] * np.sqrt(Delta), c["c2"] * Delta, c["m"] * self.alpha[idx]
+        self.batch.set_gains(idx, sta, k1, k2, M)
         self.sta[idx] = sta
-        self.k1[idx], self.k2[idx], self.M[idx] = rows[:, C_K1], rows[:, C_K2], rows[:, C_M]
+        self.k1[idx], self.k2[idx], self.M[idx] = np.where(sta, k1, 0.0), np.where(sta, k2, 0.0), np.where(sta, 0.0, M)
         self.prev_action[idx] = a
 
     def _drift(self, idx: np.ndarray) -> None:
-        """Random-walk the conditions; a new mu gets a new realisation with sigma, ubar, dubar/dt
-        continuous, a new Omega keeps the disturbance phase Omega t + phi continuous."""
+        """Random-walk the conditions; a new mu gets a new loop with sigma and its derivatives
+        continuous (:meth:`LoopBatch.replace_loops`), a new Omega keeps the disturbance phase
+        Omega t + phi continuous."""
         b = self.batch
         for i in idx:
             old = {"mu": self.mu[i], "alpha": self.alpha[i], "Omega": self.Omega[i]}
             new = self.cfg.sampler.drifted(self.rngs[i], old)
             dt = self._set_conditions(i, new["mu"], new["alpha"], new["Omega"])
-            sub = LoopBatch([Loop.second_order_actuator(new["mu"])], SuperTwisting(1.0, 1.0), dt=dt)
-            n = b.n
-            O_old = np.stack([b.C[i], b.Cu[i], b.Cu[i] @ b.A[i]])
-            O_new = np.stack([sub.C[0], sub.Cu[0], sub.Cu[0] @ sub.A[0]])
-            b.X[i, :n] = np.linalg.solve(O_new, O_old @ b.X[i, :n])
-            _install(b, sub, np.array([i]), names=_STRUCTURE + ("dt", "loops", "realizations"))
+            b.replace_loops(i, [Loop.second_order_actuator(new["mu"])], dt)
             self.phase[i] += (old["Omega"] - new["Omega"]) * b.t[i]
-            b.dist[i] = [self.cfg.disturbance_scale * new["alpha"], new["Omega"], self.phase[i]]
+            b.set_disturbances(i, self.cfg.disturbance_scale * new["alpha"], new["Omega"], self.phase[i])
 
     # ------------------------------------------------------------------ simulation and outputs
     def advance(self, active) -> None:

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from .registration import EPISODE_STEPS
 from .vector import ChatteringVectorEnv
 
 __all__ = ["SB3VecEnv", "make_sb3_vec_env"]
@@ -88,7 +89,7 @@ def _split(info: dict, n: int) -> list[dict]:
     return out
 
 
-def make_sb3_vec_env(num_envs: int = 8, seed: int | None = None, max_episode_steps: int = 20,
+def make_sb3_vec_env(num_envs: int = 8, seed: int | None = None, max_episode_steps: int = EPISODE_STEPS,
                      **kwargs: Any) -> SB3VecEnv:
     """An SB3 ``VecEnv`` of ``num_envs`` Chattering-v0 sub-envs (``kwargs``: env arguments)."""
     venv = ChatteringVectorEnv(num_envs, max_episode_steps=max_episode_steps, autoreset_mode="same_step",

@@ -11,6 +11,8 @@ from gymnasium.vector.utils import batch_space
 
 from .config import EnvConfig
 from .core import ChatteringCore
+from ..validation import check_int
+from .registration import EPISODE_STEPS
 
 __all__ = ["ChatteringVectorEnv"]
 
@@ -46,13 +48,10 @@ class ChatteringVectorEnv(VectorEnv):
     **kwargs : the arguments of ChatteringEnv (``render_mode`` must be None).
     """
 
-    def __init__(self, num_envs: int = 1, max_episode_steps: int | None = 20,
+    def __init__(self, num_envs: int = 1, max_episode_steps: int | None = EPISODE_STEPS,
                  autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP, render_mode=None, **kwargs: Any):
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or not isinstance(
-                max_episode_steps, (int, np.integer)) or max_episode_steps < 1):
-            raise ValueError(f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}")
+        check_int("num_envs", num_envs, 1)
+        check_int("max_episode_steps", max_episode_steps, 1, allow_none=True)
         mode = _MODES.get(autoreset_mode if isinstance(autoreset_mode, AutoresetMode)
                           else str(autoreset_mode).lower().replace("_", ""))
         if mode is None:

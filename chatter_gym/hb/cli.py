@@ -7,6 +7,7 @@ import sys
 import warnings
 
 from ..cli.options import add_controller_args, add_loop_args, controller_from_args, loop_from_args, print_json
+from ..designs import M_FACTOR
 from ..params import FirstOrderSMC
 from .describing_functions import CONSTANTS
 from .design import OBJECTIVES, design_sta
@@ -80,16 +81,16 @@ def run_design(args: argparse.Namespace) -> int:
             if loop.mu is not None:
                 d = design_sta(Delta, loop.mu, args.objective, delta=delta, k2_factor=args.k2_factor,
                                constant=args.constant, round_coefficient=args.round_coefficient)
-                fosmc = harmonic_balance(loop, FirstOrderSMC(1.1 * delta)).predicted()
+                fosmc = harmonic_balance(loop, FirstOrderSMC(M_FACTOR * delta)).predicted()
             else:
                 d = design_sta(Delta, None, args.objective, delta=delta, k2_factor=args.k2_factor,
                                constant=args.constant, loop=loop)
-                fosmc = harmonic_balance(loop, FirstOrderSMC(1.1 * delta)).predicted()
+                fosmc = harmonic_balance(loop, FirstOrderSMC(M_FACTOR * delta)).predicted()
     except ValueError as e:
         print(f"chatter-gym design: error: {e}", file=sys.stderr)
         return 2
     out = d.to_dict()
-    out["fosmc"] = None if fosmc is None else {"M": 1.1 * delta, "amplitude": fosmc.amplitude,
+    out["fosmc"] = None if fosmc is None else {"M": M_FACTOR * delta, "amplitude": fosmc.amplitude,
                                                "frequency": fosmc.frequency, "power": fosmc.power}
     out["warnings"] = [str(w.message) for w in caught]
     if args.json:
@@ -100,7 +101,7 @@ def run_design(args: argparse.Namespace) -> int:
         print(f"  predicted A = {d.amplitude:.6g}, w = {d.frequency:.6g} rad/s, P = {d.power:.6g}")
     print(f"  Remark 4 finite-time conditions: {d.finite_time}")
     if fosmc is not None:
-        print(f"FOSMC M = 1.1 delta = {1.1 * delta:.6g}: A = {fosmc.amplitude:.6g}, w = {fosmc.frequency:.6g}, "
+        print(f"FOSMC M = 1.1 delta = {M_FACTOR * delta:.6g}: A = {fosmc.amplitude:.6g}, w = {fosmc.frequency:.6g}, "
               f"P = {fosmc.power:.6g}")
     if d.mu_star_amplitude is not None and loop.mu is not None:
         print(f"critical mu*: equal amplitude {d.mu_star_amplitude:.6g}, equal power {d.mu_star_power:.6g}")

@@ -23,11 +23,13 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 from scipy import integrate
+from scipy.optimize import brentq
 
-from ..params import FirstOrderSMC, PowerFractional, SuperTwisting, check_finite, check_positive
+from ..validation import check_finite, check_positive
+from .polynomials import padd
 
-__all__ = ["DescribingFunction", "IdealRelay", "RelayWithHysteresis", "Saturation", "PowerFractionalDF",
-           "SuperTwistingDF", "describing_function", "power_constant", "PAPER_CONSTANTS", "CONSTANTS"]
+__all__ = ["DescribingFunction", "IdealRelay", "RelayWithHysteresis", "Saturation", "power_constant",
+           "PAPER_CONSTANTS", "CONSTANTS"]
 
 CONSTANTS = ("exact", "paper")
 PAPER_CONSTANTS = {0.5: 1.1128, 1.0 / 3.0: 1.159}  # 002 eq. (9) / 000 eq. (15); 002 eq. (4)
@@ -114,6 +116,32 @@ class DescribingFunction(ABC):
         fields = ", ".join(f"{k}={v!r}" for k, v in vars(self).items())
         return f"{type(self).__name__}({fields})"
 
+    # ---- harmonic-balance hooks (:mod:`chatter_gym.hb.solver`). Defaults: a real N(A), whose
+    # balance N W(jw) = -1 is Im W = 0 with Re W < 0 and N(A) = 1/|W|.
+    #: Im W also bounds the admissible region (besides Re W < 0)
+    imag_boundary = False
+
+    def balance_polynomial(self, R, I, Q, NN, w0):
+        """Polynomial in x = w/w0 whose positive roots contain every solution (None: no
+        polynomial form); R, I, Q, NN: Re(N conj D), Im(N conj D), |D|^2, |N|^2 of W = N/D."""
+        return I
+
+    def reduced(self, Wj, w):
+        """Scale-free real function of w whose zeros are the solutions (NaN where inadmissible)."""
+        return np.where(Wj.real < 0, Wj.imag / np.abs(Wj), np.nan)
+
+    def amplitude_at(self, Wj: complex, w: float):
+        """The amplitude balancing W(jw) = Wj (Re Wj < 0), or None."""
+        return self.gain_inverse(1.0 / abs(Wj))
+
+    def no_solution_reason(self, relative_degree: int, crossings) -> str | None:
+        """Why there is no solution, if this DF knows better than the generic reason."""
+        return None
+
+    def exact_relay(self):
+        """(M, b) of the relay whose exact orbit ``method="exact"`` computes, or None."""
+        return None
+
 
 class IdealRelay(DescribingFunction):
     r"""Ideal relay :math:`u = M\,\mathrm{sign}\,\sigma`: :math:`N(A) = 4M/(\pi A)` (000 eq. 11)."""
@@ -126,6 +154,9 @@ class IdealRelay(DescribingFunction):
 
     def dA(self, A, w=None):
         return -4 * self.M / (math.pi * _amplitude(A) ** 2) + 0j
+
+    def exact_relay(self):
+        return self.M, 0.0
 
     def gain_inverse(self, g: float) -> float:
         """Amplitude with :math:`N(A) = g`."""
@@ -172,6 +203,25 @@ class RelayWithHysteresis(DescribingFunction):
         pb = math.asin(self.b / A)
         return [pb, math.pi + pb, math.pi]
 
+    # -1/N is the half-line Im = -pi b/(4M): the balance meets it where Im W = -c
+    def balance_polynomial(self, R, I, Q, NN, w0):
+        return padd(I, math.pi * self.b / (4 * self.M) * Q)
+
+    def reduced(self, Wj, w):
+        c = math.pi * self.b / (4 * self.M)
+        return np.where(Wj.real < 0, (Wj.imag + c) / (np.abs(Wj) + c), np.nan)
+
+    def amplitude_at(self, Wj, w):
+        return math.hypot(4 * self.M * Wj.real / math.pi, self.b)
+
+    def no_solution_reason(self, relative_degree, crossings):
+        if self.b > 0:
+            return f"W(jw) never meets the line Im = -pi b/(4M) with Re W < 0 (relative degree {relative_degree})"
+        return None
+
+    def exact_relay(self):
+        return self.M, self.b
+
 
 class Saturation(DescribingFunction):
     r"""Boundary layer :math:`u = M\,\mathrm{sat}(\sigma/\varepsilon)`, slope :math:`k = M/\varepsilon`:
@@ -198,8 +248,6 @@ class Saturation(DescribingFunction):
     def gain_inverse(self, g: float) -> float:
         """Amplitude :math:`A > \\varepsilon` with :math:`N(A) = g`, for :math:`0 < g < k`
         (:math:`N` decreases strictly there and :math:`N(A) < 4M/(\\pi A)`)."""
-        from scipy.optimize import brentq
-
         k = self.M / self.eps
         if not 0 < g < k:
             raise ValueError(f"g must lie in (0, M/eps = {k:g}), got {g!r}")
@@ -213,96 +261,19 @@ class Saturation(DescribingFunction):
     def waveform(self, A, w, psi):
         return self.M * np.clip(A * np.sin(psi) / self.eps, -1.0, 1.0)
 
+    def amplitude_at(self, Wj, w):
+        g = 1.0 / abs(Wj)
+        if g >= self.M / self.eps:
+            return None  # k |W| <= 1: the loop is stable in the linear zone at this crossover
+        return self.gain_inverse(g)
+
+    def no_solution_reason(self, relative_degree, crossings):
+        if crossings:
+            return "every phase crossover has (M/eps)|W(jw)| <= 1: the loop is stable in the linear zone"
+        return None
+
     def breakpoints(self, A):
         if A <= self.eps:
             return [math.pi]
         p = math.asin(self.eps / A)
         return [p, math.pi - p, math.pi, math.pi + p, 2 * math.pi - p]
-
-
-class PowerFractionalDF(DescribingFunction):
-    r"""Power-fractional :math:`u = \beta|\sigma|^\rho\mathrm{sign}\,\sigma` (002 eqs. 2, 3, 10):
-    :math:`N(A) = c(\rho)\,\beta A^{\rho-1}`."""
-
-    def __init__(self, beta: float = 1.0, rho: float = 1.0 / 3.0, constant: str = "exact"):
-        self.beta = check_positive("beta", beta)
-        self.c = power_constant(rho, constant)
-        self.rho = float(rho)
-        self.constant = constant
-
-    def __call__(self, A, w=None):
-        return self.c * self.beta * _amplitude(A) ** (self.rho - 1) + 0j  # eq. (3)
-
-    def dA(self, A, w=None):
-        return (self.rho - 1) * self.c * self.beta * _amplitude(A) ** (self.rho - 2) + 0j
-
-    def gain_inverse(self, g: float) -> float:
-        return (g / (self.c * self.beta)) ** (1.0 / (self.rho - 1))
-
-    def waveform(self, A, w, psi):
-        s = np.sin(psi)
-        return self.beta * np.abs(A * s) ** self.rho * np.sign(s)
-
-
-class SuperTwistingDF(DescribingFunction):
-    r"""Super-twisting :math:`u = k_1|\sigma|^\rho\mathrm{sign}\,\sigma + v`, :math:`\dot v = k_2\,\mathrm{sign}\,\sigma`
-    (002 eqs. 8, 11; 000 eq. 15):
-
-    .. math:: N(A,\omega) = c(\rho)\,k_1 A^{\rho-1} - j\,\frac{4k_2}{\pi A\omega}
-              = c(\rho)\,k_1 A^{\rho-1} + \frac{4k_2}{\pi A\,s}\Big|_{s=j\omega}.
-
-    The second form is the analytic continuation used by the stability test (002 Prop. 2):
-    :math:`\partial N/\partial s = -4k_2/(\pi A s^2) = 4k_2/(\pi A\omega^2)` at :math:`s=j\omega`,
-    which is :math:`h_2` of 002 eq. (15), and :math:`h_1 = -\partial N/\partial A`.
-    """
-
-    frequency_dependent = True
-    real = False
-
-    def __init__(self, k1: float, k2: float, rho: float = 0.5, constant: str = "exact"):
-        self.k1 = check_positive("k1", k1)
-        self.k2 = check_positive("k2", k2)  # k2 = 0 is the power-fractional DF: use PowerFractionalDF
-        self.c = power_constant(rho, constant)
-        self.rho = float(rho)
-        self.constant = constant
-
-    def __call__(self, A, w=1.0):
-        A, w = _amplitude(A), _frequency(w)
-        return self.c * self.k1 * A ** (self.rho - 1) - 4j * self.k2 / (math.pi * A * w)  # eq. (11)
-
-    def dA(self, A, w=1.0):
-        A, w = _amplitude(A), _frequency(w)
-        return (self.rho - 1) * self.c * self.k1 * A ** (self.rho - 2) + 4j * self.k2 / (math.pi * A * A * w)
-
-    def dw(self, A, w=1.0):
-        A, w = _amplitude(A), _frequency(w)
-        return 4j * self.k2 / (math.pi * A * w * w) + 0 * A
-
-    def waveform(self, A, w, psi):
-        s = np.sin(psi)
-        p = np.mod(psi, 2 * math.pi)
-        # zero-mean triangle wave v with dv/dpsi = (k2/w) sign(sin psi)
-        v = self.k2 / w * np.where(p <= math.pi, p - math.pi / 2, 1.5 * math.pi - p)
-        return self.k1 * np.abs(A * s) ** self.rho * np.sign(s) + v
-
-
-def describing_function(controller, constant: str = "exact") -> DescribingFunction:
-    """DF of a ``params`` controller: ``FirstOrderSMC`` -> ideal relay, relay with hysteresis or
-    saturation; ``SuperTwisting`` -> ``SuperTwistingDF`` (``PowerFractionalDF`` when ``k2 = 0``);
-    ``PowerFractional`` -> ``PowerFractionalDF``. A ``DescribingFunction`` is returned unchanged."""
-    if isinstance(controller, DescribingFunction):
-        return controller
-    if isinstance(controller, FirstOrderSMC):
-        if controller.hysteresis > 0:
-            return RelayWithHysteresis(controller.M, controller.hysteresis)
-        if controller.boundary_layer > 0:
-            return Saturation(controller.M, controller.boundary_layer)
-        return IdealRelay(controller.M)
-    if isinstance(controller, SuperTwisting):
-        if controller.k2 == 0:
-            return PowerFractionalDF(controller.k1, controller.rho, constant)
-        return SuperTwistingDF(controller.k1, controller.k2, controller.rho, constant)
-    if isinstance(controller, PowerFractional):
-        return PowerFractionalDF(controller.beta, controller.rho, constant)
-    raise ValueError(f"controller must be FirstOrderSMC, SuperTwisting, PowerFractional or a "
-                     f"DescribingFunction, got {controller!r}")

@@ -22,6 +22,7 @@ from dataclasses import asdict, dataclass
 
 from scipy.optimize import minimize_scalar
 
+from ..designs import M_FACTOR
 from ..params import SuperTwisting, check_positive
 from .closed_form import fosmc_closed_form, sta_closed_form
 from .describing_functions import power_constant
@@ -133,7 +134,7 @@ def design_sta(Delta: float, mu: float | None = 0.01, objective: str = "amplitud
                       UserWarning, stacklevel=2)
     M = mus_a = mus_p = None
     if delta is not None:
-        M = 1.1 * check_positive("delta", delta)  # eq. (3)
+        M = M_FACTOR * check_positive("delta", delta)  # eq. (3)
         mus_a = critical_mu(M, k1, k2, "amplitude", constant)
         mus_p = critical_mu(M, k1, k2, "power", constant)
     return StaDesign(objective, k1, k2, k1 / math.sqrt(Delta), Delta, mu,
@@ -143,5 +144,5 @@ def design_sta(Delta: float, mu: float | None = 0.01, objective: str = "amplitud
 
 def fosmc_prediction(delta: float, mu: float):
     """FOSMC with M = 1.1 delta (eq. 3) on paper 000's loop (eqs. 12-14)."""
-    return fosmc_closed_form(1.1 * check_positive("delta", delta), mu)
+    return fosmc_closed_form(M_FACTOR * check_positive("delta", delta), mu)
 

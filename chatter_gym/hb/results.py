@@ -6,23 +6,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..validation import jsonable as _json
 from .plot import nyquist_plot
 
 __all__ = ["PeriodicSolution", "HarmonicBalanceResult"]
-
-
-def _json(x: Any) -> Any:
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    if isinstance(x, complex):
-        return {"re": _json(x.real), "im": _json(x.imag)}
-    if isinstance(x, dict):
-        return {k: _json(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json(v) for v in x]
-    if hasattr(x, "item"):  # numpy scalar
-        return _json(x.item())
-    return x
 
 
 @dataclass(frozen=True)
@@ -82,7 +69,8 @@ class HarmonicBalanceResult:
         return tuple(s for s in self.solutions if s.stable)
 
     def predicted(self) -> PeriodicSolution | None:
-        """The chattering prediction: the stable solution of largest amplitude (None if none)."""
+        """The chattering prediction: the stable solution of largest amplitude; if no solution is
+        stable, the unstable one of largest amplitude (check its ``stable``); None if none."""
         cands = self.stable_solutions or self.solutions
         return max(cands, key=lambda s: s.amplitude) if cands else None
 

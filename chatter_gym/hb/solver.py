@@ -36,15 +36,11 @@ import math
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-from ..params import FirstOrderSMC, Loop, TransferFunction, check_positive
-from .describing_functions import (
-    DescribingFunction,
-    IdealRelay,
-    RelayWithHysteresis,
-    Saturation,
-    SuperTwistingDF,
-    describing_function,
-)
+from ..params import Loop, TransferFunction
+from ..validation import check_positive
+from .continuous_dfs import describing_function
+from .describing_functions import DescribingFunction
+from .polynomials import jw_parts, padd, positive_roots
 from .relay_orbit import relay_orbits
 from .results import HarmonicBalanceResult, PeriodicSolution
 
@@ -56,38 +52,6 @@ BALANCE_TOL = 1e-9  # every returned solution satisfies |N W + 1| < BALANCE_TOL
 def as_transfer_function(obj, name: str = "loop_or_W") -> TransferFunction:
     """``Loop`` -> ``loop.W``; anything ``TransferFunction.from_any`` accepts -> TransferFunction."""
     return obj.W if isinstance(obj, Loop) else TransferFunction.from_any(obj, name)
-
-
-def _jw_parts(p, w0):
-    """Real and imaginary parts of p(j w0 x) as polynomials in x (highest power first)."""
-    a = np.asarray(p, dtype=float)[::-1]
-    k = np.arange(a.size)
-    c = a * w0 ** k
-    re = np.where(k % 4 == 0, c, np.where(k % 4 == 2, -c, 0.0))
-    im = np.where(k % 4 == 1, c, np.where(k % 4 == 3, -c, 0.0))
-    return re[::-1], im[::-1]
-
-
-def _padd(a, b):
-    """Sum of two polynomials (highest power first) of possibly different lengths."""
-    a, b = (a, b) if len(a) >= len(b) else (b, a)
-    out = np.array(a, dtype=float)
-    out[len(a) - len(b):] += b
-    return out
-
-
-def _positive_roots(p) -> list[float]:
-    p = np.asarray(p, dtype=float)
-    nz = np.flatnonzero(p)
-    if nz.size <= 1:
-        return []
-    p = p[nz[0]:nz[-1] + 1]  # drop leading zeros and the roots at x = 0
-    p = p / np.max(np.abs(p))
-    r = np.roots(p)
-    # loose imaginary tolerance: a double root splits into a pair ~sqrt(eps) off the axis; every
-    # candidate is verified by the Newton polish, so a loose filter can only add, never lose
-    keep = (r.real > 0) & (np.abs(r.imag) <= 1e-5 * np.abs(r))
-    return sorted(float(x) for x in r.real[keep])
 
 
 class _Problem:
@@ -102,9 +66,9 @@ class _Problem:
         self.w0 = float(np.exp(np.mean(np.log(mags)))) if mags.size else 1.0
         self.wlo = float(mags.min()) * 1e-3 if mags.size else 1e-3
         self.whi = float(mags.max()) * 1e3 if mags.size else 1e3
-        Nr, Ni = _jw_parts(self.num, self.w0)
-        Dr, Di = _jw_parts(self.den, self.w0)
-        pa, pm = _padd, np.convolve  # plain convolve: np.polymul's poly1d trimming costs 10x more
+        Nr, Ni = jw_parts(self.num, self.w0)
+        Dr, Di = jw_parts(self.den, self.w0)
+        pa, pm = padd, np.convolve  # plain convolve: np.polymul's poly1d trimming costs 10x more
         self.R = pa(pm(Nr, Dr), pm(Ni, Di))      # Re(N conj D)
         self.I = pa(pm(Ni, Dr), -pm(Nr, Di))     # Im(N conj D)
         self.Q = pa(pm(Dr, Dr), pm(Di, Di))      # |D|^2
@@ -120,54 +84,27 @@ class _Problem:
 
     def boundaries(self) -> list[float]:
         """Where the admissible region (Re W < 0; for STA also Im W < 0) can begin or end."""
-        xs = _positive_roots(self.R)
-        if isinstance(self.df, SuperTwistingDF):
-            xs += _positive_roots(self.I)
+        xs = positive_roots(self.R)
+        if self.df.imag_boundary:
+            xs += positive_roots(self.I)
         return sorted(self.w0 * x for x in xs)
 
     def polynomial(self):
         """Polynomial in x = w/w0 whose positive roots contain every solution, or None."""
-        df = self.df
-        if isinstance(df, SuperTwistingDF):
-            if abs(df.rho - 0.5) > 1e-15:
-                return None
-            t = np.convolve(np.convolve([df.c ** 2 * df.k1 ** 2 * math.pi * self.w0, 0.0], self.I), self.NN)
-            return _padd(4 * df.k2 * np.convolve(self.R, self.R), t)
-        if isinstance(df, RelayWithHysteresis):
-            return _padd(self.I, math.pi * df.b / (4 * df.M) * self.Q)
-        return self.I
+        return self.df.balance_polynomial(self.R, self.I, self.Q, self.NN, self.w0)
 
     def F(self, w):
         """Scale-free reduced function (NaN where inadmissible)."""
         w = np.asarray(w, dtype=float)
         Wj = self.Wjw(w)
-        df = self.df
         with np.errstate(all="ignore"):
-            if isinstance(df, SuperTwistingDF):
-                V = 1.0 / Wj
-                ok = (V.real < 0) & (V.imag > 0)
-                # log of a_y from Im (eq. 14) minus log of a_y from Re: the log of eq. (13)'s ratio
-                f = np.log(4 * df.k2 / (math.pi * w * V.imag)) - np.log(df.c * df.k1 / -V.real) / (1 - df.rho)
-                return np.where(ok, f, np.nan)
-            if isinstance(df, RelayWithHysteresis):
-                c = math.pi * df.b / (4 * df.M)
-                return np.where(Wj.real < 0, (Wj.imag + c) / (np.abs(Wj) + c), np.nan)
-            return np.where(Wj.real < 0, Wj.imag / np.abs(Wj), np.nan)
+            return self.df.reduced(Wj, w)
 
     def amplitude(self, w: float) -> float | None:
         Wj = complex(self.Wjw(w))
-        df = self.df
         if Wj.real >= 0:
             return None
-        if isinstance(df, SuperTwistingDF):
-            V = 1 / Wj
-            return 4 * df.k2 / (math.pi * w * V.imag) if V.imag > 0 else None  # eq. (14)
-        if isinstance(df, RelayWithHysteresis):
-            return math.hypot(4 * df.M * Wj.real / math.pi, df.b)
-        g = 1.0 / abs(Wj)
-        if isinstance(df, Saturation) and g >= df.M / df.eps:
-            return None  # k |W| <= 1: the loop is stable in the linear zone at this crossover
-        return df.gain_inverse(g)
+        return self.df.amplitude_at(Wj, w)
 
     def polish(self, A: float, w: float):
         """Newton on the complex balance in (log A, log w); returns the best (A, w, residual)."""
@@ -245,15 +182,10 @@ def _brackets(P: _Problem, refine: bool, known=()) -> list[float]:
 
 def _no_solution_reason(P: _Problem) -> str:
     r = P.W.relative_degree
-    df = P.df
-    if isinstance(df, SuperTwistingDF):
-        need = " (002 Prop. 1 needs relative degree >= 2)" if r < 2 else ""
-        return f"Psi(Omega) = 0 (002 eq. 13) has no root with arg W in (-pi, -pi/2); relative degree {r}{need}"
-    if isinstance(df, RelayWithHysteresis) and df.b > 0:
-        return f"W(jw) never meets the line Im = -pi b/(4M) with Re W < 0 (relative degree {r})"
-    crossings = [w for w in (P.w0 * x for x in _positive_roots(P.I)) if complex(P.Wjw(w)).real < 0]
-    if isinstance(df, Saturation) and crossings:
-        return "every phase crossover has (M/eps)|W(jw)| <= 1: the loop is stable in the linear zone"
+    crossings = [w for w in (P.w0 * x for x in positive_roots(P.I)) if complex(P.Wjw(w)).real < 0]
+    reason = P.df.no_solution_reason(r, crossings)
+    if reason is not None:
+        return reason
     low = " (< 3: the phase of W never reaches -180 deg, sliding without finite-frequency chattering)" if r < 3 else ""
     return f"W(jw) never crosses the negative real axis; relative degree {r}{low}"
 
@@ -287,15 +219,14 @@ def harmonic_balance(loop_or_W, controller_or_df, method: str = "df", *, constan
         raise ValueError(f"method must be 'df' or 'exact', got {method!r}")
     df = describing_function(controller_or_df, constant)
     if method == "exact":
-        if isinstance(controller_or_df, FirstOrderSMC) and controller_or_df.boundary_layer == 0:
-            return relay_orbits(W, controller_or_df.M, controller_or_df.hysteresis)
-        if isinstance(df, (IdealRelay, RelayWithHysteresis)) and not isinstance(controller_or_df, FirstOrderSMC):
-            return relay_orbits(W, df.M, getattr(df, "b", 0.0))
+        relay = df.exact_relay()
+        if relay is not None:
+            return relay_orbits(W, *relay)
         raise ValueError("method='exact' is available only for the relay (FirstOrderSMC without boundary "
                          f"layer), got {controller_or_df!r}")
     P = _Problem(W, df)
     poly = P.polynomial()
-    cands = [P.w0 * x for x in _positive_roots(poly)] if poly is not None else []
+    cands = [P.w0 * x for x in positive_roots(poly)] if poly is not None else []
     if poly is None or scan:
         cands += _brackets(P, refine=poly is None, known=cands)
     sols: list[PeriodicSolution] = []

@@ -14,6 +14,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..validation import jsonable
+
 __all__ = ["SimSpec", "Cell", "decide", "printed_tolerance", "PAPERS", "paper_key"]
 
 #: Short and full names of the two papers.
@@ -100,7 +102,7 @@ class Cell:
 
     def to_dict(self) -> dict:
         def num(x):
-            return None if x is None or not math.isfinite(x) else float(x)
+            return None if x is None else jsonable(float(x))
         return {"paper": self.paper, "table": self.table, "row": self.row, "column": self.column,
                 "quantity": self.quantity,
                 "published": self.published if isinstance(self.published, str) else num(self.published),

@@ -10,15 +10,9 @@ from __future__ import annotations
 
 import math
 
-from ..hb import (
-    critical_mu,
-    design_sta,
-    fosmc_closed_form,
-    k1_min_amplitude,
-    k1_min_power,
-    relay_orbits,
-    sta_closed_form,
-)
+from ..designs import HB_AMPLITUDE_C1, K2_FACTOR, LEVANT_C1, M_FACTOR
+from ..hb import (critical_mu, design_sta, fosmc_closed_form, k1_min_amplitude, k1_min_power, relay_orbits,
+                  sta_closed_form)
 from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
 from .cells import Cell, SimSpec
 from .notes import TABLE_IV_ALT, scaling_note, table4_alternative
@@ -36,9 +30,9 @@ def _table_i() -> list[Cell]:
     out = []
     for (ctrl, mu), row in TABLE_I.items():
         for Om, text in zip(OMEGAS, row):
-            c = (FirstOrderSMC(1.1) if ctrl == "FOSMC"   # M = 1.1 delta, delta = alpha = 1
-                 else SuperTwisting(1.5 * math.sqrt(Om), 1.1 * Om))  # eq. (4), Delta = alpha Omega
-            hb = ((lambda mu=mu: fosmc_closed_form(1.1, mu).amplitude) if ctrl == "FOSMC" else
+            c = (FirstOrderSMC(M_FACTOR) if ctrl == "FOSMC"   # M = 1.1 delta, delta = alpha = 1
+                 else SuperTwisting(LEVANT_C1 * math.sqrt(Om), K2_FACTOR * Om))  # eq. (4), Delta = alpha Omega
+            hb = ((lambda mu=mu: fosmc_closed_form(M_FACTOR, mu).amplitude) if ctrl == "FOSMC" else
                   (lambda mu=mu, c=c: sta_closed_form(c.k1, c.k2, mu, "paper").amplitude))
             spec = SimSpec(Loop.second_order_actuator(mu), c, Disturbance(1.0, Om), kind="limsup")
             # dt halved only where it is cheap (mu = 0.1: 4000 steps per disturbance period)
@@ -51,7 +45,7 @@ def _table_i() -> list[Cell]:
 def _tables_ii_iii(name: str, table: dict) -> list[Cell]:
     out, Delta, mu = [], 10.0, 0.01
     for coef, texts in table.items():
-        ctrl = SuperTwisting(coef * math.sqrt(Delta), 1.1 * Delta)
+        ctrl = SuperTwisting(coef * math.sqrt(Delta), K2_FACTOR * Delta)
         cf = (lambda ctrl=ctrl: sta_closed_form(ctrl.k1, ctrl.k2, mu, "paper"))
         spec = SimSpec(Loop.second_order_actuator(mu), ctrl)
         for i, q in enumerate("AwP"):
@@ -76,8 +70,8 @@ def _table_iv() -> list[Cell]:
     for (ctrl, row), texts in TABLE_IV.items():
         for Om, text in zip(OMEGAS, texts):
             mu = MU_IV[row] / Om
-            c = FirstOrderSMC(1.1) if ctrl == "FOSMC" else SuperTwisting(2.127 * math.sqrt(Om), 1.1 * Om)
-            hb = ((lambda mu=mu: fosmc_closed_form(1.1, mu).amplitude) if ctrl == "FOSMC" else
+            c = FirstOrderSMC(M_FACTOR) if ctrl == "FOSMC" else SuperTwisting(HB_AMPLITUDE_C1 * math.sqrt(Om), K2_FACTOR * Om)
+            hb = ((lambda mu=mu: fosmc_closed_form(M_FACTOR, mu).amplitude) if ctrl == "FOSMC" else
                   (lambda mu=mu, c=c: sta_closed_form(c.k1, c.k2, mu, "paper").amplitude))
             extra = ({"alt": SimSpec(Loop.second_order_actuator(TABLE_IV_ALT[row] / Om), c, Disturbance(1.0, Om),
                                      kind="limsup")} if row in TABLE_IV_ALT else {})
@@ -93,7 +87,7 @@ def _table_v() -> list[Cell]:
     for (ctrl, q), texts in TABLE_V.items():
         for mu, text in zip(TABLE_V_MU, texts):
             if ctrl == "FOSMC":
-                c = FirstOrderSMC(1.1 * delta)
+                c = FirstOrderSMC(M_FACTOR * delta)
                 hb = (lambda mu=mu, q=q: getattr(relay_orbits(Loop.second_order_actuator(mu), 66.0)
                                                  .predicted(), QTY[q]))
             else:
@@ -109,7 +103,7 @@ def _text() -> list[Cell]:
     r2 = design_sta(1.0, 1.0, "amplitude", round_coefficient=3, constant="paper")
     r3 = design_sta(1.0, 1.0, "power", round_coefficient=3, constant="paper")
     sta60 = design_sta(60.0, 1.0, "amplitude", round_coefficient=3, constant="paper")
-    k2 = 1.1
+    k2 = K2_FACTOR
     rows = [("eq. 20", "k1/sqrt(k2)", "2.028", lambda: k1_min_amplitude(1.0, "paper")),
             ("eq. 23", "k1/sqrt(k2)", "1.434", lambda: k1_min_power(1.0, "paper")),
             ("Remark 2 (21)", "k1/sqrt(Delta)", "2.127", lambda: k1_min_amplitude(k2, "paper")),
@@ -120,8 +114,8 @@ def _text() -> list[Cell]:
             ("Remark 3", "A/(Delta mu^2)", "6.3025", lambda: r3.amplitude),
             ("Remark 3", "w mu sqrt(3)", "1", lambda: r3.frequency * math.sqrt(3)),
             ("Remark 3", "P/(Delta^2 mu^2)", "6.6203", lambda: r3.power),
-            ("eq. 27", "mu* Delta/delta (amplitude)", "0.125", lambda: critical_mu(1.1, r2.k1, r2.k2, "amplitude", "paper")),
-            ("eq. 30", "mu* Delta/delta (power)", "0.1924", lambda: critical_mu(1.1, r3.k1, r3.k2, "power", "paper")),
+            ("eq. 27", "mu* Delta/delta (amplitude)", "0.125", lambda: critical_mu(M_FACTOR, r2.k1, r2.k2, "amplitude", "paper")),
+            ("eq. 30", "mu* Delta/delta (power)", "0.1924", lambda: critical_mu(M_FACTOR, r3.k1, r3.k2, "power", "paper")),
             ("V.B FOSMC", "A/mu", "42.017", lambda: fosmc_closed_form(66.0, 1.0).amplitude),
             ("V.B FOSMC", "P", "882.7102", lambda: fosmc_closed_form(66.0, 1.0).power),
             ("V.B STA", "A/mu^2", "336.135", lambda: sta60.amplitude),

@@ -1,7 +1,7 @@
 r"""``LoopBatch``: N independent loops packed for the kernel, advanced in place.
 
-This is the only entry to the physics (the private kernel :mod:`chatter_gym.sim._kernel`, imported
-by no other module): :func:`~chatter_gym.simulate`,
+This is the only entry to the physics and the only writer of the kernel's arrays (the private
+kernel :mod:`chatter_gym.sim._kernel` is imported by no other module): :func:`~chatter_gym.simulate`,
 the environment, the evaluation scripts and the CLI all go through it.
 """
 
@@ -12,10 +12,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..params import Disturbance, Loop
+from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
 from ._kernel import layout
 from ._kernel.driver import run_batch, run_batch_serial
-from .controllers import controller_row, initial_mode
+from .controllers import C_K1, C_K2, C_M, controller_row, initial_mode
 from .metrics import chattering_metrics
 from .realization import realize
 from .stepsize import step_size
@@ -26,6 +26,12 @@ __all__ = ["LoopBatch", "DEFAULT_STATE_BOUND"]
 DEFAULT_STATE_BOUND = 1e12
 #: Below this many loop-steps in one call, one thread beats waking the thread pool.
 PARALLEL_MIN_STEPS = 200_000
+#: Rows of the two families :meth:`LoopBatch.controller_rows` writes (STA with rho = 1/2, ideal relay).
+_STA_ROW = controller_row(SuperTwisting(1.0, 1.0))
+_FOSMC_ROW = controller_row(FirstOrderSMC(1.0))
+#: Per-loop arrays, copied row by row by :meth:`LoopBatch.assign` (lists, then padded arrays).
+_PER_LOOP_LISTS = ("loops", "disturbances", "realizations")
+_PER_LOOP_ARRAYS = ("nx", "Du", "ctrl", "dist", "dt", "modes", "marks", "t", "diverged")
 
 
 class LoopBatch:
@@ -36,11 +42,13 @@ class LoopBatch:
     loops, controllers, disturbances : sequences of length N (a single object is broadcast)
     x0 : initial sigma for each loop (actuator at rest, least-norm plant state), default 1
     state0 : optional (N, n_i) initial linear states (overrides ``x0``) in canonical coordinates
+    v0 : initial STA integrator state ``v`` of each loop (default 0; the kernel's ``u`` includes
+        ``v`` for every controller, so a relay needs ``v = 0``)
     dt : step(s); default :func:`~chatter_gym.sim.stepsize.step_size` of each loop
     bound : divergence bound on every state component
     """
 
-    def __init__(self, loops, controllers, disturbances=None, x0=1.0, *, dt=None, state0=None,
+    def __init__(self, loops, controllers, disturbances=None, x0=1.0, *, dt=None, state0=None, v0=0.0,
                  bound: float = DEFAULT_STATE_BOUND):
         loops = _as_list(loops, Loop)
         N = len(loops)
@@ -48,46 +56,36 @@ class LoopBatch:
         if disturbances is None:
             disturbances = Disturbance()
         disturbances = _broadcast(disturbances, N, "disturbances")
-        x0 = np.broadcast_to(np.asarray(x0, dtype=float), (N,)).copy()
-        if not np.all(np.isfinite(x0)):
-            raise ValueError("x0 must be finite")
+        x0 = _finite_array(x0, N, "x0")
+        v0 = _finite_array(v0, N, "v0")
         if not (bound > 0 and math.isfinite(bound)):
             raise ValueError(f"bound must be finite and > 0, got {bound!r}")
         self.N = N
         # the controllers live only in the kernel rows self.ctrl (set_controllers), so they cannot go stale
         self.loops, self.disturbances = loops, disturbances
         self.realizations = [realize(lp) for lp in loops]
-        n = max(r.n for r in self.realizations)
         self.nx = np.array([r.n for r in self.realizations], dtype=np.int64)
-        self.n = n
-        self.A = np.zeros((N, n, n))
-        self.Bu = np.zeros((N, n))
-        self.Bf = np.zeros((N, n))
-        self.C = np.zeros((N, n))
-        self.Cu = np.zeros((N, n))
-        self.Du = np.zeros(N)
+        self.n = n = int(self.nx.max())
+        self.A, self.Bu, self.Bf = np.zeros((N, n, n)), np.zeros((N, n)), np.zeros((N, n))
+        self.C, self.Cu, self.Du = np.zeros((N, n)), np.zeros((N, n)), np.zeros(N)
         self.X = np.zeros((N, n + 1))
         for i, r in enumerate(self.realizations):
-            k = r.n
-            self.A[i, :k, :k] = r.A
-            self.Bu[i, :k], self.Bf[i, :k], self.C[i, :k], self.Cu[i, :k] = r.Bu, r.Bf, r.C, r.Cu
-            self.Du[i] = r.Du
+            self._write_realization(i, r)
             if state0 is not None:
                 s = np.asarray(state0[i], dtype=float)
-                if s.shape != (k,) or not np.all(np.isfinite(s)):
-                    raise ValueError(f"state0[{i}] must be {k} finite numbers")
-                self.X[i, :k] = np.linalg.solve(r.T, s)
+                if s.shape != (r.n,) or not np.all(np.isfinite(s)):
+                    raise ValueError(f"state0[{i}] must be {r.n} finite numbers")
+                self.X[i, :r.n] = np.linalg.solve(r.T, s)
             else:
-                self.X[i, :k] = r.state_from_sigma(x0[i])
+                self.X[i, :r.n] = r.state_from_sigma(x0[i])
+        self.X[:, n] = v0
         self.ctrl = np.zeros((N, layout.N_CTRL))
         self.set_controllers(controllers)
         self.dist = np.array([[d.alpha, d.Omega, d.phase] for d in disturbances], dtype=float).reshape(N, 3)
         if dt is None:
             self.dt = np.array([step_size(lp, d) for lp, d in zip(loops, disturbances)])
         else:
-            self.dt = np.broadcast_to(np.asarray(dt, dtype=float), (N,)).copy()
-            if not np.all((self.dt > 0) & np.isfinite(self.dt)):
-                raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+            self.dt = _positive_array(dt, N, "dt")
         sig0 = np.einsum("ij,ij->i", self.C, self.X[:, :n])
         self.modes = np.array([initial_mode(c, s) for c, s in zip(controllers, sig0)], dtype=np.int64)
         self.marks = np.zeros((N, 2))
@@ -96,6 +94,14 @@ class LoopBatch:
         self.bound = float(bound)
         self.diverged = np.zeros(N, dtype=bool)
 
+    def _write_realization(self, i: int, r) -> None:
+        k = r.n
+        self.A[i], self.Bu[i], self.Bf[i], self.C[i], self.Cu[i] = 0.0, 0.0, 0.0, 0.0, 0.0
+        self.A[i, :k, :k] = r.A
+        self.Bu[i, :k], self.Bf[i, :k], self.C[i, :k], self.Cu[i, :k] = r.Bu, r.Bf, r.C, r.Cu
+        self.Du[i] = r.Du
+
+    # ------------------------------------------------------------------ controllers
     def set_controllers(self, controllers, index=None) -> None:
         """Replace the controllers of all loops (or of ``index``) from the next advance on.
 
@@ -105,10 +111,81 @@ class LoopBatch:
         for j, i in enumerate(idx):
             self.ctrl[i] = controller_row(controllers[j])
 
+    @staticmethod
+    def controller_rows(sta, k1, k2, M) -> np.ndarray:
+        """Kernel rows, vectorised: super-twisting (rho = 1/2) with gains ``k1, k2`` where ``sta``,
+        the ideal relay with gain ``M`` elsewhere (the other family's gains are ignored)."""
+        sta = np.asarray(sta, dtype=bool)
+        rows = np.where(sta[:, None], _STA_ROW, _FOSMC_ROW)
+        rows[:, C_K1] = np.where(sta, k1, 0.0)
+        rows[:, C_K2] = np.where(sta, k2, 0.0)
+        rows[:, C_M] = np.where(sta, 0.0, M)
+        return rows
+
+    def set_gains(self, index, sta, k1, k2, M) -> np.ndarray:
+        """Set the rows ``index`` to :meth:`controller_rows` ``(sta, k1, k2, M)``; returns the rows.
+
+        A loop that runs the relay has its integrator ``v`` set to 0 (the kernel's ``u`` includes
+        ``v`` and a relay has none); a loop entering STA afterwards starts its integrator from 0."""
+        idx = np.atleast_1d(np.asarray(index, dtype=np.int64))
+        rows = self.controller_rows(sta, k1, k2, M)
+        self.X[idx[~np.asarray(sta, dtype=bool)], -1] = 0.0
+        self.ctrl[idx] = rows
+        return rows
+
+    # ------------------------------------------------------------------ loops and disturbances
+    def set_disturbances(self, index, alpha, Omega, phase) -> None:
+        """Disturbance parameters ``alpha sin(Omega t + phase)`` of rows ``index`` (vectorised)."""
+        idx = np.atleast_1d(np.asarray(index, dtype=np.int64))
+        self.dist[idx, 0], self.dist[idx, 1], self.dist[idx, 2] = alpha, Omega, phase
+        for i in idx:
+            self.disturbances[i] = Disturbance(*self.dist[i])
+
+    def replace_loops(self, index, loops, dt) -> None:
+        r"""New loops (each of the state dimension of the one it replaces) for rows ``index``, with
+        the state mapped so that :math:`\sigma` and its first :math:`n-1` derivatives of the free
+        response are continuous: :math:`O_{new} X_{new} = O_{old} X_{old}` with the observability
+        matrix :math:`O = [C; CA; \dots; CA^{n-1}]`; ``v``, the time and the markers are kept."""
+        idx = np.atleast_1d(np.asarray(index, dtype=np.int64))
+        loops = _broadcast(loops, len(idx), "loops")
+        dt = _positive_array(dt, len(idx), "dt")
+        for j, i in enumerate(idx):
+            r = realize(loops[j])
+            k = int(self.nx[i])
+            if r.n != k:
+                raise ValueError(f"loops[{j}] has {r.n} states; the loop it replaces has {k}")
+            O_old = _observability(self.C[i, :k], self.A[i, :k, :k])
+            O_new = _observability(r.C, r.A)
+            self.X[i, :k] = np.linalg.solve(O_new, O_old @ self.X[i, :k])
+            self._write_realization(i, r)
+            self.loops[i], self.realizations[i], self.dt[i] = loops[j], r, dt[j]
+
+    def assign(self, rows, sub: LoopBatch) -> None:
+        """Rows ``rows`` of this batch become the loops of ``sub`` (``len(rows) == sub.N``, states
+        no larger than this batch's): every per-loop array, the state and the time included."""
+        idx = np.atleast_1d(np.asarray(rows, dtype=np.int64))
+        if idx.shape != (sub.N,) or sub.n > self.n:
+            raise ValueError(f"rows must be {sub.N} indices and sub's loops at most {self.n} states, "
+                             f"got {idx.shape} and {sub.n}")
+        for name in _PER_LOOP_LISTS:
+            lst = getattr(self, name)
+            for j, i in enumerate(idx):
+                lst[i] = getattr(sub, name)[j]
+        for name in _PER_LOOP_ARRAYS:
+            getattr(self, name)[idx] = getattr(sub, name)
+        k = sub.n
+        for name in ("A", "Bu", "Bf", "C", "Cu", "X"):
+            getattr(self, name)[idx] = 0.0
+        self.A[idx, :k, :k] = sub.A
+        for name in ("Bu", "Bf", "C", "Cu"):
+            getattr(self, name)[idx, :k] = getattr(sub, name)
+        self.X[idx, :k] = sub.X[:, :k]
+        self.X[idx, -1] = sub.X[:, -1]
+
+    # ------------------------------------------------------------------ running
     @property
     def sigma(self) -> np.ndarray:
         return np.einsum("ij,ij->i", self.C, self.X[:, :self.n])
-
     def advance(self, duration, measure_from=0.0, record_every: int = 0, first_harmonic: bool = True):
         """Advance every loop by ``duration`` (rounded to whole steps), measuring from
         ``measure_from`` after the current time. Returns a dict of metric arrays (see
@@ -147,3 +224,25 @@ def _broadcast(obj, N: int, name: str) -> list:
             raise ValueError(f"{name} must have length {N}, got {len(lst)}")
         return lst
     return [obj] * N
+
+
+def _observability(C: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """[C; CA; ...; CA^{n-1}] (each row from the previous one: C A A, not C A^2)."""
+    rows = [C]
+    for _ in range(C.size - 1):
+        rows.append(rows[-1] @ A)
+    return np.stack(rows)
+
+
+def _finite_array(x, N: int, name: str) -> np.ndarray:
+    a = np.broadcast_to(np.asarray(x, dtype=float), (N,)).copy()
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite")
+    return a
+
+
+def _positive_array(x, N: int, name: str) -> np.ndarray:
+    a = np.broadcast_to(np.asarray(x, dtype=float), (N,)).copy()
+    if not np.all((a > 0) & np.isfinite(a)):
+        raise ValueError(f"{name} must be finite and > 0, got {x!r}")
+    return a

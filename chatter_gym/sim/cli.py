@@ -4,14 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from ..cli.options import (
-    add_controller_args,
-    add_loop_args,
-    controller_from_args,
-    disturbance_from_args,
-    loop_from_args,
-    print_json,
-)
+from ..cli.options import (add_controller_args, add_loop_args, controller_from_args, disturbance_from_args,
+                           loop_from_args, print_json)
 from .steady import DEFAULT_X0, simulate
 
 __all__ = ["add_simulate_parser", "run_simulate"]

@@ -11,12 +11,14 @@ import numpy as np
 from ..params import FirstOrderSMC, PowerFractional, SuperTwisting
 
 __all__ = ["controller_row", "stretch_order", "initial_mode", "CONTROLLER_COLUMNS", "N_CTRL", "C_M", "C_K1", "C_K2",
-           "C_RHO", "C_B", "C_EPS", "C_MSUB"]
+           "C_RHO", "C_B", "C_EPS", "C_MSUB", "INTEGRAL_TOL"]
 
 #: Columns of a kernel controller row (the kernel's layout, ``sim/_kernel/layout.py``, imports them).
 CONTROLLER_COLUMNS = ("M", "k1", "k2", "rho", "b", "eps", "m_stretch")
 C_M, C_K1, C_K2, C_RHO, C_B, C_EPS, C_MSUB = range(len(CONTROLLER_COLUMNS))
 N_CTRL = len(CONTROLLER_COLUMNS)
+#: m rho counts as an integer within this (the stretch is then exact: smooth integrand)
+INTEGRAL_TOL = 1e-9
 
 
 def controller_row(controller) -> np.ndarray:
@@ -34,7 +36,7 @@ def stretch_order(rho: float) -> int:
     r"""Order m of the stretch at events: with :math:`t - t_e \sim \theta^m`,
     :math:`|\sigma|^\rho \sim \theta^{m\rho}` is smooth when :math:`m\rho` is an integer."""
     for m in range(2, 13):
-        if abs(m * rho - round(m * rho)) < 1e-9:
+        if abs(m * rho - round(m * rho)) < INTEGRAL_TOL:
             return m
     return min(16, math.ceil(4.0 / rho))
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..hb import IdealRelay, harmonic_balance
 from ..params import Disturbance, Loop
+from ..validation import check_int
 
 __all__ = ["phase_crossover", "fastest_time_constant", "step_size", "chattering_period_estimate",
            "STEPS_PER_PERIOD", "STEPS_PER_TIME_CONSTANT", "STEPS_PER_DISTURBANCE_PERIOD"]
@@ -49,8 +50,7 @@ def step_size(loop: Loop, disturbance: Disturbance | None = None, steps_per_peri
     """Default step: the smallest of the estimated chattering period, the fastest time constant
     and the disturbance period, each divided by its resolution (all resolutions scale with
     ``steps_per_period`` / :data:`STEPS_PER_PERIOD`)."""
-    if not (isinstance(steps_per_period, (int, np.integer)) and steps_per_period >= 4):
-        raise ValueError(f"steps_per_period must be an integer >= 4, got {steps_per_period!r}")
+    check_int("steps_per_period", steps_per_period, 4)
     scale = steps_per_period / STEPS_PER_PERIOD
     h = chattering_period_estimate(loop) / steps_per_period
     tau = fastest_time_constant(loop)

@@ -7,15 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from baselines import (
-    RECORD_KEYS,
-    OracleBudget,
-    default_conditions,
-    evaluate_policies,
-    make_baselines,
-    search_oracle,
-    write_report,
-)
+from baselines import (RECORD_KEYS, OracleBudget, default_conditions, evaluate_policies, make_baselines, search_oracle,
+                       write_report)
 from baselines.policies import ConstantActionPolicy
 
 CHEAP = OracleBudget(grid=3, fosmc_grid=3, maxfev=8, fosmc_maxfev=4, finalists=2)

@@ -8,7 +8,8 @@ import pytest
 
 import chatter_gym  # noqa: F401  (registers Chattering-v0)
 from baselines import BASELINE_NAMES, MuStarRulePolicy, OracleBudget, StaPolicy, make_baselines
-from baselines.policies import HB_AMPLITUDE_C1, HB_POWER_C1, K2_FACTOR, LEVANT_C1, M_FACTOR
+from chatter_gym.designs import HB_AMPLITUDE_C1, HB_POWER_C1, K2_FACTOR, LEVANT_C1, M_FACTOR
+from chatter_gym.envs import ENV_ID
 from chatter_gym.hb import critical_mu, design_sta
 from chatter_gym.params import FirstOrderSMC, SuperTwisting
 
@@ -95,11 +96,14 @@ def test_invalid_arguments_raise_value_errors_naming_them():
         make_baselines(oracle=False)["mu_star_rule"].set_conditions([{"Omega": 1.0}])
 
 
+PINNED = {"mu": 0.01, "alpha": 1.0, "Omega": 10.0}
+
+
 class _Pinned(gym.Wrapper):
-    """SB3's evaluate_policy resets without options: pin the condition here."""
+    """SB3's evaluate_policy resets without options or seed: pin the condition and the seed here."""
 
     def reset(self, **kwargs):
-        return self.env.reset(seed=kwargs.get("seed"), options={"mu": 0.01, "alpha": 1.0, "Omega": 10.0})
+        return self.env.reset(seed=0, options=PINNED)
 
 
 @pytest.mark.parametrize("name", BASELINE_NAMES)
@@ -109,6 +113,13 @@ def test_every_baseline_passes_through_sb3_evaluate_policy(name, tmp_path):
     pol = make_baselines(cache_dir=tmp_path, budget=CHEAP)[name]
     from stable_baselines3.common.monitor import Monitor
 
-    env = Monitor(_Pinned(gym.make("Chattering-v0", controller=pol.controller)))
+    env = Monitor(_Pinned(gym.make(ENV_ID, controller=pol.controller)))
     mean, std = evaluate_policy(pol, env, n_eval_episodes=2, deterministic=True)
-    assert math.isfinite(mean) and -20 * 20 <= mean <= 20 * 20 and std >= 0
+    # the same episode by hand: SB3's loop sees exactly the policy's actions and the env's rewards
+    own = gym.make(ENV_ID, controller=pol.controller)
+    obs, _ = own.reset(seed=0, options=PINNED)
+    total, done = 0.0, False
+    while not done:
+        obs, r, term, trunc, _ = own.step(pol.predict(obs, deterministic=True)[0])
+        total, done = total + r, term or trunc
+    assert mean == pytest.approx(total, abs=1e-6) and std == 0.0  # Monitor rounds returns to 6 digits

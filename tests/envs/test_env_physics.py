@@ -7,10 +7,10 @@ import pytest
 
 from chatter_gym.envs import ChatteringEnv
 from chatter_gym.envs.config import EnvConfig
-from chatter_gym.envs.core import _FOSMC_ROW, _STA_ROW, ChatteringCore, _install
+from chatter_gym.envs.core import ChatteringCore
 from chatter_gym.hb import design_sta
-from chatter_gym.params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
-from chatter_gym.sim import LoopBatch, controller_row
+from chatter_gym.params import FirstOrderSMC, SuperTwisting
+from chatter_gym.sim import controller_row
 
 
 def _settled_step(env, ctrl, n=3, options=None):
@@ -26,9 +26,17 @@ def test_hb_optimal_gains_score_close_to_zero_in_the_nominal_case(objective, wei
     # nominal case of HB: F far inside the designer's bounds (here 1% of them)
     env = ChatteringEnv(w_amplitude=weights[0], w_power=weights[1], disturbance_scale=0.01)
     d = design_sta(10.0, mu=0.01, objective=objective)
-    _, r, term, _, info = _settled_step(env, d.controller, options={"mu": 0.01, "alpha": 1.0, "Omega": 10.0})
+    opts = {"mu": 0.01, "alpha": 1.0, "Omega": 10.0}
+    _, r, term, _, info = _settled_step(env, d.controller, options=opts)
     assert not term and abs(r) < 0.05, info  # sim within ~5% of the HB prediction
-    assert r != 0.0
+    # the references are the HB values of the optimal designs, and the reward is their log ratio
+    assert info["A_ref"] == design_sta(10.0, mu=0.01, objective="amplitude").amplitude
+    assert info["P_ref"] == design_sta(10.0, mu=0.01, objective="power").power
+    ref = {"amplitude": info["A_ref"], "power": info["P_ref"]}[objective]
+    assert r == pytest.approx(-math.log(info[objective] / ref), rel=1e-12)
+    # and it ranks: the same k2 with k1 off its optimum by 40% scores lower
+    off = SuperTwisting(1.4 * d.controller.k1, d.controller.k2)
+    assert _settled_step(env, off, options=opts)[1] < r - 0.02
 
 
 def test_reward_at_a_design_is_the_sum_of_its_two_terms_and_not_above_both_hb_designs():
@@ -62,25 +70,14 @@ def test_fosmc_family_applies_the_relay_gain_and_measures_its_frequency():
     assert info["frequency"] == pytest.approx(100.0, rel=0.1)
 
 
-def test_vectorised_controller_rows_match_the_simulator_rows():
-    assert np.array_equal(_STA_ROW, controller_row(SuperTwisting(1.0, 1.0)))
+def test_actions_reach_the_kernel_as_the_simulator_rows_of_their_gains():
     cfg = EnvConfig(controller="hybrid")
     core = ChatteringCore(cfg, 2)
     core.rngs = [np.random.default_rng(1), np.random.default_rng(2)]
     core.begin_reset([0, 1])
     core.apply_actions([0, 1], np.array([[0.5, 0.1, -0.2, 0.3], [-0.5, 0.1, -0.2, 0.3]]))
+    assert list(core.sta) == [True, False]
     for i in range(2):
         ctrl = cfg.actions.action_to_gains(core.prev_action[i], core.alpha[i], core.alpha[i] * core.Omega[i])
         assert np.allclose(core.batch.ctrl[i], controller_row(ctrl), rtol=1e-12)
-    assert np.array_equal(_FOSMC_ROW, controller_row(FirstOrderSMC(1.0)))
-
-
-def test_install_copies_every_per_loop_array_of_loopbatch():
-    mk = lambda mu: LoopBatch([Loop.second_order_actuator(mu)] * 2, SuperTwisting(2.0, 1.0),  # noqa: E731
-                              Disturbance(1.0, 3.0), x0=0.1)
-    big, sub = mk(0.01), mk(0.05)
-    sub.advance(0.2)
-    _install(big, sub, np.array([0, 1]))
-    for name, val in vars(sub).items():
-        if isinstance(val, np.ndarray):
-            assert np.array_equal(getattr(big, name), val, equal_nan=True), name
+    assert core.batch.X[1, -1] == 0.0  # the relay runs without the integrator

@@ -3,15 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from chatter_gym.hb import (
-    IdealRelay,
-    PowerFractionalDF,
-    RelayWithHysteresis,
-    Saturation,
-    SuperTwistingDF,
-    describing_function,
-    power_constant,
-)
+from chatter_gym.hb import (IdealRelay, PowerFractionalDF, RelayWithHysteresis, Saturation, SuperTwistingDF,
+                            describing_function, power_constant)
 from chatter_gym.params import FirstOrderSMC, PowerFractional, SuperTwisting
 
 CASES = [

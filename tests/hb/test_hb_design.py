@@ -4,15 +4,8 @@ import warnings
 import pytest
 from hb_helpers import printed
 
-from chatter_gym.hb import (
-    critical_mu,
-    design_sta,
-    finite_time_conditions,
-    fosmc_closed_form,
-    k1_min_amplitude,
-    k1_min_power,
-    sta_closed_form,
-)
+from chatter_gym.hb import (critical_mu, design_sta, finite_time_conditions, fosmc_closed_form, k1_min_amplitude,
+                            k1_min_power, sta_closed_form)
 from chatter_gym.params import Loop
 
 

@@ -7,18 +7,8 @@ from hb_helpers import printed
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from chatter_gym.hb import (
-    BALANCE_TOL,
-    IdealRelay,
-    PowerFractionalDF,
-    RelayWithHysteresis,
-    Saturation,
-    SuperTwistingDF,
-    fosmc_closed_form,
-    harmonic_balance,
-    sta_closed_form,
-    stability_index,
-)
+from chatter_gym.hb import (BALANCE_TOL, IdealRelay, PowerFractionalDF, RelayWithHysteresis, Saturation,
+                            SuperTwistingDF, fosmc_closed_form, harmonic_balance, sta_closed_form, stability_index)
 from chatter_gym.params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting, TransferFunction
 
 PLANT = ((1.0, 1.0), (1.0, 1.0, 1.0))                      # 002 Example 1
@@ -122,9 +112,13 @@ def test_002_table_I_df_row():
 def test_no_solution_reasons():
     r = harmonic_balance(((1.0,), (1.0, 1.0)), SuperTwisting(1.0, 1.0))
     assert not r.exists and "relative degree 1" in r.reason
-    r = harmonic_balance(Loop.second_order_actuator(0.01), FirstOrderSMC(1.0, boundary_layer=1.0))
-    assert not r.exists and "linear zone" in r.reason  # k |W| = 1/(2 mu) * ... < 1 at w = 1/mu? check value
-    assert (1.0 / 1.0) * abs(complex(r.W(1j * 100.0))) < 1
+    # saturation of slope k = M/eps on 1/(s(mu s+1)^2): the phase crossover is w = 1/mu, where
+    # W = -mu/2, so N(A) = 2/mu has a solution iff k > 2/mu; below, the loop is stable in the linear zone
+    mu = 0.01
+    for k, exists in ((0.5 * 2 / mu, False), (0.99 * 2 / mu, False), (1.01 * 2 / mu, True), (4 / mu, True)):
+        r = harmonic_balance(Loop.second_order_actuator(mu), FirstOrderSMC(1.0, boundary_layer=1.0 / k))
+        assert r.exists == exists, (k, r.reason)
+        assert exists or "linear zone" in r.reason
 
 
 def test_saturation_and_hysteresis_solutions():

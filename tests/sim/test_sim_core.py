@@ -9,16 +9,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from chatter_gym import (
-    Disturbance,
-    FirstOrderSMC,
-    Loop,
-    PowerFractional,
-    SuperTwisting,
-    TransferFunction,
-    simulate,
-    simulate_batch,
-)
+from chatter_gym import (Disturbance, FirstOrderSMC, Loop, PowerFractional, SuperTwisting, TransferFunction, simulate,
+                         simulate_batch)
 from chatter_gym.sim import LoopBatch, realize
 from chatter_gym.sim import batch as batch_mod
 

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from .events import _dip_below, _track_extrema
-from .field import _ok, _rhs, _rpow
-from .layout import _RESYNC, _TWO_PI, C_B, C_EPS, C_K1, C_K2, C_M, C_RHO, N_CTRL, R_FA, R_FB, R_Z, R_ZB
-from .steps import _rk4
+from .field import _o_c, _ok, _rhs, _rpow
+from .layout import (_RESYNC, _TWO_PI, ACC_H, ACC_Q, ACC_R, C_B, C_EPS, C_K1, C_K2, C_M, C_RHO, N_CTRL, R_FA, R_FB, R_Z,
+                     R_ZB, STATUS_CAREFUL, STATUS_DIVERGED, STATUS_REACHED)
+from .steps import _diverged, _diverged3, _rk4
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -61,9 +61,9 @@ def _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bou
     """Plain RK4 grid steps from k while nothing needs care: the hot loop, kept free of calls.
 
     The disturbance at the stage times comes from a rotation of (sin, cos) of its phase,
-    recomputed directly every _RESYNC steps. Returns (k, sigma, dsigma, status): status 0
-    reached k_stop; 1 the step from k needs the general handler (state left at step k);
-    2 the step from k diverged."""
+    recomputed directly every _RESYNC steps. Returns (k, sigma, dsigma, status): STATUS_REACHED
+    k_stop; STATUS_CAREFUL: the step from k needs the careful handler (state left at step k);
+    STATUS_DIVERGED: the step from k diverged."""
     nz = W.shape[1]
     m = nz if acc != 0 else n + 1
     ok = _ok(n)
@@ -73,7 +73,7 @@ def _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bou
     alpha, Om, ph = P[od], P[od + 1], P[od + 2]
     sh = math.sin(0.5 * Om * h)
     ch = math.cos(0.5 * Om * h)
-    oc = n * n + 2 * n
+    oc = _o_c(n)
     sig = 0.0
     dsig = 0.0
     for c in range(n):
@@ -88,12 +88,9 @@ def _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bou
         _rk4(W, R_Z, R_FA, R_ZB, ta, h, Fh, F1, P, n, mode, acc, tmark, tprev)
         sb, db = _rhs(W, R_ZB, R_FB, P, n, ta + h, F1, mode, acc, tmark, tprev, -1.0)
         if _needs_care(mode, sig, dsig, sb, db, eps, bh, h, look):
-            return kk, sig, dsig, 1
-        if not (np.isfinite(sb) and np.isfinite(db)):
-            return kk, sig, dsig, 2
-        for q in range(n + 1):
-            if not (abs(W[R_ZB, q]) <= bound):
-                return kk, sig, dsig, 2
+            return kk, sig, dsig, STATUS_CAREFUL
+        if _diverged(W, R_ZB, n, bound, sb, db):
+            return kk, sig, dsig, STATUS_DIVERGED
         if ar:
             _track_extrema(met, sig, dsig, sb, db, h)
         for q in range(m):
@@ -101,7 +98,7 @@ def _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bou
             W[R_FA, q] = W[R_FB, q]
         sig = sb
         dsig = db
-    return k_stop, sig, dsig, 0
+    return k_stop, sig, dsig, STATUS_REACHED
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -138,11 +135,11 @@ def _coefficients3(P):
 def _acc_rates(sig, dsig, t, acc, tmark, tprev):
     """Rates of the accumulators [Q, R, S, Cc] (see :func:`_rhs`)."""
     d2 = dsig * dsig
-    q = d2 if (acc & 1) else 0.0
-    r = d2 if (acc & 2) else 0.0
+    q = d2 if (acc & ACC_Q) else 0.0
+    r = d2 if (acc & ACC_R) else 0.0
     s = 0.0
     c = 0.0
-    if acc & 4:
+    if acc & ACC_H:
         phi = _TWO_PI * (t - tmark) / tprev
         s = sig * math.sin(phi)
         c = sig * math.cos(phi)
@@ -170,7 +167,7 @@ def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound
     s = 0.0
     co = 1.0
     sync = 0
-    status = 0
+    status = STATUS_REACHED
     kk = k
     h2 = 0.5 * h
     h6 = h / 6.0
@@ -188,13 +185,10 @@ def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound
         yv = v + h6 * (dv + 2.0 * ev + 2.0 * gv + pv)
         b0, b1, b2, bv, sb, db = _f3(y0, y1, y2, yv, F1, mode, cf)
         if _needs_care(mode, sig, dsig, sb, db, eps, bh, h, look):
-            status = 1
+            status = STATUS_CAREFUL
             break
-        if not (np.isfinite(sb) and np.isfinite(db)):
-            status = 2
-            break
-        if not (abs(y0) <= bound and abs(y1) <= bound and abs(y2) <= bound and abs(yv) <= bound):
-            status = 2
+        if _diverged3(sb, db, y0, y1, y2, yv, bound):
+            status = STATUS_DIVERGED
             break
         if acc != 0:
             q2, r2, s2, c2 = _acc_rates(sg2, ds2, ta + h2, acc, tmark, tprev)

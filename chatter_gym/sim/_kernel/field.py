@@ -10,7 +10,33 @@ import math
 
 from numba import njit
 
-from .layout import _TWO_PI, C_EPS, C_K1, C_K2, C_M, C_RHO, N_CTRL
+from .layout import _TWO_PI, ACC_H, ACC_Q, ACC_R, C_EPS, C_K1, C_K2, C_M, C_RHO, E_C, E_Q, E_R, E_S, E_V, N_CTRL
+
+
+# Offsets in the packed parameter vector P = [A (n*n), Bu, Bf, C, Cu (n each), Du, ctrl, dist]
+@njit(cache=True, error_model="numpy", inline="always")
+def _o_bu(n):
+    return n * n
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _o_bf(n):
+    return n * n + n
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _o_c(n):
+    return n * n + 2 * n
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _o_cu(n):
+    return n * n + 3 * n
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _o_du(n):
+    return n * n + 4 * n
 
 
 @njit(cache=True, error_model="numpy")
@@ -19,36 +45,41 @@ def _ok(n):
     return n * n + 4 * n + 1
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _o_dist(n):
+    """Offset of the disturbance [alpha, Omega, phase] in P."""
+    return _ok(n) + N_CTRL
+
+
 @njit(cache=True, error_model="numpy")
 def pack_parameters(A, Bu, Bf, C, Cu, Du, ctrl, dist, P, n):
     """P of a loop whose first n states are real (the rest is the batch's zero padding)."""
     for r in range(n):
         for c in range(n):
             P[r * n + c] = A[r, c]
-    o = n * n
     for r in range(n):
-        P[o + r] = Bu[r]
-        P[o + n + r] = Bf[r]
-        P[o + 2 * n + r] = C[r]
-        P[o + 3 * n + r] = Cu[r]
-    P[o + 4 * n] = Du
+        P[_o_bu(n) + r] = Bu[r]
+        P[_o_bf(n) + r] = Bf[r]
+        P[_o_c(n) + r] = C[r]
+        P[_o_cu(n) + r] = Cu[r]
+    P[_o_du(n)] = Du
     ok = _ok(n)
     for j in range(N_CTRL):
         P[ok + j] = ctrl[j]
     for j in range(3):
-        P[ok + N_CTRL + j] = dist[j]
+        P[_o_dist(n) + j] = dist[j]
 
 
 @njit(cache=True, error_model="numpy")
 def _disturbance(P, n, t):
-    od = _ok(n) + N_CTRL
+    od = _o_dist(n)
     a = P[od]
     return a * math.sin(P[od + 1] * t + P[od + 2]) if a != 0.0 else 0.0
 
 
 @njit(cache=True, error_model="numpy")
 def _sigma(W, zr, P, n):
-    oc = n * n + 2 * n
+    oc = _o_c(n)
     s = 0.0
     for c in range(n):
         s += P[oc + c] * W[zr, c]
@@ -79,16 +110,16 @@ def _rhs(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv):
     sub-steps, where computing it from the stage state would be ill-conditioned); ``qv < 0``: from
     the state. ``acc`` is the bit mask of active accumulators: 1 Q, 2 R, 4 harmonic.
     """
-    ob = n * n
-    of = ob + n
-    oc = of + n
+    ob = _o_bu(n)
+    of = _o_bf(n)
+    oc = _o_c(n)
     ok = _ok(n)
     sig = 0.0
     for c in range(n):
         sig += P[oc + c] * W[zr, c]
     M = P[ok + C_M]
     k1 = P[ok + C_K1]
-    u = W[zr, n]
+    u = W[zr, n + E_V]
     if M > 0.0:
         if mode == 0:
             u -= M * sig / P[ok + C_EPS]
@@ -109,18 +140,18 @@ def _rhs(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv):
             xd += P[r * n + c] * W[zr, c]
         W[dr, r] = xd
         dsig += P[oc + r] * xd
-    W[dr, n] = -P[ok + C_K2] * mode
+    W[dr, n + E_V] = -P[ok + C_K2] * mode
     if acc != 0:
         d2 = dsig * dsig
-        W[dr, n + 1] = d2 if (acc & 1) else 0.0
-        W[dr, n + 2] = d2 if (acc & 2) else 0.0
-        if acc & 4:
+        W[dr, n + E_Q] = d2 if (acc & ACC_Q) else 0.0
+        W[dr, n + E_R] = d2 if (acc & ACC_R) else 0.0
+        if acc & ACC_H:
             phi = _TWO_PI * (t - tmark) / tprev
-            W[dr, n + 3] = sig * math.sin(phi)
-            W[dr, n + 4] = sig * math.cos(phi)
+            W[dr, n + E_S] = sig * math.sin(phi)
+            W[dr, n + E_C] = sig * math.cos(phi)
         else:
-            W[dr, n + 3] = 0.0
-            W[dr, n + 4] = 0.0
+            W[dr, n + E_S] = 0.0
+            W[dr, n + E_C] = 0.0
     return sig, dsig
 
 
@@ -128,7 +159,7 @@ def _rhs(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv):
 def _control(W, zr, sig, P, n, mode):
     """Control u(t) (for the record only; the dynamics compute it inline in _rhs)."""
     ok = _ok(n)
-    u = W[zr, n]
+    u = W[zr, n + E_V]
     M = P[ok + C_M]
     if M > 0.0:
         u -= M * sig / P[ok + C_EPS] if mode == 0 else M * mode

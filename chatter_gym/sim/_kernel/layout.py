@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 # columns of the controller parameter array: the controller encoding defines them
-from ..controllers import C_B, C_EPS, C_K1, C_K2, C_M, C_MSUB, C_RHO, N_CTRL  # noqa: E402,F401
+from ..controllers import C_B, C_EPS, C_K1, C_K2, C_M, C_MSUB, C_RHO, INTEGRAL_TOL, N_CTRL  # noqa: F401
 
 # columns of the metrics array
 (M_NUP, M_TFIRST, M_TLAST, M_Q, M_SUP, M_MAX, M_MIN, M_HSUM, M_HCNT, M_R, M_TR0, M_NEV,
@@ -22,10 +22,29 @@ K_TMARK, K_TPREV = 0, 1
 # to or bound in a jitted function costs reference counting, which dominated the step time).
 R_Z, R_FA, R_ZB, R_FB, R_K2, R_K3, R_K4, R_TMP, R_K1, R_Y, R_ZC, R_FC = range(12)
 N_ROWS = 12
-# components of a state row beyond the linear state X (n) : v, Q, R, S, Cc
+# Components of a state row after the linear state X (n of them), at column n + E_*: the STA
+# integrator v, then the accumulators Q (whole periods), R (window), S and Cc (first harmonic).
+E_V, E_Q, E_R, E_S, E_C = range(5)
 N_EXTRA = 5
+# Bits of the mask of active accumulators (``acc``).
+ACC_Q, ACC_R, ACC_H = 1, 2, 4
+# What a fast path returns: it reached its stop, the next step needs the careful handler, or the
+# next step diverged.
+STATUS_REACHED, STATUS_CAREFUL, STATUS_DIVERGED = 0, 1, 2
 
-_MAX_EVENTS_PER_STEP = 24
+_MAX_EVENTS_PER_STEP = 24  # more events in one grid step: Zeno-like switching, the mode is frozen
 _MAX_NEWTON = 12
 _RESYNC = 64  # fast path: recompute the disturbance phase directly every _RESYNC steps
 _TWO_PI = 2.0 * math.pi
+#: ``tmark`` before the first up marker (any test against it uses NO_MARK_BELOW)
+NO_MARK, NO_MARK_BELOW = -1e300, -1e299
+#: the measurement starts at the first grid point at or after t_meas, up to this many steps' rounding
+GRID_SNAP = 1e-9
+#: a sub-step longer than LONG_STEP grid steps (a merged one) gets twice the stretch substeps
+LONG_STEP = 1.01
+#: near an event with |sigma|^rho, a grid point closer than MERGE_FRACTION h merges two steps
+MERGE_FRACTION = 0.5
+#: Newton on the event time stops when the update is below NEWTON_RTOL H + NEWTON_ATOL |t|
+NEWTON_RTOL, NEWTON_ATOL = 1e-13, 2e-16
+#: a dip of the event function that stays above DIP_RTOL max(g_a, g_b) was no double crossing
+DIP_RTOL = 1e-9

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from .field import _rhs
@@ -35,3 +36,23 @@ def _rk4(W, za, fa, zb, ta, H, Fh, F1, P, n, mode, acc, tmark, tprev):
 def _copy_row(W, src, dst):
     for q in range(W.shape[1]):
         W[dst, q] = W[src, q]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _diverged(W, row, n, bound, sig, dsig):
+    """The divergence test: sigma or its rate not finite, or a state component of ``row`` (X and
+    v) beyond ``bound`` (NaN counts as beyond)."""
+    if not (np.isfinite(sig) and np.isfinite(dsig)):
+        return True
+    for q in range(n + 1):
+        if not (abs(W[row, q]) <= bound):
+            return True
+    return False
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _diverged3(sig, dsig, x0, x1, x2, v, bound):
+    """:func:`_diverged` on the scalars of the 3-state fast path."""
+    if not (np.isfinite(sig) and np.isfinite(dsig)):
+        return True
+    return not (abs(x0) <= bound and abs(x1) <= bound and abs(x2) <= bound and abs(v) <= bound)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from numba import njit
 
 from .field import _disturbance, _ipow, _ok, _rhs, _rpow, _sigma
-from .layout import C_RHO, R_K1, R_K2, R_K3, R_K4, R_TMP, R_Y
+from .layout import C_RHO, INTEGRAL_TOL, R_K1, R_K2, R_K3, R_K4, R_TMP, R_Y
 from .steps import _rk4
 
 
@@ -64,7 +64,7 @@ def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, 
     for q in range(nz):
         W[R_Y, q] = W[za, q]
     rho = P[_ok(n) + C_RHO]
-    lin = abs(msub * rho - 1.0) < 1e-9
+    lin = abs(msub * rho - 1.0) < INTEGRAL_TOL
     cm = 1.0 / (msub * _beta_mm(msub)) if (s0 and s1) else 1.0
     qq = _rpow(max(mode * _sigma(W, za, P, n), 0.0), rho)
     kq1 = 0.0

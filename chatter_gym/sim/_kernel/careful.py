@@ -1,0 +1,177 @@
+r"""The careful step: one grid step (or two merged) with every event inside it located to machine
+precision, for the steps the fast paths hand over (see :mod:`chatter_gym.sim._kernel.driver`).
+
+Within a mode the vector field is smooth; a mode changes only at an event, the zero of the affine
+event function :math:`g(\sigma)` of the mode. The step is cut at each event: a Hermite-cubic first
+guess, then safeguarded Newton iterations on the re-integrated sub-step (:func:`_locate_event`).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .events import _cubic_root, _dip_below, _event_fn, _hermite, _next_mode, _track_extrema
+from .field import _disturbance, _rhs
+from .layout import (_MAX_EVENTS_PER_STEP, _MAX_NEWTON, ACC_H, ACC_Q, ACC_R, DIP_RTOL, E_C, E_Q, E_S, LONG_STEP,
+                     M_DIVERGED, M_HCNT, M_HSUM, M_NEV, M_Q, M_TDIV, M_TFIRST, M_TLAST, M_ZENO, MERGE_FRACTION,
+                     NEWTON_ATOL, NEWTON_RTOL, NO_MARK_BELOW, R_FA, R_FB, R_FC, R_Z, R_ZB, R_ZC)
+from .steps import _copy_row, _diverged
+from .stretch import _advance
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _accept(W, met, ar, sig, dsig, sb, db, H):
+    """Accept the sub-step of length H just integrated into rows R_ZB, R_FB (extrema tracked
+    inside the window); returns the new (sigma, dsigma)."""
+    if ar:
+        _track_extrema(met, sig, dsig, sb, db, H)
+    _copy_row(W, R_ZB, R_Z)
+    _copy_row(W, R_FB, R_FA)
+    return sb, db
+
+
+@njit(cache=True, error_model="numpy")
+def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start, zero_event,
+                  mode, acc, tmark, tprev):
+    """The event time ta + tau in (0, xhi H]: Hermite-cubic guess, then Newton on g of the
+    re-integrated sub-step, kept in the bracket. Leaves the state at the event in rows R_ZC, R_FC;
+    returns (tau, sigma, dsigma, g) there."""
+    c0, c1, c2, c3 = _hermite(ga, cg * dsig, gb, cg * db, H)
+    x = 0.0 if ga <= 0.0 else _cubic_root(c0, c1, c2, c3, 0.0, xhi)
+    lo, hi = 0.0, xhi * H
+    tau = x * H
+    sc, dc, gc = sig, dsig, ga
+    for _it in range(_MAX_NEWTON):
+        if tau <= 0.0:
+            _copy_row(W, R_Z, R_ZC)
+            _copy_row(W, R_FA, R_FC)
+            sc, dc = sig, dsig
+        else:
+            nthe = 2 * me if tau > LONG_STEP * h else me
+            sc, dc = _advance(W, R_Z, R_FA, R_ZC, R_FC, ta, tau, me, nthe, sing_start, zero_event,
+                              P, n, mode, acc, tmark, tprev)
+        gc = cg * sc + dg
+        if gc > 0.0:
+            lo = tau
+        else:
+            hi = tau
+        slope = cg * dc
+        tn = tau - gc / slope if slope != 0.0 else 0.5 * (lo + hi)
+        if not (lo <= tn <= hi):
+            tn = 0.5 * (lo + hi)
+        if abs(tn - tau) <= NEWTON_RTOL * H + NEWTON_ATOL * abs(ta):
+            break
+        tau = tn
+    return tau, sc, dc, gc
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _on_up_marker(W, met, n, te, tmeas, tmark, tprev, nup, aq, ar, ah, harmonic):
+    """The event at te enters mode +1: a period ends (first harmonic of the one before, Q over
+    whole periods). Returns the new (tmark, tprev, nup, aq, ah, acc)."""
+    if tmark > NO_MARK_BELOW:
+        tp = te - tmark
+        if ah and tp > 0.0:
+            met[M_HSUM] += 2.0 / tp * math.sqrt(W[R_Z, n + E_S] ** 2 + W[R_Z, n + E_C] ** 2)
+            met[M_HCNT] += 1.0
+        tprev = tp
+    tmark = te
+    W[R_Z, n + E_S] = 0.0
+    W[R_Z, n + E_C] = 0.0
+    if te >= tmeas:
+        if nup == 0:
+            met[M_TFIRST] = te
+            W[R_Z, n + E_Q] = 0.0
+            aq = True
+        else:
+            met[M_TLAST] = te
+            met[M_Q] = W[R_Z, n + E_Q]
+        nup += 1
+    ah = harmonic and aq and tprev > 0.0
+    acc = (ACC_Q if aq else 0) | (ACC_R if ar else 0) | (ACC_H if ah else 0)
+    return tmark, tprev, nup, aq, ah, acc
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _leave_frozen_mode(W, P, n, mode, sig, dsig, t, acc, tmark, tprev):
+    """After a Zeno-like stretch with the mode frozen: the mode that sigma's side calls for."""
+    g2c, g2d = _event_fn(mode, sig, P, n)
+    if g2c * sig + g2d <= 0.0:
+        mode = _next_mode(mode, sig, P, n)
+        sig, dsig = _rhs(W, R_Z, R_FA, P, n, t, _disturbance(P, n, t), mode, acc, tmark, tprev, -1.0)
+    return mode, sig, dsig
+
+
+@njit(cache=True, error_model="numpy")
+def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah,
+                  sing_start, msub_sing, zero_event, tmeas, bound, harmonic):
+    """Grid step k -> k + 1 (k + 2 when merged) cut at every event. Returns (k_end, sigma, dsigma,
+    mode, acc, tmark, tprev, nup, aq, ah, sing_start); a divergence is flagged in ``met``."""
+    kt = k + 1
+    t_target = t0 + kt * h
+    ta = t0 + k * h
+    nev = 0
+    while True:
+        H = t_target - ta
+        if H <= 0.0:
+            break
+        # Near an event with the |sigma|^rho term, a grid point closer to the event than h/2 would
+        # put a regular RK4 step next to the singularity; merge two grid steps instead.
+        if can_merge and sing_start and H < MERGE_FRACTION * h:
+            kt += 1
+            t_target = t0 + kt * h
+            can_merge = False
+            continue
+        ms = msub_sing if sing_start else 0
+        nth = 2 * ms if H > LONG_STEP * h else ms
+        sb, db = _advance(W, R_Z, R_FA, R_ZB, R_FB, ta, H, ms, nth, sing_start, False, P, n, mode, acc,
+                          tmark, tprev)
+        cg, dg = _event_fn(mode, sb, P, n)
+        ga = cg * sig + dg
+        gb = cg * sb + dg
+        xhi = 1.0
+        event = gb <= 0.0
+        if not event:  # g dips and recovers inside the step: a double crossing, seen on the cubic
+            event, xhi = _dip_below(ga, cg * dsig, gb, cg * db, H)
+        if not event and can_merge and cg * db < 0.0 and gb < -MERGE_FRACTION * h * cg * db:
+            kt += 1  # an event is due within h/2 after this grid point: take it inside a merged step
+            t_target = t0 + kt * h
+            can_merge = False
+            continue
+        if event and nev >= _MAX_EVENTS_PER_STEP:
+            met[M_ZENO] += 1.0  # Zeno-like switching (a real sliding mode): freeze the mode
+            event = False
+        if _diverged(W, R_ZB, n, bound, sb, db):
+            met[M_DIVERGED] = 1.0
+            met[M_TDIV] = ta
+            break
+        if not event:
+            sig, dsig = _accept(W, met, ar, sig, dsig, sb, db, H)
+            sing_start = False
+            if nev >= _MAX_EVENTS_PER_STEP:
+                mode, sig, dsig = _leave_frozen_mode(W, P, n, mode, sig, dsig, t_target, acc, tmark, tprev)
+            break
+        me = msub_sing if (sing_start or zero_event) else 0
+        tau, sc, dc, gc = _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start,
+                                        zero_event, mode, acc, tmark, tprev)
+        if gb > 0.0 and gc > DIP_RTOL * max(ga, gb):  # the cubic's dip was no real double crossing
+            sig, dsig = _accept(W, met, ar, sig, dsig, sb, db, H)
+            sing_start = False
+            break
+        te = ta + tau
+        if ar:
+            _track_extrema(met, sig, dsig, sc, dc, tau)
+        _copy_row(W, R_ZC, R_Z)
+        new_mode = _next_mode(mode, sc, P, n)
+        if new_mode == 1:  # the period marker
+            tmark, tprev, nup, aq, ah, acc = _on_up_marker(W, met, n, te, tmeas, tmark, tprev, nup, aq, ar, ah,
+                                                           harmonic)
+        mode = new_mode
+        met[M_NEV] += 1.0
+        nev += 1
+        ta = te
+        sig, dsig = _rhs(W, R_Z, R_FA, P, n, ta, _disturbance(P, n, ta), mode, acc, tmark, tprev, -1.0)
+        sing_start = zero_event
+    return kt, sig, dsig, mode, acc, tmark, tprev, nup, aq, ah, sing_start

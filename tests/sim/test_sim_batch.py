@@ -1,0 +1,77 @@
+"""LoopBatch as the only writer of the kernel's arrays: vectorised gains, loop replacement with
+sigma and its derivatives continuous, explicit v0, and row assignment."""
+
+import numpy as np
+import pytest
+
+from chatter_gym.params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
+from chatter_gym.sim import LoopBatch, controller_row
+
+
+def _batch(loops, **kw):
+    return LoopBatch(loops, SuperTwisting(2.0, 1.0), Disturbance(1.0, 3.0), x0=0.1, **kw)
+
+
+def test_controller_rows_are_the_rows_of_the_dataclasses():
+    rng = np.random.default_rng(0)
+    sta = rng.random(6) < 0.5
+    k1, k2, M = rng.uniform(0.1, 5, 6), rng.uniform(0.1, 5, 6), rng.uniform(0.1, 5, 6)
+    rows = LoopBatch.controller_rows(sta, k1, k2, M)
+    for i in range(6):
+        ctrl = SuperTwisting(k1[i], k2[i]) if sta[i] else FirstOrderSMC(M[i])
+        assert np.array_equal(rows[i], controller_row(ctrl))
+
+
+def test_set_gains_writes_rows_and_zeroes_the_relay_integrator():
+    b = _batch([Loop.second_order_actuator(0.01)] * 3, v0=[0.5, -0.5, 0.25])
+    assert list(b.X[:, -1]) == [0.5, -0.5, 0.25]
+    rows = b.set_gains([0, 2], np.array([True, False]), [3.0, 3.0], [4.0, 4.0], [1.5, 1.5])
+    assert np.array_equal(b.ctrl[[0, 2]], rows)
+    assert np.array_equal(b.ctrl[1], controller_row(SuperTwisting(2.0, 1.0)))
+    assert list(b.X[:, -1]) == [0.5, -0.5, 0.0]
+
+
+def test_v0_must_be_finite():
+    with pytest.raises(ValueError, match="v0"):
+        _batch([Loop.second_order_actuator(0.01)], v0=np.nan)
+
+
+@pytest.mark.parametrize("make", [
+    lambda mu: Loop.second_order_actuator(mu),                                      # 3 states
+    lambda mu: Loop.from_coefficients([1.0, 1.0], [1.0, 1.0, 1.0], [1.0], [mu * mu, 2 * mu, 1.0]),  # 4
+    lambda mu: Loop.from_coefficients([1.0], [1.0, 0.0], [1.0], [mu, 1.0]),            # 2
+])
+def test_replace_loops_keeps_sigma_and_its_derivatives_continuous(make):
+    b = _batch([make(0.01), make(0.02)])
+    b.advance(0.3)
+    n = int(b.nx[0])
+    obs = lambda C, A: np.stack([C @ np.linalg.matrix_power(A, k) for k in range(n)])  # noqa: E731
+    before = obs(b.C[1, :n], b.A[1, :n, :n]) @ b.X[1, :n]
+    v, t, x0_other = b.X[1, -1], b.t[1], b.X[0].copy()
+    b.replace_loops(1, [make(0.05)], 1e-4)
+    after = obs(b.C[1, :n], b.A[1, :n, :n]) @ b.X[1, :n]
+    assert np.allclose(after, before, rtol=1e-9, atol=1e-12 * np.abs(before).max())
+    assert b.X[1, -1] == v and b.t[1] == t and b.dt[1] == 1e-4 and b.loops[1] == make(0.05)
+    assert np.array_equal(b.X[0], x0_other)
+    np.testing.assert_array_equal(b.A[1, :n, :n], b.realizations[1].A)
+
+
+def test_replace_loops_refuses_another_state_dimension():
+    b = _batch([Loop.second_order_actuator(0.01)])
+    with pytest.raises(ValueError, match="states"):
+        b.replace_loops(0, [Loop.from_coefficients([1.0], [1.0, 0.0], [1.0], [0.01, 1.0])], 1e-4)
+
+
+def test_assign_copies_every_per_loop_array():
+    mk = lambda mu: _batch([Loop.second_order_actuator(mu)] * 3)  # noqa: E731
+    big, sub = mk(0.01), mk(0.05)
+    sub.advance(0.2)
+    big.assign([0, 2], LoopBatch([sub.loops[0]] * 2, SuperTwisting(2.0, 1.0), Disturbance(1.0, 3.0), x0=0.1))
+    whole = mk(0.05)
+    big.assign([0, 1, 2], sub)
+    for name, val in vars(sub).items():  # every array of LoopBatch, including any added later
+        if isinstance(val, np.ndarray):
+            assert np.array_equal(getattr(big, name), val, equal_nan=True), name
+    assert big.loops == sub.loops and all(a is b for a, b in zip(big.realizations, sub.realizations))
+    with pytest.raises(ValueError, match="rows"):
+        whole.assign([0, 1], sub)
