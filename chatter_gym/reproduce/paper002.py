@@ -12,12 +12,11 @@ from ..hb import harmonic_balance
 from ..params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 from .cells import Cell, SimSpec
 from .notes import convergence_note
+from .printed002 import ACT, EXAMPLE_1, PFSM_GAINS, PLANT, RELAY_M, STA_GAINS, TABLE_I
 
 __all__ = ["cells_002"]
 
 P = "002"
-PLANT = ((1.0, 1.0), (1.0, 1.0, 1.0))
-ACT = {"1/(0.01s+1)": ((1.0,), (0.01, 1.0)), "1/(0.0001s^2+0.01s+1)": ((1.0,), (1e-4, 0.01, 1.0))}
 SIM_TOL = 5e-3  # 0.5% for the simulated frequency row
 
 
@@ -56,22 +55,22 @@ def _zero_note(cell) -> str:
 
 
 def cells_002() -> list[Cell]:
-    sta, relay, pfsm = SuperTwisting(0.6, 0.8), FirstOrderSMC(1.0), PowerFractional(1.0, 1.0 / 3.0)
+    sta, relay, pfsm = SuperTwisting(*STA_GAINS), FirstOrderSMC(RELAY_M), PowerFractional(*PFSM_GAINS)
     a1, a2 = ACT
     L1, L2 = _loop(a1), _loop(a2)
     out = []
     ex = "Example 1"
-    out.append(Cell(P, ex, "DF analysis", "STA, " + a1, "frequency", 66.16, check="hb", hb=_hb(L1, sta, "frequency")))
-    out.append(Cell(P, ex, "DF analysis", "STA, " + a1, "amplitude a_y", 2.33e-4, check="hb", hb=_hb(L1, sta, "amplitude")))
-    out.append(Cell(P, ex, "DF analysis", "STA, " + a1, "d(Delta sigma)/d(Delta a)", -3.267e4, check="hb",
+    out.append(Cell(P, ex, "DF analysis", "STA, " + a1, "frequency", EXAMPLE_1["frequency"], check="hb",
+                    hb=_hb(L1, sta, "frequency")))
+    out.append(Cell(P, ex, "DF analysis", "STA, " + a1, "amplitude a_y", EXAMPLE_1["amplitude"], check="hb",
+                    hb=_hb(L1, sta, "amplitude")))
+    out.append(Cell(P, ex, "DF analysis", "STA, " + a1, "d(Delta sigma)/d(Delta a)", EXAMPLE_1["stability_index"], check="hb",
                     hb=_hb(L1, sta, "stability_index"),
                     note="ours is eq. (15) at the unrounded solution (a = 2.3273e-4); the printed -3.267e4 is eq. "
                          "(15) evaluated at the rounded a = 2.33e-4 (docs/hb.md)"))
     cols = [("STA, " + a1, L1, sta), ("STA, " + a2, L2, sta), ("FOSMC, " + a1, L1, relay),
             ("FOSMC, " + a2, L2, relay), ("PFSM, " + a1, L1, pfsm), ("PFSM, " + a2, L2, pfsm)]
-    df_w = (66.16, 55.18, "infinite", 100.00, "infinite", 100.00)
-    sim_w = (64.96, 54.14, "converging to infinity", 99.26, "converging to infinity", 99.67)
-    amp = (2.33e-4, 4.81e-4, "0", 1.27e-4, "0", 1.24e-6)
+    df_w, sim_w, amp = TABLE_I["Omega (DF analysis)"], TABLE_I["Omega (simulations)"], TABLE_I["amplitude"]
     T = "I"
     for (col, loop, ctrl), w_df, w_sim, a in zip(cols, df_w, sim_w, amp):
         steady = not isinstance(w_sim, str)

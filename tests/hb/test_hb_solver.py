@@ -10,10 +10,9 @@ from hypothesis import strategies as st
 from chatter_gym.hb import (BALANCE_TOL, IdealRelay, PowerFractionalDF, RelayWithHysteresis, Saturation,
                             SuperTwistingDF, fosmc_closed_form, harmonic_balance, sta_closed_form, stability_index)
 from chatter_gym.params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting, TransferFunction
+from chatter_gym.reproduce.printed002 import ACT, PLANT
 
-PLANT = ((1.0, 1.0), (1.0, 1.0, 1.0))                      # 002 Example 1
-ACT1 = ((1.0,), (0.01, 1.0))
-ACT2 = ((1.0,), (1e-4, 0.01, 1.0))
+ACT1, ACT2 = ACT.values()  # 002 Example 1 and Table I (the one printed copy)
 
 
 def loop002(act):

@@ -32,7 +32,7 @@ def _accept(W, met, ar, sig, dsig, sb, db, H):
     return sb, db
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start, zero_event,
                   mode, acc, tmark, tprev):
     """The event time ta + tau in (0, xhi H]: Hermite-cubic guess, then Newton on g of the
@@ -104,11 +104,14 @@ def _leave_frozen_mode(W, P, n, mode, sig, dsig, t, acc, tmark, tprev):
     return mode, sig, dsig
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah,
                   sing_start, msub_sing, zero_event, tmeas, bound, harmonic):
     """Grid step k -> k + 1 (k + 2 when merged) cut at every event. Returns (k_end, sigma, dsigma,
-    mode, acc, tmark, tprev, nup, aq, ah, sing_start); a divergence is flagged in ``met``."""
+    mode, acc, tmark, tprev, nup, aq, ah, sing_start); a divergence is flagged in ``met``.
+
+    Inlined into the driver, as its helpers are: the compiled code is then the single per-loop
+    function it was before the split (measured: a call here cost ~10% of an env step)."""
     kt = k + 1
     t_target = t0 + kt * h
     ta = t0 + k * h

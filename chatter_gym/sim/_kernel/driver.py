@@ -115,11 +115,17 @@ def _next_stop(k, nsteps, kmeas, rec_every):
 
 
 @njit(cache=True, error_model="numpy")
-def _run_one(X, modes, marks, P, t0, h, nsteps, tmeas, bound, rec, rec_every, met, n, harmonic):
-    """Advance one loop (packed parameters P, state dimension n) by nsteps grid steps in place."""
+def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every, met, n, harmonic):
+    """Advance one loop (``loop`` = its rows of A, Bu, Bf, C, Cu, Du, ctrl, dist; state dimension
+    n) by nsteps grid steps in place."""
     # n: this loop's own state dimension, so that its arithmetic does not depend on the padding
     # to the batch's largest loop (a loop gives the same bits alone or in any batch)
     npad = X.shape[0] - 1
+    # P and W are allocated here, not passed in: the compiler then knows that they do not alias,
+    # and keeps parameters in registers across stores to W (passing P in cost ~15% of the time)
+    A, Bu, Bf, C, Cu, Du, ctrl, dist = loop
+    P = np.zeros(_ok(n) + N_CTRL + 3)
+    pack_parameters(A, Bu, Bf, C, Cu, Du, ctrl, dist, P, n)
     W = np.zeros((N_ROWS, n + N_EXTRA))
     for q in range(n):
         W[R_Z, q] = X[q]
@@ -183,14 +189,6 @@ def _run_one(X, modes, marks, P, t0, h, nsteps, tmeas, bound, rec, rec_every, me
     marks[K_TPREV] = tprev
 
 
-@njit(cache=True, error_model="numpy")
-def _packed(A, Bu, Bf, C, Cu, Du, ctrl, dist, n):
-    """The parameter vector P of one loop (see :func:`~chatter_gym.sim._kernel.field.pack_parameters`)."""
-    P = np.zeros(_ok(n) + N_CTRL + 3)
-    pack_parameters(A, Bu, Bf, C, Cu, Du, ctrl, dist, P, n)
-    return P
-
-
 @njit(cache=True, error_model="numpy", parallel=True)
 def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bound,
               rec, rec_every, met, nx, harmonic):
@@ -206,9 +204,8 @@ def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, 
     ``harmonic``: accumulate the first harmonic (two trigonometric calls per stage) or not.
     """
     for i in prange(X.shape[0]):
-        P = _packed(A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i], nx[i])
-        _run_one(X[i], modes[i:i + 1], marks[i], P, t0[i], h[i], nsteps[i], tmeas[i], bound, rec[i], rec_every,
-                 met[i], nx[i], harmonic)
+        _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]), t0[i],
+                 h[i], nsteps[i], tmeas[i], bound, rec[i], rec_every, met[i], nx[i], harmonic)
 
 
 @njit(cache=True, error_model="numpy")
@@ -217,6 +214,5 @@ def run_batch_serial(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, n
     """:func:`run_batch` on one thread: same per-loop code, so bit-identical results, without the
     thread-pool launch (which costs more than a small batch's work)."""
     for i in range(X.shape[0]):
-        P = _packed(A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i], nx[i])
-        _run_one(X[i], modes[i:i + 1], marks[i], P, t0[i], h[i], nsteps[i], tmeas[i], bound, rec[i], rec_every,
-                 met[i], nx[i], harmonic)
+        _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]), t0[i],
+                 h[i], nsteps[i], tmeas[i], bound, rec[i], rec_every, met[i], nx[i], harmonic)

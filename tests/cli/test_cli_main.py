@@ -1,0 +1,26 @@
+"""The ``chatter-gym`` command: a static list of subcommands; an uninstalled extra is named."""
+
+import pytest
+
+from chatter_gym.cli import main as cli_main
+from chatter_gym.cli.main import EXTRAS, SUBCOMMANDS, build_parser
+
+
+def test_every_subcommand_of_the_static_list_is_in_the_parser():
+    choices = build_parser()._subparsers._group_actions[0].choices
+    assert list(choices) == [c.name for c in SUBCOMMANDS]
+    assert {"simulate", "hb", "design", "reproduce", "evaluate", "train", "compare", "demo"} == set(choices)
+
+
+@pytest.mark.parametrize("command", ["train", "compare", "demo"])
+def test_without_the_rl_extra_a_command_says_which_extra_to_install(command, monkeypatch, capsys):
+    monkeypatch.setitem(EXTRAS, "rl", ("a_module_that_is_not_installed",))
+    assert cli_main([command, "--preset", "quick", "--anything"]) == 2
+    err = capsys.readouterr().err
+    assert "pip install 'chatter-gym[rl]'" in err and "a_module_that_is_not_installed" in err
+
+
+def test_unknown_options_of_an_installed_command_are_still_errors(capsys):
+    with pytest.raises(SystemExit):
+        cli_main(["simulate", "--no-such-option"])
+    assert "unrecognized arguments: --no-such-option" in capsys.readouterr().err
