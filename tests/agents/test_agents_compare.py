@@ -40,6 +40,7 @@ def test_heldout_grid_is_off_the_training_samples():
     assert any(c["mu"] < 1e-3 for c in conds) and any(c["Omega"] > 100 for c in conds)
 
 
+@pytest.mark.slow
 def test_compare_tiny_model_writes_complete_report(tmp_path):
     from agents.compare import compare
     from agents.training import train

@@ -75,6 +75,7 @@ def test_evaluation_is_deterministic_and_seeds_matter():
     assert [r["reward"] for r in a] != [r["reward"] for r in c]
 
 
+@pytest.mark.slow
 def test_parallel_workers_give_the_same_records_as_one_process():
     pols = {"classical": make_baselines(oracle=False)["sta_classical"],
             "const": ConstantActionPolicy("const", "fosmc", [0.1])}
