@@ -5,7 +5,7 @@ from __future__ import annotations
 from numba import njit
 
 from .field import _ok
-from .layout import C_B, C_EPS, M_MAX, M_MIN, M_SUP
+from .layout import _MAX_BISECTIONS, _MAX_CUBIC_NEWTON, C_B, C_EPS, CUBIC_ROOT_XTOL, CUBIC_XTOL, M_MAX, M_MIN, M_SUP
 
 
 @njit(cache=True, error_model="numpy")
@@ -44,14 +44,14 @@ def _cubic_extremum(c0, c1, c2, c3):
     lo, hi = 0.0, 1.0
     flo = c1
     x = 0.5
-    for _ in range(60):
+    for _ in range(_MAX_BISECTIONS):
         x = 0.5 * (lo + hi)
         fx = c1 + 2.0 * c2 * x + 3.0 * c3 * x * x
         if (fx > 0.0) == (flo > 0.0):
             lo, flo = x, fx
         else:
             hi = x
-        if hi - lo < 1e-15:
+        if hi - lo < CUBIC_XTOL:
             break
     return x
 
@@ -60,7 +60,7 @@ def _cubic_extremum(c0, c1, c2, c3):
 def _cubic_root(c0, c1, c2, c3, lo, hi):
     """Root of p in [lo, hi] given p(lo) > 0 >= p(hi): Newton safeguarded by bisection."""
     x = 0.5 * (lo + hi)
-    for _ in range(80):
+    for _ in range(_MAX_CUBIC_NEWTON):
         p = c0 + x * (c1 + x * (c2 + x * c3))
         if p > 0.0:
             lo = x
@@ -70,7 +70,7 @@ def _cubic_root(c0, c1, c2, c3, lo, hi):
         xn = x - p / dp if dp != 0.0 else 0.5 * (lo + hi)
         if not (lo < xn < hi):
             xn = 0.5 * (lo + hi)
-        if abs(xn - x) < 1e-16 or hi - lo < 1e-16:
+        if abs(xn - x) < CUBIC_ROOT_XTOL or hi - lo < CUBIC_ROOT_XTOL:
             x = xn
             break
         x = xn
