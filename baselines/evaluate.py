@@ -17,14 +17,15 @@ cannot observe the condition with ``"measured"``), and ``for_condition(condition
 n_episodes=, env_kwargs=)`` if present replaces the policy on that condition (constant policies:
 ``mu_star_rule``, ``oracle``). A ``str``/``Path`` value is a saved SB3 model
 (:class:`~baselines.saved.SavedModelPolicy`): pass trained agents by path when ``n_jobs > 1``.
+
+Where it runs: :mod:`chatter_gym.execution` (``backend="local"`` processes or ``"ray"``); a
+policy with ``prefetch(conditions, executor, ...)`` (the oracle) first runs its per-condition
+searches there.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import math
-import multiprocessing as mp
-import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -128,15 +129,10 @@ def evaluate_condition(policies: Mapping, condition: Mapping, env_kwargs: Mappin
     return out
 
 
-def _init_worker(threads: int) -> None:
-    import numba
-
-    numba.set_num_threads(threads)  # n_jobs processes share the cores: no oversubscription
-
-
 def evaluate_policies(policies: Mapping[str, object], conditions: Sequence[Mapping] | None = None, *,
                       env_kwargs: dict | None = None, n_episodes: int = 1, seed: int = 0, n_jobs: int = 1,
-                      progress: bool = False) -> list[dict]:
+                      progress: bool = False, backend: str = "local", address: str | None = None,
+                      executor=None) -> list[dict]:
     """One record (:data:`RECORD_KEYS`) per (policy, condition), in condition-major order.
 
     Parameters
@@ -146,9 +142,14 @@ def evaluate_policies(policies: Mapping[str, object], conditions: Sequence[Mappi
         ``sigma0`` pin those too). Default :func:`default_conditions`.
     env_kwargs : env arguments (``controller`` is set per policy; ``max_episode_steps`` allowed).
     n_episodes, seed : episodes per record; episode ``e`` uses seed ``seed + e`` for every policy.
-    n_jobs : worker processes (conditions in parallel; ``spawn`` context, numba threads split).
+    n_jobs, backend, address : where the tasks run (:func:`chatter_gym.execution.make_executor`):
+        one task per condition, after one task per oracle search that is not cached yet (the
+        driver writes the cache). Records are identical for every backend and ``n_jobs``.
     progress : tqdm bar over conditions.
+    executor : an open :class:`chatter_gym.execution.Executor` to use instead (left open).
     """
+    from chatter_gym.execution import make_executor
+
     if not policies:
         raise ValueError("policies must name at least one policy")
     check_int("n_episodes", n_episodes, 1)
@@ -158,27 +159,21 @@ def evaluate_policies(policies: Mapping[str, object], conditions: Sequence[Mappi
         if "mu" not in c or "Omega" not in c:
             raise ValueError(f"conditions: each must give mu and Omega, got {c!r}")
     pols = {str(k): _resolve(v) for k, v in policies.items()}
-    args = [(pols, c, env_kwargs, int(n_episodes), int(seed)) for c in conds]
+    ex = executor or make_executor(backend, n_jobs=min(int(n_jobs), len(conds)), address=address)
     bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=len(conds), desc="evaluate", unit="cond")
-    results: list[list[dict] | None] = [None] * len(conds)
     try:
-        if n_jobs == 1:
-            for i, a in enumerate(args):
-                results[i] = evaluate_condition(*a)
-                bar and bar.update()
-        else:
-            threads = max(1, (os.cpu_count() or 1) // n_jobs)
-            with cf.ProcessPoolExecutor(min(n_jobs, len(conds)), mp_context=mp.get_context("spawn"),
-                                        initializer=_init_worker, initargs=(threads,)) as ex:
-                futs = {ex.submit(evaluate_condition, *a): i for i, a in enumerate(args)}
-                for f in cf.as_completed(futs):
-                    results[futs[f]] = f.result()
-                    bar and bar.update()
+        for p in pols.values():
+            if hasattr(p, "prefetch"):  # the oracle: its searches are tasks of their own
+                p.prefetch(conds, ex, seed=int(seed), n_episodes=int(n_episodes), env_kwargs=dict(env_kwargs or {}))
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=len(conds), desc="evaluate", unit="cond")
+        args = [(pols, c, env_kwargs, int(n_episodes), int(seed)) for c in conds]
+        results = ex.map(evaluate_condition, args, on_result=lambda i, r: bar and bar.update())
     finally:
         if bar is not None:
             bar.close()
+        if executor is None:
+            ex.close()
     return [r for rs in results for r in rs]

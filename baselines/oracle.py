@@ -16,10 +16,13 @@ near-optimal.
 
 Results are cached as JSON per (condition, env arguments, seed, n_episodes, budget) in
 ``cache_dir``: argument, else ``$CHATTER_GYM_ORACLE_CACHE``, else ``runs/oracle_cache/`` in the cwd.
+The search itself (:func:`compute_oracle`) touches no file, so it can run on any worker; the
+cache is read and written by the driver (:meth:`OraclePolicy.prefetch`, docs/scale-out.md).
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -40,7 +43,8 @@ from chatter_gym.validation import jsonable as _jsonable
 from .policies import CONSTANT_BASELINES, ConstantActionPolicy, GainRulePolicy, constant_baselines
 from .rollout import episode_rewards, run_episodes, split_env_kwargs
 
-__all__ = ["OracleBudget", "OraclePolicy", "search_oracle", "default_cache_dir", "ORACLE_VERSION"]
+__all__ = ["OracleBudget", "OraclePolicy", "search_oracle", "oracle_request", "compute_oracle", "read_cached_oracle",
+           "write_cached_oracle", "default_cache_dir", "ORACLE_VERSION"]
 
 ORACLE_VERSION = 1
 #: Sources whose change can change a measured reward, as paths (directories whole) relative to the
@@ -51,6 +55,7 @@ PHYSICS_SOURCES = ("chatter_gym/sim", "chatter_gym/envs", "chatter_gym/hb", "cha
 _ROOT = Path(__file__).resolve().parent.parent
 
 
+@functools.lru_cache(maxsize=4)
 def physics_fingerprint(root: Path = _ROOT) -> str:
     """Hash of every ``.py`` file under :data:`PHYSICS_SOURCES` (names and contents, sorted)."""
     h = hashlib.sha256()
@@ -164,13 +169,9 @@ def _search(condition: dict, env_kwargs: dict, seeds: list[int], budget: OracleB
             "n_evaluations": len(sc.seen)}
 
 
-def search_oracle(condition: Mapping, *, env_kwargs: Mapping | None = None, seed: int = 0, n_episodes: int = 1,
-                  budget: OracleBudget | None = None, cache_dir=None, refresh: bool = False) -> dict:
-    """The oracle's constant action on ``condition`` (cached JSON; see the module docstring).
-
-    Returns a dict with ``controller`` ("sta"/"fosmc"), ``action``, ``reward`` (mean reward per
-    step over episodes ``seed + e``), ``c1``/``c2`` or ``m``, ``baseline_rewards``, ``key``.
-    ``cache_dir=False`` disables the disk cache; ``refresh`` recomputes."""
+def oracle_request(condition: Mapping, *, env_kwargs: Mapping | None = None, seed: int = 0, n_episodes: int = 1,
+                   budget: OracleBudget | None = None) -> tuple[str, dict]:
+    """``(key, payload)`` of one oracle search: the cache key and everything it is a function of."""
     budget = budget or OracleBudget()
     if "mu" not in condition or "Omega" not in condition:
         raise ValueError(f"condition must pin mu and Omega, got {dict(condition)!r}")
@@ -178,24 +179,58 @@ def search_oracle(condition: Mapping, *, env_kwargs: Mapping | None = None, seed
     split_env_kwargs(kw)  # validates max_episode_steps early
     pins = _pins(condition)
     payload = _jsonable({"version": ORACLE_VERSION, "physics": physics_fingerprint(),
-                         "condition": {k: float(f"{v:.10g}") for k, v in pins.items()}, "env_kwargs": kw,
-                         "seed": int(seed), "n_episodes": int(n_episodes), "budget": asdict(budget)})
-    key = hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:20]
-    path = None
-    if cache_dir is not False:
-        path = Path(cache_dir or default_cache_dir()) / f"oracle-{key}.json"
-        if path.exists() and not refresh:
-            data = json.loads(path.read_text())
-            if data.get("key") == key:
-                return data
+                         "condition": {k: float(f"{v:.10g}") for k, v in pins.items()},
+                         "env_kwargs": kw, "seed": int(seed), "n_episodes": int(n_episodes), "budget": asdict(budget)})
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:20], payload
+
+
+def compute_oracle(key: str, payload: Mapping) -> dict:
+    """The search of :func:`oracle_request`'s payload (pure: a task on any worker; no file access)."""
     t0 = time.perf_counter()
-    res = _search(pins, kw, [int(seed) + e for e in range(int(n_episodes))], budget)
-    data = {"key": key, **payload, **res, "seconds": round(time.perf_counter() - t0, 3)}
-    if path is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(data, indent=1))
-        tmp.replace(path)  # atomic: parallel workers never read a half-written file
+    res = _search(dict(payload["condition"]), dict(payload["env_kwargs"]),
+                  [int(payload["seed"]) + e for e in range(int(payload["n_episodes"]))],
+                  OracleBudget(**payload["budget"]))
+    return {"key": key, **payload, **res, "seconds": round(time.perf_counter() - t0, 3)}
+
+
+def _cache_path(key: str, cache_dir) -> Path:
+    return Path(cache_dir or default_cache_dir()) / f"oracle-{key}.json"
+
+
+def read_cached_oracle(key: str, cache_dir=None) -> dict | None:
+    """The cached search of ``key`` in ``cache_dir`` (default :func:`default_cache_dir`), or None."""
+    path = _cache_path(key, cache_dir)
+    if not path.exists():
+        return None
+    data = json.loads(path.read_text())
+    return data if data.get("key") == key else None
+
+
+def write_cached_oracle(data: Mapping, cache_dir=None) -> Path:
+    """Store a search result (atomically: concurrent readers never see a half-written file)."""
+    path = _cache_path(data["key"], cache_dir)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(dict(data), indent=1))
+    tmp.replace(path)
+    return path
+
+
+def search_oracle(condition: Mapping, *, env_kwargs: Mapping | None = None, seed: int = 0, n_episodes: int = 1,
+                  budget: OracleBudget | None = None, cache_dir=None, refresh: bool = False) -> dict:
+    """The oracle's constant action on ``condition`` (cached JSON; see the module docstring).
+
+    Returns a dict with ``controller`` ("sta"/"fosmc"), ``action``, ``reward`` (mean reward per
+    step over episodes ``seed + e``), ``c1``/``c2`` or ``m``, ``baseline_rewards``, ``key``.
+    ``cache_dir=False`` disables the disk cache; ``refresh`` recomputes."""
+    key, payload = oracle_request(condition, env_kwargs=env_kwargs, seed=seed, n_episodes=n_episodes, budget=budget)
+    if cache_dir is not False and not refresh:
+        data = read_cached_oracle(key, cache_dir)
+        if data is not None:
+            return data
+    data = compute_oracle(key, payload)
+    if cache_dir is not False:
+        write_cached_oracle(data, cache_dir)
     return data
 
 
@@ -218,19 +253,48 @@ class OraclePolicy(GainRulePolicy):
         super().__init__(name, "hybrid", self._env_kwargs)
         self.cache_dir, self.seed, self.n_episodes = cache_dir, int(seed), int(n_episodes)
         self.budget = budget or OracleBudget()
-        self._memo: dict[tuple, dict] = {}
+        self._memo: dict[str, dict] = {}  # by cache key; pickled with the policy (see prefetch)
 
-    def result(self, condition: Mapping, *, seed: int | None = None, n_episodes: int | None = None,
-               env_kwargs: Mapping | None = None) -> dict:
-        """:func:`search_oracle` of ``condition`` (memoised in the process, cached on disk)."""
+    def _request(self, condition: Mapping, seed, n_episodes, env_kwargs) -> tuple:
         kw = self._env_kwargs if env_kwargs is None else {k: v for k, v in env_kwargs.items() if k != "controller"}
         s = self.seed if seed is None else int(seed)
         n = self.n_episodes if n_episodes is None else int(n_episodes)
-        memo_key = (json.dumps(_jsonable(_pins(condition))), json.dumps(_jsonable(kw)), s, n)
-        if memo_key not in self._memo:
-            self._memo[memo_key] = search_oracle(condition, env_kwargs=kw, seed=s, n_episodes=n, budget=self.budget,
-                                                 cache_dir=self.cache_dir)
-        return self._memo[memo_key]
+        return oracle_request(condition, env_kwargs=kw, seed=s, n_episodes=n, budget=self.budget)
+
+    def result(self, condition: Mapping, *, seed: int | None = None, n_episodes: int | None = None,
+               env_kwargs: Mapping | None = None) -> dict:
+        """:func:`search_oracle` of ``condition`` (memoised in the policy, cached on disk)."""
+        key, payload = self._request(condition, seed, n_episodes, env_kwargs)
+        if key not in self._memo:
+            data = None if self.cache_dir is False else read_cached_oracle(key, self.cache_dir)
+            if data is None:
+                data = compute_oracle(key, payload)
+                if self.cache_dir is not False:
+                    write_cached_oracle(data, self.cache_dir)
+            self._memo[key] = data
+        return self._memo[key]
+
+    def prefetch(self, conditions, executor, *, seed: int | None = None, n_episodes: int | None = None,
+                 env_kwargs: Mapping | None = None) -> int:
+        """Search every condition not cached yet as one task each on ``executor``
+        (:mod:`chatter_gym.execution`); this process (the driver) writes the cache and keeps the
+        results in the policy, which carries them to the evaluation's workers when pickled, so
+        workers never need the cache directory. Returns the number of searches run."""
+        todo: dict[str, dict] = {}
+        for c in conditions:
+            key, payload = self._request(c, seed, n_episodes, env_kwargs)
+            if key in self._memo or key in todo:
+                continue
+            data = None if self.cache_dir is False else read_cached_oracle(key, self.cache_dir)
+            if data is None:
+                todo[key] = payload
+            else:
+                self._memo[key] = data
+        for _, data in executor.imap_unordered(compute_oracle, list(todo.items())):
+            if self.cache_dir is not False:
+                write_cached_oracle(data, self.cache_dir)
+            self._memo[data["key"]] = data
+        return len(todo)
 
     def for_condition(self, condition: Mapping, **evaluation: Any) -> ConstantActionPolicy:
         r = self.result(condition, **evaluation)
@@ -243,7 +307,3 @@ class OraclePolicy(GainRulePolicy):
             return SuperTwisting(r["c1"] * math.sqrt(Delta), r["c2"] * Delta)
         return FirstOrderSMC(r["m"] * delta)
 
-    def __getstate__(self):
-        d = dict(self.__dict__)
-        d["_memo"] = {}  # workers read the disk cache instead
-        return d
