@@ -37,7 +37,7 @@ from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 __all__ = ["BACKENDS", "Executor", "LocalExecutor", "RayExecutor", "make_executor", "add_execution_args",
-           "executor_from_args", "run_single_threaded"]
+           "executor_from_args", "check_execution_args", "run_single_threaded"]
 
 BACKENDS = ("local", "ray")
 #: Ray resubmits a task this many times when its worker process dies (system failures only:
@@ -230,9 +230,15 @@ def add_execution_args(p: argparse.ArgumentParser, n_jobs_default: int = 2) -> N
                    help=f"parallel tasks on this machine (default {n_jobs_default}; a joined cluster uses its size)")
 
 
-def executor_from_args(args: argparse.Namespace) -> Executor:
+def check_execution_args(args: argparse.Namespace) -> None:
+    """``ValueError`` for inconsistent ``--backend/--address/--n-jobs``."""
     if args.n_jobs < 1:
         raise ValueError(f"--n-jobs must be >= 1, got {args.n_jobs}")
     if args.address is not None and args.backend != "ray":
         raise ValueError("--address needs --backend ray")
+
+
+def executor_from_args(args: argparse.Namespace) -> Executor:
+    """The executor of ``--backend/--address/--n-jobs`` (close it, or use it as a context manager)."""
+    check_execution_args(args)
     return make_executor(args.backend, n_jobs=args.n_jobs, address=args.address)

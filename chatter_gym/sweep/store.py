@@ -1,0 +1,154 @@
+r"""Where a sweep's results live: an append-only log, rebuilt into a table.
+
+``OUT/results.jsonl`` holds one line per finished task, ``{"key", "study", "index", "params",
+"result", "seconds"}``, appended with a single ``write`` on an ``O_APPEND`` descriptor and
+flushed to disk (``fsync``) before the next task is recorded. A driver killed in the middle of a
+line leaves at most one truncated last line, which :func:`read_log` ignores (so that task is
+simply computed again); a key that occurs twice (two drivers on one directory) counts once, the
+first line winning. Nothing else is state: the table is a function of the spec and the log.
+
+``OUT/results.csv`` and ``OUT/results.json`` (the table: one row per finished task of the spec,
+in the spec's order, columns = study, key, the point's parameters, then results) are rewritten
+atomically (temporary file + rename) from the log.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+
+__all__ = ["ResultLog", "read_log", "table_rows", "write_table"]
+
+LOG_NAME, CSV_NAME, JSON_NAME = "results.jsonl", "results.csv", "results.json"
+
+
+def _clean(x):
+    """JSON-safe values: NaN/inf -> None, numpy scalars -> Python."""
+    if isinstance(x, Mapping):
+        return {str(k): _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if hasattr(x, "item") and not isinstance(x, (str, bytes)):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def read_log(path: str | Path) -> dict[str, dict]:
+    """Finished tasks by key (first occurrence wins; unreadable or truncated lines skipped)."""
+    path = Path(path)
+    out: dict[str, dict] = {}
+    if not path.exists():
+        return out
+    with path.open("rb") as f:
+        for line in f:
+            if not line.endswith(b"\n"):
+                break  # a truncated last line: the task did not finish being recorded
+            try:
+                rec = json.loads(line)
+            except ValueError:
+                continue
+            if isinstance(rec, dict) and "key" in rec and "result" in rec:
+                out.setdefault(rec["key"], rec)
+    return out
+
+
+class ResultLog:
+    """Appends task records to ``results.jsonl`` (one atomic line each)."""
+
+    def __init__(self, out_dir: str | Path):
+        self.dir = Path(out_dir)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.path = self.dir / LOG_NAME
+        self._repair()
+        self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+
+    def _repair(self) -> None:
+        """Cut a truncated last line (a driver killed mid-write) so that new lines start clean."""
+        if not self.path.exists() or self.path.stat().st_size == 0:
+            return
+        data = self.path.read_bytes()
+        if not data.endswith(b"\n"):
+            with self.path.open("r+b") as f:
+                f.truncate(data.rfind(b"\n") + 1)
+
+    def append(self, record: Mapping) -> None:
+        line = (json.dumps(_clean(record), allow_nan=False, sort_keys=True) + "\n").encode()
+        os.write(self._fd, line)
+        os.fsync(self._fd)
+
+    def close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+    def __enter__(self) -> ResultLog:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def table_rows(spec, done: Mapping[str, dict]) -> list[dict]:
+    """One flat row per finished task of ``spec``, in spec order (``oracle_record`` left out)."""
+    rows = []
+    for t in spec.tasks:
+        rec = done.get(t.key)
+        if rec is None:
+            continue
+        res = {k: v for k, v in rec["result"].items() if k != "oracle_record"}
+        rows.append(_clean({"study": t.study, "index": t.index, "key": t.key, **t.params, **res}))
+    return rows
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def _csv_text(rows: Iterable[Mapping], columns: list[str]) -> str:
+    import io
+
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, columns, extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: "" if r.get(k) is None else (json.dumps(r[k]) if isinstance(r[k], (list, dict)) else r[k])
+                    for k in columns})
+    return buf.getvalue()
+
+
+#: Result columns in reading order (after the point's parameters); unknown ones follow, sorted.
+_RESULT_ORDER = ("delta", "Delta", "Omega_value", "k1", "k2", "M", "err_amplitude", "err_frequency", "err_power",
+                 "hb_amplitude", "hb_frequency", "hb_power", "hb_stable", "hb_solutions", "sim_amplitude",
+                 "sim_frequency", "sim_power", "sim_oscillating", "sim_steady", "sim_diverged", "sim_dt",
+                 "sim_window_min", "oracle_controller", "oracle_reward", "oracle_c1", "oracle_c2", "oracle_m")
+
+
+def _columns(spec, rows) -> list[str]:
+    cols = ["study", "index", "key"]
+    for t in spec.tasks:
+        cols += [k for k in t.params if k not in cols]
+    present = {k for r in rows for k in r}
+    cols = [c for c in cols if c in present or c in ("study", "index", "key")]
+    cols += [c for c in _RESULT_ORDER if c in present and c not in cols]
+    return cols + sorted(present - set(cols))
+
+
+def write_table(spec, done: Mapping[str, dict], out_dir: str | Path) -> dict[str, Path]:
+    """Rewrite ``results.csv`` and ``results.json`` from the finished tasks (atomically)."""
+    out = Path(out_dir)
+    rows = table_rows(spec, done)
+    columns = _columns(spec, rows)
+    paths = {"csv": out / CSV_NAME, "json": out / JSON_NAME}
+    _atomic_write(paths["csv"], _csv_text(rows, columns))
+    meta = {"name": spec.name, "compute": list(spec.compute), "n_tasks": len(spec.tasks), "n_done": len(rows),
+            "axes": spec.axes}
+    _atomic_write(paths["json"], json.dumps({**meta, "columns": columns, "rows": rows}, indent=1, allow_nan=False))
+    return paths
