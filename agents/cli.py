@@ -8,6 +8,7 @@ import shlex
 import sys
 
 from chatter_gym.envs.registration import ENV_ID
+from chatter_gym.execution import add_execution_args
 
 __all__ = ["add_train_parser", "add_compare_parser", "add_demo_parser", "build_train_parser"]
 
@@ -17,7 +18,9 @@ def _train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--preset", default="quick", help="block of agents/hyperparams/ppo.yml: tiny, quick, full "
                    "(default: %(default)s)")
     p.add_argument("--timesteps", type=int, default=None, help="environment steps (default: the preset's)")
-    p.add_argument("--seed", type=int, default=0, help="PPO and env seed (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=None, help="PPO and env seed (default: 0)")
+    p.add_argument("--seeds", type=int, nargs="+", default=None, metavar="SEED",
+                   help="train one run per seed as parallel tasks (--backend), into OUT/seed_<s>/")
     p.add_argument("--n-envs", type=int, default=None, help="parallel sub-envs (default: the preset's)")
     p.add_argument("--out", default="runs/ppo", help="output directory (default: %(default)s)")
     p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY:VALUE",
@@ -31,12 +34,13 @@ def _train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--resume", default=None, metavar="PATH", help="checkpoint .zip to continue from")
     p.add_argument("--verbose", type=int, default=0, help="SB3 verbosity (default: %(default)s)")
+    add_execution_args(p, n_jobs_default=2)
 
 
 def _train_kwargs(args) -> dict:
     from .config import parse_overrides
 
-    return dict(env_id=args.env, preset=args.preset, timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
+    return dict(env_id=args.env, preset=args.preset, timesteps=args.timesteps, seed=args.seed or 0, n_envs=args.n_envs,
                 out_dir=args.out, env_kwargs=parse_overrides(args.env_kwargs, "--env-kwargs"),
                 hyperparams=parse_overrides(args.hyperparams, "--hyperparams"), eval_freq=args.eval_freq,
                 tensorboard=args.tensorboard, progress_bar=not args.no_progress, resume_from=args.resume,
@@ -46,8 +50,24 @@ def _train_kwargs(args) -> dict:
 def _run_train(args) -> int:
     from .training import train
 
-    path = train(**_train_kwargs(args), command=shlex.join(["chatter-gym", *sys.argv[1:]]))
-    print(f"saved {path}", file=sys.stderr)
+    command = shlex.join(["chatter-gym", *sys.argv[1:]])
+    if args.seeds is None:
+        path = train(**_train_kwargs(args), command=command)
+        print(f"saved {path}", file=sys.stderr)
+        return 0
+    from chatter_gym.execution import executor_from_args
+
+    from .multiseed import train_seeds
+
+    if args.seed is not None or args.resume is not None:
+        raise ValueError("--seeds trains several runs: do not combine it with --seed or --resume")
+    kw = _train_kwargs(args)
+    for key in ("seed", "out_dir", "progress_bar"):
+        kw.pop(key)
+    with executor_from_args(args) as ex:
+        paths = train_seeds(args.seeds, out_dir=args.out, executor=ex, command=command, **kw)
+    for path in paths:
+        print(f"saved {path}", file=sys.stderr)
     return 0
 
 
@@ -68,7 +88,7 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _compare_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--n-jobs", type=int, default=2, help="worker processes (default: %(default)s)")
+    add_execution_args(p, n_jobs_default=2)
     p.add_argument("--seed", type=int, default=0, help="episode seed of the evaluation (default: %(default)s)")
     p.add_argument("--n-episodes", type=int, default=1, help="episodes per condition (default: %(default)s)")
     p.add_argument("--no-oracle", action="store_true", help="leave the simulation oracle out (fast)")
@@ -77,12 +97,18 @@ def _compare_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the report as JSON")
 
 
-def _compare(args, model_dir, out) -> dict:
+def _compare(args, model_dir, out, executor=None) -> dict:
+    from chatter_gym.execution import executor_from_args
+
     from .compare import compare
 
-    return compare(model_dir, n_jobs=args.n_jobs, seed=args.seed, out_dir=out, n_episodes=args.n_episodes,
-                   oracle=not args.no_oracle, cache_dir=args.cache_dir, plot=not args.no_plot,
-                   progress=not args.json)
+    ex = executor or executor_from_args(args)
+    try:
+        return compare(model_dir, seed=args.seed, out_dir=out, n_episodes=args.n_episodes, oracle=not args.no_oracle,
+                       cache_dir=args.cache_dir, plot=not args.no_plot, progress=not args.json, executor=ex)
+    finally:
+        if executor is None:
+            ex.close()
 
 
 def _print_report(report: dict, as_json: bool) -> None:
@@ -100,8 +126,32 @@ def _print_report(report: dict, as_json: bool) -> None:
 
 
 def _run_compare(args) -> int:
-    _print_report(_compare(args, args.model, args.out), args.json)
+    if len(args.model) == 1:
+        _print_report(_compare(args, args.model[0], args.out), args.json)
+        return 0
+    from chatter_gym.execution import executor_from_args
+
+    from .aggregate import aggregate_reports, write_aggregate
+
+    with executor_from_args(args) as ex:  # one executor: workers and the oracle memo serve every model
+        reports = [_compare(args, m, None, executor=ex) for m in args.model]
+    agg = aggregate_reports(reports)
+    out = args.out or str(_common_parent(args.model) / "compare_seeds")
+    agg["files"] = {k: str(v) for k, v in write_aggregate(agg, out).items()}
+    if args.json:
+        print(json.dumps(agg, indent=1, default=float))
+    else:
+        print(agg["markdown"])
+        print("report:", ", ".join(agg["files"].values()))
     return 0
+
+
+def _common_parent(paths):
+    from pathlib import Path
+
+    parts = [Path(p).resolve().parts for p in paths]
+    common = [a for a, *rest in zip(*parts) if all(a == b for b in rest)]
+    return Path(*common) if common else Path(".")
 
 
 def add_compare_parser(subparsers) -> argparse.ArgumentParser:
@@ -110,8 +160,11 @@ def add_compare_parser(subparsers) -> argparse.ArgumentParser:
                               description="Evaluate a trained model against the baselines on held-out conditions "
                               "(a grid between and beyond the training ranges); writes compare.md, compare.json, "
                               "gains.png.")
-    p.add_argument("--model", required=True, help="training output directory (with model.zip, config.yml)")
-    p.add_argument("--out", default=None, help="report directory (default: MODEL/compare)")
+    p.add_argument("--model", required=True, nargs="+", metavar="DIR",
+                   help="training output directory (with model.zip, config.yml); several (e.g. OUT/seed_*): each "
+                        "is compared, then mean and 95%% CI over them (stratified bootstrap, rliable)")
+    p.add_argument("--out", default=None, help="report directory (default: MODEL/compare; several models: their "
+                   "common parent/compare_seeds)")
     _compare_arguments(p)
     p.set_defaults(func=_run_compare)
     return p

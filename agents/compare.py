@@ -95,7 +95,7 @@ def summarize(rows: Sequence[Mapping]) -> dict:
 def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = None, n_jobs: int = 1, seed: int = 0,
             out_dir: str | Path | None = None, n_episodes: int = 1, oracle: bool = True,
             cache_dir: str | Path | None = None, oracle_kwargs: Mapping | None = None, plot: bool = True,
-            progress: bool = False) -> dict:
+            progress: bool = False, backend: str = "local", address: str | None = None, executor=None) -> dict:
     """Evaluate ``model_dir/model.zip`` and every baseline on held-out conditions; write the report.
 
     Parameters
@@ -106,6 +106,9 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
         Default :func:`heldout_conditions` (from the training ranges in ``config.yml``).
     n_jobs, seed, n_episodes : int
         Passed to :func:`baselines.evaluate_policies` (episode ``e`` uses seed ``seed + e``).
+    backend, address, executor :
+        Where the oracle searches (one task per condition) and the evaluation run
+        (:mod:`chatter_gym.execution`; passed to :func:`baselines.evaluate_policies`).
     out_dir : path or None
         Where ``compare.md``, ``compare.json`` and ``gains.png`` go (default ``model_dir/compare``).
     oracle : bool
@@ -145,7 +148,8 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
                 **make_baselines(env_kwargs, oracle=oracle, cache_dir=cache, **dict(oracle_kwargs or {}))}
     records = evaluate_policies(policies, conditions, env_kwargs={**env_kwargs,
                                 "max_episode_steps": cfg.get("max_episode_steps", EPISODE_STEPS)},
-                                n_episodes=n_episodes, seed=seed, n_jobs=n_jobs, progress=progress)
+                                n_episodes=n_episodes, seed=seed, n_jobs=n_jobs, progress=progress,
+                                backend=backend, address=address, executor=executor)
     rows = table_by_condition(records)
     summary = summarize(rows)
     summary["in_range"] = summarize([r for r in rows if r["set"] == "between"])

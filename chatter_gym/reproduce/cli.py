@@ -7,6 +7,7 @@ import sys
 import time
 
 from ..cli.options import print_json
+from ..execution import add_execution_args, executor_from_args
 from . import PAPERS, evaluate, registry
 
 __all__ = ["add_reproduce_parser", "run_reproduce"]
@@ -21,6 +22,7 @@ def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--table", action="append", default=None, metavar="TABLE",
                    help="only this table (I, II, III, IV, V, text, 'Example 1'); repeatable")
     p.add_argument("--json", action="store_true", help='print {"cells": [...]} as JSON')
+    add_execution_args(p, n_jobs_default=1)
     p.set_defaults(func=run_reproduce)
     return p
 
@@ -38,7 +40,8 @@ def run_reproduce(args: argparse.Namespace) -> int:
         print(f"chatter-gym reproduce: error: {e}", file=sys.stderr)
         return 2
     t0 = time.perf_counter()
-    evaluate(cells)
+    with executor_from_args(args) as ex:
+        evaluate(cells, ex if args.backend == "ray" or args.n_jobs > 1 else None)
     if args.json:
         print_json({"cells": [c.to_dict() for c in cells]})
         return 0

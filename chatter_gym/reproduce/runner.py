@@ -96,35 +96,52 @@ def _quantity(result, quantity: str) -> float:
     return float(getattr(result, quantity))
 
 
-def evaluate(cells: list[Cell]) -> list[Cell]:
-    """Compute the HB and simulated value of every cell (batched) and decide its status."""
+def simulate_specs(kind: str, specs: list) -> list:
+    """The results of ``specs`` of one ``kind`` (a batch group of :func:`evaluate`): the pure task
+    that the execution layer runs. A spec's result does not depend on the other specs of its
+    batch (the kernel advances each loop on its own), so any split into tasks gives the same bits."""
+    if not specs:
+        return []
+    if kind == "steady":
+        dt = [step_size(s.loop, s.disturbance) * s.dt_factor for s in specs]
+        return simulate_batch([s.loop for s in specs], [s.controller for s in specs],
+                              [s.disturbance or Disturbance() for s in specs], [s.x0 for s in specs], dt=dt)
+    if kind == "fixed":
+        return simulate_batch([s.loop for s in specs], [s.controller for s in specs], None, [s.x0 for s in specs],
+                              dt=[step_size(s.loop) * s.dt_factor for s in specs], t_final=specs[0].t_final)
+    if kind == "limsup":
+        return run_limsup(specs)
+    if kind == "x1":
+        return [x1_amplitude(s) for s in specs]
+    raise ValueError(f"kind must be steady, fixed, limsup or x1, got {kind!r}")
+
+
+def _groups(specs) -> list[tuple[str, list]]:
+    steady = [s for s in specs if s.kind == "steady" and s.output == "sigma" and s.t_final is None]
+    fixed: dict[float, list] = {}
+    for s in specs:
+        if s.kind == "steady" and s.output == "sigma" and s.t_final is not None:
+            fixed.setdefault(s.t_final, []).append(s)
+    return ([("steady", steady)] + [("fixed", g) for g in fixed.values()]
+            + [("limsup", [s for s in specs if s.kind == "limsup"]), ("x1", [s for s in specs if s.output == "x1"])])
+
+
+def evaluate(cells: list[Cell], executor=None) -> list[Cell]:
+    """Compute the HB and simulated value of every cell (batched) and decide its status.
+
+    ``executor`` (:mod:`chatter_gym.execution`): the simulations run as tasks there, each batch
+    group split into one chunk per worker (identical results); default: in this process."""
     for c in cells:
         c.hb_value = None if c.hb is None else c.hb()
     specs: dict[tuple, object] = {}
     for c in cells:
         for spec in ([c.sim] if c.sim is not None else []) + list(c.extra_sims.values()):
             specs.setdefault(spec.key(), spec)
-    steady = [s for s in specs.values() if s.kind == "steady" and s.output == "sigma" and s.t_final is None]
-    fixed: dict[float, list] = {}
-    for s in specs.values():
-        if s.kind == "steady" and s.output == "sigma" and s.t_final is not None:
-            fixed.setdefault(s.t_final, []).append(s)
-    limsup = [s for s in specs.values() if s.kind == "limsup"]
-    other = [s for s in specs.values() if s.output == "x1"]
-    results: dict[tuple, object] = {}
-    if steady:
-        dt = [step_size(s.loop, s.disturbance) * s.dt_factor for s in steady]
-        res = simulate_batch([s.loop for s in steady], [s.controller for s in steady],
-                             [s.disturbance or Disturbance() for s in steady], [s.x0 for s in steady], dt=dt)
-        results.update({s.key(): r for s, r in zip(steady, res)})
-    for t_final, group in fixed.items():
-        res = simulate_batch([s.loop for s in group], [s.controller for s in group], None, [s.x0 for s in group],
-                             dt=[step_size(s.loop) * s.dt_factor for s in group], t_final=t_final)
-        results.update({s.key(): r for s, r in zip(group, res)})
-    if limsup:
-        results.update({s.key(): r for s, r in zip(limsup, run_limsup(limsup))})
-    for s in other:
-        results[s.key()] = x1_amplitude(s)
+    n = 1 if executor is None else executor.n_workers
+    tasks = [(kind, group[i::n]) for kind, group in _groups(list(specs.values())) for i in range(n) if group[i::n]]
+    outputs = (executor.map(simulate_specs, tasks) if executor is not None
+               else [simulate_specs(*t) for t in tasks])
+    results: dict[tuple, object] = {s.key(): r for (_, group), res in zip(tasks, outputs) for s, r in zip(group, res)}
     for c in cells:
         if c.sim is not None:
             c.sim_result = results[c.sim.key()]

@@ -81,8 +81,7 @@ def heatmap(rows: Sequence[Mapping], columns: Sequence[str] | str, x: str, y: st
     norm = LogNorm(lo, max(hi, lo * 10)) if log else Normalize(lo, hi if hi > lo else lo + 1)
     fig, axes = plt.subplots(len(columns), len(fvals), squeeze=False,
                              figsize=(0.55 * len(xs) * len(fvals) + 2.5, 0.42 * len(ys) * len(columns) + 1.6))
-    cmap = plt.get_cmap("viridis").copy()
-    cmap.set_bad("0.85")
+    cmap = plt.get_cmap("viridis").with_extremes(bad="0.85")
     im = None
     for a, c in enumerate(columns):
         for b, f in enumerate(fvals):

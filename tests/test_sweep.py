@@ -1,0 +1,96 @@
+"""Sweeps without Ray: spec validation, the task, resuming after an interruption, the heatmap."""
+
+import json
+
+import pytest
+
+from chatter_gym.sweep import heatmap, load_spec, parse_spec, read_log, run_sweep
+from chatter_gym.sweep.store import ResultLog
+
+SPEC = {"name": "tiny", "compute": ["simulate", "hb"],
+        "studies": [{"name": "s", "fixed": {"mu": 0.01, "controller": "sta", "c2": 1.1},
+                     "grid": {"disturbed": [False, True], "c1": [1.5, 2.5], "mu_Omega": [0.05, 0.5]}}]}
+
+
+def test_spec_expands_the_grid_in_order():
+    spec = parse_spec(SPEC)
+    assert len(spec.tasks) == 8 and len({t.key for t in spec.tasks}) == 8
+    assert [t.params["mu_Omega"] for t in spec.tasks[:2]] == [0.05, 0.5]  # last axis fastest
+    assert spec.tasks[0].params["disturbed"] is False and spec.tasks[-1].params["disturbed"] is True
+    assert parse_spec(SPEC).tasks == spec.tasks  # keys are a function of the spec
+
+
+@pytest.mark.parametrize("bad, match", [
+    ({"compute": ["simulate", "fft"]}, "compute"),
+    ({"studies": [{"name": "s", "grid": {"mu": [0.01], "colour": [1]}}]}, "unknown parameters"),
+    ({"studies": [{"name": "s", "grid": {"mu": [-0.01]}}]}, "mu must be > 0"),
+    ({"studies": [{"name": "s", "grid": {"mu": {"geomspace": [1, 2, 3]}}}]}, "linspace"),
+    ({"studies": [{"name": "s", "fixed": {"controller": "pid"}, "grid": {"mu": [0.01]}}]}, "controller must be"),
+    ({"compute": ["oracle"], "studies": [{"name": "s", "fixed": {"actuator_order": 3}, "grid": {"mu": [0.01]}}]},
+     "oracle: only paper 000"),
+])
+def test_bad_spec_is_a_clear_error(bad, match):
+    with pytest.raises(ValueError, match=match):
+        parse_spec({**SPEC, **bad})
+
+
+def test_load_spec_missing_file(tmp_path):
+    with pytest.raises(ValueError, match="no such file"):
+        load_spec(tmp_path / "none.yml")
+
+
+def test_nominal_errors_depend_on_c1_only(tmp_path):
+    """The loop's scaling: undisturbed, HB's relative errors are the same at every mu*Omega."""
+    s = run_sweep(parse_spec(SPEC), tmp_path)
+    rows = json.loads((tmp_path / "results.json").read_text())["rows"]
+    assert s["n_computed"] == 8 and len(rows) == 8
+    nominal = [r for r in rows if not r["disturbed"]]
+    for c1 in (1.5, 2.5):
+        errs = [r["err_amplitude"] for r in nominal if r["c1"] == c1]
+        assert errs[0] == pytest.approx(errs[1], rel=1e-4) and abs(errs[0]) < 0.05
+    assert all(r["sim_steady"] for r in nominal)
+
+
+def test_interrupted_sweep_resumes_with_exactly_the_missing_tasks(tmp_path):
+    spec = parse_spec(SPEC)
+    n, k = len(spec.tasks), 3
+    first = run_sweep(spec, tmp_path, limit=k)
+    assert (first["n_computed"], first["n_missing"]) == (k, n - k)
+    assert len(json.loads((tmp_path / "results.json").read_text())["rows"]) == k  # the table so far
+    second = run_sweep(spec, tmp_path)
+    assert (second["n_done_before"], second["n_computed"], second["n_missing"]) == (k, n - k, 0)
+    lines = (tmp_path / "results.jsonl").read_text().splitlines()
+    assert len(lines) == n and len({json.loads(x)["key"] for x in lines}) == n  # nothing counted twice
+    assert run_sweep(spec, tmp_path)["n_computed"] == 0
+
+
+def test_driver_killed_mid_line_loses_only_that_task(tmp_path):
+    spec = parse_spec(SPEC)
+    run_sweep(spec, tmp_path, limit=4)
+    log = tmp_path / "results.jsonl"
+    data = log.read_bytes()
+    log.write_bytes(data[:-40])  # the last record cut in the middle, as by a kill during write()
+    assert len(read_log(log)) == 3
+    again = run_sweep(spec, tmp_path)
+    assert again["n_done_before"] == 3 and again["n_computed"] == len(spec.tasks) - 3
+    assert all(json.loads(x) for x in log.read_text().splitlines())  # the torn line was cut, not kept
+    assert len(read_log(log)) == len(spec.tasks)
+
+
+def test_duplicate_lines_count_once(tmp_path):
+    with ResultLog(tmp_path) as log:
+        for v in (1.0, 2.0):
+            log.append({"key": "a", "result": {"x": v}})
+    assert read_log(tmp_path / "results.jsonl")["a"]["result"]["x"] == 1.0
+
+
+def test_heatmap_needs_one_row_per_cell(tmp_path):
+    pytest.importorskip("matplotlib")
+    rows = [{"study": "s", "a": a, "b": b, "f": f, "v": (a + 1) * b / 10} for a in (1, 2) for b in (1, 2, 3)
+            for f in (0, 1)]
+    path = heatmap(rows, ["v"], "a", "b", tmp_path / "h.png", facet="f")
+    assert path.stat().st_size > 1000
+    with pytest.raises(ValueError, match="several rows"):
+        heatmap(rows, "v", "a", "b", tmp_path / "h2.png")
+    with pytest.raises(ValueError, match="no column"):
+        heatmap(rows, "w", "a", "b", tmp_path / "h3.png", facet="f")
