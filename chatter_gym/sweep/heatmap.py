@@ -79,8 +79,10 @@ def heatmap(rows: Sequence[Mapping], columns: Sequence[str] | str, x: str, y: st
     fin = fin[fin > 0] if log else fin
     lo, hi = (float(fin.min()), float(fin.max())) if fin.size else (1e-3, 1.0)
     norm = LogNorm(lo, max(hi, lo * 10)) if log else Normalize(lo, hi if hi > lo else lo + 1)
-    fig, axes = plt.subplots(len(columns), len(fvals), squeeze=False,
-                             figsize=(0.55 * len(xs) * len(fvals) + 2.5, 0.42 * len(ys) * len(columns) + 1.6))
+    w = max(3.2, 0.42 * len(xs) + 1.3)
+    h = max(2.4, 0.3 * len(ys) + 1.4)
+    fig, axes = plt.subplots(len(columns), len(fvals), squeeze=False, figsize=(w * len(fvals) + 1.2, h * len(columns)),
+                             layout="constrained")
     cmap = plt.get_cmap("viridis").with_extremes(bad="0.85")
     im = None
     for a, c in enumerate(columns):
@@ -103,7 +105,7 @@ def heatmap(rows: Sequence[Mapping], columns: Sequence[str] | str, x: str, y: st
         fig.suptitle(title, fontsize=9)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=130, bbox_inches="tight")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
 

@@ -150,5 +150,7 @@ def write_table(spec, done: Mapping[str, dict], out_dir: str | Path) -> dict[str
     _atomic_write(paths["csv"], _csv_text(rows, columns))
     meta = {"name": spec.name, "compute": list(spec.compute), "n_tasks": len(spec.tasks), "n_done": len(rows),
             "axes": spec.axes}
-    _atomic_write(paths["json"], json.dumps({**meta, "columns": columns, "rows": rows}, indent=1, allow_nan=False))
+    body = ",\n".join(json.dumps(r, allow_nan=False) for r in rows)  # one row per line: small, diffable
+    head = json.dumps({**meta, "columns": columns}, allow_nan=False)[:-1]
+    _atomic_write(paths["json"], f'{head}, "rows": [\n{body}\n]}}\n')
     return paths
