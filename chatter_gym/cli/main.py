@@ -16,7 +16,7 @@ from dataclasses import dataclass
 __all__ = ["main", "build_parser", "SUBCOMMANDS", "EXTRAS", "Subcommand"]
 
 #: The import names each optional extra of pyproject.toml provides.
-EXTRAS = {"rl": ("stable_baselines3", "torch", "yaml")}
+EXTRAS = {"rl": ("stable_baselines3", "torch", "yaml"), "ray": ("yaml", "tqdm")}
 
 
 @dataclass(frozen=True)
@@ -36,6 +36,8 @@ SUBCOMMANDS = (
     Subcommand("hb", "chatter_gym.hb.cli", "add_hb_parser", "harmonic-balance prediction"),
     Subcommand("design", "chatter_gym.hb.cli", "add_design_parser", "HB-optimal STA gains"),
     Subcommand("reproduce", "chatter_gym.reproduce.cli", "add_reproduce_parser", "both papers' tables"),
+    Subcommand("sweep", "chatter_gym.sweep.cli", "add_sweep_parser", "grid of loops x controllers into a resumable table",
+               extra="ray"),
     Subcommand("evaluate", "baselines.cli", "add_evaluate_parser", "score baselines and saved models"),
     Subcommand("train", "agents.cli", "add_train_parser", "train PPO gain scheduling", extra="rl"),
     Subcommand("compare", "agents.cli", "add_compare_parser", "compare a trained model with the baselines",

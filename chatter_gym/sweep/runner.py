@@ -16,15 +16,15 @@ from collections.abc import Callable
 from pathlib import Path
 
 from .store import ResultLog, read_log, write_table
-from .tasks import compute_point
+from .tasks import compute_point, oracle_request_of
 
 __all__ = ["run_sweep", "sweep_task"]
 
 
-def sweep_task(params: dict, compute: tuple) -> dict:
+def sweep_task(params: dict, compute: tuple, oracle_request=None) -> dict:
     """The task body: the point's results and how long they took (wall seconds)."""
     t0 = time.perf_counter()
-    result = compute_point(params, compute)
+    result = compute_point(params, compute, oracle_request)
     return {"result": result, "seconds": time.perf_counter() - t0}
 
 
@@ -35,7 +35,7 @@ def run_sweep(spec, out_dir: str | Path, *, executor=None, backend: str = "local
 
     ``limit`` computes at most that many missing tasks (the rest stay missing: a rerun does
     them). ``oracle_cache`` is the oracle cache directory (default: the oracle's default).
-    ``task_fn(params, compute)`` replaces the task body (tests inject failures with it).
+    ``task_fn(params, compute, oracle_request)`` replaces the task body (tests inject failures with it).
     Returns ``{"n_tasks", "n_done_before", "n_computed", "n_missing", "seconds", "paths"}``.
     """
     from chatter_gym.execution import make_executor
@@ -59,7 +59,9 @@ def run_sweep(spec, out_dir: str | Path, *, executor=None, backend: str = "local
         if todo:
             ex = executor or make_executor(backend, n_jobs=n_jobs, address=address)
             last = time.monotonic()
-            for i, res in ex.imap_unordered(task_fn, [(dict(t.params), tuple(spec.compute)) for t in todo]):
+            args = [(dict(t.params), tuple(spec.compute), oracle_request_of(t.params) if "oracle" in spec.compute else None)
+                    for t in todo]
+            for i, res in ex.imap_unordered(task_fn, args):
                 t = todo[i]
                 rec = {"key": t.key, "study": t.study, "index": t.index, "params": t.params, **res}
                 log.append(rec)

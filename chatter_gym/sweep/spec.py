@@ -42,7 +42,6 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,17 +49,12 @@ from typing import Any
 
 import numpy as np
 
+from .tasks import PARAMETERS, build_point
+
 __all__ = ["COMPUTE", "PARAMETERS", "SWEEP_VERSION", "SweepSpec", "SweepTask", "load_spec", "parse_spec"]
 
 SWEEP_VERSION = 1
 COMPUTE = ("simulate", "hb", "oracle")
-PARAMETERS = {
-    "plant": "integrator", "plant_num": None, "plant_den": None, "actuator_order": 2, "mu": 0.01,
-    "actuator_num": None, "actuator_den": None, "alpha": 1.0, "Omega": None, "mu_Omega": None,
-    "disturbed": False, "controller": "sta", "k1": None, "c1": None, "k2": None, "c2": None, "rho": None,
-    "M": None, "m": None, "beta": None, "windows": 10, "max_windows": 200, "dt_factor": 1.0,
-    "hb_constant": "exact", "seed": 0, "n_episodes": 1, "max_episode_steps": 20,
-}
 _SPEC_KEYS = {"name", "compute", "defaults", "studies", "heatmaps", "description"}
 _STUDY_KEYS = {"name", "fixed", "grid", "points"}
 
@@ -157,8 +151,6 @@ def _study_points(i: int, study: Mapping, defaults: Mapping) -> tuple[str, list[
 def parse_spec(data: Mapping) -> SweepSpec:
     """A :class:`SweepSpec` from already-loaded YAML data (module docstring); every point is
     validated here (loop, controller, gains), before any task runs."""
-    from .tasks import build_point
-
     if not isinstance(data, Mapping):
         raise ValueError(f"spec: expected a mapping, got {type(data).__name__}")
     bad = sorted(set(data) - _SPEC_KEYS)
@@ -195,7 +187,3 @@ def load_spec(path: str | Path) -> SweepSpec:
     if not path.exists():
         raise ValueError(f"spec: no such file {str(path)!r}")
     return parse_spec(yaml.safe_load(path.read_text()))
-
-
-def is_number(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)

@@ -1,6 +1,6 @@
 r"""The work of one sweep point: a pure function of its parameters (:func:`compute_point`).
 
-* ``simulate``: undisturbed loops by :func:`~chatter_gym.simulate.simulate` (steady-state
+* ``simulate``: undisturbed loops by :func:`~chatter_gym.sim.simulate` (steady-state
   criterion of that module; ``max_windows``); disturbed loops by the reproduction's
   :func:`~chatter_gym.reproduce.runner.run_limsup` (warm-up, then ``windows`` windows of 20
   chattering periods rounded up to whole disturbance periods): ``sim_amplitude`` is sup|sigma|
@@ -9,8 +9,10 @@ r"""The work of one sweep point: a pure function of its parameters (:func:`compu
   disturbance term), its predicted (stable) solution; NaN where HB predicts none.
 * both: ``err_amplitude``, ``err_frequency``, ``err_power`` = HB / simulation - 1.
 * ``oracle``: :func:`baselines.oracle.compute_oracle` of the env condition (mu, alpha, Omega)
-  (paper 000's loop only); the full search result is returned under ``oracle_record`` so that
-  the driver can write it into the oracle cache.
+  (paper 000's loop only), given the request (cache key and payload) that the driver made with
+  :func:`oracle_request_of` (the key hashes the driver's sources; a worker may hold them
+  elsewhere); the full search result is returned under ``oracle_record`` so that the driver can
+  write it into the oracle cache.
 """
 
 from __future__ import annotations
@@ -22,8 +24,16 @@ import numpy as np
 
 from ..params import Disturbance, FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 
-__all__ = ["build_point", "compute_point", "RESULT_COLUMNS"]
+__all__ = ["PARAMETERS", "RESULT_COLUMNS", "build_point", "compute_point", "oracle_request_of"]
 
+#: Every parameter a point may set, with its default (None: derived or not used; spec.py explains them).
+PARAMETERS = {
+    "plant": "integrator", "plant_num": None, "plant_den": None, "actuator_order": 2, "mu": 0.01,
+    "actuator_num": None, "actuator_den": None, "alpha": 1.0, "Omega": None, "mu_Omega": None,
+    "disturbed": False, "controller": "sta", "k1": None, "c1": None, "k2": None, "c2": None, "rho": None,
+    "M": None, "m": None, "beta": None, "windows": 10, "max_windows": 200, "dt_factor": 1.0,
+    "hb_constant": "exact", "seed": 0, "n_episodes": 1, "max_episode_steps": 20,
+}
 RESULT_COLUMNS = {
     "simulate": ("sim_amplitude", "sim_frequency", "sim_power", "sim_oscillating", "sim_steady", "sim_diverged",
                  "sim_dt"),
@@ -34,8 +44,6 @@ RESULT_COLUMNS = {
 
 
 def _get(p: Mapping, key: str):
-    from .spec import PARAMETERS
-
     v = p.get(key)
     return PARAMETERS[key] if v is None else v
 
@@ -122,8 +130,7 @@ def build_point(p: Mapping, compute=("simulate", "hb"), where: str = "point") ->
 def _simulate(b: dict, p: Mapping) -> dict:
     from ..reproduce.cells import SimSpec
     from ..reproduce.runner import run_limsup
-    from ..simulate import simulate
-    from ..systems import step_size
+    from ..sim import simulate, step_size
 
     if b["disturbance"] is None:
         dt = step_size(b["loop"]) * float(_get(p, "dt_factor"))
@@ -149,14 +156,20 @@ def _hb(b: dict, p: Mapping) -> dict:
             "hb_solutions": len(res.solutions)}
 
 
-def _oracle(b: dict, p: Mapping) -> dict:
-    from baselines.oracle import compute_oracle, oracle_request
+def oracle_request_of(params: Mapping) -> tuple[str, dict]:
+    """The oracle request of a point: ``(key, payload)`` of :func:`baselines.oracle.oracle_request`."""
+    from baselines.oracle import oracle_request
 
-    d = b["derived"]
-    cond = {"mu": float(_get(p, "mu")), "alpha": d["delta"], "Omega": d["Omega_value"]}
-    key, payload = oracle_request(cond, env_kwargs={"max_episode_steps": int(_get(p, "max_episode_steps"))},
-                                  seed=int(_get(p, "seed")), n_episodes=int(_get(p, "n_episodes")))
-    data = compute_oracle(key, payload)
+    alpha, Omega, _ = _bounds(params)
+    cond = {"mu": float(_get(params, "mu")), "alpha": alpha, "Omega": Omega}
+    return oracle_request(cond, env_kwargs={"max_episode_steps": int(_get(params, "max_episode_steps"))},
+                          seed=int(_get(params, "seed")), n_episodes=int(_get(params, "n_episodes")))
+
+
+def _oracle(request: tuple[str, dict] | None, p: Mapping) -> dict:
+    from baselines.oracle import compute_oracle
+
+    data = compute_oracle(*(request or oracle_request_of(p)))
     return {"oracle_controller": data["controller"], "oracle_reward": data["reward"], "oracle_c1": data["c1"],
             "oracle_c2": data["c2"], "oracle_m": data["m"], "oracle_record": data}
 
@@ -165,7 +178,7 @@ def _rel(hb: float, sim: float) -> float:
     return hb / sim - 1.0 if math.isfinite(hb) and math.isfinite(sim) and sim != 0 else math.nan
 
 
-def compute_point(params: Mapping, compute) -> dict:
+def compute_point(params: Mapping, compute, oracle_request: tuple[str, dict] | None = None) -> dict:
     """Every requested quantity of one point (see the module docstring); derived columns included."""
     b = build_point(params, compute)
     out = dict(b["derived"])
@@ -177,5 +190,5 @@ def compute_point(params: Mapping, compute) -> dict:
         for q in ("amplitude", "frequency", "power"):
             out[f"err_{q}"] = _rel(out[f"hb_{q}"], out[f"sim_{q}"])
     if "oracle" in compute:
-        out.update(_oracle(b, params))
+        out.update(_oracle(oracle_request, params))
     return out

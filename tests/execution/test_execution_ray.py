@@ -43,8 +43,9 @@ def _evaluate(backend, cache):
     kw = {"max_episode_steps": 3}
     base = make_baselines(kw, oracle=True, cache_dir=cache, budget=TINY_ORACLE)
     pols = {k: base[k] for k in ("sta_classical", "fosmc", "mu_star_rule", "oracle")}
-    # local in-process (n_jobs=1): tests/test_baselines_evaluate.py shows local processes give the same records
-    return evaluate_policies(pols, conds, env_kwargs=kw, n_episodes=2, backend=backend, n_jobs=1 if backend == "local" else 2), conds
+    # local in-process (n_jobs=1): tests/baselines/test_baselines_evaluate.py shows local processes give the same records
+    n_jobs = 1 if backend == "local" else 2
+    return evaluate_policies(pols, conds, env_kwargs=kw, n_episodes=2, backend=backend, n_jobs=n_jobs), conds
 
 
 def test_evaluate_ray_equals_local(ray_cluster, tmp_path):
@@ -68,7 +69,7 @@ def test_killed_worker_task_is_retried(ray_cluster, tmp_path):
     victim = spec.tasks[2].params
     marker = tmp_path / "attempts"
 
-    def dies_once(params, compute):  # a closure: Ray ships it by value to the workers
+    def dies_once(params, compute, oracle_request):  # a closure: Ray ships it by value to the workers
         import os
 
         from chatter_gym.sweep import sweep_task
@@ -78,7 +79,7 @@ def test_killed_worker_task_is_retried(ray_cluster, tmp_path):
                 f.write("x")
             if os.path.getsize(marker) == 1:
                 os._exit(1)  # the worker process dies mid-task, as if killed
-        return sweep_task(params, compute)
+        return sweep_task(params, compute, oracle_request)
 
     s = run_sweep(spec, tmp_path / "out", backend="ray", task_fn=dies_once)
     assert marker.read_text() == "xx"  # died once, retried once by Ray (max_retries)
