@@ -6,10 +6,12 @@ seed. The baselines (and the oracle) do not depend on the model, so their per-co
 are one vector, the same in every report (checked). The learned rewards form a score matrix
 ``R`` of shape (runs, conditions).
 
-Each summary metric of :mod:`agents.compare` is a function of one row of ``R``; over runs we
-report its mean and a 95% confidence interval from rliable's *stratified bootstrap*
-(:func:`stratified_bootstrap_ci`: runs resampled with replacement independently within each
-condition, Agarwal et al. 2021), plus the interquartile mean (IQM) of all learned rewards, rliable's
+Each summary metric of :mod:`agents.compare` is computed on ``R`` (the fractions over all
+entries, the median improvement and the oracle share on the per-condition mean over runs; on a
+single run each is that run's own summary value); we report it with a 95% confidence interval
+from rliable's *stratified bootstrap* (:func:`stratified_bootstrap_ci`: runs resampled with replacement independently within each
+condition; Agarwal et al. 2021, "Deep RL at the edge of the statistical precipice"), plus the
+interquartile mean (IQM, ``rliable.metrics.aggregate_iqm``) of all learned rewards, rliable's
 recommended aggregate. With few runs (3-5) the interval is wide, which is the point of showing it.
 """
 
@@ -29,35 +31,45 @@ _HB = ("sta_hb_amplitude", "sta_hb_power")
 def stratified_bootstrap_ci(scores: np.ndarray, statistic: Callable[[np.ndarray], float], *, reps: int = 2000,
                             confidence: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
     """``(point, low, high)`` of ``statistic`` of a (runs, tasks) score matrix: the point estimate
-    on ``scores`` and rliable's stratified-bootstrap percentile interval (``reps`` resamples)."""
-    from rliable import library as rly
+    on ``scores`` and the stratified-bootstrap percentile interval over ``reps`` resamples.
 
+    The algorithm of rliable's ``StratifiedBootstrap`` (``task_bootstrap=False``) with its
+    percentile interval: each resample draws, for every task (column) independently, as many runs
+    as there are, with replacement. Written out here because ``rliable.library`` does not run on
+    the current stack: rliable 1.2 hands ``random_state`` to ``arch.bootstrap``, which arch >= 6
+    rejects, and arch < 8 does not import with pandas 3 (``rliable.metrics`` is used as is).
+    Deterministic for a given ``seed``.
+    """
     m = np.asarray(scores, dtype=float)
     if m.ndim != 2 or m.shape[0] < 1 or m.shape[1] < 1:
         raise ValueError(f"scores must be a (runs, tasks) matrix, got shape {m.shape}")
-    point, ci = rly.get_interval_estimates({"x": m}, lambda x: np.array([statistic(x)]), reps=int(reps),
-                                           confidence_interval_size=float(confidence),
-                                           random_state=np.random.RandomState(seed))
-    return float(point["x"][0]), float(ci["x"][0, 0]), float(ci["x"][1, 0])
-
-
-def _per_run(fn: Callable[[np.ndarray], float]) -> Callable[[np.ndarray], float]:
-    return lambda m: float(np.mean([fn(row) for row in m]))
+    if isinstance(reps, bool) or not isinstance(reps, int) or reps < 1:
+        raise ValueError(f"reps must be an integer >= 1, got {reps!r}")
+    if not 0 < confidence < 1:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+    rng = np.random.default_rng(seed)
+    n, t = m.shape
+    cols = np.arange(t)
+    boot = np.array([statistic(m[rng.integers(0, n, size=(n, t)), cols]) for _ in range(reps)])
+    tail = 100 * (1 - confidence) / 2
+    low, high = np.percentile(boot, [tail, 100 - tail])
+    return float(statistic(m)), float(low), float(high)
 
 
 def _metrics(base: Mapping[str, np.ndarray]) -> dict[str, Callable[[np.ndarray], float]]:
-    """Summary metrics of :mod:`agents.compare` as functions of one run's learned rewards."""
+    """Summary metrics of :mod:`agents.compare` as functions of a (runs, conditions) reward matrix;
+    on one run (a 1-row matrix) each is exactly that run's summary value."""
     hb = np.maximum(base[_HB[0]], base[_HB[1]])
-    out = {"mean_reward": np.mean,
-           "fraction_at_least_hb": lambda r: float(np.mean(r - hb >= 0)),
-           "median_improvement_over_hb": lambda r: float(np.median(r - hb))}
+    out = {"mean_reward": lambda m: float(np.mean(m)),
+           "fraction_at_least_hb": lambda m: float(np.mean(m - hb >= 0)),
+           "median_improvement_over_hb": lambda m: float(np.median(m.mean(axis=0) - hb))}
     if "mu_star_rule" in base:
-        out["fraction_at_least_mu_star_rule"] = lambda r: float(np.mean(r >= base["mu_star_rule"]))
+        out["fraction_at_least_mu_star_rule"] = lambda m: float(np.mean(m >= base["mu_star_rule"]))
     if "oracle" in base:
         head = base["oracle"] - hb
         above = head > 0
         if above.any():
-            out["oracle_share"] = lambda r: float((r - hb)[above].sum() / head[above].sum())
+            out["oracle_share"] = lambda m: float((m.mean(axis=0) - hb)[above].sum() / head[above].sum())
     return out
 
 
@@ -90,21 +102,22 @@ def aggregate_reports(reports: Sequence[Mapping], *, reps: int = 2000, confidenc
         raise ValueError(f"reports: need the baselines {list(_HB)} to measure against HB")
     stats = {}
     for name, fn in _metrics(base).items():
-        point, lo, hi = stratified_bootstrap_ci(R, _per_run(fn), reps=reps, confidence=confidence, seed=seed)
-        stats[name] = {"mean": point, "ci_low": lo, "ci_high": hi, "per_run": [float(fn(row)) for row in R]}
+        point, lo, hi = stratified_bootstrap_ci(R, fn, reps=reps, confidence=confidence, seed=seed)
+        stats[name] = {"mean": point, "ci_low": lo, "ci_high": hi, "per_run": [fn(row[None]) for row in R]}
     point, lo, hi = stratified_bootstrap_ci(R, rm.aggregate_iqm, reps=reps, confidence=confidence, seed=seed)
     stats["iqm_reward"] = {"mean": point, "ci_low": lo, "ci_high": hi, "per_run": [float(rm.aggregate_iqm(row[None]))
                                                                                    for row in R]}
     return {"models": [str(r["model"]) for r in reports], "n_runs": len(reports), "n_conditions": len(keys),
-            "confidence": confidence, "reps": reps, "method": "rliable stratified bootstrap (percentile)",
+            "confidence": confidence, "reps": reps,
+            "method": "stratified bootstrap over runs within each condition (rliable's), percentile interval",
             "metrics": stats, "baseline_mean_reward": {n: float(v.mean()) for n, v in base.items()},
             "markdown": _markdown(reports, stats, base, confidence)}
 
 
 def _markdown(reports, stats, base, confidence) -> str:
     lines = [f"# {len(reports)} runs on {len(reports[0]['conditions'])} held-out conditions",
-             "", f"Mean over runs and {confidence:.0%} CI (rliable stratified bootstrap over runs within each "
-             "condition).", "", "| metric | mean | CI | per run |", "|---|---|---|---|"]
+             "", f"Over runs and {confidence:.0%} CI (stratified bootstrap over runs within each "
+             "condition, as rliable's).", "", "| metric | over runs | CI | per run |", "|---|---|---|---|"]
     for name, s in stats.items():
         lines.append(f"| {name} | {s['mean']:+.3f} | [{s['ci_low']:+.3f}, {s['ci_high']:+.3f}] | "
                      + ", ".join(f"{v:+.3f}" for v in s["per_run"]) + " |")

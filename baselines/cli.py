@@ -7,6 +7,7 @@ import json
 import sys
 import time
 
+from chatter_gym.execution import add_execution_args, check_execution_args
 from chatter_gym.validation import jsonable
 
 from .evaluate import default_conditions, evaluate_policies, quick_conditions
@@ -34,7 +35,6 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--conditions", choices=CONDITION_SETS, default="default",
                    help="default: 000's 3x3 grid plus a mu sweep at Omega=10 (19); quick: 3 (default default)")
     p.add_argument("--n-episodes", type=int, default=1, help="episodes per policy and condition (default 1)")
-    p.add_argument("--n-jobs", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--seed", type=int, default=0, help="episode e uses seed SEED+e for every policy (default 0)")
     p.add_argument("--observation", choices=("full", "measured"), default="full",
                    help="observation mode of the env (default full; saved models use their own)")
@@ -42,6 +42,7 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs/evaluate", metavar="DIR", help="report directory (default runs/evaluate)")
     p.add_argument("--no-plot", action="store_true", help="skip evaluation.png")
     p.add_argument("--json", action="store_true", help='print {"records": [...], "report": {...}} as JSON')
+    add_execution_args(p, n_jobs_default=2)
     p.set_defaults(func=run_evaluate)
     return p
 
@@ -68,6 +69,7 @@ def _policies(args) -> dict:
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
+    check_execution_args(args)
     for name in ("n_episodes", "n_jobs"):
         if getattr(args, name) < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
@@ -75,7 +77,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
     conds = default_conditions() if args.conditions == "default" else quick_conditions()
     t0 = time.perf_counter()
     records = evaluate_policies(pols, conds, env_kwargs={"observation": args.observation}, n_episodes=args.n_episodes,
-                                seed=args.seed, n_jobs=args.n_jobs, progress=not args.json)
+                                seed=args.seed, n_jobs=args.n_jobs, progress=not args.json, backend=args.backend,
+                                address=args.address)
     seconds = time.perf_counter() - t0
     paths = write_report(records, args.out, plot=not args.no_plot)
     report = {"paths": {k: str(v) for k, v in paths.items()}, "seconds": round(seconds, 2),

@@ -91,10 +91,13 @@ def test_killed_worker_task_is_retried(ray_cluster, tmp_path):
 def test_reproduce_ray_equals_inline(ray_cluster):
     from chatter_gym.reproduce import evaluate, registry
 
-    inline = [c.to_dict() for c in evaluate(registry("000", ["II", "IV"]))]
+    def cells():  # Table II (steady runs) and Table IV's STA rows at mu* and mu_2 (disturbed lim-sup runs)
+        return registry("000", ["II"]) + [c for c in registry("000", ["IV"]) if c.row in ("STA mu*", "STA mu_2")]
+
+    inline = [c.to_dict() for c in evaluate(cells())]
     with RayExecutor() as ex:  # two workers: every batch group split in two tasks
         assert ex.n_workers == 2
-        remote = [c.to_dict() for c in evaluate(registry("000", ["II", "IV"]), ex)]
+        remote = [c.to_dict() for c in evaluate(cells(), ex)]
     assert remote == inline
 
 

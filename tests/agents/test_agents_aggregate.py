@@ -1,0 +1,42 @@
+"""Aggregation of several runs: the stratified bootstrap and the summary over runs."""
+
+import numpy as np
+import pytest
+
+from agents.aggregate import aggregate_reports, stratified_bootstrap_ci
+
+
+def test_bootstrap_resamples_runs_within_each_task():
+    m = np.array([[0.0, 10.0], [1.0, 10.0], [2.0, 10.0]])
+    point, lo, hi = stratified_bootstrap_ci(m, lambda x: float(x[:, 1].std()), reps=200)
+    assert (point, lo, hi) == (0.0, 0.0, 0.0)  # a column never mixes with another
+    point, lo, hi = stratified_bootstrap_ci(m, lambda x: float(x[:, 0].mean()), reps=2000, seed=1)
+    assert point == 1.0 and 0.0 <= lo < 1.0 < hi <= 2.0
+    assert stratified_bootstrap_ci(m, np.mean, reps=300, seed=1) == stratified_bootstrap_ci(m, np.mean, reps=300, seed=1)
+    with pytest.raises(ValueError, match="scores"):
+        stratified_bootstrap_ci(np.ones(3), np.mean)
+
+
+def _report(model, learned, hb=(0.0, 0.0, 0.0), oracle=(1.0, 1.0, 1.0)):
+    conds = []
+    for i, r in enumerate(learned):
+        pol = {"learned": {"reward": r}, "sta_hb_amplitude": {"reward": hb[i]}, "sta_hb_power": {"reward": hb[i] - 1},
+               "mu_star_rule": {"reward": 0.5}, "oracle": {"reward": oracle[i]}}
+        conds.append({"mu": 0.01 * (i + 1), "alpha": 1.0, "Omega": 10.0, "policies": pol})
+    return {"model": model, "conditions": conds}
+
+
+def test_aggregate_over_runs():
+    reps = [_report("a", [0.5, -0.5, 1.0]), _report("b", [1.0, 0.5, 0.0])]
+    agg = aggregate_reports(reps, reps=500)
+    m = agg["metrics"]
+    assert m["fraction_at_least_hb"]["per_run"] == pytest.approx([2 / 3, 1.0])
+    assert m["mean_reward"]["mean"] == pytest.approx(2.5 / 6)
+    assert m["oracle_share"]["per_run"] == pytest.approx([1 / 3, 1.5 / 3])
+    assert m["oracle_share"]["mean"] == pytest.approx((0.75 + 0.0 + 0.5) / 3)
+    for s in m.values():
+        assert s["ci_low"] <= s["ci_high"]
+    with pytest.raises(ValueError, match="baselines"):
+        aggregate_reports([reps[0], _report("c", [0.0, 0.0, 0.0], hb=(0.1, 0.0, 0.0))])
+    with pytest.raises(ValueError, match="at least 2"):
+        aggregate_reports(reps[:1])
