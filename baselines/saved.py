@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
@@ -25,9 +26,10 @@ def infer_family(action_space, observation_space=None) -> tuple[str | None, str 
 class SavedModelPolicy:
     """An SB3 model saved with ``model.save(path)``, loaded on first ``predict`` in each process.
 
-    Pickling drops the loaded model (only the path travels), so the policy can be sent to the
-    worker processes of ``evaluate_policies(n_jobs > 1)``; this is how to evaluate a trained agent
-    in parallel (``evaluate_policies({"ppo": "runs/ppo.zip"})`` wraps a path in this class).
+    Pickling drops the loaded model; the saved file's bytes travel instead (a few hundred kB), so
+    the policy can be sent to the worker processes or Ray workers of ``evaluate_policies`` (which
+    need not see the driver's disk); this is how to evaluate a trained agent in parallel
+    (``evaluate_policies({"ppo": "runs/ppo.zip"})`` wraps a path in this class).
 
     Parameters
     ----------
@@ -49,6 +51,7 @@ class SavedModelPolicy:
         self.algo = str(algo)
         self.name = name or self.path.stem
         self._model = None
+        self._data: bytes | None = None  # the file's contents, once pickled (see __getstate__)
         self._controller, self._observation = controller, observation
 
     def _load(self):
@@ -58,7 +61,8 @@ class SavedModelPolicy:
             cls = getattr(stable_baselines3, self.algo, None)
             if cls is None:
                 raise ValueError(f"algo: stable_baselines3 has no algorithm {self.algo!r}")
-            self._model = cls.load(str(self.path), device="cpu")
+            src = io.BytesIO(self._data) if self._data is not None else str(self.path)
+            self._model = cls.load(src, device="cpu")
         return self._model
 
     @property
@@ -83,6 +87,9 @@ class SavedModelPolicy:
     def __getstate__(self):
         d = dict(self.__dict__)
         d["_model"] = None
+        if d.get("_data") is None:
+            path = self.path if self.path.exists() else self.path.with_suffix(".zip")
+            d["_data"] = path.read_bytes()
         return d
 
     def __repr__(self) -> str:

@@ -3,10 +3,11 @@ beside a real task's cost, and from these a measured extrapolation of the speed-
 
     python benchmarks/bench_sweep.py [--tasks 48] [--trivial 400] [--workers-max 64]
 
-Measured in one run, side by side: the same sweep (disturbed paper-000 STA points, the showcase's
-costliest kind) into fresh directories with the local backend (1 process in-line, 2 processes)
-and with a private local Ray of 1 and of 2 CPUs. Ray workers are warmed up first (imports, numba
-cache load) so that the times compare task execution; start-up is reported on its own line.
+Measured in one run, side by side (each wall time the best of 2 runs): the same sweep
+(disturbed paper-000 STA points, the showcase's costliest kind) into fresh directories with the
+local backend (1 process in-line, 2 processes) and with a private local Ray of 1 and of 2 CPUs.
+Workers are warmed up first (imports, numba cache load) so that the times compare task
+execution; Ray's start-up is reported on its own line.
 
 Extrapolation (a model fitted to the measurements above, not a measurement on N machines): with
 mean task cost ``c`` and per-task overhead ``o`` (the wall time per trivial task through
@@ -18,6 +19,7 @@ mean task cost ``c`` and per-task overhead ``o`` (the wall time per trivial task
 from __future__ import annotations
 
 import argparse
+import json
 import tempfile
 import time
 from pathlib import Path
@@ -39,15 +41,18 @@ def trivial(i: int) -> int:
     return i
 
 
-def time_sweep(sp, executor) -> tuple[float, list[float]]:
-    with tempfile.TemporaryDirectory() as d:
-        t0 = time.perf_counter()
-        run_sweep(sp, d, executor=executor, table_every=1e9)
-        wall = time.perf_counter() - t0
-        import json
-
-        costs = [json.loads(x)["seconds"] for x in (Path(d) / "results.jsonl").read_text().splitlines()]
-    return wall, costs
+def time_sweep(sp, executor, repeat: int = 2) -> tuple[float, list[float]]:
+    """Best of ``repeat`` runs into fresh directories (the machine is shared) and the task costs."""
+    best, costs = float("inf"), []
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            run_sweep(sp, d, executor=executor, table_every=1e9)
+            wall = time.perf_counter() - t0
+            if wall < best:
+                best = wall
+                costs = [json.loads(x)["seconds"] for x in (Path(d) / "results.jsonl").read_text().splitlines()]
+    return best, costs
 
 
 def ray_run(sp, cpus: int, n_trivial: int) -> dict:
@@ -72,7 +77,7 @@ def ray_run(sp, cpus: int, n_trivial: int) -> dict:
 def time_sweep_warm(k: int) -> int:
     from chatter_gym.sweep import compute_point
 
-    compute_point({"mu": 0.01, "controller": "sta", "disturbed": True, "mu_Omega": 0.3, "windows": 1}, ("simulate",))
+    compute_point({"mu": 0.01, "controller": "sta", "disturbed": True, "mu_Omega": 0.3, "windows": 1}, ("simulate", "hb"))
     return k
 
 
@@ -85,12 +90,13 @@ def main() -> None:
     sp = spec(a.tasks)
     n = len(sp.tasks)
     time_sweep_warm(0)  # numba cache in this process too
-    local1, costs = time_sweep(sp, LocalExecutor(1))
+    local1, _ = time_sweep(sp, LocalExecutor(1))
     with LocalExecutor(2) as ex:
         ex.map(time_sweep_warm, [(0,), (1,)])
         local2, _ = time_sweep(sp, ex)
     r1 = ray_run(sp, 1, a.trivial)
     r2 = ray_run(sp, 2, a.trivial)
+    costs = r1["costs"]  # measured inside the tasks of the 1-CPU Ray run
     c = float(np.mean(costs))
     o = r2["overhead"]
     print(f"sweep of {n} tasks (disturbed paper-000 STA points); mean task cost c = {c * 1e3:.1f} ms "

@@ -3,13 +3,14 @@ the same bits as the local one for evaluate, a sweep, the reproduction and multi
 a killed worker's task is retried."""
 
 import json
+import pickle
 
 import numpy as np
 import pytest
 
 ray = pytest.importorskip("ray")
 
-from baselines import OracleBudget, evaluate_policies, make_baselines  # noqa: E402
+from baselines import OracleBudget, SavedModelPolicy, evaluate_policies, make_baselines  # noqa: E402
 from chatter_gym.execution import LocalExecutor, RayExecutor, make_executor  # noqa: E402
 from chatter_gym.sweep import parse_spec, run_sweep  # noqa: E402
 
@@ -116,3 +117,13 @@ def test_multiseed_train_ray_equals_local(ray_cluster, tmp_path):
         assert all(np.array_equal(x, y) for x, y in zip(params[a], params[b]))
     assert not all(np.array_equal(x, y) for x, y in zip(params[0], params[1]))  # the seeds differ
     assert (tmp_path / "ray" / "seed_1" / "config.yml").exists()
+    # a saved model travels to the workers as bytes: moved away from its path, it still evaluates
+    moved = tmp_path / "elsewhere.zip"
+    remote[0].rename(moved)
+    pol = SavedModelPolicy(moved)
+    pickled = pickle.dumps(pol)
+    moved.unlink()
+    cond, kw = [{"mu": 0.02, "alpha": 1.0, "Omega": 5.0}], {"max_episode_steps": 2}
+    by_ray = evaluate_policies({"m": pickle.loads(pickled)}, cond, env_kwargs=kw, backend="ray")
+    in_process = evaluate_policies({"m": pickle.loads(pickled)}, cond, env_kwargs=kw)
+    assert json.dumps(by_ray) == json.dumps(in_process)
