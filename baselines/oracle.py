@@ -26,7 +26,6 @@ import functools
 import hashlib
 import json
 import math
-import os
 import time
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
@@ -40,6 +39,7 @@ from chatter_gym.params import FirstOrderSMC, SuperTwisting
 from chatter_gym.validation import check_int
 from chatter_gym.validation import jsonable as _jsonable
 
+from .oracle_cache import default_cache_dir, read_cached_oracle, write_cached_oracle
 from .policies import CONSTANT_BASELINES, ConstantActionPolicy, GainRulePolicy, constant_baselines
 from .rollout import episode_rewards, run_episodes, split_env_kwargs
 
@@ -67,9 +67,6 @@ def physics_fingerprint(root: Path = _ROOT) -> str:
     return h.hexdigest()[:16]
 
 
-CACHE_ENV_VAR = "CHATTER_GYM_ORACLE_CACHE"
-
-
 @dataclass(frozen=True)
 class OracleBudget:
     """Search effort: ``grid`` x ``grid`` STA and ``fosmc_grid`` FOSMC start points, then at most
@@ -84,10 +81,6 @@ class OracleBudget:
     def __post_init__(self) -> None:
         for k, lo in (("grid", 2), ("fosmc_grid", 2), ("maxfev", 0), ("fosmc_maxfev", 0), ("finalists", 1)):
             check_int(k, getattr(self, k), lo)
-
-
-def default_cache_dir() -> Path:
-    return Path(os.environ.get(CACHE_ENV_VAR) or Path.cwd() / "runs" / "oracle_cache")
 
 
 def _pins(condition: Mapping) -> dict:
@@ -191,29 +184,6 @@ def compute_oracle(key: str, payload: Mapping) -> dict:
                   [int(payload["seed"]) + e for e in range(int(payload["n_episodes"]))],
                   OracleBudget(**payload["budget"]))
     return {"key": key, **payload, **res, "seconds": round(time.perf_counter() - t0, 3)}
-
-
-def _cache_path(key: str, cache_dir) -> Path:
-    return Path(cache_dir or default_cache_dir()) / f"oracle-{key}.json"
-
-
-def read_cached_oracle(key: str, cache_dir=None) -> dict | None:
-    """The cached search of ``key`` in ``cache_dir`` (default :func:`default_cache_dir`), or None."""
-    path = _cache_path(key, cache_dir)
-    if not path.exists():
-        return None
-    data = json.loads(path.read_text())
-    return data if data.get("key") == key else None
-
-
-def write_cached_oracle(data: Mapping, cache_dir=None) -> Path:
-    """Store a search result (atomically: concurrent readers never see a half-written file)."""
-    path = _cache_path(data["key"], cache_dir)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(f".{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(dict(data), indent=1))
-    tmp.replace(path)
-    return path
 
 
 def search_oracle(condition: Mapping, *, env_kwargs: Mapping | None = None, seed: int = 0, n_episodes: int = 1,

@@ -36,6 +36,8 @@ import multiprocessing as mp
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
+from .validation import check_int
+
 __all__ = ["BACKENDS", "Executor", "LocalExecutor", "RayExecutor", "make_executor", "add_execution_args",
            "executor_from_args", "check_execution_args", "run_single_threaded"]
 
@@ -144,8 +146,7 @@ class RayExecutor(Executor):
             import ray
         except ImportError:
             raise ValueError("backend='ray' needs the ray package: pip install 'chatter-gym[ray]'") from None
-        if isinstance(max_retries, bool) or not isinstance(max_retries, int) or max_retries < 0:
-            raise ValueError(f"max_retries must be an integer >= 0, got {max_retries!r}")
+        check_int("max_retries", max_retries, 0)
         self._ray, self._owned = ray, False
         if not ray.is_initialized():
             if address is None:
@@ -181,9 +182,7 @@ class RayExecutor(Executor):
 
 
 def _check_jobs(n_jobs) -> int:
-    if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs < 1:
-        raise ValueError(f"n_jobs must be an integer >= 1, got {n_jobs!r}")
-    return n_jobs
+    return check_int("n_jobs", n_jobs, 1)
 
 
 def _check_address(address: str) -> str:

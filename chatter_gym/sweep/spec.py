@@ -61,8 +61,8 @@ _STUDY_KEYS = {"name", "fixed", "grid", "points"}
 
 @dataclass(frozen=True)
 class SweepTask:
-    """One point of one study: ``params`` (user values), ``key`` (task hash), ``axes`` (the
-    study's grid axes, for tables and heatmaps)."""
+    """One point of one study: ``index`` (its place in the study), ``params`` (the values the spec
+    sets), ``key`` (the task hash)."""
 
     study: str
     index: int
@@ -72,6 +72,9 @@ class SweepTask:
 
 @dataclass(frozen=True)
 class SweepSpec:
+    """A parsed spec: ``tasks`` in spec order, ``axes`` (study name -> its grid axes), ``heatmaps``
+    (entries for :func:`~chatter_gym.sweep.heatmap.heatmap_from_spec`), ``source`` (the data)."""
+
     name: str
     compute: tuple[str, ...]
     tasks: tuple[SweepTask, ...]

@@ -16,27 +16,15 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 import os
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
+from ..validation import jsonable
+
 __all__ = ["ResultLog", "read_log", "table_rows", "write_table"]
 
 LOG_NAME, CSV_NAME, JSON_NAME = "results.jsonl", "results.csv", "results.json"
-
-
-def _clean(x):
-    """JSON-safe values: NaN/inf -> None, numpy scalars -> Python."""
-    if isinstance(x, Mapping):
-        return {str(k): _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if hasattr(x, "item") and not isinstance(x, (str, bytes)):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
 
 
 def read_log(path: str | Path) -> dict[str, dict]:
@@ -78,7 +66,7 @@ class ResultLog:
                 f.truncate(data.rfind(b"\n") + 1)
 
     def append(self, record: Mapping) -> None:
-        line = (json.dumps(_clean(record), allow_nan=False, sort_keys=True) + "\n").encode()
+        line = (json.dumps(jsonable(record), allow_nan=False, sort_keys=True) + "\n").encode()
         os.write(self._fd, line)
         os.fsync(self._fd)
 
@@ -102,7 +90,7 @@ def table_rows(spec, done: Mapping[str, dict]) -> list[dict]:
         if rec is None:
             continue
         res = {k: v for k, v in rec["result"].items() if k != "oracle_record"}
-        rows.append(_clean({"study": t.study, "index": t.index, "key": t.key, **t.params, **res}))
+        rows.append(jsonable({"study": t.study, "index": t.index, "key": t.key, **t.params, **res}))
     return rows
 
 

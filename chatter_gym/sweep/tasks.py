@@ -22,7 +22,10 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from ..designs import K2_FACTOR, LEVANT_C1, M_FACTOR
+from ..envs.registration import EPISODE_STEPS
 from ..params import Disturbance, FirstOrderSMC, Loop, PowerFractional, SuperTwisting
+from ..validation import check_int
 
 __all__ = ["PARAMETERS", "RESULT_COLUMNS", "build_point", "compute_point", "oracle_request_of"]
 
@@ -32,7 +35,7 @@ PARAMETERS = {
     "actuator_num": None, "actuator_den": None, "alpha": 1.0, "Omega": None, "mu_Omega": None,
     "disturbed": False, "controller": "sta", "k1": None, "c1": None, "k2": None, "c2": None, "rho": None,
     "M": None, "m": None, "beta": None, "windows": 10, "max_windows": 200, "dt_factor": 1.0,
-    "hb_constant": "exact", "seed": 0, "n_episodes": 1, "max_episode_steps": 20,
+    "hb_constant": "exact", "seed": 0, "n_episodes": 1, "max_episode_steps": EPISODE_STEPS,
 }
 RESULT_COLUMNS = {
     "simulate": ("sim_amplitude", "sim_frequency", "sim_power", "sim_oscillating", "sim_steady", "sim_diverged",
@@ -52,9 +55,7 @@ def _loop(p: Mapping) -> Loop:
     if p.get("actuator_num") is not None or p.get("actuator_den") is not None:
         act = (p.get("actuator_num") or [1.0], p.get("actuator_den") or [1.0])
     else:
-        n, mu = _get(p, "actuator_order"), float(_get(p, "mu"))
-        if isinstance(n, bool) or not isinstance(n, int) or n < 0:
-            raise ValueError(f"actuator_order must be an integer >= 0, got {n!r}")
+        n, mu = check_int("actuator_order", _get(p, "actuator_order"), 0), float(_get(p, "mu"))
         if not mu > 0:
             raise ValueError(f"mu must be > 0, got {mu!r}")
         act = ([1.0], list(np.poly1d([mu, 1.0]) ** n) if n else [1.0])
@@ -101,9 +102,10 @@ def _controller(p: Mapping, alpha: float, Delta: float):
     family = _get(p, "controller")
     if family == "sta":
         rho = 0.5 if p.get("rho") is None else float(p["rho"])
-        return SuperTwisting(_gain(p, "k1", "c1", math.sqrt(Delta), 1.5), _gain(p, "k2", "c2", Delta, 1.1), rho)
+        return SuperTwisting(_gain(p, "k1", "c1", math.sqrt(Delta), LEVANT_C1), _gain(p, "k2", "c2", Delta, K2_FACTOR),
+                             rho)
     if family == "fosmc":
-        return FirstOrderSMC(_gain(p, "M", "m", alpha, 1.1))
+        return FirstOrderSMC(_gain(p, "M", "m", alpha, M_FACTOR))
     if family == "pfsm":
         return PowerFractional(float(_get(p, "beta") if p.get("beta") is not None else 1.0),
                                1.0 / 3.0 if p.get("rho") is None else float(p["rho"]))
