@@ -94,3 +94,54 @@ def test_heatmap_needs_one_row_per_cell(tmp_path):
         heatmap(rows, "v", "a", "b", tmp_path / "h2.png")
     with pytest.raises(ValueError, match="no column"):
         heatmap(rows, "w", "a", "b", tmp_path / "h3.png", facet="f")
+
+
+def _lines(path):
+    return path.read_bytes().count(b"\n") if path.exists() else 0
+
+
+def _start(spec_path, out):
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
+    return subprocess.Popen([sys.executable, "-m", "chatter_gym.cli", "sweep", str(spec_path), "--out", str(out),
+                             "--n-jobs", "1", "--json"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+
+def _interrupt_after(proc, log, n_lines, sig, timeout=120):
+    import time
+
+    t0 = time.monotonic()
+    while _lines(log) < n_lines and proc.poll() is None:
+        assert time.monotonic() - t0 < timeout, "the sweep did not progress"
+        time.sleep(0.05)
+    proc.send_signal(sig)
+    return proc.wait(timeout=60)
+
+
+def test_ctrl_c_and_killed_driver_resume(tmp_path):
+    """The real command, interrupted by Ctrl-C (SIGINT), then its rerun killed with SIGKILL; a third
+    run computes exactly what is still missing and every task is in the table once."""
+    import signal
+
+    import yaml
+
+    spec = {"name": "kill", "compute": ["simulate"], "studies": [{"name": "s", "fixed": {
+        "mu": 0.01, "controller": "sta", "c2": 1.1, "disturbed": True, "mu_Omega": 0.001, "windows": 3},
+        "grid": {"c1": [1.2, 1.4, 1.6, 1.8, 2.0, 2.2, 2.4, 2.6]}}]}
+    path = tmp_path / "spec.yml"
+    path.write_text(yaml.safe_dump(spec))
+    out, n = tmp_path / "out", 8
+    log = out / "results.jsonl"
+    rc = _interrupt_after(_start(path, out), log, 1, signal.SIGINT)
+    k1 = len(read_log(log))
+    assert rc != 0 and 1 <= k1 < n
+    assert len(json.loads((out / "results.json").read_text())["rows"]) == k1  # the table was written on the way out
+    _interrupt_after(_start(path, out), log, k1 + 1, signal.SIGKILL)
+    k2 = len(read_log(log))
+    assert k1 < k2 < n
+    last = run_sweep(load_spec(path), out)
+    assert (last["n_done_before"], last["n_computed"]) == (k2, n - k2)
+    assert len(read_log(log)) == n == len(json.loads((out / "results.json").read_text())["rows"])
