@@ -122,11 +122,13 @@ def _interrupt_after(proc, log, n_lines, sig, timeout=120):
 
 
 def test_ctrl_c_and_killed_driver_resume(tmp_path):
-    """The real command, interrupted by Ctrl-C (SIGINT), then its rerun killed with SIGKILL; a third
-    run computes exactly what is still missing and every task is in the table once."""
+    """Ctrl-C in the driver after 2 tasks, then the real command killed with SIGKILL mid-run; a
+    third run computes exactly what is still missing and every task is in the table once."""
     import signal
 
     import yaml
+
+    from chatter_gym.sweep import sweep_task
 
     spec = {"name": "kill", "compute": ["simulate"], "studies": [{"name": "s", "fixed": {
         "mu": 0.01, "controller": "sta", "c2": 1.1, "disturbed": True, "mu_Omega": 0.001, "windows": 3},
@@ -135,13 +137,21 @@ def test_ctrl_c_and_killed_driver_resume(tmp_path):
     path.write_text(yaml.safe_dump(spec))
     out, n = tmp_path / "out", 8
     log = out / "results.jsonl"
-    rc = _interrupt_after(_start(path, out), log, 1, signal.SIGINT)
-    k1 = len(read_log(log))
-    assert rc != 0 and 1 <= k1 < n
-    assert len(json.loads((out / "results.json").read_text())["rows"]) == k1  # the table was written on the way out
-    _interrupt_after(_start(path, out), log, k1 + 1, signal.SIGKILL)
-    k2 = len(read_log(log))
-    assert k1 < k2 < n
+    calls = []
+
+    def ctrl_c_at_third(*args):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt  # what Ctrl-C raises in the driver
+        return sweep_task(*args)
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(load_spec(path), out, task_fn=ctrl_c_at_third)
+    assert len(read_log(log)) == 2
+    assert len(json.loads((out / "results.json").read_text())["rows"]) == 2  # the table was written on the way out
+    _interrupt_after(_start(path, out), log, 3, signal.SIGKILL)
+    k = len(read_log(log))
+    assert 2 < k < n
     last = run_sweep(load_spec(path), out)
-    assert (last["n_done_before"], last["n_computed"]) == (k2, n - k2)
+    assert (last["n_done_before"], last["n_computed"]) == (k, n - k)
     assert len(read_log(log)) == n == len(json.loads((out / "results.json").read_text())["rows"])
