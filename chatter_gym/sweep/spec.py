@@ -30,7 +30,8 @@ Point parameters (:data:`PARAMETERS`; anything else is an error):
 * controller: ``controller`` sta | fosmc | pfsm; STA ``k1`` or ``c1`` (k1 = c1 sqrt(Delta)), ``k2``
   or ``c2`` (k2 = c2 Delta), ``rho``; FOSMC ``M`` or ``m`` (M = m delta); PFSM ``beta``, ``rho``;
 * measurement: ``windows`` (disturbed runs), ``max_windows`` (undisturbed), ``dt_factor``,
-  ``hb_constant`` (exact | paper); oracle: ``seed``, ``n_episodes``, ``max_episode_steps``.
+  ``hb_constant`` (exact | paper); oracle: ``seed``, ``n_episodes``, ``max_episode_steps``,
+  ``oracle_budget`` (a mapping of ``baselines.oracle.OracleBudget`` fields).
 
 Each point's task key is a hash of the study name, the point, ``compute``, :data:`SWEEP_VERSION`
 and the simulator's source fingerprint: a rerun of the same spec recognises finished tasks, and a

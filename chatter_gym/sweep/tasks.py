@@ -36,6 +36,7 @@ PARAMETERS = {
     "disturbed": False, "controller": "sta", "k1": None, "c1": None, "k2": None, "c2": None, "rho": None,
     "M": None, "m": None, "beta": None, "windows": 10, "max_windows": 200, "dt_factor": 1.0,
     "hb_constant": "exact", "seed": 0, "n_episodes": 1, "max_episode_steps": EPISODE_STEPS,
+    "oracle_budget": None,
 }
 RESULT_COLUMNS = {
     "simulate": ("sim_amplitude", "sim_frequency", "sim_power", "sim_oscillating", "sim_steady", "sim_diverged",
@@ -122,6 +123,8 @@ def build_point(p: Mapping, compute=("simulate", "hb"), where: str = "point") ->
         if "oracle" in compute and (p.get("plant_num") is not None or p.get("actuator_num") is not None
                                     or _get(p, "plant") != "integrator" or _get(p, "actuator_order") != 2):
             raise ValueError("oracle: only paper 000's loop (plant integrator, actuator_order 2) is an env condition")
+        if "oracle" in compute:
+            oracle_request_of(p)  # validates the budget and the episode arguments
     except ValueError as e:
         raise ValueError(f"{where}: {e}") from None
     derived = {"delta": alpha, "Omega_value": Omega, "Delta": Delta, "k1": getattr(ctrl, "k1", None),
@@ -159,13 +162,21 @@ def _hb(b: dict, p: Mapping) -> dict:
 
 
 def oracle_request_of(params: Mapping) -> tuple[str, dict]:
-    """The oracle request of a point: ``(key, payload)`` of :func:`baselines.oracle.oracle_request`."""
-    from baselines.oracle import oracle_request
+    """The oracle request of a point: ``(key, payload)`` of :func:`baselines.oracle.oracle_request`
+    (``oracle_budget``: a mapping of :class:`baselines.oracle.OracleBudget` fields)."""
+    from baselines.oracle import OracleBudget, oracle_request
 
     alpha, Omega, _ = _bounds(params)
     cond = {"mu": float(_get(params, "mu")), "alpha": alpha, "Omega": Omega}
+    budget = params.get("oracle_budget")
+    if budget is not None and not isinstance(budget, Mapping):
+        raise ValueError(f"oracle_budget must be a mapping of OracleBudget fields, got {budget!r}")
+    try:
+        budget = OracleBudget(**dict(budget or {}))
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"oracle_budget: {e}") from None
     return oracle_request(cond, env_kwargs={"max_episode_steps": int(_get(params, "max_episode_steps"))},
-                          seed=int(_get(params, "seed")), n_episodes=int(_get(params, "n_episodes")))
+                          seed=int(_get(params, "seed")), n_episodes=int(_get(params, "n_episodes")), budget=budget)
 
 
 def _oracle(request: tuple[str, dict] | None, p: Mapping) -> dict:

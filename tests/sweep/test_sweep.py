@@ -155,3 +155,20 @@ def test_ctrl_c_and_killed_driver_resume(tmp_path):
     last = run_sweep(load_spec(path), out)
     assert (last["n_done_before"], last["n_computed"]) == (k, n - k)
     assert len(read_log(log)) == n == len(json.loads((out / "results.json").read_text())["rows"])
+
+
+def test_oracle_points_fill_the_driver_s_cache(tmp_path):
+    from baselines.oracle import search_oracle
+
+    budget = {"grid": 2, "fosmc_grid": 2, "maxfev": 0, "fosmc_maxfev": 0, "finalists": 1}
+    spec = parse_spec({"name": "o", "compute": ["hb", "oracle"], "studies": [{"name": "s", "fixed": {
+        "controller": "sta", "max_episode_steps": 3, "oracle_budget": budget}, "grid": {"mu": [0.01, 0.1]}}]})
+    run_sweep(spec, tmp_path / "out", oracle_cache=tmp_path / "cache")
+    rows = json.loads((tmp_path / "out" / "results.json").read_text())["rows"]
+    assert len(list((tmp_path / "cache").glob("oracle-*.json"))) == 2
+    for r in rows:  # the same search as the evaluation's oracle, found in the cache the sweep wrote
+        direct = search_oracle({"mu": r["mu"], "alpha": 1.0, "Omega": 1.0}, env_kwargs={"max_episode_steps": 3},
+                               budget=__import__("baselines").OracleBudget(**budget), cache_dir=tmp_path / "cache")
+        assert (r["oracle_reward"], r["oracle_controller"]) == (direct["reward"], direct["controller"])
+    with pytest.raises(ValueError, match="oracle_budget"):
+        parse_spec({**SPEC, "compute": ["oracle"], "defaults": {"oracle_budget": {"grid": 1}}})
