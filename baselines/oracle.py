@@ -22,7 +22,6 @@ cache is read and written by the driver (:meth:`OraclePolicy.prefetch`, docs/sca
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import math
@@ -55,7 +54,6 @@ PHYSICS_SOURCES = ("chatter_gym/sim", "chatter_gym/envs", "chatter_gym/hb", "cha
 _ROOT = Path(__file__).resolve().parent.parent
 
 
-@functools.lru_cache(maxsize=4)
 def physics_fingerprint(root: Path = _ROOT) -> str:
     """Hash of every ``.py`` file under :data:`PHYSICS_SOURCES` (names and contents, sorted)."""
     h = hashlib.sha256()

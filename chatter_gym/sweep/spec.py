@@ -118,8 +118,10 @@ def _fingerprint() -> str:
     return physics_fingerprint()
 
 
-def task_key(study: str, point: Mapping, compute) -> str:
-    payload = {"version": SWEEP_VERSION, "physics": _fingerprint(), "study": study, "compute": sorted(compute),
+def task_key(study: str, point: Mapping, compute, physics: str | None = None) -> str:
+    """The hash of a task (module docstring); ``physics``: the sources' fingerprint (computed if None)."""
+    payload = {"version": SWEEP_VERSION, "physics": physics or _fingerprint(), "study": study,
+               "compute": sorted(compute),
                "point": {k: point[k] for k in sorted(point)}}
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
@@ -170,6 +172,7 @@ def parse_spec(data: Mapping) -> SweepSpec:
     if not isinstance(studies, list) or not studies:
         raise ValueError("studies: expected a non-empty list of studies")
     tasks, axes, seen = [], {}, set()
+    physics = _fingerprint()  # once: it reads every physics source
     for i, st in enumerate(studies):
         name, points, ax = _study_points(i, st, defaults)
         if name in seen:
@@ -178,7 +181,7 @@ def parse_spec(data: Mapping) -> SweepSpec:
         axes[name] = ax
         for j, p in enumerate(points):
             build_point(p, compute, where=f"study {name!r} point {j}")
-            tasks.append(SweepTask(name, j, p, task_key(name, p, compute)))
+            tasks.append(SweepTask(name, j, p, task_key(name, p, compute, physics)))
     heatmaps = tuple(dict(h) for h in data.get("heatmaps") or ())
     return SweepSpec(str(data.get("name") or "sweep"), compute, tuple(tasks), axes, heatmaps, dict(data))
 
