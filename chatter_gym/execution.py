@@ -45,6 +45,8 @@ BACKENDS = ("local", "ray")
 #: Ray resubmits a task this many times when its worker process dies (system failures only:
 #: an exception raised by the task itself is a bug or bad input and is raised at once).
 DEFAULT_MAX_RETRIES = 3
+#: Tasks submitted ahead per worker (enough to keep every worker busy, few to cancel on Ctrl-C).
+_IN_FLIGHT_PER_WORKER = 4
 #: Object store of a private local Ray instance: results are small (tables, a model of ~1 MB).
 _LOCAL_OBJECT_STORE = 256 * 1024 ** 2
 
@@ -164,15 +166,19 @@ class RayExecutor(Executor):
 
     def imap_unordered(self, fn, arg_list):
         ray = self._ray
-        refs = {self._remote.remote(fn, tuple(a)): i for i, a in enumerate(arg_list)}
-        pending = list(refs)
+        todo = list(enumerate(arg_list))[::-1]
+        refs: dict = {}
+        limit = _IN_FLIGHT_PER_WORKER * self._n  # Ray's "limit pending tasks" pattern: memory stays flat
         try:
-            while pending:
-                done, pending = ray.wait(pending, num_returns=1)
+            while todo or refs:
+                while todo and len(refs) < limit:
+                    i, a = todo.pop()
+                    refs[self._remote.remote(fn, tuple(a))] = i
+                done, _ = ray.wait(list(refs), num_returns=1)
                 for ref in done:
-                    yield refs[ref], ray.get(ref)
+                    yield refs.pop(ref), ray.get(ref)
         finally:
-            for ref in pending:  # Ctrl-C or an error: stop what has not finished
+            for ref in refs:  # Ctrl-C or an error: stop what has not finished
                 ray.cancel(ref, force=True)
 
     def close(self) -> None:
