@@ -173,6 +173,7 @@ def parse_spec(data: Mapping) -> SweepSpec:
         raise ValueError("studies: expected a non-empty list of studies")
     tasks, axes, seen = [], {}, set()
     physics = _fingerprint()  # once: it reads every physics source
+    keys: dict[str, int] = {}
     for i, st in enumerate(studies):
         name, points, ax = _study_points(i, st, defaults)
         if name in seen:
@@ -181,7 +182,12 @@ def parse_spec(data: Mapping) -> SweepSpec:
         axes[name] = ax
         for j, p in enumerate(points):
             build_point(p, compute, where=f"study {name!r} point {j}")
-            tasks.append(SweepTask(name, j, p, task_key(name, p, compute, physics)))
+            key = task_key(name, p, compute, physics)
+            if key in keys:
+                raise ValueError(f"study {name!r} point {j}: the same point as point {keys[key]} (a repeated axis value "
+                                 "or extra point): each task must be distinct")
+            keys[key] = j
+            tasks.append(SweepTask(name, j, p, key))
     heatmaps = tuple(dict(h) for h in data.get("heatmaps") or ())
     return SweepSpec(str(data.get("name") or "sweep"), compute, tuple(tasks), axes, heatmaps, dict(data))
 

@@ -22,6 +22,7 @@ def test_spec_expands_the_grid_in_order():
 
 @pytest.mark.parametrize("bad, match", [
     ({"compute": ["simulate", "fft"]}, "compute"),
+    ({"studies": [{"name": "s", "grid": {"mu": [0.01, 0.01]}}]}, "the same point"),
     ({"studies": [{"name": "s", "grid": {"mu": [0.01], "colour": [1]}}]}, "unknown parameters"),
     ({"studies": [{"name": "s", "grid": {"mu": [-0.01]}}]}, "mu must be > 0"),
     ({"studies": [{"name": "s", "grid": {"mu": {"geomspace": [1, 2, 3]}}}]}, "linspace"),
