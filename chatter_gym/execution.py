@@ -22,8 +22,10 @@ with ``n_jobs`` CPUs (``ray.init(address="local")``, never someone else's cluste
 then sets the parallelism, and ships this code to it (Ray ``runtime_env`` ``py_modules``). An
 already initialised Ray (e.g. a test fixture) is used as it is and left running.
 
-Every task runs single-threaded (numba and torch set to one thread), so ``n_jobs`` tasks share
-``n_jobs`` cores without oversubscription. Results are yielded as tasks finish
+Every task in a worker process runs single-threaded (numba and torch set to one thread), so
+``n_jobs`` tasks share ``n_jobs`` cores without oversubscription; in-process tasks (``n_jobs == 1``)
+keep this process's settings (the kernel's loops are independent rows, so the thread count never
+changes a result). Results are yielded as tasks finish
 (:meth:`Executor.imap_unordered`, via ``ray.wait``), which is what lets a sweep write each one
 down at once; :meth:`Executor.map` returns them in submission order.
 """
@@ -118,8 +120,8 @@ class LocalExecutor(Executor):
     def imap_unordered(self, fn, arg_list):
         arg_list = list(arg_list)
         if self.n_jobs == 1 or len(arg_list) <= 1:
-            for i, a in enumerate(arg_list):
-                yield i, run_single_threaded(fn, tuple(a))
+            for i, a in enumerate(arg_list):  # in this process: its thread settings are left alone
+                yield i, fn(*a)
             return
         if self._pool is None:
             self._pool = cf.ProcessPoolExecutor(self.n_jobs, mp_context=mp.get_context("spawn"))
