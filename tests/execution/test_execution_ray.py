@@ -4,6 +4,8 @@ a killed worker's task is retried."""
 
 import json
 import pickle
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,14 +22,33 @@ SPEC = {"name": "ray-tiny", "compute": ["simulate", "hb"],
                      "grid": {"disturbed": [False, True], "c1": [1.5, 2.5], "mu_Omega": [0.05, 0.5]}}]}
 
 
+def _processes_of(session: str) -> list[int]:
+    """PIDs whose command line names this Ray session (raylet, GCS, workers), from /proc."""
+    pids = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if session in (d / "cmdline").read_bytes().decode(errors="replace"):
+                    pids.append(int(d.name))
+            except OSError:
+                continue
+    return pids
+
+
 @pytest.fixture(scope="module")
 def ray_cluster():
-    ray.init(address="local", num_cpus=2, include_dashboard=False, object_store_memory=100 * 1024 ** 2,
-             log_to_driver=False)
+    ctx = ray.init(address="local", num_cpus=2, include_dashboard=False, object_store_memory=100 * 1024 ** 2,
+                   log_to_driver=False)
+    session = Path(ctx.address_info["session_dir"]).name
+    assert _processes_of(session)  # the probe sees this instance's processes
     try:
         yield
     finally:
         ray.shutdown()  # stops the raylet, the GCS and every worker of this instance
+        deadline = time.monotonic() + 20
+        while _processes_of(session) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert _processes_of(session) == [], "Ray processes left behind"
 
 
 def test_backend_validation():
