@@ -6,32 +6,35 @@ seed. The baselines (and the oracle) do not depend on the model, so their per-co
 are one vector, the same in every report (checked). The learned rewards form a score matrix
 ``R`` of shape (runs, conditions).
 
-Each summary metric of :mod:`agents.compare` is computed on ``R`` (the fractions over all
-entries, the median improvement and the oracle share on the per-condition mean over runs; on a
-single run each is that run's own summary value); we report it with a 95% confidence interval
-from rliable's *stratified bootstrap* (:func:`stratified_bootstrap_ci`: runs resampled with replacement independently within each
-condition; Agarwal et al. 2021, "Deep RL at the edge of the statistical precipice"), plus the
+Each summary metric is :func:`agents.compare.summarize`'s own, computed per run (row of ``R``)
+and averaged over runs; we report it with a 95% confidence interval from rliable's *stratified
+bootstrap* (:func:`stratified_bootstrap_ci`: runs resampled with replacement independently within
+each condition; Agarwal et al. 2021, "Deep RL at the edge of the statistical precipice"), plus the
 interquartile mean (IQM, ``rliable.metrics.aggregate_iqm``) of all learned rewards, rliable's
-recommended aggregate. With few runs (3-5) the interval is wide, which is the point of showing it.
+recommended aggregate. With few runs (3-5) the interval is wide, which is the point of showing it;
+for a per-run median (``median_improvement_over_hb``) a resample mixes runs condition by
+condition, so its percentile interval need not contain the point estimate (seen with 3 tiny runs).
 """
 
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["stratified_bootstrap_ci", "aggregate_reports", "write_aggregate"]
+__all__ = ["SUMMARY_KEYS", "aggregate_reports", "run_summary", "stratified_bootstrap_ci", "write_aggregate"]
 
 _HB = ("sta_hb_amplitude", "sta_hb_power")
 
 
-def stratified_bootstrap_ci(scores: np.ndarray, statistic: Callable[[np.ndarray], float], *, reps: int = 2000,
-                            confidence: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
-    """``(point, low, high)`` of ``statistic`` of a (runs, tasks) score matrix: the point estimate
-    on ``scores`` and the stratified-bootstrap percentile interval over ``reps`` resamples.
+def stratified_bootstrap_ci(scores: np.ndarray, statistic: Callable[[np.ndarray], object], *, reps: int = 2000,
+                            confidence: float = 0.95, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(point, low, high)`` of ``statistic`` (a number or a vector) of a (runs, tasks) score
+    matrix, each as a 1-d array: the value on ``scores`` and the stratified-bootstrap percentile
+    interval over ``reps`` resamples.
 
     The algorithm of rliable's ``StratifiedBootstrap`` (``task_bootstrap=False``) with its
     percentile interval: each resample draws, for every task (column) independently, as many runs
@@ -50,27 +53,34 @@ def stratified_bootstrap_ci(scores: np.ndarray, statistic: Callable[[np.ndarray]
     rng = np.random.default_rng(seed)
     n, t = m.shape
     cols = np.arange(t)
-    boot = np.array([statistic(m[rng.integers(0, n, size=(n, t)), cols]) for _ in range(reps)])
+    boot = np.array([np.atleast_1d(np.asarray(statistic(m[rng.integers(0, n, size=(n, t)), cols]), float))
+                     for _ in range(reps)])
     tail = 100 * (1 - confidence) / 2
-    low, high = np.percentile(boot, [tail, 100 - tail])
-    return float(statistic(m)), float(low), float(high)
+    low, high = np.nanpercentile(boot, [tail, 100 - tail], axis=0)
+    return np.atleast_1d(np.asarray(statistic(m), float)), low, high
 
 
-def _metrics(base: Mapping[str, np.ndarray]) -> dict[str, Callable[[np.ndarray], float]]:
-    """Summary metrics of :mod:`agents.compare` as functions of a (runs, conditions) reward matrix;
-    on one run (a 1-row matrix) each is exactly that run's summary value."""
-    hb = np.maximum(base[_HB[0]], base[_HB[1]])
-    out = {"mean_reward": lambda m: float(np.mean(m)),
-           "fraction_at_least_hb": lambda m: float(np.mean(m - hb >= 0)),
-           "median_improvement_over_hb": lambda m: float(np.median(m.mean(axis=0) - hb))}
-    if "mu_star_rule" in base:
-        out["fraction_at_least_mu_star_rule"] = lambda m: float(np.mean(m >= base["mu_star_rule"]))
-    if "oracle" in base:
-        head = base["oracle"] - hb
-        above = head > 0
-        if above.any():
-            out["oracle_share"] = lambda m: float((m.mean(axis=0) - hb)[above].sum() / head[above].sum())
+#: Keys of :func:`agents.compare.summarize` reported over runs (with ``mean_reward`` of the learned policy).
+SUMMARY_KEYS = ("fraction_at_least_hb", "median_improvement_over_hb", "oracle_share", "oracle_share_median",
+                "fraction_at_least_mu_star_rule")
+
+
+def run_summary(learned: np.ndarray, base: Mapping[str, np.ndarray]) -> dict[str, float]:
+    """One run's summary, by :func:`agents.compare.summarize` itself (one definition of every
+    metric): ``mean_reward`` of the learned policy and :data:`SUMMARY_KEYS` (NaN where None)."""
+    from .compare import summarize
+
+    rows = [{"policies": {"learned": {"reward": float(v)}, **{n: {"reward": float(b[j])} for n, b in base.items()}}}
+            for j, v in enumerate(learned)]
+    s = summarize(rows)
+    out = {"mean_reward": s["mean_reward"]["learned"]}
+    out.update({k: math.nan if s.get(k) is None else float(s[k]) for k in SUMMARY_KEYS})
     return out
+
+
+def _over_runs(base: Mapping[str, np.ndarray]) -> Callable[[np.ndarray], np.ndarray]:
+    """Every metric as the mean over the runs (rows) of each run's summary."""
+    return lambda m: np.array([list(run_summary(row, base).values()) for row in m]).mean(axis=0)
 
 
 def _matrices(reports: Sequence[Mapping]) -> tuple[np.ndarray, dict[str, np.ndarray], list]:
@@ -100,18 +110,23 @@ def aggregate_reports(reports: Sequence[Mapping], *, reps: int = 2000, confidenc
     R, base, keys = _matrices(reports)
     if not all(h in base for h in _HB):
         raise ValueError(f"reports: need the baselines {list(_HB)} to measure against HB")
-    stats = {}
-    for name, fn in _metrics(base).items():
-        point, lo, hi = stratified_bootstrap_ci(R, fn, reps=reps, confidence=confidence, seed=seed)
-        stats[name] = {"mean": point, "ci_low": lo, "ci_high": hi, "per_run": [fn(row[None]) for row in R]}
+    per_run = [run_summary(row, base) for row in R]
+    names = list(per_run[0])
+    point, lo, hi = stratified_bootstrap_ci(R, _over_runs(base), reps=reps, confidence=confidence, seed=seed)
+    stats = {n: {"mean": _num(point[i]), "ci_low": _num(lo[i]), "ci_high": _num(hi[i]),
+                 "per_run": [_num(r[n]) for r in per_run]} for i, n in enumerate(names) if not math.isnan(point[i])}
     point, lo, hi = stratified_bootstrap_ci(R, rm.aggregate_iqm, reps=reps, confidence=confidence, seed=seed)
-    stats["iqm_reward"] = {"mean": point, "ci_low": lo, "ci_high": hi, "per_run": [float(rm.aggregate_iqm(row[None]))
-                                                                                   for row in R]}
+    stats["iqm_reward"] = {"mean": _num(point[0]), "ci_low": _num(lo[0]), "ci_high": _num(hi[0]),
+                           "per_run": [float(rm.aggregate_iqm(row[None])) for row in R]}
     return {"models": [str(r["model"]) for r in reports], "n_runs": len(reports), "n_conditions": len(keys),
             "confidence": confidence, "reps": reps,
             "method": "stratified bootstrap over runs within each condition (rliable's), percentile interval",
             "metrics": stats, "baseline_mean_reward": {n: float(v.mean()) for n, v in base.items()},
             "markdown": _markdown(reports, stats, base, confidence)}
+
+
+def _num(x) -> float | None:
+    return None if x is None or not math.isfinite(float(x)) else float(x)
 
 
 def _markdown(reports, stats, base, confidence) -> str:
@@ -120,7 +135,7 @@ def _markdown(reports, stats, base, confidence) -> str:
              "condition, as rliable's).", "", "| metric | over runs | CI | per run |", "|---|---|---|---|"]
     for name, s in stats.items():
         lines.append(f"| {name} | {s['mean']:+.3f} | [{s['ci_low']:+.3f}, {s['ci_high']:+.3f}] | "
-                     + ", ".join(f"{v:+.3f}" for v in s["per_run"]) + " |")
+                     + ", ".join("-" if v is None else f"{v:+.3f}" for v in s["per_run"]) + " |")
     lines += ["", "Baselines (same for every run), mean reward per step: "
               + ", ".join(f"{n} {v.mean():+.3f}" for n, v in base.items()), "",
               "Runs: " + ", ".join(str(r["model"]) for r in reports)]

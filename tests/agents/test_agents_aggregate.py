@@ -9,10 +9,11 @@ from agents.aggregate import aggregate_reports, stratified_bootstrap_ci
 def test_bootstrap_resamples_runs_within_each_task():
     m = np.array([[0.0, 10.0], [1.0, 10.0], [2.0, 10.0]])
     point, lo, hi = stratified_bootstrap_ci(m, lambda x: float(x[:, 1].std()), reps=200)
-    assert (point, lo, hi) == (0.0, 0.0, 0.0)  # a column never mixes with another
-    point, lo, hi = stratified_bootstrap_ci(m, lambda x: float(x[:, 0].mean()), reps=2000, seed=1)
-    assert point == 1.0 and 0.0 <= lo < 1.0 < hi <= 2.0
-    assert stratified_bootstrap_ci(m, np.mean, reps=300, seed=1) == stratified_bootstrap_ci(m, np.mean, reps=300, seed=1)
+    assert (point[0], lo[0], hi[0]) == (0.0, 0.0, 0.0)  # a column never mixes with another
+    point, lo, hi = stratified_bootstrap_ci(m, lambda x: [x[:, 0].mean(), x[:, 0].max()], reps=2000, seed=1)
+    assert point.tolist() == [1.0, 2.0] and 0.0 <= lo[0] < 1.0 < hi[0] <= 2.0 and lo[1] <= 2.0 == hi[1]
+    a, b = (stratified_bootstrap_ci(m, np.mean, reps=300, seed=1) for _ in range(2))
+    assert all(np.array_equal(x, y) for x, y in zip(a, b))
     with pytest.raises(ValueError, match="scores"):
         stratified_bootstrap_ci(np.ones(3), np.mean)
 
@@ -33,7 +34,8 @@ def test_aggregate_over_runs():
     assert m["fraction_at_least_hb"]["per_run"] == pytest.approx([2 / 3, 1.0])
     assert m["mean_reward"]["mean"] == pytest.approx(2.5 / 6)
     assert m["oracle_share"]["per_run"] == pytest.approx([1 / 3, 1.5 / 3])
-    assert m["oracle_share"]["mean"] == pytest.approx((0.75 + 0.0 + 0.5) / 3)
+    assert m["oracle_share"]["mean"] == pytest.approx((1 / 3 + 1.5 / 3) / 2)  # agents.compare.summarize's, per run
+    assert m["median_improvement_over_hb"]["per_run"] == pytest.approx([0.5, 0.5])
     for s in m.values():
         assert s["ci_low"] <= s["ci_high"]
     with pytest.raises(ValueError, match="baselines"):
