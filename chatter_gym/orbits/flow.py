@@ -1,0 +1,92 @@
+r"""The flow map of a loop, evaluated by the simulation kernel (:class:`~chatter_gym.batch.LoopBatch`).
+
+Everything in :mod:`chatter_gym.orbits` sees the loop only through :class:`LoopFlow`: the physics
+stays written once, in the kernel. A *point* of the loop is :math:`z = (x, v)` with :math:`x` the
+linear state in *reference coordinates* (the balanced canonical coordinates of a reference loop,
+fixed for a whole continuation so that :math:`z` moves continuously while a plant coefficient or
+:math:`\mu` changes), :math:`v` the super-twisting integrator (present only when :math:`k_2 > 0`),
+and the discrete *mode* of the controller (see :mod:`chatter_gym.kernel`).
+
+:meth:`LoopFlow.advance` runs K copies of the loop from K points for K durations in ONE kernel call,
+each with ``steps`` RK4 steps of ``duration / steps``: the last step lands exactly on the duration,
+and the event-located kernel stays 4th order across switches, so halving the step shows the
+convergence of everything computed from it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..batch import LoopBatch
+from ..params import Disturbance, Loop, SuperTwisting
+from ..systems import realize
+
+__all__ = ["LoopFlow", "FlowOutput"]
+
+
+@dataclass(frozen=True)
+class FlowOutput:
+    """End points ``z (K, d)``, end modes ``(K,)``, the kernel's metric arrays and the divergence flags."""
+
+    z: np.ndarray
+    modes: np.ndarray
+    metrics: dict
+    diverged: np.ndarray
+
+
+class LoopFlow:
+    """Flow map of one loop and controller (and disturbance) on points ``z = (x, v)``.
+
+    ``reference`` is the loop whose balanced canonical coordinates ``z`` is written in (default:
+    ``loop`` itself). Two flows with the same reference share the meaning of ``z``.
+    """
+
+    def __init__(self, loop: Loop, controller, disturbance: Disturbance | None = None, *,
+                 reference: Loop | None = None):
+        self.loop, self.controller = loop, controller
+        self.disturbance = disturbance or Disturbance()
+        r = realize(loop)
+        ref = realize(reference if reference is not None else loop)
+        if ref.n != r.n:
+            raise ValueError(f"reference loop has {ref.n} states, the loop {r.n}")
+        self.n = r.n
+        self.has_v = isinstance(controller, SuperTwisting) and controller.k2 > 0
+        self.d = self.n + int(self.has_v)
+        # canonical = T_ref diag scaling of z; LoopBatch.state0 takes canonical coordinates
+        self._to_canonical = ref.T
+        self._from_canonical = np.linalg.inv(ref.T)
+        self._r = r
+        # reference-coordinate matrices (for initial guesses only: the dynamics stay in the kernel)
+        S = np.linalg.solve(ref.T, r.T)  # z = S x_batch
+        self.A = S @ r.A @ np.linalg.inv(S)
+        self.Bu, self.C = S @ r.Bu, r.C @ np.linalg.inv(S)
+
+    def sigma(self, z: np.ndarray) -> np.ndarray:
+        return np.asarray(z)[..., :self.n] @ self.C
+
+    def advance(self, z, modes, durations, steps: int, *, measure: bool = False, t0=0.0,
+                record_every: int = 0) -> FlowOutput:
+        """Advance K copies from ``z (K, d)`` in ``modes (K,)`` by ``durations (K,)`` with ``steps``
+        steps each, starting at time ``t0`` (the disturbance phase). ``measure``: stream the
+        chattering metrics from the start (else the accumulators stay idle)."""
+        z = np.atleast_2d(np.asarray(z, dtype=float))
+        K = z.shape[0]
+        durations = np.broadcast_to(np.asarray(durations, dtype=float), (K,))
+        if not (np.all(durations > 0) and np.all(np.isfinite(z))):
+            raise ValueError("durations must be > 0 and z finite")
+        batch = LoopBatch([self.loop] * K, [self.controller] * K, [self.disturbance] * K,
+                          dt=durations / steps, state0=z[:, :self.n] @ self._to_canonical.T)
+        if self.has_v:
+            batch.X[:, self.n] = z[:, self.n]  # TODO(issue 9): LoopBatch(v0=...)
+        batch.modes[:] = np.asarray(modes, dtype=np.int64)
+        batch.t[:] = t0
+        m = batch.advance(durations, measure_from=0.0 if measure else np.inf, first_harmonic=measure,
+                          record_every=record_every)
+        out = np.empty_like(z)
+        xc = batch.X[:, :self.n] @ self._r.T.T  # balanced -> canonical
+        out[:, :self.n] = xc @ self._from_canonical.T
+        if self.has_v:
+            out[:, self.n] = batch.X[:, self.n]
+        return FlowOutput(out, batch.modes.copy(), m, batch.diverged.copy())

@@ -1,0 +1,186 @@
+r"""Periodic orbits of the nominal loop by shooting on the kernel's flow map, and their multipliers.
+
+Unknowns :math:`(z_0, T)` with :math:`z = (x, v)` (see :mod:`chatter_gym.orbits.flow`). Where the
+loop is odd - no disturbance, and every controller here (relay with or without hysteresis or
+boundary layer, super-twisting with any :math:`\rho`, power-fractional) is an odd function of
+:math:`(\sigma, v)` with its mode - a symmetric orbit satisfies :math:`z(t + T/2) = -z(t)` with the
+mode flipped, and we shoot over half the period:
+
+.. math:: G(z_0, T) = \varphi_{T/2}(z_0) + z_0 = 0 \quad\text{(symmetric)}, \qquad
+          G(z_0, T) = \varphi_{T}(z_0) - z_0 = 0 \quad\text{(general)}.
+
+The half-period symmetry does *not* hold with a disturbance (the loop is then not autonomous),
+nor for orbits that have broken the symmetry (after a symmetry-breaking pitchfork, signalled by a
+half-period multiplier at -1): ``symmetric=False`` shoots over the whole period.
+
+Phase condition and section. The section :math:`\sigma = 0` (:math:`\dot\sigma > 0`) is a switching
+surface: a flow map that *ends* on it is only piecewise smooth in :math:`(z_0, T)` (for the relay,
+:math:`\dot x` jumps by :math:`2MB` there), so finite-difference columns would straddle the kink.
+The equivalent fixed point is sought on a section through a point in the middle of an arc between
+switches, where the flow map is smooth: each Newton step is orthogonal to the flow,
+:math:`f(z_k)^\top \Delta z = 0`. The Floquet multipliers do not depend on the section; the
+orbit's state on :math:`\sigma = 0` (the up marker: the switch into mode +1) is reported.
+
+Jacobian: central finite differences on the event-located kernel, all :math:`2(d+1)+1` runs in one
+batched call (justified by the step study in ``docs/orbits.md`` against the exact saltation-matrix
+multipliers of the relay). The monodromy :math:`D` (half-period map :math:`-\partial\varphi_{T/2}/\partial z`
+or :math:`\partial\varphi_T/\partial z`) has the trivial eigenvalue 1 along :math:`f`; the multipliers are
+the eigenvalues of the map it induces on :math:`\mathbb{R}^d/\mathrm{span}(f)`,
+:math:`Q^\top D Q` with :math:`Q` an orthonormal basis of :math:`f^\perp` (exact when :math:`Df = f`, and
+no guess of which eigenvalue is the trivial one, which fails near a fold where another one is 1).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..batch import LoopBatch
+from ..params import FirstOrderSMC, Loop, SuperTwisting
+from ..simulate import window_length
+from .flow import LoopFlow
+
+__all__ = ["NewtonFailed", "shoot", "newton_orbit", "floquet", "guess_from_simulation", "guess_from_hb",
+           "DEFAULT_FD_STEP"]
+
+#: Relative step of the central differences: the step study (docs/orbits.md) gives the multipliers of
+#: the relay to ~1e-9 for steps 1e-6 .. 1e-4 (truncation ~h^2 above, round-off ~1e-16/h below).
+DEFAULT_FD_STEP = 1e-5
+
+
+class NewtonFailed(RuntimeError):
+    """Shooting did not converge (the message says why)."""
+
+
+def _scales(flow: LoopFlow, z: np.ndarray, T: float) -> np.ndarray:
+    """Size of each unknown, for the FD steps and the convergence test: the linear state's sup norm
+    (balanced coordinates are of comparable size), v's triangle-wave amplitude k2 T/4, and T."""
+    xs = max(float(np.max(np.abs(z[:flow.n]))), 1e-300)
+    s = np.full(flow.d + 1, xs)
+    if flow.has_v:
+        s[flow.n] = max(abs(z[flow.n]), flow.controller.k2 * T / 4.0, 1e-300)
+    s[-1] = T
+    return s
+
+
+def shoot(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool, eps: float = DEFAULT_FD_STEP):
+    r"""Residual :math:`G(z, T)` and its Jacobian :math:`(d \times (d+1))` by central differences, in one
+    kernel call of :math:`2(d+1)+1` loops. Returns ``(G, J, end_mode_ok)``."""
+    d = flow.d
+    sc = _scales(flow, z, T)
+    h = eps * sc
+    P = np.tile(np.append(z, T), (2 * (d + 1) + 1, 1))
+    for j in range(d + 1):
+        P[1 + 2 * j, j] += h[j]
+        P[2 + 2 * j, j] -= h[j]
+    dur = P[:, -1] / 2 if symmetric else P[:, -1]
+    out = flow.advance(P[:, :d], np.full(P.shape[0], mode), dur, steps)
+    if out.diverged.any():
+        raise NewtonFailed("the loop diverged during shooting")
+    G = out.z + P[:, :d] if symmetric else out.z - P[:, :d]
+    J = np.empty((d, d + 1))
+    for j in range(d + 1):
+        J[:, j] = (G[1 + 2 * j] - G[2 + 2 * j]) / (2 * h[j])
+    ok = bool(out.modes[0] == (-mode if symmetric else mode))
+    return G[0], J, ok
+
+
+def newton_orbit(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool, *, tol: float = 1e-13,
+                 maxiter: int = 30, eps: float = DEFAULT_FD_STEP):
+    """Newton on :math:`G = 0` with the step orthogonal to the flow. Returns ``(z, T, J, iterations)``."""
+    z = np.array(z, dtype=float)
+    T = float(T)
+    for it in range(1, maxiter + 1):
+        G, J, ok = shoot(flow, z, T, mode, steps, symmetric, eps)
+        f = J[:, -1] / np.linalg.norm(J[:, -1])  # dG/dT = (1/2) f at the end point ~ f(z)
+        aug = np.vstack([J, np.append(f, 0.0)])
+        sc = _scales(flow, z, T)
+        try:
+            delta = np.linalg.solve(aug * sc, -np.append(G, 0.0)) * sc
+        except np.linalg.LinAlgError:
+            raise NewtonFailed("singular shooting Jacobian") from None
+        # damping: a first guess from HB or a short run can be far off; never let T change sign
+        lam = 1.0
+        while T + lam * delta[-1] <= 0.2 * T:
+            lam *= 0.5
+        z = z + lam * delta[:-1]
+        T = T + lam * delta[-1]
+        if not np.all(np.isfinite(z)):
+            raise NewtonFailed("Newton diverged")
+        if np.all(np.abs(lam * delta) <= tol * sc) and ok:
+            G, J, ok = shoot(flow, z, T, mode, steps, symmetric, eps)
+            return z, T, J, it
+    raise NewtonFailed(f"no convergence in {maxiter} Newton iterations (last step {np.max(np.abs(delta) / sc):.2e})")
+
+
+def floquet(J: np.ndarray, symmetric: bool) -> tuple[np.ndarray, np.ndarray]:
+    r"""Non-trivial multipliers from the shooting Jacobian: ``(multipliers, half_period_multipliers)``.
+
+    Full period: eigenvalues of :math:`Q^\top D Q` (module docstring); symmetric orbits: those of the
+    half-period map, whose squares are the full-period ones (``half`` is empty for ``symmetric=False``).
+    """
+    d = J.shape[0]
+    D = (np.eye(d) - J[:, :d]) if symmetric else (np.eye(d) + J[:, :d])
+    f = J[:, -1] / np.linalg.norm(J[:, -1])
+    Q = np.linalg.svd(np.eye(d) - np.outer(f, f))[0][:, :d - 1]
+    lam = np.linalg.eigvals(Q.T @ D @ Q)
+    lam = lam[np.argsort(-np.abs(lam))]
+    if symmetric:
+        return lam * lam, lam
+    return lam, np.zeros(0, complex)
+
+
+def guess_from_hb(flow: LoopFlow, amplitude: float, frequency: float):
+    r"""Quasi-linear first guess from a harmonic-balance solution :math:`\sigma \approx a\sin\omega t`:
+    :math:`x(t) = \mathrm{Re}(\hat x e^{j\omega t})`, :math:`\hat x = (j\omega I - A)^{-1}B\,\hat u` with
+    :math:`C\hat x = -ja`, taken at :math:`t = T/4` (the maximum of :math:`\sigma`, mid-arc), where the
+    super-twisting integrator's triangle wave passes through 0."""
+    w = float(frequency)
+    r = np.linalg.solve(1j * w * np.eye(flow.n) - flow.A, flow.Bu)
+    xh = r * (-1j * amplitude / complex(flow.C @ r))
+    z = np.zeros(flow.d)
+    z[:flow.n] = np.real(1j * xh)
+    c = flow.controller
+    mode = 0 if (isinstance(c, FirstOrderSMC) and c.boundary_layer >= amplitude) else 1
+    return z, 2 * math.pi / w, mode
+
+
+def guess_from_simulation(loop: Loop, controller, flow: LoopFlow, *, x0: float = 1.0, periods: int = 20,
+                          max_windows: int = 200, rtol: float = 1e-4):
+    """First guess from a run of the loop from ``x0`` until two windows agree to ``rtol``: the period
+    and the state a quarter period after an upward zero crossing of sigma (mid-arc)."""
+    b = LoopBatch(loop, controller, x0=x0)
+    W = window_length(loop, None, periods)
+    b.advance(W, measure_from=np.inf)
+    prev = b.advance(W)
+    for _ in range(max_windows):
+        cur = b.advance(W, record_every=1)
+        if not cur["oscillating"][0] or cur["diverged"][0]:
+            raise NewtonFailed("the simulation from x0 does not oscillate: no stable orbit to start from")
+        if abs(cur["frequency"][0] / prev["frequency"][0] - 1) < rtol and \
+                abs(cur["amplitude"][0] / prev["amplitude"][0] - 1) < rtol:
+            break
+        prev = cur
+    T = 2 * math.pi / float(cur["frequency"][0])
+    rec = cur["record"][0]
+    rec = rec[np.isfinite(rec[:, 0])]
+    t, s = rec[:, 0], rec[:, 1]
+    up = np.flatnonzero((s[:-1] < 0) & (s[1:] >= 0))
+    k = up[-1]
+    t_up = t[k] - s[k] * (t[k + 1] - t[k]) / (s[k + 1] - s[k])
+    target = t_up + T / 4
+    while target <= b.t[0]:
+        target += T
+    b.advance(target - b.t[0], measure_from=np.inf)
+    xc = b.realizations[0].T @ b.X[0, :b.n]
+    z = np.zeros(flow.d)
+    z[:flow.n] = flow._from_canonical @ xc
+    if flow.has_v:
+        z[flow.n] = b.X[0, b.n]
+    return z, T, int(b.modes[0])
+
+
+def default_symmetric(flow: LoopFlow) -> bool:
+    """The half-period symmetry holds for every controller here, but only without a disturbance."""
+    return flow.disturbance.alpha == 0
