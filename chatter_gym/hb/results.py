@@ -22,6 +22,8 @@ class PeriodicSolution:
     :math:`\mathrm{Re}\,d\Delta\sigma/d\Delta a` (stable if < 0) for ``"df"`` and the largest
     non-trivial Floquet multiplier modulus (stable if < 1) for ``"exact"``. ``residual`` is
     :math:`|N(A,\omega)W(j\omega)+1|` (``"df"``) or the periodicity residual (``"exact"``).
+    ``loeb_stable``: Loeb's verdict, kept when ``stable`` has been replaced by the Floquet check of the
+    exact orbit (``harmonic_balance(..., floquet=True)``, :mod:`chatter_gym.orbits.hb_check`); else None.
     """
 
     amplitude: float
@@ -32,6 +34,7 @@ class PeriodicSolution:
     residual: float
     method: str = "df"
     extra: dict = field(default_factory=dict)
+    loeb_stable: bool | None = None
 
     @property
     def period(self) -> float:
@@ -41,6 +44,8 @@ class PeriodicSolution:
         d = {"amplitude": self.amplitude, "frequency": self.frequency, "power": self.power,
              "stable": bool(self.stable), "stability_index": self.stability_index,
              "residual": self.residual, "period": self.period, "method": self.method}
+        if self.loeb_stable is not None:
+            d["loeb_stable"] = bool(self.loeb_stable)
         d.update(self.extra)
         return _json(d)
 

@@ -23,7 +23,7 @@ from ..batch import LoopBatch
 from ..params import Disturbance, Loop, SuperTwisting
 from ..systems import realize
 
-__all__ = ["LoopFlow", "FlowOutput"]
+__all__ = ["LoopFlow", "FlowOutput", "advance_rows"]
 
 
 @dataclass(frozen=True)
@@ -72,21 +72,35 @@ class LoopFlow:
         steps each, starting at time ``t0`` (the disturbance phase). ``measure``: stream the
         chattering metrics from the start (else the accumulators stay idle)."""
         z = np.atleast_2d(np.asarray(z, dtype=float))
-        K = z.shape[0]
-        durations = np.broadcast_to(np.asarray(durations, dtype=float), (K,))
-        if not (np.all(durations > 0) and np.all(np.isfinite(z))):
-            raise ValueError("durations must be > 0 and z finite")
-        batch = LoopBatch([self.loop] * K, [self.controller] * K, [self.disturbance] * K,
-                          dt=durations / steps, state0=z[:, :self.n] @ self._to_canonical.T)
-        if self.has_v:
-            batch.X[:, self.n] = z[:, self.n]  # TODO(issue 9): LoopBatch(v0=...)
-        batch.modes[:] = np.asarray(modes, dtype=np.int64)
-        batch.t[:] = t0
-        m = batch.advance(durations, measure_from=0.0 if measure else np.inf, first_harmonic=measure,
-                          record_every=record_every)
-        out = np.empty_like(z)
-        xc = batch.X[:, :self.n] @ self._r.T.T  # balanced -> canonical
-        out[:, :self.n] = xc @ self._from_canonical.T
-        if self.has_v:
-            out[:, self.n] = batch.X[:, self.n]
-        return FlowOutput(out, batch.modes.copy(), m, batch.diverged.copy())
+        return advance_rows([self] * z.shape[0], z, modes, durations, steps, measure=measure, t0=t0,
+                            record_every=record_every)
+
+
+def advance_rows(flows, z, modes, durations, steps: int, *, measure: bool = False, t0=0.0,
+                 record_every: int = 0) -> FlowOutput:
+    """:meth:`LoopFlow.advance` with a flow per row (loops of one family at different parameters, all
+    written in the same reference coordinates): still ONE kernel call."""
+    z = np.atleast_2d(np.asarray(z, dtype=float))
+    K = z.shape[0]
+    f0 = flows[0]
+    if len(flows) != K or any(f.d != f0.d for f in flows):
+        raise ValueError("one flow per row, all of the same dimension")
+    durations = np.broadcast_to(np.asarray(durations, dtype=float), (K,))
+    if not (np.all(durations > 0) and np.all(np.isfinite(z))):
+        raise ValueError("durations must be > 0 and z finite")
+    n = f0.n
+    state0 = np.stack([f._to_canonical @ z[i, :n] for i, f in enumerate(flows)])
+    batch = LoopBatch([f.loop for f in flows], [f.controller for f in flows], [f.disturbance for f in flows],
+                      dt=durations / steps, state0=state0)
+    if f0.has_v:
+        batch.X[:, n] = z[:, n]  # TODO(issue 9): LoopBatch(v0=...)
+    batch.modes[:] = np.asarray(modes, dtype=np.int64)
+    batch.t[:] = t0
+    m = batch.advance(durations, measure_from=0.0 if measure else np.inf, first_harmonic=measure,
+                      record_every=record_every)
+    out = np.empty_like(z)
+    for i, f in enumerate(flows):
+        out[i, :n] = f._from_canonical @ (f._r.T @ batch.X[i, :n])  # balanced -> canonical -> z
+    if f0.has_v:
+        out[:, n] = batch.X[:, n]
+    return FlowOutput(out, batch.modes.copy(), m, batch.diverged.copy())

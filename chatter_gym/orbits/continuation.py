@@ -1,0 +1,224 @@
+r"""Pseudo-arclength continuation of periodic orbits in one parameter, with folds, period doublings
+and Neimark-Sacker points.
+
+Unknowns :math:`y = (z_0, T, p)` (scaled by their sizes at the start). A point of the branch solves
+the shooting equations :math:`G(z_0, T; p) = 0` (:mod:`chatter_gym.orbits.shooting`), the phase
+condition :math:`f_k^\top(z_0 - z_k) = 0` through the previous point and the arclength condition
+:math:`t_k^\top(y - y_k) = \Delta s`; :math:`t` is the unit null vector of the Jacobian of the first
+two (SVD), oriented along the previous one. The parameter columns are finite differences on loops
+rebuilt at :math:`p \pm h`, in the same kernel call as the state columns: all loops of a family are
+written in the reference coordinates of the first (:mod:`chatter_gym.orbits.flow`).
+
+Special points: a *fold* where :math:`dp/ds` changes sign (located by the secant method on
+:math:`dp/ds` along the arclength, each trial point a corrected point of the branch); a change of
+the number of multipliers outside the unit circle through :math:`+1` (fold, or a symmetry-breaking
+branch point when :math:`dp/ds` keeps its sign), :math:`-1` (period doubling) or a complex pair
+(Neimark-Sacker). Unstable orbits are followed like stable ones: no simulation can find them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .flow import LoopFlow, advance_rows
+from .orbit import orbit, orbit_metrics
+from .results import Bifurcation, Branch
+from .shooting import DEFAULT_FD_STEP, NewtonFailed, _scales, floquet
+
+__all__ = ["continuation"]
+
+
+class _Family:
+    def __init__(self, family, p0, guess, steps, symmetric, eps):
+        self.family, self.eps, self.steps = family, eps, steps
+        loop0, ctrl0 = family(p0)
+        o = orbit(loop0, ctrl0, guess=guess, symmetric=symmetric, steps=min(steps, 256), max_steps=steps)
+        self.ref = loop0
+        self.sym, self.mode = o.symmetric, o.mode
+        self.flow0 = LoopFlow(loop0, ctrl0)
+        self.d = self.flow0.d
+        self.S = np.append(_scales(self.flow0, np.array(o.state), o.period), max(abs(p0), 1e-3))
+        self.y0 = np.append(np.append(o.state, o.period), p0)
+
+    def flow(self, p):
+        loop, ctrl = self.family(p)
+        return LoopFlow(loop, ctrl, reference=self.ref)
+
+    def jacobian(self, y):
+        """G(y) and dG/dy (d x (d+2)) by central differences, one kernel call."""
+        d = self.d
+        h = self.eps * self.S
+        P = np.tile(y, (2 * (d + 2) + 1, 1))
+        for j in range(d + 2):
+            P[1 + 2 * j, j] += h[j]
+            P[2 + 2 * j, j] -= h[j]
+        fl = self.flow(y[-1])
+        flows = [fl] * (2 * (d + 1) + 1) + [self.flow(P[-2, -1]), self.flow(P[-1, -1])]
+        dur = P[:, d] / 2 if self.sym else P[:, d]
+        out = advance_rows(flows, P[:, :d], np.full(P.shape[0], self.mode), dur, self.steps)
+        if out.diverged.any():
+            raise NewtonFailed("the loop diverged during continuation")
+        G = out.z + P[:, :d] if self.sym else out.z - P[:, :d]
+        J = np.empty((d, d + 2))
+        for j in range(d + 2):
+            J[:, j] = (G[1 + 2 * j] - G[2 + 2 * j]) / (2 * h[j])
+        ok = bool(out.modes[0] == (-self.mode if self.sym else self.mode))
+        return G[0], J, ok
+
+    def tangent(self, J, f, t_prev):
+        A = np.vstack([J, np.append(f, [0.0, 0.0])]) * self.S
+        t = np.linalg.svd(A)[2][-1]
+        return t if t @ t_prev >= 0 else -t
+
+    def correct(self, y_base, t_base, f_base, s, maxiter=10):
+        """Corrected point at arclength ``s`` from ``y_base`` along ``t_base``: (y, J, iterations)."""
+        d = self.d
+        y = y_base + s * self.S * t_base
+        for it in range(1, maxiter + 1):
+            G, J, ok = self.jacobian(y)
+            F = np.concatenate([G, [f_base @ (y[:d] - y_base[:d])], [t_base @ ((y - y_base) / self.S) - s]])
+            A = np.vstack([J, np.append(f_base, [0.0, 0.0]), t_base / self.S])
+            dy = np.linalg.solve(A * self.S, -F) * self.S
+            y = y + dy
+            if np.max(np.abs(dy / self.S)) < 1e-11 and ok:
+                G, J, ok = self.jacobian(y)
+                return y, J, it
+        raise NewtonFailed("corrector did not converge")
+
+    def metrics(self, y):
+        d = self.d
+        spp = 2 * self.steps if self.sym else self.steps
+        return orbit_metrics(self.flow(y[-1]), y[:d], y[d], self.mode, spp)
+
+
+def _unit(v):
+    return v / np.linalg.norm(v)
+
+
+def continuation(family, p0: float, p1: float, *, name: str = "p", guess=None, ds: float = 0.05,
+                 ds_max: float = 0.2, ds_min: float = 1e-4, max_points: int = 200, steps: int = 512, symmetric: bool | None = None,
+                 fd_step: float = DEFAULT_FD_STEP) -> Branch:
+    r"""Trace the branch of periodic orbits of ``family(p) -> (loop, controller)`` from ``p0`` toward
+    ``p1`` by pseudo-arclength (``ds``: scaled arclength step, adapted up to ``ds_max``).
+
+    The run stops when the parameter leaves the interval between ``p0`` and ``p1`` (the last point is
+    then solved at ``p1`` exactly if the branch reached it), after ``max_points`` points, or when the
+    step falls below ``ds_min`` (``reason`` says which). ``guess`` seeds the first orbit as in
+    :func:`~chatter_gym.orbits.orbit`; ``steps``: RK4 steps per shooting interval, fixed along the branch.
+    """
+    if p0 == p1:
+        raise ValueError("p1 must differ from p0")
+    fam = _Family(family, float(p0), guess, int(steps), symmetric, fd_step)
+    d = fam.d
+    lo, hi = min(p0, p1), max(p0, p1)
+    y = fam.y0.copy()
+    G, J, _ = fam.jacobian(y)
+    f = _unit(J[:, d])
+    t = fam.tangent(J, f, np.append(np.zeros(d + 1), np.sign(p1 - p0)))
+    pts, mults, tans = [y], [floquet(J[:, :d + 1], fam.sym)[0]], [t]
+    specials: list[Bifurcation] = []
+    reason = "max_points reached"
+    while len(pts) < max_points:
+        try:
+            y_new, J_new, its = fam.correct(y, t, f, ds)
+        except (NewtonFailed, np.linalg.LinAlgError):
+            ds *= 0.5
+            if ds < ds_min:
+                reason = "corrector failed at the smallest step"
+                break
+            continue
+        f_new = _unit(J_new[:, d])
+        t_new = fam.tangent(J_new, f_new, t)
+        p_new = y_new[-1]
+        if not lo - 1e-12 <= p_new <= hi + 1e-12:
+            if (p_new - p1) * (p1 - p0) > 0 and (y[-1] - p1) * (p1 - p0) <= 0:
+                s_end = ds * (p1 - y[-1]) / (p_new - y[-1])
+                y_new, J_new, _ = _at_parameter(fam, y, t, f, s_end, p1)
+                pts.append(y_new)
+                mults.append(floquet(J_new[:, :d + 1], fam.sym)[0])
+                reason = f"reached {name} = {p1:g}"
+            else:
+                reason = f"{name} left [{lo:g}, {hi:g}]"
+            break
+        if t_new[-1] * t[-1] < 0:
+            specials.append(_locate_fold(fam, y, t, f, ds, len(pts)))
+        pts.append(y_new)
+        mults.append(floquet(J_new[:, :d + 1], fam.sym)[0])
+        specials += _crossings(mults[-2], mults[-1], y_new, len(pts) - 1, fam, specials)
+        y, J, f, t = y_new, J_new, f_new, t_new
+        ds = min(ds * 1.3, ds_max) if its <= 3 else (ds * 0.7 if its >= 6 else ds)
+        if ds < ds_min:
+            reason = "step fell below ds_min (the branch ends, e.g. where the orbit grazes a switching level)"
+            break
+    Y = np.array(pts)
+    amps = np.array([fam.metrics(p)["amplitude"] for p in Y])
+    # a special point's amplitude: from its neighbours on the branch (its own orbit is not measured)
+    specials = [dataclasses.replace(b, amplitude=float(np.interp(b.index - 0.5, np.arange(len(amps)), amps)))
+                for b in specials]
+    rad = np.array([float(np.max(np.abs(m))) if len(m) else 0.0 for m in mults])
+    return Branch(name, Y[:, -1], Y[:, d], amps, rad, tuple(tuple(complex(x) for x in m) for m in mults),
+                  tuple(sorted(specials, key=lambda b: b.index)), reason)
+
+
+def _at_parameter(fam, y, t, f, s_guess, p):
+    """The branch point with parameter exactly ``p`` (Newton with p fixed, from the arclength guess)."""
+    d = fam.d
+    yy = y + s_guess * fam.S * t
+    yy[-1] = p
+    for _ in range(10):
+        G, J, ok = fam.jacobian(yy)
+        F = np.concatenate([G, [f @ (yy[:d] - y[:d])]])
+        A = np.vstack([J[:, :d + 1], np.append(f, 0.0)])
+        dz = np.linalg.solve(A * fam.S[:d + 1], -F) * fam.S[:d + 1]
+        yy[:d + 1] += dz
+        if np.max(np.abs(dz / fam.S[:d + 1])) < 1e-11 and ok:
+            return yy, fam.jacobian(yy)[1], 0
+    raise NewtonFailed(f"no orbit at the end parameter {p}")
+
+
+def _locate_fold(fam, y, t, f, ds, index) -> Bifurcation:
+    """Fold between ``y`` and the next point: secant on dp/ds(s), s the arclength from ``y``."""
+    d = fam.d
+
+    def tp(s):
+        yy, JJ, _ = fam.correct(y, t, f, s)
+        return fam.tangent(JJ, _unit(JJ[:, d]), t)[-1], yy
+
+    a, fa = 0.0, t[-1]
+    b, (fb, yb) = ds, tp(ds)
+    yy = yb
+    for _ in range(30):
+        if fb == fa:
+            break
+        c = b - fb * (b - a) / (fb - fa)
+        if not (min(a, b) - ds <= c <= max(a, b) + ds):
+            c = 0.5 * (a + b)
+        fc, yy = tp(c)
+        a, fa, b, fb = b, fb, c, fc
+        if abs(b - a) < 1e-10 * ds or abs(fc) < 1e-12:
+            break
+    return Bifurcation("fold", float(yy[-1]), math.nan, float(yy[d]), index)
+
+
+def _crossings(m_old, m_new, y, index, fam, specials) -> list:
+    """Stability changes between two consecutive points, classified by the multipliers that crossed."""
+    out_old = [x for x in m_old if abs(x) > 1]
+    out_new = [x for x in m_new if abs(x) > 1]
+    if len(out_old) == len(out_new):
+        return []
+    moved = out_new if len(out_new) > len(out_old) else out_old
+    cands = sorted(moved, key=lambda x: abs(abs(x) - 1))[:1]
+    x = cands[0]
+    d = fam.d
+    if abs(x.imag) > 1e-6 * abs(x):
+        kind = "neimark-sacker"
+    elif x.real < 0:
+        kind = "period-doubling"
+    else:
+        if specials and specials[-1].kind == "fold" and specials[-1].index == index:
+            return []  # the fold already recorded explains the real multiplier through +1
+        kind = "branch-point"
+    return [Bifurcation(kind, float(y[-1]), math.nan, float(y[d]), index)]

@@ -1,0 +1,71 @@
+r"""Floquet stability for harmonic-balance results: ``stable`` backed by the exact orbit.
+
+Loeb's criterion (:func:`chatter_gym.hb.stability_index`) looks only at the perturbation of the
+amplitude of the assumed harmonic; it misses the other modes of the loop (on python-control's
+``H_multiple`` it calls the cycle at :math:`\omega = 1.327` stable, and a simulation started there
+leaves it). Here each HB solution seeds :func:`~chatter_gym.orbits.orbit`; where the shooting finds
+the orbit near it, ``stable`` becomes the Floquet verdict and Loeb's answer is kept as ``loeb_stable``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from ..hb.describing_functions import (IdealRelay, PowerFractionalDF, RelayWithHysteresis, Saturation,
+                                       SuperTwistingDF)
+from ..hb.results import HarmonicBalanceResult
+from ..params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting, TransferFunction
+from .orbit import orbit
+from .shooting import NewtonFailed
+
+__all__ = ["controller_of", "floquet_check", "MATCH_RTOL"]
+
+#: An orbit belongs to an HB solution if its frequency is within this relative distance.
+MATCH_RTOL = 0.2
+
+
+def controller_of(df):
+    """The kernel controller whose describing function ``df`` is (None if the kernel has none)."""
+    if isinstance(df, RelayWithHysteresis):
+        return FirstOrderSMC(df.M, hysteresis=df.b)
+    if isinstance(df, IdealRelay):
+        return FirstOrderSMC(df.M)
+    if isinstance(df, Saturation):
+        return FirstOrderSMC(df.M, boundary_layer=df.eps)
+    if isinstance(df, SuperTwistingDF):
+        return SuperTwisting(df.k1, df.k2, df.rho)
+    if isinstance(df, PowerFractionalDF):
+        return PowerFractional(df.beta, df.rho)
+    return None
+
+
+def floquet_check(result: HarmonicBalanceResult, loop: Loop | None = None, **orbit_kwargs) -> HarmonicBalanceResult:
+    """``result`` with each solution's ``stable`` from the Floquet multipliers of the exact orbit found
+    from it, ``loeb_stable`` the previous flag, and ``extra["floquet"]`` the orbit's summary (or the
+    reason no orbit was matched, in which case ``stable`` stays Loeb's)."""
+    ctrl = controller_of(result.nonlinearity) if not isinstance(result.nonlinearity, tuple) else None
+    if loop is None:
+        W = result.W if isinstance(result.W, TransferFunction) else TransferFunction.from_any(result.W)
+        loop = Loop(W)
+    sols = []
+    for s in result.solutions:
+        info: dict
+        stable = s.stable
+        if ctrl is None:
+            info = {"found": False, "reason": f"no kernel controller for {result.nonlinearity!r}"}
+        else:
+            try:
+                o = orbit(loop, ctrl, guess=s, **orbit_kwargs)
+                if abs(o.frequency / s.frequency - 1) <= MATCH_RTOL:
+                    stable = o.stable
+                    info = {"found": True, "frequency": o.frequency, "amplitude": o.amplitude,
+                            "multipliers": list(o.multipliers), "spectral_radius": o.spectral_radius}
+                else:
+                    info = {"found": False, "reason": f"shooting converged to another orbit (w = {o.frequency:.6g})"}
+            except NewtonFailed as e:
+                info = {"found": False, "reason": str(e)}
+        extra = dict(s.extra)
+        extra["floquet"] = info
+        sols.append(dataclasses.replace(s, stable=bool(stable), loeb_stable=s.stable if s.loeb_stable is None
+                                        else s.loeb_stable, extra=extra))
+    return dataclasses.replace(result, solutions=tuple(sols))
