@@ -92,8 +92,16 @@ class _RelayLoop:
         c = np.append(self.C @ self.A, -self.M * float(self.C @ self.B))
         VL = np.zeros((2 * m, 2 * m))
         VL[:m, :m], VL[:m, m:], VL[m:, m:] = -self.Ab.T, np.outer(c, c), self.Ab
-        F = sl.expm(VL * h)
-        power = float(z0 @ (F[m:, m:].T @ F[:m, m:]) @ z0) / h
+        # in pieces of scaled length <= 1: over a long half period exp(-Ab^T h) and exp(Ab h) are far
+        # apart in size and their product loses digits (5e-6 relative on H_multiple's w = 0.444 orbit)
+        k = max(1, int(math.ceil(h)))
+        F = sl.expm(VL * (h / k))
+        G, E = F[m:, m:].T @ F[:m, m:], F[m:, m:]
+        power, z = 0.0, z0
+        for _ in range(k):
+            power += float(z @ G @ z)
+            z = E @ z
+        power /= h
         # stability: half-period map -S Phi(h) with the saltation matrix at x(h) = -x0
         Phi = sl.expm(self.A * h)
         fm, fp = -self.A @ x0 - self.M * self.B, -self.A @ x0 + self.M * self.B

@@ -98,9 +98,9 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
     if int(steps) < 16 or int(max_steps) < int(steps):
         raise ValueError(f"steps must be >= 16 and <= max_steps, got steps={steps!r}, max_steps={max_steps!r}")
     N = int(steps)
-    prev = None
+    prev, J = None, None
     while True:
-        z, T, J, iters = newton_orbit(flow, z, T, mode, N, sym, eps=fd_step)
+        z, T, J, iters = newton_orbit(flow, z, T, mode, N, sym, eps=fd_step, jacobian=J)
         spp = 2 * N if sym else N
         q = orbit_metrics(flow, z, T, mode, spp)
         if prev is not None:

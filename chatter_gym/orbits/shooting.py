@@ -47,6 +47,9 @@ __all__ = ["NewtonFailed", "shoot", "newton_orbit", "floquet", "guess_from_simul
 #: Relative step of the central differences: the step study (docs/orbits.md) gives the multipliers of
 #: the relay to ~1e-9 for steps 1e-6 .. 1e-4 (truncation ~h^2 above, round-off ~1e-16/h below).
 DEFAULT_FD_STEP = 1e-5
+#: Newton stops when its relative step is below ``tol``, or below this and no longer shrinking: the
+#: flow map of the event-located kernel is smooth only to ~1e-12 (event times located to 1e-13).
+NOISE_FLOOR = 1e-9
 
 
 class NewtonFailed(RuntimeError):
@@ -87,12 +90,22 @@ def shoot(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool, eps: flo
 
 
 def newton_orbit(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool, *, tol: float = 1e-13,
-                 maxiter: int = 30, eps: float = DEFAULT_FD_STEP):
-    """Newton on :math:`G = 0` with the step orthogonal to the flow. Returns ``(z, T, J, iterations)``."""
+                 maxiter: int = 30, eps: float = DEFAULT_FD_STEP, jacobian=None):
+    """Newton on :math:`G = 0` with the step orthogonal to the flow. Returns ``(z, T, J, iterations)``.
+
+    ``jacobian``: a Jacobian from the same orbit at another step size. Then the iteration is the chord
+    method with it (one loop per iteration instead of :math:`2(d+1)+1`): the step doubling of
+    :func:`~chatter_gym.orbits.orbit` moves the orbit by the discretisation error only. The
+    returned ``J`` is always evaluated at the solution."""
     z = np.array(z, dtype=float)
     T = float(T)
+    last = math.inf
+    J = jacobian
     for it in range(1, maxiter + 1):
-        G, J, ok = shoot(flow, z, T, mode, steps, symmetric, eps)
+        if jacobian is None:
+            G, J, ok = shoot(flow, z, T, mode, steps, symmetric, eps)
+        else:
+            G, ok = residual(flow, z, T, mode, steps, symmetric)
         f = J[:, -1] / np.linalg.norm(J[:, -1])  # dG/dT = (1/2) f at the end point ~ f(z)
         aug = np.vstack([J, np.append(f, 0.0)])
         sc = _scales(flow, z, T)
@@ -108,10 +121,23 @@ def newton_orbit(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool, *
         T = T + lam * delta[-1]
         if not np.all(np.isfinite(z)):
             raise NewtonFailed("Newton diverged")
-        if np.all(np.abs(lam * delta) <= tol * sc) and ok:
+        size = float(np.max(np.abs(lam * delta) / sc))
+        # converged, or at the noise floor of the kernel's flow map (the steps stop shrinking)
+        if ok and (size <= tol or (size <= NOISE_FLOOR and size > 0.5 * last)):
             G, J, ok = shoot(flow, z, T, mode, steps, symmetric, eps)
             return z, T, J, it
-    raise NewtonFailed(f"no convergence in {maxiter} Newton iterations (last step {np.max(np.abs(delta) / sc):.2e})")
+        last = size
+    raise NewtonFailed(f"no convergence in {maxiter} Newton iterations (last relative step {size:.2e}); "
+                       "if it stalls well above 1e-9 the kernel's flow map is not smooth for this loop")
+
+
+def residual(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool):
+    """:math:`G(z, T)` alone (one loop) and whether the end mode is the expected one."""
+    out = flow.advance(np.asarray(z)[None], [mode], T / 2 if symmetric else T, steps)
+    if out.diverged.any():
+        raise NewtonFailed("the loop diverged during shooting")
+    G = out.z[0] + z if symmetric else out.z[0] - z
+    return G, bool(out.modes[0] == (-mode if symmetric else mode))
 
 
 def floquet(J: np.ndarray, symmetric: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -155,13 +181,19 @@ def guess_from_simulation(loop: Loop, controller, flow: LoopFlow, *, x0: float =
     b.advance(W, measure_from=np.inf)
     prev = b.advance(W)
     for _ in range(max_windows):
-        cur = b.advance(W, record_every=1)
-        if not cur["oscillating"][0] or cur["diverged"][0]:
-            raise NewtonFailed("the simulation from x0 does not oscillate: no stable orbit to start from")
-        if abs(cur["frequency"][0] / prev["frequency"][0] - 1) < rtol and \
+        cur = b.advance(W)
+        if cur["diverged"][0]:
+            raise NewtonFailed("the simulation from x0 diverged: no stable orbit to start from")
+        if cur["oscillating"][0] and prev["oscillating"][0] and \
+                abs(cur["frequency"][0] / prev["frequency"][0] - 1) < rtol and \
                 abs(cur["amplitude"][0] / prev["amplitude"][0] - 1) < rtol:
             break
+        if not cur["oscillating"][0] and abs(cur["amplitude"][0] - prev["amplitude"][0]) <= 1e-9 * prev["amplitude"][0]:
+            raise NewtonFailed("the simulation from x0 does not oscillate: no stable orbit to start from")
         prev = cur
+    else:
+        raise NewtonFailed(f"the simulation from x0 did not settle in {max_windows} windows")
+    cur = b.advance(W, record_every=1)
     T = 2 * math.pi / float(cur["frequency"][0])
     rec = cur["record"][0]
     rec = rec[np.isfinite(rec[:, 0])]

@@ -1,0 +1,103 @@
+"""Periodic orbits by shooting: against the exact relay orbit, long simulation and Floquet theory."""
+
+import math
+
+import numpy as np
+import pytest
+from orbit_systems import h_multiple
+from paper_cases import table_cases
+
+from chatter_gym.hb import IdealRelay, Saturation, harmonic_balance, relay_orbits
+from chatter_gym.orbits import NewtonFailed, orbit
+from chatter_gym.params import FirstOrderSMC, Loop, SuperTwisting
+from chatter_gym.simulate import simulate
+from chatter_gym.systems import step_size
+
+
+def _exact_quantities(s):
+    return {"period": s.period, "amplitude": s.amplitude, "power": s.power,
+            "first_harmonic": s.extra["amplitude_first_harmonic"]}
+
+
+def _assert_matches_exact(o, s, rtol=1e-9):
+    for k, v in _exact_quantities(s).items():
+        assert getattr(o, k) == pytest.approx(v, rel=rtol), k
+    # the same multipliers: the half-period map's, from the saltation matrices (relay_orbit.py)
+    ours = np.sort(np.abs(o.half_period_multipliers))
+    ref = np.sort(np.abs(s.extra["multipliers"]))
+    np.testing.assert_allclose(ours, ref, atol=1e-7)
+    assert o.stable == s.stable
+
+
+def test_relay_with_hysteresis_equals_exact_orbit():
+    loop = Loop.second_order_actuator(0.1)
+    o = orbit(loop, FirstOrderSMC(1.0, hysteresis=0.01))
+    (s,) = relay_orbits(loop, 1.0, 0.01).solutions
+    _assert_matches_exact(o, s)
+    assert max(o.error.values()) < 1e-9  # the Richardson estimate says so too
+    # the section state is on the switching level sigma = +b, a half period after ... one period apart
+    assert float(o.section_state[2]) == pytest.approx(0.01, rel=1e-9) or \
+        abs(float(np.asarray(o.section_state[:3]) @ _sigma_row(loop)) - 0.01) < 1e-11
+
+
+def _sigma_row(loop):
+    from chatter_gym.orbits import LoopFlow
+
+    return LoopFlow(loop, FirstOrderSMC(1.0)).C
+
+
+def test_unstable_relay_orbits_of_h_multiple_equal_exact_orbits():
+    """All three exact relay orbits of H_multiple, two of them unstable: shooting from HB's DF guess."""
+    loop = h_multiple()
+    exact = relay_orbits(loop, 1.0).solutions
+    hb = harmonic_balance(loop, IdealRelay(1.0)).solutions
+    assert len(exact) == len(hb) == 3
+    for s in exact:
+        guess = min(hb, key=lambda h: abs(h.frequency - s.frequency))
+        _assert_matches_exact(orbit(loop, FirstOrderSMC(1.0), guess=guess), s)
+
+
+@pytest.mark.parametrize("label", ["II/III k1=1.5sqrt(10)", "II/III k1=2.127sqrt(10)", "V sta mu=0.1768"])
+def test_sta_orbit_equals_long_simulation(label):
+    """The simulation (step / 4: its own discretisation error < 2e-7 here) settles on the orbit."""
+    _, loop, ctrl, _ = next(c for c in table_cases() if c[0] == label)
+    o = orbit(loop, ctrl)
+    s = simulate(loop, ctrl, dt=step_size(loop) / 4, rtol=1e-9, max_windows=60)
+    assert max(o.error.values()) < 1e-9
+    assert 2 * math.pi / s.frequency == pytest.approx(o.period, rel=1e-6)
+    for k in ("amplitude", "power", "first_harmonic"):
+        assert getattr(s, k) == pytest.approx(getattr(o, k), rel=1e-6), k
+    assert o.stable and o.symmetric
+
+
+def test_symmetric_and_full_period_shooting_agree():
+    loop = Loop.second_order_actuator(0.01)
+    ctrl = SuperTwisting(1.5 * math.sqrt(10.0), 11.0, rho=1.0 / 3.0)
+    a = orbit(loop, ctrl)
+    b = orbit(loop, ctrl, guess=a, symmetric=False)
+    assert b.period == pytest.approx(a.period, rel=1e-9)
+    assert b.amplitude == pytest.approx(a.amplitude, rel=1e-9)
+    np.testing.assert_allclose(np.sort(np.abs(b.multipliers)), np.sort(np.abs(a.multipliers)), atol=1e-7)
+
+
+def test_floquet_stability_on_h_multiple():
+    """Loeb calls the saturation cycle at w = 1.327 stable; its orbit has a multiplier outside the circle."""
+    res = harmonic_balance(h_multiple(), Saturation(1.0, 1.0), floquet=True)
+    by_w = {round(s.frequency, 3): s for s in res.solutions}
+    assert set(by_w) == {0.444, 1.327}
+    assert by_w[0.444].stable and by_w[0.444].loeb_stable
+    assert not by_w[1.327].stable and by_w[1.327].loeb_stable
+    assert by_w[1.327].extra["floquet"]["spectral_radius"] > 1.1
+    # the true stable orbit is 11% below the DF amplitude (the cross-check's simulation: 4.47)
+    assert by_w[0.444].extra["floquet"]["amplitude"] == pytest.approx(4.4745, rel=1e-4)
+    d = res.to_dict()["solutions"][1]
+    assert d["loeb_stable"] is True and d["stable"] is False
+
+
+def test_newton_reports_failure_instead_of_a_wrong_orbit():
+    loop = Loop.second_order_actuator(0.1)
+    with pytest.raises(ValueError, match="guess"):
+        orbit(loop, FirstOrderSMC(1.0), guess="nonsense")
+    with pytest.raises(NewtonFailed):
+        # relative degree 1 with an ideal relay: a sliding mode, no oscillation to start from
+        orbit(Loop.from_coefficients([1.0], [1.0, 1.0]), FirstOrderSMC(1.0))
