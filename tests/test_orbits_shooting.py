@@ -70,14 +70,19 @@ def test_sta_orbit_equals_long_simulation(label):
     assert o.stable and o.symmetric
 
 
-def test_symmetric_and_full_period_shooting_agree():
+@pytest.mark.parametrize("rho", [0.5, 1.0 / 3.0])
+def test_symmetric_and_full_period_shooting_agree(rho):
     loop = Loop.second_order_actuator(0.01)
-    ctrl = SuperTwisting(1.5 * math.sqrt(10.0), 11.0, rho=1.0 / 3.0)
+    ctrl = SuperTwisting(1.5 * math.sqrt(10.0), 11.0, rho=rho)
     a = orbit(loop, ctrl)
     b = orbit(loop, ctrl, guess=a, symmetric=False)
     assert b.period == pytest.approx(a.period, rel=1e-9)
     assert b.amplitude == pytest.approx(a.amplitude, rel=1e-9)
-    np.testing.assert_allclose(np.sort(np.abs(b.multipliers)), np.sort(np.abs(a.multipliers)), atol=1e-7)
+    # STA multipliers are accurate to ~1e-5 only: over FD steps 1e-6 .. 1e-3 they spread by ~1e-5
+    # (the stretched event steps make the kernel's flow map smooth to ~1e-10, not 1e-13 as for the
+    # relay, whose multipliers match the saltation-matrix ones to 1e-9; docs/orbits.md)
+    np.testing.assert_allclose(np.sort(np.abs(b.multipliers)), np.sort(np.abs(a.multipliers)), atol=5e-5)
+    assert a.stable and b.stable
 
 
 def test_floquet_stability_on_h_multiple():

@@ -1,0 +1,40 @@
+"""Largest Lyapunov exponents: Lorenz's published value, a linear forced loop, a locked forced loop."""
+
+import math
+
+import numpy as np
+import pytest
+
+from chatter_gym.orbits.forced import StroboscopicMap, forced_dynamics, settled_state
+from chatter_gym.orbits.lyapunov import LORENZ_EXPONENT, largest_lyapunov, lorenz_map
+from chatter_gym.params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
+
+
+def test_lorenz_exponent_within_its_error_bar():
+    est = largest_lyapunov(lorenz_map(0.5, 0.005), [1.0, 1.0, 20.0], 0.5, 2000, transient=100, blocks=20)
+    assert est.error < 0.02
+    assert abs(est.exponent - LORENZ_EXPONENT) < 3 * est.error
+
+
+def test_linear_forced_loop_exponent_is_the_closed_loop_decay_rate():
+    """Inside the boundary layer the loop is linear: the exponent is max Re of the closed-loop poles,
+    s (mu s + 1)^2 + M/eps = 0 (a closed form for the estimator on the kernel's stroboscopic map)."""
+    mu, M, eps = 0.1, 1.1, 1.0
+    loop, ctrl, dist = Loop.second_order_actuator(mu), FirstOrderSMC(M, boundary_layer=eps), Disturbance(0.1, 1.0)
+    exact = float(np.max(np.roots([mu * mu, 2 * mu, 1.0, M / eps]).real))
+    x = settled_state(loop, ctrl, dist, 400, 20)
+    smap = StroboscopicMap(loop, ctrl, dist, 400)
+    w = np.append(np.ones(smap.flow.d), 0.0)
+    # transient: the first map only aligns the random initial separation with the slowest mode
+    est = largest_lyapunov(smap, x, smap.tau, 20, d0=1e-5, weights=w, blocks=4, transient=2)
+    assert est.exponent == pytest.approx(exact, rel=1e-6)
+
+
+def test_locked_forced_response_has_a_negative_exponent():
+    """000 Table IV STA at mu* = 0.125/Omega, Omega = 1: a response locked to the disturbance."""
+    r = forced_dynamics(Loop.second_order_actuator(0.125), SuperTwisting(2.127, 1.1), Disturbance(1.0, 1.0),
+                        iterations=60, transient_periods=100, blocks=6)
+    for _, est in r.runs:
+        assert est.exponent + 3 * est.error < 0
+    assert r.lock_period == 1 and r.verdict.startswith("periodic")
+    assert math.isfinite(r.exponent)
