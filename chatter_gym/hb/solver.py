@@ -197,7 +197,7 @@ def stability_index(loop_or_W, controller_or_df, A: float, w: float, constant: s
 
 
 def harmonic_balance(loop_or_W, controller_or_df, method: str = "df", *, constant: str = "exact",
-                     scan: bool | None = None, floquet: bool = False) -> HarmonicBalanceResult:
+                     scan: bool | None = None) -> HarmonicBalanceResult:
     r"""All periodic solutions of the loop ``loop_or_W`` closed by ``controller_or_df``.
 
     Parameters
@@ -213,15 +213,7 @@ def harmonic_balance(loop_or_W, controller_or_df, method: str = "df", *, constan
         Run the log-grid scan in addition to the polynomial roots. Default ``None``: only when the
         equation has no polynomial form (general rho); the polynomial's positive roots are every
         candidate already (the hypothesis test checks this against a dense brute-force scan).
-    floquet : bool
-        Replace each solution's ``stable`` (Loeb) by the Floquet verdict of the exact orbit found from
-        it by shooting, keeping Loeb's as ``loeb_stable`` (:func:`chatter_gym.orbits.hb_check.floquet_check`).
     """
-    if floquet:
-        from ..orbits.hb_check import floquet_check
-
-        res = harmonic_balance(loop_or_W, controller_or_df, method, constant=constant, scan=scan)
-        return floquet_check(res, loop_or_W if isinstance(loop_or_W, Loop) else None)
     W = as_transfer_function(loop_or_W)
     if method not in ("df", "exact"):
         raise ValueError(f"method must be 'df' or 'exact', got {method!r}")

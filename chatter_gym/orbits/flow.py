@@ -1,11 +1,11 @@
-r"""The flow map of a loop, evaluated by the simulation kernel (:class:`~chatter_gym.batch.LoopBatch`).
+r"""The flow map of a loop, evaluated by the simulation kernel (:class:`~chatter_gym.sim.batch.LoopBatch`).
 
 Everything in :mod:`chatter_gym.orbits` sees the loop only through :class:`LoopFlow`: the physics
 stays written once, in the kernel. A *point* of the loop is :math:`z = (x, v)` with :math:`x` the
 linear state in *reference coordinates* (the balanced canonical coordinates of a reference loop,
 fixed for a whole continuation so that :math:`z` moves continuously while a plant coefficient or
 :math:`\mu` changes), :math:`v` the super-twisting integrator (present only when :math:`k_2 > 0`),
-and the discrete *mode* of the controller (see :mod:`chatter_gym.kernel`).
+and the discrete *mode* of the controller (see :mod:`chatter_gym.sim._kernel`).
 
 :meth:`LoopFlow.advance` runs K copies of the loop from K points for K durations in ONE kernel call,
 each with ``steps`` RK4 steps of ``duration / steps``: the last step lands exactly on the duration,
@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..batch import LoopBatch
+from ..sim.batch import LoopBatch
 from ..params import Disturbance, Loop, SuperTwisting
-from ..systems import realize
+from ..sim.realization import realize
 
 __all__ = ["LoopFlow", "FlowOutput", "advance_rows"]
 

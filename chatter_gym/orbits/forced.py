@@ -22,10 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..batch import LoopBatch
+from ..sim.batch import LoopBatch
 from ..hb.results import _json
 from ..params import Disturbance, Loop
-from ..systems import step_size
+from ..sim.stepsize import step_size
 from .flow import LoopFlow
 from .lyapunov import LyapunovEstimate, largest_lyapunov
 

@@ -14,11 +14,12 @@ import dataclasses
 from ..hb.describing_functions import (IdealRelay, PowerFractionalDF, RelayWithHysteresis, Saturation,
                                        SuperTwistingDF)
 from ..hb.results import HarmonicBalanceResult
+from ..hb.solver import harmonic_balance
 from ..params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting, TransferFunction
 from .orbit import orbit
 from .shooting import NewtonFailed
 
-__all__ = ["controller_of", "floquet_check", "MATCH_RTOL"]
+__all__ = ["controller_of", "floquet_check", "harmonic_balance_floquet", "MATCH_RTOL"]
 
 #: An orbit belongs to an HB solution if its frequency is within this relative distance.
 MATCH_RTOL = 0.2
@@ -69,3 +70,9 @@ def floquet_check(result: HarmonicBalanceResult, loop: Loop | None = None, **orb
         sols.append(dataclasses.replace(s, stable=bool(stable), loeb_stable=s.stable if s.loeb_stable is None
                                         else s.loeb_stable, extra=extra))
     return dataclasses.replace(result, solutions=tuple(sols))
+
+
+def harmonic_balance_floquet(loop: Loop, controller_or_df, method: str = "df", **kwargs) -> HarmonicBalanceResult:
+    """:func:`~chatter_gym.hb.harmonic_balance` with each ``stable`` checked by :func:`floquet_check`
+    (the HB package cannot call the shooting itself: the simulator it would run imports HB)."""
+    return floquet_check(harmonic_balance(loop, controller_or_df, method, **kwargs), loop)

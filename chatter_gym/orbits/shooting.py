@@ -36,9 +36,9 @@ import math
 
 import numpy as np
 
-from ..batch import LoopBatch
+from ..sim.batch import LoopBatch
 from ..params import FirstOrderSMC, Loop, SuperTwisting
-from ..simulate import window_length
+from ..sim.steady import window_length
 from .flow import LoopFlow
 
 __all__ = ["NewtonFailed", "shoot", "newton_orbit", "floquet", "guess_from_simulation", "guess_from_hb",

@@ -5,13 +5,14 @@ import math
 import numpy as np
 import pytest
 from orbit_systems import h_multiple
-from paper_cases import table_cases
+from orbit_systems import table_cases
 
 from chatter_gym.hb import IdealRelay, Saturation, harmonic_balance, relay_orbits
 from chatter_gym.orbits import NewtonFailed, orbit
+from chatter_gym.orbits.hb_check import harmonic_balance_floquet
 from chatter_gym.params import FirstOrderSMC, Loop, SuperTwisting
-from chatter_gym.simulate import simulate
-from chatter_gym.systems import step_size
+from chatter_gym.sim import simulate
+from chatter_gym.sim import step_size
 
 
 def _exact_quantities(s):
@@ -87,7 +88,7 @@ def test_symmetric_and_full_period_shooting_agree(rho):
 
 def test_floquet_stability_on_h_multiple():
     """Loeb calls the saturation cycle at w = 1.327 stable; its orbit has a multiplier outside the circle."""
-    res = harmonic_balance(h_multiple(), Saturation(1.0, 1.0), floquet=True)
+    res = harmonic_balance_floquet(h_multiple(), Saturation(1.0, 1.0))
     by_w = {round(s.frequency, 3): s for s in res.solutions}
     assert set(by_w) == {0.444, 1.327}
     assert by_w[0.444].stable and by_w[0.444].loeb_stable

@@ -28,3 +28,15 @@ def fold_loop() -> Loop:
     Im W in the third quadrant (near w = 0.74), so the relay with hysteresis b (M = 1) has two
     symmetric orbits for b below b* ~ 1.4448 - a stable and an unstable one - that merge in a fold."""
     return Loop.from_coefficients([1.0], np.polymul([1.0, 2.0, 1.0], [1.0, 0.4, 1.0]))
+
+
+def table_cases():
+    """The paper-000 table cases of tests/sim/paper_cases.py (loaded by path: test folders are not packages)."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("_paper_cases_for_orbits",
+                                                  Path(__file__).resolve().parents[1] / "sim" / "paper_cases.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.table_cases()
