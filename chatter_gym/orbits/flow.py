@@ -66,17 +66,17 @@ class LoopFlow:
     def sigma(self, z: np.ndarray) -> np.ndarray:
         return np.asarray(z)[..., :self.n] @ self.C
 
-    def advance(self, z, modes, durations, steps: int, *, measure: bool = False, t0=0.0,
+    def advance(self, z, modes, durations, steps: int, *, measure: bool = False,
                 record_every: int = 0) -> FlowOutput:
         """Advance K copies from ``z (K, d)`` in ``modes (K,)`` by ``durations (K,)`` with ``steps``
-        steps each, starting at time ``t0`` (the disturbance phase). ``measure``: stream the
-        chattering metrics from the start (else the accumulators stay idle)."""
+        steps each, from time 0 (the disturbance's own phase). ``measure``: stream the chattering
+        metrics from the start (else the accumulators stay idle)."""
         z = np.atleast_2d(np.asarray(z, dtype=float))
-        return advance_rows([self] * z.shape[0], z, modes, durations, steps, measure=measure, t0=t0,
+        return advance_rows([self] * z.shape[0], z, modes, durations, steps, measure=measure,
                             record_every=record_every)
 
 
-def advance_rows(flows, z, modes, durations, steps: int, *, measure: bool = False, t0=0.0,
+def advance_rows(flows, z, modes, durations, steps: int, *, measure: bool = False,
                  record_every: int = 0) -> FlowOutput:
     """:meth:`LoopFlow.advance` with a flow per row (loops of one family at different parameters, all
     written in the same reference coordinates): still ONE kernel call."""
@@ -90,12 +90,14 @@ def advance_rows(flows, z, modes, durations, steps: int, *, measure: bool = Fals
         raise ValueError("durations must be > 0 and z finite")
     n = f0.n
     state0 = np.stack([f._to_canonical @ z[i, :n] for i, f in enumerate(flows)])
+    v0 = z[:, n] if f0.has_v else 0.0
     batch = LoopBatch([f.loop for f in flows], [f.controller for f in flows], [f.disturbance for f in flows],
-                      dt=durations / steps, state0=state0)
-    if f0.has_v:
-        batch.X[:, n] = z[:, n]  # TODO(issue 9): LoopBatch(v0=...)
-    batch.modes[:] = np.asarray(modes, dtype=np.int64)
-    batch.t[:] = t0
+                      dt=durations / steps, state0=state0, v0=v0)
+    modes = np.asarray(modes, dtype=np.int64)
+    if np.any(batch.modes != modes):
+        # only a relay with hysteresis has a mode that sigma does not determine (LoopBatch takes the
+        # mode from sigma's side): the discrete part of the point, set as the brief of issue 13 says
+        batch.modes[:] = modes
     m = batch.advance(durations, measure_from=0.0 if measure else np.inf, first_harmonic=measure,
                       record_every=record_every)
     out = np.empty_like(z)

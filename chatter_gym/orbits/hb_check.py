@@ -11,8 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from ..hb.describing_functions import (IdealRelay, PowerFractionalDF, RelayWithHysteresis, Saturation,
-                                       SuperTwistingDF)
+from ..hb import IdealRelay, PowerFractionalDF, RelayWithHysteresis, Saturation, SuperTwistingDF
 from ..hb.results import HarmonicBalanceResult
 from ..hb.solver import harmonic_balance
 from ..params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting, TransferFunction
