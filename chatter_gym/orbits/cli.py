@@ -1,0 +1,101 @@
+"""``chatter-gym orbit``: the exact chattering orbit, its continuation, or the forced loop's dynamics."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..cli.options import (add_controller_args, add_loop_args, controller_from_args, disturbance_from_args,
+                           loop_from_args, print_json)
+
+__all__ = ["add_orbit_parser", "run_orbit"]
+
+
+def add_orbit_parser(subparsers) -> argparse.ArgumentParser:
+    from .family import PARAMETER_HELP
+
+    p = subparsers.add_parser("orbit", help="exact periodic orbit, Floquet multipliers, continuation",
+                              description="Periodic chattering orbit of the nominal loop by shooting on the "
+                                          "simulator (period, amplitude, power, Floquet multipliers), its "
+                                          "continuation in one parameter (--continue PARAM --to VALUE), or, "
+                                          "with --alpha > 0 and --lyapunov, the forced loop's largest "
+                                          "Lyapunov exponent and verdict.")
+    add_loop_args(p)
+    add_controller_args(p)
+    g = p.add_argument_group("orbit")
+    g.add_argument("--guess", choices=("simulation", "hb"), default="simulation",
+                   help="start Newton from a simulation (the stable orbit) or from HB's predicted solution "
+                        "(default simulation)")
+    g.add_argument("--x0", type=float, default=1.0, help="initial sigma of the simulation guess (default 1)")
+    g.add_argument("--steps", type=int, default=256, help="initial RK4 steps per shooting interval (default 256)")
+    g.add_argument("--rtol", type=float, default=1e-10, help="convergence of the step doubling (default 1e-10)")
+    g.add_argument("--asymmetric", action="store_true", help="shoot over the whole period (no half-period symmetry)")
+    c = p.add_argument_group("continuation")
+    c.add_argument("--continue", dest="continue_param", default=None, metavar="PARAM", help=PARAMETER_HELP)
+    c.add_argument("--to", type=float, default=None, help="end value of the continued parameter")
+    c.add_argument("--max-points", type=int, default=200, help="at most this many branch points (default 200)")
+    c.add_argument("--ds", type=float, default=0.05, help="first (scaled) arclength step (default 0.05)")
+    f = p.add_argument_group("forced loop (--alpha > 0)")
+    f.add_argument("--lyapunov", action="store_true", help="largest Lyapunov exponent of the stroboscopic map")
+    f.add_argument("--iterations", type=int, default=400, help="disturbance periods averaged (default 400)")
+    p.add_argument("--plot", default=None, metavar="FILE", help="save the figure (orbit, branch or section)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run_orbit)
+    return p
+
+
+def _guess(args, loop, ctrl):
+    if args.guess == "simulation":
+        return None
+    from ..hb import harmonic_balance
+
+    sol = harmonic_balance(loop, ctrl).predicted()
+    if sol is None:
+        raise ValueError("--guess hb: harmonic balance predicts no periodic solution for this loop")
+    return sol
+
+
+def run_orbit(args: argparse.Namespace) -> int:
+    loop, ctrl, dist = loop_from_args(args), controller_from_args(args), disturbance_from_args(args)
+    if args.lyapunov:
+        if dist.alpha <= 0:
+            raise ValueError("--lyapunov needs the forced loop: give --alpha > 0")
+        from .forced import forced_dynamics
+
+        res = forced_dynamics(loop, ctrl, dist, iterations=args.iterations)
+        text = (f"forced loop: {res.verdict}; largest Lyapunov exponent {res.exponent:.4g} +- {res.error:.2g} "
+                f"1/s; " + ", ".join(f"{k} {e.exponent:.4g} +- {e.error:.2g}" for k, e in res.runs))
+    elif dist.alpha > 0:
+        raise ValueError("orbits are for the nominal loop (--alpha 0); use --lyapunov for the forced loop")
+    elif args.continue_param is not None:
+        if args.to is None:
+            raise ValueError("--continue needs --to VALUE")
+        from .continuation import continuation
+        from .family import parameter_family
+
+        fam, p0 = parameter_family(loop, ctrl, args.continue_param)
+        res = continuation(fam, p0, args.to, name=args.continue_param, guess=_guess(args, loop, ctrl),
+                           ds=args.ds, max_points=args.max_points, symmetric=False if args.asymmetric else None)
+        text = (f"branch of {len(res.parameter)} orbits, {args.continue_param} from {res.parameter[0]:.6g} to "
+                f"{res.parameter[-1]:.6g} ({res.reason}); special points: "
+                + (", ".join(f"{b.kind} at {b.parameter:.10g}" for b in res.bifurcations) or "none"))
+    else:
+        from .orbit import orbit
+
+        res = orbit(loop, ctrl, guess=_guess(args, loop, ctrl), symmetric=False if args.asymmetric else None,
+                    steps=args.steps, rtol=args.rtol, x0=args.x0)
+        text = "\n".join([f"period {res.period:.12g} s (frequency {res.frequency:.12g} rad/s)",
+                          f"amplitude sup|sigma| {res.amplitude:.12g}", f"power <dsigma/dt^2> {res.power:.12g}",
+                          f"first harmonic {res.first_harmonic:.12g}",
+                          "multipliers " + ", ".join(f"{m:.6g}" for m in res.multipliers),
+                          f"{'stable' if res.stable else 'unstable'} (spectral radius {res.spectral_radius:.6g}); "
+                          f"relative error estimate {max(res.error.values()):.1e} at {res.steps} steps"])
+    if args.plot:
+        import matplotlib.pyplot as plt
+
+        res.plot()
+        plt.savefig(args.plot, dpi=120, bbox_inches="tight")
+    if args.json:
+        print_json(res.to_dict())
+    else:
+        print(text)
+    return 0

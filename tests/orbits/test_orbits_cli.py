@@ -1,0 +1,38 @@
+"""``chatter-gym orbit`` and the result objects' JSON and figures."""
+
+import json
+
+import pytest
+
+from chatter_gym.cli import main
+from chatter_gym.hb.relay_orbit import relay_orbits
+from chatter_gym.orbits import orbit
+from chatter_gym.params import FirstOrderSMC, Loop
+
+
+def test_orbit_json_has_the_issue_fields(capsys):
+    assert main(["orbit", "--mu", "0.1", "--controller", "fosmc", "--hysteresis", "0.01", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    for k in ("period", "frequency", "amplitude", "power", "multipliers", "stable"):
+        assert k in d
+    (s,) = relay_orbits(Loop.second_order_actuator(0.1), 1.0, 0.01).solutions
+    assert d["period"] == pytest.approx(s.period, rel=1e-9) and d["stable"] is True
+
+
+def test_orbit_continuation_and_errors(capsys):
+    argv = ["orbit", "--plant-num", "1", "--plant-den", "1,2.4,2.8,2.4,1", "--controller", "fosmc",
+            "--hysteresis", "1.4", "--continue", "hysteresis", "--to", "1.6", "--max-points", "8", "--ds", "0.1",
+            "--json"]
+    assert main(argv) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert [b["kind"] for b in d["bifurcations"]] == ["fold"]
+    assert main(["orbit", "--alpha", "1"]) == 2
+    assert "nominal loop" in capsys.readouterr().err
+    assert main(["orbit", "--continue", "mu"]) == 2
+
+
+def test_plots_draw(tmp_path):
+    pytest.importorskip("matplotlib")
+    o = orbit(Loop.second_order_actuator(0.1), FirstOrderSMC(1.0, hysteresis=0.01))
+    a0, a1 = o.plot()
+    assert len(a0.lines) == 1 and len(a1.lines) == 2
