@@ -63,7 +63,10 @@ class LoopBatch:
         self.N = N
         # the controllers live only in the kernel rows self.ctrl (set_controllers), so they cannot go stale
         self.loops, self.disturbances = loops, disturbances
-        self.realizations = [realize(lp) for lp in loops]
+        # one realisation per distinct loop (frozen, so equal loops share it: batches of copies are common)
+        unique = {lp: None for lp in loops}
+        unique = {lp: realize(lp) for lp in unique}
+        self.realizations = [unique[lp] for lp in loops]
         self.nx = np.array([r.n for r in self.realizations], dtype=np.int64)
         self.n = n = int(self.nx.max())
         self.A, self.Bu, self.Bf = np.zeros((N, n, n)), np.zeros((N, n)), np.zeros((N, n))
