@@ -43,6 +43,14 @@ class _Family:
         self.S = np.append(_scales(self.flow0, np.array(o.state), o.period), max(abs(p0), 1e-3))
         self.y0 = np.append(np.append(o.state, o.period), p0)
 
+    def rescale(self, y, t):
+        """Scales from the current point (orbit sizes change by decades along a branch in mu); the
+        tangent re-expressed in them."""
+        S_new = np.append(_scales(self.flow0, y[:self.d], y[self.d]), self.S[-1])
+        t = t * self.S / S_new
+        self.S = S_new
+        return t / np.linalg.norm(t)
+
     def flow(self, p):
         loop, ctrl = self.family(p)
         return LoopFlow(loop, ctrl, reference=self.ref)
@@ -148,7 +156,7 @@ def continuation(family, p0: float, p1: float, *, name: str = "p", guess=None, d
         pts.append(y_new)
         mults.append(floquet(J_new[:, :d + 1], fam.sym)[0])
         specials += _crossings(mults[-2], mults[-1], y_new, len(pts) - 1, fam, specials)
-        y, J, f, t = y_new, J_new, f_new, t_new
+        y, J, f, t = y_new, J_new, f_new, fam.rescale(y_new, t_new)
         ds = min(ds * 1.3, ds_max) if its <= 3 else (ds * 0.7 if its >= 6 else ds)
         if ds < ds_min:
             reason = "step fell below ds_min (the branch ends, e.g. where the orbit grazes a switching level)"

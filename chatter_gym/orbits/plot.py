@@ -72,6 +72,12 @@ def plot_section(f, ax=None):
     sig = S[:, :n] @ f.sigma_index
     other = S[:, n] if S.shape[1] - 1 > n else S[:, 0]
     ax.plot(sig, other, ".", ms=2)
+    ax.ticklabel_format(useOffset=False)
+    for vals, setlim in ((sig, ax.set_xlim), (other, ax.set_ylim)):
+        c, spread = float(np.median(vals)), float(np.ptp(vals))
+        if spread < 1e-6 * max(abs(c), 1e-300):  # a locked point: show it, not its round-off scatter
+            w = 0.05 * max(abs(c), 1e-12)
+            setlim(c - w, c + w)
     ax.set_xlabel(r"$\sigma(kT_d)$")
     ax.set_ylabel(r"$v(kT_d)$" if S.shape[1] - 1 > n else r"$x_1(kT_d)$")
     ax.set_title(f"{f.verdict}: lambda = {f.exponent:.3g} +- {f.error:.1g}")

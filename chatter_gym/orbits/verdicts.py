@@ -1,0 +1,53 @@
+r"""Verdicts on the disturbed cells of paper 000 whose motion a sensitivity test alone had called
+"quasi-periodic or chaotic": Table I at :math:`\mu\Omega = 0.1` (STA and FOSMC) and Table IV at
+:math:`\mu^* = 0.125/\Omega`. Each cell is one :func:`~chatter_gym.orbits.forced.forced_dynamics` run
+(largest Lyapunov exponent of the stroboscopic map on two lengths and two step sizes, lock period).
+
+By the exact scaling symmetry of 000's loop (docs/reproduction.md) the three cells of a row with the
+same :math:`\mu\Omega` are one dynamical system in the time :math:`t/\mu`: the exponent times
+:math:`\mu` must agree across them, which checks the whole computation.
+
+Run: ``python -m chatter_gym.orbits.verdicts`` (prints the markdown table of docs/reproduction.md;
+~3 min on one core).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
+from .forced import forced_dynamics
+
+__all__ = ["table_cells", "main"]
+
+
+def table_cells():
+    """(table, row, Omega, loop, controller, disturbance) of the cells judged here."""
+    cells = []
+    for Om in (1.0, 10.0, 100.0):
+        mu = 0.1 / Om
+        cells.append(("I", "STA", Om, Loop.second_order_actuator(mu), SuperTwisting(1.5 * math.sqrt(Om), 1.1 * Om)))
+        cells.append(("I", "FOSMC", Om, Loop.second_order_actuator(mu), FirstOrderSMC(1.1)))
+    for Om in (1.0, 10.0, 100.0):
+        mu = 0.125 / Om
+        cells.append(("IV", "FOSMC mu*", Om, Loop.second_order_actuator(mu), FirstOrderSMC(1.1)))
+        cells.append(("IV", "STA mu*", Om, Loop.second_order_actuator(mu), SuperTwisting(2.127 * math.sqrt(Om),
+                                                                                         1.1 * Om)))
+    return [(t, r, Om, lp, c, Disturbance(1.0, Om)) for t, r, Om, lp, c in cells]
+
+
+def main(argv=None) -> int:
+    iterations = int((argv or sys.argv[1:] or [400])[0])
+    print("| table | cell | Omega | verdict | lambda mu (base) | lambda mu, twice as long | lambda mu, half step |")
+    print("|---|---|---|---|---|---|---|")
+    for t, row, Om, loop, ctrl, dist in table_cells():
+        r = forced_dynamics(loop, ctrl, dist, iterations=iterations)
+        mu = loop.mu
+        runs = " | ".join(f"{e.exponent * mu:+.4e} +- {e.error * mu:.1e}" for _, e in r.runs)
+        print(f"| {t} | {row} | {Om:g} | {r.verdict} | {runs} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
