@@ -35,10 +35,31 @@ def _window_range(cell) -> str:
             f"over [{r.window_min:.4g}, {r.amplitude:.4g}]; simulated = the largest")
 
 
+#: What the motion of the disturbed cells is (issue 13): largest Lyapunov exponent of the stroboscopic
+#: map times mu (one number per scaling-symmetric diagonal; base / twice as long / half step agree, see
+#: docs/reproduction.md), from ``python -m chatter_gym.orbits.verdicts`` (checked by tests/orbits).
+DYNAMICS = {("I", "STA", 0.1): "chaotic: largest Lyapunov exponent x mu = +0.0103 +- 0.0010 (Omega = 1; "
+                               "+0.0104, +0.0120 at Omega = 10, 100)",
+            ("I", "FOSMC", 0.1): "periodic, locked to the disturbance (period T_d): exponent x mu = -0.04694",
+            ("IV", "FOSMC", 0.125): "periodic, locked with period 5 T_d, weakly attracting: exponent x mu = "
+                                    "-4.398e-4 +- 1e-8 (contraction time 2270 mu = 45 disturbance periods: a "
+                                    "shorter run still sees a transient that looks quasi-periodic)",
+            ("IV", "STA", 0.125): "periodic, locked (period T_d): exponent x mu = -0.03417 +- 1e-5"}
+
+
+def dynamics_note(cell) -> str:
+    """The verdict periodic / chaotic of :data:`DYNAMICS` for the cells it covers, else ""."""
+    ctrl, mu, Om = _parse(cell)
+    for (table, c, muOm), text in DYNAMICS.items():
+        if table == cell.table and c == ctrl and math.isclose(mu * Om, muOm, rel_tol=1e-9):
+            return f"dynamics: {text}"
+    return ""
+
+
 def scaling_note(cell) -> str:
     """Table I: the printed cells sharing this cell's mu*Omega, normalised, beside ours."""
     if cell.status == "reproduced":
-        return ""
+        return dynamics_note(cell)
     ctrl, mu, Om = _parse(cell)
     group = [(m, O, float(TABLE_I[(ctrl, m)][j])) for m in MUS_I for j, O in enumerate(OMEGAS)
              if math.isclose(m * O, mu * Om, rel_tol=1e-9)]
@@ -55,7 +76,8 @@ def scaling_note(cell) -> str:
     if "half_dt" in cell.extra_results:
         h = cell.extra_results["half_dt"]
         parts.append(f"dt halved: {h.amplitude:.5g} (rel change {h.amplitude / cell.sim_value - 1:.1e})")
-    return "; ".join(parts)
+    parts.append(dynamics_note(cell))
+    return "; ".join(p for p in parts if p)
 
 
 #: Table IV readings that reproduce the printed rows: mu_1 = 0.5/Omega (twice eq. 33's 0.25) and
@@ -67,8 +89,8 @@ TABLE_IV_ALT = {"mu_1": 0.5, "mu_2": 1.0 / 14.0}
 def table4_alternative(cell) -> str:
     """Table IV: evidence from the alternative reading of rows mu_1 and mu_2."""
     if cell.status == "reproduced":
-        return ""
-    parts = [_window_range(cell)]
+        return dynamics_note(cell)
+    parts = [_window_range(cell), dynamics_note(cell)]
     alt = cell.extra_results.get("alt")
     if alt is not None:
         c = TABLE_IV_ALT[cell.row.split()[1]]
@@ -76,7 +98,7 @@ def table4_alternative(cell) -> str:
         parts.append(f"with mu = {c:.4g}/Omega instead of eq. (33): simulated {alt.amplitude:.5g} "
                      f"(rel error {e:+.2e}, {'within' if abs(e) <= 5e-3 else 'outside'} 0.5%), per-window "
                      f"range [{alt.window_min:.4g}, {alt.amplitude:.4g}]")
-    return "; ".join(parts)
+    return "; ".join(p for p in parts if p)
 
 
 def convergence_note(cell) -> str:

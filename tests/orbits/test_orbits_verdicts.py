@@ -1,0 +1,26 @@
+"""The verdicts on 000's disturbed cells quoted in the reproduce notes come out of a fresh, short run."""
+
+import re
+
+import pytest
+
+from chatter_gym.orbits.forced import forced_dynamics
+from chatter_gym.orbits.verdicts import table_cells
+from chatter_gym.reproduce.notes import DYNAMICS
+
+
+def _quoted(text: str) -> float:
+    return float(re.search(r"exponent x mu = ([+-][0-9.e-]+)", text).group(1))
+
+
+@pytest.mark.parametrize("key", sorted(DYNAMICS))
+def test_quoted_verdict_matches_a_short_run(key):
+    table, ctrl, muOm = key
+    cell = next(c for c in table_cells() if c[0] == table and c[1].split()[0] == ctrl and c[2] == 1.0)
+    _, _, _, loop, controller, dist = cell
+    assert loop.mu * dist.Omega == pytest.approx(muOm)
+    r = forced_dynamics(loop, controller, dist, iterations=100, transient_periods=300, blocks=5)
+    word = DYNAMICS[key].split(":")[0].split(",")[0]
+    assert r.verdict.split(" ")[0] == word
+    lam = r.exponent * loop.mu
+    assert abs(lam - _quoted(DYNAMICS[key])) <= 3 * r.error * loop.mu + 1e-3 * abs(lam)
