@@ -107,8 +107,8 @@ def _unit(v):
 
 
 def continuation(family, p0: float, p1: float, *, name: str = "p", guess=None, ds: float = 0.05,
-                 ds_max: float = 0.2, ds_min: float = 1e-4, max_points: int = 200, steps: int = 512, symmetric: bool | None = None,
-                 fd_step: float = DEFAULT_FD_STEP) -> Branch:
+                 ds_max: float = 0.2, ds_min: float = 1e-4, max_points: int = 200, steps: int = 512,
+                 symmetric: bool | None = None, fd_step: float = DEFAULT_FD_STEP) -> Branch:
     r"""Trace the branch of periodic orbits of ``family(p) -> (loop, controller)`` from ``p0`` toward
     ``p1`` by pseudo-arclength (``ds``: scaled arclength step, adapted up to ``ds_max``).
 
@@ -126,7 +126,7 @@ def continuation(family, p0: float, p1: float, *, name: str = "p", guess=None, d
     G, J, _ = fam.jacobian(y)
     f = _unit(J[:, d])
     t = fam.tangent(J, f, np.append(np.zeros(d + 1), np.sign(p1 - p0)))
-    pts, mults, tans = [y], [floquet(J[:, :d + 1], fam.sym)[0]], [t]
+    pts, mults = [y], [floquet(J[:, :d + 1], fam.sym)[0]]
     specials: list[Bifurcation] = []
     reason = "max_points reached"
     while len(pts) < max_points:

@@ -37,7 +37,7 @@ import math
 import numpy as np
 
 from ..sim.batch import LoopBatch
-from ..params import FirstOrderSMC, Loop, SuperTwisting
+from ..params import FirstOrderSMC, Loop
 from ..sim.steady import window_length
 from .flow import LoopFlow
 
