@@ -24,7 +24,8 @@ from chatter_gym.params import FirstOrderSMC, Loop, SuperTwisting
 from chatter_gym.sim import simulate, step_size
 
 #: (label, loop, controller, x0 of the simulations). The last case is near the fold of docs/orbits.md
-#: (largest multiplier 0.976): the simulation's transient is long there.
+#: (largest multiplier 0.976): the simulation's transient is long there; 002's loops have multipliers
+#: ~0.9 (0.908 STA, 0.938 relay).
 FOLD_LOOP = Loop.from_coefficients([1.0], [1.0, 2.4, 2.8, 2.4, 1.0])
 CASES = [("STA k1=1.5 sqrt(10), k2=11, mu=0.01 (000 Table II)", Loop.second_order_actuator(0.01),
           SuperTwisting(1.5 * math.sqrt(10.0), 11.0), 1.0),
@@ -32,6 +33,10 @@ CASES = [("STA k1=1.5 sqrt(10), k2=11, mu=0.01 (000 Table II)", Loop.second_orde
           SuperTwisting(2.127 * math.sqrt(60.0), 66.0), 1.0),
          ("FOSMC M=1, hysteresis 0.01, mu=0.1", Loop.second_order_actuator(0.1),
           FirstOrderSMC(1.0, hysteresis=0.01), 1.0),
+         ("STA 0.6/0.8 on 002's (s+1)/(s^2+s+1), 1/(0.01s+1)", Loop.from_coefficients(
+             (1.0, 1.0), (1.0, 1.0, 1.0), (1.0,), (0.01, 1.0)), SuperTwisting(0.6, 0.8), 1.0),
+         ("relay on 002's plant, 1/(1e-4 s^2+0.01s+1)", Loop.from_coefficients(
+             (1.0, 1.0), (1.0, 1.0, 1.0), (1.0,), (1e-4, 0.01, 1.0)), FirstOrderSMC(1.0), 1.0),
          ("FOSMC hysteresis 1.4448 near the fold", FOLD_LOOP, FirstOrderSMC(1.0, hysteresis=1.4448), 3.0)]
 QTY = ("amplitude", "frequency", "power", "first_harmonic")
 TOL = 1e-6

@@ -10,7 +10,7 @@ from orbit_systems import table_cases
 from chatter_gym.hb import IdealRelay, Saturation, harmonic_balance, relay_orbits
 from chatter_gym.orbits import NewtonFailed, orbit
 from chatter_gym.orbits.hb_check import harmonic_balance_floquet
-from chatter_gym.params import FirstOrderSMC, Loop, SuperTwisting
+from chatter_gym.params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 from chatter_gym.sim import simulate
 from chatter_gym.sim import step_size
 
@@ -69,6 +69,21 @@ def test_sta_orbit_equals_long_simulation(label):
     for k in ("amplitude", "power", "first_harmonic"):
         assert getattr(s, k) == pytest.approx(getattr(o, k), rel=1e-6), k
     assert o.stable and o.symmetric
+
+
+PAPER_002_PLANT = ((1.0, 1.0), (1.0, 1.0, 1.0))
+
+
+@pytest.mark.parametrize("actuator, ctrl", [(((1.0,), (0.01, 1.0)), SuperTwisting(0.6, 0.8)),
+                                            (((1.0,), (1e-4, 0.01, 1.0)), PowerFractional(1.0, 1.0 / 3.0))])
+def test_general_loop_orbit_equals_long_simulation(actuator, ctrl):
+    """Paper 002's plant (s+1)/(s^2+s+1) with its actuators: slowly attracting orbits (multiplier ~0.9)."""
+    loop = Loop.from_coefficients(*PAPER_002_PLANT, *actuator)
+    o = orbit(loop, ctrl)
+    s = simulate(loop, ctrl, dt=step_size(loop) / 4, rtol=1e-9, max_windows=60)
+    assert max(o.error.values()) < 1e-9 and 0.85 < o.spectral_radius < 1
+    for k in ("frequency", "amplitude", "power", "first_harmonic"):
+        assert getattr(s, k) == pytest.approx(getattr(o, k), rel=1e-6), k
 
 
 @pytest.mark.parametrize("rho", [0.5, 1.0 / 3.0])
