@@ -9,7 +9,8 @@ from chatter_gym.cli.main import EXTRAS, SUBCOMMANDS, build_parser
 def test_every_subcommand_of_the_static_list_is_in_the_parser():
     choices = build_parser()._subparsers._group_actions[0].choices
     assert list(choices) == [c.name for c in SUBCOMMANDS]
-    assert {"simulate", "hb", "design", "reproduce", "sweep", "evaluate", "train", "compare", "demo"} == set(choices)
+    assert {"simulate", "hb", "design", "orbit", "reproduce", "sweep", "evaluate", "train", "compare",
+            "demo"} == set(choices)
 
 
 @pytest.mark.parametrize("command", ["train", "compare", "demo"])

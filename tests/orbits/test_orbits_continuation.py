@@ -54,3 +54,18 @@ def test_bad_parameter_name_is_a_clear_error():
         parameter_family(Loop.second_order_actuator(0.1), FirstOrderSMC(1.0), "gain")
     with pytest.raises(ValueError, match="paper-000 loop"):
         parameter_family(fold_loop(), FirstOrderSMC(1.0), "mu")
+
+
+@pytest.mark.parametrize("old, new, kind", [
+    ([0.5, 0.2], [-1.05, 0.2], "period-doubling"),
+    ([0.9 + 0.3j, 0.9 - 0.3j], [0.96 + 0.3j, 0.96 - 0.3j], "neimark-sacker"),
+    ([0.95, 0.1], [1.02, 0.1], "branch-point"),
+])
+def test_stability_changes_are_classified_by_the_crossing_multiplier(old, new, kind):
+    from chatter_gym.orbits.continuation import _crossings
+
+    class _Fam:
+        d = 2
+
+    (b,) = _crossings(np.array(old), np.array(new), np.array([0.0, 0.0, 1.0, 0.3]), 5, _Fam(), [])
+    assert b.kind == kind and b.parameter == 0.3 and b.index == 5
