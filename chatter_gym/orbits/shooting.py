@@ -192,7 +192,8 @@ def guess_from_simulation(loop: Loop, controller, flow: LoopFlow, *, x0: float =
             raise NewtonFailed("the simulation from x0 does not oscillate: no stable orbit to start from")
         prev = cur
     else:
-        raise NewtonFailed(f"the simulation from x0 did not settle in {max_windows} windows")
+        raise NewtonFailed(f"the simulation from x0 did not settle in {max_windows} windows (a sliding mode, "
+                           "chaos or a very slow transient): give a guess, e.g. an HB solution")
     cur = b.advance(W, record_every=1)
     T = 2 * math.pi / float(cur["frequency"][0])
     rec = cur["record"][0]
