@@ -8,7 +8,7 @@ from orbit_systems import h_multiple
 from orbit_systems import table_cases
 
 from chatter_gym.hb import IdealRelay, Saturation, harmonic_balance, relay_orbits
-from chatter_gym.orbits import NewtonFailed, orbit
+from chatter_gym.orbits import LoopFlow, NewtonFailed, orbit
 from chatter_gym.orbits.hb_check import harmonic_balance_floquet
 from chatter_gym.params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 from chatter_gym.sim import simulate
@@ -36,15 +36,10 @@ def test_relay_with_hysteresis_equals_exact_orbit():
     (s,) = relay_orbits(loop, 1.0, 0.01).solutions
     _assert_matches_exact(o, s)
     assert max(o.error.values()) < 1e-9  # the Richardson estimate says so too
-    # the section state is on the switching level sigma = +b, a half period after ... one period apart
-    assert float(o.section_state[2]) == pytest.approx(0.01, rel=1e-9) or \
-        abs(float(np.asarray(o.section_state[:3]) @ _sigma_row(loop)) - 0.01) < 1e-11
-
-
-def _sigma_row(loop):
-    from chatter_gym.orbits import LoopFlow
-
-    return LoopFlow(loop, FirstOrderSMC(1.0)).C
+    # the state reported at the section lies on the switching level sigma = +b
+    flow = LoopFlow(loop, FirstOrderSMC(1.0, hysteresis=0.01))
+    assert float(flow.sigma(np.asarray(o.section_state))) == pytest.approx(0.01, rel=1e-9)
+    assert 0 < o.section_time < o.period
 
 
 def test_unstable_relay_orbits_of_h_multiple_equal_exact_orbits():
