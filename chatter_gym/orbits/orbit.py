@@ -24,7 +24,7 @@ __all__ = ["orbit", "orbit_metrics", "marker_level", "QUANTITIES", "NewtonFailed
 QUANTITIES = ("period", "amplitude", "power", "first_harmonic")
 
 
-def orbit_metrics(flow: LoopFlow, z, T: float, mode: int, steps_per_period: int, record: bool = False) -> dict:
+def orbit_metrics(flow: LoopFlow, z, T: float, mode: int, steps_per_period: int) -> dict:
     """Kernel-measured metrics over whole periods of the orbit through ``(z, mode)``: three periods from
     a mid-arc point hold the up markers that the power (two periods) and the first harmonic (the
     second to the third marker, projected on the period before) need."""
@@ -34,10 +34,6 @@ def orbit_metrics(flow: LoopFlow, z, T: float, mode: int, steps_per_period: int,
            "amplitude": float(m["amplitude"][0]), "power": float(m["power"][0]),
            "first_harmonic": float(m["first_harmonic"][0]),
            "half_peak_to_peak": float(m["half_peak_to_peak"][0])}
-    if record:
-        rec = flow.advance(z[None], [mode], T, steps_per_period, record_every=1).metrics["record"][0]
-        rec = rec[np.isfinite(rec[:, 0])]
-        res["trajectory"] = {"t": rec[:, 0], "sigma": rec[:, 1], "u": rec[:, 2], "ubar": rec[:, 3]}
     return res
 
 
@@ -62,16 +58,18 @@ def _section_state(flow: LoopFlow, z, T: float, mode: int, steps_per_period: int
         out = flow.advance(z[None], [mode], tt, max(16, int(round(steps_per_period * tt / T))))
         return out.z[0], float(flow.sigma(out.z[0])) - level
 
-    k = up[0]
-    t0, t1 = t[k], t[k + 1]
-    t0 = max(t0, 1e-3 * (t1 - t0))
-    (_, g0), (x1, g1) = run(t0), run(t1)
-    for _ in range(40):
-        if g1 == g0:
+    k = int(up[0])
+    # first guess: the root of the cubic through four recorded points around the crossing (error ~h^4)
+    j = min(max(k - 1, 0), len(t) - 4)
+    c = np.polyfit(t[j:j + 4] - t[k], s[j:j + 4], 3)
+    r = [x.real for x in np.roots(c) if abs(x.imag) < 1e-12 and -1e-9 <= x.real <= t[k + 1] - t[k] + 1e-9]
+    t1 = t[k] + (min(r) if r else -s[k] * (t[k + 1] - t[k]) / (s[k + 1] - s[k]))
+    t0 = t1 - 1e-4 * (t[k + 1] - t[k])
+    (_, g0), (x1, g1) = run(max(t0, 1e-9 * T)), run(t1)
+    for _ in range(20):  # secant: sigma(phi_t(z)) is smooth in t up to the switch at its root
+        if g1 == g0 or abs(g1) <= 1e-15 * max(abs(level), float(np.max(np.abs(s))), 1e-300):
             break
-        t2 = t1 - g1 * (t1 - t0) / (g1 - g0)
-        t0, g0 = t1, g1
-        t1 = t2
+        t0, g0, t1 = t1, g1, t1 - g1 * (t1 - t0) / (g1 - g0)
         x1, g1 = run(t1)
         if abs(t1 - t0) <= 1e-14 * T:
             break
@@ -110,7 +108,9 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
         prev = q
         N *= 2
     lam, half = floquet(J, sym)
-    q = orbit_metrics(flow, z, T, mode, spp, record=True)
+    rec = flow.advance(z[None], [mode], T, spp, record_every=1).metrics["record"][0]
+    rec = rec[np.isfinite(rec[:, 0])]
+    q["trajectory"] = {"t": rec[:, 0], "sigma": rec[:, 1], "u": rec[:, 2], "ubar": rec[:, 3]}
     sec, t_sec = _section_state(flow, z, T, mode, spp, q["trajectory"])
     return OrbitResult(loop=loop, controller=controller, period=T, amplitude=q["amplitude"], power=q["power"],
                        first_harmonic=q["first_harmonic"], multipliers=tuple(complex(x) for x in lam),
