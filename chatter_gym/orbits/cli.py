@@ -63,7 +63,8 @@ def run_orbit(args: argparse.Namespace) -> int:
 
         res = forced_dynamics(loop, ctrl, dist, iterations=args.iterations)
         text = (f"forced loop: {res.verdict}; largest Lyapunov exponent {res.exponent:.4g} +- {res.error:.2g} "
-                f"1/s; " + ", ".join(f"{k} {e.exponent:.4g} +- {e.error:.2g}" for k, e in res.runs))
+                f"1/s; " + ", ".join(f"{k} {e.exponent:.4g} +- {e.error:.2g}" for k, e in res.runs)
+                + f"; 0-1 test K = {res.zero_one:.3f}")
     elif dist.alpha > 0:
         raise ValueError("orbits are for the nominal loop (--alpha 0); use --lyapunov for the forced loop")
     elif args.continue_param is not None:

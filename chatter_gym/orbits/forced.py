@@ -10,6 +10,9 @@ component of weight 0). Its largest Lyapunov exponent (per unit time) is
 * zero for a quasi-periodic response (the section is a closed curve);
 * positive for chaos.
 
+Beside it, the 0-1 test for chaos (:mod:`chatter_gym.orbits.chaos01`) on sigma at the section gives
+``zero_one`` (K near 1: chaos, near 0: regular), an independent check of the exponent's verdict.
+
 :func:`forced_dynamics` checks the exponent's convergence on two run lengths and two step sizes
 and classifies from the least favourable of them with a :math:`3\sigma` margin (``"undecided"`` if
 the checks disagree).
@@ -26,6 +29,7 @@ from ..sim.batch import LoopBatch
 from ..hb.results import _json
 from ..params import Disturbance, Loop
 from ..sim.stepsize import step_size
+from .chaos01 import zero_one_test
 from .flow import LoopFlow
 from .lyapunov import LyapunovEstimate, largest_lyapunov
 
@@ -100,10 +104,11 @@ class ForcedDynamics:
     section: np.ndarray
     disturbance_period: float
     sigma_index: np.ndarray
+    zero_one: float = float("nan")
 
     def to_dict(self) -> dict:
         return _json({"verdict": self.verdict, "exponent": self.exponent, "error": self.error,
-                      "lock_period": self.lock_period, "disturbance_period": self.disturbance_period,
+                      "lock_period": self.lock_period, "zero_one_K": self.zero_one, "disturbance_period": self.disturbance_period,
                       "runs": {k: v.to_dict() for k, v in self.runs}})
 
     def plot(self, ax=None):
@@ -148,4 +153,5 @@ def forced_dynamics(loop: Loop, controller, disturbance: Disturbance, *, iterati
     base = ests[0]
     verdict = _classify(ests, lock)
     sig_index = np.asarray(LoopFlow(loop, controller).C)
-    return ForcedDynamics(verdict, base.exponent, base.error, lock, tuple(runs), base_section, Td, sig_index)
+    K = zero_one_test(base_section[:, :sig_index.size] @ sig_index) if len(base_section) >= 100 else float("nan")
+    return ForcedDynamics(verdict, base.exponent, base.error, lock, tuple(runs), base_section, Td, sig_index, K)

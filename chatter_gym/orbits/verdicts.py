@@ -39,13 +39,13 @@ def table_cells():
 
 def main(argv=None) -> int:
     iterations = int((argv or sys.argv[1:] or [400])[0])
-    print("| table | cell | Omega | verdict | lambda mu (base) | lambda mu, twice as long | lambda mu, half step |")
-    print("|---|---|---|---|---|---|---|")
+    print("| table | cell | Omega | verdict | lambda mu (base) | twice as long | half step | 0-1 test K |")
+    print("|---|---|---|---|---|---|---|---|")
     for t, row, Om, loop, ctrl, dist in table_cells():
         r = forced_dynamics(loop, ctrl, dist, iterations=iterations)
         mu = loop.mu
         runs = " | ".join(f"{e.exponent * mu:+.4e} +- {e.error * mu:.1e}" for _, e in r.runs)
-        print(f"| {t} | {row} | {Om:g} | {r.verdict} | {runs} |", flush=True)
+        print(f"| {t} | {row} | {Om:g} | {r.verdict} | {runs} | {r.zero_one:.3f} |", flush=True)
     return 0
 
 

@@ -38,3 +38,21 @@ def test_locked_forced_response_has_a_negative_exponent():
         assert est.exponent + 3 * est.error < 0
     assert r.lock_period == 1 and r.verdict.startswith("periodic")
     assert math.isfinite(r.exponent)
+
+
+def _logistic(r, n=1000, x=0.3):
+    out = []
+    for i in range(n + 500):
+        x = r * x * (1 - x)
+        if i >= 500:
+            out.append(x)
+    return np.array(out)
+
+
+def test_zero_one_test_tells_chaos_from_periodicity():
+    from chatter_gym.orbits.chaos01 import zero_one_test
+
+    assert zero_one_test(_logistic(4.0)) > 0.95       # chaotic
+    assert abs(zero_one_test(_logistic(3.5))) < 0.1   # period 4
+    assert abs(zero_one_test(_logistic(3.83))) < 0.1  # period 3 window
+    assert zero_one_test(np.full(200, 0.7)) == 0.0
