@@ -12,6 +12,9 @@ mean square displacement, with its oscillating part removed,
 grows linearly in :math:`n` for chaos and stays bounded otherwise. :math:`K_c` is the correlation of
 :math:`D_c(n)` with :math:`n` (:math:`n \le N/10`); :math:`K` is the median over random
 :math:`c \in (\pi/5, 4\pi/5)`: near 1 for chaos, near 0 for regular dynamics.
+
+It needs a long series: on the period-5 lock of 000 Table IV's FOSMC cell, K = 0.96, 0.20 and 0.04
+from 100, 200 and 400 stroboscopic points (``n <= N/10`` then spans only two periods at N = 100).
 """
 
 from __future__ import annotations

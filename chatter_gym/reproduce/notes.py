@@ -39,7 +39,7 @@ def _window_range(cell) -> str:
 #: map times mu (one number per scaling-symmetric diagonal; base / twice as long / half step agree, see
 #: docs/reproduction.md), from ``python -m chatter_gym.orbits.verdicts`` (checked by tests/orbits).
 DYNAMICS = {("I", "STA", 0.1): "chaotic: largest Lyapunov exponent x mu = +0.0103 +- 0.0010 (Omega = 1; "
-                               "+0.0104, +0.0120 at Omega = 10, 100)",
+                               "+0.0104, +0.0120 at Omega = 10, 100); 0-1 test K = 0.998",
             ("I", "FOSMC", 0.1): "periodic, locked to the disturbance (period T_d): exponent x mu = -0.04694",
             ("IV", "FOSMC", 0.125): "periodic, locked with period 5 T_d, weakly attracting: exponent x mu = "
                                     "-4.398e-4 +- 1e-8 (contraction time 2270 mu = 45 disturbance periods: a "

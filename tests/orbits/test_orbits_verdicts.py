@@ -19,8 +19,11 @@ def test_quoted_verdict_matches_a_short_run(key):
     cell = next(c for c in table_cells() if c[0] == table and c[1].split()[0] == ctrl and c[2] == 1.0)
     _, _, _, loop, controller, dist = cell
     assert loop.mu * dist.Omega == pytest.approx(muOm)
-    r = forced_dynamics(loop, controller, dist, iterations=100, transient_periods=300, blocks=5)
+    # the 0-1 test needs a long series for a period-5 lock (K = 0.96, 0.20, 0.04 at 100, 200, 400 points)
+    n = 400 if key == ("IV", "FOSMC", 0.125) else 100
+    r = forced_dynamics(loop, controller, dist, iterations=n, transient_periods=1000, blocks=5)
     word = DYNAMICS[key].split(":")[0].split(",")[0]
     assert r.verdict.split(" ")[0] == word
+    assert (r.zero_one > 0.8) if word == "chaotic" else (r.zero_one < 0.2)  # the 0-1 test agrees
     lam = r.exponent * loop.mu
     assert abs(lam - _quoted(DYNAMICS[key])) <= 3 * r.error * loop.mu + 1e-3 * abs(lam)
