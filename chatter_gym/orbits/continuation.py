@@ -32,7 +32,7 @@ __all__ = ["continuation"]
 
 
 class _Family:
-    def __init__(self, family, p0, guess, steps, symmetric, eps):
+    def __init__(self, family, p0, guess, steps, symmetric, eps, p_scale):
         self.family, self.eps, self.steps = family, eps, steps
         loop0, ctrl0 = family(p0)
         o = orbit(loop0, ctrl0, guess=guess, symmetric=symmetric, steps=min(steps, 256), max_steps=steps)
@@ -40,7 +40,7 @@ class _Family:
         self.sym, self.mode = o.symmetric, o.mode
         self.flow0 = LoopFlow(loop0, ctrl0)
         self.d = self.flow0.d
-        self.S = np.append(_scales(self.flow0, np.array(o.state), o.period), max(abs(p0), 1e-3))
+        self.S = np.append(_scales(self.flow0, np.array(o.state), o.period), p_scale)
         self.y0 = np.append(np.append(o.state, o.period), p0)
 
     def rescale(self, y, t):
@@ -119,7 +119,10 @@ def continuation(family, p0: float, p1: float, *, name: str = "p", guess=None, d
     """
     if p0 == p1:
         raise ValueError("p1 must differ from p0")
-    fam = _Family(family, float(p0), guess, int(steps), symmetric, fd_step)
+    # the parameter's scale: its size, or a twentieth of the interval when that is larger (p0 = 0.01
+    # toward 0.8 would otherwise crawl in steps of ds * 0.01)
+    p_scale = max(abs(p0), abs(p1 - p0) / 20, 1e-3)
+    fam = _Family(family, float(p0), guess, int(steps), symmetric, fd_step, p_scale)
     d = fam.d
     lo, hi = min(p0, p1), max(p0, p1)
     y = fam.y0.copy()
