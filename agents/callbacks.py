@@ -1,22 +1,29 @@
 """Training callbacks and the pinned-condition evaluation env.
 
-SB3's own ``progress_bar=True`` needs ``rich``, which the ``rl`` extra does not install; the tqdm
-bar here needs only ``tqdm``.
+The tqdm bar here starts from the model's step count on resume (SB3's own ``progress_bar=True``
+bar, which needs ``rich``, counts from 0). Checkpoints, evaluations and the best model are written
+atomically (see :mod:`agents.rundir`).
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-from stable_baselines3.common.callbacks import BaseCallback
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from chatter_gym.envs.registration import ENV_ID, EPISODE_STEPS
 
-__all__ = ["PinnedConditions", "make_pinned_vec_env", "TqdmCallback"]
+from .rundir import atomic_save_model
+
+__all__ = ["PinnedConditions", "make_pinned_vec_env", "TqdmCallback", "AtomicCheckpointCallback", "RunEvalCallback",
+           "PhysicsLogger"]
 
 
 class PinnedConditions(gym.Wrapper):
@@ -72,3 +79,97 @@ class TqdmCallback(BaseCallback):
     def _on_training_end(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+def _align_to_global_steps(cb: BaseCallback) -> None:
+    # SB3 counts calls from the start of each learn(): on resume, count from the model's step
+    # instead, so checkpoints and evaluations fall on the same steps as in an uninterrupted run
+    cb.n_calls = cb.model.num_timesteps // cb.training_env.num_envs
+
+
+class AtomicCheckpointCallback(CheckpointCallback):
+    """SB3's ``CheckpointCallback`` whose files are complete or absent (temporary name, then rename).
+
+    Checkpoints fall on multiples of ``save_freq`` calls counted from step 0, across resumes.
+    """
+
+    def _on_training_start(self) -> None:
+        _align_to_global_steps(self)
+
+    def _on_step(self) -> bool:
+        if self.n_calls % self.save_freq == 0:
+            atomic_save_model(self.model, self._checkpoint_path(extension="zip"))
+        return True
+
+
+class RunEvalCallback(EvalCallback):
+    """SB3's ``EvalCallback`` with atomic writes and a history carried over from a resumed run.
+
+    ``history`` (from :func:`agents.rundir.eval_history`) is prepended, so ``evaluations.npz`` of a
+    resumed run holds the evaluations before the interruption as well as after it.
+    """
+
+    def __init__(self, eval_env, *, run_eval_dir: str | Path, history: Mapping | None = None, **kwargs):
+        super().__init__(eval_env, log_path=None, best_model_save_path=None, **kwargs)
+        self.run_eval_dir = Path(run_eval_dir)
+        self.final_path = self.run_eval_dir / "evaluations.npz"
+        # np.savez keeps a name that already ends in .npz: the write goes to a temporary file
+        self.log_path = str(self.run_eval_dir / f".evaluations.{os.getpid()}.tmp.npz")
+        h = history or {}
+        self.evaluations_timesteps = list(h.get("timesteps", []))
+        self.evaluations_results = list(h.get("results", []))
+        self.evaluations_length = list(h.get("ep_lengths", []))
+
+    def _init_callback(self) -> None:
+        super()._init_callback()
+        self.run_eval_dir.mkdir(parents=True, exist_ok=True)
+
+    def _on_training_start(self) -> None:
+        super()._on_training_start()
+        _align_to_global_steps(self)
+
+    def _on_step(self) -> bool:
+        best = self.best_mean_reward
+        go_on = super()._on_step()
+        tmp = Path(self.log_path)
+        if tmp.exists():
+            os.replace(tmp, self.final_path)
+        if self.best_mean_reward > best:
+            atomic_save_model(self.model, self.run_eval_dir / "best_model.zip")
+        return go_on
+
+
+class PhysicsLogger(BaseCallback):
+    """Per rollout, the physics behind the reward, logged beside SB3's scalars (``physics/...``).
+
+    Means over every env step of the rollout: ``amplitude_ratio`` (A/A_ref) and ``power_ratio``
+    (P/P_ref) over the steps that did not diverge, ``sta_fraction`` (share of steps that used the
+    STA), ``reward_amplitude`` and ``reward_power`` (the two reward terms) and ``divergence_rate``.
+    """
+
+    _KEYS = ("amplitude_ratio", "power_ratio", "sta_fraction", "reward_amplitude", "reward_power",
+             "divergence_rate")
+
+    def __init__(self):
+        super().__init__()
+        self._acc: dict[str, list[float]] = {k: [] for k in self._KEYS}
+
+    def _on_step(self) -> bool:
+        for info in self.locals.get("infos", ()):
+            if "A_ref" not in info:
+                continue
+            diverged = bool(info.get("diverged", False))
+            self._acc["divergence_rate"].append(float(diverged))
+            self._acc["sta_fraction"].append(float(bool(info.get("sta", False))))
+            self._acc["reward_amplitude"].append(float(info["reward_amplitude"]))
+            self._acc["reward_power"].append(float(info["reward_power"]))
+            if not diverged:
+                self._acc["amplitude_ratio"].append(float(info["amplitude"]) / float(info["A_ref"]))
+                self._acc["power_ratio"].append(float(info["power"]) / float(info["P_ref"]))
+        return True
+
+    def _on_rollout_end(self) -> None:
+        for k, values in self._acc.items():
+            if values:
+                self.logger.record(f"physics/{k}", float(np.mean(values)))
+        self._acc = {k: [] for k in self._KEYS}

@@ -32,7 +32,10 @@ def _train_arguments(p: argparse.ArgumentParser) -> None:
                    "held-out conditions (0: off; default: the preset's)")
     p.add_argument("--tensorboard", action="store_true", help="log to OUT/tb (needs tensorboard)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--resume", default=None, metavar="PATH", help="checkpoint .zip to continue from")
+    p.add_argument("--resume", default=None, metavar="PATH",
+                   help="continue a run: a checkpoint .zip, or a run directory (its newest complete checkpoint); "
+                   "the run's config.yml is kept, only --timesteps may change it")
+    p.add_argument("--overwrite", action="store_true", help="replace the run in a non-empty --out")
     p.add_argument("--verbose", type=int, default=0, help="SB3 verbosity (default: %(default)s)")
     add_execution_args(p, n_jobs_default=2)
 
@@ -44,7 +47,7 @@ def _train_kwargs(args) -> dict:
                 out_dir=args.out, env_kwargs=parse_overrides(args.env_kwargs, "--env-kwargs"),
                 hyperparams=parse_overrides(args.hyperparams, "--hyperparams"), eval_freq=args.eval_freq,
                 tensorboard=args.tensorboard, progress_bar=not args.no_progress, resume_from=args.resume,
-                verbose=args.verbose)
+                overwrite=args.overwrite, verbose=args.verbose)
 
 
 def _run_train(args) -> int:
@@ -98,10 +101,12 @@ def _compare_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _compare(args, model_dir, out, executor=None) -> dict:
+    from baselines.cli import check_writable_dir
     from chatter_gym.execution import executor_from_args
 
     from .compare import compare
 
+    check_writable_dir("--out", out)
     ex = executor or executor_from_args(args)
     try:
         return compare(model_dir, seed=args.seed, out_dir=out, n_episodes=args.n_episodes, oracle=not args.no_oracle,

@@ -92,6 +92,22 @@ def summarize(rows: Sequence[Mapping]) -> dict:
     return out
 
 
+def _check_model_spaces(model_path: Path, env_kwargs: Mapping) -> None:
+    """Refuse a model whose spaces are not those of the env its config describes."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    from .rundir import RunDirError
+
+    model = PPO.load(str(model_path), device="cpu")
+    env = gym.make("Chattering-v0", **env_kwargs)
+    for name in ("observation_space", "action_space"):
+        if getattr(model, name).shape != getattr(env, name).shape:
+            raise RunDirError(f"{model_path}: its {name} {getattr(model, name)} is not that of the env in "
+                              f"config.yml ({getattr(env, name)}): the model and config belong to different runs")
+    env.close()
+
+
 def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = None, n_jobs: int = 1, seed: int = 0,
             out_dir: str | Path | None = None, n_episodes: int = 1, oracle: bool = True,
             cache_dir: str | Path | None = None, oracle_kwargs: Mapping | None = None, plot: bool = True,
@@ -129,15 +145,18 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
         :func:`baselines.evaluate_policies` (amplitude, power, reward, gains, HB predictions, ...).
     """
     from baselines import evaluate_policies, make_baselines
+    from chatter_gym.envs.registration import env_kwargs_of
 
     from .report import plot_gains, write_markdown
-    from .training import load_config
+    from .rundir import check_run
 
     model_dir = Path(model_dir)
-    cfg = load_config(model_dir)
+    cfg = check_run(model_dir)  # a complete run, or a clear error (never an old model under new settings)
     # the learned policy acts through the action box it was trained in (e.g. c2 >= 1.1); the
-    # baselines map their gains through the same box, and the oracle searches the same box
-    env_kwargs = dict(cfg.get("env_kwargs") or {})
+    # baselines map their gains through the same box, and the oracle searches the same box.
+    # A variant id (ChatteringHybrid-v0) carries its own arguments: they come first.
+    env_kwargs = env_kwargs_of(cfg["env_id"], cfg.get("env_kwargs"))
+    _check_model_spaces(model_dir / "model.zip", env_kwargs)
     if conditions is None:
         conditions = heldout_conditions(env_kwargs.get("mu_range", (1e-3, 1e-1)),
                                         env_kwargs.get("Omega_range", (1.0, 100.0)))

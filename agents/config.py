@@ -21,8 +21,8 @@ import yaml
 
 from chatter_gym.envs.registration import ENV_ID
 
-__all__ = ["HYPERPARAMS_FILE", "ACTIVATIONS", "deep_merge", "parse_value", "parse_overrides",
-           "load_hyperparams", "policy_kwargs_from_config", "PPO_KEYS"]
+__all__ = ["HYPERPARAMS_FILE", "ACTIVATIONS", "MAX_N_ENVS", "deep_merge", "parse_value", "parse_overrides",
+           "validate_config", "load_hyperparams", "policy_kwargs_from_config", "PPO_KEYS"]
 
 HYPERPARAMS_FILE = Path(__file__).with_name("hyperparams") / "ppo.yml"
 
@@ -152,3 +152,59 @@ def policy_kwargs_from_config(policy_kwargs: Mapping | None) -> dict:
             raise ValueError(f"policy_kwargs.activation_fn must be one of {sorted(ACTIVATIONS)}, got {act!r}")
         kw["activation_fn"] = getattr(nn, ACTIVATIONS[act.lower()])
     return kw
+
+
+#: Largest number of parallel sub-envs a run may ask for (memory grows with it; 2 cores gain nothing past ~64).
+MAX_N_ENVS = 1024
+
+# name -> (test, valid range as text); checked on the resolved config before anything is written
+_RANGES = {
+    "learning_rate": (lambda v: _real(v) and v > 0, "a number > 0"),
+    "n_epochs": (lambda v: _int(v) and v >= 1, "an integer >= 1"),
+    "gamma": (lambda v: _real(v) and 0 < v <= 1, "a number in (0, 1]"),
+    "gae_lambda": (lambda v: _real(v) and 0 <= v <= 1, "a number in [0, 1]"),
+    "clip_range": (lambda v: _real(v) and v > 0, "a number > 0"),
+    "ent_coef": (lambda v: _real(v) and v >= 0, "a number >= 0"),
+    "vf_coef": (lambda v: _real(v) and v >= 0, "a number >= 0"),
+    "max_grad_norm": (lambda v: _real(v) and v > 0, "a number > 0"),
+    "target_kl": (lambda v: v is None or (_real(v) and v > 0), "null or a number > 0"),
+    "eval_freq": (lambda v: _int(v) and v >= 0, "an integer >= 0 (0: no evaluation)"),
+    "checkpoint_freq": (lambda v: _int(v) and v >= 0, "an integer >= 0 (0: no checkpoints)"),
+    "eval_seed": (lambda v: _int(v) and v >= 0, "an integer >= 0"),
+    "torch_threads": (lambda v: _int(v) and v >= 1, "an integer >= 1"),
+    "n_envs": (lambda v: _int(v) and 1 <= v <= MAX_N_ENVS, f"an integer in [1, {MAX_N_ENVS}]"),
+}
+
+
+def _int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _real(v) -> bool:
+    import math
+
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def validate_config(cfg: Mapping) -> None:
+    """Check a resolved configuration's values against their valid ranges.
+
+    Raises
+    ------
+    ValueError
+        Naming the first key out of range, with its range.
+    """
+    for key, (ok, text) in _RANGES.items():
+        if key in cfg and not ok(cfg[key]):
+            raise ValueError(f"{key} must be {text}, got {cfg[key]!r}")
+    n_steps, n_envs, batch = cfg.get("n_steps"), cfg.get("n_envs"), cfg.get("batch_size")
+    if "n_steps" in cfg and not (_int(n_steps) and n_steps >= 1 and n_steps * n_envs > 1):
+        raise ValueError(f"n_steps must be an integer >= 1 with n_steps * n_envs > 1, got {n_steps!r}")
+    if "batch_size" in cfg and not (_int(batch) and 2 <= batch <= n_steps * n_envs):
+        raise ValueError(f"batch_size must be an integer in [2, n_steps * n_envs = {n_steps * n_envs}], got {batch!r}")
+    arch = (cfg.get("policy_kwargs") or {}).get("net_arch")
+    layers = arch if isinstance(arch, list) else [*(arch or {}).get("pi", []), *(arch or {}).get("vf", [])] \
+        if isinstance(arch, Mapping) else None
+    if arch is not None and (layers is None or not all(_int(n) and n >= 1 for n in layers)):
+        raise ValueError(f"policy_kwargs.net_arch must be a list of layer widths >= 1 (or {{pi: [...], vf: [...]}}), "
+                         f"got {arch!r}")

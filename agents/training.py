@@ -2,8 +2,9 @@
 
 Outputs in ``out_dir``: ``model.zip`` (final policy), ``config.yml`` (the resolved configuration,
 enough to rerun), ``args.yml`` (the arguments of :func:`train`), ``command.txt`` (the command
-line), ``checkpoints/`` (``CheckpointCallback``; resume with ``resume_from``), ``eval/``
+line), ``checkpoints/`` (complete or absent; resume with ``resume_from``), ``eval/``
 (``EvalCallback`` on the pinned held-out conditions: ``evaluations.npz``, ``best_model.zip``).
+Every file is written atomically; the directory rules are in :mod:`agents.rundir`.
 """
 
 from __future__ import annotations
@@ -15,12 +16,24 @@ import warnings
 from collections.abc import Mapping
 from pathlib import Path
 
+import gymnasium as gym
 import yaml
 
 from chatter_gym.envs.registration import ENV_ID
 from chatter_gym.validation import check_int
 
-from .config import PPO_KEYS, deep_merge, load_hyperparams, policy_kwargs_from_config
+from .config import PPO_KEYS, deep_merge, load_hyperparams, policy_kwargs_from_config, validate_config
+from .rundir import (
+    RunDirError,
+    atomic_save_model,
+    atomic_write_text,
+    clear_run,
+    eval_history,
+    latest_checkpoint,
+    load_run_config,
+    prepare_out_dir,
+    saved_timesteps,
+)
 
 __all__ = ["train", "resolve_config", "load_model", "load_config", "make_training_env"]
 
@@ -29,14 +42,24 @@ def resolve_config(env_id: str = ENV_ID, *, preset: str | None = None, timesteps
                    seed: int = 0, n_envs: int | None = None, env_kwargs: Mapping | None = None,
                    hyperparams: Mapping | None = None, eval_freq: int | None = None) -> dict:
     """The full configuration of a run: file blocks, then ``hyperparams``, then explicit arguments."""
+    over = _overrides(timesteps=timesteps, n_envs=n_envs, env_kwargs=env_kwargs, hyperparams=hyperparams,
+                      eval_freq=eval_freq)
+    cfg = load_hyperparams(env_id, preset, over)
+    cfg.update(env_id=env_id, preset=preset, seed=int(seed))
+    return _checked(cfg)
+
+
+def _overrides(*, timesteps, n_envs, env_kwargs, hyperparams, eval_freq) -> dict:
     over = dict(hyperparams or {})
     if env_kwargs:
         over = deep_merge(over, {"env_kwargs": dict(env_kwargs)})
     for key, value in (("timesteps", timesteps), ("n_envs", n_envs), ("eval_freq", eval_freq)):
         if value is not None:
             over[key] = value
-    cfg = load_hyperparams(env_id, preset, over)
-    cfg.update(env_id=env_id, preset=preset, seed=int(seed))
+    return over
+
+
+def _checked(cfg: dict) -> dict:
     for key in ("timesteps", "n_envs", "max_episode_steps"):
         check_int(key, cfg.get(key), 1)
     unknown = set(cfg) - set(PPO_KEYS) - {"policy", "policy_kwargs", "timesteps", "n_envs", "max_episode_steps",
@@ -44,55 +67,112 @@ def resolve_config(env_id: str = ENV_ID, *, preset: str | None = None, timesteps
                                           "env_kwargs", "eval_conditions", "env_id", "preset", "seed"}
     if unknown:
         raise ValueError(f"hyperparams: unknown keys {sorted(unknown)}; PPO keys are {list(PPO_KEYS)}")
+    if not isinstance(cfg.get("env_kwargs") or {}, Mapping):
+        raise ValueError(f"env_kwargs must be a mapping, got {cfg['env_kwargs']!r}")
+    validate_config(cfg)
     return cfg
 
 
 def make_training_env(cfg: Mapping):
-    """The SB3 ``VecEnv`` of a configuration (native vector env with the SB3 adapter)."""
-    if cfg["env_id"] != ENV_ID:
+    """The SB3 ``VecEnv`` of a configuration (native vector env with the SB3 adapter for every chatter_gym id).
+
+    Raises
+    ------
+    ValueError
+        If the env id is unknown or an env argument is not one of the env's (named).
+    """
+    from chatter_gym.envs.registration import is_chattering_id
+
+    env_id, env_kwargs = cfg["env_id"], dict(cfg.get("env_kwargs") or {})
+    try:
+        if is_chattering_id(env_id):
+            from chatter_gym.envs.sb3 import make_sb3_vec_env
+
+            return make_sb3_vec_env(cfg["n_envs"], seed=cfg["seed"], max_episode_steps=cfg["max_episode_steps"],
+                                    env_id=env_id, **env_kwargs)
         from stable_baselines3.common.env_util import make_vec_env
 
-        return make_vec_env(cfg["env_id"], n_envs=cfg["n_envs"], seed=cfg["seed"],
-                            env_kwargs={**cfg.get("env_kwargs", {}), "max_episode_steps": cfg["max_episode_steps"]})
-    from chatter_gym.envs.sb3 import make_sb3_vec_env
+        return make_vec_env(env_id, n_envs=cfg["n_envs"], seed=cfg["seed"],
+                            env_kwargs={**env_kwargs, "max_episode_steps": cfg["max_episode_steps"]})
+    except TypeError as e:  # an argument the env does not take
+        raise ValueError(f"--env-kwargs: {e}") from None
+    except gym.error.Error as e:  # NameNotFound, ...
+        raise ValueError(f"--env: {e}") from None
 
-    return make_sb3_vec_env(cfg["n_envs"], seed=cfg["seed"], max_episode_steps=cfg["max_episode_steps"],
-                            **cfg.get("env_kwargs", {}))
 
+def _callbacks(cfg: Mapping, out: Path, progress_bar: bool, history: Mapping | None):
+    from .callbacks import AtomicCheckpointCallback, PhysicsLogger, RunEvalCallback, TqdmCallback, make_pinned_vec_env
 
-def _callbacks(cfg: Mapping, out: Path, eval_freq: int, progress_bar: bool, n_envs: int):
-    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
-
-    from .callbacks import TqdmCallback, make_pinned_vec_env
-
-    cbs = []
-    # SB3 counts callback frequencies in calls (one per vector step), the config in env steps
-    if cfg.get("checkpoint_freq"):
-        cbs.append(CheckpointCallback(max(1, cfg["checkpoint_freq"] // n_envs), str(out / "checkpoints"),
-                                      name_prefix="ppo"))
+    n_envs, eval_freq = cfg["n_envs"], cfg.get("eval_freq", 0)
+    cbs = [PhysicsLogger()]
+    # SB3 counts callback frequencies in calls (one per vector step), the config in env steps.
+    # Evaluation before checkpoint: a checkpoint at step s implies the evaluation at s is saved,
+    # so a resume from it has the whole history up to s.
     conds = cfg.get("eval_conditions") or []
     if eval_freq and conds:
         eval_env = make_pinned_vec_env(conds, cfg["env_id"], cfg.get("eval_seed", 0), cfg["max_episode_steps"],
                                        **cfg.get("env_kwargs", {}))
-        cbs.append(EvalCallback(eval_env, n_eval_episodes=len(conds), eval_freq=max(1, eval_freq // n_envs),
-                                log_path=str(out / "eval"), best_model_save_path=str(out / "eval"),
-                                deterministic=True, verbose=0))
+        cbs.append(RunEvalCallback(eval_env, run_eval_dir=out / "eval", history=history,
+                                   n_eval_episodes=len(conds), eval_freq=max(1, eval_freq // n_envs),
+                                   deterministic=True, verbose=0))
+    if cfg.get("checkpoint_freq"):
+        cbs.append(AtomicCheckpointCallback(max(1, cfg["checkpoint_freq"] // n_envs), str(out / "checkpoints"),
+                                            name_prefix="ppo"))
     if progress_bar:
         cbs.append(TqdmCallback(cfg["timesteps"]))
     return cbs
 
 
+def _resume_source(resume_from) -> tuple[Path | None, Path | None]:
+    """``(checkpoint or None, run directory or None)`` of ``--resume`` (a checkpoint ``.zip`` or a run directory)."""
+    src = Path(resume_from)
+    if src.is_dir():
+        return latest_checkpoint(src), src
+    if not src.is_file():
+        raise RunDirError(f"--resume: no checkpoint at {src} (give a checkpoint .zip or a run directory)")
+    if saved_timesteps(src) is None:
+        raise RunDirError(f"--resume: {src} is not a complete SB3 checkpoint")
+    run = src.parent.parent if src.parent.name == "checkpoints" else None
+    return src, run
+
+
+def _resumed_config(saved: Mapping, new: Mapping) -> dict:
+    """The saved config of a resumed run; ``timesteps`` may grow, any other change is refused."""
+    changed = sorted(k for k in set(saved) | set(new) if k not in ("timesteps", "preset", "seed")
+                     and saved.get(k) != new.get(k))
+    if changed:
+        raise RunDirError(f"--resume: these settings differ from the run's config.yml: {changed}; resume with "
+                          "the run's own settings (only --timesteps may change), or train into a new --out")
+    return {**dict(saved), "timesteps": new["timesteps"]}
+
+
+def _build_model(cfg: Mapping, env, checkpoint: Path | None, tb: str | None, verbose: int):
+    from stable_baselines3 import PPO
+
+    if checkpoint is not None:
+        model = PPO.load(str(checkpoint), env=env, device="cpu", tensorboard_log=tb, verbose=verbose)
+        model.set_random_seed(cfg["seed"] + model.num_timesteps)  # a fresh but reproducible stream
+        return model
+    ppo_kw = {k: cfg[k] for k in PPO_KEYS if k in cfg}
+    return PPO(cfg.get("policy", "MlpPolicy"), env, seed=cfg["seed"], device="cpu", verbose=verbose,
+               tensorboard_log=tb, policy_kwargs=policy_kwargs_from_config(cfg.get("policy_kwargs")), **ppo_kw)
+
+
 def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, n_envs: int | None = None,
           preset: str | None = "quick", env_kwargs: Mapping | None = None, hyperparams: Mapping | None = None,
           out_dir: str | Path = "runs/ppo", tensorboard: bool = False, eval_freq: int | None = None,
-          progress_bar: bool = False, resume_from: str | Path | None = None, command: str | None = None,
-          verbose: int = 0) -> Path:
+          progress_bar: bool = False, resume_from: str | Path | None = None, overwrite: bool = False,
+          command: str | None = None, verbose: int = 0) -> Path:
     """Train PPO on ``env_id`` and save the model, its configuration and the command.
+
+    Every argument is checked, the env and the model are built, and only then is anything written;
+    every file is written atomically (see :mod:`agents.rundir` for the run-directory rules).
 
     Parameters
     ----------
     env_id : str
-        Gymnasium id; ``"Chattering-v0"`` trains on the native vector env through the SB3 adapter.
+        Gymnasium id; every chatter_gym id (``Chattering-v0``, ``ChatteringHybrid-v0``, ...) trains
+        on the native vector env through the SB3 adapter.
     timesteps, n_envs, eval_freq : int or None
         Override the preset's values (environment steps; ``eval_freq=0`` disables evaluation).
     seed : int
@@ -103,13 +183,17 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
         Overrides of the env arguments and of any configuration key (e.g. ``learning_rate``,
         ``policy_kwargs``); already-parsed data.
     out_dir : path
-        Output directory (created).
+        Output directory: must be empty or absent unless ``resume_from`` or ``overwrite``.
     tensorboard : bool
-        Log to ``out_dir/tb`` (needs the ``tensorboard`` package).
+        Log to ``out_dir/tb`` (needs the ``tensorboard`` package): SB3's scalars and ``physics/*``.
     progress_bar : bool
         tqdm bar over environment steps.
     resume_from : path or None
-        A checkpoint ``.zip``: training continues from its step count up to ``timesteps``.
+        A checkpoint ``.zip``, or a run directory (its newest complete checkpoint; none: from step 0).
+        The run's saved ``config.yml`` is kept (``env_id``, ``preset`` and ``seed`` are ignored);
+        ``timesteps`` may extend it, any other change raises. Evaluations are appended to ``eval/evaluations.npz``.
+    overwrite : bool
+        Replace the run in a non-empty ``out_dir`` (its files are removed first).
     command : str or None
         Text written to ``command.txt`` (default: this process's command line).
 
@@ -117,48 +201,64 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
     -------
     pathlib.Path
         ``out_dir / "model.zip"``.
+
+    Raises
+    ------
+    ValueError
+        For any invalid argument or a run directory that cannot be used as asked (nothing written).
     """
     import torch
-    from stable_baselines3 import PPO
 
     args = dict(env_id=env_id, timesteps=timesteps, seed=seed, n_envs=n_envs, preset=preset,
                 env_kwargs=dict(env_kwargs or {}), hyperparams=dict(hyperparams or {}), out_dir=str(out_dir),
                 tensorboard=tensorboard, eval_freq=eval_freq, progress_bar=progress_bar,
-                resume_from=None if resume_from is None else str(resume_from))
-    cfg = resolve_config(env_id, preset=preset, timesteps=timesteps, seed=seed, n_envs=n_envs,
-                         env_kwargs=env_kwargs, hyperparams=hyperparams, eval_freq=eval_freq)
+                resume_from=None if resume_from is None else str(resume_from), overwrite=overwrite)
+    out = prepare_out_dir(out_dir, resume=resume_from is not None, overwrite=overwrite)
+    checkpoint, src_run = _resume_source(resume_from) if resume_from is not None else (None, None)
+    saved_dir = next((d for d in (out, src_run) if resume_from is not None and d is not None
+                      and (d / "config.yml").is_file()), None)
+    saved = load_run_config(saved_dir) if saved_dir is not None else {}
+    if saved:  # a resumed run keeps its config (env id, preset, seed); explicit overrides must not change it
+        over = _overrides(timesteps=timesteps, n_envs=n_envs, env_kwargs=env_kwargs, hyperparams=hyperparams,
+                          eval_freq=eval_freq)
+        cfg = _checked(_resumed_config(saved, deep_merge(saved, over)))
+    else:
+        cfg = resolve_config(env_id, preset=preset, timesteps=timesteps, seed=seed, n_envs=n_envs,
+                             env_kwargs=env_kwargs, hyperparams=hyperparams, eval_freq=eval_freq)
     if tensorboard:
         try:
             import tensorboard as _tb  # noqa: F401
         except ImportError:
             raise ValueError("tensorboard=True needs the tensorboard package (pip install tensorboard)") from None
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.yml").write_text(yaml.safe_dump(cfg, sort_keys=False))
-    (out / "args.yml").write_text(yaml.safe_dump(args, sort_keys=False))
-    (out / "command.txt").write_text((command or shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]])) + "\n")
-
     torch.set_num_threads(int(cfg.get("torch_threads", 1)))
     env = make_training_env(cfg)
     tb = str(out / "tb") if tensorboard else None
-    if resume_from is not None:
-        model = PPO.load(str(resume_from), env=env, device="cpu", tensorboard_log=tb)
-        model.set_random_seed(cfg["seed"] + model.num_timesteps)  # a fresh but reproducible stream
-    else:
-        ppo_kw = {k: cfg[k] for k in PPO_KEYS if k in cfg}
-        model = PPO(cfg.get("policy", "MlpPolicy"), env, seed=cfg["seed"], device="cpu", verbose=verbose,
-                    tensorboard_log=tb, policy_kwargs=policy_kwargs_from_config(cfg.get("policy_kwargs")), **ppo_kw)
+    try:
+        model = _build_model(cfg, env, checkpoint, tb, verbose)
+    except (AssertionError, ValueError) as e:  # SB3's own checks (spaces of a checkpoint, sizes, ...)
+        env.close()
+        raise ValueError(f"cannot build the PPO model: {e}") from None
+    history = eval_history(out, model.num_timesteps) if resume_from is not None else None
+
+    # --- everything is valid: from here on the run writes (every file atomically)
+    if overwrite:
+        clear_run(out)
+    out.mkdir(parents=True, exist_ok=True)
+    for p in out.glob(".*.tmp"):  # left by a killed process
+        p.unlink(missing_ok=True)
+    atomic_write_text(out / "config.yml", yaml.safe_dump(cfg, sort_keys=False))
+    atomic_write_text(out / "args.yml", yaml.safe_dump(args, sort_keys=False))
+    atomic_write_text(out / "command.txt", (command or shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]])) + "\n")
     remaining = cfg["timesteps"] - model.num_timesteps
     t0 = time.perf_counter()
     if remaining > 0:
         # the eval env is a DummyVecEnv of pinned single envs, the training env the native vector
         # env: different types on purpose, so SB3's "not of the same type" warning is noise here
         warnings.filterwarnings("ignore", message="Training and eval env are not of the same type")
-        model.learn(remaining, callback=_callbacks(cfg, out, cfg.get("eval_freq", 0), progress_bar, cfg["n_envs"]),
-                    reset_num_timesteps=resume_from is None, tb_log_name="ppo")
-    path = out / "model.zip"
-    model.save(str(path))
-    (out / "train_time.txt").write_text(f"{time.perf_counter() - t0:.1f} s for {max(remaining, 0)} steps\n")
+        model.learn(remaining, callback=_callbacks(cfg, out, progress_bar, history),
+                    reset_num_timesteps=checkpoint is None, tb_log_name="ppo")
+    path = atomic_save_model(model, out / "model.zip")
+    atomic_write_text(out / "train_time.txt", f"{time.perf_counter() - t0:.1f} s for {max(remaining, 0)} steps\n")
     env.close()
     return path
 
@@ -166,8 +266,7 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
 def load_config(model_dir: str | Path) -> dict:
     """The ``config.yml`` of a training run (``model_dir`` or a file inside it)."""
     d = Path(model_dir)
-    d = d.parent if d.is_file() else d
-    return yaml.safe_load((d / "config.yml").read_text())
+    return load_run_config(d.parent if d.is_file() else d)
 
 
 def load_model(model_dir: str | Path, which: str = "model.zip"):

@@ -68,11 +68,24 @@ def _policies(args) -> dict:
     return pols
 
 
+def check_writable_dir(flag: str, value) -> None:
+    """Refuse, before any work, a directory argument that is (or is under) an existing file."""
+    if value is None:
+        return
+    from pathlib import Path
+
+    for p in (Path(value), *Path(value).parents):
+        if p.exists() and not p.is_dir():
+            raise ValueError(f"{flag}: {p} is a file, not a directory")
+
+
 def run_evaluate(args: argparse.Namespace) -> int:
     check_execution_args(args)
     for name in ("n_episodes", "n_jobs"):
         if getattr(args, name) < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    for flag, value in (("--out", args.out), ("--oracle-cache", args.oracle_cache)):
+        check_writable_dir(flag, value)
     pols = _policies(args)
     conds = default_conditions() if args.conditions == "default" else quick_conditions()
     t0 = time.perf_counter()

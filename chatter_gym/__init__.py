@@ -12,7 +12,8 @@ __all__ = ["Disturbance", "FirstOrderSMC", "Loop", "PowerFractional", "SuperTwis
            "SimulationResult", "simulate", "simulate_batch"]
 __version__ = "0.1.0"
 
-# --- environment registration; the env module imports neither SB3 nor matplotlib
+# --- environment registration (chatter_gym.envs.registration: the ids and their built-in arguments);
+# the env modules import neither SB3 nor matplotlib
 from .envs.registration import register as _register  # noqa: E402
 
 _register()

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from .designs import K2_FACTOR, LEVANT_C1, M_FACTOR
-from .validation import check_finite, check_positive
+from .validation import COEFFICIENT_RANGE, SCALE_RANGE, check_finite, check_positive
 
 __all__ = [
     "TransferFunction",
@@ -35,17 +35,41 @@ __all__ = [
     "Controller",
     "check_finite",
     "check_positive",
+    "SCALE_RANGE",
+    "COEFFICIENT_RANGE",
 ]
 
 
 def _coefficients(name: str, coeffs: Any) -> tuple[float, ...]:
-    arr = np.atleast_1d(np.asarray(coeffs, dtype=float)).ravel()
+    if isinstance(coeffs, (str, bytes)):
+        raise ValueError(f"{name} must be a sequence of numbers (highest power first), got the text {coeffs!r}")
+    raw = np.atleast_1d(np.asarray(coeffs, dtype=object)).ravel()
+    if any(isinstance(c, (str, bytes, bool, np.bool_)) for c in raw):
+        raise ValueError(f"{name} must be a sequence of real numbers, got {coeffs!r}")
+    if any(isinstance(c, (complex, np.complexfloating)) and c.imag != 0 for c in raw):
+        raise ValueError(f"{name} must have real coefficients, got complex {coeffs!r}")
+    try:
+        arr = np.array([float(np.real(c)) for c in raw], dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a sequence of real numbers, got {coeffs!r}") from None
     if arr.size == 0 or not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be a non-empty list of finite coefficients, got {coeffs!r}")
     nz = np.flatnonzero(arr)
     if nz.size == 0:
         raise ValueError(f"{name} must have a non-zero coefficient, got {coeffs!r}")
+    lo, hi = COEFFICIENT_RANGE
+    mags = np.abs(arr[nz])
+    if mags.min() < lo or mags.max() > hi:
+        raise ValueError(f"{name}: every non-zero coefficient must have a magnitude in [{lo:g}, {hi:g}], "
+                         f"got {tuple(float(c) for c in arr)}")
     return tuple(float(c) for c in arr[nz[0]:])
+
+
+def _as_coefficients(name: str, coeffs: Any) -> tuple:
+    """A coefficient argument as a tuple, refusing text (``tuple("25")`` would be ``("2", "5")``)."""
+    if isinstance(coeffs, (str, bytes)):
+        raise ValueError(f"{name} must be a sequence of numbers (highest power first), got the text {coeffs!r}")
+    return tuple(np.atleast_1d(np.asarray(coeffs, dtype=object)).ravel())
 
 
 @dataclass(frozen=True)
@@ -75,6 +99,11 @@ class TransferFunction:
         or a python-control ``TransferFunction`` (duck-typed: no import of either library)."""
         if isinstance(obj, TransferFunction):
             return obj
+        dt = getattr(obj, "dt", None)
+        if dt is not None and dt is not False and not (isinstance(dt, (int, float)) and dt == 0):
+            # python-control: dt=0 continuous, dt>0 or True discrete; scipy: dlti has dt, lti None
+            raise ValueError(f"{name} must be a continuous-time system, got a discrete-time one (dt={dt!r}); "
+                             "convert it first (e.g. with a continuous model of the plant)")
         if hasattr(obj, "to_tf") and not hasattr(obj, "num"):  # scipy StateSpace / ZerosPolesGain
             obj = obj.to_tf()
         num = getattr(obj, "num", None)
@@ -85,15 +114,17 @@ class TransferFunction:
                 if len(num) != 1 or len(num[0]) != 1:
                     raise ValueError(f"{name} must be SISO")
                 num, den = num[0][0], den[0][0]
-            num = np.asarray(num, dtype=float)
-            den = np.asarray(den, dtype=float)
+            num = np.asarray(num)
+            den = np.asarray(den)
             if num.ndim > 1:
                 if num.shape[0] != 1:
                     raise ValueError(f"{name} must be SISO")
                 num = num[0]
+            if den.ndim > 1:
+                den = den[0]
             return cls(tuple(num), tuple(den))
         if isinstance(obj, (tuple, list)) and len(obj) == 2:
-            return cls(tuple(np.atleast_1d(obj[0])), tuple(np.atleast_1d(obj[1])))
+            return cls(_as_coefficients(f"{name} num", obj[0]), _as_coefficients(f"{name} den", obj[1]))
         raise ValueError(f"{name} must be a TransferFunction, (num, den) pair or LTI object, got {obj!r}")
 
     @property
@@ -143,7 +174,14 @@ class Loop:
         object.__setattr__(self, "plant", plant)
         object.__setattr__(self, "actuator", actuator)
         if self.mu is not None:
-            object.__setattr__(self, "mu", check_positive("mu", self.mu))
+            mu = check_positive("mu", self.mu)
+            den = np.array(actuator.den) / actuator.num[0]
+            if not (plant.num == (1.0,) and plant.den == (1.0, 0.0) and len(actuator.num) == 1
+                    and len(den) == 3 and np.allclose(den, (mu * mu, 2.0 * mu, 1.0), rtol=1e-12, atol=0)):
+                raise ValueError(f"mu={mu!r} names the paper-000 loop 1/(s (mu s + 1)^2) but the given plant and "
+                                 "actuator are not that loop; build it with Loop.second_order_actuator(mu), or "
+                                 "leave mu out")
+            object.__setattr__(self, "mu", mu)
 
     @classmethod
     def second_order_actuator(cls, mu: float) -> Loop:
@@ -154,8 +192,10 @@ class Loop:
 
     @classmethod
     def from_coefficients(cls, plant_num, plant_den, actuator_num=(1.0,), actuator_den=(1.0,)) -> Loop:
-        return cls(TransferFunction(tuple(plant_num), tuple(plant_den)),
-                   TransferFunction(tuple(actuator_num), tuple(actuator_den)))
+        """The loop of two coefficient lists each (highest power first); text is refused, not split."""
+        return cls(TransferFunction(_as_coefficients("plant_num", plant_num), _as_coefficients("plant_den", plant_den)),
+                   TransferFunction(_as_coefficients("actuator_num", actuator_num),
+                                    _as_coefficients("actuator_den", actuator_den)))
 
     @property
     def W(self) -> TransferFunction:

@@ -21,11 +21,25 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["check_finite", "check_positive", "check_int", "jsonable"]
+__all__ = ["check_finite", "check_positive", "check_int", "jsonable", "non_finite_paths", "SCALE_RANGE",
+           "COEFFICIENT_RANGE"]
+
+
+#: Magnitudes a physical parameter may take (gains, time constants, amplitudes, frequencies):
+#: beyond them products and powers in the closed forms over- or underflow, so such inputs are
+#: refused rather than answered (a denormal hysteresis is not a model of anything).
+SCALE_RANGE = (1e-50, 1e50)
+#: Magnitudes a non-zero polynomial coefficient may take.
+COEFFICIENT_RANGE = (1e-100, 1e100)
 
 
 def check_finite(name: str, value: Any) -> float:
-    """Return ``value`` as a float, or raise ``ValueError`` if it is not a finite real."""
+    """Return ``value`` as a float, or raise ``ValueError`` if it is not a finite real number.
+
+    Text, bytes, booleans and complex numbers are refused rather than converted: ``"1"`` or
+    ``True`` for a gain is a mistake to report, not a number to guess."""
+    if isinstance(value, (str, bytes, bool, np.bool_, complex, np.complexfloating)):
+        raise ValueError(f"{name} must be a finite real number, got {value!r}")
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -36,11 +50,17 @@ def check_finite(name: str, value: Any) -> float:
 
 
 def check_positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
-    """Return ``value`` as a float, or raise ``ValueError`` unless it is finite and > 0 (>= 0)."""
+    """Return ``value`` as a float, or raise ``ValueError`` unless it is > 0 (>= 0) and, if not
+    zero, within :data:`SCALE_RANGE`."""
     x = check_finite(name, value)
     if x < 0 or (x == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
         raise ValueError(f"{name} must be finite and {bound}, got {value!r}")
+    lo, hi = SCALE_RANGE
+    if x != 0 and not lo <= x <= hi:
+        zero = "0 or " if allow_zero else ""
+        raise ValueError(f"{name} must be {zero}in [{lo:g}, {hi:g}] (out-of-scale values are not modelled), "
+                         f"got {value!r}")
     return x
 
 
@@ -69,3 +89,18 @@ def jsonable(x: Any) -> Any:
     if isinstance(x, np.generic) and not isinstance(x, np.bool_):
         return jsonable(x.item())
     return x
+
+
+def non_finite_paths(x: Any, path: str = "") -> list[str]:
+    """Dotted paths of the non-finite floats in ``x`` (the values :func:`jsonable` turns into None).
+
+    >>> non_finite_paths({"A": float("inf"), "s": [1.0, float("nan")]})
+    ['A', 's[1]']
+    """
+    if isinstance(x, (float, np.floating)):
+        return [] if math.isfinite(x) else [path or "value"]
+    if isinstance(x, Mapping):
+        return [p for k, v in x.items() for p in non_finite_paths(v, f"{path}.{k}" if path else str(k))]
+    if isinstance(x, (list, tuple, np.ndarray)):
+        return [p for i, v in enumerate(x) for p in non_finite_paths(v, f"{path}[{i}]")]
+    return []

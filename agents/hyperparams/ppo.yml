@@ -56,10 +56,15 @@ Chattering-v0:
     c2_range: [1.1, 8.0]
     m_range: [1.1, 8.0]
   # Held-out conditions of the periodic evaluation (EvalCallback); alpha = 1, off the compare grid.
-  eval_conditions:
+  eval_conditions: &held_out_eval
     - {mu: 0.002, alpha: 1.0, Omega: 3.0}
     - {mu: 0.002, alpha: 1.0, Omega: 40.0}
     - {mu: 0.02, alpha: 1.0, Omega: 3.0}
     - {mu: 0.02, alpha: 1.0, Omega: 40.0}
     - {mu: 0.05, alpha: 1.0, Omega: 8.0}
     - {mu: 0.05, alpha: 1.0, Omega: 80.0}
+
+# The same setting as a registered id: ChatteringHybrid-v0 has the hybrid family and the robust box
+# built in (chatter_gym.envs.registration), so it needs no env_kwargs here.
+ChatteringHybrid-v0:
+  eval_conditions: *held_out_eval

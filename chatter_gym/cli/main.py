@@ -89,6 +89,9 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:  # bad input: a clear message, not a traceback
         print(f"chatter-gym {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C: long runs return to Python between kernel calls
+        print(f"chatter-gym {args.command}: interrupted (Ctrl-C); nothing was printed on stdout", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ import sys
 from typing import Any
 
 from ..designs import K2_FACTOR, LEVANT_C1
+from ..validation import jsonable, non_finite_paths
 from ..params import Disturbance, FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 
 __all__ = ["add_loop_args", "add_controller_args", "loop_from_args", "controller_from_args",
@@ -20,10 +21,14 @@ __all__ = ["add_loop_args", "add_controller_args", "loop_from_args", "controller
 
 
 def _floats(text: str) -> list[float]:
-    """Parse ``"1,0.5,1"`` or ``"1 0.5 1"`` into floats (coefficients, highest power first)."""
-    parts = [p for p in text.replace(",", " ").split() if p]
+    """Parse ``"1,0.5,1"`` or ``"1 0.5 1"`` into floats (coefficients, highest power first).
+
+    An empty item (``"1,,1"``) is an error, not a dropped coefficient: it would change the degree."""
+    items = [p.strip() for p in text.split(",")] if "," in text else text.split()
+    if not items or any(p == "" for p in items):
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers with no empty item, got {text!r}")
     try:
-        return [float(p) for p in parts]
+        return [float(p) for p in items]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
 
@@ -88,5 +93,12 @@ def controller_from_args(args: argparse.Namespace):
 
 
 def print_json(obj: Any) -> None:
-    json.dump(obj, sys.stdout, indent=2, allow_nan=False)
-    sys.stdout.write("\n")
+    """One complete, valid JSON document on stdout, or nothing (a ``ValueError`` for the caller).
+
+    Non-finite numbers become ``null`` and are listed under ``"non_finite"`` (a dict only), so a
+    reader never meets ``Infinity`` or half an object: the text is built first, then written."""
+    clean = jsonable(obj)
+    if isinstance(clean, dict):
+        clean["non_finite"] = non_finite_paths(obj)
+    text = json.dumps(clean, indent=2, allow_nan=False)
+    sys.stdout.write(text + "\n")

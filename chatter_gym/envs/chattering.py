@@ -7,7 +7,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from .config import EnvConfig
+from .config import make_config
 from .core import ChatteringCore
 from .render import render_interval
 
@@ -139,7 +139,7 @@ class ChatteringEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4}
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any):
-        self.config = EnvConfig(**kwargs)
+        self.config = make_config(**kwargs)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, "
                              f"got {render_mode!r}")

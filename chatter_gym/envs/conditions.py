@@ -8,6 +8,7 @@ A condition is the actuator time constant :math:`\mu` and the disturbance
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,6 +61,9 @@ class ConditionSampler:
             c[k] = float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
         c["phase"] = float(rng.uniform(0.0, 2 * math.pi))
         c["sigma0_factor"] = float(rng.uniform(0.5, 2.0) * (1.0 if rng.random() < 0.5 else -1.0))
+        if options is not None and not isinstance(options, Mapping):
+            raise ValueError(f"options must be a dict of {RESET_OPTIONS} (or None), got {type(options).__name__} "
+                             f"{options!r}")
         for k, v in (options or {}).items():
             if k not in RESET_OPTIONS:
                 raise ValueError(f"options: unknown key {k!r}; valid keys are {RESET_OPTIONS}")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from gymnasium import spaces
@@ -12,9 +12,23 @@ from ..validation import check_positive
 from .conditions import DEFAULT_RANGES, ConditionSampler
 from .spaces import DEFAULT_C1_RANGE, DEFAULT_C2_RANGE, DEFAULT_M_RANGE, ActionMap
 
-__all__ = ["EnvConfig", "OBSERVATIONS"]
+__all__ = ["EnvConfig", "OBSERVATIONS", "UnknownEnvArgument", "make_config"]
 
 OBSERVATIONS = ("full", "measured")
+
+
+class UnknownEnvArgument(TypeError, ValueError):
+    """An env argument that does not exist (a ``TypeError`` as Python's own, and a ``ValueError`` as the
+    project's bad-input convention, so either ``except`` catches it)."""
+
+
+def make_config(**kwargs) -> EnvConfig:
+    """:class:`EnvConfig` of ``kwargs``; an unknown name raises :class:`UnknownEnvArgument` naming it."""
+    valid = [f.name for f in fields(EnvConfig)]
+    unknown = sorted(set(kwargs) - set(valid))
+    if unknown:
+        raise UnknownEnvArgument(f"unknown env argument(s) {unknown}; valid arguments are {valid} and render_mode")
+    return EnvConfig(**kwargs)
 
 
 @dataclass(frozen=True)

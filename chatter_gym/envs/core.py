@@ -10,6 +10,7 @@ construction (and is tested).
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
@@ -22,6 +23,9 @@ from .spaces import squash_log
 
 __all__ = ["ChatteringCore", "INFO_KEYS", "AMPLITUDE_FLOOR"]
 
+#: Kernel steps of one env decision beyond which it warns (once) and beyond which it is refused.
+WARN_STEPS_PER_DECISION = 10_000_000
+MAX_STEPS_PER_DECISION = 200_000_000
 #: A and P are floored at this fraction of A_ref, P_ref inside the log (reward stays finite).
 AMPLITUDE_FLOOR = 1e-9
 INFO_KEYS = ("amplitude", "frequency", "power", "sta", "k1", "k2", "M", "mu", "alpha", "Omega", "delta",
@@ -46,6 +50,7 @@ class ChatteringCore:
         self.prev_action = np.zeros((self.N, config.actions.dim))
         self.metrics: dict[str, np.ndarray] = {}
         self.last_record: np.ndarray | None = None
+        self._warned_cost = False
 
     # ------------------------------------------------------------------ conditions
     def _set_conditions(self, i: int, mu: float, alpha: float, Omega: float) -> float:
@@ -57,7 +62,20 @@ class ChatteringCore:
         self.A_ref[i], self.P_ref[i] = dA.amplitude, dP.power
         Tc = 2 * math.pi / dA.frequency  # HB period at the amplitude-optimal gains
         self.T[i] = self.cfg.periods * Tc
-        return min(Tc / self.cfg.steps_per_period, 2 * math.pi / Omega / self.cfg.steps_per_disturbance_period)
+        dt = min(Tc / self.cfg.steps_per_period, 2 * math.pi / Omega / self.cfg.steps_per_disturbance_period)
+        self._check_cost(self.T[i] / dt, mu, alpha, Omega)
+        return dt
+
+    def _check_cost(self, steps: float, mu: float, alpha: float, Omega: float) -> None:
+        """Refuse a decision beyond :data:`MAX_STEPS_PER_DECISION` kernel steps; warn once above
+        :data:`WARN_STEPS_PER_DECISION` (about a second per env step)."""
+        what = (f"condition mu={mu:g}, alpha={alpha:g}, Omega={Omega:g} with periods={self.cfg.periods}: one env "
+                f"step would take {steps:.3g} kernel steps")
+        if not steps <= MAX_STEPS_PER_DECISION:
+            raise ValueError(f"{what}, more than {MAX_STEPS_PER_DECISION:.0e}; pin a smaller Omega or fewer periods")
+        if steps > WARN_STEPS_PER_DECISION and not self._warned_cost:
+            self._warned_cost = True
+            warnings.warn(f"{what} (over a second each); this warning is shown once", RuntimeWarning, stacklevel=4)
 
     def begin_reset(self, idx, options=None) -> None:
         """Draw new conditions for ``idx`` and install fresh loops (rng of each sub-env must be set).

@@ -1,19 +1,68 @@
-"""The env's id and episode length, one copy for the project, and its Gymnasium registration."""
+"""The env's ids and episode length, one copy for the project, and their Gymnasium registration.
+
+Each registered id carries its arguments (:data:`VARIANTS`), so that any client works from the id
+alone: clients that build envs from an id only (the RL Zoo's evaluation env, ``record_video``, the
+workers of SB3's ``SubprocVecEnv`` under spawn/forkserver) cannot be handed ``env_kwargs`` reliably.
+
+The ``"chatter_gym:<id>"`` form (e.g. ``gym.make("chatter_gym:Chattering-v0")``) imports the
+package first, so it also works in a fresh worker process that never imported ``chatter_gym``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from types import MappingProxyType
 
 import gymnasium as gym
 
-__all__ = ["ENV_ID", "EPISODE_STEPS", "register"]
+__all__ = ["ENV_ID", "EPISODE_STEPS", "VARIANTS", "register", "env_kwargs_of", "is_chattering_id"]
 
 #: The Gymnasium id of the gain-scheduling task.
 ENV_ID = "Chattering-v0"
 #: Decisions per episode (TimeLimit of ``gymnasium.make``, default of the vector env and the tools).
 EPISODE_STEPS = 20
 
+#: Registered id -> the env arguments built into it (on top of ChatteringEnv's defaults).
+VARIANTS: Mapping[str, Mapping] = MappingProxyType({
+    ENV_ID: MappingProxyType({}),
+    # The PPO setting of agents/hyperparams/ppo.yml: the agent picks STA or FOSMC each step,
+    # inside the robust action box k2 >= 1.1 Delta, M >= 1.1 delta that every baseline uses.
+    "ChatteringHybrid-v0": MappingProxyType({"controller": "hybrid", "c2_range": (1.1, 8.0),
+                                             "m_range": (1.1, 8.0)}),
+})
+
 
 def register() -> None:
-    """Register :data:`ENV_ID` (single and vector entry points) once; the entry points are strings,
-    so registering imports neither the env nor SB3."""
-    if ENV_ID not in gym.registry:
-        gym.register(ENV_ID, entry_point="chatter_gym.envs.chattering:ChatteringEnv",
-                     vector_entry_point="chatter_gym.envs.vector:ChatteringVectorEnv",
-                     max_episode_steps=EPISODE_STEPS)
+    """Register every id of :data:`VARIANTS` (single and vector entry points) once; the entry
+    points are strings, so registering imports neither the env nor SB3."""
+    for env_id, kwargs in VARIANTS.items():
+        if env_id not in gym.registry:
+            gym.register(env_id, entry_point="chatter_gym.envs.chattering:ChatteringEnv",
+                         vector_entry_point="chatter_gym.envs.vector:ChatteringVectorEnv",
+                         max_episode_steps=EPISODE_STEPS, kwargs=dict(kwargs))
+
+
+def env_kwargs_of(env_id: str, env_kwargs: Mapping | None = None) -> dict:
+    """The full env arguments of ``env_id`` with ``env_kwargs`` on top (the id's built-in ones first).
+
+    Raises
+    ------
+    ValueError
+        If ``env_id`` is not registered.
+    """
+    register()
+    try:
+        spec = gym.spec(env_id)
+    except gym.error.Error as e:
+        raise ValueError(f"env id {env_id!r} is not registered ({e}); registered chatter_gym ids: "
+                         f"{list(VARIANTS)}") from None
+    return {**dict(spec.kwargs or {}), **dict(env_kwargs or {})}
+
+
+def is_chattering_id(env_id: str) -> bool:
+    """Whether ``env_id`` is a :class:`~chatter_gym.envs.ChatteringEnv` (any variant, any prefix)."""
+    try:
+        spec = gym.spec(env_id)
+    except gym.error.Error:
+        return False
+    return spec.entry_point == "chatter_gym.envs.chattering:ChatteringEnv"

@@ -3,6 +3,10 @@
 SB3 expects same-step autoreset: the step that ends an episode returns the next episode's first
 observation and puts the last one in ``infos[i]["terminal_observation"]``, with
 ``infos[i]["TimeLimit.truncated"]`` telling a time limit from a termination (for bootstrapping).
+
+:func:`make_sb3_vec_env` wraps the adapter in SB3's ``VecMonitor``, so every finished episode puts
+Monitor's ``info["episode"] = {"r", "l", "t"}`` in its step info: PPO logs ``rollout/ep_rew_mean``
+and ``ep_len_mean``, and ``evaluate_policy`` counts whole episodes (no Monitor warning).
 """
 
 from __future__ import annotations
@@ -10,9 +14,10 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from stable_baselines3.common.vec_env import VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from .registration import EPISODE_STEPS
+from .registration import ENV_ID, EPISODE_STEPS, env_kwargs_of
 from .vector import ChatteringVectorEnv
 
 __all__ = ["SB3VecEnv", "make_sb3_vec_env"]
@@ -90,11 +95,16 @@ def _split(info: dict, n: int) -> list[dict]:
 
 
 def make_sb3_vec_env(num_envs: int = 8, seed: int | None = None, max_episode_steps: int = EPISODE_STEPS,
-                     **kwargs: Any) -> SB3VecEnv:
-    """An SB3 ``VecEnv`` of ``num_envs`` Chattering-v0 sub-envs (``kwargs``: env arguments)."""
+                     env_id: str = ENV_ID, **kwargs: Any) -> VecMonitor:
+    """An SB3 ``VecEnv`` of ``num_envs`` sub-envs of ``env_id`` with episode statistics.
+
+    ``kwargs`` are env arguments on top of the id's built-in ones (e.g. ``env_id=
+    "ChatteringHybrid-v0"`` is the hybrid family in the robust box). The result is
+    ``VecMonitor(SB3VecEnv(...))``: Monitor semantics, ``info["episode"]`` at each episode end.
+    """
     venv = ChatteringVectorEnv(num_envs, max_episode_steps=max_episode_steps, autoreset_mode="same_step",
-                               **kwargs)
+                               **env_kwargs_of(env_id, kwargs))
     env = SB3VecEnv(venv)
     if seed is not None:
         env.seed(seed)
-    return env
+    return VecMonitor(env)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
-from ..params import FirstOrderSMC, SuperTwisting, check_positive
+from ..params import SCALE_RANGE, FirstOrderSMC, SuperTwisting, check_positive
 
 __all__ = ["CONTROLLERS", "DEFAULT_C1_RANGE", "DEFAULT_C2_RANGE", "DEFAULT_M_RANGE", "OBS_SCALES",
            "ActionMap", "action_to_gains", "gains_to_action", "squash_log", "unsquash_log", "check_range"]
@@ -48,6 +48,9 @@ def check_range(name: str, value, lo_limit: float = 0.0) -> tuple[float, float]:
         raise ValueError(f"{name} must be a pair (lo, hi) of finite numbers > {lo_limit}, got {value!r}") from None
     if not (math.isfinite(lo) and math.isfinite(hi) and lo_limit < lo <= hi):
         raise ValueError(f"{name} must be a pair (lo, hi) with {lo_limit} < lo <= hi < inf, got {value!r}")
+    if lo_limit == 0.0 and not (SCALE_RANGE[0] <= lo and hi <= SCALE_RANGE[1]):
+        raise ValueError(f"{name} must lie in [{SCALE_RANGE[0]:g}, {SCALE_RANGE[1]:g}] (out-of-scale values are "
+                         f"not modelled), got {value!r}")
     return lo, hi
 
 

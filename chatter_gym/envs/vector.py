@@ -9,7 +9,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .config import EnvConfig
+from .config import make_config
 from .core import ChatteringCore
 from ..validation import check_int
 from .registration import EPISODE_STEPS
@@ -58,7 +58,7 @@ class ChatteringVectorEnv(VectorEnv):
             raise ValueError(f"autoreset_mode must be 'next_step' or 'same_step', got {autoreset_mode!r}")
         if render_mode is not None:
             raise ValueError("render_mode must be None for the vector env (render a single env)")
-        self.config = EnvConfig(**kwargs)
+        self.config = make_config(**kwargs)
         self.num_envs = int(num_envs)
         self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
         self.autoreset_mode = mode

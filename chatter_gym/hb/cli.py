@@ -6,7 +6,8 @@ import argparse
 import sys
 import warnings
 
-from ..cli.options import add_controller_args, add_loop_args, controller_from_args, loop_from_args, print_json
+from ..cli.options import (add_controller_args, add_loop_args, controller_from_args, disturbance_from_args,
+                           loop_from_args, print_json)
 from ..designs import M_FACTOR
 from ..params import FirstOrderSMC
 from .describing_functions import CONSTANTS
@@ -73,6 +74,7 @@ def add_design_parser(subparsers) -> argparse.ArgumentParser:
 def run_design(args: argparse.Namespace) -> int:
     try:
         loop = loop_from_args(args)
+        disturbance_from_args(args)  # --alpha/--Omega are checked as simulate and hb check them
         alpha = args.alpha if args.alpha > 0 else None
         delta = args.delta if args.delta is not None else (alpha or 1.0)
         Delta = args.Delta if args.Delta is not None else (alpha * args.Omega if alpha else 1.0)

@@ -112,7 +112,11 @@ class SuperTwistingDF(DescribingFunction):
 def describing_function(controller, constant: str = "exact") -> DescribingFunction:
     """DF of a ``params`` controller: ``FirstOrderSMC`` -> ideal relay, relay with hysteresis or
     saturation; ``SuperTwisting`` -> ``SuperTwistingDF`` (``PowerFractionalDF`` when ``k2 = 0``);
-    ``PowerFractional`` -> ``PowerFractionalDF``. A ``DescribingFunction`` is returned unchanged."""
+    ``PowerFractional`` -> ``PowerFractionalDF``. A ``DescribingFunction`` is returned unchanged.
+    ``constant`` is checked for every controller: the relays do not use it, but a wrong value is a
+    mistake to report."""
+    if constant not in CONSTANTS:
+        raise ValueError(f"constant must be one of {CONSTANTS}, got {constant!r}")
     if isinstance(controller, DescribingFunction):
         return controller
     if isinstance(controller, FirstOrderSMC):

@@ -20,6 +20,7 @@ import math
 import warnings
 from dataclasses import asdict, dataclass
 
+import numpy as np
 from scipy.optimize import minimize_scalar
 
 from ..designs import M_FACTOR
@@ -105,12 +106,20 @@ def design_sta(Delta: float, mu: float | None = 0.01, objective: str = "amplitud
     A :class:`UserWarning` is issued when Remark 4's finite-time conditions fail.
     """
     Delta = check_positive("Delta", Delta)
+    mu = None if mu is None else check_positive("mu", mu)
     k2 = check_positive("k2_factor", k2_factor) * Delta
     objective = _objective(objective)
     if loop is None:
         k1 = (k1_min_amplitude if objective == "amplitude" else k1_min_power)(k2, constant)
         if round_coefficient is not None:
+            if isinstance(round_coefficient, bool) or not isinstance(round_coefficient, (int, np.integer)) \
+                    or not 0 <= round_coefficient <= 15:
+                raise ValueError(f"round_coefficient (--round) must be an integer in [0, 15] (decimals of "
+                                 f"k1/sqrt(Delta)), got {round_coefficient!r}")
             k1 = round(k1 / math.sqrt(Delta), int(round_coefficient)) * math.sqrt(Delta)
+            if k1 <= 0:
+                raise ValueError(f"round_coefficient (--round) = {round_coefficient} rounds k1/sqrt(Delta) to 0; "
+                                 "use more decimals")
         pred = sta_closed_form(k1, k2, mu, constant) if mu is not None else None
     else:
         def cost(u: float) -> float:

@@ -16,8 +16,10 @@ candidates, whatever their spacing - no grid can miss them. A scale-free scan on
 (sign changes + ``brentq``; for general :math:`\rho` also refinement at local minima of
 :math:`|F|` and geometric tail extension) backs this up. Candidates are polished by Newton on the
 complex equation and kept only if :math:`|NW+1| < 10^{-9}`: python-control's absolute
-determinant threshold, which loses the relay cycle of :math:`1/(s(\mu s+1)^2)` for
-:math:`\mu \le 0.01`, has no counterpart here.
+determinant threshold (:math:`10^{-8}`), which loses the relay cycle of :math:`1/(s(\mu s+1)^2)`
+from :math:`\mu \le 0.001` on (at :math:`\mu = 0.01` it still finds it on some grids, off by
+:math:`10^{-4}` to :math:`7\cdot10^{-4}`; the result depends on the grid: ``benchmarks/bench_hb.py``
+and ``python-control-crosscheck.md``), has no counterpart here.
 
 Stability (Loeb criterion, generalised to frequency-dependent DFs as in 002 Prop. 2): perturbing
 :math:`N(A+\Delta a, s)\,W(s) = -1` at :math:`s = j\Omega` gives

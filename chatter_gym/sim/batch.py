@@ -15,15 +15,19 @@ import numpy as np
 from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
 from ._kernel import layout
 from ._kernel.driver import run_batch, run_batch_serial
-from .controllers import C_K1, C_K2, C_M, controller_row, initial_mode
+from .controllers import C_EPS, C_K1, C_K2, C_M, controller_row, initial_mode
 from .metrics import chattering_metrics
 from .realization import realize
-from .stepsize import step_size
+from .stepsize import phase_crossover, step_size
 
 __all__ = ["LoopBatch", "DEFAULT_STATE_BOUND"]
 
 #: A state component beyond this magnitude ends the run as diverged.
 DEFAULT_STATE_BOUND = 1e12
+#: A boundary layer crossed in less than this fraction of a step is integrated as the ideal relay.
+THIN_LAYER_FRACTION = 1e-3
+#: Most steps one advance may take (far below int64; the simulate budget is much smaller).
+MAX_STEPS_PER_ADVANCE = 1e12
 #: Below this many loop-steps in one call, one thread beats waking the thread pool.
 PARALLEL_MIN_STEPS = 200_000
 #: Rows of the two families :meth:`LoopBatch.controller_rows` writes (STA with rho = 1/2, ideal relay).
@@ -50,12 +54,17 @@ class LoopBatch:
 
     def __init__(self, loops, controllers, disturbances=None, x0=1.0, *, dt=None, state0=None, v0=0.0,
                  bound: float = DEFAULT_STATE_BOUND):
-        loops = _as_list(loops, Loop)
+        loops = _as_list(loops, Loop, "loops")
         N = len(loops)
         controllers = _broadcast(controllers, N, "controllers")
         if disturbances is None:
             disturbances = Disturbance()
         disturbances = _broadcast(disturbances, N, "disturbances")
+        for d in disturbances:
+            if not isinstance(d, Disturbance):
+                raise ValueError(f"disturbances must be chatter_gym.Disturbance objects, got {type(d).__name__} {d!r}")
+        if isinstance(x0, (str, bytes)) or np.iscomplexobj(x0):
+            raise ValueError(f"x0 must be real, got {x0!r}")
         x0 = _finite_array(x0, N, "x0")
         v0 = _finite_array(v0, N, "v0")
         if not (bound > 0 and math.isfinite(bound)):
@@ -89,13 +98,37 @@ class LoopBatch:
             self.dt = np.array([step_size(lp, d) for lp, d in zip(loops, disturbances)])
         else:
             self.dt = _positive_array(dt, N, "dt")
+        self._thin_layers_as_relays(controllers)
         sig0 = np.einsum("ij,ij->i", self.C, self.X[:, :n])
-        self.modes = np.array([initial_mode(c, s) for c, s in zip(controllers, sig0)], dtype=np.int64)
+        modes = [initial_mode(c, s) for c, s in zip(controllers, sig0)]
+        # a layer integrated as the relay (thin) has no in-layer mode 0
+        modes = [(1 if s >= 0 else -1) if m == 0 and self.ctrl[i, C_EPS] == 0 else m
+                 for i, (m, s) in enumerate(zip(modes, sig0))]
+        self.modes = np.array(modes, dtype=np.int64)
         self.marks = np.zeros((N, 2))
         self.marks[:, layout.K_TMARK] = -1e300
         self.t = np.zeros(N)
         self.bound = float(bound)
         self.diverged = np.zeros(N, dtype=bool)
+
+    def _thin_layers_as_relays(self, controllers) -> None:
+        r"""A boundary layer the step cannot resolve is integrated as its limit, the ideal relay (F1).
+
+        Inside the layer the loop gain is :math:`M/\varepsilon`: a layer crossed in less than
+        :data:`THIN_LAYER_FRACTION` of a step (crossing time :math:`2\varepsilon/(A\omega)` with the
+        relay's HB amplitude and frequency) makes every RK4 step across it meaningless, while its
+        effect on the chattering is of relative order :math:`\varepsilon/A`, below
+        :math:`10^{-3}\,\omega h / 2`: the relay *is* the answer to that precision."""
+        for i, c in enumerate(controllers):
+            eps = getattr(c, "boundary_layer", 0.0)
+            if not eps:
+                continue
+            w = phase_crossover(self.loops[i])
+            if w is None:
+                continue
+            A = 4 * c.M * abs(self.loops[i].W(1j * w)) / math.pi
+            if 2 * eps / (A * w) < THIN_LAYER_FRACTION * self.dt[i]:
+                self.ctrl[i, C_EPS] = 0.0
 
     def _write_realization(self, i: int, r) -> None:
         k = r.n
@@ -197,7 +230,12 @@ class LoopBatch:
         ``first_harmonic=False`` skips its projection (``first_harmonic`` and
         ``power_first_harmonic`` are then 0), which saves two trigonometric calls per RK stage."""
         duration = np.broadcast_to(np.asarray(duration, dtype=float), (self.N,))
-        nsteps = np.where(self.diverged, 0, np.maximum(np.rint(duration / self.dt), 0)).astype(np.int64)
+        ratio = np.where(self.diverged, 0.0, np.maximum(np.rint(duration / self.dt), 0.0))
+        if not np.all(ratio <= MAX_STEPS_PER_ADVANCE):  # also NaN: never cast garbage to int64 (F4)
+            i = int(np.argmax(~(ratio <= MAX_STEPS_PER_ADVANCE)))
+            raise ValueError(f"duration / dt = {duration[i]:.3g} / {self.dt[i]:.3g} is {ratio[i]:.3g} steps in one "
+                             f"advance; at most {MAX_STEPS_PER_ADVANCE:.0e} (raise dt or advance in parts)")
+        nsteps = ratio.astype(np.int64)
         tmeas = self.t + np.broadcast_to(np.asarray(measure_from, dtype=float), (self.N,))
         R = int(nsteps.max() // record_every + 1) if record_every > 0 else 1
         rec = np.full((self.N, R, 4), np.nan)
@@ -216,8 +254,18 @@ class LoopBatch:
         return out
 
 
-def _as_list(obj, cls) -> list:
-    return [obj] if isinstance(obj, cls) else list(obj)
+def _as_list(obj, cls, name: str) -> list:
+    if isinstance(obj, cls):
+        return [obj]
+    if not isinstance(obj, Sequence) or isinstance(obj, (str, bytes)):
+        raise ValueError(f"{name} must be a {cls.__name__} or a sequence of them, got {type(obj).__name__} {obj!r}")
+    lst = list(obj)
+    if not lst:
+        raise ValueError(f"{name} must not be empty")
+    bad = [x for x in lst if not isinstance(x, cls)]
+    if bad:
+        raise ValueError(f"{name} must hold chatter_gym.{cls.__name__} objects, got {type(bad[0]).__name__} {bad[0]!r}")
+    return lst
 
 
 def _broadcast(obj, N: int, name: str) -> list:
@@ -238,7 +286,10 @@ def _observability(C: np.ndarray, A: np.ndarray) -> np.ndarray:
 
 
 def _finite_array(x, N: int, name: str) -> np.ndarray:
-    a = np.broadcast_to(np.asarray(x, dtype=float), (N,)).copy()
+    try:
+        a = np.broadcast_to(np.asarray(x, dtype=float), (N,)).copy()
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be one real number or {N} of them, got {x!r}") from None
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} must be finite")
     return a

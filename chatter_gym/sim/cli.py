@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import sys
+import time
+import warnings
 
 from ..cli.options import (add_controller_args, add_loop_args, controller_from_args, disturbance_from_args,
                            loop_from_args, print_json)
-from .steady import DEFAULT_X0, simulate
+from .steady import DEFAULT_X0, UnresolvedStepWarning, simulate
 
 __all__ = ["add_simulate_parser", "run_simulate"]
 
@@ -24,6 +27,8 @@ def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
     g.add_argument("--t-final", type=float, default=None,
                    help="simulate exactly [0, t_final] (default: until two windows agree)")
     g.add_argument("--dt", type=float, default=None, help="step (default: automatic, see docs/simulation.md)")
+    g.add_argument("--force", action="store_true",
+                   help="run beyond the step budget (chatter_gym.sim.budget; Ctrl-C still stops it)")
     g.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run_simulate)
     return p
@@ -31,9 +36,14 @@ def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
 
 def run_simulate(args: argparse.Namespace) -> int:
     loop = loop_from_args(args)
-    r = simulate(loop, controller_from_args(args), disturbance_from_args(args), x0=args.x0,
-                 dt=args.dt, t_final=args.t_final)
+    with _ProgressBar() as bar, warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UnresolvedStepWarning)
+        r = simulate(loop, controller_from_args(args), disturbance_from_args(args), x0=args.x0,
+                     dt=args.dt, t_final=args.t_final, force=args.force, progress=bar.update)
+    for w in caught:
+        print(f"chatter-gym simulate: warning: {w.message}", file=sys.stderr)
     d = r.to_dict()
+    d["warnings"] = [str(w.message) for w in caught]
     if args.json:
         print_json(d)
         return 0
@@ -45,9 +55,37 @@ def run_simulate(args: argparse.Namespace) -> int:
     print(f"  power  <dsigma/dt ^2>    {r.power:.6e}")
     print(f"  power  A1^2 w^2 / 2      {r.power_first_harmonic:.6e}")
     print(f"  window {r.window:.4g} s ({r.n_periods} periods) ending at t = {r.t_final:.6g} s, dt = {r.dt:.3e}")
-    flags = [k for k in ("steady", "diverged", "oscillating") if d[k]]
+    flags = [k for k in ("steady", "diverged", "oscillating", "resolved") if d[k]]
     print(f"  flags: {', '.join(flags) or 'none'}; zeno steps {r.zeno_steps}")
     return 0
+
+
+class _ProgressBar:
+    """A tqdm bar over simulated time for runs that take more than a few seconds (if tqdm is there)."""
+
+    def __init__(self, min_seconds: float = 3.0):
+        self.min_seconds, self.bar, self.t0 = min_seconds, None, time.monotonic()
+
+    def update(self, done: float, total: float) -> None:
+        if self.bar is None:
+            if time.monotonic() - self.t0 < self.min_seconds or not sys.stderr.isatty():
+                return
+            try:
+                from tqdm import tqdm
+            except ImportError:
+                return
+            self.bar = tqdm(total=total, unit="s", desc="simulated time", file=sys.stderr)
+        self.bar.total = total
+        self.bar.n = done
+        self.bar.refresh()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.close()
+        return False
 
 
 def _poly(c) -> str:

@@ -16,17 +16,20 @@ whether it agreed with the window before it.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+import warnings
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from ..params import Disturbance, Loop
-from .batch import LoopBatch
+from . import budget
+from .batch import LoopBatch, _broadcast
+from .budget import MAX_REFINEMENTS, MIN_STEPS_PER_PERIOD, MIN_STEPS_PER_TIME_SCALE, check_budget
 from .metrics import METRIC_KEYS
-from .stepsize import chattering_period_estimate
+from .stepsize import STEPS_PER_PERIOD, STEPS_PER_TIME_CONSTANT, chattering_period_estimate, fastest_time_scale
 
-__all__ = ["SimulationResult", "simulate", "simulate_batch", "window_length", "DEFAULT_X0"]
+__all__ = ["SimulationResult", "simulate", "simulate_batch", "window_length", "DEFAULT_X0", "UnresolvedStepWarning"]
 
 #: Default initial sigma (actuator at rest): any sigma0 != 0 starts the oscillation; 1 is outside
 #: the chattering amplitude of every table case, so the run also shows the convergence to it.
@@ -52,6 +55,10 @@ class SimulationResult:
     diverged: bool
     zeno_steps: int
     oscillating: bool
+    #: whether the step resolves the run (``chatter_gym.sim.budget``): False only with a fixed dt
+    resolved: bool = True
+    #: steps per measured chattering period (None without an oscillation)
+    steps_per_period: float | None = None
     trajectory: dict[str, np.ndarray] | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self, trajectory: bool = False) -> dict[str, Any]:
@@ -88,42 +95,166 @@ def _agree(a: dict, b: dict, i: int, rtol: float) -> bool:
     return bool(a["oscillating"][i] and b["oscillating"][i])
 
 
+def _int_arg(name: str, value, lo: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
+        raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
+    return int(value)
+
+
+def _real_arg(name: str, value):
+    """A real scalar or array argument (complex and text refused, not cast)."""
+    if isinstance(value, (str, bytes)) or np.iscomplexobj(value):
+        raise ValueError(f"{name} must be real, got {value!r}")
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number or a sequence of them, got {value!r}") from None
+
+
+def _check_args(dt, t_final, periods, rtol, max_windows, record_every):
+    periods = _int_arg("periods", periods, 2)
+    max_windows = _int_arg("max_windows", max_windows, 1)
+    record_every = _int_arg("record_every", record_every, 0)
+    if rtol is not None:
+        r = _real_arg("rtol", rtol)
+        if r.ndim or not (math.isfinite(float(r)) and 0 < float(r) < 1):
+            raise ValueError(f"rtol must be a number in (0, 1), got {rtol!r}")
+    if dt is not None:
+        _real_arg("dt", dt)
+    if t_final is not None:
+        _real_arg("t_final", t_final)
+    return periods, max_windows, record_every
+
+
 def simulate_batch(loops, controllers, disturbances=None, x0=DEFAULT_X0, *, dt=None, t_final=None,
                    periods: int = 20, rtol: float | None = None, max_windows: int = 200,
-                   record_every: int = 0, state0=None) -> list[SimulationResult]:
+                   record_every: int = 0, state0=None, force: bool = False, progress=None) -> list[SimulationResult]:
     """Steady-state chattering of N loops in one batched run (see the module docstring).
 
     ``loops``, ``controllers``, ``disturbances`` and ``x0`` broadcast to a common length N. All N
     loops advance together in one kernel call per window; loops already steady are frozen.
     ``record_every`` > 0 returns the last window's trajectory sampled every that many steps.
+
+    The run is estimated up front and refused beyond the step budget unless ``force``; after it,
+    the step is checked against the measured chattering period and refined automatically where
+    ``dt`` is automatic (``resolved = False`` and a warning where ``dt`` is fixed): see
+    :mod:`chatter_gym.sim.budget`. ``progress(done, total)`` (seconds of simulated time, over all
+    loops) is called between kernel calls.
     """
+    periods, max_windows, record_every = _check_args(dt, t_final, periods, rtol, max_windows, record_every)
     batch = LoopBatch(loops, controllers, disturbances, x0, dt=dt, state0=state0)
+    res = _run(batch, t_final, periods, rtol, max_windows, record_every, force, progress)
+    if dt is not None:
+        return [_flag_unresolved(r, batch.loops[i]) for i, r in enumerate(res)]
+    for _ in range(MAX_REFINEMENTS):
+        redo = [i for i, r in enumerate(res) if _refined_dt(r, batch.loops[i]) is not None]
+        if not redo:
+            break
+        ctrls = _broadcast(controllers, batch.N, "controllers")
+        x0s = np.broadcast_to(np.asarray(x0, dtype=float), (batch.N,))
+        sub = LoopBatch([batch.loops[i] for i in redo], [ctrls[i] for i in redo],
+                        [batch.disturbances[i] for i in redo], x0s[redo],
+                        dt=[_refined_dt(res[i], batch.loops[i]) for i in redo],
+                        state0=None if state0 is None else [state0[i] for i in redo])
+        for i, r in zip(redo, _run(sub, None if t_final is None else np.broadcast_to(t_final, (batch.N,))[redo],
+                                   periods, rtol, max_windows, record_every, force, progress)):
+            res[i] = r
+    return [_flag_unresolved(r, batch.loops[i], warn=False) for i, r in enumerate(res)]
+
+
+def _resolution(r: SimulationResult, loop: Loop) -> tuple[float | None, float]:
+    """(steps per measured period or None, steps per fastest time scale)."""
+    per_period = (2 * math.pi / r.frequency / r.dt) if (r.oscillating and r.frequency > 0) else None
+    return per_period, fastest_time_scale(loop) / r.dt
+
+
+def _refined_dt(r: SimulationResult, loop: Loop) -> float | None:
+    """The step that would resolve ``r``, or None if ``r`` is resolved (module ``budget``)."""
+    per_period, per_tau = _resolution(r, loop)
+    h = r.dt
+    if per_period is not None and per_period < MIN_STEPS_PER_PERIOD:
+        h = min(h, 2 * math.pi / r.frequency / STEPS_PER_PERIOD)
+    if per_tau < MIN_STEPS_PER_TIME_SCALE:
+        h = min(h, fastest_time_scale(loop) / STEPS_PER_TIME_CONSTANT)
+    return h if h < r.dt else None
+
+
+def _flag_unresolved(r: SimulationResult, loop: Loop, warn: bool = True) -> SimulationResult:
+    per_period, _ = _resolution(r, loop)
+    better = _refined_dt(r, loop)
+    if better is not None and warn:
+        shown = f"{per_period:.3g}" if per_period else "no"
+        warnings.warn(f"dt = {r.dt:.3g} s does not resolve this run ({shown} "
+                      f"steps per measured chattering period, {fastest_time_scale(loop) / r.dt:.3g} per fastest "
+                      f"time scale; floors {MIN_STEPS_PER_PERIOD} and {MIN_STEPS_PER_TIME_SCALE:g}): its result is "
+                      f"flagged resolved=False; dt = {better:.3g} s would resolve it (or leave dt automatic)",
+                      UnresolvedStepWarning, stacklevel=3)
+    return replace(r, resolved=better is None, steps_per_period=per_period)
+
+
+class UnresolvedStepWarning(UserWarning):
+    """A fixed ``dt`` that does not resolve the run (see :mod:`chatter_gym.sim.budget`)."""
+
+
+def _advance_chunked(batch: LoopBatch, duration: np.ndarray, progress, clock) -> None:
+    """Advance unmeasured time in kernel calls of at most ``MAX_STEPS_PER_CALL`` steps each."""
+    left = np.asarray(duration, dtype=float).copy()
+    chunk = budget.MAX_STEPS_PER_CALL * batch.dt
+    while np.any(left > 0):
+        step = np.minimum(left, chunk)
+        batch.advance(step, measure_from=np.inf)
+        left = np.where(batch.diverged, 0.0, left - step)
+        clock(float(step.sum()))
+
+
+def _run(batch, t_final, periods, rtol, max_windows, record_every, force, progress) -> list[SimulationResult]:
     N = batch.N
     W = np.array([window_length(lp, d, periods) for lp, d in zip(batch.loops, batch.disturbances)])
     has_dist = np.array([d.alpha > 0 for d in batch.disturbances])
     tol = np.where(has_dist, 1e-3, 1e-7) if rtol is None else np.full(N, float(rtol))
     if t_final is not None:
-        tf = np.broadcast_to(np.asarray(t_final, dtype=float), (N,))
+        tf = np.broadcast_to(_real_arg("t_final", t_final), (N,))
         if not np.all((tf > 0) & np.isfinite(tf)):
             raise ValueError(f"t_final must be finite and > 0, got {t_final!r}")
         W = np.minimum(W, tf / 2)
+        total = tf
+    else:
+        total = 3 * W  # warm-up and two windows: the least a convergence run takes
+    for i in range(N):
+        check_budget(window=W[i], dt=batch.dt[i], total=total[i], force=force,
+                     what="t_final" if t_final is not None else "simulate")
+    done_time = [0.0]
+    grand = float(np.sum(total))
+
+    def clock(seconds: float) -> None:
+        done_time[0] += seconds
+        if progress is not None:
+            progress(done_time[0], max(grand, done_time[0]))
+
+    if t_final is not None:
         lead = tf - 2 * W
         if np.any(lead > 0):
-            batch.advance(np.maximum(lead, 0.0), measure_from=np.inf)
+            _advance_chunked(batch, np.maximum(lead, 0.0), progress, clock)
         prev = batch.advance(W)
+        clock(float(W.sum()))
         last = batch.advance(W, record_every=record_every)
+        clock(float(W.sum()))
         steady = [_agree(prev, last, i, tol[i]) for i in range(N)]
         return [_result(last, i, t_final=batch.t[i], dt=batch.dt[i], window=W[i], steady=steady[i],
                         record=_record(last, i) if record_every else None) for i in range(N)]
     batch.advance(W, measure_from=np.inf)  # warm-up
     prev = batch.advance(W)
+    clock(float(2 * W.sum()))
     done = np.zeros(N, dtype=bool)
     final: list[SimulationResult | None] = [None] * N
+    spent = 3 * W / batch.dt  # steps so far (warm-up, first window) plus the next one
     for _ in range(max_windows):
         active = ~done & ~batch.diverged
-        if not active.any():
-            break
+        if not active.any() or (not force and np.any(spent[active] > budget.MAX_STEPS)):
+            break  # budget spent: the result so far, flagged steady=False (module budget)
+        spent = spent + W / batch.dt
         cur = batch.advance(np.where(active, W, 0.0), record_every=record_every)
+        clock(float(W[active].sum()))
         for i in np.flatnonzero(active):
             ok = _agree(prev, cur, i, tol[i])
             stopped = not (cur["oscillating"][i] or prev["oscillating"][i]) and _still(prev, cur, i)
@@ -156,8 +287,22 @@ def _record(m: dict, i: int) -> dict[str, np.ndarray]:
 def simulate(loop: Loop, controller, disturbance: Disturbance | None = None, *, x0: float = DEFAULT_X0,
              dt: float | None = None, t_final: float | None = None, periods: int = 20,
              rtol: float | None = None, max_windows: int = 200, record_every: int = 0,
-             state0=None) -> SimulationResult:
-    """Steady-state chattering of one loop (a batch of one: the same kernel as everything else)."""
+             state0=None, force: bool = False, progress=None) -> SimulationResult:
+    """Steady-state chattering of one loop (a batch of one: the same kernel as everything else).
+
+    Raises
+    ------
+    ValueError
+        For an argument of the wrong type or out of range (named), or a run beyond the step
+        budget (:class:`~chatter_gym.sim.budget.StepBudgetError`; ``force=True`` lifts the total)."""
+    if not isinstance(loop, Loop):
+        raise ValueError(f"loop must be a chatter_gym.Loop, got {type(loop).__name__} {loop!r}")
+    if disturbance is not None and not isinstance(disturbance, Disturbance):
+        raise ValueError(f"disturbance must be a chatter_gym.Disturbance or None, got {type(disturbance).__name__} "
+                         f"{disturbance!r}")
+    if isinstance(x0, (list, tuple, np.ndarray)) or isinstance(x0, (str, bytes)) or np.iscomplexobj(x0):
+        raise ValueError(f"x0 must be one real number (the initial sigma; state0 sets a full state), got {x0!r}")
     return simulate_batch([loop], [controller], [disturbance or Disturbance()], [x0], dt=dt,
                           t_final=t_final, periods=periods, rtol=rtol, max_windows=max_windows,
-                          record_every=record_every, state0=None if state0 is None else [state0])[0]
+                          record_every=record_every, state0=None if state0 is None else [state0], force=force,
+                          progress=progress)[0]

@@ -1,0 +1,79 @@
+r"""What a simulation may cost and when its step resolves it: the up-front step budget and the
+a-posteriori resolution check of :func:`~chatter_gym.sim.simulate`.
+
+Budget (before anything runs)
+-----------------------------
+A run is a sequence of kernel calls; Python regains control (and Ctrl-C is honoured) only between
+them. So no call may take more than :data:`MAX_STEPS_PER_CALL` steps (a few seconds at the
+measured 5-10 M steps/s on one core): long lead-ins are split into calls of that size, and a
+measurement window larger than that is refused. The whole run is estimated up front (``t_final /
+dt``, or warm-up plus two windows without it) and refused beyond :data:`MAX_STEPS` unless
+``force=True`` (``--force``); a convergence run that has spent the budget stops there, with
+``steady = False`` (as at ``max_windows``).
+
+Resolution (after the run)
+--------------------------
+The step is checked against what the run measured: :math:`T/h` steps per measured chattering
+period :math:`T = 2\pi/\omega` must be at least :data:`MIN_STEPS_PER_PERIOD`, and :math:`\tau/h`
+steps per fastest time scale :math:`\tau` (:func:`~chatter_gym.sim.stepsize.fastest_time_scale`)
+at least :data:`MIN_STEPS_PER_TIME_SCALE`. With the automatic step a run below either floor is
+repeated with the step refined to :math:`T/` :data:`~chatter_gym.sim.stepsize.STEPS_PER_PERIOD`
+(at most :data:`MAX_REFINEMENTS` times); with a step the user fixed, the result carries
+``resolved = False`` and a warning says which step would resolve it.
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["MAX_STEPS", "MAX_STEPS_PER_CALL", "MIN_STEPS_PER_WINDOW", "MIN_STEPS_PER_PERIOD",
+           "MIN_STEPS_PER_TIME_SCALE", "MAX_REFINEMENTS", "PROGRESS_MIN_STEPS", "StepBudgetError", "check_budget",
+           "steps_of"]
+
+#: Steps one run may take without ``force`` (about half a minute).
+MAX_STEPS = 300_000_000
+#: Steps of one kernel call (Python, and Ctrl-C, get control back after each).
+MAX_STEPS_PER_CALL = 20_000_000
+#: A measurement window shorter than this many steps measures nothing.
+MIN_STEPS_PER_WINDOW = 64
+#: Floor of the a-posteriori check: steps per measured chattering period.
+MIN_STEPS_PER_PERIOD = 32
+#: Floor of the a-posteriori check: steps per fastest time scale of the loop.
+MIN_STEPS_PER_TIME_SCALE = 1.0
+#: Automatic refinements of the step after a run below a floor.
+MAX_REFINEMENTS = 2
+#: Runs estimated above this many steps show a progress bar in the CLI (a few seconds).
+PROGRESS_MIN_STEPS = 20_000_000
+
+
+class StepBudgetError(ValueError):
+    """A run that would exceed the step budget (the message says what would bring it in)."""
+
+
+def steps_of(duration: float, dt: float) -> float:
+    """Steps of ``duration`` at ``dt`` as a float (no int64 overflow for absurd ratios)."""
+    return duration / dt
+
+
+def check_budget(*, window: float, dt: float, total: float, force: bool, what: str) -> None:
+    """Refuse a window that one kernel call cannot hold, a window with too few steps, and, unless
+    ``force``, a run of more than :data:`MAX_STEPS` steps.
+
+    Raises
+    ------
+    StepBudgetError
+        Naming ``dt``, ``t_final`` or the loop and disturbance scales that set the window.
+    """
+    per_window = steps_of(window, dt)
+    if not math.isfinite(per_window) or per_window > MAX_STEPS_PER_CALL:
+        raise StepBudgetError(f"{what}: the measurement window of {window:.3g} s at dt = {dt:.3g} s needs "
+                              f"{per_window:.3g} steps; one window may take at most {MAX_STEPS_PER_CALL:.0e} "
+                              "(raise dt, or give a faster disturbance / shorter t_final)")
+    if per_window < MIN_STEPS_PER_WINDOW:
+        raise StepBudgetError(f"{what}: the measurement window of {window:.3g} s holds only {per_window:.3g} steps "
+                              f"of dt = {dt:.3g} s; at least {MIN_STEPS_PER_WINDOW} are needed: use dt <= "
+                              f"{window / MIN_STEPS_PER_WINDOW:.3g} s or a longer t_final")
+    if not force and steps_of(total, dt) > MAX_STEPS:
+        raise StepBudgetError(f"{what}: the run needs about {steps_of(total, dt):.3g} steps (dt = {dt:.3g} s over "
+                              f"{total:.3g} s), more than the budget of {MAX_STEPS:.0e}; pass force=True "
+                              "(--force) to run it anyway (it can be stopped with Ctrl-C)")

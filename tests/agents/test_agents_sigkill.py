@@ -1,0 +1,92 @@
+"""Fault test (issue 11): a training run SIGKILLed at random moments, 5 times, leaves a directory
+that ``--resume`` continues and that ``compare`` refuses or scores correctly, never a mixed one."""
+
+import multiprocessing
+import os
+import random
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+
+from agents.compare import compare  # noqa: E402
+from agents.rundir import RunDirError, check_run, saved_timesteps  # noqa: E402
+from agents.train import main  # noqa: E402
+
+TIMESTEPS = 1024
+TRAIN = ["--preset", "tiny", "--timesteps", str(TIMESTEPS), "--n-envs", "2", "--no-progress", "--hyperparams",
+         "n_steps:32", "batch_size:32", "n_epochs:1", "checkpoint_freq:64", "eval_freq:128"]
+COND = [{"mu": 0.01, "alpha": 1.0, "Omega": 10.0}]
+
+
+def _argv(out: Path) -> list[str]:
+    resume = ["--resume", str(out)] if (out / "config.yml").exists() else []
+    return [*TRAIN, *resume, "--out", str(out)]
+
+
+def _child(argv):
+    import agents.train
+
+    os._exit(agents.train.main(argv))
+
+
+def _start(out: Path):
+    # fork: the child starts training at once (torch, SB3 and the kernels are already imported here)
+    proc = multiprocessing.get_context("fork").Process(target=_child, args=(_argv(out),))
+    proc.start()
+    return proc
+
+
+def _checkpoints(out: Path) -> int:
+    return len(list((out / "checkpoints").glob("*.zip")))
+
+
+def _assert_not_mixed(out: Path) -> None:
+    """Every file is complete, and the directory is one run: complete, or refused as incomplete."""
+    if not out.exists():
+        return
+    for p in (out / "checkpoints").glob("*.zip"):
+        assert saved_timesteps(p) is not None, f"broken checkpoint {p.name}"
+    if (out / "eval" / "evaluations.npz").exists():
+        ts = np.load(out / "eval" / "evaluations.npz")["timesteps"]
+        assert np.all(np.diff(ts) > 0), f"evaluation history out of order: {ts}"
+    if (out / "config.yml").exists():
+        assert yaml.safe_load((out / "config.yml").read_text())["timesteps"] == TIMESTEPS
+    try:
+        cfg = check_run(out)
+    except RunDirError as e:
+        assert "incomplete" in str(e) or "no saved model" in str(e) or "not a training run" in str(e)
+    else:
+        assert saved_timesteps(out / "model.zip") >= cfg["timesteps"]
+
+
+def test_sigkill_at_random_moments_then_resume_and_compare(tmp_path):
+    out = tmp_path / "run"
+    rng = random.Random(20261215)
+    kills = 0
+    for _ in range(5):
+        before = _checkpoints(out)
+        proc = _start(out)
+        deadline = time.monotonic() + 120
+        while proc.is_alive() and _checkpoints(out) == before and time.monotonic() < deadline:
+            time.sleep(0.01)  # until training is under way (its first new checkpoint)
+        time.sleep(rng.uniform(0.0, 0.6))  # then a random moment: in a rollout, an update or a write
+        if proc.is_alive():
+            proc.kill()  # SIGKILL: no handler, no cleanup
+            kills += 1
+        proc.join(timeout=60)
+        _assert_not_mixed(out)
+    assert main(_argv(out)) == 0  # resume to the end
+    assert kills >= 3  # most attempts were killed mid-run, not finished first
+    _assert_not_mixed(out)
+    cfg = check_run(out)
+    ts = np.load(out / "eval" / "evaluations.npz")["timesteps"]
+    assert list(ts) == list(range(128, TIMESTEPS + 1, 128))  # history complete across every resume
+    assert not list(out.rglob("*.tmp"))
+    report = compare(out, conditions=COND, oracle=False, plot=False, out_dir=tmp_path / "cmp")
+    (row,) = report["conditions"]
+    assert np.isfinite(row["policies"]["learned"]["reward"]) and report["env_kwargs"] == cfg["env_kwargs"]
