@@ -11,7 +11,7 @@ import numpy as np
 
 from ..params import FirstOrderSMC, PowerFractional, SuperTwisting
 from ..validation import check_positive
-from .describing_functions import (DescribingFunction, IdealRelay, RelayWithHysteresis, Saturation, _amplitude,
+from .describing_functions import (CONSTANTS, DescribingFunction, IdealRelay, RelayWithHysteresis, Saturation, _amplitude,
                                    _frequency, power_constant)
 from .polynomials import padd
 

@@ -38,6 +38,7 @@ def test_zoo_file_has_the_hyperparameters_of_the_project_config():
         assert pk["activation_fn"] == "tanh"  # PPO's default activation, so the Zoo file need not name it
 
 
+@pytest.mark.slow  # required evidence: stays in the default run
 def test_zoo_train_and_enjoy_end_to_end(tmp_path):
     train = _run(["rl_zoo3.train", "--algo", "ppo", "--env", "ChatteringHybrid-v0", "--gym-packages", "chatter_gym",
                   "-n", "2000", "--conf-file", str(ZOO_FILE), "-f", "logs", "--seed", "0", "--num-threads", "1",

@@ -47,6 +47,7 @@ def test_sb3_adapter_has_monitor_episode_statistics():
     assert lengths == [20] * 4 and np.all(np.isfinite(rewards))
 
 
+@pytest.mark.slow  # required evidence: stays in the default run
 def test_subproc_vec_env_workers_build_the_env_from_the_id_alone():
     pytest.importorskip("stable_baselines3")
     from stable_baselines3.common.env_util import make_vec_env
