@@ -95,8 +95,9 @@ def test_f7_stiff_relative_degree_one_loop_gets_its_time_scale(capsys):
     assert rc == 0 and d["dt"] <= 1e-3 / 4  # 1000/s has the time scale 1/1000 s, not the fallback 1 s
 
 
-@pytest.mark.xfail(strict=True, reason="F7 open: the kernel still flags the ideal sliding of 1000/s diverged "
-                   "(a non-finite sub-step at sigma = 0 in the zeno handling); not fixed in issue 11")
+@pytest.mark.xfail(strict=True, reason="F7 open: when the STA on 1000/s reaches sigma ~ 1e-47 (its finite-time convergence, "
+                   "t = 0.018 s) a careful-path sub-step returns sigma = -7.8e18, so the divergence test fires; "
+                   "a kernel defect in the event/zeno handling, not fixed in issue 11")
 def test_f7_ideal_sliding_is_not_flagged_diverged(capsys):
     rc, d, _ = _simulate(capsys, "--plant-num", "1000", "--plant-den", "1,0")
     assert rc == 0 and not d["diverged"]
