@@ -158,6 +158,33 @@ def _build_model(cfg: Mapping, env, checkpoint: Path | None, tb: str | None, ver
                tensorboard_log=tb, policy_kwargs=policy_kwargs_from_config(cfg.get("policy_kwargs")), **ppo_kw)
 
 
+def _run_config(out: Path | None, src_run: Path | None, *, env_id, preset, timesteps, seed, n_envs, env_kwargs,
+                hyperparams, eval_freq) -> dict:
+    """The config of a run: resolved from the arguments, or, when resuming a run with a saved
+    ``config.yml`` (in ``out`` or the checkpoint's run), that config, which explicit overrides
+    may not change (env id, preset and seed are the saved ones)."""
+    saved_dir = next((d for d in (out, src_run) if d is not None and (d / "config.yml").is_file()), None)
+    if saved_dir is None:
+        return resolve_config(env_id, preset=preset, timesteps=timesteps, seed=seed, n_envs=n_envs,
+                              env_kwargs=env_kwargs, hyperparams=hyperparams, eval_freq=eval_freq)
+    saved = load_run_config(saved_dir)
+    over = _overrides(timesteps=timesteps, n_envs=n_envs, env_kwargs=env_kwargs, hyperparams=hyperparams,
+                      eval_freq=eval_freq)
+    return _checked(_resumed_config(saved, deep_merge(saved, over)))
+
+
+def _write_run_files(out: Path, cfg: Mapping, args: Mapping, command: str | None, overwrite: bool) -> None:
+    """The run's own files, each written atomically (after a previous run's files are cleared)."""
+    if overwrite:
+        clear_run(out)
+    out.mkdir(parents=True, exist_ok=True)
+    for p in out.glob(".*.tmp"):  # left by a killed process
+        p.unlink(missing_ok=True)
+    atomic_write_text(out / "config.yml", yaml.safe_dump(dict(cfg), sort_keys=False))
+    atomic_write_text(out / "args.yml", yaml.safe_dump(dict(args), sort_keys=False))
+    atomic_write_text(out / "command.txt", (command or shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]])) + "\n")
+
+
 def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, n_envs: int | None = None,
           preset: str | None = "quick", env_kwargs: Mapping | None = None, hyperparams: Mapping | None = None,
           out_dir: str | Path = "runs/ppo", tensorboard: bool = False, eval_freq: int | None = None,
@@ -166,7 +193,7 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
     """Train PPO on ``env_id`` and save the model, its configuration and the command.
 
     Every argument is checked, the env and the model are built, and only then is anything written;
-    every file is written atomically (see :mod:`agents.rundir` for the run-directory rules).
+    every file is written atomically (the run-directory rules are in :mod:`agents.rundir`).
 
     Parameters
     ----------
@@ -180,18 +207,15 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
     preset : str or None
         Block of ``agents/hyperparams/ppo.yml`` (``"tiny"``, ``"quick"``, ``"full"``).
     env_kwargs, hyperparams : mapping or None
-        Overrides of the env arguments and of any configuration key (e.g. ``learning_rate``,
-        ``policy_kwargs``); already-parsed data.
+        Overrides of the env arguments and of any configuration key; already-parsed data.
     out_dir : path
         Output directory: must be empty or absent unless ``resume_from`` or ``overwrite``.
-    tensorboard : bool
-        Log to ``out_dir/tb`` (needs the ``tensorboard`` package): SB3's scalars and ``physics/*``.
-    progress_bar : bool
-        tqdm bar over environment steps.
+    tensorboard, progress_bar : bool
+        Log to ``out_dir/tb`` (SB3's scalars and ``physics/*``); a tqdm bar over environment steps.
     resume_from : path or None
-        A checkpoint ``.zip``, or a run directory (its newest complete checkpoint; none: from step 0).
-        The run's saved ``config.yml`` is kept (``env_id``, ``preset`` and ``seed`` are ignored);
-        ``timesteps`` may extend it, any other change raises. Evaluations are appended to ``eval/evaluations.npz``.
+        A checkpoint ``.zip`` or a run directory (its newest complete checkpoint). The run's saved
+        ``config.yml`` is kept (its env id, preset and seed); ``timesteps`` may extend it, any other
+        change raises. Evaluations are appended to ``eval/evaluations.npz``.
     overwrite : bool
         Replace the run in a non-empty ``out_dir`` (its files are removed first).
     command : str or None
@@ -200,12 +224,7 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
     Returns
     -------
     pathlib.Path
-        ``out_dir / "model.zip"``.
-
-    Raises
-    ------
-    ValueError
-        For any invalid argument or a run directory that cannot be used as asked (nothing written).
+        ``out_dir / "model.zip"``; a ``ValueError`` (nothing written) for any invalid argument.
     """
     import torch
 
@@ -215,16 +234,9 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
                 resume_from=None if resume_from is None else str(resume_from), overwrite=overwrite)
     out = prepare_out_dir(out_dir, resume=resume_from is not None, overwrite=overwrite)
     checkpoint, src_run = _resume_source(resume_from) if resume_from is not None else (None, None)
-    saved_dir = next((d for d in (out, src_run) if resume_from is not None and d is not None
-                      and (d / "config.yml").is_file()), None)
-    saved = load_run_config(saved_dir) if saved_dir is not None else {}
-    if saved:  # a resumed run keeps its config (env id, preset, seed); explicit overrides must not change it
-        over = _overrides(timesteps=timesteps, n_envs=n_envs, env_kwargs=env_kwargs, hyperparams=hyperparams,
-                          eval_freq=eval_freq)
-        cfg = _checked(_resumed_config(saved, deep_merge(saved, over)))
-    else:
-        cfg = resolve_config(env_id, preset=preset, timesteps=timesteps, seed=seed, n_envs=n_envs,
-                             env_kwargs=env_kwargs, hyperparams=hyperparams, eval_freq=eval_freq)
+    cfg = _run_config(out if resume_from is not None else None, src_run, env_id=env_id, preset=preset,
+                      timesteps=timesteps, seed=seed, n_envs=n_envs, env_kwargs=env_kwargs, hyperparams=hyperparams,
+                      eval_freq=eval_freq)
     if tensorboard:
         try:
             import tensorboard as _tb  # noqa: F401
@@ -240,15 +252,7 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
         raise ValueError(f"cannot build the PPO model: {e}") from None
     history = eval_history(out, model.num_timesteps) if resume_from is not None else None
 
-    # --- everything is valid: from here on the run writes (every file atomically)
-    if overwrite:
-        clear_run(out)
-    out.mkdir(parents=True, exist_ok=True)
-    for p in out.glob(".*.tmp"):  # left by a killed process
-        p.unlink(missing_ok=True)
-    atomic_write_text(out / "config.yml", yaml.safe_dump(cfg, sort_keys=False))
-    atomic_write_text(out / "args.yml", yaml.safe_dump(args, sort_keys=False))
-    atomic_write_text(out / "command.txt", (command or shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]])) + "\n")
+    _write_run_files(out, cfg, args, command, overwrite)  # everything is valid: from here on the run writes
     remaining = cfg["timesteps"] - model.num_timesteps
     t0 = time.perf_counter()
     if remaining > 0:

@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 
 from .designs import K2_FACTOR, LEVANT_C1, M_FACTOR
-from .validation import COEFFICIENT_RANGE, SCALE_RANGE, check_finite, check_positive
+from .validation import COEFFICIENT_RANGE, SCALE_RANGE, check_coefficients, check_finite, check_positive
+from .validation import coefficient_tuple as _as_coefficients
 
 __all__ = [
     "TransferFunction",
@@ -40,38 +41,6 @@ __all__ = [
 ]
 
 
-def _coefficients(name: str, coeffs: Any) -> tuple[float, ...]:
-    if isinstance(coeffs, (str, bytes)):
-        raise ValueError(f"{name} must be a sequence of numbers (highest power first), got the text {coeffs!r}")
-    raw = np.atleast_1d(np.asarray(coeffs, dtype=object)).ravel()
-    if any(isinstance(c, (str, bytes, bool, np.bool_)) for c in raw):
-        raise ValueError(f"{name} must be a sequence of real numbers, got {coeffs!r}")
-    if any(isinstance(c, (complex, np.complexfloating)) and c.imag != 0 for c in raw):
-        raise ValueError(f"{name} must have real coefficients, got complex {coeffs!r}")
-    try:
-        arr = np.array([float(np.real(c)) for c in raw], dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a sequence of real numbers, got {coeffs!r}") from None
-    if arr.size == 0 or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be a non-empty list of finite coefficients, got {coeffs!r}")
-    nz = np.flatnonzero(arr)
-    if nz.size == 0:
-        raise ValueError(f"{name} must have a non-zero coefficient, got {coeffs!r}")
-    lo, hi = COEFFICIENT_RANGE
-    mags = np.abs(arr[nz])
-    if mags.min() < lo or mags.max() > hi:
-        raise ValueError(f"{name}: every non-zero coefficient must have a magnitude in [{lo:g}, {hi:g}], "
-                         f"got {tuple(float(c) for c in arr)}")
-    return tuple(float(c) for c in arr[nz[0]:])
-
-
-def _as_coefficients(name: str, coeffs: Any) -> tuple:
-    """A coefficient argument as a tuple, refusing text (``tuple("25")`` would be ``("2", "5")``)."""
-    if isinstance(coeffs, (str, bytes)):
-        raise ValueError(f"{name} must be a sequence of numbers (highest power first), got the text {coeffs!r}")
-    return tuple(np.atleast_1d(np.asarray(coeffs, dtype=object)).ravel())
-
-
 @dataclass(frozen=True)
 class TransferFunction:
     r"""Rational transfer function :math:`N(s)/D(s)`, coefficients highest power first (as scipy.signal).
@@ -83,8 +52,8 @@ class TransferFunction:
     den: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        num = _coefficients("num", self.num)
-        den = _coefficients("den", self.den)
+        num = check_coefficients("num", self.num)
+        den = check_coefficients("den", self.den)
         if len(num) > len(den):
             raise ValueError(
                 f"transfer function must be proper (deg num <= deg den), got num degree "

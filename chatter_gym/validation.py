@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["check_finite", "check_positive", "check_int", "jsonable", "non_finite_paths", "SCALE_RANGE",
-           "COEFFICIENT_RANGE"]
+__all__ = ["check_finite", "check_positive", "check_int", "check_coefficients", "coefficient_tuple", "jsonable",
+           "non_finite_paths", "SCALE_RANGE", "COEFFICIENT_RANGE"]
 
 
 #: Magnitudes a physical parameter may take (gains, time constants, amplitudes, frequencies):
@@ -62,6 +62,40 @@ def check_positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
         raise ValueError(f"{name} must be {zero}in [{lo:g}, {hi:g}] (out-of-scale values are not modelled), "
                          f"got {value!r}")
     return x
+
+
+def check_coefficients(name: str, coeffs: Any) -> tuple[float, ...]:
+    """Polynomial coefficients (highest power first) as floats, leading zeros stripped; text,
+    booleans, complex values, non-finite or out-of-scale (:data:`COEFFICIENT_RANGE`) ones refused."""
+    if isinstance(coeffs, (str, bytes)):
+        raise ValueError(f"{name} must be a sequence of numbers (highest power first), got the text {coeffs!r}")
+    raw = np.atleast_1d(np.asarray(coeffs, dtype=object)).ravel()
+    if any(isinstance(c, (str, bytes, bool, np.bool_)) for c in raw):
+        raise ValueError(f"{name} must be a sequence of real numbers, got {coeffs!r}")
+    if any(isinstance(c, (complex, np.complexfloating)) and c.imag != 0 for c in raw):
+        raise ValueError(f"{name} must have real coefficients, got complex {coeffs!r}")
+    try:
+        arr = np.array([float(np.real(c)) for c in raw], dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a sequence of real numbers, got {coeffs!r}") from None
+    if arr.size == 0 or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be a non-empty list of finite coefficients, got {coeffs!r}")
+    nz = np.flatnonzero(arr)
+    if nz.size == 0:
+        raise ValueError(f"{name} must have a non-zero coefficient, got {coeffs!r}")
+    lo, hi = COEFFICIENT_RANGE
+    mags = np.abs(arr[nz])
+    if mags.min() < lo or mags.max() > hi:
+        raise ValueError(f"{name}: every non-zero coefficient must have a magnitude in [{lo:g}, {hi:g}], "
+                         f"got {tuple(float(c) for c in arr)}")
+    return tuple(float(c) for c in arr[nz[0]:])
+
+
+def coefficient_tuple(name: str, coeffs: Any) -> tuple:
+    """A coefficient argument as a tuple, refusing text (``tuple("25")`` would be ``("2", "5")``)."""
+    if isinstance(coeffs, (str, bytes)):
+        raise ValueError(f"{name} must be a sequence of numbers (highest power first), got the text {coeffs!r}")
+    return tuple(np.atleast_1d(np.asarray(coeffs, dtype=object)).ravel())
 
 
 def check_int(name: str, value: Any, lo: int, *, allow_none: bool = False) -> int | None:

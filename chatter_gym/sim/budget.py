@@ -25,10 +25,14 @@ repeated with the step refined to :math:`T/` :data:`~chatter_gym.sim.stepsize.ST
 from __future__ import annotations
 
 import math
+import warnings
+from dataclasses import replace
+
+from .stepsize import STEPS_PER_PERIOD, STEPS_PER_TIME_CONSTANT, fastest_time_scale
 
 __all__ = ["MAX_STEPS", "MAX_STEPS_PER_CALL", "MIN_STEPS_PER_WINDOW", "MIN_STEPS_PER_PERIOD",
            "MIN_STEPS_PER_TIME_SCALE", "MAX_REFINEMENTS", "PROGRESS_MIN_STEPS", "StepBudgetError", "check_budget",
-           "steps_of"]
+           "steps_of", "resolution", "refined_dt", "flag_unresolved", "UnresolvedStepWarning"]
 
 #: Steps one run may take without ``force`` (about half a minute).
 MAX_STEPS = 300_000_000
@@ -77,3 +81,37 @@ def check_budget(*, window: float, dt: float, total: float, force: bool, what: s
         raise StepBudgetError(f"{what}: the run needs about {steps_of(total, dt):.3g} steps (dt = {dt:.3g} s over "
                               f"{total:.3g} s), more than the budget of {MAX_STEPS:.0e}; pass force=True "
                               "(--force) to run it anyway (it can be stopped with Ctrl-C)")
+
+
+def resolution(r, loop) -> tuple[float | None, float]:
+    """(steps per measured period or None, steps per fastest time scale) of a ``SimulationResult``."""
+    per_period = (2 * math.pi / r.frequency / r.dt) if (r.oscillating and r.frequency > 0) else None
+    return per_period, fastest_time_scale(loop) / r.dt
+
+
+def refined_dt(r, loop) -> float | None:
+    """The step that would resolve ``r``, or None if ``r`` is resolved (module ``budget``)."""
+    per_period, per_tau = resolution(r, loop)
+    h = r.dt
+    if per_period is not None and per_period < MIN_STEPS_PER_PERIOD:
+        h = min(h, 2 * math.pi / r.frequency / STEPS_PER_PERIOD)
+    if per_tau < MIN_STEPS_PER_TIME_SCALE:
+        h = min(h, fastest_time_scale(loop) / STEPS_PER_TIME_CONSTANT)
+    return h if h < r.dt else None
+
+
+def flag_unresolved(r, loop, warn: bool = True):
+    per_period, _ = resolution(r, loop)
+    better = refined_dt(r, loop)
+    if better is not None and warn:
+        shown = f"{per_period:.3g}" if per_period else "no"
+        warnings.warn(f"dt = {r.dt:.3g} s does not resolve this run ({shown} "
+                      f"steps per measured chattering period, {fastest_time_scale(loop) / r.dt:.3g} per fastest "
+                      f"time scale; floors {MIN_STEPS_PER_PERIOD} and {MIN_STEPS_PER_TIME_SCALE:g}): its result is "
+                      f"flagged resolved=False; dt = {better:.3g} s would resolve it (or leave dt automatic)",
+                      UnresolvedStepWarning, stacklevel=3)
+    return replace(r, resolved=better is None, steps_per_period=per_period)  # a SimulationResult
+
+
+class UnresolvedStepWarning(UserWarning):
+    """A fixed ``dt`` that does not resolve the run (see :mod:`chatter_gym.sim.budget`)."""

@@ -16,8 +16,7 @@ whether it agreed with the window before it.
 from __future__ import annotations
 
 import math
-import warnings
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -25,9 +24,9 @@ import numpy as np
 from ..params import Disturbance, Loop
 from . import budget
 from .batch import LoopBatch, _broadcast
-from .budget import MAX_REFINEMENTS, MIN_STEPS_PER_PERIOD, MIN_STEPS_PER_TIME_SCALE, check_budget
+from .budget import MAX_REFINEMENTS, UnresolvedStepWarning, check_budget, flag_unresolved, refined_dt
 from .metrics import METRIC_KEYS
-from .stepsize import STEPS_PER_PERIOD, STEPS_PER_TIME_CONSTANT, chattering_period_estimate, fastest_time_scale
+from .stepsize import chattering_period_estimate
 
 __all__ = ["SimulationResult", "simulate", "simulate_batch", "window_length", "DEFAULT_X0", "UnresolvedStepWarning"]
 
@@ -145,55 +144,21 @@ def simulate_batch(loops, controllers, disturbances=None, x0=DEFAULT_X0, *, dt=N
     batch = LoopBatch(loops, controllers, disturbances, x0, dt=dt, state0=state0)
     res = _run(batch, t_final, periods, rtol, max_windows, record_every, force, progress)
     if dt is not None:
-        return [_flag_unresolved(r, batch.loops[i]) for i, r in enumerate(res)]
+        return [flag_unresolved(r, batch.loops[i]) for i, r in enumerate(res)]
     for _ in range(MAX_REFINEMENTS):
-        redo = [i for i, r in enumerate(res) if _refined_dt(r, batch.loops[i]) is not None]
+        redo = [i for i, r in enumerate(res) if refined_dt(r, batch.loops[i]) is not None]
         if not redo:
             break
         ctrls = _broadcast(controllers, batch.N, "controllers")
         x0s = np.broadcast_to(np.asarray(x0, dtype=float), (batch.N,))
         sub = LoopBatch([batch.loops[i] for i in redo], [ctrls[i] for i in redo],
                         [batch.disturbances[i] for i in redo], x0s[redo],
-                        dt=[_refined_dt(res[i], batch.loops[i]) for i in redo],
+                        dt=[refined_dt(res[i], batch.loops[i]) for i in redo],
                         state0=None if state0 is None else [state0[i] for i in redo])
         for i, r in zip(redo, _run(sub, None if t_final is None else np.broadcast_to(t_final, (batch.N,))[redo],
                                    periods, rtol, max_windows, record_every, force, progress)):
             res[i] = r
-    return [_flag_unresolved(r, batch.loops[i], warn=False) for i, r in enumerate(res)]
-
-
-def _resolution(r: SimulationResult, loop: Loop) -> tuple[float | None, float]:
-    """(steps per measured period or None, steps per fastest time scale)."""
-    per_period = (2 * math.pi / r.frequency / r.dt) if (r.oscillating and r.frequency > 0) else None
-    return per_period, fastest_time_scale(loop) / r.dt
-
-
-def _refined_dt(r: SimulationResult, loop: Loop) -> float | None:
-    """The step that would resolve ``r``, or None if ``r`` is resolved (module ``budget``)."""
-    per_period, per_tau = _resolution(r, loop)
-    h = r.dt
-    if per_period is not None and per_period < MIN_STEPS_PER_PERIOD:
-        h = min(h, 2 * math.pi / r.frequency / STEPS_PER_PERIOD)
-    if per_tau < MIN_STEPS_PER_TIME_SCALE:
-        h = min(h, fastest_time_scale(loop) / STEPS_PER_TIME_CONSTANT)
-    return h if h < r.dt else None
-
-
-def _flag_unresolved(r: SimulationResult, loop: Loop, warn: bool = True) -> SimulationResult:
-    per_period, _ = _resolution(r, loop)
-    better = _refined_dt(r, loop)
-    if better is not None and warn:
-        shown = f"{per_period:.3g}" if per_period else "no"
-        warnings.warn(f"dt = {r.dt:.3g} s does not resolve this run ({shown} "
-                      f"steps per measured chattering period, {fastest_time_scale(loop) / r.dt:.3g} per fastest "
-                      f"time scale; floors {MIN_STEPS_PER_PERIOD} and {MIN_STEPS_PER_TIME_SCALE:g}): its result is "
-                      f"flagged resolved=False; dt = {better:.3g} s would resolve it (or leave dt automatic)",
-                      UnresolvedStepWarning, stacklevel=3)
-    return replace(r, resolved=better is None, steps_per_period=per_period)
-
-
-class UnresolvedStepWarning(UserWarning):
-    """A fixed ``dt`` that does not resolve the run (see :mod:`chatter_gym.sim.budget`)."""
+    return [flag_unresolved(r, batch.loops[i], warn=False) for i, r in enumerate(res)]
 
 
 def _advance_chunked(batch: LoopBatch, duration: np.ndarray, progress, clock) -> None:
