@@ -112,13 +112,10 @@ class LoopBatch:
         self.diverged = np.zeros(N, dtype=bool)
 
     def _thin_layers_as_relays(self, controllers) -> None:
-        r"""A boundary layer the step cannot resolve is integrated as its limit, the ideal relay (F1).
-
-        Inside the layer the loop gain is :math:`M/\varepsilon`: a layer crossed in less than
-        :data:`THIN_LAYER_FRACTION` of a step (crossing time :math:`2\varepsilon/(A\omega)` with the
-        relay's HB amplitude and frequency) makes every RK4 step across it meaningless, while its
-        effect on the chattering is of relative order :math:`\varepsilon/A`, below
-        :math:`10^{-3}\,\omega h / 2`: the relay *is* the answer to that precision."""
+        r"""A boundary layer crossed in under :data:`THIN_LAYER_FRACTION` of a step (crossing time
+        :math:`2\varepsilon/(A\omega)` at the relay's HB amplitude and frequency) is integrated as its
+        limit, the ideal relay (F1): no RK4 step resolves the in-layer gain :math:`M/\varepsilon`, and
+        the layer's effect on the chattering is of relative order :math:`\varepsilon/A < 10^{-3}\omega h/2`."""
         for i, c in enumerate(controllers):
             eps = getattr(c, "boundary_layer", 0.0)
             if not eps:
