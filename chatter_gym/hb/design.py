@@ -24,7 +24,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from ..designs import M_FACTOR
-from ..params import SuperTwisting, check_positive
+from ..params import SCALE_RANGE, SuperTwisting, check_positive
 from .closed_form import fosmc_closed_form, sta_closed_form
 from .describing_functions import power_constant
 from .solver import harmonic_balance
@@ -108,6 +108,9 @@ def design_sta(Delta: float, mu: float | None = 0.01, objective: str = "amplitud
     Delta = check_positive("Delta", Delta)
     mu = None if mu is None else check_positive("mu", mu)
     k2 = check_positive("k2_factor", k2_factor) * Delta
+    if not SCALE_RANGE[0] <= k2 <= SCALE_RANGE[1]:
+        raise ValueError(f"Delta, k2_factor: k2 = k2_factor * Delta = {k2:.3g} is out of scale [{SCALE_RANGE[0]:g}, "
+                         f"{SCALE_RANGE[1]:g}]; lower Delta (alpha * Omega) or k2_factor")
     objective = _objective(objective)
     if loop is None:
         k1 = (k1_min_amplitude if objective == "amplitude" else k1_min_power)(k2, constant)
@@ -132,8 +135,8 @@ def design_sta(Delta: float, mu: float | None = 0.01, objective: str = "amplitud
             raise ValueError("loop: the HB solver predicts no periodic solution for any k1 in k1_bounds")
         if min(r.x - lo, hi - r.x) < 1e-6 * (hi - lo):
             # e.g. relative degree 2: A and P fall monotonically as k1 grows, no finite optimum
-            raise ValueError(f"k1_bounds: the predicted {objective} has no interior minimum over k1 in "
-                             f"{k1_bounds} sqrt(k2) (monotone in k1)")
+            raise ValueError(f"loop, k1_bounds: for this loop the predicted {objective} has no interior minimum "
+                             f"over k1 in {k1_bounds} sqrt(k2) (monotone in k1)")
         k1 = math.exp(r.x) * math.sqrt(k2)
         pred = harmonic_balance(loop, SuperTwisting(k1, k2), constant=constant).predicted()
         mu = getattr(loop, "mu", None)
@@ -143,7 +146,7 @@ def design_sta(Delta: float, mu: float | None = 0.01, objective: str = "amplitud
                       UserWarning, stacklevel=2)
     M = mus_a = mus_p = None
     if delta is not None:
-        M = M_FACTOR * check_positive("delta", delta)  # eq. (3)
+        M = fosmc_gain(delta)  # eq. (3)
         mus_a = critical_mu(M, k1, k2, "amplitude", constant)
         mus_p = critical_mu(M, k1, k2, "power", constant)
     return StaDesign(objective, k1, k2, k1 / math.sqrt(Delta), Delta, mu,
@@ -153,5 +156,14 @@ def design_sta(Delta: float, mu: float | None = 0.01, objective: str = "amplitud
 
 def fosmc_prediction(delta: float, mu: float):
     """FOSMC with M = 1.1 delta (eq. 3) on paper 000's loop (eqs. 12-14)."""
-    return fosmc_closed_form(M_FACTOR * check_positive("delta", delta), mu)
+    return fosmc_closed_form(fosmc_gain(delta), mu)
+
+
+def fosmc_gain(delta: float) -> float:
+    r""":math:`M = 1.1\,\delta` (eq. 3), checked in scale with a message that names ``delta``."""
+    M = M_FACTOR * check_positive("delta", delta)
+    if not SCALE_RANGE[0] <= M <= SCALE_RANGE[1]:
+        raise ValueError(f"delta: the FOSMC gain M = {M_FACTOR} delta = {M:.3g} is out of scale [{SCALE_RANGE[0]:g}, "
+                         f"{SCALE_RANGE[1]:g}]")
+    return M
 

@@ -293,7 +293,7 @@ def _finite_array(x, N: int, name: str) -> np.ndarray:
 
 
 def _positive_array(x, N: int, name: str) -> np.ndarray:
-    a = np.broadcast_to(np.asarray(x, dtype=float), (N,)).copy()
+    a = _finite_array(x, N, name)
     if not np.all((a > 0) & np.isfinite(a)):
         raise ValueError(f"{name} must be finite and > 0, got {x!r}")
     return a

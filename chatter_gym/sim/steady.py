@@ -178,7 +178,10 @@ def _run(batch, t_final, periods, rtol, max_windows, record_every, force, progre
     has_dist = np.array([d.alpha > 0 for d in batch.disturbances])
     tol = np.where(has_dist, 1e-3, 1e-7) if rtol is None else np.full(N, float(rtol))
     if t_final is not None:
-        tf = np.broadcast_to(_real_arg("t_final", t_final), (N,))
+        try:
+            tf = np.broadcast_to(_real_arg("t_final", t_final), (N,))
+        except ValueError:
+            raise ValueError(f"t_final must be one real number or one per loop, got {t_final!r}") from None
         if not np.all((tf > 0) & np.isfinite(tf)):
             raise ValueError(f"t_final must be finite and > 0, got {t_final!r}")
         W = np.minimum(W, tf / 2)

@@ -85,6 +85,8 @@ def test_simulate_answers_or_refuses(mu, kind, gain, alpha, Omega, dt, t_final, 
         r = simulate(loop, ctrl, Disturbance(alpha, Omega), x0=x0, dt=dt, t_final=t_final)
     except ValueError:
         return
-    assert r.dt > 0 and r.t_final > 0 and r.window > 0 and isinstance(r.resolved, bool)
-    if not r.diverged:
-        assert math.isfinite(r.amplitude) and math.isfinite(r.power)
+    assert r.dt > 0 and r.window > 0 and isinstance(r.resolved, bool)
+    if r.diverged:  # flagged: it may end in the very first step (t = 0)
+        assert r.t_final >= 0
+    else:
+        assert r.t_final > 0 and math.isfinite(r.amplitude) and math.isfinite(r.power)
