@@ -56,17 +56,29 @@ def _stretch(x, m, s0, s1):
 def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, tprev):
     """RK4 in the stretched variable theta, t = ta + H phi(theta) (see :func:`_stretch`).
 
-    q = (s sigma)^rho is carried as a variable of its own: smooth in theta, whereas
-    (s sigma_stage)^rho of an RK stage state is not (infinite slope at sigma = 0).
-    dq/dtheta = H phi' rho q^(1 - 1/rho) s dsigma, and at an end that is an event its limit
-    -+(s dsigma H c_m)^rho when m rho = 1 (c_m: t - t_event ~ c_m theta^m)."""
+    w = (s sigma)^(1/m) is carried as a variable of its own: ~ theta near an event, smooth in theta,
+    whereas (s sigma_stage)^rho of an RK stage state is not (infinite slope at sigma = 0). The
+    control uses |sigma|^rho = w^(m rho) (an integer power when m rho is integral).
+    dw/dtheta = H phi' w^(1 - m) s dsigma / m, and at an end that is an event its limit
+    -+(s dsigma H c_m)^(1/m) (c_m: t - t_event ~ c_m theta^m). Carrying q = w^(m rho) itself
+    instead, as was done for every rho, is right only for m rho = 1: for m rho > 1, dq/dtheta
+    vanishes at the event and q = 0 is a fixed point of the RK stages, so the |sigma|^rho term
+    was dropped over the whole sub-step (or, from a rounding-size sigma, amplified by q^(1 - 1/rho))."""
     nz = W.shape[1]
     for q in range(nz):
         W[R_Y, q] = W[za, q]
     rho = P[_ok(n) + C_RHO]
     lin = abs(msub * rho - 1.0) < INTEGRAL_TOL
+    # w = (s sigma)^(1/m); for m rho = 1 written with rho itself (w = q: the original arithmetic)
+    inv_m = rho if lin else 1.0 / msub
+    kpow = msub * rho  # |sigma|^rho = w^kpow
+    kint = int(kpow + 0.5)
+    integral = abs(kpow - kint) < INTEGRAL_TOL
     cm = 1.0 / (msub * _beta_mm(msub)) if (s0 and s1) else 1.0
-    qq = _rpow(max(mode * _sigma(W, za, P, n), 0.0), rho)
+    # at a start that is an event w = 0 exactly: sigma there is rounding-size, and its 1/m-th power
+    # (4e-4 of 1e-17 for m = 5, 1e-2 for m = 9) is not, while the stages of dw/dtheta amplify the
+    # error in w (d/dw of w^(1 - m) is (1 - m)/theta there). m rho = 1 keeps its original arithmetic.
+    qq = 0.0 if (s0 and not lin) else _rpow(max(mode * _sigma(W, za, P, n), 0.0), inv_m)
     kq1 = 0.0
     kq2 = 0.0
     kq3 = 0.0
@@ -101,19 +113,20 @@ def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, 
                 dst = R_K4
             phi, dphi = _stretch(ths, msub, s0, s1)
             ts = ta + H * phi
-            _, dsg = _rhs(W, R_TMP, dst, P, n, ts, _disturbance(P, n, ts), mode, acc, tmark, tprev,
-                          max(qs, 0.0))
+            ws = max(qs, 0.0)
+            if not lin:
+                ws = _ipow(ws, kint) if integral else ws ** kpow
+            _, dsg = _rhs(W, R_TMP, dst, P, n, ts, _disturbance(P, n, ts), mode, acc, tmark, tprev, ws)
             sc = H * dphi
             for q in range(nz):
                 W[dst, q] *= sc
             if ths == 0.0 and s0:
-                kq = _rpow(max(mode * dsg, 0.0) * H * cm, rho) if lin else 0.0
+                kq = _rpow(max(mode * dsg, 0.0) * H * cm, inv_m)
             elif ths == 1.0 and s1:
-                kq = -_rpow(max(-mode * dsg, 0.0) * H * cm, rho) if lin else 0.0
+                kq = -_rpow(max(-mode * dsg, 0.0) * H * cm, inv_m)
             elif qs > 0.0:
-                # q^(1 - 1/rho) = q^(1 - m) when m rho = 1
-                qf = 1.0 / _ipow(qs, msub - 1) if lin else qs ** (1.0 - 1.0 / rho)
-                kq = sc * rho * qf * mode * dsg
+                qf = 1.0 / _ipow(qs, msub - 1)  # w^(1 - m)
+                kq = sc * inv_m * qf * mode * dsg
             else:
                 kq = 0.0
             if stage == 0:
