@@ -1,8 +1,8 @@
 """Sub-steps next to a switch of the |sigma|^rho term: RK4 in a stretched time variable.
 
-With t - t_event ~ theta^m and m rho integral the solution is a power series in theta; q = |sigma|^rho
-is carried as a variable of its own (see :mod:`chatter_gym.sim._kernel.driver`).
-"""
+With t - t_event ~ theta^m and m rho integral the solution is a power series in theta; w = |sigma|^(1/m)
+is carried as a variable of its own and |sigma|^rho = w^(m rho) (see :mod:`chatter_gym.sim._kernel.driver`
+and docs/simulation.md for the order this gives)."""
 
 from __future__ import annotations
 
