@@ -1,5 +1,5 @@
-"""The |sigma|^rho term for every rho, not only 1/2 and 1/3: convergence under step halving and a
-trajectory that a record does not change.
+"""The |sigma|^rho term for every rho, not only 1/2 and 1/3: convergence under step halving, and what a
+record does to the trajectory.
 
 Before the stretched sub-steps carried w = |sigma|^(1/m), rho = 0.4 (m = 5) and 0.6 (m = 5) did not
 converge: halving the default step moved the steady amplitude of the paper-000 loop by up to 12x
@@ -47,22 +47,21 @@ def test_halving_the_step_converges_for_rho(rho):
     assert np.all(np.diff(err) < 0), err
 
 
-@pytest.mark.parametrize("rho", [0.4, 0.5])
-def test_record_does_not_change_the_trajectory(rho):
-    """Record samples that fall on a grid point skipped by a merged step are interpolated inside it,
-    so recording every step gives the same bits as no record (no disturbance: nothing else differs)."""
-    runs = []
-    for every in (0, 1, 3):
-        b = LoopBatch(LOOP, _controller(rho), x0=0.01)
-        out = b.advance(0.5, measure_from=0.25, record_every=every)
-        runs.append((b.X[0].copy(), out))
-    for X, out in runs[1:]:
-        np.testing.assert_array_equal(X, runs[0][0])
-        for key in ("amplitude", "frequency", "power"):
-            assert out[key][0] == runs[0][1][key][0], key
-    rec = runs[1][1]["record"][0]
-    t, sig = rec[:, 0], rec[:, 1]
-    ok = np.isfinite(t)
-    assert np.all(np.diff(t[ok]) > 0)
-    # the interpolated samples lie on the curve: sigma is continuous at the resolution of the record
-    assert np.abs(np.diff(sig[ok])).max() < 0.05 * np.abs(sig[ok]).max()
+def test_record_blocks_merges_and_costs_accuracy():
+    """A record point never lies inside a merged step (the driver records grid points only), so
+    with ``record_every`` a switch closer than h/2 before a record point gets a plain RK4 step next
+    to it: the trajectory is a different (less accurate) one, documented in docs/simulation.md.
+    Measured at rho = 0.4 after 0.5 s: record_every=1 moves the state by 2.1e-4 of its size, 20x
+    the step error of the run without a record (1.1e-5 against the run at 1/16 of the step)."""
+    dt0 = LoopBatch(LOOP, _controller(0.4)).dt[0]
+    T = round(0.5 / dt0) * dt0
+    xs = {}
+    for every, dt in ((0, dt0), (1, dt0), (0, dt0 / 16)):
+        b = LoopBatch(LOOP, _controller(0.4), x0=0.01, dt=dt)
+        b.advance(T, measure_from=np.inf, record_every=every)
+        xs[every, dt] = b.X[0].copy()
+    ref = xs[0, dt0 / 16]
+    err_plain = np.abs(xs[0, dt0] - ref).max() / np.abs(ref).max()
+    err_record = np.abs(xs[1, dt0] - ref).max() / np.abs(ref).max()
+    assert err_plain < 3e-5
+    assert 5 * err_plain < err_record < 1e-3, (err_plain, err_record)

@@ -13,10 +13,10 @@ import math
 from numba import njit
 
 from .events import _cubic_root, _dip_below, _event_fn, _hermite, _next_mode, _track_extrema
-from .field import _disturbance, _record_sample, _rhs, _sigma
+from .field import _disturbance, _rhs
 from .layout import (_MAX_EVENTS_PER_STEP, _MAX_NEWTON, ACC_H, ACC_Q, ACC_R, DIP_RTOL, E_C, E_Q, E_S, LONG_STEP,
                      M_DIVERGED, M_HCNT, M_HSUM, M_NEV, M_Q, M_TDIV, M_TFIRST, M_TLAST, M_ZENO, MERGE_FRACTION,
-                     NEWTON_ATOL, NEWTON_RTOL, NO_MARK_BELOW, R_FA, R_FB, R_FC, R_TMP, R_Z, R_ZB, R_ZC)
+                     NEWTON_ATOL, NEWTON_RTOL, NO_MARK_BELOW, R_FA, R_FB, R_FC, R_Z, R_ZB, R_ZC)
 from .steps import _copy_row, _diverged
 from .stretch import _advance
 
@@ -30,21 +30,6 @@ def _accept(W, met, ar, sig, dsig, sb, db, H):
     _copy_row(W, R_ZB, R_Z)
     _copy_row(W, R_FB, R_FA)
     return sb, db
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _sample_inside(W, P, n, rec, r, t_rec, ta, H, zb, fb, mode):
-    """The record sample r at the skipped grid point t_rec of a merged step, if it lies in the
-    sub-step [ta, ta + H] (rows R_Z, R_FA -> zb, fb): the state Hermite-interpolated (a record
-    value only; the step sequence is that of a run without a record)."""
-    if r < 0 or not (ta < t_rec <= ta + H):
-        return
-    x = (t_rec - ta) / H
-    x2 = x * x
-    h00, h10, h01, h11 = 1.0 - 3.0 * x2 + 2.0 * x2 * x, x - 2.0 * x2 + x2 * x, 3.0 * x2 - 2.0 * x2 * x, x2 * x - x2
-    for q in range(n + 1):
-        W[R_TMP, q] = h00 * W[R_Z, q] + h10 * H * W[R_FA, q] + h01 * W[zb, q] + h11 * H * W[fb, q]
-    _record_sample(W, R_TMP, P, n, rec, r, t_rec, _sigma(W, R_TMP, P, n), mode)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -121,10 +106,9 @@ def _leave_frozen_mode(W, P, n, mode, sig, dsig, t, acc, tmark, tprev):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah,
-                  sing_start, msub_sing, zero_event, tmeas, bound, harmonic, rec, r_rec):
+                  sing_start, msub_sing, zero_event, tmeas, bound, harmonic):
     """Grid step k -> k + 1 (k + 2 when merged) cut at every event. Returns (k_end, sigma, dsigma,
-    mode, acc, tmark, tprev, nup, aq, ah, sing_start); a divergence is flagged in ``met``. A merged
-    step writes record sample ``r_rec`` (>= 0) at its skipped grid point.
+    mode, acc, tmark, tprev, nup, aq, ah, sing_start); a divergence is flagged in ``met``.
 
     Inlined into the driver, as its helpers are: the compiled code is then the single per-loop
     function it was before the split (measured: a call here cost ~10% of an env step)."""
@@ -167,7 +151,6 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
             met[M_TDIV] = ta
             break
         if not event:
-            _sample_inside(W, P, n, rec, r_rec, t0 + (k + 1) * h, ta, H, R_ZB, R_FB, mode)
             sig, dsig = _accept(W, met, ar, sig, dsig, sb, db, H)
             sing_start = False
             if nev >= _MAX_EVENTS_PER_STEP:
@@ -177,12 +160,10 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
         tau, sc, dc, gc = _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start,
                                         zero_event, mode, acc, tmark, tprev)
         if gb > 0.0 and gc > DIP_RTOL * max(ga, gb):  # the cubic's dip was no real double crossing
-            _sample_inside(W, P, n, rec, r_rec, t0 + (k + 1) * h, ta, H, R_ZB, R_FB, mode)
             sig, dsig = _accept(W, met, ar, sig, dsig, sb, db, H)
             sing_start = False
             break
         te = ta + tau
-        _sample_inside(W, P, n, rec, r_rec, t0 + (k + 1) * h, ta, tau, R_ZC, R_FC, mode)
         if ar:
             _track_extrema(met, sig, dsig, sc, dc, tau)
         _copy_row(W, R_ZC, R_Z)

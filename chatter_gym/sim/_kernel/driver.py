@@ -50,7 +50,7 @@ from numba import njit, prange
 
 from .careful import _careful_step
 from .fast import _fast_steps, _fast_steps3
-from .field import _disturbance, _ok, _record_sample, _rhs, pack_parameters
+from .field import _control, _disturbance, _o_cu, _o_du, _ok, _rhs, pack_parameters
 from .layout import (ACC_R, C_B, C_EPS, C_K1, C_MSUB, E_R, E_V, GRID_SNAP, K_TMARK, K_TPREV, M_DIVERGED, M_MAX, M_MIN,
                      M_NUP, M_R, M_SUP, M_TDIV, M_TEND, M_TFIRST, M_TLAST, M_TR0, N_CTRL, N_EXTRA, N_METRICS, N_ROWS,
                      R_FA, R_Z, STATUS_DIVERGED, STATUS_REACHED)
@@ -87,6 +87,20 @@ def _open_window(W, P, n, met, t, sig, mode, acc, tmark, tprev):
     met[M_MAX] = max(met[M_MAX], sig)
     met[M_MIN] = min(met[M_MIN], sig)
     return _rhs(W, R_Z, R_FA, P, n, t, _disturbance(P, n, t), mode, acc, tmark, tprev, -1.0)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _record_sample(W, P, n, rec, r, t, sig, mode):
+    """Row r of the record: [t, sigma, u, ubar] (dropped beyond the record's length)."""
+    if r < rec.shape[0]:
+        u = _control(W, R_Z, sig, P, n, mode)
+        ub = P[_o_du(n)] * u
+        for c in range(n):
+            ub += P[_o_cu(n) + c] * W[R_Z, c]
+        rec[r, 0] = t
+        rec[r, 1] = sig
+        rec[r, 2] = u
+        rec[r, 3] = ub
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -137,7 +151,7 @@ def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every,
             acc |= ACC_R
             sig, dsig = _open_window(W, P, n, met, t, sig, mode, acc, tmark, tprev)
         if rec_every > 0 and k % rec_every == 0:
-            _record_sample(W, R_Z, P, n, rec, k // rec_every, t, sig, mode)
+            _record_sample(W, P, n, rec, k // rec_every, t, sig, mode)
         if k >= nsteps:
             break
         # fast path: plain RK4 steps up to the next bookkeeping point or the first step that needs
@@ -156,14 +170,11 @@ def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every,
         if status == STATUS_REACHED:
             continue
         t = t0 + k * h
-        kt = k + 1  # merging two grid steps only where the window opening or the run's end does not fall
-        can_merge = msub_sing > 0 and kt < nsteps and kt != kmeas
-        # a record sample on the skipped point is interpolated inside the merged step, so that
-        # recording does not change the step sequence (and with it the trajectory)
-        r_rec = kt // rec_every if rec_every > 0 and kt % rec_every == 0 else -1
+        kt = k + 1  # merging two grid steps only where no bookkeeping falls on the skipped point
+        can_merge = msub_sing > 0 and kt < nsteps and kt != kmeas and not (rec_every > 0 and kt % rec_every == 0)
         kt, sig, dsig, mode, acc, tmark, tprev, nup, aq, ah, sing_start = _careful_step(
             W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah, sing_start,
-            msub_sing, zero_event, tmeas, bound, harmonic, rec, r_rec)
+            msub_sing, zero_event, tmeas, bound, harmonic)
         if met[M_DIVERGED] != 0.0:
             break
         k = kt

@@ -166,17 +166,3 @@ def _control(W, zr, sig, P, n, mode):
     if P[ok + C_K1] > 0.0 and mode != 0 and mode * sig > 0.0:
         u -= P[ok + C_K1] * mode * _rpow(mode * sig, P[ok + C_RHO])
     return u
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _record_sample(W, zr, P, n, rec, r, t, sig, mode):
-    """Row r of the record from state row zr: [t, sigma, u, ubar] (dropped beyond the record's length)."""
-    if r < rec.shape[0]:
-        u = _control(W, zr, sig, P, n, mode)
-        ub = P[_o_du(n)] * u
-        for c in range(n):
-            ub += P[_o_cu(n) + c] * W[zr, c]
-        rec[r, 0] = t
-        rec[r, 1] = sig
-        rec[r, 2] = u
-        rec[r, 3] = ub
