@@ -25,7 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SUMMARY_KEYS", "aggregate_reports", "run_summary", "stratified_bootstrap_ci", "write_aggregate"]
+__all__ = ["SUMMARY_KEYS", "IMPROVEMENT_OVER", "aggregate_files", "aggregate_reports", "run_summary",
+           "stratified_bootstrap_ci", "write_aggregate"]
 
 _HB = ("sta_hb_amplitude", "sta_hb_power")
 
@@ -60,9 +61,14 @@ def stratified_bootstrap_ci(scores: np.ndarray, statistic: Callable[[np.ndarray]
     return np.atleast_1d(np.asarray(statistic(m), float)), low, high
 
 
-#: Keys of :func:`agents.compare.summarize` reported over runs (with ``mean_reward`` of the learned policy).
-SUMMARY_KEYS = ("fraction_at_least_hb", "median_improvement_over_hb", "oracle_share", "oracle_share_median",
-                "fraction_at_least_mu_star_rule")
+#: Keys of :func:`agents.compare.summarize` reported over runs (with ``mean_reward`` of the learned policy);
+#: issue 10's comparison with the two reference rules first (:mod:`agents.rules`, tolerance 0.01).
+SUMMARY_KEYS = ("fraction_at_least_mu_star_rule", "fraction_at_least_hb_reward_rule", "oracle_share_over_mu_star_rule",
+                "oracle_share_over_hb_reward_rule", "fraction_at_least_model_based", "fraction_at_least_oracle_table",
+                "fraction_at_least_hb_identify", "fraction_at_least_hb", "median_improvement_over_hb",
+                "oracle_share", "oracle_share_median")
+#: References of :func:`aggregate_files`'s probability of improvement (rliable), where present.
+IMPROVEMENT_OVER = ("mu_star_rule", "hb_reward_rule", "hb_identify", "oracle_table")
 
 
 def run_summary(learned: np.ndarray, base: Mapping[str, np.ndarray]) -> dict[str, float]:
@@ -140,6 +146,26 @@ def _markdown(reports, stats, base, confidence) -> str:
               + ", ".join(f"{n} {v.mean():+.3f}" for n, v in base.items()), "",
               "Runs: " + ", ".join(str(r["model"]) for r in reports)]
     return "\n".join(lines) + "\n"
+
+
+def aggregate_files(paths: Sequence[str | Path], *, reps: int = 2000, seed: int = 0) -> dict:
+    """:func:`aggregate_reports` of ``compare.json`` files, with rliable's probability of improvement
+    of the learned schedule over each reference of :data:`IMPROVEMENT_OVER` (a deterministic rule's
+    runs are copies of its one score per condition) and the learned rewards per condition."""
+    from rliable import metrics as rm
+
+    reports = [json.loads(Path(p).read_text()) for p in paths]
+    for rep, p in zip(reports, paths):
+        rep.setdefault("model", str(p))
+    agg = aggregate_reports(reports, reps=reps, seed=seed)
+    R, base, _ = _matrices(reports)
+    agg["probability_of_improvement"] = {n: float(rm.probability_of_improvement(R, np.tile(base[n], (len(R), 1))))
+                                         for n in IMPROVEMENT_OVER if n in base}
+    agg["conditions"] = [{**{k: c[k] for k in ("mu", "alpha", "Omega") if k in c}, "set": c.get("set", ""),
+                          "learned_mean": float(R[:, j].mean()), "learned_min": float(R[:, j].min()),
+                          "learned_max": float(R[:, j].max()), **{n: float(v[j]) for n, v in base.items()}}
+                         for j, c in enumerate(reports[0]["conditions"])]
+    return agg
 
 
 def write_aggregate(agg: Mapping, out_dir: str | Path) -> dict[str, Path]:

@@ -96,6 +96,8 @@ def _compare_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--n-episodes", type=int, default=1, help="episodes per condition (default: %(default)s)")
     p.add_argument("--no-oracle", action="store_true", help="leave the simulation oracle out (fast)")
     p.add_argument("--cache-dir", default=None, help="oracle cache (default: $CHATTER_GYM_ORACLE_CACHE or runs/oracle_cache)")
+    p.add_argument("--no-table", action="store_true", help="leave oracle_table out (16 oracle searches on "
+                   "training conditions, cached)")
     p.add_argument("--no-plot", action="store_true", help="no gains.png")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
 
@@ -110,7 +112,8 @@ def _compare(args, model_dir, out, executor=None) -> dict:
     ex = executor or executor_from_args(args)
     try:
         return compare(model_dir, seed=args.seed, out_dir=out, n_episodes=args.n_episodes, oracle=not args.no_oracle,
-                       cache_dir=args.cache_dir, plot=not args.no_plot, progress=not args.json, executor=ex)
+                       cache_dir=args.cache_dir, plot=not args.no_plot, progress=not args.json, executor=ex,
+                       table=not (args.no_table or args.no_oracle))
     finally:
         if executor is None:
             ex.close()
@@ -123,10 +126,10 @@ def _print_report(report: dict, as_json: bool) -> None:
         print(json.dumps(report, indent=1, default=float))
         return
     s = report["summary"]
+    print("\n".join(summary_lines(s)))  # leads with the two reference rules
     print("mean reward per step over held-out conditions:")
     for name, v in s["mean_reward"].items():
         print(f"  {name:18s} {v:+.3f}")
-    print("\n".join(summary_lines(s)))
     print("report:", ", ".join(report["files"].values()))
 
 
@@ -196,5 +199,7 @@ def add_demo_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs/demo", help="output directory (default: %(default)s)")
     p.add_argument("--preset", default="quick", help="training preset (default: %(default)s)")
     _compare_arguments(p)
-    p.set_defaults(func=_run_demo)
+    # the demo stays under 5 minutes on a cold oracle cache: oracle_table (16 more searches) on request
+    p.add_argument("--table", dest="no_table", action="store_false", help="include oracle_table")
+    p.set_defaults(func=_run_demo, no_table=True)
     return p

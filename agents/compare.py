@@ -18,7 +18,9 @@ Summary (per-step reward of :func:`baselines.evaluate_policies`, one value per c
   Pooling the sums keeps conditions where the oracle gains almost nothing from dominating;
   ``oracle_share_median`` (median of the per-condition ratios) is reported beside it.
 * ``mean_reward``: policy name -> mean reward over the conditions.
-* ``fraction_at_least_mu_star_rule``: fraction with learned >= the mu* rule (000's hybrid rule).
+* the comparison with the two reference rules (``mu_star_rule``, ``hb_reward_rule``), with the
+  tolerance 0.01: ``fraction_at_least_mu_star_rule``, ``fraction_at_least_hb_reward_rule``,
+  ``oracle_share_over_*``, ``fraction_at_least_model_based`` (:mod:`agents.rules`).
 
 The same summary restricted to the conditions inside the training ranges is under ``in_range``.
 """
@@ -34,11 +36,15 @@ import numpy as np
 
 from chatter_gym.envs.registration import EPISODE_STEPS
 
-__all__ = ["HELDOUT_MU", "HELDOUT_OMEGA", "heldout_conditions", "summarize", "compare", "POLICY_ORDER"]
+from .rules import rule_summary
+
+__all__ = ["HELDOUT_MU", "HELDOUT_OMEGA", "heldout_conditions", "summarize", "compare", "POLICY_ORDER",
+           "comparison_policies", "TrackingRule"]
 
 HELDOUT_MU = (5e-4, 3e-3, 1.5e-2, 6e-2, 0.2)
 HELDOUT_OMEGA = (0.5, 4.0, 12.0, 30.0, 300.0)
-POLICY_ORDER = ("learned", "sta_classical", "sta_hb_amplitude", "sta_hb_power", "fosmc", "mu_star_rule", "oracle")
+POLICY_ORDER = ("learned", "sta_classical", "sta_hb_amplitude", "sta_hb_power", "fosmc", "mu_star_rule",
+                "sta_hb_reward", "hb_reward_rule", "hb_identify", "oracle_table", "oracle")
 _HB = ("sta_hb_amplitude", "sta_hb_power")
 
 
@@ -74,13 +80,12 @@ def summarize(rows: Sequence[Mapping]) -> dict:
            "mean_reward": {n: float(rew[n].mean()) if len(rows) else math.nan for n in names}}
     if not rows or "learned" not in rew or not all(h in rew for h in _HB):
         return {**out, "fraction_at_least_hb": None, "median_improvement_over_hb": None, "oracle_share": None,
-                "oracle_share_median": None}
+                "oracle_share_median": None, **(rule_summary(rew) if rows else {})}
     hb = np.maximum(rew[_HB[0]], rew[_HB[1]])
     gain = rew["learned"] - hb
     out.update(fraction_at_least_hb=float(np.mean(gain >= 0)), median_improvement_over_hb=float(np.median(gain)),
                oracle_share=None, oracle_share_median=None, n_oracle_above_hb=0)
-    if "mu_star_rule" in rew:  # the paper's own hybrid rule: the baseline a hybrid schedule must beat
-        out["fraction_at_least_mu_star_rule"] = float(np.mean(rew["learned"] >= rew["mu_star_rule"]))
+    out.update(rule_summary(rew))  # against the two reference rules, with the tolerance (agents/rules.py)
     if "oracle" in rew:
         head = rew["oracle"] - hb
         above = head > 0
@@ -108,10 +113,54 @@ def _check_model_spaces(model_path: Path, env_kwargs: Mapping) -> None:
     env.close()
 
 
+class TrackingRule:
+    """A rule given the *true* current condition through the ``"full"`` observation, step by step
+    (no ``for_condition``): the informed reference when the condition drifts within an episode."""
+
+    observation = "full"
+    controller = "hybrid"
+
+    def __init__(self, rule):
+        self.rule, self.name = rule, rule.name
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        return self.rule.predict(observation, state, episode_start, deterministic)
+
+
+def comparison_policies(model_path: str, env_kwargs: Mapping, *, oracle: bool = True, table: bool = True,
+                        cache_dir=None, oracle_kwargs: Mapping | None = None) -> dict:
+    """The learned model (by path) and every baseline for its env arguments.
+
+    ``"measured"`` models (setting B) meet ``hb_identify`` (measured too) and the rules given the
+    true condition (``"full"`` observation; :class:`TrackingRule` under drift); ``"full"`` models
+    meet ``oracle_table`` (``table``)."""
+    from baselines import make_baselines
+
+    kw = dict(env_kwargs)
+    measured = kw.get("observation", "full") == "measured"
+    ok = dict(oracle_kwargs or {})
+    full_kw = {**kw, "observation": "full"}
+    pols = {"learned": model_path, **make_baselines(full_kw if measured else kw, oracle=oracle,
+                                                    cache_dir=cache_dir, **ok)}
+    if measured:
+        from baselines.identify import HbIdentifyPolicy
+
+        pols["hb_identify"] = HbIdentifyPolicy(env_kwargs=kw)
+        if kw.get("drift", 0.0) > 0:
+            for name in ("mu_star_rule", "hb_reward_rule"):
+                pols[name] = TrackingRule(pols[name])
+    elif table:
+        from baselines.table import OracleTablePolicy
+
+        pols["oracle_table"] = OracleTablePolicy(kw, cache_dir=cache_dir, **ok)
+    return pols
+
+
 def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = None, n_jobs: int = 1, seed: int = 0,
             out_dir: str | Path | None = None, n_episodes: int = 1, oracle: bool = True,
             cache_dir: str | Path | None = None, oracle_kwargs: Mapping | None = None, plot: bool = True,
-            progress: bool = False, backend: str = "local", address: str | None = None, executor=None) -> dict:
+            progress: bool = False, backend: str = "local", address: str | None = None, executor=None,
+            table: bool = True, drift: float | None = None) -> dict:
     """Evaluate ``model_dir/model.zip`` and every baseline on held-out conditions; write the report.
 
     Parameters
@@ -136,6 +185,10 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
         Extra arguments of :class:`baselines.OraclePolicy` (e.g. ``budget``).
     plot : bool
         Write ``gains.png`` (needs matplotlib).
+    table : bool
+        Include ``oracle_table`` ("full" models; 16 oracle searches on training conditions, cached).
+    drift : float or None
+        Override the env's drift for the evaluation (setting B is compared with and without it).
 
     Returns
     -------
@@ -144,7 +197,7 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
         ``conditions`` has ``mu, alpha, Omega, set`` and ``policies``: name -> the full record of
         :func:`baselines.evaluate_policies` (amplitude, power, reward, gains, HB predictions, ...).
     """
-    from baselines import evaluate_policies, make_baselines
+    from baselines import evaluate_policies
     from chatter_gym.envs.registration import env_kwargs_of
 
     from .report import plot_gains, write_markdown
@@ -154,21 +207,24 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     cfg = check_run(model_dir)  # a complete run, or a clear error (never an old model under new settings)
     # the learned policy acts through the action box it was trained in (e.g. c2 >= 1.1); the
     # baselines map their gains through the same box, and the oracle searches the same box.
-    # A variant id (ChatteringHybrid-v0) carries its own arguments: they come first.
+    # A variant id (ChatteringHybrid-v0, ChatteringMeasured-v0) carries its own arguments: they come first.
     env_kwargs = env_kwargs_of(cfg["env_id"], cfg.get("env_kwargs"))
     _check_model_spaces(model_dir / "model.zip", env_kwargs)
+    if drift is not None:
+        env_kwargs["drift"] = float(drift)
+    # the evaluation's episode length is the protocol's (20 decisions for Chattering-v0), not
+    # whatever the training episodes were
+    eval_kwargs = {**env_kwargs, "max_episode_steps": cfg.get("compare_episode_steps", EPISODE_STEPS)}
     if conditions is None:
         conditions = heldout_conditions(env_kwargs.get("mu_range", (1e-3, 1e-1)),
                                         env_kwargs.get("Omega_range", (1.0, 100.0)))
     out = Path(out_dir) if out_dir is not None else model_dir / "compare"
     out.mkdir(parents=True, exist_ok=True)
     cache = None if cache_dir is None else str(cache_dir)
-    policies = {"learned": str(model_dir / "model.zip"),
-                **make_baselines(env_kwargs, oracle=oracle, cache_dir=cache, **dict(oracle_kwargs or {}))}
-    records = evaluate_policies(policies, conditions, env_kwargs={**env_kwargs,
-                                "max_episode_steps": cfg.get("max_episode_steps", EPISODE_STEPS)},
-                                n_episodes=n_episodes, seed=seed, n_jobs=n_jobs, progress=progress,
-                                backend=backend, address=address, executor=executor)
+    policies = comparison_policies(str(model_dir / "model.zip"), eval_kwargs, oracle=oracle, table=table,
+                                   cache_dir=cache, oracle_kwargs=oracle_kwargs)
+    records = evaluate_policies(policies, conditions, env_kwargs=eval_kwargs, n_episodes=n_episodes, seed=seed,
+                                n_jobs=n_jobs, progress=progress, backend=backend, address=address, executor=executor)
     rows = table_by_condition(records)
     summary = summarize(rows)
     summary["in_range"] = summarize([r for r in rows if r["set"] == "between"])
@@ -181,4 +237,8 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
         report["files"]["plot"] = str(plot_gains(rows, out / "gains.png"))
     write_markdown(report, out / "compare.md")
     (out / "compare.json").write_text(json.dumps(report, indent=1, default=float))
+    if plot and "hb_reward_rule" in rows[0]["policies"]:
+        from .schedule_plot import plot_schedule
+
+        report["files"]["schedule"] = str(plot_schedule([out / "compare.json"], out / "schedule.png"))
     return report

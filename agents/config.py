@@ -136,16 +136,25 @@ def load_hyperparams(env_id: str = ENV_ID, preset: str | None = None,
 
 
 def policy_kwargs_from_config(policy_kwargs: Mapping | None) -> dict:
-    """YAML ``policy_kwargs`` (plain data) into SB3 ``policy_kwargs`` (activation by name).
+    """YAML ``policy_kwargs`` (plain data) into SB3 ``policy_kwargs`` (activation and feature
+    extractor by name: :data:`ACTIVATIONS`, :data:`agents.features.FEATURE_EXTRACTORS`).
 
     Raises
     ------
     ValueError
-        If ``activation_fn`` is not a name in :data:`ACTIVATIONS`.
+        If ``activation_fn`` or ``features_extractor_class`` is not a known name.
     """
     import torch.nn as nn
 
     kw = dict(policy_kwargs or {})
+    fx = kw.get("features_extractor_class")
+    if fx is not None:
+        from .features import FEATURE_EXTRACTORS
+
+        if not isinstance(fx, str) or fx not in FEATURE_EXTRACTORS:
+            raise ValueError(f"policy_kwargs.features_extractor_class must be one of {sorted(FEATURE_EXTRACTORS)}, "
+                             f"got {fx!r}")
+        kw["features_extractor_class"] = FEATURE_EXTRACTORS[fx]
     act = kw.get("activation_fn")
     if act is not None:
         if not isinstance(act, str) or act.lower() not in ACTIVATIONS:

@@ -47,13 +47,27 @@ def summary_lines(summary: Mapping) -> list[str]:
     """The headline numbers as plain sentences (also printed by ``chatter-gym demo``)."""
     n = summary.get("n_conditions", 0)
     frac = summary.get("fraction_at_least_hb")
-    lines = [f"held-out conditions: {n}",
-             f"learned >= best HB design on {_f(_pct(frac), '.0f')}% of them",
+    tol = summary.get("tolerance")
+    lines = [f"held-out conditions: {n}"]
+    # the two reference rules first (issue 10): 000's mu* rule and the HB design for this reward
+    for rule in ("mu_star_rule", "hb_reward_rule", "oracle_table", "hb_identify"):
+        f = summary.get(f"fraction_at_least_{rule}")
+        if f is None:
+            continue
+        line = f"learned >= {rule} - {_f(tol, '.2f')} on {_f(_pct(f), '.0f')}% of them"
+        if summary.get(f"oracle_share_over_{rule}") is not None:
+            line += (f"; captures {_f(summary[f'oracle_share_over_{rule}'], '.2f')} of the oracle's headroom over it "
+                     f"(pooled, {summary.get(f'n_oracle_above_{rule}', 0)} conditions)")
+        lines.append(line)
+    if summary.get("fraction_at_least_model_based") is not None:
+        lines.append(f"learned >= per-condition best model-based design - {_f(tol, '.2f')} on "
+                     f"{_f(_pct(summary['fraction_at_least_model_based']), '.0f')}% (its mean reward "
+                     f"{_f(summary.get('mean_reward_model_based_best'))})")
+    lines += [f"learned >= best HB design on {_f(_pct(frac), '.0f')}% of them",
              f"median improvement over best HB: {_f(summary.get('median_improvement_over_hb'))} (reward per step)",
              f"share of the oracle's improvement over HB captured: {_f(summary.get('oracle_share'), '.2f')} "
              f"(pooled; median of per-condition ratios {_f(summary.get('oracle_share_median'), '.2f')}, "
-             f"over {summary.get('n_oracle_above_hb', 0)} conditions where the oracle beats HB)",
-             f"learned >= mu* rule on {_f(_pct(summary.get('fraction_at_least_mu_star_rule')), '.0f')}% of them"]
+             f"over {summary.get('n_oracle_above_hb', 0)} conditions where the oracle beats HB)"]
     return lines
 
 

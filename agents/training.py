@@ -35,7 +35,7 @@ from .rundir import (
     saved_timesteps,
 )
 
-__all__ = ["train", "resolve_config", "load_model", "load_config", "make_training_env"]
+__all__ = ["train", "resolve_config", "load_model", "load_config", "make_training_env", "env_kwargs_of"]
 
 
 def resolve_config(env_id: str = ENV_ID, *, preset: str | None = None, timesteps: int | None = None,
@@ -64,13 +64,23 @@ def _checked(cfg: dict) -> dict:
         check_int(key, cfg.get(key), 1)
     unknown = set(cfg) - set(PPO_KEYS) - {"policy", "policy_kwargs", "timesteps", "n_envs", "max_episode_steps",
                                           "torch_threads", "eval_freq", "checkpoint_freq", "eval_seed",
-                                          "env_kwargs", "eval_conditions", "env_id", "preset", "seed"}
+                                          "env_kwargs", "eval_conditions", "env_id", "preset", "seed",
+                                          "compare_episode_steps"}
     if unknown:
         raise ValueError(f"hyperparams: unknown keys {sorted(unknown)}; PPO keys are {list(PPO_KEYS)}")
     if not isinstance(cfg.get("env_kwargs") or {}, Mapping):
         raise ValueError(f"env_kwargs must be a mapping, got {cfg['env_kwargs']!r}")
     validate_config(cfg)
     return cfg
+
+
+def env_kwargs_of(cfg: Mapping) -> dict:
+    """The env arguments of a run: those its env id is registered with, then ``env_kwargs``."""
+    from chatter_gym.envs.registration import env_kwargs_of as registered, is_chattering_id
+
+    if is_chattering_id(cfg["env_id"]):
+        return registered(cfg["env_id"], cfg.get("env_kwargs"))
+    return dict(cfg.get("env_kwargs") or {})
 
 
 def make_training_env(cfg: Mapping):

@@ -9,8 +9,13 @@ from .policies import (CONSTANT_BASELINES, ConstantActionPolicy, FosmcPolicy, Ga
 from .registry import BASELINE_NAMES, make_baselines
 from .report import write_report
 from .saved import SavedModelPolicy
+from .hb_reward import hb_predicted_reward, sta_hb_reward_c1
+from .model_based import HbRewardRulePolicy
+from .identify import HbIdentifyPolicy
+from .table import OracleTablePolicy
 
-__all__ = ["BASELINE_NAMES", "CONSTANT_BASELINES", "ConstantActionPolicy", "FosmcPolicy", "GainRulePolicy",
+__all__ = ["HbIdentifyPolicy", "HbRewardRulePolicy", "OracleTablePolicy", "hb_predicted_reward", "sta_hb_reward_c1",
+           "BASELINE_NAMES", "CONSTANT_BASELINES", "ConstantActionPolicy", "FosmcPolicy", "GainRulePolicy",
            "MuStarRulePolicy", "OracleBudget", "OraclePolicy", "Predictor", "RECORD_KEYS", "SavedModelPolicy",
            "StaPolicy", "constant_baselines", "default_conditions", "evaluate_policies", "make_baselines",
            "quick_conditions", "search_oracle", "write_report"]

@@ -5,7 +5,7 @@ best *constant* action over both families, STA :math:`(c_1, c_2)` and FOSMC :mat
 by the same episodes :func:`baselines.evaluate.evaluate_policies` runs (:func:`~baselines.rollout.run_episodes`).
 
 Search (seeded, deterministic): (1) the constant baselines' actions (Levant, HB amplitude, HB power,
-FOSMC 1.1) and a coarse grid over the action box, evaluated in one batched vector env per family;
+HB reward, FOSMC 1.1) and a coarse grid over the action box, evaluated in one batched vector env per family;
 (2) bounded Nelder-Mead on :math:`(a_{c1}, a_{c2})` from the best STA point and a bounded scalar
 search on :math:`a_m` around the best FOSMC point; (3) the best few points and the baselines
 re-scored through exactly the evaluation path, the maximum kept. Because the baselines are among
@@ -45,12 +45,12 @@ from .rollout import episode_rewards, run_episodes, split_env_kwargs
 __all__ = ["OracleBudget", "OraclePolicy", "search_oracle", "oracle_request", "compute_oracle", "read_cached_oracle",
            "write_cached_oracle", "default_cache_dir", "ORACLE_VERSION"]
 
-ORACLE_VERSION = 1
+ORACLE_VERSION = 2  # 2: sta_hb_reward among the constant baselines
 #: Sources whose change can change a measured reward, as paths (directories whole) relative to the
 #: project's root: their hash is part of the cache key, so a cached oracle never outlives the
 #: simulator, HB references, env or search it was made with.
 PHYSICS_SOURCES = ("chatter_gym/sim", "chatter_gym/envs", "chatter_gym/hb", "chatter_gym/params.py",
-                   "baselines/rollout.py", "baselines/policies.py", "baselines/oracle.py")
+                   "baselines/rollout.py", "baselines/policies.py", "baselines/hb_reward.py", "baselines/oracle.py")
 _ROOT = Path(__file__).resolve().parent.parent
 
 

@@ -12,6 +12,8 @@ key                           family    gains
 ``sta_hb_power``              sta       Remark 3: :math:`k_1 = 1.504\sqrt\Delta,\ k_2 = 1.1\Delta`
 ``fosmc``                     fosmc     eq. (3): :math:`M = 1.1\delta`
 ``mu_star_rule``              hybrid    Remarks 5-6: FOSMC if :math:`\mu > \mu^*`, else the HB STA
+``sta_hb_reward``             sta       :mod:`baselines.hb_reward`: HB-predicted reward optimum, :math:`k_2 = 1.1\Delta`
+``hb_reward_rule``            hybrid    :mod:`baselines.model_based`: family of larger HB-predicted reward
 ``oracle``                    hybrid    :mod:`baselines.oracle` (simulation-optimal constant gains)
 ============================  ========  =====================================================
 
@@ -45,13 +47,14 @@ from chatter_gym.envs import ActionMap, EnvConfig, unsquash_log
 from chatter_gym.hb import critical_mu
 from chatter_gym.params import FirstOrderSMC, SuperTwisting
 
+from .hb_reward import sta_hb_reward_coefficient
 from .rollout import split_env_kwargs
 
 __all__ = ["Predictor", "GainRulePolicy", "StaPolicy", "FosmcPolicy", "MuStarRulePolicy", "ConstantActionPolicy",
            "CONSTANT_BASELINES", "constant_baselines", "rule_env_kwargs", "decode_conditions", "action_map_for"]
 
 #: The rules whose action does not depend on the condition (:func:`constant_baselines`).
-CONSTANT_BASELINES = ("sta_classical", "sta_hb_amplitude", "sta_hb_power", "fosmc")
+CONSTANT_BASELINES = ("sta_classical", "sta_hb_amplitude", "sta_hb_power", "fosmc", "sta_hb_reward")
 #: Used when a constant-coefficient rule acts without a known condition (the action does not depend on it).
 _NOMINAL = (1e-2, 1.0, 1.0)
 
@@ -247,6 +250,8 @@ def constant_baselines(env_kwargs: dict | None = None) -> dict[str, GainRulePoli
         "sta_hb_amplitude": StaPolicy("sta_hb_amplitude", HB_AMPLITUDE_C1, K2_FACTOR, kw),
         "sta_hb_power": StaPolicy("sta_hb_power", HB_POWER_C1, K2_FACTOR, kw),
         "fosmc": FosmcPolicy("fosmc", M_FACTOR, kw),
+        # the HB design for the env's own reward (issue 10)
+        "sta_hb_reward": StaPolicy("sta_hb_reward", sta_hb_reward_coefficient(kw), K2_FACTOR, kw),
     }
 
 

@@ -55,6 +55,24 @@ Chattering-v0:
     # would then win by giving up robustness. The oracle searches the same box (docs/agents.md).
     c2_range: [1.1, 8.0]
     m_range: [1.1, 8.0]
+    # Training ranges (issue 10): they cover the held-out grid of `chatter-gym compare` (mu in
+    # [5e-4, 0.2], Omega in [0.5, 300]) with a margin, so the comparison tests interpolation, not
+    # extrapolation; the reward depends on the condition through mu*Omega only, 1.6e-4 to 100 here.
+    mu_range: [4.0e-4, 0.25]
+    Omega_range: [0.4, 400.0]
+  # Training episodes of 10 decisions: the condition is constant within an episode and gamma = 0.5,
+  # so shorter episodes mean more conditions per update; the comparison always runs 20 decisions.
+  max_episode_steps: 10
+  compare_episode_steps: 20
+  # The reward depends on the condition only through mu*Delta/delta: the networks see that one
+  # number (agents/features.py), not three squashed logs (tried first: models/tried/A_plain_seed0).
+  policy_kwargs:
+    features_extractor_class: mu_omega
+  presets:
+    study:                  # the multi-seed study of issue 10 (one seed per run, <= 20 min each)
+      timesteps: 500000
+      eval_freq: 100000
+      checkpoint_freq: 100000
   # Held-out conditions of the periodic evaluation (EvalCallback); alpha = 1, off the compare grid.
   eval_conditions: &held_out_eval
     - {mu: 0.002, alpha: 1.0, Omega: 3.0}
@@ -67,4 +85,22 @@ Chattering-v0:
 # The same setting as a registered id: ChatteringHybrid-v0 has the hybrid family and the robust box
 # built in (chatter_gym.envs.registration), so it needs no env_kwargs here.
 ChatteringHybrid-v0:
+  eval_conditions: *held_out_eval
+
+# Setting B of issue 10: unknown actuator (measured observation, drift on; registered kwargs in
+# chatter_gym/envs/registration.py). Episodes of 40 decisions let the schedule identify mu and follow its drift.
+ChatteringMeasured-v0:
+  max_episode_steps: 40
+  compare_episode_steps: 40
+  gamma: 0.9                # the state (the last measurement) now matters over several steps
+  gae_lambda: 0.95
+  # A omega P in the loop's scale-free units (A Delta/delta^2, omega delta/Delta, P/delta^2) and
+  # the previous action: the scaling that makes mu*Omega the only condition (agents/features.py)
+  policy_kwargs:
+    features_extractor_class: measured_scaled
+  presets:
+    study:
+      timesteps: 500000
+      eval_freq: 100000
+      checkpoint_freq: 100000
   eval_conditions: *held_out_eval

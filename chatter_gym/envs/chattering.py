@@ -75,7 +75,9 @@ class ChatteringEnv(gym.Env):
     | measured | 0     | amplitude sup abs(sigma), last interval            | (-3, 2)     |
     | measured | 1     | chattering frequency [rad/s] (0 if none)           | (1.5, 1.5)  |
     | measured | 2     | power mean (dsigma/dt)^2                           | (-2, 3)     |
-    | measured | 3...  | previous action (as applied, clipped)              | identity    |
+    | measured | 3...  | previous action (as applied, clipped), d entries   | identity    |
+    | measured | 3 + d | delta = alpha (the designer's bound)               | (0, 0.5)    |
+    | measured | 4 + d | Delta = alpha Omega                                | (1, 1.5)    |
 
     ## Rewards
 

@@ -91,7 +91,7 @@ class EnvConfig:
 
     @property
     def obs_dim(self) -> int:
-        return 3 if self.observation == "full" else 3 + self.actions.dim
+        return 3 if self.observation == "full" else 5 + self.actions.dim  # A, w, P, action, delta, Delta
 
     @property
     def observation_space(self) -> spaces.Box:

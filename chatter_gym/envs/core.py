@@ -180,6 +180,8 @@ class ChatteringCore:
             g = lambda k: np.nan_to_num(m[k][idx], nan=np.inf)  # noqa: E731
             cols = [squash_log(g("amplitude"), "amplitude"), squash_log(g("frequency"), "frequency"),
                     squash_log(g("power"), "power")] + list(self.prev_action[idx].T)
+            # the designer's bounds: known even when the actuator is not (issue 10, setting B)
+            cols += [squash_log(self.alpha[idx], "delta"), squash_log(self.alpha[idx] * self.Omega[idx], "Delta")]
         return np.stack(cols, axis=-1).astype(np.float32)
 
     def outcome(self, idx) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:

@@ -15,12 +15,26 @@ from types import MappingProxyType
 
 import gymnasium as gym
 
-__all__ = ["ENV_ID", "EPISODE_STEPS", "VARIANTS", "register", "env_kwargs_of", "is_chattering_id"]
+__all__ = ["ENV_ID", "EPISODE_STEPS", "VARIANTS", "MEASURED_ENV_ID", "MEASURED_ENV_KWARGS", "MEASURED_EPISODE_STEPS",
+           "register", "env_kwargs_of", "is_chattering_id"]
 
 #: The Gymnasium id of the gain-scheduling task.
 ENV_ID = "Chattering-v0"
 #: Decisions per episode (TimeLimit of ``gymnasium.make``, default of the vector env and the tools).
 EPISODE_STEPS = 20
+
+#: Setting B of issue 10: the actuator is unknown. The agent sees only the last interval's
+#: measured A, omega, P, its previous action and the bounds delta, Delta; mu (and alpha, Omega)
+#: random-walk within an episode (drift), episodes are long enough to adapt, the ranges cover the
+#: held-out grid of agents.compare, and the action box keeps k2 >= 1.1 Delta, M >= 1.1 delta (the
+#: robustness margin of every baseline; docs/agents.md).
+MEASURED_ENV_ID = "ChatteringMeasured-v0"
+MEASURED_EPISODE_STEPS = 40
+MEASURED_ENV_KWARGS = {"controller": "hybrid", "observation": "measured", "drift": 0.05,
+                       "mu_range": (4e-4, 0.25), "Omega_range": (0.4, 400.0),
+                       "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}
+#: Episode length of the ids whose episodes are not :data:`EPISODE_STEPS` long.
+_EPISODE_STEPS_OF = {MEASURED_ENV_ID: MEASURED_EPISODE_STEPS}
 
 #: Registered id -> the env arguments built into it (on top of ChatteringEnv's defaults).
 VARIANTS: Mapping[str, Mapping] = MappingProxyType({
@@ -29,6 +43,7 @@ VARIANTS: Mapping[str, Mapping] = MappingProxyType({
     # inside the robust action box k2 >= 1.1 Delta, M >= 1.1 delta that every baseline uses.
     "ChatteringHybrid-v0": MappingProxyType({"controller": "hybrid", "c2_range": (1.1, 8.0),
                                              "m_range": (1.1, 8.0)}),
+    MEASURED_ENV_ID: MappingProxyType(MEASURED_ENV_KWARGS),
 })
 
 
@@ -39,7 +54,7 @@ def register() -> None:
         if env_id not in gym.registry:
             gym.register(env_id, entry_point="chatter_gym.envs.chattering:ChatteringEnv",
                          vector_entry_point="chatter_gym.envs.vector:ChatteringVectorEnv",
-                         max_episode_steps=EPISODE_STEPS, kwargs=dict(kwargs))
+                         max_episode_steps=_EPISODE_STEPS_OF.get(env_id, EPISODE_STEPS), kwargs=dict(kwargs))
 
 
 def env_kwargs_of(env_id: str, env_kwargs: Mapping | None = None) -> dict:

@@ -8,6 +8,7 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from agents.compare import POLICY_ORDER, heldout_conditions, summarize  # noqa: E402
+from agents.rules import RULE_KEYS  # noqa: E402
 
 SUMMARY_KEYS = ("fraction_at_least_hb", "median_improvement_over_hb", "oracle_share", "mean_reward")
 
@@ -53,10 +54,12 @@ def test_compare_tiny_model_writes_complete_report(tmp_path):
              {"set": "beyond", "mu": 0.2, "alpha": 1.0, "Omega": 300.0}]
     budget = OracleBudget(grid=2, fosmc_grid=2, maxfev=0, fosmc_maxfev=0, finalists=1)
     rep = compare(run, conditions=conds, out_dir=tmp_path / "cmp", cache_dir=tmp_path / "oc",
-                  oracle_kwargs={"budget": budget})
-    for k in SUMMARY_KEYS:
+                  oracle_kwargs={"budget": budget}, table=False)
+    for k in SUMMARY_KEYS + RULE_KEYS:
         assert k in rep["summary"]
-    assert set(rep["summary"]["mean_reward"]) == set(POLICY_ORDER)
+    # hb_identify is setting B's (measured observation); oracle_table left out here (table=False)
+    expected = set(POLICY_ORDER) - {"hb_identify", "oracle_table"}
+    assert set(rep["summary"]["mean_reward"]) == expected
     assert rep["summary"]["n_conditions"] == 2 and rep["summary"]["in_range"]["n_conditions"] == 1
     on_disk = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     assert on_disk["summary"]["mean_reward"] == pytest.approx(rep["summary"]["mean_reward"])
@@ -66,5 +69,5 @@ def test_compare_tiny_model_writes_complete_report(tmp_path):
     assert md.count("| beyond | 0.2 | 300 |") == 3  # the condition in each of the three tables
     assert (tmp_path / "cmp" / "gains.png").stat().st_size > 10_000
     for row in rep["conditions"]:
-        assert set(row["policies"]) == set(POLICY_ORDER)
+        assert set(row["policies"]) == expected
         assert all(math.isfinite(r["reward"]) for r in row["policies"].values())

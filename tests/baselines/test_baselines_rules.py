@@ -81,7 +81,7 @@ def test_measured_observations_need_conditions_only_where_the_rule_depends_on_th
         b["mu_star_rule"].predict(obs)
     b["mu_star_rule"].set_conditions({"mu": 0.05, "Omega": 10.0})
     assert b["mu_star_rule"].predict(obs)[0][0] < 0  # mu > mu* = 0.0125: FOSMC
-    sta_obs = np.zeros((4, 5), np.float32)  # the sta family's measured obs: 3 + 2 entries
+    sta_obs = np.zeros((4, 7), np.float32)  # the sta family's measured obs: 3 + 2 + 2 entries
     assert b["sta_classical"].predict(sta_obs)[0].shape == (4, 2)
 
 

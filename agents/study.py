@@ -1,0 +1,135 @@
+r"""The multi-seed study of issue 10: train, compare and summarise over seeds, one run per seed.
+
+Settings (the env ids and their blocks in ``agents/hyperparams/ppo.yml``, preset ``study``):
+
+* ``A``, known condition: ``Chattering-v0`` (``"full"`` observation), compared on the held-out
+  grid with every baseline, ``oracle_table`` and the oracle.
+* ``B``, unknown actuator: ``ChatteringMeasured-v0`` (measured observation, drift on), compared with
+  drift (``compare``) and without (``compare_nodrift``) against ``hb_identify``, the rules given the
+  true condition and the full-information oracle.
+
+Layout: ``ROOT/<setting>/seed_<n>/`` is one training run (``model.zip``, ``config.yml``,
+``train_time.txt``) with its comparisons in ``compare*/compare.json``; ``ROOT/<setting>/summary*.json``
+the statistics over the seeds found (:func:`agents.aggregate.aggregate_files`). A seed whose model and
+comparison exist is skipped, so an interrupted study resumes where it stopped.
+
+::
+
+    python -m agents.study run --setting A --seeds 0 1 2      # one seed after the other
+    python -m agents.study summary --setting A               # mean and 95 % CI over the seeds found
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+__all__ = ["SETTINGS", "run_seed", "summarize_setting", "main", "DEFAULT_ROOT"]
+
+DEFAULT_ROOT = Path("models") / "study"
+#: setting -> env id and the comparisons (directory name -> drift override or None).
+SETTINGS = {"A": {"env_id": "Chattering-v0", "compare": {"compare": None}},
+            "B": {"env_id": "ChatteringMeasured-v0", "compare": {"compare": None, "compare_nodrift": 0.0}}}
+
+
+def _setting(name: str) -> dict:
+    if name not in SETTINGS:
+        raise ValueError(f"setting must be one of {sorted(SETTINGS)}, got {name!r}")
+    return SETTINGS[name]
+
+
+def run_seed(setting: str, seed: int, root: str | Path = DEFAULT_ROOT, *, preset: str = "study", n_jobs: int = 1,
+             timesteps: int | None = None, progress: bool = False) -> Path:
+    """Train (unless ``model.zip`` exists) and compare (unless ``compare.json`` exists) one seed."""
+    from .compare import compare
+    from .training import train
+
+    spec = _setting(setting)
+    run = Path(root) / setting / f"seed_{int(seed)}"
+    if not (run / "model.zip").exists():
+        train(spec["env_id"], preset=preset, seed=int(seed), out_dir=run, timesteps=timesteps,
+              progress_bar=progress, command=f"python -m agents.study run --setting {setting} --seeds {seed}")
+    for name, drift in spec["compare"].items():
+        if not (run / name / "compare.json").exists():
+            compare(run, out_dir=run / name, n_jobs=n_jobs, drift=drift, progress=progress)
+    return run
+
+
+def summarize_setting(setting: str, root: str | Path = DEFAULT_ROOT, *, reps: int = 2000) -> dict:
+    """:func:`agents.aggregate.aggregate_files` of every comparison of the setting over the seeds
+    found; written to ``ROOT/<setting>/summary_<comparison>.json``."""
+    from .aggregate import aggregate_files
+
+    spec = _setting(setting)
+    base = Path(root) / setting
+    out = {}
+    for name in spec["compare"]:
+        paths = sorted(base.glob(f"seed_*/{name}/compare.json"))
+        if not paths:
+            continue
+        s = aggregate_files(paths, reps=reps)
+        s["train_time"] = {p.parent.parent.name: (p.parent.parent / "train_time.txt").read_text().strip()
+                           for p in paths if (p.parent.parent / "train_time.txt").exists()}
+        (base / f"summary_{name}.json").write_text(json.dumps({k: v for k, v in s.items() if k != "markdown"},
+                                                              indent=1))
+        out[name] = s
+    return out
+
+
+def _rows(s: dict):
+    for k, v in s["metrics"].items():
+        if v["mean"] is not None and v["ci_low"] is not None:
+            yield k, v["mean"], v["ci_low"], v["ci_high"], v["per_run"]
+
+
+def format_summary(s: dict) -> str:
+    """The metrics over seeds as plain lines (mean [95 % CI])."""
+    lines = [f"{s['n_runs']} seeds x {s['n_conditions']} held-out conditions (95 % stratified-bootstrap CI)"]
+    lines += [f"  {k:34s} {m:+.3f} [{lo:+.3f}, {hi:+.3f}]" for k, m, lo, hi, _ in _rows(s)]
+    lines.append("  baselines' mean reward: " + ", ".join(f"{n} {v:+.3f}" for n, v in s["baseline_mean_reward"].items()))
+    lines.append("  probability of improvement: " + ", ".join(f"{n} {v:.2f}" for n, v in
+                                                             s["probability_of_improvement"].items()))
+    return "\n".join(lines)
+
+
+def markdown_summary(s: dict) -> str:
+    """The metrics over seeds as a markdown table (mean [95 % CI], per seed)."""
+    rows = ["| metric (mean over seeds) | value | 95 % CI | per seed |", "|---|---|---|---|"]
+    rows += [f"| `{k}` | {m:.3f} | [{lo:.3f}, {hi:.3f}] | " + ", ".join("-" if v is None else f"{v:.3f}" for v in pr)
+             + " |" for k, m, lo, hi, pr in _rows(s)]
+    rows += [f"| probability of improvement over `{n}` | {v:.2f} | | |" for n, v in s["probability_of_improvement"].items()]
+    rows += ["", "| policy | mean reward |", "|---|---|", f"| learned | {s['metrics']['mean_reward']['mean']:.3f} |"]
+    rows += [f"| {n} | {v:.3f} |" for n, v in s["baseline_mean_reward"].items()]
+    return "\n".join(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m agents.study", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="train and compare seeds, one after the other (resumable)")
+    r.add_argument("--setting", required=True, choices=sorted(SETTINGS))
+    r.add_argument("--seeds", type=int, nargs="+", required=True)
+    r.add_argument("--root", default=str(DEFAULT_ROOT))
+    r.add_argument("--preset", default="study")
+    r.add_argument("--timesteps", type=int, default=None)
+    r.add_argument("--n-jobs", type=int, default=1, help="comparison worker processes (default 1)")
+    s = sub.add_parser("summary", help="mean and 95 %% CI over the seeds found")
+    s.add_argument("--setting", required=True, choices=sorted(SETTINGS))
+    s.add_argument("--root", default=str(DEFAULT_ROOT))
+    s.add_argument("--reps", type=int, default=2000)
+    args = p.parse_args(argv)
+    if args.cmd == "run":
+        for seed in args.seeds:
+            print(f"[study] setting {args.setting}, seed {seed}", file=sys.stderr)
+            run_seed(args.setting, seed, args.root, preset=args.preset, n_jobs=args.n_jobs, timesteps=args.timesteps)
+        return 0
+    for name, summ in summarize_setting(args.setting, args.root, reps=args.reps).items():
+        print(f"== setting {args.setting}, {name}")
+        print(format_summary(summ))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

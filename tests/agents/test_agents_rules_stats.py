@@ -1,0 +1,94 @@
+"""Issue 10's comparison keys (tolerance 0.01) and their CI over seeds, on synthetic compare data."""
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rliable")
+
+from agents.compare import POLICY_ORDER, summarize  # noqa: E402
+from agents.rules import MODEL_BASED, TOLERANCE, rule_summary  # noqa: E402
+
+
+def _row(mu=0.01, **rewards):
+    return {"mu": mu, "alpha": 1.0, "Omega": 10.0, "set": "between",
+            "policies": {n: {"reward": rewards.get(n, -5.0)} for n in POLICY_ORDER}}
+
+
+def test_tolerance_is_fixed_and_applied_both_ways():
+    assert TOLERANCE == 0.01
+    # learned = rule - 0.005 counts as at least as good; rule - 0.02 does not
+    rows = [_row(learned=0.995, mu_star_rule=1.0, hb_reward_rule=0.5, oracle=2.0),
+            _row(learned=0.98, mu_star_rule=1.0, hb_reward_rule=1.0, oracle=1.005)]
+    s = summarize(rows)
+    assert s["tolerance"] == 0.01
+    assert s["fraction_at_least_mu_star_rule"] == pytest.approx(0.5)
+    assert s["fraction_at_least_hb_reward_rule"] == pytest.approx(0.5)
+    # oracle share pooled over the conditions where the oracle beats the rule by more than tol:
+    # only the first (the second's oracle is 0.005 above the rule)
+    assert s["n_oracle_above_mu_star_rule"] == 1
+    assert s["oracle_share_over_mu_star_rule"] == pytest.approx(-0.005 / 1.0)
+    assert s["oracle_share_over_hb_reward_rule"] == pytest.approx(0.495 / 1.5)
+    assert s["fraction_at_least_model_based"] == pytest.approx(0.5)  # every other design scores -5
+
+
+def test_model_based_best_is_per_condition():
+    r = {n: np.array([0.0, 0.0]) for n in MODEL_BASED}
+    r["fosmc"] = np.array([3.0, 0.0])
+    r["sta_hb_reward"] = np.array([0.0, 2.0])
+    s = rule_summary({**r, "learned": np.array([2.995, 1.5])})
+    assert s["fraction_at_least_model_based"] == pytest.approx(0.5)
+    assert s["mean_reward_model_based_best"] == pytest.approx(2.5)
+    assert s["oracle_share_over_hb_reward_rule"] is None  # no oracle given
+    assert rule_summary({"mu_star_rule": np.zeros(2)})["fraction_at_least_mu_star_rule"] is None
+
+
+def _report(path, learned, rule, oracle):
+    conds = [{"mu": 0.01 * (i + 1), "alpha": 1.0, "Omega": 10.0, "set": "between",
+              "policies": {"learned": {"reward": learned[i]}, "mu_star_rule": {"reward": rule[i]},
+                           "hb_reward_rule": {"reward": rule[i]}, "oracle": {"reward": oracle[i]},
+                           "sta_hb_amplitude": {"reward": -5.0}, "sta_hb_power": {"reward": -5.0}}}
+             for i in range(len(rule))]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"model": str(path.parent), "conditions": conds}))
+    return path
+
+
+def test_rule_metrics_over_synthetic_seeds_with_ci(tmp_path):
+    from agents.aggregate import aggregate_files
+
+    rule, oracle = np.array([1.0, 1.0, 0.0, 2.0]), np.array([2.0, 1.0, 1.0, 2.0])
+    seeds = [np.array([1.5, 1.0, 0.5, 2.0]), np.array([1.0, 0.5, 1.0, 2.0]), np.array([2.0, 1.0, 0.0, 1.0])]
+    paths = [_report(tmp_path / f"s{i}" / "compare.json", s, rule, oracle) for i, s in enumerate(seeds)]
+    s = aggregate_files(paths, reps=300)
+    m = s["metrics"]
+    # by hand: per-seed fractions 4/4, 3/4, 3/4; shares (0.5+0.5)/2, (0+1)/2, (1+0)/2 (oracle > rule at 0, 2)
+    assert m["fraction_at_least_hb_reward_rule"]["mean"] == pytest.approx((1 + 0.75 + 0.75) / 3)
+    assert m["fraction_at_least_hb_reward_rule"]["per_run"] == pytest.approx([1.0, 0.75, 0.75])
+    assert m["oracle_share_over_hb_reward_rule"]["mean"] == pytest.approx(0.5)
+    assert m["mean_reward"]["mean"] == pytest.approx(np.mean(seeds))
+    f = m["fraction_at_least_hb_reward_rule"]
+    assert f["ci_low"] < f["mean"] <= f["ci_high"] and 0.75 <= f["ci_low"] and f["ci_high"] <= 1.0
+    # a metric on which the seeds agree has a zero-width interval
+    assert m["oracle_share_over_hb_reward_rule"]["ci_low"] == pytest.approx(0.5)
+    assert 0.0 <= s["probability_of_improvement"]["hb_reward_rule"] <= 1.0
+    assert s["conditions"][0]["learned_min"] == 1.0 and s["conditions"][0]["learned_max"] == 2.0
+    # baselines must not depend on the training seed
+    _report(tmp_path / "bad" / "compare.json", seeds[0], rule + 1.0, oracle)
+    with pytest.raises(ValueError, match="differ"):
+        aggregate_files([paths[0], tmp_path / "bad" / "compare.json"])
+
+
+def test_study_summary_reads_the_seeds_found(tmp_path):
+    from agents.study import markdown_summary, summarize_setting
+
+    rule, oracle = np.array([1.0, 0.0]), np.array([2.0, 1.0])
+    for i, learned in enumerate((np.array([1.5, 0.5]), np.array([1.0, 1.0]), np.array([2.0, 0.0]))):
+        _report(tmp_path / "A" / f"seed_{i}" / "compare" / "compare.json", learned, rule, oracle)
+        (tmp_path / "A" / f"seed_{i}" / "train_time.txt").write_text("1.0 s for 8 steps\n")
+    out = summarize_setting("A", tmp_path, reps=100)["compare"]
+    assert out["n_runs"] == 3 and set(out["train_time"]) == {"seed_0", "seed_1", "seed_2"}
+    assert (tmp_path / "A" / "summary_compare.json").exists()
+    md = markdown_summary(out)
+    assert "`fraction_at_least_hb_reward_rule`" in md and "| hb_reward_rule |" in md
