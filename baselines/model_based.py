@@ -5,10 +5,11 @@ The env rewards :math:`r = -w_A\ln(A/A_{ref}) - w_P\ln(P/P_{ref})`. Paper 000 de
 family by amplitude alone. A model-based design that optimises the same objective as the reward is:
 
 * ``sta_hb_reward`` (:mod:`baselines.hb_reward`, a constant baseline): :math:`k_2 = 1.1\Delta` and
-  the :math:`k_1` that maximises the HB-predicted reward (000 eqs. 16-18 for :math:`A` and :math:`P`; :math:`A_{ref}`, :math:`P_{ref}` exactly as the
-  env computes them, :func:`chatter_gym.hb.design_sta`). On 000's loop :math:`A\propto\mu^2\Delta`,
-  :math:`P\propto\mu^2\Delta^2` at :math:`k_1 = c_1\sqrt\Delta`, so the predicted reward, and the
-  optimal :math:`c_1`, do not depend on the condition (1.75 for :math:`w_A = w_P`).
+  the :math:`k_1` that maximises the HB-predicted reward (000 eqs. 16-18 for :math:`A`, :math:`P`;
+  :math:`A_{ref}`, :math:`P_{ref}` as the env computes them, :func:`chatter_gym.hb.design_sta`). On
+  000's loop :math:`A\propto\mu^2\Delta`, :math:`P\propto\mu^2\Delta^2` at :math:`k_1 = c_1\sqrt\Delta`,
+  so the predicted reward, and the optimal :math:`c_1`, do not depend on the condition (1.737 for
+  :math:`w_A = w_P`).
 * ``hb_reward_rule``: FOSMC (:math:`M = 1.1\delta`, eq. 3) if its predicted reward (eqs. 12-14)
   exceeds that of ``sta_hb_reward``, else ``sta_hb_reward``: 000's :math:`\mu^*` construction with
   the reward in place of the amplitude. Its switch sits at a fixed :math:`\mu\Delta/\delta`

@@ -99,8 +99,8 @@ ChatteringMeasured-v0:
   policy_kwargs:
     features_extractor_class: measured_scaled
   presets:
-    study:
-      timesteps: 500000
+    study:                  # 300k steps: the shared machine's budget for three seeds of each setting
+      timesteps: 300000
       eval_freq: 100000
       checkpoint_freq: 100000
   eval_conditions: *held_out_eval
