@@ -126,7 +126,8 @@ class ChatteringEnv(gym.Env):
 
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version. Issue 10 appended delta, Delta to the ``"measured"`` observation (no
+      model had been trained on it; the ``"full"`` observation is unchanged).
 
     ## Example
 
