@@ -26,7 +26,7 @@ import json
 import sys
 from pathlib import Path
 
-__all__ = ["SETTINGS", "run_seed", "summarize_setting", "main", "DEFAULT_ROOT"]
+__all__ = ["SETTINGS", "run_seed", "summarize_setting", "format_summary", "markdown_summary", "main", "DEFAULT_ROOT"]
 
 DEFAULT_ROOT = Path("models") / "study"
 #: setting -> env id and the comparisons (directory name -> drift override or None).
@@ -119,6 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     s.add_argument("--setting", required=True, choices=sorted(SETTINGS))
     s.add_argument("--root", default=str(DEFAULT_ROOT))
     s.add_argument("--reps", type=int, default=2000)
+    s.add_argument("--markdown", action="store_true", help="markdown tables (the README's)")
     args = p.parse_args(argv)
     if args.cmd == "run":
         for seed in args.seeds:
@@ -127,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     for name, summ in summarize_setting(args.setting, args.root, reps=args.reps).items():
         print(f"== setting {args.setting}, {name}")
-        print(format_summary(summ))
+        print(markdown_summary(summ) if args.markdown else format_summary(summ))
     return 0
 
 
