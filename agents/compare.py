@@ -156,6 +156,14 @@ def comparison_policies(model_path: str, env_kwargs: Mapping, *, oracle: bool = 
     return pols
 
 
+def _evaluation_kwargs(cfg: Mapping, env_kwargs: dict, drift: float | None) -> tuple[dict, dict]:
+    """The run's env arguments (drift overridden) and the evaluation's: the protocol's episode
+    length (20 decisions for Chattering-v0), whatever the training episodes were."""
+    if drift is not None:
+        env_kwargs = {**env_kwargs, "drift": float(drift)}
+    return env_kwargs, {**env_kwargs, "max_episode_steps": cfg.get("compare_episode_steps", EPISODE_STEPS)}
+
+
 def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = None, n_jobs: int = 1, seed: int = 0,
             out_dir: str | Path | None = None, n_episodes: int = 1, oracle: bool = True,
             cache_dir: str | Path | None = None, oracle_kwargs: Mapping | None = None, plot: bool = True,
@@ -206,15 +214,11 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     model_dir = Path(model_dir)
     cfg = check_run(model_dir)  # a complete run, or a clear error (never an old model under new settings)
     # the learned policy acts through the action box it was trained in (e.g. c2 >= 1.1); the
-    # baselines map their gains through the same box, and the oracle searches the same box.
-    # A variant id (ChatteringHybrid-v0, ChatteringMeasured-v0) carries its own arguments: they come first.
+    # baselines map their gains through the same box, and the oracle searches the same box; a
+    # variant id (ChatteringHybrid-v0, ChatteringMeasured-v0) carries its own arguments first
     env_kwargs = env_kwargs_of(cfg["env_id"], cfg.get("env_kwargs"))
     _check_model_spaces(model_dir / "model.zip", env_kwargs)
-    if drift is not None:
-        env_kwargs["drift"] = float(drift)
-    # the evaluation's episode length is the protocol's (20 decisions for Chattering-v0), not
-    # whatever the training episodes were
-    eval_kwargs = {**env_kwargs, "max_episode_steps": cfg.get("compare_episode_steps", EPISODE_STEPS)}
+    env_kwargs, eval_kwargs = _evaluation_kwargs(cfg, env_kwargs, drift)
     if conditions is None:
         conditions = heldout_conditions(env_kwargs.get("mu_range", (1e-3, 1e-1)),
                                         env_kwargs.get("Omega_range", (1.0, 100.0)))

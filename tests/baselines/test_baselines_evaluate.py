@@ -34,7 +34,7 @@ def test_default_conditions_are_the_paper_grid_plus_a_sweep_across_mu_star():
 
 def test_records_have_the_schema_and_the_oracle_beats_every_baseline(oracle_records):
     records, _ = oracle_records
-    assert len(records) == len(CONDS) * 6
+    assert len(records) == len(CONDS) * len({r["policy"] for r in records}) and len(records) >= len(CONDS) * 8
     for r in records:
         assert set(RECORD_KEYS) <= set(r)
     for c in CONDS:
