@@ -213,10 +213,8 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
 
     model_dir = Path(model_dir)
     cfg = check_run(model_dir)  # a complete run, or a clear error (never an old model under new settings)
-    # the learned policy acts through the action box it was trained in (e.g. c2 >= 1.1); the
-    # baselines map their gains through the same box, and the oracle searches the same box; a
-    # variant id (ChatteringHybrid-v0, ChatteringMeasured-v0) carries its own arguments first
-    env_kwargs = env_kwargs_of(cfg["env_id"], cfg.get("env_kwargs"))
+    # the learned policy, the baselines and the oracle act in the box it was trained in (c2 >= 1.1)
+    env_kwargs = env_kwargs_of(cfg["env_id"], cfg.get("env_kwargs"))  # a variant id's arguments first
     _check_model_spaces(model_dir / "model.zip", env_kwargs)
     env_kwargs, eval_kwargs = _evaluation_kwargs(cfg, env_kwargs, drift)
     if conditions is None:
