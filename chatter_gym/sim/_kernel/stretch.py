@@ -52,6 +52,33 @@ def _stretch(x, m, s0, s1):
     return 1.0 - p * (1.0 - x), m * p
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _w_exponents(rho, msub, s0, s1):
+    """Exponents of the carried w = (s sigma)^(1/m) for :func:`_rk4_stretched`:
+    ``(lin, inv_m, kpow, kint, integral, cm)``; |sigma|^rho = w^kpow, integral when m rho is."""
+    lin = abs(msub * rho - 1.0) < INTEGRAL_TOL
+    # for m rho = 1 written with rho itself (w = q: the original arithmetic)
+    inv_m = rho if lin else 1.0 / msub
+    kpow = msub * rho
+    kint = int(kpow + 0.5)
+    integral = abs(kpow - kint) < INTEGRAL_TOL
+    cm = 1.0 / (msub * _beta_mm(msub)) if (s0 and s1) else 1.0
+    return lin, inv_m, kpow, kint, integral, cm
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _dw_dtheta(ths, qs, dsg, sc, H, cm, inv_m, msub, mode, s0, s1):
+    """dw/dtheta at a stage: its limit at an end that is an event, else sc w^(1 - m) s dsigma / m."""
+    if ths == 0.0 and s0:
+        return _rpow(max(mode * dsg, 0.0) * H * cm, inv_m)
+    if ths == 1.0 and s1:
+        return -_rpow(max(-mode * dsg, 0.0) * H * cm, inv_m)
+    if qs > 0.0:
+        qf = 1.0 / _ipow(qs, msub - 1)  # w^(1 - m)
+        return sc * inv_m * qf * mode * dsg
+    return 0.0
+
+
 @njit(cache=True, error_model="numpy")
 def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, tprev):
     """RK4 in the stretched variable theta, t = ta + H phi(theta) (see :func:`_stretch`).
@@ -67,14 +94,7 @@ def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, 
     nz = W.shape[1]
     for q in range(nz):
         W[R_Y, q] = W[za, q]
-    rho = P[_ok(n) + C_RHO]
-    lin = abs(msub * rho - 1.0) < INTEGRAL_TOL
-    # w = (s sigma)^(1/m); for m rho = 1 written with rho itself (w = q: the original arithmetic)
-    inv_m = rho if lin else 1.0 / msub
-    kpow = msub * rho  # |sigma|^rho = w^kpow
-    kint = int(kpow + 0.5)
-    integral = abs(kpow - kint) < INTEGRAL_TOL
-    cm = 1.0 / (msub * _beta_mm(msub)) if (s0 and s1) else 1.0
+    lin, inv_m, kpow, kint, integral, cm = _w_exponents(P[_ok(n) + C_RHO], msub, s0, s1)
     # at a start that is an event w = 0 exactly: sigma there is rounding-size, and its 1/m-th power
     # (4e-4 of 1e-17 for m = 5, 1e-2 for m = 9) is not, while the stages of dw/dtheta amplify the
     # error in w (d/dw of w^(1 - m) is (1 - m)/theta there). m rho = 1 keeps its original arithmetic.
@@ -120,15 +140,7 @@ def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, 
             sc = H * dphi
             for q in range(nz):
                 W[dst, q] *= sc
-            if ths == 0.0 and s0:
-                kq = _rpow(max(mode * dsg, 0.0) * H * cm, inv_m)
-            elif ths == 1.0 and s1:
-                kq = -_rpow(max(-mode * dsg, 0.0) * H * cm, inv_m)
-            elif qs > 0.0:
-                qf = 1.0 / _ipow(qs, msub - 1)  # w^(1 - m)
-                kq = sc * inv_m * qf * mode * dsg
-            else:
-                kq = 0.0
+            kq = _dw_dtheta(ths, qs, dsg, sc, H, cm, inv_m, msub, mode, s0, s1)
             if stage == 0:
                 kq1 = kq
             elif stage == 1:
