@@ -29,7 +29,8 @@ import numpy as np
 import yaml
 
 __all__ = ["RUN_FILES", "atomic_write_text", "atomic_save_model", "saved_timesteps", "latest_checkpoint",
-           "prepare_out_dir", "clear_run", "load_run_config", "check_run", "eval_history", "RunDirError"]
+           "prepare_out_dir", "clear_run", "remove_stale_temporaries", "load_run_config", "check_run", "eval_history",
+           "RunDirError"]
 
 #: Files and folders a training run writes into its directory.
 RUN_FILES = ("model.zip", "config.yml", "args.yml", "command.txt", "train_time.txt", "checkpoints", "eval", "tb",
@@ -128,8 +129,16 @@ def clear_run(out: Path) -> None:
             shutil.rmtree(p)
         elif p.exists():
             p.unlink()
-    for p in out.glob(".*.tmp"):
-        p.unlink(missing_ok=True)
+    remove_stale_temporaries(out)
+
+
+def remove_stale_temporaries(out: Path) -> None:
+    """Remove the temporary files that a killed process left anywhere in the run directory
+    (``.NAME.PID.tmp`` of :func:`atomic_write_text` and :func:`atomic_save_model`, in ``checkpoints/``
+    too, and the evaluation callback's ``.evaluations.PID.tmp.npz``)."""
+    for p in out.rglob(".*.tmp*"):
+        if p.is_file():
+            p.unlink(missing_ok=True)
 
 
 def load_run_config(run_dir: str | Path) -> dict:

@@ -32,6 +32,7 @@ from .rundir import (
     latest_checkpoint,
     load_run_config,
     prepare_out_dir,
+    remove_stale_temporaries,
     saved_timesteps,
 )
 
@@ -188,8 +189,7 @@ def _write_run_files(out: Path, cfg: Mapping, args: Mapping, command: str | None
     if overwrite:
         clear_run(out)
     out.mkdir(parents=True, exist_ok=True)
-    for p in out.glob(".*.tmp"):  # left by a killed process
-        p.unlink(missing_ok=True)
+    remove_stale_temporaries(out)  # left by a killed process
     atomic_write_text(out / "config.yml", yaml.safe_dump(dict(cfg), sort_keys=False))
     atomic_write_text(out / "args.yml", yaml.safe_dump(dict(args), sort_keys=False))
     atomic_write_text(out / "command.txt", (command or shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]])) + "\n")

@@ -106,8 +106,14 @@ def test_f23_resume_appends_to_the_evaluation_history(run, tmp_path):
 def test_resume_from_a_run_directory_picks_its_newest_checkpoint(tmp_path):
     out = tmp_path / "r"
     train(seed=1, out_dir=out, **TINY)
+    # what a SIGKILL during a write leaves behind, in every folder of the run: removed on resume
+    stale = [out / "checkpoints" / ".ppo_384_steps.zip.999.tmp", out / "eval" / ".evaluations.999.tmp.npz",
+             out / ".config.yml.999.tmp"]
+    for p in stale:
+        p.write_bytes(b"partial")
     path = train(out_dir=out, resume_from=out, timesteps=384)
     assert saved_timesteps(path) == 384
+    assert not any(p.exists() for p in stale)
     assert not list(out.rglob("*.tmp")) and not list(out.rglob(".*"))
 
 
