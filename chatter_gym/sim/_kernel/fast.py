@@ -14,6 +14,16 @@ from .steps import _diverged, _diverged3, _rk4
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _step_constants(P, n, h):
+    """What both fast paths read once per call: the layer eps, the hysteresis b, the disturbance
+    (alpha, Omega, phase) and (sin, cos) of Omega h/2 for its rotation."""
+    ok = _ok(n)
+    od = ok + N_CTRL
+    Om = P[od + 1]
+    return P[ok + C_EPS], P[ok + C_B], P[od], Om, P[od + 2], math.sin(0.5 * Om * h), math.cos(0.5 * Om * h)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _disturbance_stages(s, co, sync, ta, alpha, Om, ph, sh, ch):
     """F at t + h/2 and t + h from (sin, cos) of the disturbance phase at t, rotated by half a step
     twice (sh, ch = sin, cos of Omega h/2); the phase is recomputed directly when ``sync`` reaches
@@ -66,13 +76,7 @@ def _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bou
     STATUS_DIVERGED: the step from k diverged."""
     nz = W.shape[1]
     m = nz if acc != 0 else n + 1
-    ok = _ok(n)
-    eps = P[ok + C_EPS]
-    bh = P[ok + C_B]
-    od = ok + N_CTRL
-    alpha, Om, ph = P[od], P[od + 1], P[od + 2]
-    sh = math.sin(0.5 * Om * h)
-    ch = math.cos(0.5 * Om * h)
+    eps, bh, alpha, Om, ph, sh, ch = _step_constants(P, n, h)
     oc = _o_c(n)
     sig = 0.0
     dsig = 0.0
@@ -151,13 +155,7 @@ def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound
     """:func:`_fast_steps` for 3-state loops (the paper-000 loop, 002's first-order actuator),
     the same arithmetic on scalars. Leaves the state and f(state) in rows R_Z, R_FA."""
     cf = _coefficients3(P)
-    ok = _ok(3)
-    eps = P[ok + C_EPS]
-    bh = P[ok + C_B]
-    od = ok + N_CTRL
-    alpha, Om, ph = P[od], P[od + 1], P[od + 2]
-    sh = math.sin(0.5 * Om * h)
-    ch = math.cos(0.5 * Om * h)
+    eps, bh, alpha, Om, ph, sh, ch = _step_constants(P, 3, h)
     x0, x1, x2, v = W[R_Z, 0], W[R_Z, 1], W[R_Z, 2], W[R_Z, 3]
     aQ, aR, aS, aC = W[R_Z, 4], W[R_Z, 5], W[R_Z, 6], W[R_Z, 7]
     d0, d1, d2, dv = W[R_FA, 0], W[R_FA, 1], W[R_FA, 2], W[R_FA, 3]
