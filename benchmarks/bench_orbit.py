@@ -1,27 +1,36 @@
-"""One exact orbit against the long simulation that gives the same metrics to 1e-6 (issue 13).
+"""One exact orbit against the cheapest long simulation that gives the same metrics to 1e-6 (issue 13).
 
 For each case, the reference is :func:`chatter_gym.orbits.orbit` at its default tolerance (step
-doubling to a Richardson error < 1e-10). Timed side by side in this run (best of 3, after a warm-up
-that compiles the kernel):
+doubling to a Richardson error < 1e-10). Timed side by side in this run, best of ``REPEAT``, after a
+warm-up that compiles the kernel (compile time is excluded on both sides):
 
-* ``orbit``: the orbit to rtol 1e-7 (metrics within 1e-6 of the reference), guess from a simulation;
-* ``orbit (HB guess)``: the same from the harmonic-balance solution (no simulation at all);
-* ``simulation``: the cheapest :func:`chatter_gym.sim.simulate` setting, over step divisors 1, 2, 4
-  and transient tolerances 1e-7, 1e-8, 1e-9, whose amplitude, frequency, power and first harmonic
-  all agree with the reference to 1e-6.
+* ``orbit (sim guess)``: ``orbit(rtol=1e-6)`` from its default guess, a simulation that settles to 1e-4;
+* ``orbit (HB guess)``: ``harmonic_balance`` (timed too) and ``orbit(rtol=1e-6)`` from its stable solution
+  of largest amplitude: no simulation at all;
+* ``simulation``: the cheapest :func:`chatter_gym.sim.simulate` setting (fewest kernel steps), over step
+  divisors 1, 2, 4, transient tolerances 1e-7, 1e-8, 1e-9 and windows of 5, 10, 20 periods, whose
+  amplitude, frequency, power and first harmonic all agree with the reference to 1e-6.
 
-Goal: orbit >= 10x faster than the simulation. Run: ``python benchmarks/bench_orbit.py``.
+An orbit counts only if its own metrics are within 1e-6 of the reference too (it is the same orbit:
+near a fold, HB's guess can lead Newton to the unstable orbit beside the stable one). The orbit's
+accuracy comes from its own Richardson estimate; the simulation setting is picked with the reference
+as the oracle, which a simulation-only user does not have. ``steps``/``calls``: kernel steps and
+kernel calls of one run (counted in an untimed pass). Goal: ratio >= 10.
+Run: ``python benchmarks/bench_orbit.py``.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from contextlib import contextmanager
+
+import numpy as np
 
 from chatter_gym.hb import harmonic_balance
 from chatter_gym.orbits import orbit
 from chatter_gym.params import FirstOrderSMC, Loop, SuperTwisting
-from chatter_gym.sim import simulate, step_size
+from chatter_gym.sim import LoopBatch, simulate, step_size
 
 #: (label, loop, controller, x0 of the simulations). The last case is near the fold of docs/orbits.md
 #: (largest multiplier 0.976): the simulation's transient is long there; 002's loops have multipliers
@@ -40,9 +49,10 @@ CASES = [("STA k1=1.5 sqrt(10), k2=11, mu=0.01 (000 Table II)", Loop.second_orde
          ("FOSMC hysteresis 1.4448 near the fold", FOLD_LOOP, FirstOrderSMC(1.0, hysteresis=1.4448), 3.0)]
 QTY = ("amplitude", "frequency", "power", "first_harmonic")
 TOL = 1e-6
+REPEAT = 5
 
 
-def best_of(f, n=3):
+def best_of(f, n=REPEAT):
     best, out = math.inf, None
     for _ in range(n):
         t = time.perf_counter()
@@ -51,42 +61,77 @@ def best_of(f, n=3):
     return best, out
 
 
+@contextmanager
+def counting():
+    """Kernel steps and calls of everything run inside (LoopBatch.advance wrapped; untimed pass only)."""
+    tally = {"steps": 0, "calls": 0}
+    original = LoopBatch.advance
+
+    def counted(self, duration, *args, **kwargs):
+        d = np.broadcast_to(np.asarray(duration, dtype=float), (self.N,))
+        tally["steps"] += int(np.rint(d / self.dt).sum())
+        tally["calls"] += 1
+        return original(self, duration, *args, **kwargs)
+
+    LoopBatch.advance = counted
+    try:
+        yield tally
+    finally:
+        LoopBatch.advance = original
+
+
 def worst_error(r, ref) -> float:
     return max(abs(getattr(r, k) / getattr(ref, k) - 1) for k in QTY)
 
 
+def hb_orbit(loop, ctrl):
+    sols = harmonic_balance(loop, ctrl).solutions
+    stable = [s for s in sols if s.stable] or list(sols)
+    return orbit(loop, ctrl, rtol=TOL, guess=max(stable, key=lambda s: s.amplitude))
+
+
 def cheapest_simulation(loop, ctrl, ref, x0):
+    """The setting with the fewest kernel steps (then calls) whose metrics are within TOL of the
+    reference, chosen from one counted run each (by work, not by a noisy time), then timed."""
     h = step_size(loop)
     tried = []
     for div in (1, 2, 4):
         for rtol in (1e-7, 1e-8, 1e-9):
-            t, s = best_of(lambda: simulate(loop, ctrl, dt=h / div, rtol=rtol, x0=x0), 1)
-            tried.append((t, div, rtol, worst_error(s, ref)))
-    ok = [x for x in tried if x[3] <= TOL]
-    return (min(ok) if ok else None), tried
+            for periods in (5, 10, 20):
+                with counting() as n:
+                    s = simulate(loop, ctrl, dt=h / div, rtol=rtol, periods=periods, x0=x0)
+                tried.append((n["steps"], n["calls"], div, rtol, periods, worst_error(s, ref), s, n))
+    ok = [x for x in tried if x[5] <= TOL]
+    if not ok:
+        return None, min(x[5] for x in tried)
+    _, _, div, rtol, periods, err, s, n = min(ok, key=lambda x: x[:2])
+    t, _ = best_of(lambda: simulate(loop, ctrl, dt=step_size(loop) / div, rtol=rtol, periods=periods, x0=x0))
+    return (t, f"dt/{div} rtol {rtol:g} {periods}P", err, s.t_final * s.frequency / (2 * math.pi), n), None
 
 
 def main() -> None:
-    print(f"{'case':54s} {'orbit s':>9s} {'err':>8s} {'HB-guess s':>10s} {'sim s':>8s} {'sim err':>8s} "
-          f"{'sim setting':>16s} {'ratio':>7s}")
+    print(f"{'case':52s} {'lam':>5s} | {'orbit(sim)':>10s} {'err':>7s} | {'orbit(HB)':>9s} {'err':>7s} "
+          f"{'steps':>6s} {'calls':>5s} | {'sim':>7s} {'err':>7s} {'setting':>19s} {'periods':>7s} {'steps':>6s} "
+          f"{'calls':>5s} | {'ratio':>6s}")
     for label, loop, ctrl, x0 in CASES:
         ref = orbit(loop, ctrl, x0=x0)  # also the warm-up that compiles the kernel
-        t_orb, o = best_of(lambda: orbit(loop, ctrl, rtol=1e-7, x0=x0))
-        sol = max(harmonic_balance(loop, ctrl).solutions, key=lambda p: p.amplitude)
-        t_hb, o_hb = best_of(lambda: orbit(loop, ctrl, rtol=1e-7, guess=sol))
-        best, tried = cheapest_simulation(loop, ctrl, ref, x0)
-        if best is None:
-            print(f"{label:54s} {t_orb:9.3f} {worst_error(o, ref):8.1e} {t_hb:10.3f}   no simulation setting within "
-                  f"{TOL:g} (best {min(x[3] for x in tried):.1e})")
+        t_sim_guess, o = best_of(lambda: orbit(loop, ctrl, rtol=TOL, x0=x0))
+        t_hb, o_hb = best_of(lambda: hb_orbit(loop, ctrl))
+        valid = [t for t, r in ((t_sim_guess, o), (t_hb, o_hb)) if worst_error(r, ref) <= TOL]
+        with counting() as n_orb:
+            hb_orbit(loop, ctrl) if t_hb == min(valid, default=math.nan) else orbit(loop, ctrl, rtol=TOL, x0=x0)
+        sim, best_err = cheapest_simulation(loop, ctrl, ref, x0)
+        head = (f"{label:52s} {ref.spectral_radius:5.3f} | {t_sim_guess * 1e3:8.2f}ms {worst_error(o, ref):7.1e} | "
+                f"{t_hb * 1e3:7.2f}ms {worst_error(o_hb, ref):7.1e} {n_orb['steps']:6d} {n_orb['calls']:5d} |")
+        if sim is None or not valid:
+            print(f"{head} no valid {'simulation' if sim is None else 'orbit'} (best simulation error {best_err})")
             continue
-        t_sim, div, rtol, err = best
-        t_sim = best_of(lambda: simulate(loop, ctrl, dt=step_size(loop) / div, rtol=rtol, x0=x0))[0]
-        print(f"{label:54s} {t_orb:9.3f} {worst_error(o, ref):8.1e} {t_hb:10.3f} {t_sim:8.3f} {err:8.1e} "
-              f"{f'dt/{div}, rtol {rtol:g}':>16s} {t_sim / min(t_orb, t_hb):7.1f}x")
-    print(f"ratio = simulation time / faster orbit time (goal >= 10x); every error is the worst relative "
-          f"difference over {', '.join(QTY)} to the orbit converged to 1e-10. The simulation setting is chosen "
-          f"with that orbit as the oracle: a simulation-only user would also need a run at half the step to "
-          f"know the error, which this timing leaves out.")
+        t_sim, setting, err, periods, n_sim = sim
+        print(f"{head} {t_sim * 1e3:5.2f}ms {err:7.1e} {setting:>19s} {periods:7.0f} {n_sim['steps']:6d} "
+              f"{n_sim['calls']:5d} | {t_sim / min(valid):5.1f}x")
+    print(f"lam: the orbit's largest Floquet multiplier. ratio = simulation time / faster valid orbit time "
+          f"(goal >= 10x); err: worst relative difference over {', '.join(QTY)} to the reference orbit "
+          f"(Richardson error < 1e-10). Orbit steps/calls are those of the faster valid variant.")
 
 
 if __name__ == "__main__":

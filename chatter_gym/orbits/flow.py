@@ -48,7 +48,7 @@ class LoopFlow:
         self.loop, self.controller = loop, controller
         self.disturbance = disturbance or Disturbance()
         r = realize(loop)
-        ref = realize(reference if reference is not None else loop)
+        ref = realize(reference) if reference is not None else r
         if ref.n != r.n:
             raise ValueError(f"reference loop has {ref.n} states, the loop {r.n}")
         self.n = r.n
@@ -62,18 +62,56 @@ class LoopFlow:
         S = np.linalg.solve(ref.T, r.T)  # z = S x_batch
         self.A = S @ r.A @ np.linalg.inv(S)
         self.Bu, self.C = S @ r.Bu, r.C @ np.linalg.inv(S)
+        # z -> the batch's balanced state and back (LoopBatch takes canonical coordinates: r.T x_batch)
+        self._z_to_x = np.linalg.solve(r.T, ref.T)
+        self._x_to_z = self._from_canonical @ r.T
+        # a boundary layer's kernel row depends on the step (thin layers run as the relay): no reuse
+        self._layer = getattr(controller, "boundary_layer", 0.0) > 0
+        #: rows of the flow's batch: a central-difference Jacobian and three more (the section state)
+        self.max_rows = 2 * self.d + 6
+        self._batch = None
 
     def sigma(self, z: np.ndarray) -> np.ndarray:
         return np.asarray(z)[..., :self.n] @ self.C
 
-    def advance(self, z, modes, durations, steps: int, *, measure: bool = False,
+    def advance(self, z, modes, durations, steps, *, measure: bool = False,
                 record_every: int = 0) -> FlowOutput:
         """Advance K copies from ``z (K, d)`` in ``modes (K,)`` by ``durations (K,)`` with ``steps``
-        steps each, from time 0 (the disturbance's own phase). ``measure``: stream the chattering
-        metrics from the start (else the accumulators stay idle)."""
+        steps each (one number, or one per row), from time 0 (the disturbance's own phase).
+        ``measure``: stream the chattering metrics from the start (else the accumulators stay idle)."""
         z = np.atleast_2d(np.asarray(z, dtype=float))
-        return advance_rows([self] * z.shape[0], z, modes, durations, steps, measure=measure,
-                            record_every=record_every)
+        K, n = z.shape[0], self.n
+        if self._layer or K > self.max_rows:
+            return advance_rows([self] * K, z, modes, durations, steps, measure=measure, record_every=record_every)
+        durations = _check_rows(z, durations)
+        b = self._restart(z, modes, durations / steps)
+        dur = np.zeros(self.max_rows)  # rows beyond K take no step
+        dur[:K] = durations
+        m = b.advance(dur, measure_from=0.0 if measure else np.inf, first_harmonic=measure,
+                      record_every=record_every)
+        out = np.empty_like(z)
+        out[:, :n] = b.X[:K, :n] @ self._x_to_z.T
+        if self.has_v:
+            out[:, n] = b.X[:K, n]
+        return FlowOutput(out, b.modes[:K].copy(), {k: v[:K] for k, v in m.items()}, b.diverged[:K].copy())
+
+    def _restart(self, z, modes, dt):
+        """The flow's own batch (built once: a LoopBatch costs more than most shooting calls), its first
+        K rows set to start from ``z`` in ``modes`` at time 0 with steps ``dt``."""
+        K, n = z.shape[0], self.n
+        if self._batch is None:
+            self._batch = LoopBatch([self.loop] * self.max_rows, [self.controller] * self.max_rows,
+                                    [self.disturbance] * self.max_rows, dt=1.0)
+            self._marks0 = self._batch.marks[0].copy()
+        b = self._batch
+        b.dt[:K] = dt
+        b.X[:K, :n] = z[:, :n] @ self._z_to_x.T
+        b.X[:K, n] = z[:, n] if self.has_v else 0.0
+        b.modes[:K] = modes
+        b.marks[:] = self._marks0
+        b.t[:] = 0.0
+        b.diverged[:] = False
+        return b
 
 
 def advance_rows(flows, z, modes, durations, steps: int, *, measure: bool = False,
@@ -85,9 +123,7 @@ def advance_rows(flows, z, modes, durations, steps: int, *, measure: bool = Fals
     f0 = flows[0]
     if len(flows) != K or any(f.d != f0.d for f in flows):
         raise ValueError("one flow per row, all of the same dimension")
-    durations = np.broadcast_to(np.asarray(durations, dtype=float), (K,))
-    if not (np.all(durations > 0) and np.all(np.isfinite(z))):
-        raise ValueError("durations must be > 0 and z finite")
+    durations = _check_rows(z, durations)
     n = f0.n
     state0 = np.stack([f._to_canonical @ z[i, :n] for i, f in enumerate(flows)])
     v0 = z[:, n] if f0.has_v else 0.0
@@ -106,3 +142,10 @@ def advance_rows(flows, z, modes, durations, steps: int, *, measure: bool = Fals
     if f0.has_v:
         out[:, n] = batch.X[:, n]
     return FlowOutput(out, batch.modes.copy(), m, batch.diverged.copy())
+
+
+def _check_rows(z: np.ndarray, durations) -> np.ndarray:
+    durations = np.broadcast_to(np.asarray(durations, dtype=float), (z.shape[0],))
+    if not (np.all(durations > 0) and np.all(np.isfinite(z))):
+        raise ValueError("durations must be > 0 and z finite")
+    return durations

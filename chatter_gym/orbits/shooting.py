@@ -67,9 +67,13 @@ def _scales(flow: LoopFlow, z: np.ndarray, T: float) -> np.ndarray:
     return s
 
 
-def shoot(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool, eps: float = DEFAULT_FD_STEP):
+def shoot(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool, eps: float = DEFAULT_FD_STEP,
+          extra=None):
     r"""Residual :math:`G(z, T)` and its Jacobian :math:`(d \times (d+1))` by central differences, in one
-    kernel call of :math:`2(d+1)+1` loops. Returns ``(G, J, end_mode_ok)``."""
+    kernel call of :math:`2(d+1)+1` loops. Returns ``(G, J, end_mode_ok)``.
+
+    ``extra = (durations, steps)``: more runs from ``(z, mode)`` in the same call; their end points
+    are returned as a fourth item."""
     d = flow.d
     sc = _scales(flow, z, T)
     h = eps * sc
@@ -78,7 +82,11 @@ def shoot(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool, eps: flo
         P[1 + 2 * j, j] += h[j]
         P[2 + 2 * j, j] -= h[j]
     dur = P[:, -1] / 2 if symmetric else P[:, -1]
-    out = flow.advance(P[:, :d], np.full(P.shape[0], mode), dur, steps)
+    n_steps = np.full(P.shape[0], steps)
+    if extra is not None:
+        P = np.vstack([P, np.tile(P[0], (len(extra[0]), 1))])
+        dur, n_steps = np.append(dur, extra[0]), np.append(n_steps, np.broadcast_to(extra[1], len(extra[0])))
+    out = flow.advance(P[:, :d], np.full(P.shape[0], mode), dur, n_steps)
     if out.diverged.any():
         raise NewtonFailed("the loop diverged during shooting")
     G = out.z + P[:, :d] if symmetric else out.z - P[:, :d]
@@ -86,49 +94,63 @@ def shoot(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool, eps: flo
     for j in range(d + 1):
         J[:, j] = (G[1 + 2 * j] - G[2 + 2 * j]) / (2 * h[j])
     ok = bool(out.modes[0] == (-mode if symmetric else mode))
+    if extra is not None:
+        return G[0], J, ok, out.z[2 * (d + 1) + 1:]
     return G[0], J, ok
 
 
 def newton_orbit(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool, *, tol: float = 1e-13,
-                 maxiter: int = 30, eps: float = DEFAULT_FD_STEP, jacobian=None):
-    """Newton on :math:`G = 0` with the step orthogonal to the flow. Returns ``(z, T, J, iterations)``.
+                 maxiter: int = 30, eps: float = DEFAULT_FD_STEP, jacobian=None, start=None):
+    """Quasi-Newton on :math:`G = 0` with the step orthogonal to the flow. Returns ``(z, T, J, iterations)``.
 
-    ``jacobian``: a Jacobian from the same orbit at another step size. Then the iteration is the chord
-    method with it (one loop per iteration instead of :math:`2(d+1)+1`): the step doubling of
-    :func:`~chatter_gym.orbits.orbit` moves the orbit by the discretisation error only. The
-    returned ``J`` is always evaluated at the solution."""
+    The Jacobian is evaluated by :func:`shoot` once - at the start, unless ``jacobian`` is given (e.g.
+    from the same orbit at another step size) - and then updated by Broyden's rank-one secant formula,
+    one loop per iteration instead of :math:`2(d+1)+1`: Newton needs an exact residual, not an exact
+    Jacobian. Where an iteration does not halve the residual, the Jacobian is evaluated afresh. The
+    returned ``J`` is that approximation; the multipliers need :func:`shoot` at the solution.
+    ``start``: ``(G, end_mode_ok)`` at ``(z, T)`` if already known (with ``jacobian``)."""
     z = np.array(z, dtype=float)
     T = float(T)
-    last = math.inf
-    J = jacobian
+    if jacobian is None:
+        G, J, ok = shoot(flow, z, T, mode, steps, symmetric, eps)
+    else:
+        J = np.array(jacobian, dtype=float)
+        G, ok = residual(flow, z, T, mode, steps, symmetric) if start is None else start
+    sc = _scales(flow, z, T)
+    last, size = math.inf, math.inf
     for it in range(1, maxiter + 1):
-        if jacobian is None:
-            G, J, ok = shoot(flow, z, T, mode, steps, symmetric, eps)
-        else:
-            G, ok = residual(flow, z, T, mode, steps, symmetric)
-        f = J[:, -1] / np.linalg.norm(J[:, -1])  # dG/dT = (1/2) f at the end point ~ f(z)
-        aug = np.vstack([J, np.append(f, 0.0)])
-        sc = _scales(flow, z, T)
-        try:
-            delta = np.linalg.solve(aug * sc, -np.append(G, 0.0)) * sc
-        except np.linalg.LinAlgError:
-            raise NewtonFailed("singular shooting Jacobian") from None
-        # damping: a first guess from HB or a short run can be far off; never let T change sign
-        lam = 1.0
-        while T + lam * delta[-1] <= 0.2 * T:
-            lam *= 0.5
-        z = z + lam * delta[:-1]
-        T = T + lam * delta[-1]
-        if not np.all(np.isfinite(z)):
+        step = _newton_step(flow, J, G, z, T, sc)
+        z_new, T_new = z + step[:-1], T + step[-1]
+        if not np.all(np.isfinite(z_new)):
             raise NewtonFailed("Newton diverged")
-        size = float(np.max(np.abs(lam * delta) / sc))
+        size = float(np.max(np.abs(step) / sc))
         # converged, or at the noise floor of the kernel's flow map (the steps stop shrinking)
         if ok and (size <= tol or (size <= NOISE_FLOOR and size > 0.5 * last)):
-            G, J, ok = shoot(flow, z, T, mode, steps, symmetric, eps)
-            return z, T, J, it
-        last = size
+            return z_new, T_new, J, it
+        G_new, ok = residual(flow, z_new, T_new, mode, steps, symmetric)
+        if np.linalg.norm(G_new / sc[:-1]) > 0.5 * np.linalg.norm(G / sc[:-1]):
+            G_new, J, ok = shoot(flow, z_new, T_new, mode, steps, symmetric, eps)
+        else:  # Broyden's update, in the scaled unknowns
+            u = step / sc
+            J = J + np.outer(G_new - G - J @ step, u / sc) / (u @ u)
+        z, T, G, last = z_new, T_new, G_new, size
     raise NewtonFailed(f"no convergence in {maxiter} Newton iterations (last relative step {size:.2e}); "
                        "if it stalls well above 1e-9 the kernel's flow map is not smooth for this loop")
+
+
+def _newton_step(flow: LoopFlow, J, G, z, T, sc) -> np.ndarray:
+    """The step in (z, T) that solves the linearised G = 0 orthogonally to the flow, damped so that T
+    never shrinks below a fifth (a first guess from HB or a short run can be far off)."""
+    f = J[:, -1] / np.linalg.norm(J[:, -1])  # dG/dT = (1/2) f at the end point ~ f(z)
+    aug = np.vstack([J, np.append(f, 0.0)])
+    try:
+        delta = np.linalg.solve(aug * sc, -np.append(G, 0.0)) * sc
+    except np.linalg.LinAlgError:
+        raise NewtonFailed("singular shooting Jacobian") from None
+    lam = 1.0
+    while T + lam * delta[-1] <= 0.2 * T:
+        lam *= 0.5
+    return lam * delta
 
 
 def residual(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool):
