@@ -11,9 +11,12 @@ written in the reference coordinates of the first (:mod:`chatter_gym.orbits.flow
 
 Special points: a *fold* where :math:`dp/ds` changes sign (located by the secant method on
 :math:`dp/ds` along the arclength, each trial point a corrected point of the branch); a change of
-the number of multipliers outside the unit circle through :math:`+1` (fold, or a symmetry-breaking
-branch point when :math:`dp/ds` keeps its sign), :math:`-1` (period doubling) or a complex pair
-(Neimark-Sacker). Unstable orbits are followed like stable ones: no simulation can find them.
+the number of multipliers outside the unit circle through :math:`+1` (fold, or a branch point
+when :math:`dp/ds` keeps its sign), :math:`-1` (period doubling) or a complex pair (Neimark-Sacker),
+located on the branch where the crossing multiplier has modulus 1. A symmetric branch is classified
+on its half-period multipliers: a real one through :math:`-1` there is a symmetry-breaking pitchfork
+(the full-period multiplier goes through :math:`+1`); a full-period :math:`-1` would need a half-period
+pair at exactly :math:`\pm i`. Unstable orbits are followed like stable ones: no simulation can find them.
 """
 
 from __future__ import annotations
@@ -130,6 +133,9 @@ def continuation(family, p0: float, p1: float, *, name: str = "p", guess=None, d
     f = _unit(J[:, d])
     t = fam.tangent(J, f, np.append(np.zeros(d + 1), np.sign(p1 - p0)))
     pts, mults = [y], [floquet(J[:, :d + 1], fam.sym)[0]]
+    # crossings are classified on the half-period map's multipliers of a symmetric branch: -1 there is
+    # a symmetry-breaking pitchfork (+1 for the full period), a full-period -1 needs a pair at +-i
+    crossing = [_classifying(J, fam.sym)]
     specials: list[Bifurcation] = []
     reason = "max_points reached"
     while len(pts) < max_points:
@@ -158,7 +164,9 @@ def continuation(family, p0: float, p1: float, *, name: str = "p", guess=None, d
             specials.append(_locate_fold(fam, y, t, f, ds, len(pts)))
         pts.append(y_new)
         mults.append(floquet(J_new[:, :d + 1], fam.sym)[0])
-        specials += _crossings(mults[-2], mults[-1], y_new, len(pts) - 1, fam, specials)
+        crossing.append(_classifying(J_new, fam.sym))
+        specials += [_locate_crossing(fam, y, t, f, ds, mults[-2], mults[-1], b)
+                     for b in _crossings(crossing[-2], crossing[-1], y_new, len(pts) - 1, fam, specials, fam.sym)]
         y, J, f, t = y_new, J_new, f_new, fam.rescale(y_new, t_new)
         ds = min(ds * 1.3, ds_max) if its <= 3 else (ds * 0.7 if its >= 6 else ds)
         if ds < ds_min:
@@ -214,8 +222,45 @@ def _locate_fold(fam, y, t, f, ds, index) -> Bifurcation:
     return Bifurcation("fold", float(yy[-1]), math.nan, float(yy[d]), index)
 
 
-def _crossings(m_old, m_new, y, index, fam, specials) -> list:
-    """Stability changes between two consecutive points, classified by the multipliers that crossed."""
+def _locate_crossing(fam, y, t, f, ds, m_old, m_new, special: Bifurcation) -> Bifurcation:
+    """Where the multiplier that crossed the unit circle between ``y`` and the next point (arclength
+    ``ds``) has modulus 1: regula falsi (Illinois) on log|lambda(s)| along the arclength, each trial a
+    corrected branch point, lambda followed by continuity from the new point's multiplier nearest
+    the circle."""
+    d = fam.d
+    lam = min(m_new, key=lambda x: abs(abs(x) - 1))
+    a, ga = 0.0, math.log(abs(min(m_old, key=lambda x: abs(x - lam))))
+    b, gb = ds, math.log(abs(lam))
+    if ga * gb > 0:
+        return special  # not bracketed by one multiplier (two crossed at once): keep the grid point
+    yy, side = y, 0
+    for _ in range(40):
+        c = b - gb * (b - a) / (gb - ga)
+        yy, JJ, _ = fam.correct(y, t, f, c)
+        lam = min(floquet(JJ[:, :d + 1], fam.sym)[0], key=lambda x: abs(x - lam))
+        gc = math.log(abs(lam))
+        if gc * gb < 0:
+            a, ga = b, gb
+            side = 0
+        else:
+            side += 1
+            if side > 1:
+                ga *= 0.5  # Illinois: the retained end is halved when it is kept twice
+        b, gb = c, gc
+        if abs(gc) < 1e-13 or abs(b - a) < 1e-10 * ds:
+            break
+    return dataclasses.replace(special, parameter=float(yy[-1]), period=float(yy[d]))
+
+
+def _classifying(J, symmetric: bool) -> np.ndarray:
+    """The multipliers a stability change is classified on: the half-period map's for a symmetric orbit."""
+    full, half = floquet(J[:, :J.shape[0] + 1], symmetric)
+    return half if symmetric else full
+
+
+def _crossings(m_old, m_new, y, index, fam, specials, symmetric: bool = False) -> list:
+    """Stability changes between two consecutive points, classified by the multipliers that crossed
+    (for a symmetric branch, those of the half-period map: a real one through -1 breaks the symmetry)."""
     out_old = [x for x in m_old if abs(x) > 1]
     out_new = [x for x in m_new if abs(x) > 1]
     if len(out_old) == len(out_new):
@@ -227,7 +272,7 @@ def _crossings(m_old, m_new, y, index, fam, specials) -> list:
     if abs(x.imag) > 1e-6 * abs(x):
         kind = "neimark-sacker"
     elif x.real < 0:
-        kind = "period-doubling"
+        kind = "symmetry-breaking" if symmetric else "period-doubling"
     else:
         if specials and specials[-1].kind == "fold" and specials[-1].index == index:
             return []  # the fold already recorded explains the real multiplier through +1

@@ -86,7 +86,10 @@ class OrbitResult:
 @dataclass(frozen=True)
 class Bifurcation:
     """A special point of a branch: ``kind`` is ``"fold"`` (the parameter turns back; a multiplier
-    crosses +1), ``"period-doubling"`` (crosses -1) or ``"neimark-sacker"`` (a complex pair crosses)."""
+    crosses +1), ``"branch-point"`` (+1 without a fold), ``"period-doubling"`` (crosses -1),
+    ``"symmetry-breaking"`` (a symmetric orbit's half-period multiplier crosses -1: a pitchfork to
+    two asymmetric orbits) or ``"neimark-sacker"`` (a complex pair crosses). ``parameter`` and
+    ``period``: located on the branch (the multiplier at modulus 1, or dp/ds = 0 for a fold)."""
 
     kind: str
     parameter: float

@@ -40,3 +40,12 @@ def table_cases():
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod.table_cases()
+
+
+def unstable_resonance_loop(a: float) -> Loop:
+    r"""W = 1/(s^3 + a s^2 + 4.6 s - 2.7): an unstable real pole (s = 0.53 at a = 0.3) and a lightly
+    damped pair near w = 2.1 whose damping is set by a. The relay (M = 1) chatters on a symmetric orbit
+    that breaks its symmetry at a = 0.5693 (half-period multiplier -1: two asymmetric orbits, stable);
+    STA (k1 = 9, k2 = 7.5) chatters near the pair's frequency, and a complex pair of multipliers leaves
+    the unit circle at a = 0.2118 (Neimark-Sacker: the orbit hands its stability to a torus)."""
+    return Loop.from_coefficients([1.0], [1.0, a, 4.6, -2.7])
