@@ -1,9 +1,11 @@
 """Env throughput (not a test): random-action env-steps/s for the single env and the native vector
-env at 1, 16, 64 sub-envs, and SB3 PPO training throughput on Chattering-v0 beside the same PPO
-on a trivial constant-cost env. ``--accuracy`` also reports the reward change of the default
-resolution against a fine one.
+env at 1, 16, 64 sub-envs, and SB3 PPO training throughput with the training recipe of an env id
+(``agents/hyperparams/ppo.yml``: its env arguments, n_envs, PPO hyperparameters, policy, torch
+threads; default Chattering-v0, the PPO setting) beside the same PPO on a trivial constant-cost env
+of the same spaces, interleaved in one run. ``--accuracy`` also reports the reward change of the
+default resolution against a fine one.
 
-    python benchmarks/bench_env.py [--steps 2000] [--ppo-steps 4096] [--accuracy]
+    python benchmarks/bench_env.py [--steps 2000] [--ppo-steps 4096] [--ppo-repeats 2] [--env-id ID] [--accuracy]
 """
 
 from __future__ import annotations
@@ -57,18 +59,42 @@ def bench_vector(n: int, steps: int) -> float:
     return calls * n / (time.perf_counter() - t0)
 
 
-def bench_ppo(venv, timesteps: int, n_envs: int) -> float:
-    from stable_baselines3 import PPO
+def ppo_config(env_id: str, n_envs: int | None) -> dict:
+    """The training recipe of ``env_id`` (``agents/hyperparams/ppo.yml``, as ``chatter-gym train`` resolves it)."""
+    from agents.training import resolve_config
 
+    return resolve_config(env_id, n_envs=n_envs)
+
+
+def bench_ppo(cfg: dict, timesteps: int, trivial: bool, repeats: int = 1) -> float:
+    """PPO timesteps/s with the recipe's hyperparameters, policy, torch threads and per-step
+    callback (PhysicsLogger; the periodic evaluation and checkpoints are left out), on the recipe's
+    env or on :class:`ConstantCostVecEnv` with the same spaces and episode length. Best of ``repeats``."""
+    import torch
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from agents.callbacks import PhysicsLogger
+    from agents.training import _build_model, env_kwargs_of, make_training_env
     from chatter_gym.envs.sb3 import SB3VecEnv
 
-    env = SB3VecEnv(venv)
-    model = PPO("MlpPolicy", env, n_steps=256 // n_envs * 4, batch_size=64, n_epochs=4, seed=0, verbose=0,
-                device="cpu")
-    model.learn(256)  # warm up torch and the kernel
-    t0 = time.perf_counter()
-    model.learn(timesteps, reset_num_timesteps=False)
-    return timesteps / (time.perf_counter() - t0)
+    torch.set_num_threads(int(cfg.get("torch_threads", 1)))
+    if trivial:
+        venv = ConstantCostVecEnv(cfg["n_envs"], max_episode_steps=cfg["max_episode_steps"],
+                                  autoreset_mode="same_step", **env_kwargs_of(cfg))
+        env = SB3VecEnv(venv)
+        env.seed(cfg["seed"])
+        env = VecMonitor(env)
+    else:
+        env = make_training_env(cfg)
+    model = _build_model(cfg, env, None, None, 0)
+    rollout = cfg["n_steps"] * cfg["n_envs"]
+    model.learn(rollout, callback=PhysicsLogger())  # warm up torch and the kernel
+    best = 0.0
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        model.learn(timesteps, callback=PhysicsLogger(), reset_num_timesteps=False)
+        best = max(best, timesteps / (time.perf_counter() - t0))
+    return best
 
 
 def accuracy(n_conditions: int = 12) -> tuple[float, float]:
@@ -90,7 +116,9 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=2000)
     p.add_argument("--ppo-steps", type=int, default=4096)
-    p.add_argument("--ppo-envs", type=int, default=16)
+    p.add_argument("--ppo-envs", type=int, default=None, help="default: the recipe's n_envs")
+    p.add_argument("--ppo-repeats", type=int, default=2)
+    p.add_argument("--env-id", default=ENV_ID, help="whose training recipe (default %(default)s)")
     p.add_argument("--accuracy", action="store_true")
     a = p.parse_args()
     bench_vector(4, 8)  # compile / load the kernel before timing
@@ -100,13 +128,18 @@ def main() -> None:
     print(f"{'env':<28}{'num_envs':>9}{'env-steps/s':>14}{'ms/env-step':>13}")
     for name, n, sps in rows:
         print(f"{name:<28}{n:>9}{sps:>14.0f}{1e3 / sps:>13.3f}")
-    n = a.ppo_envs
-    chat = bench_ppo(ChatteringVectorEnv(n, autoreset_mode="same_step"), a.ppo_steps, n)
-    triv = bench_ppo(ConstantCostVecEnv(n, autoreset_mode="same_step"), a.ppo_steps, n)
-    print(f"\nPPO (MlpPolicy 64x64, {n} envs, n_steps={256 // n * 4}, 4 epochs), timesteps/s:")
-    print(f"  Chattering-v0        {chat:10.0f}")
-    print(f"  constant-cost env    {triv:10.0f}")
-    print(f"  ratio                {chat / triv:10.2f}   (target >= 0.5)")
+    cfg = ppo_config(a.env_id, a.ppo_envs)
+    chat, triv = [], []
+    for r in range(a.ppo_repeats):  # interleaved, side by side: the machine is shared
+        for trivial in ((False, True) if r % 2 == 0 else (True, False)):
+            (triv if trivial else chat).append(bench_ppo(cfg, a.ppo_steps, trivial))
+    print(f"\nPPO, the training recipe of {a.env_id} (agents/hyperparams/ppo.yml): {cfg['n_envs']} envs, "
+          f"n_steps={cfg['n_steps']}, batch_size={cfg['batch_size']}, n_epochs={cfg['n_epochs']}, "
+          f"torch_threads={cfg['torch_threads']}; timesteps/s, best of {a.ppo_repeats}:")
+    print(f"  {a.env_id:<22}{max(chat):10.0f}")
+    print(f"  {'constant-cost env':<22}{max(triv):10.0f}")
+    ratios = ", ".join(f"{c / t:.2f}" for c, t in zip(chat, triv))
+    print(f"  {'ratio':<22}{max(chat) / max(triv):10.2f}   (target >= 0.7; per repetition {ratios})")
     if a.accuracy:
         med, worst = accuracy()
         print(f"\n|reward(32/16 steps per period) - reward(400/400)|: median {med:.1e}, max {worst:.1e}")

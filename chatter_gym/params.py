@@ -121,6 +121,10 @@ class TransferFunction:
         return np.roots(self.num) if len(self.num) > 1 else np.zeros(0)
 
 
+#: The plant 1/s of the paper-000 loop (frozen: one shared instance).
+_INTEGRATOR = TransferFunction((1.0,), (1.0, 0.0))
+
+
 @dataclass(frozen=True)
 class Loop:
     r"""Actuator-plant loop: the linear part of the closed loop.
@@ -144,9 +148,10 @@ class Loop:
         object.__setattr__(self, "actuator", actuator)
         if self.mu is not None:
             mu = check_positive("mu", self.mu)
-            den = np.array(actuator.den) / actuator.num[0]
-            if not (plant.num == (1.0,) and plant.den == (1.0, 0.0) and len(actuator.num) == 1
-                    and len(den) == 3 and np.allclose(den, (mu * mu, 2.0 * mu, 1.0), rtol=1e-12, atol=0)):
+            den = [d / actuator.num[0] for d in actuator.den]
+            # np.allclose(den, ..., rtol=1e-12, atol=0) on scalars (loops are built at every env reset)
+            if not (plant.num == (1.0,) and plant.den == (1.0, 0.0) and len(actuator.num) == 1 and len(den) == 3
+                    and all(abs(d - e) <= 1e-12 * abs(e) for d, e in zip(den, (mu * mu, 2.0 * mu, 1.0)))):
                 raise ValueError(f"mu={mu!r} names the paper-000 loop 1/(s (mu s + 1)^2) but the given plant and "
                                  "actuator are not that loop; build it with Loop.second_order_actuator(mu), or "
                                  "leave mu out")
@@ -157,7 +162,7 @@ class Loop:
         r"""The loop of ``perez-ventura-fridman`` eqs. (1), (5): plant :math:`1/s`, actuator
         :math:`1/(\mu s+1)^2`, so :math:`W(s) = 1/(s(\mu s+1)^2)` (eq. 6)."""
         mu = check_positive("mu", mu)
-        return cls(TransferFunction((1.0,), (1.0, 0.0)), TransferFunction((1.0,), (mu * mu, 2.0 * mu, 1.0)), mu=mu)
+        return cls(_INTEGRATOR, TransferFunction((1.0,), (mu * mu, 2.0 * mu, 1.0)), mu=mu)
 
     @classmethod
     def from_coefficients(cls, plant_num, plant_den, actuator_num=(1.0,), actuator_den=(1.0,)) -> Loop:

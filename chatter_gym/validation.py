@@ -67,6 +67,10 @@ def check_positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
 def check_coefficients(name: str, coeffs: Any) -> tuple[float, ...]:
     """Polynomial coefficients (highest power first) as floats, leading zeros stripped; text,
     booleans, complex values, non-finite or out-of-scale (:data:`COEFFICIENT_RANGE`) ones refused."""
+    if type(coeffs) is tuple and coeffs and all(type(c) is float for c in coeffs):
+        valid = _valid_float_coefficients(coeffs)  # the common case, without numpy (env resets build loops)
+        if valid is not None:
+            return valid
     if isinstance(coeffs, (str, bytes)):
         raise ValueError(f"{name} must be a sequence of numbers (highest power first), got the text {coeffs!r}")
     raw = np.atleast_1d(np.asarray(coeffs, dtype=object)).ravel()
@@ -89,6 +93,22 @@ def check_coefficients(name: str, coeffs: Any) -> tuple[float, ...]:
         raise ValueError(f"{name}: every non-zero coefficient must have a magnitude in [{lo:g}, {hi:g}], "
                          f"got {tuple(float(c) for c in arr)}")
     return tuple(float(c) for c in arr[nz[0]:])
+
+
+def _valid_float_coefficients(coeffs: tuple[float, ...]) -> tuple[float, ...] | None:
+    """:func:`check_coefficients` of a tuple of floats that passes every check, else ``None``
+    (the general path then raises its message)."""
+    lo, hi = COEFFICIENT_RANGE
+    first = None
+    for j, c in enumerate(coeffs):
+        if not math.isfinite(c):
+            return None
+        if c != 0:
+            if not lo <= abs(c) <= hi:
+                return None
+            if first is None:
+                first = j
+    return None if first is None else coeffs[first:]
 
 
 def coefficient_tuple(name: str, coeffs: Any) -> tuple:

@@ -82,15 +82,23 @@ class SB3VecEnv(VecEnv):
 
 
 def _split(info: dict, n: int) -> list[dict]:
-    """Gymnasium's dict of arrays (with ``_key`` masks) into SB3's list of per-env dicts."""
+    """Gymnasium's dict of arrays (with ``_key`` masks) into SB3's list of per-env dicts.
+
+    One ``tolist()`` per key (Python scalars, as ``.item()`` gives) instead of one ``.item()`` per
+    entry: this runs every step for every sub-env."""
     out: list[dict] = [{} for _ in range(n)]
     for k, v in info.items():
         if k.startswith("_") or k in ("final_obs", "final_info"):
             continue
-        mask = info.get("_" + k, np.ones(n, bool))
-        for i in range(n):
-            if mask[i]:
-                out[i][k] = v[i].item() if hasattr(v[i], "item") else v[i]
+        values = v.tolist() if isinstance(v, np.ndarray) and v.ndim == 1 else [
+            x.item() if hasattr(x, "item") else x for x in v]
+        mask = info.get("_" + k)
+        if mask is None or mask.all():
+            for d, x in zip(out, values):
+                d[k] = x
+        else:
+            for i in np.flatnonzero(mask).tolist():
+                out[i][k] = values[i]
     return out
 
 

@@ -17,8 +17,9 @@ from ._kernel import layout
 from ._kernel.driver import run_batch, run_batch_serial
 from .controllers import C_EPS, C_K1, C_K2, C_M, controller_row, initial_mode
 from .metrics import chattering_metrics
-from .realization import realize
+from .realization import observability, realize
 from .stepsize import phase_crossover, step_size
+from .threads import parallel_parts
 
 __all__ = ["LoopBatch", "DEFAULT_STATE_BOUND"]
 
@@ -28,8 +29,9 @@ DEFAULT_STATE_BOUND = 1e12
 THIN_LAYER_FRACTION = 1e-3
 #: Most steps one advance may take (far below int64; the simulate budget is much smaller).
 MAX_STEPS_PER_ADVANCE = 1e12
-#: Below this many loop-steps in one call, one thread beats waking the thread pool.
-PARALLEL_MIN_STEPS = 200_000
+#: Below this many loop-steps in one call, one thread beats the thread pool (its launch costs a
+#: few microseconds, ~100 plain steps, when its threads are awake; tens when they sleep).
+PARALLEL_MIN_STEPS = 4_000
 #: Rows of the two families :meth:`LoopBatch.controller_rows` writes (STA with rho = 1/2, ideal relay).
 _STA_ROW = controller_row(SuperTwisting(1.0, 1.0))
 _FOSMC_ROW = controller_row(FirstOrderSMC(1.0))
@@ -187,8 +189,8 @@ class LoopBatch:
             k = int(self.nx[i])
             if r.n != k:
                 raise ValueError(f"loops[{j}] has {r.n} states; the loop it replaces has {k}")
-            O_old = _observability(self.C[i, :k], self.A[i, :k, :k])
-            O_new = _observability(r.C, r.A)
+            O_old = observability(self.C[i, :k], self.A[i, :k, :k])
+            O_new = observability(r.C, r.A)
             self.X[i, :k] = np.linalg.solve(O_new, O_old @ self.X[i, :k])
             self._write_realization(i, r)
             self.loops[i], self.realizations[i], self.dt[i] = loops[j], r, dt[j]
@@ -237,10 +239,14 @@ class LoopBatch:
         R = int(nsteps.max() // record_every + 1) if record_every > 0 else 1
         rec = np.full((self.N, R, 4), np.nan)
         met = np.zeros((self.N, layout.N_METRICS))
-        run = run_batch if (self.N > 1 and int(nsteps.sum()) >= PARALLEL_MIN_STEPS) else run_batch_serial
-        run(self.X, self.modes, self.marks, self.A, self.Bu, self.Bf, self.C, self.Cu,
-                         self.Du, self.ctrl, self.dist, self.t.copy(), self.dt, nsteps, tmeas,
-                         self.bound, rec, int(record_every), met, self.nx, bool(first_harmonic))
+        args = (self.X, self.modes, self.marks, self.A, self.Bu, self.Bf, self.C, self.Cu, self.Du, self.ctrl,
+                self.dist, self.t.copy(), self.dt, nsteps, tmeas, self.bound, rec, int(record_every), met, self.nx,
+                bool(first_harmonic))
+        parts = parallel_parts(nsteps, self.ctrl[:, C_K1] > 0, PARALLEL_MIN_STEPS)  # same bits as one thread
+        if parts is None:
+            run_batch_serial(*args)
+        else:
+            run_batch(*args, *parts)
         div = met[:, layout.M_DIVERGED] != 0
         self.t = np.where(div, met[:, layout.M_TDIV], self.t + nsteps * self.dt)
         self.diverged |= div
@@ -272,14 +278,6 @@ def _broadcast(obj, N: int, name: str) -> list:
             raise ValueError(f"{name} must have length {N}, got {len(lst)}")
         return lst
     return [obj] * N
-
-
-def _observability(C: np.ndarray, A: np.ndarray) -> np.ndarray:
-    """[C; CA; ...; CA^{n-1}] (each row from the previous one: C A A, not C A^2)."""
-    rows = [C]
-    for _ in range(C.size - 1):
-        rows.append(rows[-1] @ A)
-    return np.stack(rows)
 
 
 def _finite_array(x, N: int, name: str) -> np.ndarray:

@@ -21,7 +21,7 @@ from scipy import linalg, signal
 
 from ..params import Loop
 
-__all__ = ["Realization", "realize"]
+__all__ = ["Realization", "realize", "observability"]
 
 
 @dataclass(frozen=True)
@@ -53,9 +53,50 @@ class Realization:
 
 
 def _ss(tf):
+    fast = _canonical(tf.num, tf.den)
+    if fast is not None:
+        return fast
     A, B, C, D = signal.tf2ss(np.asarray(tf.num), np.asarray(tf.den))
     return (np.atleast_2d(A).astype(float), np.asarray(B, float).reshape(-1),
             np.asarray(C, float).reshape(-1), float(np.asarray(D).reshape(-1)[0]) if np.size(D) else 0.0)
+
+
+def _canonical(num, den):
+    """``scipy.signal.tf2ss`` of a SISO function of order >= 1, the same operations on the same
+    numbers (so the same bits; tested), without its generic checks: every env reset realises a
+    loop. ``None`` where scipy would trim a tiny leading numerator coefficient (with a warning)."""
+    num = np.asarray(num, dtype=float)
+    den = np.asarray(den, dtype=float)
+    K, M = den.size, num.size
+    if K < 2 or M > K or den[0] == 0.0:
+        return None
+    num, den = num / den[0], den / den[0]  # scipy.signal.normalize
+    if abs(num[0]) <= 1e-14:
+        return None
+    padded = np.zeros(K)
+    padded[K - M:] = num
+    A = np.zeros((K - 1, K - 1))
+    A[0] = -den[1:]
+    A[np.arange(1, K - 1), np.arange(K - 2)] = 1.0
+    B = np.zeros(K - 1)
+    B[0] = 1.0
+    return A, B, padded[1:] - padded[0] * den[1:], float(padded[0])
+
+
+_GEBAL = linalg.get_lapack_funcs("gebal", (np.zeros((1, 1)),))
+
+
+def _balancing(A: np.ndarray) -> np.ndarray:
+    """The scaling of ``linalg.matrix_balance(A, permute=False, separate=True)``: its LAPACK call
+    (xGEBAL, powers of 2) without the wrapper."""
+    if not np.all(np.isfinite(A)):
+        return linalg.matrix_balance(A, permute=False, separate=True)[1][0]  # raises its message
+    _, lo, hi, ps, info = _GEBAL(A, scale=1, permute=0, overwrite_a=0)
+    if info < 0:
+        return linalg.matrix_balance(A, permute=False, separate=True)[1][0]
+    scale = np.ones_like(ps, dtype=float)
+    scale[lo:hi + 1] = ps[lo:hi + 1]
+    return scale
 
 
 def realize(loop: Loop) -> Realization:
@@ -78,7 +119,15 @@ def realize(loop: Loop) -> Realization:
     Bu[na:] = Bp * Da
     Bf[na:] = Bp
     C[na:] = Cp
-    _, (scale, _perm) = linalg.matrix_balance(A, permute=False, separate=True)
+    scale = _balancing(A)
     T = np.diag(scale)
     Ti = np.diag(1.0 / scale)
     return Realization(Ti @ A @ T, Ti @ Bu, Ti @ Bf, C @ T, Cu @ T, Da, na, np_, T)
+
+
+def observability(C: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """[C; CA; ...; CA^{n-1}] (each row from the previous one: C A A, not C A^2)."""
+    rows = [C]
+    for _ in range(C.size - 1):
+        rows.append(rows[-1] @ A)
+    return np.stack(rows)

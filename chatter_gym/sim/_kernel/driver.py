@@ -191,9 +191,10 @@ def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every,
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bound,
-              rec, rec_every, met, nx, harmonic):
+              rec, rec_every, met, nx, harmonic, order, starts):
     """Advance every loop of the batch in place, loops spread over the cores (see the module
-    docstring).
+    docstring): part ``p`` (one per thread) runs loops ``order[starts[p]:starts[p + 1]]`` one
+    after the other, so the caller balances the parts (the loops' costs differ by 100x).
 
     Shapes (N loops, n states padded with zeros): ``X (N, n+1)`` = [linear state, v];
     ``modes (N,)`` int64; ``marks (N, 2)`` = [last up-marker time, previous period];
@@ -201,11 +202,14 @@ def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, 
     ``dist (N, 3)`` = [alpha, Omega, phase]; ``t0, h, tmeas (N,)``; ``nsteps (N,)`` int64;
     ``rec (N, R, 4)`` = [t, sigma, u, ubar] every ``rec_every`` steps (0: none);
     ``met (N, 16)`` output metrics; ``nx (N,)`` int64 each loop's own state dimension;
-    ``harmonic``: accumulate the first harmonic (two trigonometric calls per stage) or not.
+    ``harmonic``: accumulate the first harmonic (two trigonometric calls per stage) or not;
+    ``order (N,)`` int64 a permutation of the loops, ``starts (P+1,)`` int64 the parts' bounds in it.
     """
-    for i in prange(X.shape[0]):
-        _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]), t0[i],
-                 h[i], nsteps[i], tmeas[i], bound, rec[i], rec_every, met[i], nx[i], harmonic)
+    for p in prange(starts.shape[0] - 1):
+        for j in range(starts[p], starts[p + 1]):
+            i = order[j]
+            _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]),
+                     t0[i], h[i], nsteps[i], tmeas[i], bound, rec[i], rec_every, met[i], nx[i], harmonic)
 
 
 @njit(cache=True, error_model="numpy")

@@ -1,0 +1,88 @@
+"""The realisation's own tf2ss and balancing give scipy's numbers bit for bit (they replace
+``scipy.signal.tf2ss`` and ``scipy.linalg.matrix_balance`` in the hot path of env resets)."""
+
+import warnings
+
+import numpy as np
+import pytest
+from scipy import linalg, signal
+
+from chatter_gym.params import Loop
+from chatter_gym.sim import realization
+from chatter_gym.sim.threads import balanced_parts, loop_costs
+
+
+def _scipy_ss(num, den):
+    A, B, C, D = signal.tf2ss(np.asarray(num), np.asarray(den))
+    return (np.atleast_2d(A).astype(float), np.asarray(B, float).reshape(-1), np.asarray(C, float).reshape(-1),
+            float(np.asarray(D).reshape(-1)[0]))
+
+
+def _same(a, b) -> bool:
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return a.shape == b.shape and a.tobytes() == b.tobytes()  # bits: -0.0 differs from 0.0
+
+
+def _random_tfs(n=400, seed=0):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        K = int(rng.integers(2, 6))
+        M = int(rng.integers(1, K + 1))
+        den = tuple(float(x) for x in rng.choice([-1, 1], K) * 10.0 ** rng.uniform(-6, 6, K))
+        num = rng.choice([-1, 1], M) * 10.0 ** rng.uniform(-6, 6, M)
+        num[rng.random(M) < 0.2] = 0.0
+        if num[0] == 0.0:
+            num[0] = 1.0
+        yield tuple(float(x) for x in num), den
+    for mu in np.exp(rng.uniform(np.log(1e-5), np.log(10.0), 300)):
+        yield (1.0,), (float(mu) * float(mu), 2.0 * float(mu), 1.0)  # the paper-000 actuator
+    yield (1.0,), (1.0, 0.0)  # its plant
+    yield (2.0, 0.0), (1.0, 3.0)  # biproper, zero coefficients (signed zeros in C)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_canonical_form_is_scipys_tf2ss_bit_for_bit(seed):
+    for num, den in _random_tfs(seed=seed):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ref = _scipy_ss(num, den)
+        got = realization._canonical(num, den)
+        if got is None:  # scipy trims a tiny leading coefficient here: the scipy path is used
+            assert abs(num[0] / den[0]) <= 1e-14
+            continue
+        assert all(_same(g, r) for g, r in zip(got, ref)), (num, den)
+
+
+def test_balancing_is_matrix_balance_bit_for_bit():
+    rng = np.random.default_rng(3)
+    mats = [realization.realize(Loop.second_order_actuator(float(mu))).T for mu in 10.0 ** rng.uniform(-5, 1, 50)]
+    for n in (1, 2, 3, 5):
+        for _ in range(50):
+            A = rng.standard_normal((n, n)) * 10.0 ** rng.uniform(-8, 8, (n, n))
+            A[rng.random((n, n)) < 0.3] = 0.0
+            mats.append(A)
+    for A in mats:
+        _, (ref, _) = linalg.matrix_balance(A, permute=False, separate=True)
+        assert _same(realization._balancing(A), ref)
+
+
+def test_realize_of_the_paper_loop_is_unchanged():
+    """Pinned numbers of one realisation, signed zeros included (those of the scipy route before
+    it was replaced: a change here would change every trajectory)."""
+    r = realization.realize(Loop.second_order_actuator(0.0123))
+    A = [[-162.60162601626016, -25.819617952277085, 0.0], [256.0, 0.0, 0.0], [0.0, 206.55694361821668, 0.0]]
+    assert r.A.tolist() == A and np.signbit(r.A).tolist() == [[True, True, False], [False] * 3, [False] * 3]
+    assert r.Bu.tolist() == [0.125, 0.0, 0.0] and r.Bf.tolist() == [0.0, 0.0, 1.0] and r.C.tolist() == [0.0, 0.0, 1.0]
+    assert r.Cu.tolist() == [0.0, 206.55694361821668, 0.0] and r.Du == 0.0
+    assert np.diag(r.T).tolist() == [8.0, 0.03125, 1.0] and not np.signbit(r.Bu).any()
+
+
+def test_balanced_parts_partition_the_loops():
+    cost = loop_costs(np.array([512, 512, 21295, 4110, 512, 8338, 0, 1565]), np.array([1, 1, 0, 0, 1, 1, 1, 0], bool))
+    assert cost[6] == 0.0 and cost[2] == 21295 + 800 and cost[0] == 512 + 2000
+    order, starts = balanced_parts(cost, 2)
+    assert sorted(order.tolist()) == list(range(8)) and starts.tolist()[0] == 0 and starts[-1] == 8
+    loads = [cost[order[starts[p]:starts[p + 1]]].sum() for p in range(2)]
+    assert max(loads) <= cost.sum() / 2 + cost.max() / 2  # the list-scheduling bound
+    order, starts = balanced_parts(cost[:1], 4)
+    assert order.tolist() == [0] and starts.tolist() == [0, 1]
