@@ -158,14 +158,17 @@ class ChatteringCore:
         rec_every = 0
         if self.record:
             rec_every = max(1, int(np.max(np.rint(T / self.batch.dt))) // 600)
-        # LoopBatch picks the one-thread kernel for small calls (thread-pool wake-up costs more)
+        # LoopBatch picks the one-thread kernel for small calls and balances the threads' parts for big ones
         # the env uses neither the first harmonic nor its power: skip their projection
         m = self.batch.advance(T, measure_from=meas, record_every=rec_every, first_harmonic=False)
         m["sigma_end"] = self.batch.sigma
-        if not self.metrics:
-            self.metrics = {k: np.zeros_like(v) for k, v in m.items() if k != "record"}
-        for k in self.metrics:
-            self.metrics[k][active] = m[k][active]
+        if active.all():  # the arrays of m are new ones, none shared: keep them (no copy)
+            self.metrics = {k: v for k, v in m.items() if k != "record"}
+        else:
+            if not self.metrics:
+                self.metrics = {k: np.zeros_like(v) for k, v in m.items() if k != "record"}
+            for k in self.metrics:
+                self.metrics[k][active] = m[k][active]
         if self.record and active[0]:
             self.last_record = m["record"][0]
 

@@ -19,7 +19,7 @@ from .controllers import C_EPS, C_K1, C_K2, C_M, controller_row, initial_mode
 from .metrics import chattering_metrics
 from .realization import observability, realize
 from .stepsize import phase_crossover, step_size
-from .threads import parallel_parts
+from .threads import run_kernel
 
 __all__ = ["LoopBatch", "DEFAULT_STATE_BOUND"]
 
@@ -242,11 +242,8 @@ class LoopBatch:
         args = (self.X, self.modes, self.marks, self.A, self.Bu, self.Bf, self.C, self.Cu, self.Du, self.ctrl,
                 self.dist, self.t.copy(), self.dt, nsteps, tmeas, self.bound, rec, int(record_every), met, self.nx,
                 bool(first_harmonic))
-        parts = parallel_parts(nsteps, self.ctrl[:, C_K1] > 0, PARALLEL_MIN_STEPS)  # same bits as one thread
-        if parts is None:
-            run_batch_serial(*args)
-        else:
-            run_batch(*args, *parts)
+        # one thread or the pool, whichever is faster on this machine now (same bits either way)
+        run_kernel(run_batch_serial, run_batch, args, nsteps, self.ctrl[:, C_K1] > 0, PARALLEL_MIN_STEPS)
         div = met[:, layout.M_DIVERGED] != 0
         self.t = np.where(div, met[:, layout.M_TDIV], self.t + nsteps * self.dt)
         self.diverged |= div

@@ -1,28 +1,46 @@
-r"""How :class:`~chatter_gym.sim.LoopBatch` spreads the loops of one kernel call over the threads.
+r"""Which kernel runs a :class:`~chatter_gym.sim.LoopBatch` call: one thread, or the thread pool
+with the loops spread over the threads in parts of about equal cost.
 
-The thread-parallel kernel runs one *part* of the loops per thread, each part's loops one after
-the other; a part's loops are chosen here so that the parts cost about the same. The loops of
-one call differ in cost by up to 100x (an env decision is 512 steps at small :math:`\mu\Omega` and
-tens of thousands at large, where the step resolves the disturbance), so equal *counts* per
-thread (the default split of ``prange``) would often leave one thread idle for most of the call.
-The parts change only which thread runs a loop, never its arithmetic: the results are those of
-the one-thread kernel, bit for bit.
+The parts change only which thread runs a loop, never its arithmetic: both kernels give the same
+results, bit for bit. The loops of one call differ in cost by up to 100x (an env decision is 512
+steps at small :math:`\mu\Omega` and tens of thousands at large, where the step resolves the
+disturbance), so equal *counts* per thread (``prange``'s own split) would often leave one thread
+idle; :func:`balanced_parts` balances the estimated costs instead.
+
+The pool pays only if the other cores are free: a pool thread that shares its core with another
+process makes the whole call wait for it (measured: an env step twice *slower* on a loaded
+2-core machine, 1.5-2x faster on an idle one). So the choice is measured, per process: the
+dispatcher times the kernel in use (seconds per unit of estimated cost, median of its last
+:data:`SAMPLES` calls) and, once every :data:`EXPLORE_EVERY` calls, the other one; it takes the
+pool only when the pool is faster by :data:`MARGIN`, so it follows the machine's load.
+``NUMBA_NUM_THREADS=1`` (or ``numba.set_num_threads(1)``, as every task of
+:mod:`chatter_gym.execution` does) keeps every call on one thread; :data:`FORCE` pins a kernel.
 """
 
 from __future__ import annotations
 
 import heapq
+import statistics
+import time
+from collections import deque
 
 import numba
 import numpy as np
 
-__all__ = ["parallel_parts", "loop_costs", "balanced_parts", "FIXED_COST_POWER_TERM", "FIXED_COST_RELAY"]
+__all__ = ["run_kernel", "parallel_parts", "loop_costs", "balanced_parts", "FIXED_COST_POWER_TERM",
+           "FIXED_COST_RELAY", "EXPLORE_EVERY", "SAMPLES", "MARGIN", "FORCE"]
 
 #: Fixed cost of one loop's call in plain-step equivalents, with and without the |sigma|^rho term:
 #: the switching events of one env decision (~32; an event of the super-twisting costs ~70 plain
 #: steps, one of the relay ~30: the PPO setting of ``benchmarks/bench_env.py``, timed per loop).
 FIXED_COST_POWER_TERM, FIXED_COST_RELAY = 2000.0, 800.0
-
+#: The kernel not in use is timed again once every this many eligible calls.
+EXPLORE_EVERY = 64
+#: None: measured choice; True: the pool whenever eligible; False: always one thread.
+FORCE: bool | None = None
+#: Calls timed per kernel (the median of the last ones decides) and the margin the pool must win by.
+SAMPLES, MARGIN = 8, 0.9
+_state = {"calls": 0, "rates": {False: deque(maxlen=SAMPLES), True: deque(maxlen=SAMPLES)}, "warm": set()}
 
 def loop_costs(nsteps: np.ndarray, has_power_term: np.ndarray) -> np.ndarray:
     r"""Estimated cost of each loop's call (plain-step units): its steps plus the fixed cost of
@@ -52,8 +70,43 @@ def balanced_parts(cost: np.ndarray, parts: int) -> tuple[np.ndarray, np.ndarray
 
 def parallel_parts(nsteps: np.ndarray, has_power_term: np.ndarray, min_steps: int):
     """The parts ``(order, starts)`` of a call on the thread pool, one per numba thread, or
-    ``None`` for the one-thread kernel: one loop, one thread, or fewer than ``min_steps`` steps."""
+    ``None`` where only one thread can run: one loop, one thread, or fewer than ``min_steps`` steps."""
     threads = numba.get_num_threads()
     if nsteps.size < 2 or threads < 2 or int(nsteps.sum()) < min_steps:
         return None
     return balanced_parts(loop_costs(nsteps, has_power_term), threads)
+
+
+def _use_pool() -> tuple[bool, bool]:
+    """(use the pool, this call times the kernel not in use)."""
+    if FORCE is not None:
+        return FORCE, False
+    _state["calls"] += 1
+    serial, pool = _state["rates"][False], _state["rates"][True]
+    if not serial or not pool:
+        return bool(serial), bool(serial)  # time the one-thread kernel first, then the pool
+    faster = statistics.median(pool) < MARGIN * statistics.median(serial)
+    if _state["calls"] % EXPLORE_EVERY == 0:
+        return not faster, True
+    return faster, False
+
+
+def run_kernel(serial, pool, args: tuple, nsteps: np.ndarray, has_power_term: np.ndarray, min_steps: int) -> None:
+    """``serial(*args)`` or ``pool(*args, order, starts)`` (see the module docstring)."""
+    parts = parallel_parts(nsteps, has_power_term, min_steps)
+    if parts is None:
+        serial(*args)
+        return
+    use, exploring = _use_pool()
+    t0 = time.perf_counter()
+    if use:
+        pool(*args, *parts)
+    else:
+        serial(*args)
+    if use not in _state["warm"]:  # a kernel's first call loads its compiled code: not a timing
+        _state["warm"].add(use)
+        return
+    rates = _state["rates"][use]
+    if exploring:  # the kernel not in use is judged by its latest time alone: older ones are stale
+        rates.clear()
+    rates.append((time.perf_counter() - t0) / float(loop_costs(nsteps, has_power_term).sum()))

@@ -9,7 +9,6 @@ from scipy import linalg, signal
 
 from chatter_gym.params import Loop
 from chatter_gym.sim import realization
-from chatter_gym.sim.threads import balanced_parts, loop_costs
 
 
 def _scipy_ss(num, den):
@@ -75,14 +74,3 @@ def test_realize_of_the_paper_loop_is_unchanged():
     assert r.Bu.tolist() == [0.125, 0.0, 0.0] and r.Bf.tolist() == [0.0, 0.0, 1.0] and r.C.tolist() == [0.0, 0.0, 1.0]
     assert r.Cu.tolist() == [0.0, 206.55694361821668, 0.0] and r.Du == 0.0
     assert np.diag(r.T).tolist() == [8.0, 0.03125, 1.0] and not np.signbit(r.Bu).any()
-
-
-def test_balanced_parts_partition_the_loops():
-    cost = loop_costs(np.array([512, 512, 21295, 4110, 512, 8338, 0, 1565]), np.array([1, 1, 0, 0, 1, 1, 1, 0], bool))
-    assert cost[6] == 0.0 and cost[2] == 21295 + 800 and cost[0] == 512 + 2000
-    order, starts = balanced_parts(cost, 2)
-    assert sorted(order.tolist()) == list(range(8)) and starts.tolist()[0] == 0 and starts[-1] == 8
-    loads = [cost[order[starts[p]:starts[p + 1]]].sum() for p in range(2)]
-    assert max(loads) <= cost.sum() / 2 + cost.max() / 2  # the list-scheduling bound
-    order, starts = balanced_parts(cost[:1], 4)
-    assert order.tolist() == [0] and starts.tolist() == [0, 1]

@@ -1,0 +1,42 @@
+"""The kernel dispatch: balanced parts of the loops per thread, and the measured choice of kernel
+(both kernels give the same bits: tests/sim/test_sim_core.py)."""
+
+from collections import deque
+
+import numpy as np
+
+from chatter_gym.sim import threads
+from chatter_gym.sim.threads import balanced_parts, loop_costs
+
+
+def test_balanced_parts_partition_the_loops():
+    cost = loop_costs(np.array([512, 512, 21295, 4110, 512, 8338, 0, 1565]), np.array([1, 1, 0, 0, 1, 1, 1, 0], bool))
+    assert cost[6] == 0.0 and cost[2] == 21295 + 800 and cost[0] == 512 + 2000
+    order, starts = balanced_parts(cost, 2)
+    assert sorted(order.tolist()) == list(range(8)) and starts.tolist()[0] == 0 and starts[-1] == 8
+    loads = [cost[order[starts[p]:starts[p + 1]]].sum() for p in range(2)]
+    assert max(loads) <= cost.sum() / 2 + cost.max() / 2  # the list-scheduling bound
+    order, starts = balanced_parts(cost[:1], 4)
+    assert order.tolist() == [0] and starts.tolist() == [0, 1]
+
+
+def test_the_kernel_choice_is_measured_and_revisited(monkeypatch):
+    """Both kernels are timed first; then the faster runs, the other once every EXPLORE_EVERY calls."""
+    monkeypatch.setattr(threads, "_state", {"calls": 0, "rates": {False: deque(maxlen=8), True: deque(maxlen=8)},
+                                             "warm": set()})
+    monkeypatch.setattr(threads.numba, "get_num_threads", lambda: 2)
+    used = []
+    serial = lambda *a: used.append(False)  # noqa: E731
+    pool = lambda *a: used.append(True)  # noqa: E731
+    nsteps, power = np.array([5000, 5000]), np.array([True, False])
+    for _ in range(4):  # each kernel's first call (loading its code) is not timed
+        threads.run_kernel(serial, pool, (), nsteps, power, 4000)
+    assert used == [False, False, True, True]
+    threads._state["rates"] = {False: deque([2.0], 8), True: deque([1.0], 8)}  # the pool measured faster
+    used.clear()
+    for _ in range(2 * threads.EXPLORE_EVERY):
+        threads.run_kernel(serial, pool, (), nsteps, power, 4000)
+    assert used.count(False) == 2 and used.count(True) == 2 * threads.EXPLORE_EVERY - 2
+    used.clear()
+    threads.run_kernel(serial, pool, (), np.array([100, 100]), power, 4000)  # small: one thread, not timed
+    assert used == [False]
