@@ -67,9 +67,11 @@ def ppo_config(env_id: str, n_envs: int | None) -> dict:
 
 
 def bench_ppo(cfg: dict, timesteps: int, trivial: bool, repeats: int = 1) -> float:
-    """PPO timesteps/s with the recipe's hyperparameters, policy, torch threads and per-step
-    callback (PhysicsLogger; the periodic evaluation and checkpoints are left out), on the recipe's
-    env or on :class:`ConstantCostVecEnv` with the same spaces and episode length. Best of ``repeats``."""
+    """PPO timesteps per second of wall time and of this process's CPU time (threads summed; the
+    steadier measure on a shared machine) with the recipe's hyperparameters, policy, torch threads
+    and per-step callback (PhysicsLogger; the periodic evaluation and checkpoints are left out), on
+    the recipe's env or on :class:`ConstantCostVecEnv` (same spaces, same episode length). Best of
+    ``repeats``."""
     import torch
     from stable_baselines3.common.vec_env import VecMonitor
 
@@ -89,12 +91,13 @@ def bench_ppo(cfg: dict, timesteps: int, trivial: bool, repeats: int = 1) -> flo
     model = _build_model(cfg, env, None, None, 0)
     rollout = cfg["n_steps"] * cfg["n_envs"]
     model.learn(rollout, callback=PhysicsLogger())  # warm up torch and the kernel
-    best = 0.0
+    best, best_cpu = 0.0, 0.0
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         model.learn(timesteps, callback=PhysicsLogger(), reset_num_timesteps=False)
         best = max(best, timesteps / (time.perf_counter() - t0))
-    return best
+        best_cpu = max(best_cpu, timesteps / (time.process_time() - c0))
+    return best, best_cpu
 
 
 def accuracy(n_conditions: int = 12) -> tuple[float, float]:
@@ -135,11 +138,13 @@ def main() -> None:
             (triv if trivial else chat).append(bench_ppo(cfg, a.ppo_steps, trivial))
     print(f"\nPPO, the training recipe of {a.env_id} (agents/hyperparams/ppo.yml): {cfg['n_envs']} envs, "
           f"n_steps={cfg['n_steps']}, batch_size={cfg['batch_size']}, n_epochs={cfg['n_epochs']}, "
-          f"torch_threads={cfg['torch_threads']}; timesteps/s, best of {a.ppo_repeats}:")
-    print(f"  {a.env_id:<22}{max(chat):10.0f}")
-    print(f"  {'constant-cost env':<22}{max(triv):10.0f}")
-    ratios = ", ".join(f"{c / t:.2f}" for c, t in zip(chat, triv))
-    print(f"  {'ratio':<22}{max(chat) / max(triv):10.2f}   (target >= 0.7; per repetition {ratios})")
+          f"torch_threads={cfg['torch_threads']}; timesteps/s, best of {a.ppo_repeats} (wall, CPU):")
+    for name, rows in ((a.env_id, chat), ("constant-cost env", triv)):
+        print(f"  {name:<22}{max(r[0] for r in rows):10.0f}{max(r[1] for r in rows):10.0f}")
+    for j, what in ((0, "wall"), (1, "CPU")):
+        ratios = ", ".join(f"{c[j] / t[j]:.2f}" for c, t in zip(chat, triv))
+        best = max(c[j] for c in chat) / max(t[j] for t in triv)
+        print(f"  {'ratio, ' + what:<22}{best:10.2f}   (target >= 0.7; per repetition {ratios})")
     if a.accuracy:
         med, worst = accuracy()
         print(f"\n|reward(32/16 steps per period) - reward(400/400)|: median {med:.1e}, max {worst:.1e}")

@@ -40,3 +40,18 @@ def test_the_kernel_choice_is_measured_and_revisited(monkeypatch):
     used.clear()
     threads.run_kernel(serial, pool, (), np.array([100, 100]), power, 4000)  # small: one thread, not timed
     assert used == [False]
+
+
+def test_worker_processes_run_the_kernel_on_one_thread():
+    """Every task of chatter_gym.execution (a seed, a sweep chunk) sets numba to one thread: its
+    calls never take the pool, so parallel workers do not oversubscribe the cores."""
+    import numba
+
+    from chatter_gym.execution import run_single_threaded
+
+    old = numba.get_num_threads()
+    try:
+        parts = run_single_threaded(threads.parallel_parts, (np.array([9000, 9000]), np.array([True, True]), 4000))
+    finally:
+        numba.set_num_threads(old)
+    assert parts is None
