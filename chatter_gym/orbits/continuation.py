@@ -156,6 +156,9 @@ def continuation(family, p0: float, p1: float, *, name: str = "p", guess=None, d
                 y_new, J_new, _ = _at_parameter(fam, y, t, f, s_end, p1)
                 pts.append(y_new)
                 mults.append(floquet(J_new[:, :d + 1], fam.sym)[0])
+                crossing.append(_classifying(J_new, fam.sym))
+                for b in _crossings(crossing[-2], crossing[-1], y_new, len(pts) - 1, fam, specials, fam.sym):
+                    specials += _locate_crossing(fam, y, t, f, s_end, crossing[-2], crossing[-1], b, specials)
                 reason = f"reached {name} = {p1:g}"
             else:
                 reason = f"{name} left [{lo:g}, {hi:g}]"
@@ -165,8 +168,8 @@ def continuation(family, p0: float, p1: float, *, name: str = "p", guess=None, d
         pts.append(y_new)
         mults.append(floquet(J_new[:, :d + 1], fam.sym)[0])
         crossing.append(_classifying(J_new, fam.sym))
-        specials += [_locate_crossing(fam, y, t, f, ds, mults[-2], mults[-1], b)
-                     for b in _crossings(crossing[-2], crossing[-1], y_new, len(pts) - 1, fam, specials, fam.sym)]
+        for b in _crossings(crossing[-2], crossing[-1], y_new, len(pts) - 1, fam, specials, fam.sym):
+            specials += _locate_crossing(fam, y, t, f, ds, crossing[-2], crossing[-1], b, specials)
         y, J, f, t = y_new, J_new, f_new, fam.rescale(y_new, t_new)
         ds = min(ds * 1.3, ds_max) if its <= 3 else (ds * 0.7 if its >= 6 else ds)
         if ds < ds_min:
@@ -222,22 +225,24 @@ def _locate_fold(fam, y, t, f, ds, index) -> Bifurcation:
     return Bifurcation("fold", float(yy[-1]), math.nan, float(yy[d]), index)
 
 
-def _locate_crossing(fam, y, t, f, ds, m_old, m_new, special: Bifurcation) -> Bifurcation:
+def _locate_crossing(fam, y, t, f, ds, m_old, m_new, special: Bifurcation, specials) -> list:
     """Where the multiplier that crossed the unit circle between ``y`` and the next point (arclength
-    ``ds``) has modulus 1: regula falsi (Illinois) on log|lambda(s)| along the arclength, each trial a
-    corrected branch point, lambda followed by continuity from the new point's multiplier nearest
-    the circle."""
+    ``ds``) has modulus 1, and its kind from the multiplier there (between two grid points a pair can
+    meet on the real axis and one of them cross -1: the grid points alone would call that a
+    Neimark-Sacker point). Regula falsi (Illinois) on log|lambda(s)| along the arclength, each trial a
+    corrected branch point, lambda (a classifying multiplier) followed by continuity from the new
+    point's one nearest the circle. Returns ``[]`` for a +1 crossing the fold already recorded explains."""
     d = fam.d
     lam = min(m_new, key=lambda x: abs(abs(x) - 1))
     a, ga = 0.0, math.log(abs(min(m_old, key=lambda x: abs(x - lam))))
     b, gb = ds, math.log(abs(lam))
     if ga * gb > 0:
-        return special  # not bracketed by one multiplier (two crossed at once): keep the grid point
+        return [special]  # not bracketed by one multiplier (two crossed at once): keep the grid point
     yy, side = y, 0
     for _ in range(40):
         c = b - gb * (b - a) / (gb - ga)
         yy, JJ, _ = fam.correct(y, t, f, c)
-        lam = min(floquet(JJ[:, :d + 1], fam.sym)[0], key=lambda x: abs(x - lam))
+        lam = min(_classifying(JJ, fam.sym), key=lambda x: abs(x - lam))
         gc = math.log(abs(lam))
         if gc * gb < 0:
             a, ga = b, gb
@@ -249,7 +254,19 @@ def _locate_crossing(fam, y, t, f, ds, m_old, m_new, special: Bifurcation) -> Bi
         b, gb = c, gc
         if abs(gc) < 1e-13 or abs(b - a) < 1e-10 * ds:
             break
-    return dataclasses.replace(special, parameter=float(yy[-1]), period=float(yy[d]))
+    kind = _kind(lam, fam.sym)
+    if kind == "branch-point" and specials and specials[-1].kind == "fold" and specials[-1].index == special.index:
+        return []
+    return [dataclasses.replace(special, kind=kind, parameter=float(yy[-1]), period=float(yy[d]))]
+
+
+def _kind(x: complex, symmetric: bool) -> str:
+    """The stability change a multiplier on the unit circle makes (a half-period one if ``symmetric``)."""
+    if abs(x.imag) > 1e-6 * abs(x):
+        return "neimark-sacker"
+    if x.real < 0:
+        return "symmetry-breaking" if symmetric else "period-doubling"
+    return "branch-point"
 
 
 def _classifying(J, symmetric: bool) -> np.ndarray:
@@ -269,12 +286,7 @@ def _crossings(m_old, m_new, y, index, fam, specials, symmetric: bool = False) -
     cands = sorted(moved, key=lambda x: abs(abs(x) - 1))[:1]
     x = cands[0]
     d = fam.d
-    if abs(x.imag) > 1e-6 * abs(x):
-        kind = "neimark-sacker"
-    elif x.real < 0:
-        kind = "symmetry-breaking" if symmetric else "period-doubling"
-    else:
-        if specials and specials[-1].kind == "fold" and specials[-1].index == index:
-            return []  # the fold already recorded explains the real multiplier through +1
-        kind = "branch-point"
+    kind = _kind(x, symmetric)
+    if kind == "branch-point" and specials and specials[-1].kind == "fold" and specials[-1].index == index:
+        return []  # the fold already recorded explains the real multiplier through +1
     return [Bifurcation(kind, float(y[-1]), math.nan, float(y[d]), index)]

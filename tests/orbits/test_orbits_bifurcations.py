@@ -115,3 +115,56 @@ def test_sta_neimark_sacker_located_against_scan_and_simulation():
     sizes = [_peak_spread(b.parameter - x)[0] for x in da]
     assert min(sizes) > 0.3 * amp
     assert _zero_of_square(b.parameter - da, sizes) == pytest.approx(b.parameter, rel=2e-3)
+
+
+def _asymmetric_relay_orbit(a):
+    """One of the two asymmetric relay orbits past the pitchfork: where the loop settles from 1e-3
+    off the (unstable) symmetric orbit, solved over the full period."""
+    loop = unstable_resonance_loop(a)
+    o = orbit(loop, RELAY, guess=_guess(a, RELAY), rtol=1e-6)
+    flow = LoopFlow(loop, RELAY)
+    z = np.array(o.state) * (1 + 1e-3 * np.linspace(1.0, -0.5, len(o.state)))
+    e = flow.advance(z[None], [o.mode], 600.3 * o.period, 600 * 256)
+    return orbit(loop, RELAY, guess=(e.z[0], o.period, int(e.modes[0])), symmetric=False)
+
+
+def test_asymmetric_relay_branch_neimark_sacker_at_the_exact_point_then_period_doubling():
+    r"""The asymmetric relay orbit past the pitchfork, continued over its full period.
+
+    Liouville: the monodromy's determinant is :math:`e^{\mathrm{tr}(A) T} = e^{-aT}` times the
+    saltation determinants :math:`\dot\sigma^+/\dot\sigma^-`, which are 1 here (relative degree 3:
+    :math:`\dot\sigma = CAx` is continuous at a switch). So the two multipliers multiply to
+    :math:`e^{-aT}`, and while they are a complex pair they leave the circle exactly at a = 0. Past it
+    they meet on the negative axis outside the circle, and the inner one comes back through -1: a
+    period doubling of an orbit that is already unstable (one multiplier stays outside), which only
+    a multiplier scan can confirm (no simulation stays near it)."""
+    asym = _asymmetric_relay_orbit(0.3)
+    assert abs(asym.amplitude - 0.4025) < 1e-3 and asym.stable
+    fam, a0 = parameter_family(unstable_resonance_loop(0.3), RELAY, "plant_den[1]")
+    br = continuation(fam, a0, -0.1, name="a", guess=asym, symmetric=False, ds=0.1, steps=512)
+    ns, pd = br.bifurcations
+    assert ns.kind == "neimark-sacker" and abs(ns.parameter) < 1e-7
+    assert pd.kind == "period-doubling"
+    for a, T, m in zip(br.parameter, br.period, br.multipliers):
+        assert np.prod(m).real == pytest.approx(np.exp(-a * T), rel=1e-7)
+    assert np.all(br.stable[:ns.index]) and not np.any(br.stable[ns.index:])
+
+    def inner_real_plus_one(o):  # the real multiplier nearer the circle, + 1 (complex: its modulus)
+        m = np.array(o.multipliers)
+        x = max(m, key=lambda v: v.real) if np.all(np.abs(m.imag) < 1e-9) else -abs(m[0])
+        return x.real + 1
+
+    o = asym
+    for a in np.linspace(0.25, -0.05, 7):  # follow the branch to the scan's start
+        o = orbit(unstable_resonance_loop(a), RELAY, guess=o, symmetric=False, rtol=1e-8)
+    a0, a1 = -0.06, -0.075
+    o0 = orbit(unstable_resonance_loop(a0), RELAY, guess=o, symmetric=False)
+    o1 = orbit(unstable_resonance_loop(a1), RELAY, guess=o0, symmetric=False)
+    f0, f1 = inner_real_plus_one(o0), inner_real_plus_one(o1)
+    for _ in range(12):
+        a0, f0, a1 = a1, f1, a1 - f1 * (a1 - a0) / (f1 - f0)
+        o1 = orbit(unstable_resonance_loop(a1), RELAY, guess=o1, symmetric=False)
+        f1 = inner_real_plus_one(o1)
+        if abs(f1) < 1e-12:
+            break
+    assert pd.parameter == pytest.approx(a1, rel=1e-6)
