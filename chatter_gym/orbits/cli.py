@@ -26,9 +26,12 @@ def add_orbit_parser(subparsers) -> argparse.ArgumentParser:
                    help="start Newton from a simulation (the stable orbit) or from HB's predicted solution "
                         "(default simulation)")
     g.add_argument("--x0", type=float, default=1.0, help="initial sigma of the simulation guess (default 1)")
-    g.add_argument("--steps", type=int, default=256, help="initial RK4 steps per shooting interval (default 256)")
+    g.add_argument("--steps", type=int, default=64, help="initial RK4 steps per shooting interval (default 64)")
     g.add_argument("--rtol", type=float, default=1e-10, help="convergence of the step doubling (default 1e-10)")
     g.add_argument("--asymmetric", action="store_true", help="shoot over the whole period (no half-period symmetry)")
+    g.add_argument("--hb-floquet", action="store_true",
+                   help="harmonic balance's solutions, each with 'stable' from the Floquet multipliers of the exact "
+                        "orbit found from it (Loeb's test kept as loeb_stable)")
     c = p.add_argument_group("continuation")
     c.add_argument("--continue", dest="continue_param", default=None, metavar="PARAM", help=PARAMETER_HELP)
     c.add_argument("--to", type=float, default=None, help="end value of the continued parameter")
@@ -54,6 +57,14 @@ def _guess(args, loop, ctrl):
     return sol
 
 
+def _floquet_line(s) -> str:
+    f = s.extra["floquet"]
+    exact = (f"exact orbit w = {f['frequency']:.6g}, sup|sigma| = {f['amplitude']:.6g}, spectral radius "
+             f"{f['spectral_radius']:.4g}") if f["found"] else f"no orbit matched: {f['reason']}"
+    return (f"A = {s.amplitude:.6g}  w = {s.frequency:.6g} rad/s: {'stable' if s.stable else 'unstable'} by Floquet, "
+            f"{'stable' if s.loeb_stable else 'unstable'} by Loeb; {exact}")
+
+
 def run_orbit(args: argparse.Namespace) -> int:
     loop, ctrl, dist = loop_from_args(args), controller_from_args(args), disturbance_from_args(args)
     if args.lyapunov:
@@ -67,6 +78,13 @@ def run_orbit(args: argparse.Namespace) -> int:
                 + f"; 0-1 test K = {res.zero_one:.3f}")
     elif dist.alpha > 0:
         raise ValueError("orbits are for the nominal loop (--alpha 0); use --lyapunov for the forced loop")
+    elif args.hb_floquet:
+        from .hb_check import harmonic_balance_floquet
+
+        res = harmonic_balance_floquet(loop, ctrl)
+        text = "\n".join([f"{res.nonlinearity!r}: {len(res.solutions)} HB solution(s)" + ("" if res.exists else
+                                                                                            f" ({res.reason})")]
+                         + [_floquet_line(s) for s in res.solutions])
     elif args.continue_param is not None:
         if args.to is None:
             raise ValueError("--continue needs --to VALUE")

@@ -31,6 +31,18 @@ def test_orbit_continuation_and_errors(capsys):
     assert main(["orbit", "--continue", "mu"]) == 2
 
 
+def test_hb_with_floquet_stability_from_the_cli(capsys):
+    """``orbit --hb-floquet``: HB's solutions with ``stable`` from the exact orbit, Loeb's kept beside it."""
+    argv = ["orbit", "--mu", "0.1", "--controller", "fosmc", "--hysteresis", "0.01", "--hb-floquet"]
+    assert main(argv + ["--json"]) == 0
+    (s,) = json.loads(capsys.readouterr().out)["solutions"]
+    assert s["stable"] is True and s["loeb_stable"] is True and s["extra"]["floquet"]["found"] is True
+    (exact,) = relay_orbits(Loop.second_order_actuator(0.1), 1.0, 0.01).solutions
+    assert s["extra"]["floquet"]["amplitude"] == pytest.approx(exact.amplitude, rel=1e-9)
+    assert main(argv) == 0
+    assert "stable by Floquet, stable by Loeb" in capsys.readouterr().out
+
+
 def test_plots_draw(tmp_path):
     pytest.importorskip("matplotlib")
     o = orbit(Loop.second_order_actuator(0.1), FirstOrderSMC(1.0, hysteresis=0.01))
