@@ -36,9 +36,9 @@ def test_hb_with_floquet_stability_from_the_cli(capsys):
     argv = ["orbit", "--mu", "0.1", "--controller", "fosmc", "--hysteresis", "0.01", "--hb-floquet"]
     assert main(argv + ["--json"]) == 0
     (s,) = json.loads(capsys.readouterr().out)["solutions"]
-    assert s["stable"] is True and s["loeb_stable"] is True and s["extra"]["floquet"]["found"] is True
+    assert s["stable"] is True and s["loeb_stable"] is True and s["floquet"]["found"] is True
     (exact,) = relay_orbits(Loop.second_order_actuator(0.1), 1.0, 0.01).solutions
-    assert s["extra"]["floquet"]["amplitude"] == pytest.approx(exact.amplitude, rel=1e-9)
+    assert s["floquet"]["amplitude"] == pytest.approx(exact.amplitude, rel=1e-9)
     assert main(argv) == 0
     assert "stable by Floquet, stable by Loeb" in capsys.readouterr().out
 
