@@ -32,6 +32,9 @@ __all__ = ["orbit", "orbit_metrics", "marker_level", "QUANTITIES", "NewtonFailed
 QUANTITIES = ("period", "amplitude", "power", "first_harmonic")
 #: A first level that fails is retried with twice the steps, up to this many per shooting interval.
 COARSE_RETRY = 256
+#: The simulation guess tried first: windows of 5 periods agreeing to 1e-3 (Newton needs no more
+#: where the orbit attracts; the default, 20 periods to 1e-4, is the fallback).
+LOOSE_GUESS = {"periods": 5, "rtol": 1e-3}
 
 
 def orbit_metrics(flow: LoopFlow, z, T: float, mode: int, steps_per_period: int) -> dict:
@@ -114,7 +117,8 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
     Parameters
     ----------
     guess : where Newton starts. ``None``: a simulation from ``x0`` (finds the stable orbit the
-        loop settles on); a :class:`~chatter_gym.hb.PeriodicSolution` (HB's quasi-linear motion,
+        loop settles on: first a short one, :data:`LOOSE_GUESS`, then a settled one if Newton fails
+        from it or finds an unstable orbit); a :class:`~chatter_gym.hb.PeriodicSolution` (HB's quasi-linear motion,
         also for unstable orbits); an :class:`OrbitResult`; or ``(z, T, mode)``.
     symmetric : shoot over half the period with :math:`z(t+T/2) = -z(t)` (default: yes, the loop
         without disturbance is odd; ``False`` for orbits that break the symmetry).
@@ -124,10 +128,26 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
     """
     flow = LoopFlow(loop, controller)
     sym = default_symmetric(flow) if symmetric is None else bool(symmetric)
-    z, T, mode = _initial(flow, loop, controller, guess, x0)
     if int(steps) < 16 or int(max_steps) < int(steps):
         raise ValueError(f"steps must be >= 16 and <= max_steps, got steps={steps!r}, max_steps={max_steps!r}")
-    z, T, N, q, err, iters = _converge(flow, z, T, mode, int(steps), sym, rtol, int(max_steps), fd_step)
+    args = (loop, controller, flow, sym, int(steps), rtol, int(max_steps), fd_step)
+    if guess is not None:
+        return _solve(*args, *_initial(flow, guess))
+    # the stable orbit the loop settles on: a short simulation is guess enough, unless Newton then
+    # fails or lands on an unstable orbit (near a fold both are close), and then a settled one is
+    try:
+        o = _solve(*args, *guess_from_simulation(loop, controller, flow, x0=x0, **LOOSE_GUESS))
+        if o.stable:
+            return o
+    except NewtonFailed:
+        pass
+    return _solve(*args, *guess_from_simulation(loop, controller, flow, x0=x0))
+
+
+def _solve(loop, controller, flow: LoopFlow, sym: bool, steps: int, rtol: float, max_steps: int, fd_step: float,
+           z, T: float, mode: int) -> OrbitResult:
+    """:func:`orbit` from the first guess ``(z, T, mode)``."""
+    z, T, N, q, err, iters = _converge(flow, z, T, mode, steps, sym, rtol, max_steps, fd_step)
     spp = 2 * N if sym else N
     # the trajectory (for plots and the section's first guess) in a run of its own: recording every step
     # keeps the kernel from merging the two steps around an STA switch, which moves the metrics by ~1e-7
@@ -175,11 +195,9 @@ def _converge(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, rtol: f
         N *= 2
 
 
-def _initial(flow, loop, controller, guess, x0):
+def _initial(flow, guess):
     from ..hb.results import PeriodicSolution
 
-    if guess is None:
-        return guess_from_simulation(loop, controller, flow, x0=x0)
     if isinstance(guess, PeriodicSolution):
         return guess_from_hb(flow, guess.amplitude, guess.frequency)
     if isinstance(guess, OrbitResult):
