@@ -71,8 +71,10 @@ def balanced_parts(cost: np.ndarray, parts: int) -> tuple[np.ndarray, np.ndarray
 def parallel_parts(nsteps: np.ndarray, has_power_term: np.ndarray, min_steps: int):
     """The parts ``(order, starts)`` of a call on the thread pool, one per numba thread, or
     ``None`` where only one thread can run: one loop, one thread, or fewer than ``min_steps`` steps."""
+    if nsteps.size < 2 or int(nsteps.sum()) < min_steps:
+        return None
     threads = numba.get_num_threads()
-    if nsteps.size < 2 or threads < 2 or int(nsteps.sum()) < min_steps:
+    if threads < 2:
         return None
     return balanced_parts(loop_costs(nsteps, has_power_term), threads)
 
