@@ -15,11 +15,13 @@ dispatcher times the kernel in use (seconds per unit of estimated cost, median o
 pool only when the pool is faster by :data:`MARGIN`, so it follows the machine's load.
 ``NUMBA_NUM_THREADS=1`` (or ``numba.set_num_threads(1)``, as every task of
 :mod:`chatter_gym.execution` does) keeps every call on one thread; :data:`FORCE` pins a kernel.
+A process forked from one that ran the pool keeps to one thread (GNU OpenMP is not fork-safe).
 """
 
 from __future__ import annotations
 
 import heapq
+import os
 import statistics
 import time
 from collections import deque
@@ -40,7 +42,9 @@ EXPLORE_EVERY = 64
 FORCE: bool | None = None
 #: Calls timed per kernel (the median of the last ones decides) and the margin the pool must win by.
 SAMPLES, MARGIN = 8, 0.9
-_state = {"calls": 0, "rates": {False: deque(maxlen=SAMPLES), True: deque(maxlen=SAMPLES)}, "warm": set()}
+_state = {"calls": 0, "rates": {False: deque(maxlen=SAMPLES), True: deque(maxlen=SAMPLES)}, "warm": set(),
+          "pool_pid": None}
+
 
 def loop_costs(nsteps: np.ndarray, has_power_term: np.ndarray) -> np.ndarray:
     r"""Estimated cost of each loop's call (plain-step units): its steps plus the fixed cost of
@@ -73,6 +77,10 @@ def parallel_parts(nsteps: np.ndarray, has_power_term: np.ndarray, min_steps: in
     ``None`` where only one thread can run: one loop, one thread, or fewer than ``min_steps`` steps."""
     if nsteps.size < 2 or int(nsteps.sum()) < min_steps:
         return None
+    # GNU OpenMP (numba's pool here) is not fork-safe: a process forked from one that ran the pool
+    # keeps to one thread (SB3's subprocess envs and chatter_gym.execution use spawn/forkserver)
+    if _state["pool_pid"] not in (None, os.getpid()):
+        return None
     threads = numba.get_num_threads()
     if threads < 2:
         return None
@@ -102,6 +110,7 @@ def run_kernel(serial, pool, args: tuple, nsteps: np.ndarray, has_power_term: np
     use, exploring = _use_pool()
     t0 = time.perf_counter()
     if use:
+        _state["pool_pid"] = os.getpid()
         pool(*args, *parts)
     else:
         serial(*args)

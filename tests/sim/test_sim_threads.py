@@ -23,7 +23,7 @@ def test_balanced_parts_partition_the_loops():
 def test_the_kernel_choice_is_measured_and_revisited(monkeypatch):
     """Both kernels are timed first; then the faster runs, the other once every EXPLORE_EVERY calls."""
     monkeypatch.setattr(threads, "_state", {"calls": 0, "rates": {False: deque(maxlen=8), True: deque(maxlen=8)},
-                                             "warm": set()})
+                                             "warm": set(), "pool_pid": None})
     monkeypatch.setattr(threads.numba, "get_num_threads", lambda: 2)
     used = []
     serial = lambda *a: used.append(False)  # noqa: E731
@@ -55,3 +55,13 @@ def test_worker_processes_run_the_kernel_on_one_thread():
     finally:
         numba.set_num_threads(old)
     assert parts is None
+
+
+def test_a_forked_child_of_a_pool_user_keeps_to_one_thread(monkeypatch):
+    """GNU OpenMP is not fork-safe: after the pool ran in a parent process, a forked child
+    (another pid) never enters it."""
+    monkeypatch.setattr(threads.numba, "get_num_threads", lambda: 2)
+    monkeypatch.setitem(threads._state, "pool_pid", -1)  # the pool ran in another process
+    assert threads.parallel_parts(np.array([9000, 9000]), np.array([True, True]), 4000) is None
+    monkeypatch.setitem(threads._state, "pool_pid", None)
+    assert threads.parallel_parts(np.array([9000, 9000]), np.array([True, True]), 4000) is not None
