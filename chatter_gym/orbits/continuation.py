@@ -141,10 +141,11 @@ def continuation(family, p0: float, p1: float, *, name: str = "p", guess=None, d
     while len(pts) < max_points:
         try:
             y_new, J_new, its = fam.correct(y, t, f, ds)
-        except (NewtonFailed, np.linalg.LinAlgError):
+        except (NewtonFailed, np.linalg.LinAlgError, ValueError) as e:
+            # ValueError: the family rejects the trial parameter (a gain <= 0, say): a shorter step
             ds *= 0.5
             if ds < ds_min:
-                reason = "corrector failed at the smallest step"
+                reason = f"corrector failed at the smallest step ({e})"
                 break
             continue
         f_new = _unit(J_new[:, d])

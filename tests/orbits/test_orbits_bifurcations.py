@@ -16,7 +16,7 @@ from chatter_gym.hb import harmonic_balance
 from chatter_gym.orbits import LoopFlow, orbit
 from chatter_gym.orbits.continuation import continuation
 from chatter_gym.orbits.family import parameter_family
-from chatter_gym.params import FirstOrderSMC, SuperTwisting
+from chatter_gym.params import FirstOrderSMC, Loop, SuperTwisting
 
 RELAY, STA = FirstOrderSMC(1.0), SuperTwisting(9.0, 7.5)
 
@@ -128,7 +128,12 @@ def _asymmetric_relay_orbit(a):
     return orbit(loop, RELAY, guess=(e.z[0], o.period, int(e.modes[0])), symmetric=False)
 
 
-def test_asymmetric_relay_branch_neimark_sacker_at_the_exact_point_then_period_doubling():
+@pytest.fixture(scope="module")
+def asymmetric_orbit():
+    return _asymmetric_relay_orbit(0.3)
+
+
+def test_asymmetric_relay_branch_neimark_sacker_at_the_exact_point_then_period_doubling(asymmetric_orbit):
     r"""The asymmetric relay orbit past the pitchfork, continued over its full period.
 
     Liouville: the monodromy's determinant is :math:`e^{\mathrm{tr}(A) T} = e^{-aT}` times the
@@ -138,7 +143,7 @@ def test_asymmetric_relay_branch_neimark_sacker_at_the_exact_point_then_period_d
     they meet on the negative axis outside the circle, and the inner one comes back through -1: a
     period doubling of an orbit that is already unstable (one multiplier stays outside), which only
     a multiplier scan can confirm (no simulation stays near it)."""
-    asym = _asymmetric_relay_orbit(0.3)
+    asym = asymmetric_orbit
     assert abs(asym.amplitude - 0.4025) < 1e-3 and asym.stable
     fam, a0 = parameter_family(unstable_resonance_loop(0.3), RELAY, "plant_den[1]")
     br = continuation(fam, a0, -0.1, name="a", guess=asym, symmetric=False, ds=0.1, steps=512)
@@ -168,3 +173,58 @@ def test_asymmetric_relay_branch_neimark_sacker_at_the_exact_point_then_period_d
         if abs(f1) < 1e-12:
             break
     assert pd.parameter == pytest.approx(a1, rel=1e-6)
+
+
+def _period_two_alternation(b, guess):
+    """|difference of successive peaks of sigma| of the settled relay loop at plant_den[2] = b (0 on a
+    period-1 orbit, the size of the period-2 orbit past a period doubling), and the orbit there."""
+    loop = Loop.from_coefficients([1.0], [1.0, 0.3, b, -2.7])
+    o = orbit(loop, RELAY, guess=guess, symmetric=False, rtol=1e-6)
+    flow = LoopFlow(loop, RELAY)
+    z = np.array(o.state) * (1 + 1e-3 * np.linspace(1.0, -0.5, len(o.state)))
+    e = flow.advance(z[None], [o.mode], 600 * o.period, 600 * 256)
+    s = flow.advance(e.z, e.modes, 20 * o.period, 20 * 256, record_every=1).metrics["record"][0][:, 1]
+    up = np.flatnonzero((s[:-1] < 0) & (s[1:] >= 0))
+    k = np.array([i + 1 + int(np.argmax(s[i + 1:j + 1])) for i, j in zip(up[:-1], up[1:])])
+    y0, y1, y2 = s[k - 1], s[k], s[k + 1]
+    peaks = y1 + 0.125 * (y2 - y0) ** 2 / (2 * y1 - y0 - y2)
+    return float(np.max(np.abs(np.diff(peaks[-8:])))), o
+
+
+def test_stable_period_doubling_of_the_asymmetric_relay_orbit(asymmetric_orbit):
+    """W = 1/(s^3 + 0.3 s^2 + b s - 2.7), the asymmetric relay orbit continued in b = plant_den[2]
+    from 4.6 down: its complex pair meets on the negative axis inside the circle, and one multiplier
+    goes out through -1 while the other stays at ~-0.3. Past the point the loop settles on a period-2
+    orbit (alternating peaks), whose size squared is linear in b."""
+    fam, b0 = parameter_family(unstable_resonance_loop(0.3), RELAY, "plant_den[2]")
+    br = continuation(fam, b0, 3.2, name="b", guess=asymmetric_orbit, symmetric=False, ds=0.1, steps=256)
+    (pd,) = br.bifurcations
+    assert pd.kind == "period-doubling"
+    assert np.all(br.stable[:pd.index]) and not np.any(br.stable[pd.index:])
+    inner = min(br.multipliers[pd.index], key=lambda x: abs(x))
+    assert abs(inner) < 0.5  # only one multiplier left the circle: a stable orbit lost its stability
+
+    def real_plus_one(o):
+        return min(x.real for x in o.multipliers) + 1
+
+    o = asymmetric_orbit
+    for b in np.linspace(4.4, 3.5, 5):  # follow the branch to the scan's start
+        o = orbit(Loop.from_coefficients([1.0], [1.0, 0.3, b, -2.7]), RELAY, guess=o, symmetric=False, rtol=1e-8)
+    b0, b1 = 3.42, 3.39
+    o0 = orbit(Loop.from_coefficients([1.0], [1.0, 0.3, b0, -2.7]), RELAY, guess=o, symmetric=False)
+    o1 = orbit(Loop.from_coefficients([1.0], [1.0, 0.3, b1, -2.7]), RELAY, guess=o0, symmetric=False)
+    f0, f1 = real_plus_one(o0), real_plus_one(o1)
+    for _ in range(12):
+        b0, f0, b1 = b1, f1, b1 - f1 * (b1 - b0) / (f1 - f0)
+        o1 = orbit(Loop.from_coefficients([1.0], [1.0, 0.3, b1, -2.7]), RELAY, guess=o1, symmetric=False)
+        f1 = real_plus_one(o1)
+        if abs(f1) < 1e-12:
+            break
+    assert pd.parameter == pytest.approx(b1, rel=1e-7)
+    # simulation: period 1 before the point, period 2 after it
+    alt, o_before = _period_two_alternation(pd.parameter + 0.02, o1)
+    assert alt < 1e-9 * o_before.amplitude
+    db = np.array([0.01, 0.02])
+    sizes = [_period_two_alternation(pd.parameter - x, o1)[0] for x in db]
+    assert min(sizes) > 0.03 * o_before.amplitude  # the small positive lobe alternates by ~20%
+    assert _zero_of_square(pd.parameter - db, sizes) == pytest.approx(pd.parameter, rel=1e-3)

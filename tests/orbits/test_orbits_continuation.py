@@ -49,6 +49,14 @@ def test_continuation_in_mu_reaches_the_end_value_and_scales():
     assert np.all(br.stable) and br.bifurcations == ()
 
 
+def test_branch_stops_where_the_parameter_leaves_its_valid_range():
+    """Continued toward a negative hysteresis, the branch ends at b ~ 0 with the family's reason
+    instead of raising out of the corrector."""
+    fam, b0 = parameter_family(Loop.second_order_actuator(0.1), FirstOrderSMC(1.0, hysteresis=0.01), "hysteresis")
+    br = continuation(fam, b0, -0.05, name="hysteresis", ds=0.5, steps=128, ds_min=1e-3)
+    assert "hysteresis" in br.reason and br.parameter.min() >= 0
+
+
 def test_bad_parameter_name_is_a_clear_error():
     with pytest.raises(ValueError, match="unknown continuation parameter"):
         parameter_family(Loop.second_order_actuator(0.1), FirstOrderSMC(1.0), "gain")
