@@ -11,8 +11,9 @@ The pool pays only if the other cores are free: a pool thread that shares its co
 process makes the whole call wait for it (measured: an env step twice *slower* on a loaded
 2-core machine, 1.5-2x faster on an idle one). So the choice is measured, per process: the
 dispatcher times the kernel in use (seconds per unit of estimated cost, median of its last
-:data:`SAMPLES` calls) and, once every :data:`EXPLORE_EVERY` calls, the other one; it takes the
-pool only when the pool is faster by :data:`MARGIN`, so it follows the machine's load.
+:data:`SAMPLES` calls) and, every :data:`EXPLORE_EVERY` calls (less often while the other one keeps
+losing), the other one; it takes the pool only when the pool is faster by :data:`MARGIN`, so it
+follows the machine's load.
 ``NUMBA_NUM_THREADS=1`` (or ``numba.set_num_threads(1)``, as every task of
 :mod:`chatter_gym.execution` does) keeps every call on one thread; :data:`FORCE` pins a kernel.
 A process forked from one that ran the pool keeps to one thread (GNU OpenMP is not fork-safe).
@@ -30,20 +31,21 @@ import numba
 import numpy as np
 
 __all__ = ["run_kernel", "parallel_parts", "loop_costs", "balanced_parts", "FIXED_COST_POWER_TERM",
-           "FIXED_COST_RELAY", "EXPLORE_EVERY", "SAMPLES", "MARGIN", "FORCE"]
+           "FIXED_COST_RELAY", "EXPLORE_EVERY", "EXPLORE_MAX", "SAMPLES", "MARGIN", "FORCE"]
 
 #: Fixed cost of one loop's call in plain-step equivalents, with and without the |sigma|^rho term:
 #: the switching events of one env decision (~32; an event of the super-twisting costs ~70 plain
 #: steps, one of the relay ~30: the PPO setting of ``benchmarks/bench_env.py``, timed per loop).
 FIXED_COST_POWER_TERM, FIXED_COST_RELAY = 2000.0, 800.0
-#: The kernel not in use is timed again once every this many eligible calls.
-EXPLORE_EVERY = 64
+#: The kernel not in use is timed again after this many eligible calls, twice as many after each
+#: trial it lost, up to EXPLORE_MAX (a trial of the slower kernel costs a call at its speed).
+EXPLORE_EVERY, EXPLORE_MAX = 64, 1024
 #: None: measured choice; True: the pool whenever eligible; False: always one thread.
 FORCE: bool | None = None
 #: Calls timed per kernel (the median of the last ones decides) and the margin the pool must win by.
 SAMPLES, MARGIN = 8, 0.9
 _state = {"calls": 0, "rates": {False: deque(maxlen=SAMPLES), True: deque(maxlen=SAMPLES)}, "warm": set(),
-          "pool_pid": None}
+          "pool_pid": None, "every": EXPLORE_EVERY}
 
 
 def loop_costs(nsteps: np.ndarray, has_power_term: np.ndarray) -> np.ndarray:
@@ -87,18 +89,32 @@ def parallel_parts(nsteps: np.ndarray, has_power_term: np.ndarray, min_steps: in
     return balanced_parts(loop_costs(nsteps, has_power_term), threads)
 
 
+def _pool_faster() -> bool:
+    return statistics.median(_state["rates"][True]) < MARGIN * statistics.median(_state["rates"][False])
+
+
 def _use_pool() -> tuple[bool, bool]:
     """(use the pool, this call times the kernel not in use)."""
     if FORCE is not None:
         return FORCE, False
+    if not _state["rates"][False] or not _state["rates"][True]:
+        serial = bool(_state["rates"][False])
+        return serial, serial  # time the one-thread kernel first, then the pool
     _state["calls"] += 1
-    serial, pool = _state["rates"][False], _state["rates"][True]
-    if not serial or not pool:
-        return bool(serial), bool(serial)  # time the one-thread kernel first, then the pool
-    faster = statistics.median(pool) < MARGIN * statistics.median(serial)
-    if _state["calls"] % EXPLORE_EVERY == 0:
+    faster = _pool_faster()
+    if _state["calls"] >= _state["every"]:
+        _state["calls"] = 0
         return not faster, True
     return faster, False
+
+
+def _after_exploring(was_faster: bool) -> None:
+    """Explore half as often after each lost trial (to :data:`EXPLORE_MAX`), as often as
+    :data:`EXPLORE_EVERY` again once the choice changes."""
+    if _pool_faster() == was_faster:
+        _state["every"] = min(2 * _state["every"], EXPLORE_MAX)
+    else:
+        _state["every"] = EXPLORE_EVERY
 
 
 def run_kernel(serial, pool, args: tuple, nsteps: np.ndarray, has_power_term: np.ndarray, min_steps: int) -> None:
@@ -119,5 +135,8 @@ def run_kernel(serial, pool, args: tuple, nsteps: np.ndarray, has_power_term: np
         return
     rates = _state["rates"][use]
     if exploring:  # the kernel not in use is judged by its latest time alone: older ones are stale
+        was_faster = not use if rates else None
         rates.clear()
     rates.append((time.perf_counter() - t0) / float(loop_costs(nsteps, has_power_term).sum()))
+    if exploring and was_faster is not None:
+        _after_exploring(was_faster)

@@ -21,25 +21,35 @@ def test_balanced_parts_partition_the_loops():
 
 
 def test_the_kernel_choice_is_measured_and_revisited(monkeypatch):
-    """Both kernels are timed first; then the faster runs, the other once every EXPLORE_EVERY calls."""
+    """Both kernels are timed first (each first call, which loads its code, untimed); then the
+    faster runs, and the other is tried after EXPLORE_EVERY calls, less often while it loses."""
     monkeypatch.setattr(threads, "_state", {"calls": 0, "rates": {False: deque(maxlen=8), True: deque(maxlen=8)},
-                                             "warm": set(), "pool_pid": None})
+                                             "warm": set(), "pool_pid": None, "every": threads.EXPLORE_EVERY})
     monkeypatch.setattr(threads.numba, "get_num_threads", lambda: 2)
     used = []
     serial = lambda *a: used.append(False)  # noqa: E731
     pool = lambda *a: used.append(True)  # noqa: E731
     nsteps, power = np.array([5000, 5000]), np.array([True, False])
-    for _ in range(4):  # each kernel's first call (loading its code) is not timed
+    for _ in range(4):
         threads.run_kernel(serial, pool, (), nsteps, power, 4000)
     assert used == [False, False, True, True]
-    threads._state["rates"] = {False: deque([2.0], 8), True: deque([1.0], 8)}  # the pool measured faster
-    used.clear()
-    for _ in range(2 * threads.EXPLORE_EVERY):
-        threads.run_kernel(serial, pool, (), nsteps, power, 4000)
-    assert used.count(False) == 2 and used.count(True) == 2 * threads.EXPLORE_EVERY - 2
     used.clear()
     threads.run_kernel(serial, pool, (), np.array([100, 100]), power, 4000)  # small: one thread, not timed
     assert used == [False]
+
+    state = threads._state
+    state["rates"] = {False: deque([2.0], 8), True: deque([1.0], 8)}  # the pool measured faster
+    state["calls"] = 0
+    choices = [threads._use_pool() for _ in range(threads.EXPLORE_EVERY)]
+    assert choices[:-1] == [(True, False)] * (threads.EXPLORE_EVERY - 1) and choices[-1] == (False, True)
+    threads._after_exploring(True)  # the one thread lost its trial: tried half as often
+    assert state["every"] == 2 * threads.EXPLORE_EVERY
+    for _ in range(10):
+        threads._after_exploring(True)
+    assert state["every"] == threads.EXPLORE_MAX
+    state["rates"][False] = deque([0.5], 8)  # its trial won: the choice changes, trials as often as at first
+    threads._after_exploring(True)
+    assert state["every"] == threads.EXPLORE_EVERY and threads._use_pool() == (False, False)
 
 
 def test_worker_processes_run_the_kernel_on_one_thread():
