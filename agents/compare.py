@@ -128,7 +128,7 @@ class TrackingRule:
 
 
 def comparison_policies(model_path: str, env_kwargs: Mapping, *, oracle: bool = True, table: bool = True,
-                        cache_dir=None, oracle_kwargs: Mapping | None = None) -> dict:
+                        cache_dir=None, oracle_kwargs: Mapping | None = None, protocol: str = "family") -> dict:
     """The learned model (by path) and every baseline for its env arguments.
 
     ``"measured"`` models (setting B) meet ``hb_identify`` (measured too) and the rules given the
@@ -140,8 +140,11 @@ def comparison_policies(model_path: str, env_kwargs: Mapping, *, oracle: bool = 
     measured = kw.get("observation", "full") == "measured"
     ok = dict(oracle_kwargs or {})
     full_kw = {**kw, "observation": "full"}
-    pols = {"learned": model_path, **make_baselines(full_kw if measured else kw, oracle=oracle,
-                                                    cache_dir=cache_dir, **ok)}
+    from baselines.saved import SavedModelPolicy
+
+    # the learned model acts in the env it was trained in (its controller: "residual" actions too)
+    learned = SavedModelPolicy(model_path, controller=kw.get("controller"), name="learned")
+    pols = {"learned": learned, **make_baselines(full_kw if measured else kw, oracle=oracle, cache_dir=cache_dir, **ok)}
     if measured:
         from baselines.identify import HbIdentifyPolicy
 
@@ -152,7 +155,7 @@ def comparison_policies(model_path: str, env_kwargs: Mapping, *, oracle: bool = 
     elif table:
         from baselines.table import OracleTablePolicy
 
-        pols["oracle_table"] = OracleTablePolicy(kw, cache_dir=cache_dir, **ok)
+        pols["oracle_table"] = OracleTablePolicy(kw, cache_dir=cache_dir, protocol=protocol, **ok)
     return pols
 
 
@@ -168,7 +171,7 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
             out_dir: str | Path | None = None, n_episodes: int = 1, oracle: bool = True,
             cache_dir: str | Path | None = None, oracle_kwargs: Mapping | None = None, plot: bool = True,
             progress: bool = False, backend: str = "local", address: str | None = None, executor=None,
-            table: bool = True, drift: float | None = None) -> dict:
+            table: bool = True, drift: float | None = None, protocol: str = "hybrid") -> dict:
     """Evaluate ``model_dir/model.zip`` and every baseline on held-out conditions; write the report.
 
     Parameters
@@ -197,6 +200,11 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
         Include ``oracle_table`` ("full" models; 16 oracle searches on training conditions, cached).
     drift : float or None
         Override the env's drift for the evaluation (setting B is compared with and without it).
+    protocol : "hybrid" (default) or "family"
+        Where a design of one family (a rule, the oracle, the table) is scored
+        (:data:`baselines.rollout.PROTOCOLS`): ``"hybrid"``, in the learned schedule's env with its
+        STA warm-up, so that every policy starts from the same state (issue 10); ``"family"``, in
+        its family's env (issue 5's protocol: a FOSMC choice starts after a FOSMC warm-up).
 
     Returns
     -------
@@ -224,15 +232,16 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     out.mkdir(parents=True, exist_ok=True)
     cache = None if cache_dir is None else str(cache_dir)
     policies = comparison_policies(str(model_dir / "model.zip"), eval_kwargs, oracle=oracle, table=table,
-                                   cache_dir=cache, oracle_kwargs=oracle_kwargs)
+                                   cache_dir=cache, oracle_kwargs=oracle_kwargs, protocol=protocol)
     records = evaluate_policies(policies, conditions, env_kwargs=eval_kwargs, n_episodes=n_episodes, seed=seed,
-                                n_jobs=n_jobs, progress=progress, backend=backend, address=address, executor=executor)
+                                n_jobs=n_jobs, progress=progress, backend=backend, address=address, executor=executor,
+                                protocol=protocol)
     rows = table_by_condition(records)
     summary = summarize(rows)
     summary["in_range"] = summarize([r for r in rows if r["set"] == "between"])
     summary["beyond"] = summarize([r for r in rows if r["set"] == "beyond"])
     report = {"model": str(model_dir), "env_kwargs": env_kwargs, "seed": seed, "n_episodes": n_episodes,
-              "summary": summary, "conditions": rows, "files": {}}
+              "protocol": protocol, "summary": summary, "conditions": rows, "files": {}}
     report["files"]["json"] = str(out / "compare.json")
     report["files"]["markdown"] = str(out / "compare.md")
     if plot:

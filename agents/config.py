@@ -168,7 +168,8 @@ MAX_N_ENVS = 1024
 
 # name -> (test, valid range as text); checked on the resolved config before anything is written
 _RANGES = {
-    "learning_rate": (lambda v: _real(v) and v > 0, "a number > 0"),
+    "learning_rate": (lambda v: (_real(v) and v > 0) or _linear_rate(v) is not None,
+                      "a number > 0 or 'lin_<number > 0>' (linear decay to 0, RL Zoo's notation)"),
     "n_epochs": (lambda v: _int(v) and v >= 1, "an integer >= 1"),
     "gamma": (lambda v: _real(v) and 0 < v <= 1, "a number in (0, 1]"),
     "gae_lambda": (lambda v: _real(v) and 0 <= v <= 1, "a number in [0, 1]"),
@@ -183,6 +184,44 @@ _RANGES = {
     "torch_threads": (lambda v: _int(v) and v >= 1, "an integer >= 1"),
     "n_envs": (lambda v: _int(v) and 1 <= v <= MAX_N_ENVS, f"an integer in [1, {MAX_N_ENVS}]"),
 }
+
+
+class LinearSchedule:
+    """SB3 schedule decaying linearly from ``initial`` at the start to 0 at the end of the run
+    (``progress_remaining`` goes from 1 to 0); a class, so that a saved model pickles it by name."""
+
+    def __init__(self, initial: float):
+        self.initial = float(initial)
+
+    def __call__(self, progress_remaining: float) -> float:
+        return progress_remaining * self.initial
+
+    def __repr__(self) -> str:
+        return f"LinearSchedule({self.initial!r})"
+
+
+def _linear_rate(v) -> float | None:
+    if not (isinstance(v, str) and v.startswith("lin_")):
+        return None
+    try:
+        x = float(v[4:])
+    except ValueError:
+        return None
+    return x if _real(x) and x > 0 else None
+
+
+def learning_rate_from_config(value):
+    """A config's ``learning_rate`` for SB3: a number as it is, ``"lin_<x>"`` as :class:`LinearSchedule` (x)."""
+    x = _linear_rate(value)
+    return value if x is None else LinearSchedule(x)
+
+
+def ppo_kwargs_from_config(cfg: Mapping) -> dict:
+    """The PPO constructor's arguments of a resolved config (:data:`PPO_KEYS`; schedules built)."""
+    kw = {k: cfg[k] for k in PPO_KEYS if k in cfg}
+    if "learning_rate" in kw:
+        kw["learning_rate"] = learning_rate_from_config(kw["learning_rate"])
+    return kw
 
 
 def _int(v) -> bool:

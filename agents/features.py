@@ -32,21 +32,36 @@ def _log10(o: torch.Tensor, name: str) -> torch.Tensor:
 
 
 class MuOmegaFeatures(BaseFeaturesExtractor):
-    r"""``(n, 3)`` "full" observations -> ``(n, 1)``: :math:`(\log_{10}(\mu\Delta/\delta) - c)/s`.
+    r"""``(n, 3)`` "full" observations -> ``(n, 1 + 2 F)``: :math:`(\log_{10}x - c)/s` with
+    :math:`x = \mu\Delta/\delta`, then :math:`\sin, \cos(2\pi f\log_{10}x)` for each of the
+    ``frequencies`` :math:`f` (cycles per decade; none by default).
 
     ``centre``, ``scale`` (default -1, 2) map the default ranges' :math:`x \in [10^{-4}, 10^2]`
-    to about [-1.5, 1.5]."""
+    to about [-1.5, 1.5]. Why the Fourier features (Tancik et al. 2020, "Fourier features let
+    networks learn high frequency functions in low dimensional domains"): the reward is a jagged
+    function of :math:`x` (the best FOSMC gain rises and falls again within 0.2 decades near
+    :math:`x = 0.45`, the best family flips twice between 0.15 and 0.25), which a small tanh
+    network of the one scaled input represents only with large first-layer weights."""
 
-    def __init__(self, observation_space: gym.spaces.Box, centre: float = -1.0, scale: float = 2.0):
+    def __init__(self, observation_space: gym.spaces.Box, centre: float = -1.0, scale: float = 2.0,
+                 frequencies: tuple[float, ...] = ()):
         if observation_space.shape != (3,):
             raise ValueError(f"observation_space: mu_omega needs the 'full' observation (3,), got "
                              f"{observation_space.shape}")
-        super().__init__(observation_space, features_dim=1)
+        freq = [float(f) for f in frequencies]
+        if not all(f > 0 for f in freq):
+            raise ValueError(f"frequencies must be > 0 (cycles per decade), got {frequencies!r}")
+        super().__init__(observation_space, features_dim=1 + 2 * len(freq))
         self.centre, self.scale = float(centre), float(scale)
+        self.register_buffer("omega", 2 * torch.pi * torch.tensor(freq, dtype=torch.float32))
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
         lx = _log10(observations[:, 0], "mu") + _log10(observations[:, 2], "Delta") - _log10(observations[:, 1], "delta")
-        return ((lx - self.centre) / self.scale).unsqueeze(-1)
+        cols = [((lx - self.centre) / self.scale).unsqueeze(-1)]
+        if self.omega.numel():
+            phase = lx.unsqueeze(-1) * self.omega
+            cols += [torch.sin(phase), torch.cos(phase)]
+        return torch.cat(cols, dim=-1)
 
 
 class MeasuredScaledFeatures(BaseFeaturesExtractor):

@@ -2,11 +2,14 @@ r"""The multi-seed study of issue 10: train, compare and summarise over seeds, o
 
 Settings (the env ids and their blocks in ``agents/hyperparams/ppo.yml``, preset ``study``):
 
-* ``A``, known condition: ``Chattering-v0`` (``"full"`` observation), compared on the held-out
-  grid with every baseline, ``oracle_table`` and the oracle.
+* ``A``, known condition: ``ChatteringResidual-v0`` (``"full"`` observation; each action a bounded
+  correction of ``hb_reward_rule``, :mod:`chatter_gym.envs.residual`), compared on the held-out
+  grid with every baseline, ``oracle_table`` and the oracle, every policy scored in the hybrid env
+  with the same warm-up (``compare``, protocol ``"hybrid"``) and, for the record, with each rule in
+  its family's env (``compare_family``, issue 5's protocol).
 * ``B``, unknown actuator: ``ChatteringMeasured-v0`` (measured observation, drift on), compared with
   drift (``compare``) and without (``compare_nodrift``) against ``hb_identify``, the rules given the
-  true condition and the full-information oracle.
+  true condition and the full-information oracle (protocol ``"family"``, as published first).
 
 Layout: ``ROOT/<setting>/seed_<n>/`` is one training run (``model.zip``, ``config.yml``,
 ``train_time.txt``) with its comparisons in ``compare*/compare.json``; ``ROOT/<setting>/summary*.json``
@@ -29,9 +32,12 @@ from pathlib import Path
 __all__ = ["SETTINGS", "run_seed", "summarize_setting", "format_summary", "markdown_summary", "main", "DEFAULT_ROOT"]
 
 DEFAULT_ROOT = Path("models") / "study"
-#: setting -> env id and the comparisons (directory name -> drift override or None).
-SETTINGS = {"A": {"env_id": "Chattering-v0", "compare": {"compare": None}},
-            "B": {"env_id": "ChatteringMeasured-v0", "compare": {"compare": None, "compare_nodrift": 0.0}}}
+#: setting -> env id and the comparisons (directory name -> arguments of agents.compare.compare).
+SETTINGS = {"A": {"env_id": "ChatteringResidual-v0",
+                  "compare": {"compare": {"protocol": "hybrid"}, "compare_family": {"protocol": "family"}}},
+            "B": {"env_id": "ChatteringMeasured-v0",
+                  "compare": {"compare": {"protocol": "family"},
+                              "compare_nodrift": {"drift": 0.0, "protocol": "family"}}}}
 
 
 def _setting(name: str) -> dict:
@@ -51,9 +57,9 @@ def run_seed(setting: str, seed: int, root: str | Path = DEFAULT_ROOT, *, preset
     if not (run / "model.zip").exists():
         train(spec["env_id"], preset=preset, seed=int(seed), out_dir=run, timesteps=timesteps,
               progress_bar=progress, command=f"python -m agents.study run --setting {setting} --seeds {seed}")
-    for name, drift in spec["compare"].items():
+    for name, kwargs in spec["compare"].items():
         if not (run / name / "compare.json").exists():
-            compare(run, out_dir=run / name, n_jobs=n_jobs, drift=drift, progress=progress)
+            compare(run, out_dir=run / name, n_jobs=n_jobs, progress=progress, **kwargs)
     return run
 
 

@@ -22,7 +22,7 @@ import yaml
 from chatter_gym.envs.registration import ENV_ID
 from chatter_gym.validation import check_int
 
-from .config import PPO_KEYS, deep_merge, load_hyperparams, policy_kwargs_from_config, validate_config
+from .config import PPO_KEYS, deep_merge, load_hyperparams, policy_kwargs_from_config, ppo_kwargs_from_config, validate_config
 from .rundir import (
     RunDirError,
     atomic_save_model,
@@ -164,7 +164,7 @@ def _build_model(cfg: Mapping, env, checkpoint: Path | None, tb: str | None, ver
         model = PPO.load(str(checkpoint), env=env, device="cpu", tensorboard_log=tb, verbose=verbose)
         model.set_random_seed(cfg["seed"] + model.num_timesteps)  # a fresh but reproducible stream
         return model
-    ppo_kw = {k: cfg[k] for k in PPO_KEYS if k in cfg}
+    ppo_kw = ppo_kwargs_from_config(cfg)
     return PPO(cfg.get("policy", "MlpPolicy"), env, seed=cfg["seed"], device="cpu", verbose=verbose,
                tensorboard_log=tb, policy_kwargs=policy_kwargs_from_config(cfg.get("policy_kwargs")), **ppo_kw)
 

@@ -14,8 +14,11 @@ A policy is anything with SB3's ``predict``. Its ``controller`` attribute picks 
 (else inferred from an ``action_space``, else "sta"), an ``observation`` attribute the observation
 mode (else ``env_kwargs``'). ``set_conditions(condition)`` is called if present (policies that
 cannot observe the condition with ``"measured"``), and ``for_condition(condition, seed=,
-n_episodes=, env_kwargs=)`` if present replaces the policy on that condition (constant policies:
-``mu_star_rule``, ``oracle``). A ``str``/``Path`` value is a saved SB3 model
+n_episodes=, env_kwargs=, protocol=)`` if present replaces the policy on that condition (constant
+policies: ``mu_star_rule``, ``oracle``). ``protocol`` (:data:`~baselines.rollout.PROTOCOLS`) says
+where a policy of family "sta" or "fosmc" is scored: ``"family"``, in its family's env (a FOSMC
+design then starts after a FOSMC warm-up); ``"hybrid"``, in the hybrid env with its actions lifted
+exactly, so that every policy starts from the same state after the same warm-up. A ``str``/``Path`` value is a saved SB3 model
 (:class:`~baselines.saved.SavedModelPolicy`): pass trained agents by path when ``n_jobs > 1``.
 
 Where it runs: :mod:`chatter_gym.execution` (``backend="local"`` processes or ``"ray"``); a
@@ -35,7 +38,7 @@ from chatter_gym.hb import fosmc_closed_form, sta_closed_form
 from chatter_gym.validation import check_int
 
 from .report import write_report
-from .rollout import episode_rewards, run_episodes
+from .rollout import check_protocol, episode_rewards, protocol_env, run_episodes
 from .saved import SavedModelPolicy, infer_family
 
 __all__ = ["default_conditions", "quick_conditions", "evaluate_policies", "write_report", "RECORD_KEYS"]
@@ -109,7 +112,7 @@ def _record(name: str, family: str, cond: Mapping, steps: dict, n_episodes: int,
 
 
 def evaluate_condition(policies: Mapping, condition: Mapping, env_kwargs: Mapping | None, n_episodes: int,
-                       seed: int) -> list[dict]:
+                       seed: int, protocol: str = "family") -> list[dict]:
     """Records of every policy on one condition (the per-process worker; picklable arguments)."""
     env_kwargs = dict(env_kwargs or {})
     seeds = [seed + e for e in range(n_episodes)]
@@ -117,14 +120,15 @@ def evaluate_condition(policies: Mapping, condition: Mapping, env_kwargs: Mappin
     for name, policy in policies.items():
         policy = _resolve(policy)
         if hasattr(policy, "for_condition"):
-            policy = policy.for_condition(condition, seed=seed, n_episodes=n_episodes, env_kwargs=env_kwargs)
+            policy = policy.for_condition(condition, seed=seed, n_episodes=n_episodes, env_kwargs=env_kwargs,
+                                          protocol=protocol)
         if hasattr(policy, "set_conditions"):
             policy.set_conditions(condition)
         family = _family(policy)
         kw = dict(env_kwargs)
         kw["observation"] = getattr(policy, "observation", None) or kw.get("observation", "full")
-        steps = run_episodes(lambda obs: policy.predict(obs, deterministic=True)[0], condition, controller=family,
-                             env_kwargs=kw, seeds=seeds)
+        controller, act = protocol_env(family, lambda obs: policy.predict(obs, deterministic=True)[0], protocol)
+        steps = run_episodes(act, condition, controller=controller, env_kwargs=kw, seeds=seeds)
         out.append(_record(name, family, condition, steps, n_episodes, seed))
     return out
 
@@ -132,7 +136,7 @@ def evaluate_condition(policies: Mapping, condition: Mapping, env_kwargs: Mappin
 def evaluate_policies(policies: Mapping[str, object], conditions: Sequence[Mapping] | None = None, *,
                       env_kwargs: dict | None = None, n_episodes: int = 1, seed: int = 0, n_jobs: int = 1,
                       progress: bool = False, backend: str = "local", address: str | None = None,
-                      executor=None) -> list[dict]:
+                      executor=None, protocol: str = "family") -> list[dict]:
     """One record (:data:`RECORD_KEYS`) per (policy, condition), in condition-major order.
 
     Parameters
@@ -147,6 +151,8 @@ def evaluate_policies(policies: Mapping[str, object], conditions: Sequence[Mappi
         driver writes the cache). Records are identical for every backend and ``n_jobs``.
     progress : tqdm bar over conditions.
     executor : an open :class:`chatter_gym.execution.Executor` to use instead (left open).
+    protocol : "family" or "hybrid" (:data:`baselines.rollout.PROTOCOLS`): where a policy of family
+        "sta" or "fosmc" is scored, in its family's env or (lifted) in the hybrid env.
     """
     from chatter_gym.execution import make_executor
 
@@ -154,6 +160,7 @@ def evaluate_policies(policies: Mapping[str, object], conditions: Sequence[Mappi
         raise ValueError("policies must name at least one policy")
     check_int("n_episodes", n_episodes, 1)
     check_int("n_jobs", n_jobs, 1)
+    check_protocol(protocol)
     conds = [dict(c) for c in (default_conditions() if conditions is None else conditions)]
     for c in conds:
         if "mu" not in c or "Omega" not in c:
@@ -164,12 +171,13 @@ def evaluate_policies(policies: Mapping[str, object], conditions: Sequence[Mappi
     try:
         for p in pols.values():
             if hasattr(p, "prefetch"):  # the oracle: its searches are tasks of their own
-                p.prefetch(conds, ex, seed=int(seed), n_episodes=int(n_episodes), env_kwargs=dict(env_kwargs or {}))
+                p.prefetch(conds, ex, seed=int(seed), n_episodes=int(n_episodes), env_kwargs=dict(env_kwargs or {}),
+                           protocol=protocol)
         if progress:
             from tqdm.auto import tqdm
 
             bar = tqdm(total=len(conds), desc="evaluate", unit="cond")
-        args = [(pols, c, env_kwargs, int(n_episodes), int(seed)) for c in conds]
+        args = [(pols, c, env_kwargs, int(n_episodes), int(seed), protocol) for c in conds]
         results = ex.map(evaluate_condition, args, on_result=lambda i, r: bar and bar.update())
     finally:
         if bar is not None:

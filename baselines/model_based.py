@@ -25,6 +25,7 @@ from typing import Any
 from scipy.optimize import brentq
 
 from chatter_gym.designs import K2_FACTOR, M_FACTOR
+from chatter_gym.hb.reward import hb_reward_rule_picks_sta
 from chatter_gym.params import FirstOrderSMC, SuperTwisting
 
 from .hb_reward import hb_predicted_reward, reward_weights, sta_hb_reward_coefficient
@@ -52,8 +53,8 @@ class HbRewardRulePolicy(GainRulePolicy):
                 "fosmc": hb_predicted_reward(FirstOrderSMC(M_FACTOR * delta), mu, Delta, *self.weights)}
 
     def gains(self, mu, delta, Delta):
-        r = self.predicted_rewards(mu, delta, Delta)
-        if r["fosmc"] > r["sta"]:
+        # the same choice as the env's residual actions make (chatter_gym.hb.reward)
+        if not hb_reward_rule_picks_sta(mu, delta, Delta, self.c1, *self.weights):
             return FirstOrderSMC(M_FACTOR * delta)
         return SuperTwisting(self.c1 * math.sqrt(Delta), K2_FACTOR * Delta)
 

@@ -40,12 +40,12 @@ from chatter_gym.validation import jsonable as _jsonable
 
 from .oracle_cache import default_cache_dir, read_cached_oracle, write_cached_oracle
 from .policies import CONSTANT_BASELINES, ConstantActionPolicy, GainRulePolicy, constant_baselines
-from .rollout import episode_rewards, run_episodes, split_env_kwargs
+from .rollout import check_protocol, episode_rewards, protocol_env, run_episodes, split_env_kwargs
 
 __all__ = ["OracleBudget", "OraclePolicy", "search_oracle", "oracle_request", "compute_oracle", "read_cached_oracle",
            "write_cached_oracle", "default_cache_dir", "ORACLE_VERSION"]
 
-ORACLE_VERSION = 2  # 2: sta_hb_reward among the constant baselines
+ORACLE_VERSION = 3  # 2: sta_hb_reward among the constant baselines; 3: the scoring protocol in the key
 #: Sources whose change can change a measured reward, as paths (directories whole) relative to the
 #: project's root: their hash is part of the cache key, so a cached oracle never outlives the
 #: simulator, HB references, env or search it was made with.
@@ -89,19 +89,24 @@ def _pins(condition: Mapping) -> dict:
 
 
 class _Scorer:
-    """Rewards of constant actions of one family on the condition (memoised, counted)."""
+    """Rewards of constant actions of one family on the condition (memoised, counted), scored
+    under the evaluation's ``protocol`` (:data:`~baselines.rollout.PROTOCOLS`)."""
 
-    def __init__(self, condition, env_kwargs, seeds):
+    def __init__(self, condition, env_kwargs, seeds, protocol: str = "family"):
         self.condition, self.env_kwargs, self.seeds = condition, env_kwargs, seeds
+        self.protocol = protocol
         self.seen: dict[tuple, float] = {}
+
+    def _run(self, family: str, actions: np.ndarray, seeds: list[int]) -> dict:
+        controller, act = protocol_env(family, lambda obs: actions, self.protocol)
+        return run_episodes(act, self.condition, controller=controller, env_kwargs=self.env_kwargs, seeds=seeds)
 
     def batch(self, family: str, actions: np.ndarray) -> np.ndarray:
         """Many candidates in one vector env (sub-env c*E + e: candidate c, seed e)."""
         acts = np.asarray(actions, np.float32)
         E = len(self.seeds)
         tiled = np.repeat(acts, E, axis=0)
-        steps = run_episodes(lambda obs: tiled, self.condition, controller=family, env_kwargs=self.env_kwargs,
-                             seeds=[s for _ in acts for s in self.seeds])
+        steps = self._run(family, tiled, [s for _ in acts for s in self.seeds])
         r = episode_rewards(steps).reshape(len(acts), E).mean(axis=1)
         for a, v in zip(acts, r):
             self.seen.setdefault((family, tuple(a.tolist())), float(v))
@@ -111,8 +116,7 @@ class _Scorer:
         """One candidate through exactly the evaluation path (an env of E sub-envs)."""
         a = np.clip(np.asarray(action, np.float32).ravel(), -1, 1)
         key = (family, tuple(a.tolist()))
-        steps = run_episodes(lambda obs: np.tile(a, (len(self.seeds), 1)), self.condition, controller=family,
-                             env_kwargs=self.env_kwargs, seeds=list(self.seeds))
+        steps = self._run(family, np.tile(a, (len(self.seeds), 1)), list(self.seeds))
         self.seen[key] = v = float(episode_rewards(steps).mean())
         return v
 
@@ -122,8 +126,9 @@ class _Scorer:
         return self.seen[key] if key in self.seen else self.exact(family, a)
 
 
-def _search(condition: dict, env_kwargs: dict, seeds: list[int], budget: OracleBudget) -> dict:
-    sc = _Scorer(condition, env_kwargs, seeds)
+def _search(condition: dict, env_kwargs: dict, seeds: list[int], budget: OracleBudget,
+            protocol: str = "family") -> dict:
+    sc = _Scorer(condition, env_kwargs, seeds, protocol)
     base = constant_baselines(env_kwargs)
     base_acts = {k: (base[k].controller, base[k].predict(np.zeros(3))[0]) for k in CONSTANT_BASELINES}
     # (1) start points, baselines first
@@ -161,7 +166,7 @@ def _search(condition: dict, env_kwargs: dict, seeds: list[int], budget: OracleB
 
 
 def oracle_request(condition: Mapping, *, env_kwargs: Mapping | None = None, seed: int = 0, n_episodes: int = 1,
-                   budget: OracleBudget | None = None) -> tuple[str, dict]:
+                   budget: OracleBudget | None = None, protocol: str = "family") -> tuple[str, dict]:
     """``(key, payload)`` of one oracle search: the cache key and everything it is a function of."""
     budget = budget or OracleBudget()
     if "mu" not in condition or "Omega" not in condition:
@@ -171,7 +176,8 @@ def oracle_request(condition: Mapping, *, env_kwargs: Mapping | None = None, see
     pins = _pins(condition)
     payload = _jsonable({"version": ORACLE_VERSION, "physics": physics_fingerprint(),
                          "condition": {k: float(f"{v:.10g}") for k, v in pins.items()},
-                         "env_kwargs": kw, "seed": int(seed), "n_episodes": int(n_episodes), "budget": asdict(budget)})
+                         "env_kwargs": kw, "seed": int(seed), "n_episodes": int(n_episodes), "budget": asdict(budget),
+                         "protocol": check_protocol(protocol)})
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:20], payload
 
 
@@ -180,18 +186,21 @@ def compute_oracle(key: str, payload: Mapping) -> dict:
     t0 = time.perf_counter()
     res = _search(dict(payload["condition"]), dict(payload["env_kwargs"]),
                   [int(payload["seed"]) + e for e in range(int(payload["n_episodes"]))],
-                  OracleBudget(**payload["budget"]))
+                  OracleBudget(**payload["budget"]), payload.get("protocol", "family"))
     return {"key": key, **payload, **res, "seconds": round(time.perf_counter() - t0, 3)}
 
 
 def search_oracle(condition: Mapping, *, env_kwargs: Mapping | None = None, seed: int = 0, n_episodes: int = 1,
-                  budget: OracleBudget | None = None, cache_dir=None, refresh: bool = False) -> dict:
+                  budget: OracleBudget | None = None, cache_dir=None, refresh: bool = False,
+                  protocol: str = "family") -> dict:
     """The oracle's constant action on ``condition`` (cached JSON; see the module docstring).
 
     Returns a dict with ``controller`` ("sta"/"fosmc"), ``action``, ``reward`` (mean reward per
     step over episodes ``seed + e``), ``c1``/``c2`` or ``m``, ``baseline_rewards``, ``key``.
-    ``cache_dir=False`` disables the disk cache; ``refresh`` recomputes."""
-    key, payload = oracle_request(condition, env_kwargs=env_kwargs, seed=seed, n_episodes=n_episodes, budget=budget)
+    ``cache_dir=False`` disables the disk cache; ``refresh`` recomputes; ``protocol``: where a
+    candidate is scored (:data:`~baselines.rollout.PROTOCOLS`, as the evaluation will score it)."""
+    key, payload = oracle_request(condition, env_kwargs=env_kwargs, seed=seed, n_episodes=n_episodes, budget=budget,
+                                  protocol=protocol)
     if cache_dir is not False and not refresh:
         data = read_cached_oracle(key, cache_dir)
         if data is not None:
@@ -223,16 +232,16 @@ class OraclePolicy(GainRulePolicy):
         self.budget = budget or OracleBudget()
         self._memo: dict[str, dict] = {}  # by cache key; pickled with the policy (see prefetch)
 
-    def _request(self, condition: Mapping, seed, n_episodes, env_kwargs) -> tuple:
+    def _request(self, condition: Mapping, seed, n_episodes, env_kwargs, protocol="family") -> tuple:
         kw = self._env_kwargs if env_kwargs is None else {k: v for k, v in env_kwargs.items() if k != "controller"}
         s = self.seed if seed is None else int(seed)
         n = self.n_episodes if n_episodes is None else int(n_episodes)
-        return oracle_request(condition, env_kwargs=kw, seed=s, n_episodes=n, budget=self.budget)
+        return oracle_request(condition, env_kwargs=kw, seed=s, n_episodes=n, budget=self.budget, protocol=protocol)
 
     def result(self, condition: Mapping, *, seed: int | None = None, n_episodes: int | None = None,
-               env_kwargs: Mapping | None = None) -> dict:
+               env_kwargs: Mapping | None = None, protocol: str = "family") -> dict:
         """:func:`search_oracle` of ``condition`` (memoised in the policy, cached on disk)."""
-        key, payload = self._request(condition, seed, n_episodes, env_kwargs)
+        key, payload = self._request(condition, seed, n_episodes, env_kwargs, protocol)
         if key not in self._memo:
             data = None if self.cache_dir is False else read_cached_oracle(key, self.cache_dir)
             if data is None:
@@ -243,14 +252,14 @@ class OraclePolicy(GainRulePolicy):
         return self._memo[key]
 
     def prefetch(self, conditions, executor, *, seed: int | None = None, n_episodes: int | None = None,
-                 env_kwargs: Mapping | None = None) -> int:
+                 env_kwargs: Mapping | None = None, protocol: str = "family") -> int:
         """Search every condition not cached yet as one task each on ``executor``
         (:mod:`chatter_gym.execution`); this process (the driver) writes the cache and keeps the
         results in the policy, which carries them to the evaluation's workers when pickled, so
         workers never need the cache directory. Returns the number of searches run."""
         todo: dict[str, dict] = {}
         for c in conditions:
-            key, payload = self._request(c, seed, n_episodes, env_kwargs)
+            key, payload = self._request(c, seed, n_episodes, env_kwargs, protocol)
             if key in self._memo or key in todo:
                 continue
             data = None if self.cache_dir is False else read_cached_oracle(key, self.cache_dir)

@@ -11,7 +11,14 @@ from chatter_gym.envs import EPISODE_STEPS, ChatteringVectorEnv
 from chatter_gym.envs.conditions import RESET_OPTIONS
 from chatter_gym.validation import check_int
 
-__all__ = ["DEFAULT_MAX_EPISODE_STEPS", "STEP_KEYS", "run_episodes", "episode_rewards", "split_env_kwargs"]
+__all__ = ["DEFAULT_MAX_EPISODE_STEPS", "STEP_KEYS", "PROTOCOLS", "run_episodes", "episode_rewards",
+           "split_env_kwargs", "check_protocol", "protocol_env"]
+
+#: How a policy of family "sta" or "fosmc" is scored. ``"family"`` (issue 5): in its family's env,
+#: so a FOSMC design starts after a FOSMC warm-up. ``"hybrid"`` (issue 10): in the hybrid env, its
+#: actions lifted exactly into the hybrid map ([1, a_c1, a_c2, 0], [-1, 0, 0, a_m]), so every
+#: policy, learned or not, starts from the same state after the same (STA) warm-up.
+PROTOCOLS = ("family", "hybrid")
 
 DEFAULT_MAX_EPISODE_STEPS = EPISODE_STEPS  # as registered
 #: Per-step quantities collected from the env's info.
@@ -25,6 +32,28 @@ def split_env_kwargs(env_kwargs: Mapping | None) -> tuple[dict, int]:
     steps = check_int("max_episode_steps", steps, 1)
     kw.pop("render_mode", None)
     return kw, int(steps)
+
+
+def check_protocol(protocol: str) -> str:
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"protocol must be one of {PROTOCOLS}, got {protocol!r}")
+    return protocol
+
+
+def protocol_env(family: str, act: Callable[[np.ndarray], np.ndarray], protocol: str):
+    """``(controller, act)`` that score a policy of ``family`` under ``protocol`` (:data:`PROTOCOLS`)."""
+    if check_protocol(protocol) == "family" or family not in ("sta", "fosmc"):
+        return family, act
+
+    def lifted(obs):
+        a = np.asarray(act(obs), dtype=np.float32)
+        a = a.reshape(-1, 2 if family == "sta" else 1)
+        z = np.zeros((len(a), 1), np.float32)
+        if family == "sta":
+            return np.hstack([np.ones_like(z), a, z])
+        return np.hstack([-np.ones_like(z), z, z, a])
+
+    return "hybrid", lifted
 
 
 def run_episodes(act: Callable[[np.ndarray], np.ndarray], condition: Mapping, *, controller: str,

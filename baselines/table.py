@@ -60,15 +60,16 @@ class OracleTablePolicy(GainRulePolicy):
         Grid size (>= 2; 16 by default).
     seed, n_episodes : int
         Episodes of each search (``seed + e``).
-    budget, cache_dir :
-        Passed to :func:`~baselines.oracle.search_oracle` (cached like the oracle).
+    budget, cache_dir, protocol :
+        Passed to :func:`~baselines.oracle.search_oracle` (cached like the oracle; ``protocol``: the
+        evaluation's, :data:`~baselines.rollout.PROTOCOLS`).
     """
 
     needs_conditions = True
 
     def __init__(self, env_kwargs: Mapping | None = None, *, n_points: int = DEFAULT_TABLE_POINTS,
                  seed: int = TABLE_SEED, n_episodes: int = 1, budget: OracleBudget | None = None, cache_dir=None,
-                 name: str = "oracle_table"):
+                 name: str = "oracle_table", protocol: str = "family"):
         self._env_kwargs = {k: v for k, v in dict(env_kwargs or {}).items() if k not in ("controller", "observation")}
         super().__init__(name, "hybrid", self._env_kwargs)
         from chatter_gym.envs.conditions import DEFAULT_RANGES
@@ -76,7 +77,7 @@ class OracleTablePolicy(GainRulePolicy):
         self.conditions = table_conditions(self._env_kwargs.get("mu_range", DEFAULT_RANGES["mu"]),
                                            self._env_kwargs.get("Omega_range", DEFAULT_RANGES["Omega"]), n_points)
         self.entries = [search_oracle(c, env_kwargs=self._env_kwargs, seed=seed, n_episodes=n_episodes,
-                                      budget=budget, cache_dir=cache_dir) for c in self.conditions]
+                                      budget=budget, cache_dir=cache_dir, protocol=protocol) for c in self.conditions]
         self.log_x = np.array([math.log(c["mu"] * c["Omega"]) for c in self.conditions])
         self._maps = {f: action_map_for(f, self._env_kwargs) for f in ("sta", "fosmc")}
 

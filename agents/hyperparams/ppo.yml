@@ -82,6 +82,33 @@ Chattering-v0:
     - {mu: 0.05, alpha: 1.0, Omega: 8.0}
     - {mu: 0.05, alpha: 1.0, Omega: 80.0}
 
+# Setting A with residual actions (issue 10): ChatteringResidual-v0 has the hybrid family and the
+# robust box built in, and each action is a bounded correction of hb_reward_rule's design
+# (chatter_gym/envs/residual.py): the zero action is the rule, so PPO starts from it and only has
+# to learn where and how to depart from it. Otherwise the recipe of Chattering-v0 above.
+ChatteringResidual-v0:
+  env_kwargs:
+    mu_range: [4.0e-4, 0.25]
+    Omega_range: [0.4, 400.0]
+  max_episode_steps: 10
+  compare_episode_steps: 20
+  # linear decay to 0 (RL Zoo's notation): the deterministic schedule settles instead of wandering
+  # where the reward barely depends on the correction (tried with a constant 1e-3 first)
+  learning_rate: lin_1e-3
+  policy_kwargs:
+    features_extractor_class: mu_omega
+    # sin/cos of log10(mu Omega) at 0.5-8 cycles per decade: the reward's ridges are 0.1-0.2 decades wide
+    features_extractor_kwargs: {frequencies: [0.5, 1, 2, 4, 8]}
+    # wider initial exploration (std 0.61): overriding the rule's family pays only together with a
+    # large enough k1 correction (mu Omega = 0.16-0.2), a joint event that std 0.37 rarely sampled
+    log_std_init: -0.5
+  presets:
+    study:
+      timesteps: 500000
+      eval_freq: 100000
+      checkpoint_freq: 100000
+  eval_conditions: *held_out_eval
+
 # The same setting as a registered id: ChatteringHybrid-v0 has the hybrid family and the robust box
 # built in (chatter_gym.envs.registration), so it needs no env_kwargs here.
 ChatteringHybrid-v0:

@@ -177,12 +177,12 @@ class ChatteringEnv(gym.Env):
     def gains_to_action(self, controller) -> np.ndarray:
         """Action applying ``controller`` at the current condition (for baselines)."""
         return self.action_map.gains_to_action(controller, self._core.alpha[0],
-                                               self._core.alpha[0] * self._core.Omega[0])
+                                               self._core.alpha[0] * self._core.Omega[0], **self._core.rule_of(0))
 
     def action_to_gains(self, action):
         """Controller that ``action`` applies at the current condition."""
         return self.action_map.action_to_gains(action, self._core.alpha[0],
-                                               self._core.alpha[0] * self._core.Omega[0])
+                                               self._core.alpha[0] * self._core.Omega[0], **self._core.rule_of(0))
 
     def render(self):
         if self.render_mode is None:

@@ -8,13 +8,18 @@ import numpy as np
 from gymnasium import spaces
 
 from ..validation import check_int as _int_at_least
+from ..designs import K2_FACTOR
 from ..validation import check_positive
 from .conditions import DEFAULT_RANGES, ConditionSampler
-from .spaces import DEFAULT_C1_RANGE, DEFAULT_C2_RANGE, DEFAULT_M_RANGE, ActionMap
+from .residual import DEFAULT_RESIDUAL_SCALE, ResidualActionMap
+from .spaces import CONTROLLERS, DEFAULT_C1_RANGE, DEFAULT_C2_RANGE, DEFAULT_M_RANGE, ActionMap
 
-__all__ = ["EnvConfig", "OBSERVATIONS", "UnknownEnvArgument", "make_config"]
+__all__ = ["EnvConfig", "OBSERVATIONS", "ENV_CONTROLLERS", "UnknownEnvArgument", "make_config"]
 
 OBSERVATIONS = ("full", "measured")
+#: The families of :class:`ActionMap`, and ``"residual"``: the hybrid family with actions as
+#: corrections of ``hb_reward_rule`` (:mod:`chatter_gym.envs.residual`).
+ENV_CONTROLLERS = CONTROLLERS + ("residual",)
 
 
 class UnknownEnvArgument(TypeError, ValueError):
@@ -53,14 +58,18 @@ class EnvConfig:
     steps_per_disturbance_period: int = 16
     sigma_bound: float = 1e3
     divergence_penalty: float = 20.0
-    actions: ActionMap = field(init=False, repr=False, compare=False)
+    residual_scale: float = DEFAULT_RESIDUAL_SCALE
+    actions: ActionMap | ResidualActionMap = field(init=False, repr=False, compare=False)
     sampler: ConditionSampler = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.observation not in OBSERVATIONS:
             raise ValueError(f"observation must be one of {OBSERVATIONS}, got {self.observation!r}")
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
-        set_("actions", ActionMap(self.controller, self.c1_range, self.c2_range, self.m_range))
+        if self.controller not in ENV_CONTROLLERS:
+            raise ValueError(f"controller must be one of {ENV_CONTROLLERS}, got {self.controller!r}")
+        family = "hybrid" if self.controller == "residual" else self.controller
+        set_("actions", ActionMap(family, self.c1_range, self.c2_range, self.m_range))
         set_("sampler", ConditionSampler(self.mu_range, self.alpha_range, self.Omega_range, self.drift))
         for k in ("c1_range", "c2_range", "m_range"):
             set_(k, getattr(self.actions, k))
@@ -88,6 +97,19 @@ class EnvConfig:
         set_("sigma_bound", check_positive("sigma_bound", self.sigma_bound))
         pen = check_positive("divergence_penalty", self.divergence_penalty, allow_zero=True)
         set_("divergence_penalty", pen)
+        if self.controller == "residual":
+            from ..hb.reward import sta_hb_reward_c1
+
+            c1 = sta_hb_reward_c1(wa, wp, K2_FACTOR, tuple(self.c1_range))
+            set_("actions", ResidualActionMap(c1, self.residual_scale, self.c1_range, self.c2_range, self.m_range))
+        else:
+            check_positive("residual_scale", self.residual_scale)
+        set_("residual_scale", float(self.residual_scale))
+
+    @property
+    def family(self) -> str:
+        """The controller family of the physics: ``"hybrid"`` for ``"residual"`` actions."""
+        return "hybrid" if self.controller == "residual" else self.controller
 
     @property
     def obs_dim(self) -> int:

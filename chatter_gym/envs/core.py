@@ -16,6 +16,7 @@ import numpy as np
 
 from ..designs import K2_FACTOR, LEVANT_C1, M_FACTOR
 from ..hb import design_sta
+from ..hb.reward import hb_reward_rule_picks_sta
 from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
 from ..sim import LoopBatch
 from .config import EnvConfig
@@ -47,6 +48,8 @@ class ChatteringCore:
         self.A_ref, self.P_ref, self.T = z(), z(), z()
         self.k1, self.k2, self.M = z(), z(), z()
         self.sta = np.zeros(self.N, bool)
+        # controller="residual": where hb_reward_rule picks STA (the base of the residual actions)
+        self.rule_sta = np.ones(self.N, bool)
         self.prev_action = np.zeros((self.N, config.actions.dim))
         self.metrics: dict[str, np.ndarray] = {}
         self.last_record: np.ndarray | None = None
@@ -60,6 +63,9 @@ class ChatteringCore:
         dP = design_sta(Delta, mu=mu, objective="power")
         self.mu[i], self.alpha[i], self.Omega[i] = mu, alpha, Omega
         self.A_ref[i], self.P_ref[i] = dA.amplitude, dP.power
+        if self.cfg.controller == "residual":
+            self.rule_sta[i] = hb_reward_rule_picks_sta(mu, alpha, Delta, self.cfg.actions.rule_c1,
+                                                        self.cfg.w_amplitude, self.cfg.w_power)
         Tc = 2 * math.pi / dA.frequency  # HB period at the amplitude-optimal gains
         self.T[i] = self.cfg.periods * Tc
         dt = min(Tc / self.cfg.steps_per_period, 2 * math.pi / Omega / self.cfg.steps_per_disturbance_period)
@@ -102,7 +108,7 @@ class ChatteringCore:
                 v0.append(-a * math.sin(c["phase"]))
             ctrls.append(ctrl)
             self._store_gains(i, ctrl)
-            self.prev_action[i] = self.cfg.actions.gains_to_action(ctrl, c["alpha"], Delta)
+            self.prev_action[i] = self.cfg.actions.gains_to_action(ctrl, c["alpha"], Delta, **self.rule_of(i))
         sub = LoopBatch(loops, ctrls, dists, x0=np.array(x0), dt=np.array(dts), v0=np.array(v0))
         if self.batch is None:
             if len(idx) != self.N or np.any(idx != np.arange(self.N)):
@@ -110,6 +116,11 @@ class ChatteringCore:
             self.batch = sub
         else:
             self.batch.assign(idx, sub)
+
+    def rule_of(self, idx) -> dict:
+        """Keyword arguments of the action map at sub-envs ``idx``: the rule's family for
+        ``"residual"`` actions (which correct it), nothing for the absolute ones."""
+        return {"rule_sta": self.rule_sta[idx]} if self.cfg.controller == "residual" else {}
 
     def _store_gains(self, i, ctrl) -> None:
         sta = isinstance(ctrl, SuperTwisting)
@@ -123,7 +134,7 @@ class ChatteringCore:
         a = np.clip(np.asarray(actions, dtype=float).reshape(len(idx), -1), -1.0, 1.0)
         if self.cfg.drift > 0:
             self._drift(idx)
-        c = self.cfg.actions.coefficients(a)
+        c = self.cfg.actions.coefficients(a, **self.rule_of(idx))
         Delta = self.alpha[idx] * self.Omega[idx]
         sta = c["sta"]
         # entering FOSMC zeroes the integrator v, so entering STA afterwards starts it from 0 (the

@@ -16,6 +16,7 @@ from types import MappingProxyType
 import gymnasium as gym
 
 __all__ = ["ENV_ID", "EPISODE_STEPS", "VARIANTS", "MEASURED_ENV_ID", "MEASURED_ENV_KWARGS", "MEASURED_EPISODE_STEPS",
+           "RESIDUAL_ENV_ID",
            "register", "env_kwargs_of", "is_chattering_id"]
 
 #: The Gymnasium id of the gain-scheduling task.
@@ -33,6 +34,8 @@ MEASURED_EPISODE_STEPS = 40
 MEASURED_ENV_KWARGS = {"controller": "hybrid", "observation": "measured", "drift": 0.05,
                        "mu_range": (4e-4, 0.25), "Omega_range": (0.4, 400.0),
                        "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}
+#: The hybrid family with residual actions around hb_reward_rule (issue 10, setting A).
+RESIDUAL_ENV_ID = "ChatteringResidual-v0"
 #: Episode length of the ids whose episodes are not :data:`EPISODE_STEPS` long.
 _EPISODE_STEPS_OF = {MEASURED_ENV_ID: MEASURED_EPISODE_STEPS}
 
@@ -44,6 +47,9 @@ VARIANTS: Mapping[str, Mapping] = MappingProxyType({
     "ChatteringHybrid-v0": MappingProxyType({"controller": "hybrid", "c2_range": (1.1, 8.0),
                                              "m_range": (1.1, 8.0)}),
     MEASURED_ENV_ID: MappingProxyType(MEASURED_ENV_KWARGS),
+    # Setting A of issue 10 with residual actions: the hybrid family in the same robust box, each
+    # action a bounded correction of hb_reward_rule's design (chatter_gym.envs.residual; zero = the rule).
+    RESIDUAL_ENV_ID: MappingProxyType({"controller": "residual", "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}),
 })
 
 

@@ -143,6 +143,6 @@ class ChatteringVectorEnv(VectorEnv):
     def gains_to_action(self, controllers) -> np.ndarray:
         """Batched actions applying ``controllers[i]`` at sub-env i's current condition."""
         c = self._core
-        return np.stack([self.action_map.gains_to_action(ctrl, c.alpha[i], c.alpha[i] * c.Omega[i])
+        return np.stack([self.action_map.gains_to_action(ctrl, c.alpha[i], c.alpha[i] * c.Omega[i], **c.rule_of(i))
                          for i, ctrl in enumerate(controllers)])
 

@@ -8,6 +8,7 @@ from .describing_functions import (CONSTANTS, PAPER_CONSTANTS, DescribingFunctio
 from .design import (OBJECTIVES, StaDesign, critical_mu, design_sta, finite_time_conditions, fosmc_prediction,
                      k1_min_amplitude, k1_min_power)
 from .relay_orbit import relay_orbits
+from .reward import hb_predicted_reward, hb_reward_rule_picks_sta, sta_hb_reward_c1
 from .results import HarmonicBalanceResult, PeriodicSolution
 from .solver import BALANCE_TOL, as_transfer_function, harmonic_balance, stability_index
 
@@ -16,4 +17,4 @@ __all__ = ["ClosedForm", "fosmc_closed_form", "sta_closed_form", "CONSTANTS", "P
            "SuperTwistingDF", "describing_function", "power_constant", "OBJECTIVES", "StaDesign", "critical_mu",
            "design_sta", "finite_time_conditions", "fosmc_prediction", "k1_min_amplitude", "k1_min_power",
            "relay_orbits", "HarmonicBalanceResult", "PeriodicSolution", "BALANCE_TOL", "as_transfer_function",
-           "harmonic_balance", "stability_index"]
+           "harmonic_balance", "stability_index", "hb_predicted_reward", "hb_reward_rule_picks_sta", "sta_hb_reward_c1"]

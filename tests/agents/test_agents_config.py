@@ -75,3 +75,18 @@ def test_policy_kwargs_activation_by_name():
     assert kw == {"net_arch": [8], "activation_fn": nn.ReLU}
     with pytest.raises(ValueError, match="activation_fn"):
         policy_kwargs_from_config({"activation_fn": "os.system"})
+
+
+def test_linear_learning_rate_is_data_and_decays_to_zero():
+    import pickle
+
+    from agents.config import LinearSchedule, ppo_kwargs_from_config
+
+    cfg = resolve_config("ChatteringResidual-v0", preset="tiny", hyperparams={"learning_rate": "lin_1e-3"})
+    lr = ppo_kwargs_from_config(cfg)["learning_rate"]
+    assert isinstance(lr, LinearSchedule) and lr(1.0) == pytest.approx(1e-3) and lr(0.25) == pytest.approx(2.5e-4)
+    assert pickle.loads(pickle.dumps(lr))(0.5) == pytest.approx(5e-4)
+    assert ppo_kwargs_from_config({"learning_rate": 3e-4})["learning_rate"] == 3e-4
+    for bad in ("lin_0", "lin_x", "exp_1e-3", -1.0):
+        with pytest.raises(ValueError, match="learning_rate"):
+            resolve_config("ChatteringResidual-v0", preset="tiny", hyperparams={"learning_rate": bad})

@@ -48,3 +48,16 @@ def test_measured_scaled_features_are_scale_free():
     np.testing.assert_allclose(a[0].numpy(), a[1].numpy(), atol=1e-5)
     np.testing.assert_allclose(a[0, 3:].numpy(), act, atol=1e-7)
     assert a.shape == (2, 7)
+
+
+def test_mu_omega_fourier_features_are_functions_of_mu_omega():
+    f = MuOmegaFeatures(gym.spaces.Box(-1, 1, (3,)), frequencies=(1.0, 4.0))
+    obs = torch.tensor([_obs(0.01, 1.0, 10.0), _obs(1e-3, 2.0, 100.0), _obs(5e-4, 1.0, 300.0)], dtype=torch.float32)
+    out = f(obs).numpy()
+    assert out.shape == (3, 5) and f.features_dim == 5
+    np.testing.assert_allclose(out[0], out[1], atol=1e-4)
+    lx = np.log10(0.15)
+    expected = [np.sin(2 * np.pi * lx), np.sin(8 * np.pi * lx), np.cos(2 * np.pi * lx), np.cos(8 * np.pi * lx)]
+    np.testing.assert_allclose(out[2, 1:], expected, atol=1e-4)
+    with pytest.raises(ValueError, match="frequencies"):
+        MuOmegaFeatures(gym.spaces.Box(-1, 1, (3,)), frequencies=(0.0,))

@@ -134,3 +134,23 @@ def test_cli_json_schema(tmp_path, capsys):
     assert set(out["report"]["paths"]) == {"markdown", "csv", "json"} and out["report"]["n_conditions"] == 3
     assert main(["evaluate", "--policies", "nope", "--out", str(tmp_path)]) == 2
     assert np.isfinite([r["reward"] for r in out["records"]]).all()
+
+
+def test_hybrid_protocol_scores_every_design_after_the_same_warm_up(tmp_path):
+    """protocol="hybrid": a FOSMC design is scored in the hybrid env (STA warm-up), lifted exactly;
+    the oracle is searched under the same protocol, so it still beats every baseline."""
+    from baselines.rollout import episode_rewards, run_episodes
+
+    cond = [{"mu": 0.06, "alpha": 1.0, "Omega": 300.0}]  # mu*Omega = 18: the warm-up matters there
+    pols = make_baselines(SHORT, cache_dir=tmp_path, budget=CHEAP)
+    fam = {r["policy"]: r for r in evaluate_policies(pols, cond, env_kwargs=SHORT, seed=5)}
+    hyb = {r["policy"]: r for r in evaluate_policies(pols, cond, env_kwargs=SHORT, seed=5, protocol="hybrid")}
+    a_m = float(pols["fosmc"].predict(np.zeros(3))[0][0])
+    steps = run_episodes(lambda obs: np.array([[-1.0, 0.0, 0.0, a_m]], np.float32), cond[0], controller="hybrid",
+                         env_kwargs=SHORT, seeds=[5])
+    assert hyb["fosmc"]["reward"] == float(episode_rewards(steps)[0])
+    assert hyb["fosmc"]["reward"] != pytest.approx(fam["fosmc"]["reward"], abs=1e-3)  # the warm-up differs
+    assert hyb["sta_classical"]["reward"] == fam["sta_classical"]["reward"]  # STA warm-up in both envs
+    assert hyb["oracle"]["reward"] >= max(v["reward"] for k, v in hyb.items() if k != "oracle") - 1e-12
+    with pytest.raises(ValueError, match="protocol"):
+        evaluate_policies(pols, cond, env_kwargs=SHORT, protocol="same")

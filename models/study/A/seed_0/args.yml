@@ -1,4 +1,4 @@
-env_id: Chattering-v0
+env_id: ChatteringResidual-v0
 timesteps: null
 seed: 0
 n_envs: null
@@ -10,3 +10,4 @@ tensorboard: false
 eval_freq: null
 progress_bar: false
 resume_from: null
+overwrite: false

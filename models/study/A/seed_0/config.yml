@@ -7,20 +7,13 @@ eval_freq: 100000
 checkpoint_freq: 100000
 eval_seed: 12345
 env_kwargs:
-  controller: hybrid
-  c2_range:
-  - 1.1
-  - 8.0
-  m_range:
-  - 1.1
-  - 8.0
   mu_range:
   - 0.0004
   - 0.25
   Omega_range:
   - 0.4
   - 400.0
-learning_rate: 0.001
+learning_rate: lin_1e-3
 n_steps: 64
 batch_size: 256
 n_epochs: 10
@@ -35,8 +28,15 @@ policy_kwargs:
   - 64
   - 64
   activation_fn: tanh
-  log_std_init: -1.0
+  log_std_init: -0.5
   features_extractor_class: mu_omega
+  features_extractor_kwargs:
+    frequencies:
+    - 0.5
+    - 1
+    - 2
+    - 4
+    - 8
 compare_episode_steps: 20
 eval_conditions:
 - mu: 0.002
@@ -57,6 +57,6 @@ eval_conditions:
 - mu: 0.05
   alpha: 1.0
   Omega: 80.0
-env_id: Chattering-v0
+env_id: ChatteringResidual-v0
 preset: study
 seed: 0

@@ -1,0 +1,168 @@
+r"""Residual actions around the model-based design: ``controller="residual"`` of ``Chattering-v0``.
+
+Residual policy learning (Silver et al. 2018, "Residual policy learning"; Johannink et al. 2019,
+"Residual reinforcement learning for robot control"): the action is a bounded *correction* of a
+fixed controller, here ``hb_reward_rule`` (the HB design for the env's own reward,
+:mod:`chatter_gym.hb.reward`). The family and the physics are those of ``"hybrid"`` (the agent
+picks STA or FOSMC each step); only the map from actions to gains differs. With the action
+``[a_select, a_c1, a_c2, a_m]`` in [-1, 1] and the rule's choice at the current condition
+(STA with :math:`c_1^\star = ` :func:`~chatter_gym.hb.sta_hb_reward_c1`, :math:`c_2 = 1.1`, or
+FOSMC with :math:`m = 1.1`):
+
+* family: STA if :math:`a_{select} + s \ge 0`, with :math:`s = +1/2` where the rule picks STA and
+  :math:`-1/2` where it picks FOSMC (the agent overrides the rule's family with
+  :math:`|a_{select}| > 1/2` the other way);
+* each coefficient on a log scale around the rule's, by at most the factor ``residual_scale``
+  :math:`r`: :math:`\ln c = \ln c_{rule} + \mathrm{sign}(a)\,\frac{(|a| - b)^+}{1 - b}\ln r`, with a
+  dead band :math:`b` = :data:`RESIDUAL_DEADBAND` and reflected at the edges of the action box
+  (``c1_range``, ``c2_range``, ``m_range``: the robustness constraint k2 >= 1.1 Delta, M >= 1.1 delta
+  of the robust box puts the rule's :math:`c_2` and :math:`m` on the lower edge, where the
+  reflection makes :math:`c = c_{rule}\,r^{|a|}`: no half of the action space is lost to a
+  clipped edge, and a policy mean cannot drift beyond the edge out of reach of exploration).
+
+Every action with :math:`|a| \le b` applies exactly the rule's coefficient, bit for bit the gains
+the ``hb_reward_rule`` baseline applies through the absolute map (its float32 action, decoded), so
+the zero action reproduces the baseline's rewards exactly (tests/envs/test_env_residual.py). Why a
+dead band: at small :math:`\mu\Omega` the measured reward moves by up to 0.03 under a change of
+:math:`c_1` in the 7th digit (the float32 rounding of an action; trajectory sensitivity of the
+measured sup and period count, not resolution), so "keep the rule" must be an action a policy can
+output, not a single point. With SB3's small initialisation of the last layer, a fresh policy
+starts as ``hb_reward_rule``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from gymnasium import spaces
+
+from ..designs import K2_FACTOR, M_FACTOR
+from ..params import FirstOrderSMC, SuperTwisting, check_positive
+from .spaces import DEFAULT_C1_RANGE, DEFAULT_C2_RANGE, DEFAULT_M_RANGE, ActionMap, check_range
+
+__all__ = ["ResidualActionMap", "DEFAULT_RESIDUAL_SCALE", "RESIDUAL_SCALE_RANGE", "RESIDUAL_DEADBAND"]
+
+#: Largest factor by which a residual action changes a coefficient of the rule.
+DEFAULT_RESIDUAL_SCALE = 2.0
+RESIDUAL_SCALE_RANGE = (1.01, 100.0)
+#: Residual actions with abs(a) <= this apply the rule's coefficient exactly.
+RESIDUAL_DEADBAND = 0.25
+_SELECT_OFFSET = 0.5
+
+
+def _reflect(u: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """``u`` reflected once at each edge of ``[lo, hi]``, then clipped (a range narrower than the
+    residual's span cannot be reflected into further)."""
+    u = np.where(u < lo, 2 * lo - u, u)
+    u = np.where(u > hi, 2 * hi - u, u)
+    return np.clip(u, lo, hi)
+
+
+@dataclass(frozen=True)
+class ResidualActionMap:
+    """The ``"residual"`` family's actions and their maps to and from gains (module docstring).
+
+    Parameters
+    ----------
+    rule_c1 : float
+        :math:`c_1` of the rule's STA (``sta_hb_reward``'s for the env's weights and box).
+    residual_scale : float in [1.01, 100]
+        :math:`r`, the largest factor of a correction.
+    c1_range, c2_range, m_range : (lo, hi)
+        The action box; each must contain the rule's coefficient.
+    """
+
+    rule_c1: float
+    residual_scale: float = DEFAULT_RESIDUAL_SCALE
+    c1_range: tuple[float, float] = DEFAULT_C1_RANGE
+    c2_range: tuple[float, float] = DEFAULT_C2_RANGE
+    m_range: tuple[float, float] = DEFAULT_M_RANGE
+    controller = "residual"
+    dim = 4
+
+    def __post_init__(self) -> None:
+        r = check_positive("residual_scale", self.residual_scale)
+        if not RESIDUAL_SCALE_RANGE[0] <= r <= RESIDUAL_SCALE_RANGE[1]:
+            raise ValueError(f"residual_scale must lie in [{RESIDUAL_SCALE_RANGE[0]}, {RESIDUAL_SCALE_RANGE[1]}], "
+                             f"got {self.residual_scale!r}")
+        object.__setattr__(self, "residual_scale", r)
+        for name, rule in (("c1_range", self.rule_c1), ("c2_range", K2_FACTOR), ("m_range", M_FACTOR)):
+            lo, hi = check_range(name, getattr(self, name))
+            if not lo <= rule <= hi:
+                raise ValueError(f"{name} must contain the rule's coefficient {rule:.6g} for controller='residual', "
+                                 f"got {getattr(self, name)!r}")
+            object.__setattr__(self, name, (lo, hi))
+        object.__setattr__(self, "_rule", self.rule_coefficients)
+
+    @property
+    def space(self) -> spaces.Box:
+        return spaces.Box(-1.0, 1.0, shape=(self.dim,), dtype=np.float32)
+
+    @property
+    def rule_coefficients(self) -> dict[str, float]:
+        """The rule's ``c1``, ``c2``, ``m`` as the absolute hybrid map applies them (float32 action)."""
+        amap = ActionMap("hybrid", self.c1_range, self.c2_range, self.m_range)
+        a = amap.gains_to_action(SuperTwisting(self.rule_c1, K2_FACTOR), 1.0, 1.0)
+        c = amap.coefficients(np.asarray(a, dtype=float))
+        m = amap.coefficients(np.asarray(amap.gains_to_action(FirstOrderSMC(M_FACTOR), 1.0, 1.0), dtype=float))["m"]
+        return {"c1": float(c["c1"]), "c2": float(c["c2"]), "m": float(m)}
+
+    def _coef(self, a, name: str, rng) -> np.ndarray:
+        rule = self._rule[name]
+        a = np.asarray(a, dtype=float)
+        b = RESIDUAL_DEADBAND
+        u = math.log(rule) + np.sign(a) * np.maximum(np.abs(a) - b, 0.0) / (1.0 - b) * math.log(self.residual_scale)
+        return np.where(np.abs(a) <= b, rule, np.exp(_reflect(u, math.log(rng[0]), math.log(rng[1]))))
+
+    def coefficients(self, action, rule_sta=None) -> dict[str, np.ndarray]:
+        """Actions ``(..., 4)`` (clipped into [-1, 1]) at conditions where the rule picks STA
+        (``rule_sta``, bool, broadcast against the actions' leading shape) -> ``sta``, ``c1``, ``c2``, ``m``."""
+        if rule_sta is None:
+            raise ValueError("rule_sta: residual actions need the rule's family at the condition")
+        a = np.asarray(action, dtype=float)
+        if a.shape[-1:] != (self.dim,):
+            raise ValueError(f"action must have last dimension {self.dim}, got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {action!r}")
+        a = np.clip(a, -1.0, 1.0)
+        offset = np.where(np.asarray(rule_sta, bool), _SELECT_OFFSET, -_SELECT_OFFSET)
+        return {"sta": a[..., 0] + offset >= 0, "c1": self._coef(a[..., 1], "c1", self.c1_range),
+                "c2": self._coef(a[..., 2], "c2", self.c2_range), "m": self._coef(a[..., 3], "m", self.m_range)}
+
+    def action_to_gains(self, action, delta: float, Delta: float, rule_sta=None) -> FirstOrderSMC | SuperTwisting:
+        """The controller that ``action`` applies at bounds ``delta``, ``Delta``."""
+        delta, Delta = check_positive("delta", delta), check_positive("Delta", Delta)
+        c = self.coefficients(np.asarray(action, dtype=float).reshape(self.dim), bool(rule_sta))
+        if bool(c["sta"]):
+            return SuperTwisting(float(c["c1"]) * math.sqrt(Delta), float(c["c2"]) * Delta)
+        return FirstOrderSMC(float(c["m"]) * delta)
+
+    def _to_action(self, c: float, name: str, rng, what: str) -> float:
+        if not (math.isfinite(c) and c > 0):
+            raise ValueError(f"{what} must be finite and > 0, got {c!r}")
+        # a coefficient outside the box is applied at its edge; where the rule sits on an edge, the
+        # branch pointing into the box (the reflection's other image gives the same gains)
+        c = min(max(c, rng[0]), rng[1])
+        x = math.log(c / self._rule[name]) / math.log(self.residual_scale)
+        b = RESIDUAL_DEADBAND
+        return float(np.clip(0.0 if x == 0 else math.copysign(b + (1 - b) * abs(x), x), -1.0, 1.0))
+
+    def gains_to_action(self, controller, delta: float, Delta: float, rule_sta=None) -> np.ndarray:
+        """An action applying ``controller`` (inverse of :meth:`action_to_gains`; coefficients beyond
+        the residual's reach map to the edge); the unused family's entries are 0 (the rule's)."""
+        delta, Delta = check_positive("delta", delta), check_positive("Delta", Delta)
+        if rule_sta is None:
+            raise ValueError("rule_sta: residual actions need the rule's family at the condition")
+        a = np.zeros(self.dim)
+        if isinstance(controller, SuperTwisting):
+            a[0] = 0.0 if rule_sta else 1.0
+            a[1] = self._to_action(controller.k1 / math.sqrt(Delta), "c1", self.c1_range, "k1")
+            a[2] = self._to_action(controller.k2 / Delta, "c2", self.c2_range, "k2")
+        elif isinstance(controller, FirstOrderSMC):
+            a[0] = -1.0 if rule_sta else 0.0
+            a[3] = self._to_action(controller.M / delta, "m", self.m_range, "M")
+        else:
+            raise ValueError(f"controller must be SuperTwisting or FirstOrderSMC, got {controller!r}")
+        return a.astype(np.float32)

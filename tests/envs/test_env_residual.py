@@ -1,0 +1,98 @@
+"""``controller="residual"`` (ChatteringResidual-v0): actions as corrections of hb_reward_rule (issue 10)."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import chatter_gym  # noqa: F401 - registers the ids
+from baselines.model_based import HbRewardRulePolicy
+from baselines.rollout import episode_rewards, protocol_env, run_episodes
+from chatter_gym.envs import ChatteringVectorEnv
+from chatter_gym.envs.residual import RESIDUAL_DEADBAND, ResidualActionMap
+from chatter_gym.params import FirstOrderSMC, SuperTwisting
+
+KW = {"c2_range": (1.1, 8.0), "m_range": (1.1, 8.0), "max_episode_steps": 3}
+# an STA cell, the rule's switch region, and a FOSMC cell (mu * Omega = 0.006, 0.24, 18)
+CONDITIONS = [{"mu": 5e-4, "alpha": 1.0, "Omega": 12.0}, {"mu": 0.06, "alpha": 1.3, "Omega": 4.0},
+              {"mu": 0.06, "alpha": 1.0, "Omega": 300.0}]
+
+
+def _rule_reward(cond, seeds):
+    p = HbRewardRulePolicy(env_kwargs=KW).for_condition(cond)
+    controller, act = protocol_env(p.controller, lambda obs: p.predict(obs)[0], "hybrid")
+    return episode_rewards(run_episodes(act, cond, controller=controller, env_kwargs=KW, seeds=seeds))
+
+
+@pytest.mark.parametrize("cond", CONDITIONS)
+def test_zero_residual_is_hb_reward_rule_exactly(cond):
+    seeds = [0, 1]
+    zero = episode_rewards(run_episodes(lambda obs: np.zeros((len(seeds), 4)), cond, controller="residual",
+                                        env_kwargs=KW, seeds=seeds))
+    # bit for bit: the same family and the same gains as the baseline, scored in the same (hybrid) env
+    np.testing.assert_array_equal(zero, _rule_reward(cond, seeds))
+    inside = episode_rewards(run_episodes(lambda obs: np.full((len(seeds), 4), 0.9 * RESIDUAL_DEADBAND), cond,
+                                          controller="residual", env_kwargs=KW, seeds=seeds))
+    np.testing.assert_array_equal(inside, zero)  # the dead band applies the rule too
+
+
+def test_registered_id_and_the_rule_family_follow_the_condition():
+    env = gym.make("ChatteringResidual-v0")
+    assert env.unwrapped.config.controller == "residual" and env.unwrapped.config.family == "hybrid"
+    rule = HbRewardRulePolicy(env_kwargs={"c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)})
+    for cond in CONDITIONS:
+        env.reset(seed=0, options=cond)
+        _, _, _, _, info = env.step(np.zeros(4, np.float32))
+        g = rule.gains(cond["mu"], cond["alpha"], cond["alpha"] * cond["Omega"])
+        assert info["sta"] == isinstance(g, SuperTwisting)
+        if info["sta"]:
+            assert info["k1"] == pytest.approx(g.k1, rel=1e-6) and info["k2"] == pytest.approx(g.k2, rel=1e-6)
+        else:
+            assert info["M"] == pytest.approx(g.M, rel=1e-12)
+    env.close()
+
+
+def test_residual_map_bounds_reflection_and_inverse():
+    amap = ResidualActionMap(1.7366, 2.0, (0.5, 8.0), (1.1, 8.0), (1.1, 8.0))
+    c = amap.coefficients(np.array([[0.0, 1.0, -1.0, -1.0], [0.6, -1.0, 1.0, 0.55]]), rule_sta=[False, False])
+    assert list(c["sta"]) == [False, True]  # |a_select| > 1/2 overrides the rule's family
+    assert c["c1"][0] == pytest.approx(2 * amap.rule_coefficients["c1"]) and c["c1"][1] == pytest.approx(0.8683, 1e-3)
+    # the rule's c2 and m sit on the box's lower edge: a negative correction is reflected into the box
+    assert c["c2"][0] == pytest.approx(2.2) and c["c2"][1] == pytest.approx(2.2) and c["m"][0] == pytest.approx(2.2)
+    b = RESIDUAL_DEADBAND
+    assert c["m"][1] == pytest.approx(1.1 * 2 ** ((0.55 - b) / (1 - b)))
+    for ctrl, rule_sta in ((SuperTwisting(2.0 * math.sqrt(3.0), 1.3 * 3.0), False), (FirstOrderSMC(1.5 * 2.0), True),
+                           (SuperTwisting(1.6 * math.sqrt(3.0), 1.1 * 3.0), True)):
+        back = amap.action_to_gains(amap.gains_to_action(ctrl, 2.0, 3.0, rule_sta), 2.0, 3.0, rule_sta)
+        assert type(back) is type(ctrl)
+        for k in ("k1", "k2", "M"):
+            if hasattr(ctrl, k):
+                assert getattr(back, k) == pytest.approx(getattr(ctrl, k), rel=1e-5)
+
+
+def test_residual_rejects_bad_arguments():
+    with pytest.raises(ValueError, match="residual_scale"):
+        gym.make("ChatteringResidual-v0", residual_scale=0.5)
+    with pytest.raises(ValueError, match="m_range"):  # the rule's M = 1.1 delta must be applicable
+        gym.make("Chattering-v0", controller="residual", m_range=(1.5, 8.0))
+    with pytest.raises(ValueError, match="controller"):
+        gym.make("Chattering-v0", controller="resid")
+    with pytest.raises(ValueError, match="rule_sta"):
+        ResidualActionMap(1.7).coefficients(np.zeros(4))
+
+
+def test_residual_vector_env_is_deterministic_and_matches_single_envs():
+    kw = {"controller": "residual", "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}
+    acts = np.random.default_rng(3).uniform(-1, 1, (3, 2, 4)).astype(np.float32)
+    out = []
+    for _ in range(2):
+        venv = ChatteringVectorEnv(2, **kw)
+        venv.reset(seed=7)
+        out.append([venv.step(a)[1] for a in acts])
+        venv.close()
+    np.testing.assert_array_equal(out[0], out[1])
+    env = gym.make("Chattering-v0", **kw)
+    env.reset(seed=8)
+    single = [env.step(a[1])[1] for a in acts]
+    np.testing.assert_array_equal(np.array(out[0])[:, 1], single)
