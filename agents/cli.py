@@ -99,6 +99,9 @@ def _compare_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-table", action="store_true", help="leave oracle_table out (16 oracle searches on "
                    "training conditions, cached)")
     p.add_argument("--no-plot", action="store_true", help="no gains.png")
+    p.add_argument("--protocol", choices=("hybrid", "family"), default="hybrid",
+                   help="where a one-family design is scored: in the hybrid env after the same warm-up as the learned "
+                        "schedule (default) or in its family's env (issue 5)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
 
 
@@ -113,7 +116,7 @@ def _compare(args, model_dir, out, executor=None) -> dict:
     try:
         return compare(model_dir, seed=args.seed, out_dir=out, n_episodes=args.n_episodes, oracle=not args.no_oracle,
                        cache_dir=args.cache_dir, plot=not args.no_plot, progress=not args.json, executor=ex,
-                       table=not (args.no_table or args.no_oracle))
+                       table=not (args.no_table or args.no_oracle), protocol=args.protocol)
     finally:
         if executor is None:
             ex.close()

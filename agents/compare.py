@@ -216,7 +216,6 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     from baselines import evaluate_policies
     from chatter_gym.envs.registration import env_kwargs_of
 
-    from .report import plot_gains, write_markdown
     from .rundir import check_run
 
     model_dir = Path(model_dir)
@@ -242,6 +241,14 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     summary["beyond"] = summarize([r for r in rows if r["set"] == "beyond"])
     report = {"model": str(model_dir), "env_kwargs": env_kwargs, "seed": seed, "n_episodes": n_episodes,
               "protocol": protocol, "summary": summary, "conditions": rows, "files": {}}
+    return _write_report(report, out, plot)
+
+
+def _write_report(report: dict, out: Path, plot: bool) -> dict:
+    """``compare.md``, ``compare.json`` and (``plot``) the figures of a comparison, into ``out``."""
+    from .report import plot_gains, write_markdown
+
+    rows = report["conditions"]
     report["files"]["json"] = str(out / "compare.json")
     report["files"]["markdown"] = str(out / "compare.md")
     if plot:

@@ -78,7 +78,8 @@ def write_markdown(report: Mapping, path: str | Path) -> Path:
     s = report["summary"]
     md = [f"# Learned schedule vs baselines: `{report['model']}`", "",
           f"Env arguments: `{report['env_kwargs']}`; episode seed {report['seed']}, "
-          f"{report['n_episodes']} episode(s) per condition; reward = mean per decision step.", "",
+          f"{report['n_episodes']} episode(s) per condition; reward = mean per decision step; scoring protocol "
+          f"`{report.get('protocol', 'family')}` (baselines.rollout.PROTOCOLS).", "",
           "## Summary", ""]
     for label, sub in (("all held-out", s), ("inside the training ranges", s.get("in_range", {})),
                        ("outside the training ranges", s.get("beyond", {}))):

@@ -32,7 +32,10 @@ class ChatteringEnv(gym.Env):
     :math:`\dot v = -k_2\,\mathrm{sign}\,\sigma` (eq. 4). ``"fosmc"``: relay
     :math:`u = -M\,\mathrm{sign}\,\sigma` (eq. 3). ``"hybrid"``: each step the agent also picks one
     of the two (000's question of when to substitute one for the other); entering FOSMC sets
-    :math:`v = 0`, so STA restarts its integrator from 0.
+    :math:`v = 0`, so STA restarts its integrator from 0. ``"residual"``: the ``"hybrid"`` physics
+    with each action a bounded correction of ``hb_reward_rule``'s design (the HB design for this
+    reward, :mod:`chatter_gym.hb.reward`); the zero action is that design
+    (:class:`~chatter_gym.envs.residual.ResidualActionMap`; registered as ``ChatteringResidual-v0``).
 
     **Decision interval.** One step simulates :math:`T = 16\,T_c` (``periods``), where
     :math:`T_c = 2\pi\sqrt2\,\mu` is the HB chattering period at the amplitude-optimal gains
@@ -58,6 +61,8 @@ class ChatteringEnv(gym.Env):
     | fosmc      | 0     | M = m delta                   | m in [0.25, 8]     |
     | hybrid     | 0     | STA if a0 >= 0 else FOSMC     |                    |
     | hybrid     | 1-3   | c1, c2, m as above            |                    |
+    | residual   | 0     | the rule's family, overridden if a0 is beyond +-1/2 the other way | |
+    | residual   | 1-3   | c = c_rule r^(a) (dead band 0.25, reflected at the box edges) | r = residual_scale (2) |
 
     The ranges contain Levant's (1.5, 1.1), the HB-optimal (2.127 or 1.504, 1.1), the classical
     M = 1.1 delta, and non-robust designs k2 < Delta, M < delta.
@@ -117,6 +122,7 @@ class ChatteringEnv(gym.Env):
     0 is HB's nominal case), ``w_amplitude``, ``w_power``, ``c1_range``, ``c2_range``,
     ``m_range``, ``periods`` (16), ``settle_periods`` (6), ``steps_per_period`` (32),
     ``steps_per_disturbance_period`` (16), ``sigma_bound`` (1e3), ``divergence_penalty`` (20),
+    ``residual_scale`` (2, in [1.01, 100]: the largest factor of a ``"residual"`` correction),
     ``render_mode`` (None, "rgb_array", "human"). Invalid values raise ``ValueError`` naming the
     argument and its valid range.
 
@@ -127,7 +133,8 @@ class ChatteringEnv(gym.Env):
     ## Version History
 
     * v0: initial version. Issue 10 appended delta, Delta to the ``"measured"`` observation (no
-      model had been trained on it; the ``"full"`` observation is unchanged).
+      model had been trained on it; the ``"full"`` observation is unchanged). Issue 10 added
+      ``controller="residual"`` and ``residual_scale`` (the other families are unchanged).
 
     ## Example
 
