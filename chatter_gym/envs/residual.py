@@ -17,7 +17,7 @@ FOSMC with :math:`m = 1.1`):
   dead band :math:`b` = :data:`RESIDUAL_DEADBAND` and reflected at the edges of the action box
   (``c1_range``, ``c2_range``, ``m_range``: the robustness constraint k2 >= 1.1 Delta, M >= 1.1 delta
   of the robust box puts the rule's :math:`c_2` and :math:`m` on the lower edge, where the
-  reflection makes :math:`c = c_{rule}\,r^{|a|}`: no half of the action space is lost to a
+  reflection makes :math:`c = c_{rule}\,r^{(|a| - b)^+/(1 - b)}` for either sign: no half of the action space is lost to a
   clipped edge, and a policy mean cannot drift beyond the edge out of reach of exploration).
 
 Every action with :math:`|a| \le b` applies exactly the rule's coefficient, bit for bit the gains
