@@ -23,7 +23,7 @@ from .threads import run_kernel
 
 __all__ = ["LoopBatch", "DEFAULT_STATE_BOUND"]
 
-#: A state component beyond this magnitude ends the run as diverged.
+#: A state component beyond this magnitude (canonical coordinates, as ``state0``) ends the run as diverged.
 DEFAULT_STATE_BOUND = 1e12
 #: A boundary layer crossed in less than this fraction of a step is integrated as the ideal relay.
 THIN_LAYER_FRACTION = 1e-3
@@ -51,7 +51,8 @@ class LoopBatch:
     v0 : initial STA integrator state ``v`` of each loop (default 0; the kernel's ``u`` includes
         ``v`` for every controller, so a relay needs ``v = 0``)
     dt : step(s); default :func:`~chatter_gym.sim.stepsize.step_size` of each loop
-    bound : divergence bound on every state component
+    bound : divergence bound on every state component in canonical coordinates and on ``v``
+        (``state_bounds``: for the balanced state, :meth:`~chatter_gym.sim.realization.Realization.state_bounds`)
     """
 
     def __init__(self, loops, controllers, disturbances=None, x0=1.0, *, dt=None, state0=None, v0=0.0,
@@ -83,6 +84,7 @@ class LoopBatch:
         self.A, self.Bu, self.Bf = np.zeros((N, n, n)), np.zeros((N, n)), np.zeros((N, n))
         self.C, self.Cu, self.Du = np.zeros((N, n)), np.zeros((N, n)), np.zeros(N)
         self.X = np.zeros((N, n + 1))
+        self.bound, self.state_bounds = float(bound), np.zeros((N, n + 1))
         for i, r in enumerate(self.realizations):
             self._write_realization(i, r)
             if state0 is not None:
@@ -96,10 +98,8 @@ class LoopBatch:
         self.ctrl = np.zeros((N, layout.N_CTRL))
         self.set_controllers(controllers)
         self.dist = np.array([[d.alpha, d.Omega, d.phase] for d in disturbances], dtype=float).reshape(N, 3)
-        if dt is None:
-            self.dt = np.array([step_size(lp, d) for lp, d in zip(loops, disturbances)])
-        else:
-            self.dt = _positive_array(dt, N, "dt")
+        self.dt = (np.array([step_size(lp, d) for lp, d in zip(loops, disturbances)]) if dt is None
+                   else _positive_array(dt, N, "dt"))
         self._thin_layers_as_relays(controllers)
         sig0 = np.einsum("ij,ij->i", self.C, self.X[:, :n])
         modes = [initial_mode(c, s) for c, s in zip(controllers, sig0)]
@@ -110,7 +110,6 @@ class LoopBatch:
         self.marks = np.zeros((N, 2))
         self.marks[:, layout.K_TMARK] = -1e300
         self.t = np.zeros(N)
-        self.bound = float(bound)
         self.diverged = np.zeros(N, dtype=bool)
 
     def _thin_layers_as_relays(self, controllers) -> None:
@@ -135,6 +134,7 @@ class LoopBatch:
         self.A[i, :k, :k] = r.A
         self.Bu[i, :k], self.Bf[i, :k], self.C[i, :k], self.Cu[i, :k] = r.Bu, r.Bf, r.C, r.Cu
         self.Du[i] = r.Du
+        self.state_bounds[i, :k + 1] = r.state_bounds(self.bound)  # kernel row layout; the padding is unread
 
     # ------------------------------------------------------------------ controllers
     def set_controllers(self, controllers, index=None) -> None:
@@ -209,13 +209,14 @@ class LoopBatch:
         for name in _PER_LOOP_ARRAYS:
             getattr(self, name)[idx] = getattr(sub, name)
         k = sub.n
-        for name in ("A", "Bu", "Bf", "C", "Cu", "X"):
+        for name in ("A", "Bu", "Bf", "C", "Cu", "X", "state_bounds"):
             getattr(self, name)[idx] = 0.0
         self.A[idx, :k, :k] = sub.A
         for name in ("Bu", "Bf", "C", "Cu"):
             getattr(self, name)[idx, :k] = getattr(sub, name)
         self.X[idx, :k] = sub.X[:, :k]
         self.X[idx, -1] = sub.X[:, -1]
+        self.state_bounds[idx, :k + 1] = sub.state_bounds
 
     # ------------------------------------------------------------------ running
     @property
@@ -240,8 +241,8 @@ class LoopBatch:
         rec = np.full((self.N, R, 4), np.nan)
         met = np.zeros((self.N, layout.N_METRICS))
         args = (self.X, self.modes, self.marks, self.A, self.Bu, self.Bf, self.C, self.Cu, self.Du, self.ctrl,
-                self.dist, self.t.copy(), self.dt, nsteps, tmeas, self.bound, rec, int(record_every), met, self.nx,
-                bool(first_harmonic))
+                self.dist, self.t.copy(), self.dt, nsteps, tmeas, self.state_bounds, rec, int(record_every), met,
+                self.nx, bool(first_harmonic))
         # one thread or the pool, whichever is faster on this machine now (same bits either way)
         run_kernel(run_batch_serial, run_batch, args, nsteps, self.ctrl[:, C_K1] > 0, PARALLEL_MIN_STEPS)
         div = met[:, layout.M_DIVERGED] != 0

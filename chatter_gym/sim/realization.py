@@ -47,6 +47,19 @@ class Realization:
         x[self.n_actuator:] = Cp * sigma0 / float(Cp @ Cp)
         return np.linalg.solve(self.T, x)
 
+    def state_bounds(self, bound: float) -> np.ndarray:
+        """The divergence bound of each balanced state component, then of ``v`` (a kernel state row):
+        ``bound`` in canonical coordinates, ``bound / T_qq`` here.
+
+        The balancing is a choice of arithmetic: its scales are powers of 2, so the kernel's numbers
+        are the canonical ones with their exponents shifted and ``bound / T_qq`` is exact. It must not
+        move the test, and it can be extreme: LAPACK's balancing scales a state whose row has no
+        other entry than a tiny diagonal against that diagonal, by 2^-66 for 1/(s^2 + 1e-20 s) (F8),
+        where the velocity is carried as 7e19 times itself; a bound of 1e12 on the balanced state
+        ended that run at t = 0, while 1/s^2 (no entry, no scaling) ran."""
+        with np.errstate(over="ignore"):  # a bound of inf (no test) for a bound near the largest float
+            return np.append(bound / np.diag(self.T), bound)
+
     @property
     def C_canonical(self) -> np.ndarray:
         return self.C @ np.linalg.inv(self.T)

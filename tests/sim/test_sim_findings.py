@@ -95,12 +95,21 @@ def test_f7_stiff_relative_degree_one_loop_gets_its_time_scale(capsys):
     assert rc == 0 and d["dt"] <= 1e-3 / 4  # 1000/s has the time scale 1/1000 s, not the fallback 1 s
 
 
-@pytest.mark.xfail(strict=True, reason="F7 open: when the STA on 1000/s reaches sigma ~ 1e-47 (its finite-time convergence, "
-                   "t = 0.018 s) a careful-path sub-step returns sigma = -7.8e18, so the divergence test fires; "
-                   "a kernel defect in the event/zeno handling, not fixed in issue 11")
+@pytest.mark.xfail(strict=True, reason="F7 open: in the real sliding mode the numerical sigma crosses 0 ~1e-6 s after "
+                   "an event (|sigma|^rho is stiff there), and a stretched sub-step run through that zero carries "
+                   "w = |sigma|^(1/m) through its singular point and returns sigma ~ 1e18; the divergence test, the "
+                   "Zeno freeze and the locator use it. A fix exists (branch f7-full) but moves 002's PFSM "
+                   "'converging to infinity' long-run note (Zeno regime), so it is not merged")
 def test_f7_ideal_sliding_is_not_flagged_diverged(capsys):
     rc, d, _ = _simulate(capsys, "--plant-num", "1000", "--plant-den", "1,0")
-    assert rc == 0 and not d["diverged"]
+    # the STA slides: sigma -> 0, to the discrete real sliding's O(dt^2); switching inside the
+    # steps has no period for the step check to refine for
+    assert rc == 0 and not d["diverged"] and d["zeno_steps"] > 0 and d["steps_per_period"] is None
+    assert d["amplitude"] < 1e-5 and d["dt"] == pytest.approx(3.1416e-5, rel=1e-4)
+    rc, half, _ = _simulate(capsys, "--plant-num", "1000", "--plant-den", "1,0", "--dt", repr(d["dt"] / 2),
+                            "--t-final", "0.5")
+    assert rc == 0 and not half["diverged"]
+    assert half["amplitude"] == pytest.approx(d["amplitude"] / 4, rel=0.02)  # 4.165e-6 -> 1.037e-6 on f7-full
 
 
 def test_f8_near_singular_plant_gets_a_sane_step(capsys):
@@ -108,12 +117,13 @@ def test_f8_near_singular_plant_gets_a_sane_step(capsys):
     assert rc == 0 and d["dt"] < 0.1  # was 3.1e18
 
 
-@pytest.mark.xfail(strict=True, reason="F8 open: with a sane step the loop is still flagged diverged at t = 0 "
-                   "(the realization of 1/(s^2 + 1e-20 s) is ill-conditioned); 1/s^2 itself is not")
 def test_f8_near_singular_plant_behaves_like_its_limit(capsys):
     _, limit, _ = _simulate(capsys, "--plant-num", "1", "--plant-den", "1,0,0")
     rc, d, _ = _simulate(capsys, "--plant-num", "1", "--plant-den", "1,1e-20,0")
     assert rc == 0 and d["diverged"] == limit["diverged"] and d["t_final"] > 0
+    # the balancing of 1/(s^2 + 1e-20 s) scales the velocity by 2^66, which no longer moves the
+    # divergence test (it was diverged at t = 0): the run is the limit's, to the last bit
+    assert d == limit
 
 
 @pytest.mark.parametrize("den", ["1e300,1", "1e-300,1"])

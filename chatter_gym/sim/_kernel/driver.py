@@ -117,7 +117,7 @@ def _next_stop(k, nsteps, kmeas, rec_every):
 @njit(cache=True, error_model="numpy")
 def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every, met, n, harmonic):
     """Advance one loop (``loop`` = its rows of A, Bu, Bf, C, Cu, Du, ctrl, dist; state dimension
-    n) by nsteps grid steps in place."""
+    n; ``bound`` its divergence bounds, laid out as a state row) by nsteps grid steps in place."""
     # n: this loop's own state dimension, so that its arithmetic does not depend on the padding
     # to the batch's largest loop (a loop gives the same bits alone or in any batch)
     npad = X.shape[0] - 1
@@ -190,7 +190,7 @@ def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every,
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bound,
+def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bounds,
               rec, rec_every, met, nx, harmonic, order, starts):
     """Advance every loop of the batch in place, loops spread over the cores (see the module
     docstring): part ``p`` (one per thread) runs loops ``order[starts[p]:starts[p + 1]]`` one
@@ -202,6 +202,8 @@ def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, 
     ``dist (N, 3)`` = [alpha, Omega, phase]; ``t0, h, tmeas (N,)``; ``nsteps (N,)`` int64;
     ``rec (N, R, 4)`` = [t, sigma, u, ubar] every ``rec_every`` steps (0: none);
     ``met (N, 16)`` output metrics; ``nx (N,)`` int64 each loop's own state dimension;
+    ``bounds (N, n+1)`` the divergence bound of each state component of each loop, laid out as a
+    state row (loop i: its ``nx[i]`` states, then ``v``);
     ``harmonic``: accumulate the first harmonic (two trigonometric calls per stage) or not;
     ``order (N,)`` int64 a permutation of the loops, ``starts (P+1,)`` int64 the parts' bounds in it.
     """
@@ -209,14 +211,14 @@ def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, 
         for j in range(starts[p], starts[p + 1]):
             i = order[j]
             _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]),
-                     t0[i], h[i], nsteps[i], tmeas[i], bound, rec[i], rec_every, met[i], nx[i], harmonic)
+                     t0[i], h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic)
 
 
 @njit(cache=True, error_model="numpy")
-def run_batch_serial(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bound,
+def run_batch_serial(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bounds,
                      rec, rec_every, met, nx, harmonic):
     """:func:`run_batch` on one thread: same per-loop code, so bit-identical results, without the
     thread-pool launch (which costs more than a small batch's work)."""
     for i in range(X.shape[0]):
         _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]), t0[i],
-                 h[i], nsteps[i], tmeas[i], bound, rec[i], rec_every, met[i], nx[i], harmonic)
+                 h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic)

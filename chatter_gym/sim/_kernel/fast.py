@@ -156,6 +156,7 @@ def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound
     the same arithmetic on scalars. Leaves the state and f(state) in rows R_Z, R_FA."""
     cf = _coefficients3(P)
     eps, bh, alpha, Om, ph, sh, ch = _step_constants(P, 3, h)
+    lim0, lim1, lim2, limv = bound[0], bound[1], bound[2], bound[3]
     x0, x1, x2, v = W[R_Z, 0], W[R_Z, 1], W[R_Z, 2], W[R_Z, 3]
     aQ, aR, aS, aC = W[R_Z, 4], W[R_Z, 5], W[R_Z, 6], W[R_Z, 7]
     d0, d1, d2, dv = W[R_FA, 0], W[R_FA, 1], W[R_FA, 2], W[R_FA, 3]
@@ -185,7 +186,7 @@ def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound
         if _needs_care(mode, sig, dsig, sb, db, eps, bh, h, look):
             status = STATUS_CAREFUL
             break
-        if _diverged3(sb, db, y0, y1, y2, yv, bound):
+        if _diverged3(sb, db, y0, y1, y2, yv, lim0, lim1, lim2, limv):
             status = STATUS_DIVERGED
             break
         if acc != 0:

@@ -40,19 +40,19 @@ def _copy_row(W, src, dst):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _diverged(W, row, n, bound, sig, dsig):
-    """The divergence test: sigma or its rate not finite, or a state component of ``row`` (X and
-    v) beyond ``bound`` (NaN counts as beyond)."""
+    """The divergence test: sigma or its rate not finite, or a state component q of ``row`` (X and
+    v) beyond ``bound[q]`` (NaN counts as beyond; the bounds: see ``LoopBatch.state_bounds``)."""
     if not (np.isfinite(sig) and np.isfinite(dsig)):
         return True
     for q in range(n + 1):
-        if not (abs(W[row, q]) <= bound):
+        if not (abs(W[row, q]) <= bound[q]):
             return True
     return False
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _diverged3(sig, dsig, x0, x1, x2, v, bound):
-    """:func:`_diverged` on the scalars of the 3-state fast path."""
+def _diverged3(sig, dsig, x0, x1, x2, v, lim0, lim1, lim2, limv):
+    """:func:`_diverged` on the scalars of the 3-state fast path (their bounds lim0 ... limv)."""
     if not (np.isfinite(sig) and np.isfinite(dsig)):
         return True
-    return not (abs(x0) <= bound and abs(x1) <= bound and abs(x2) <= bound and abs(v) <= bound)
+    return not (abs(x0) <= lim0 and abs(x1) <= lim1 and abs(x2) <= lim2 and abs(v) <= limv)
