@@ -16,7 +16,8 @@ Resolution (after the run)
 The step is checked against what the run measured: :math:`T/h` steps per measured chattering
 period :math:`T = 2\pi/\omega` must be at least :data:`MIN_STEPS_PER_PERIOD`, and :math:`\tau/h`
 steps per fastest time scale :math:`\tau` (:func:`~chatter_gym.sim.stepsize.fastest_time_scale`)
-at least :data:`MIN_STEPS_PER_TIME_SCALE`. With the automatic step a run below either floor is
+at least :data:`MIN_STEPS_PER_TIME_SCALE` (a window with Zeno steps, a sliding mode, has no
+period to resolve: :func:`resolution`). With the automatic step a run below either floor is
 repeated with the step refined to :math:`T/` :data:`~chatter_gym.sim.stepsize.STEPS_PER_PERIOD`
 (at most :data:`MAX_REFINEMENTS` times); with a step the user fixed, the result carries
 ``resolved = False`` and a warning says which step would resolve it.
@@ -84,8 +85,14 @@ def check_budget(*, window: float, dt: float, total: float, force: bool, what: s
 
 
 def resolution(r, loop) -> tuple[float | None, float]:
-    """(steps per measured period or None, steps per fastest time scale) of a ``SimulationResult``."""
-    per_period = (2 * math.pi / r.frequency / r.dt) if (r.oscillating and r.frequency > 0) else None
+    """(steps per measured period or None, steps per fastest time scale) of a ``SimulationResult``.
+
+    A window with Zeno steps has no period to resolve (None): its switching piles up inside grid
+    steps, a sliding mode whose switching frequency the step itself sets (it rises as dt falls:
+    002's relay on a relative-degree-2 loop, "converging to infinity"; the STA on 1000/s, F7, at
+    1.5e6 rad/s, 0.13 steps per "period", where a refinement to 1/200 of that ran for hours)."""
+    osc = r.oscillating and r.frequency > 0 and r.zeno_steps == 0
+    per_period = (2 * math.pi / r.frequency / r.dt) if osc else None
     return per_period, fastest_time_scale(loop) / r.dt
 
 

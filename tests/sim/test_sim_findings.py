@@ -95,21 +95,17 @@ def test_f7_stiff_relative_degree_one_loop_gets_its_time_scale(capsys):
     assert rc == 0 and d["dt"] <= 1e-3 / 4  # 1000/s has the time scale 1/1000 s, not the fallback 1 s
 
 
-@pytest.mark.xfail(strict=True, reason="F7 open: in the real sliding mode the numerical sigma crosses 0 ~1e-6 s after "
-                   "an event (|sigma|^rho is stiff there), and a stretched sub-step run through that zero carries "
-                   "w = |sigma|^(1/m) through its singular point and returns sigma ~ 1e18; the divergence test, the "
-                   "Zeno freeze and the locator use it. A fix exists (branch f7-full) but moves 002's PFSM "
-                   "'converging to infinity' long-run note (Zeno regime), so it is not merged")
 def test_f7_ideal_sliding_is_not_flagged_diverged(capsys):
     rc, d, _ = _simulate(capsys, "--plant-num", "1000", "--plant-den", "1,0")
-    # the STA slides: sigma -> 0, to the discrete real sliding's O(dt^2); switching inside the
-    # steps has no period for the step check to refine for
+    # the STA slides: sigma -> 0, to the discrete real sliding's O(dt^2) (was diverged at t = 0.068
+    # with sigma = 1e18 from a sub-step through the next zero); switching inside the steps has no
+    # period for the step check to refine for (that ran for hours)
     assert rc == 0 and not d["diverged"] and d["zeno_steps"] > 0 and d["steps_per_period"] is None
     assert d["amplitude"] < 1e-5 and d["dt"] == pytest.approx(3.1416e-5, rel=1e-4)
     rc, half, _ = _simulate(capsys, "--plant-num", "1000", "--plant-den", "1,0", "--dt", repr(d["dt"] / 2),
                             "--t-final", "0.5")
     assert rc == 0 and not half["diverged"]
-    assert half["amplitude"] == pytest.approx(d["amplitude"] / 4, rel=0.02)  # 4.165e-6 -> 1.037e-6 on f7-full
+    assert half["amplitude"] == pytest.approx(d["amplitude"] / 4, rel=0.02)  # 4.165e-6 -> 1.037e-6
 
 
 def test_f8_near_singular_plant_gets_a_sane_step(capsys):

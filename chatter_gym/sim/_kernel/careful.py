@@ -4,6 +4,9 @@ precision, for the steps the fast paths hand over (see :mod:`chatter_gym.sim._ke
 Within a mode the vector field is smooth; a mode changes only at an event, the zero of the affine
 event function :math:`g(\sigma)` of the mode. The step is cut at each event: a Hermite-cubic first
 guess, then safeguarded Newton iterations on the re-integrated sub-step (:func:`_locate_event`).
+A trial sub-step through an event is no state of the loop: only accepted states and located
+events are tested for divergence, and a Zeno freeze never accepts a stretched trial (F7; see
+docs/simulation.md, "Real sliding").
 """
 
 from __future__ import annotations
@@ -22,14 +25,26 @@ from .stretch import _advance
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _accept(W, met, ar, sig, dsig, sb, db, H):
-    """Accept the sub-step of length H just integrated into rows R_ZB, R_FB (extrema tracked
-    inside the window); returns the new (sigma, dsigma)."""
+def _flag_diverged(met, t):
+    met[M_DIVERGED] = 1.0
+    met[M_TDIV] = t
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _accept(W, met, ar, sig, dsig, sb, db, H, ta, n, bound):
+    """Accept the sub-step from ta of length H just integrated into rows R_ZB, R_FB (extrema
+    tracked inside the window) unless it diverged; returns (sigma, dsigma, diverged).
+
+    Only states that are accepted (and located events) are tested for divergence: a trial step
+    through an event is no state of the loop (F7: sigma = 1e18 one step after sigma ~ 1e-51)."""
+    if _diverged(W, R_ZB, n, bound, sb, db):
+        _flag_diverged(met, ta)
+        return sig, dsig, True
     if ar:
         _track_extrema(met, sig, dsig, sb, db, H)
     _copy_row(W, R_ZB, R_Z)
     _copy_row(W, R_FB, R_FA)
-    return sb, db
+    return sb, db, False
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -37,23 +52,23 @@ def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sin
                   mode, acc, tmark, tprev):
     """The event time ta + tau in (0, xhi H]: Hermite-cubic guess, then Newton on g of the
     re-integrated sub-step, kept in the bracket. Leaves the state at the event in rows R_ZC, R_FC;
-    returns (tau, sigma, dsigma, g) there."""
+    returns (tau, sigma, dsigma, g) there.
+
+    An iterate farther from the start than its sub-step's rates can carry it is no state and counts
+    as past the zero (F7, where a stretched sub-step through the next zero of sigma gave sigma = -4e7
+    after 8e-9 s from sigma ~ 1e-48 at a rate of 5e-3); if the last iterate is one, the event is taken
+    at the end of the bracket on the valid side. (w leaving its range is no test here: w reaches 0 at
+    the end of these sub-steps, and for large m it does inside at a rounding past the zero.)"""
     c0, c1, c2, c3 = _hermite(ga, cg * dsig, gb, cg * db, H)
     x = 0.0 if ga <= 0.0 else _cubic_root(c0, c1, c2, c3, 0.0, xhi)
     lo, hi = 0.0, xhi * H
     tau = x * H
-    sc, dc, gc = sig, dsig, ga
+    sc, dc, gc, valid = sig, dsig, ga, True
     for _it in range(_MAX_NEWTON):
-        if tau <= 0.0:
-            _copy_row(W, R_Z, R_ZC)
-            _copy_row(W, R_FA, R_FC)
-            sc, dc = sig, dsig
-        else:
-            nthe = 2 * me if tau > LONG_STEP * h else me
-            sc, dc = _advance(W, R_Z, R_FA, R_ZC, R_FC, ta, tau, me, nthe, sing_start, zero_event,
-                              P, n, mode, acc, tmark, tprev)
+        sc, dc = _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev)
         gc = cg * sc + dg
-        if gc > 0.0:
+        valid = _reachable(sig, dsig, sc, dc, tau)
+        if gc > 0.0 and valid:
             lo = tau
         else:
             hi = tau
@@ -64,7 +79,32 @@ def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sin
         if abs(tn - tau) <= NEWTON_RTOL * H + NEWTON_ATOL * abs(ta):
             break
         tau = tn
+    if not valid:
+        tau = lo
+        sc, dc = _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev)
+        gc = cg * sc + dg
     return tau, sc, dc, gc
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _reachable(sa, da, sb, db, tau):
+    """sigma can go from sa to sb in a sub-step of length tau with rates da, db at its ends (with a
+    factor 2 to spare: sigma's rate is smooth on a sub-step of at most a grid step)."""
+    return math.isfinite(sb) and math.isfinite(db) and abs(sb - sa) <= 2.0 * (abs(da) + abs(db)) * tau
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev):
+    """The sub-step of length tau from the step's start (rows R_Z, R_FA) to a trial event time,
+    into rows R_ZC, R_FC; returns (sigma, dsigma) there."""
+    if tau <= 0.0:
+        _copy_row(W, R_Z, R_ZC)
+        _copy_row(W, R_FA, R_FC)
+        return sig, dsig
+    nthe = 2 * me if tau > LONG_STEP * h else me
+    sc, dc, _ = _advance(W, R_Z, R_FA, R_ZC, R_FC, ta, tau, me, nthe, sing_start, zero_event, P, n, mode, acc,
+                         tmark, tprev)
+    return sc, dc
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -129,13 +169,13 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
             continue
         ms = msub_sing if sing_start else 0
         nth = 2 * ms if H > LONG_STEP * h else ms
-        sb, db = _advance(W, R_Z, R_FA, R_ZB, R_FB, ta, H, ms, nth, sing_start, False, P, n, mode, acc,
-                          tmark, tprev)
+        sb, db, crossed = _advance(W, R_Z, R_FA, R_ZB, R_FB, ta, H, ms, nth, sing_start, False, P, n, mode,
+                                   acc, tmark, tprev)
         cg, dg = _event_fn(mode, sb, P, n)
         ga = cg * sig + dg
         gb = cg * sb + dg
         xhi = 1.0
-        event = gb <= 0.0
+        event = gb <= 0.0 or crossed
         if not event:  # g dips and recovers inside the step: a double crossing, seen on the cubic
             event, xhi = _dip_below(ga, cg * dsig, gb, cg * db, H)
         if not event and can_merge and cg * db < 0.0 and gb < -MERGE_FRACTION * h * cg * db:
@@ -146,12 +186,13 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
         if event and nev >= _MAX_EVENTS_PER_STEP:
             met[M_ZENO] += 1.0  # Zeno-like switching (a real sliding mode): freeze the mode
             event = False
-        if _diverged(W, R_ZB, n, bound, sb, db):
-            met[M_DIVERGED] = 1.0
-            met[M_TDIV] = ta
-            break
+            if ms > 0:  # the stretched trial ran through the zero (garbage past it): the frozen mode's own step
+                sb, db, _ = _advance(W, R_Z, R_FA, R_ZB, R_FB, ta, H, 0, 0, False, False, P, n, mode, acc,
+                                     tmark, tprev)
         if not event:
-            sig, dsig = _accept(W, met, ar, sig, dsig, sb, db, H)
+            sig, dsig, dv = _accept(W, met, ar, sig, dsig, sb, db, H, ta, n, bound)
+            if dv:
+                break
             sing_start = False
             if nev >= _MAX_EVENTS_PER_STEP:
                 mode, sig, dsig = _leave_frozen_mode(W, P, n, mode, sig, dsig, t_target, acc, tmark, tprev)
@@ -159,9 +200,12 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
         me = msub_sing if (sing_start or zero_event) else 0
         tau, sc, dc, gc = _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start,
                                         zero_event, mode, acc, tmark, tprev)
-        if gb > 0.0 and gc > DIP_RTOL * max(ga, gb):  # the cubic's dip was no real double crossing
-            sig, dsig = _accept(W, met, ar, sig, dsig, sb, db, H)
+        if gb > 0.0 and not crossed and gc > DIP_RTOL * max(ga, gb):  # the cubic's dip was no real double crossing
+            sig, dsig, _ = _accept(W, met, ar, sig, dsig, sb, db, H, ta, n, bound)
             sing_start = False
+            break
+        if _diverged(W, R_ZC, n, bound, sc, dc):
+            _flag_diverged(met, ta)
             break
         te = ta + tau
         if ar:

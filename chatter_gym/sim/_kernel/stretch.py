@@ -6,11 +6,15 @@ and docs/simulation.md for the order this gives)."""
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 from .field import _disturbance, _ipow, _ok, _rhs, _rpow, _sigma
 from .layout import C_RHO, INTEGRAL_TOL, R_K1, R_K2, R_K3, R_K4, R_TMP, R_Y
 from .steps import _rk4
+
+INF = math.inf
 
 
 @njit(cache=True, error_model="numpy")
@@ -79,6 +83,17 @@ def _dw_dtheta(ths, qs, dsg, sc, H, cm, inv_m, msub, mode, s0, s1):
     return 0.0
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _w_left_range(ths, qs, s0, s1):
+    """w at a stage of :func:`_rk4_stretched` is outside (0, inf) other than at an end that is an
+    event: the sub-step ran through the next zero of sigma, where dw/dtheta ~ w^(1 - m) is singular.
+    Never so in a sub-step that ends at or before the next event; in the real sliding mode of the
+    STA on 1000/s (F7) the numerical sigma crosses 0 ~1e-6 s after an event, well inside a 3e-5 s
+    step (the |sigma|^rho term is stiff next to sigma = 0), and such sub-steps returned sigma of
+    1e11..1e18 from sigma ~ 1e-47."""
+    return not (0.0 < qs < INF) and not ((ths == 0.0 and s0) or (ths == 1.0 and s1))
+
+
 @njit(cache=True, error_model="numpy")
 def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, tprev):
     """RK4 in the stretched variable theta, t = ta + H phi(theta) (see :func:`_stretch`).
@@ -90,8 +105,10 @@ def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, 
     -+(s dsigma H c_m)^(1/m) (c_m: t - t_event ~ c_m theta^m). Carrying q = w^(m rho) itself
     instead, as was done for every rho, is right only for m rho = 1: for m rho > 1, dq/dtheta
     vanishes at the event and q = 0 is a fixed point of the RK stages, so the |sigma|^rho term
-    was dropped over the whole sub-step (or, from a rounding-size sigma, amplified by q^(1 - 1/rho))."""
+    was dropped over the whole sub-step (or, from a rounding-size sigma, amplified by q^(1 - 1/rho)).
+    Returns whether the sub-step ran through a zero of sigma (:func:`_w_left_range`): its state is then garbage."""
     nz = W.shape[1]
+    crossed = False
     for q in range(nz):
         W[R_Y, q] = W[za, q]
     lin, inv_m, kpow, kint, integral, cm = _w_exponents(P[_ok(n) + C_RHO], msub, s0, s1)
@@ -131,6 +148,7 @@ def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, 
                 for q in range(nz):
                     W[R_TMP, q] = W[R_Y, q] + dth * W[R_K3, q]
                 dst = R_K4
+            crossed = crossed or _w_left_range(ths, qs, s0, s1)
             phi, dphi = _stretch(ths, msub, s0, s1)
             ts = ta + H * phi
             ws = max(qs, 0.0)
@@ -154,15 +172,20 @@ def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, 
         qq += dth / 6.0 * (kq1 + 2.0 * kq2 + 2.0 * kq3 + kq4)
     for q in range(nz):
         W[zb, q] = W[R_Y, q]
+    return crossed or not (qq < INF and (s1 or qq > 0.0))  # w reaches 0 only at an end that is an event
 
 
 @njit(cache=True, error_model="numpy")
 def _advance(W, za, fa, zb, fb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, tprev):
     """One (sub-)step of length H from row za into row zb, f(zb) into row fb; returns
-    (sigma_b, dsigma_b). ``msub > 0``: stretched variable, singular start ``s0`` / end ``s1``."""
+    (sigma_b, dsigma_b, crossed). ``msub > 0``: stretched variable, singular start ``s0`` / end
+    ``s1``; ``crossed``: the stretched sub-step ran through a zero of sigma (its state is not valid,
+    see :func:`_rk4_stretched`); a plain RK4 step is valid everywhere (False)."""
+    crossed = False
     if msub == 0:
         _rk4(W, za, fa, zb, ta, H, _disturbance(P, n, ta + 0.5 * H), _disturbance(P, n, ta + H), P, n,
              mode, acc, tmark, tprev)
     else:
-        _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, tprev)
-    return _rhs(W, zb, fb, P, n, ta + H, _disturbance(P, n, ta + H), mode, acc, tmark, tprev, -1.0)
+        crossed = _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, tprev)
+    sb, db = _rhs(W, zb, fb, P, n, ta + H, _disturbance(P, n, ta + H), mode, acc, tmark, tprev, -1.0)
+    return sb, db, crossed
