@@ -40,7 +40,7 @@ from gymnasium import spaces
 
 from ..designs import K2_FACTOR, M_FACTOR
 from ..params import FirstOrderSMC, SuperTwisting, check_positive
-from .spaces import DEFAULT_C1_RANGE, DEFAULT_C2_RANGE, DEFAULT_M_RANGE, ActionMap, check_range
+from .spaces import DEFAULT_C1_RANGE, DEFAULT_C2_RANGE, DEFAULT_M_RANGE, ActionMap, check_range, clipped_action
 
 __all__ = ["ResidualActionMap", "DEFAULT_RESIDUAL_SCALE", "RESIDUAL_SCALE_RANGE", "RESIDUAL_DEADBAND"]
 
@@ -121,12 +121,7 @@ class ResidualActionMap:
         (``rule_sta``, bool, broadcast against the actions' leading shape) -> ``sta``, ``c1``, ``c2``, ``m``."""
         if rule_sta is None:
             raise ValueError("rule_sta: residual actions need the rule's family at the condition")
-        a = np.asarray(action, dtype=float)
-        if a.shape[-1:] != (self.dim,):
-            raise ValueError(f"action must have last dimension {self.dim}, got shape {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite, got {action!r}")
-        a = np.clip(a, -1.0, 1.0)
+        a = clipped_action(action, self.dim)
         offset = np.where(np.asarray(rule_sta, bool), _SELECT_OFFSET, -_SELECT_OFFSET)
         return {"sta": a[..., 0] + offset >= 0, "c1": self._coef(a[..., 1], "c1", self.c1_range),
                 "c2": self._coef(a[..., 2], "c2", self.c2_range), "m": self._coef(a[..., 3], "m", self.m_range)}

@@ -70,6 +70,17 @@ def unsquash_log(o, name: str) -> np.ndarray:
     return 10.0 ** (c + s * np.arctanh(o))
 
 
+def clipped_action(action, dim: int) -> np.ndarray:
+    """``action`` as floats of last dimension ``dim``, checked finite, clipped into [-1, 1] (the
+    Gymnasium convention for a Box action: the one silent clip)."""
+    a = np.asarray(action, dtype=float)
+    if a.shape[-1:] != (dim,):
+        raise ValueError(f"action must have last dimension {dim}, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action must be finite, got {action!r}")
+    return np.clip(a, -1.0, 1.0)
+
+
 def _to_coef(a, rng):
     lo, hi = math.log(rng[0]), math.log(rng[1])
     return np.exp(lo + 0.5 * (np.asarray(a, dtype=float) + 1.0) * (hi - lo))
@@ -117,12 +128,7 @@ class ActionMap:
 
     def coefficients(self, action) -> dict[str, np.ndarray]:
         """Map actions ``(..., dim)`` (clipped into [-1, 1]) to ``sta`` (bool), ``c1``, ``c2``, ``m``."""
-        a = np.asarray(action, dtype=float)
-        if a.shape[-1:] != (self.dim,):
-            raise ValueError(f"action must have last dimension {self.dim}, got shape {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite, got {action!r}")
-        a = np.clip(a, -1.0, 1.0)
+        a = clipped_action(action, self.dim)
         shape = a.shape[:-1]
         if self.controller == "sta":
             sta, a1, a2, am = np.ones(shape, bool), a[..., 0], a[..., 1], np.zeros(shape)
