@@ -78,7 +78,8 @@ class LoopFlow:
                 record_every: int = 0) -> FlowOutput:
         """Advance K copies from ``z (K, d)`` in ``modes (K,)`` by ``durations (K,)`` with ``steps``
         steps each (one number, or one per row), from time 0 (the disturbance's own phase).
-        ``measure``: stream the chattering metrics from the start (else the accumulators stay idle)."""
+        ``measure``: stream the chattering metrics from the start (else the accumulators stay idle and
+        ``metrics`` holds only ``"diverged"`` and any ``"record"``)."""
         z = np.atleast_2d(np.asarray(z, dtype=float))
         K, n = z.shape[0], self.n
         if self._layer or K > self.max_rows:
@@ -88,7 +89,7 @@ class LoopFlow:
         dur = np.zeros(self.max_rows)  # rows beyond K take no step
         dur[:K] = durations
         m = b.advance(dur, measure_from=0.0 if measure else np.inf, first_harmonic=measure,
-                      record_every=record_every)
+                      record_every=record_every, metrics=measure)
         out = np.empty_like(z)
         out[:, :n] = b.X[:K, :n] @ self._x_to_z.T
         if self.has_v:
@@ -135,7 +136,7 @@ def advance_rows(flows, z, modes, durations, steps: int, *, measure: bool = Fals
         # mode from sigma's side): the discrete part of the point, set as the brief of issue 13 says
         batch.modes[:] = modes
     m = batch.advance(durations, measure_from=0.0 if measure else np.inf, first_harmonic=measure,
-                      record_every=record_every)
+                      record_every=record_every, metrics=measure)
     out = np.empty_like(z)
     for i, f in enumerate(flows):
         out[i, :n] = f._from_canonical @ (f._r.T @ batch.X[i, :n])  # balanced -> canonical -> z

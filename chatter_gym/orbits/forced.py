@@ -67,7 +67,7 @@ def settled_state(loop: Loop, controller, disturbance: Disturbance, steps: int, 
     """Row ``[z, mode]`` at a whole number of disturbance periods after a transient from ``x0``."""
     Td = 2 * math.pi / disturbance.Omega
     b = LoopBatch(loop, controller, disturbance, x0=x0, dt=Td / steps)
-    b.advance(transient_periods * Td, measure_from=np.inf)
+    b.advance(transient_periods * Td, measure_from=np.inf, metrics=False)
     flow = LoopFlow(loop, controller, disturbance)
     z = np.zeros(flow.d)
     z[:flow.n] = flow._from_canonical @ (b.realizations[0].T @ b.X[0, :b.n])

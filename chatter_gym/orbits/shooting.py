@@ -200,7 +200,7 @@ def guess_from_simulation(loop: Loop, controller, flow: LoopFlow, *, x0: float =
     and the state a quarter period after an upward zero crossing of sigma (mid-arc)."""
     b = LoopBatch(loop, controller, x0=x0)
     W = window_length(loop, None, periods)
-    b.advance(W, measure_from=np.inf)
+    b.advance(W, measure_from=np.inf, metrics=False)
     prev = b.advance(W)
     for _ in range(max_windows):
         cur = b.advance(W)
@@ -227,7 +227,7 @@ def guess_from_simulation(loop: Loop, controller, flow: LoopFlow, *, x0: float =
     target = t_up + T / 4
     while target <= b.t[0]:
         target += T
-    b.advance(target - b.t[0], measure_from=np.inf)
+    b.advance(target - b.t[0], measure_from=np.inf, metrics=False)
     xc = b.realizations[0].T @ b.X[0, :b.n]
     z = np.zeros(flow.d)
     z[:flow.n] = flow._from_canonical @ xc

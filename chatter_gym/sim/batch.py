@@ -8,14 +8,13 @@ the environment, the evaluation scripts and the CLI all go through it.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-
 import numpy as np
 
 from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
 from ._kernel import layout
 from ._kernel.driver import run_batch, run_batch_serial
 from .controllers import C_EPS, C_K1, C_K2, C_M, controller_row, initial_mode
+from .batch_args import _as_list, _broadcast, _finite_array, _per_loop, _positive_array
 from .metrics import chattering_metrics
 from .realization import observability, realize
 from .stepsize import phase_crossover, step_size
@@ -85,21 +84,31 @@ class LoopBatch:
         self.C, self.Cu, self.Du = np.zeros((N, n)), np.zeros((N, n)), np.zeros(N)
         self.X = np.zeros((N, n + 1))
         self.bound, self.state_bounds = float(bound), np.zeros((N, n + 1))
+        bounds, starts = {}, {}  # per distinct realisation (and x0): equal rows get equal bits, once
         for i, r in enumerate(self.realizations):
-            self._write_realization(i, r)
+            if id(r) not in bounds:
+                bounds[id(r)] = r.state_bounds(self.bound)
+            self._write_realization(i, r, bounds[id(r)])
             if state0 is not None:
                 s = np.asarray(state0[i], dtype=float)
                 if s.shape != (r.n,) or not np.all(np.isfinite(s)):
                     raise ValueError(f"state0[{i}] must be {r.n} finite numbers")
                 self.X[i, :r.n] = np.linalg.solve(r.T, s)
             else:
-                self.X[i, :r.n] = r.state_from_sigma(x0[i])
+                key = (id(r), float(x0[i]))
+                if key not in starts:
+                    starts[key] = r.state_from_sigma(x0[i])
+                self.X[i, :r.n] = starts[key]
         self.X[:, n] = v0
         self.ctrl = np.zeros((N, layout.N_CTRL))
         self.set_controllers(controllers)
         self.dist = np.array([[d.alpha, d.Omega, d.phase] for d in disturbances], dtype=float).reshape(N, 3)
-        self.dt = (np.array([step_size(lp, d) for lp, d in zip(loops, disturbances)]) if dt is None
-                   else _positive_array(dt, N, "dt"))
+        if dt is None:  # one harmonic balance per distinct (loop, disturbance): both are frozen
+            steps = {key: None for key in zip(loops, disturbances)}
+            steps = {key: step_size(*key) for key in steps}
+            self.dt = np.array([steps[key] for key in zip(loops, disturbances)])
+        else:
+            self.dt = _positive_array(dt, N, "dt")
         self._thin_layers_as_relays(controllers)
         sig0 = np.einsum("ij,ij->i", self.C, self.X[:, :n])
         modes = [initial_mode(c, s) for c, s in zip(controllers, sig0)]
@@ -117,24 +126,28 @@ class LoopBatch:
         :math:`2\varepsilon/(A\omega)` at the relay's HB amplitude and frequency) is integrated as its
         limit, the ideal relay (F1): no RK4 step resolves the in-layer gain :math:`M/\varepsilon`, and
         the layer's effect on the chattering is of relative order :math:`\varepsilon/A < 10^{-3}\omega h/2`."""
+        crossover = {}  # one harmonic balance per distinct loop
         for i, c in enumerate(controllers):
             eps = getattr(c, "boundary_layer", 0.0)
             if not eps:
                 continue
-            w = phase_crossover(self.loops[i])
+            if self.loops[i] not in crossover:
+                crossover[self.loops[i]] = phase_crossover(self.loops[i])
+            w = crossover[self.loops[i]]
             if w is None:
                 continue
             A = 4 * c.M * abs(self.loops[i].W(1j * w)) / math.pi
             if 2 * eps / (A * w) < THIN_LAYER_FRACTION * self.dt[i]:
                 self.ctrl[i, C_EPS] = 0.0
 
-    def _write_realization(self, i: int, r) -> None:
+    def _write_realization(self, i: int, r, bounds=None) -> None:
         k = r.n
         self.A[i], self.Bu[i], self.Bf[i], self.C[i], self.Cu[i] = 0.0, 0.0, 0.0, 0.0, 0.0
         self.A[i, :k, :k] = r.A
         self.Bu[i, :k], self.Bf[i, :k], self.C[i, :k], self.Cu[i, :k] = r.Bu, r.Bf, r.C, r.Cu
         self.Du[i] = r.Du
-        self.state_bounds[i, :k + 1] = r.state_bounds(self.bound)  # kernel row layout; the padding is unread
+        # kernel row layout; the padding is unread
+        self.state_bounds[i, :k + 1] = r.state_bounds(self.bound) if bounds is None else bounds
 
     # ------------------------------------------------------------------ controllers
     def set_controllers(self, controllers, index=None) -> None:
@@ -222,21 +235,24 @@ class LoopBatch:
     @property
     def sigma(self) -> np.ndarray:
         return np.einsum("ij,ij->i", self.C, self.X[:, :self.n])
-    def advance(self, duration, measure_from=0.0, record_every: int = 0, first_harmonic: bool = True):
+    def advance(self, duration, measure_from=0.0, record_every: int = 0, first_harmonic: bool = True,
+                metrics: bool = True):
         """Advance every loop by ``duration`` (rounded to whole steps), measuring from
         ``measure_from`` after the current time. Returns a dict of metric arrays (see
         :func:`~chatter_gym.sim.metrics.chattering_metrics`) and, if ``record_every``, the record
         ``(N, R, 4)`` = [t, sigma, u, ubar] as ``"record"``. Diverged loops stay frozen.
         ``first_harmonic=False`` skips its projection (``first_harmonic`` and
-        ``power_first_harmonic`` are then 0), which saves two trigonometric calls per RK stage."""
-        duration = np.broadcast_to(np.asarray(duration, dtype=float), (self.N,))
+        ``power_first_harmonic`` are then 0), which saves two trigonometric calls per RK stage.
+        ``metrics=False`` returns only ``"diverged"`` (and ``"record"``): for callers that read the
+        end state alone (shooting), the metrics' post-processing is most of a short call's cost."""
+        duration = _per_loop(duration, self.N)
         ratio = np.where(self.diverged, 0.0, np.maximum(np.rint(duration / self.dt), 0.0))
         if not np.all(ratio <= MAX_STEPS_PER_ADVANCE):  # also NaN: never cast garbage to int64 (F4)
             i = int(np.argmax(~(ratio <= MAX_STEPS_PER_ADVANCE)))
             raise ValueError(f"duration / dt = {duration[i]:.3g} / {self.dt[i]:.3g} is {ratio[i]:.3g} steps in one "
                              f"advance; at most {MAX_STEPS_PER_ADVANCE:.0e} (raise dt or advance in parts)")
         nsteps = ratio.astype(np.int64)
-        tmeas = self.t + np.broadcast_to(np.asarray(measure_from, dtype=float), (self.N,))
+        tmeas = self.t + _per_loop(measure_from, self.N)
         R = int(nsteps.max() // record_every + 1) if record_every > 0 else 1
         rec = np.full((self.N, R, 4), np.nan)
         met = np.zeros((self.N, layout.N_METRICS))
@@ -248,48 +264,8 @@ class LoopBatch:
         div = met[:, layout.M_DIVERGED] != 0
         self.t = np.where(div, met[:, layout.M_TDIV], self.t + nsteps * self.dt)
         self.diverged |= div
-        out = chattering_metrics({name: met[:, j] for j, name in enumerate(layout.METRIC_COLUMNS)})
+        out = chattering_metrics(dict(zip(layout.METRIC_COLUMNS, met.T))) if metrics else {}
         out["diverged"] = self.diverged.copy()
         if record_every > 0:
             out["record"] = rec
         return out
-
-
-def _as_list(obj, cls, name: str) -> list:
-    if isinstance(obj, cls):
-        return [obj]
-    if not isinstance(obj, Sequence) or isinstance(obj, (str, bytes)):
-        raise ValueError(f"{name} must be a {cls.__name__} or a sequence of them, got {type(obj).__name__} {obj!r}")
-    lst = list(obj)
-    if not lst:
-        raise ValueError(f"{name} must not be empty")
-    bad = [x for x in lst if not isinstance(x, cls)]
-    if bad:
-        raise ValueError(f"{name} must hold chatter_gym.{cls.__name__} objects, got {type(bad[0]).__name__} {bad[0]!r}")
-    return lst
-
-
-def _broadcast(obj, N: int, name: str) -> list:
-    if isinstance(obj, Sequence) and not isinstance(obj, (str, bytes)):
-        lst = list(obj)
-        if len(lst) != N:
-            raise ValueError(f"{name} must have length {N}, got {len(lst)}")
-        return lst
-    return [obj] * N
-
-
-def _finite_array(x, N: int, name: str) -> np.ndarray:
-    try:
-        a = np.broadcast_to(np.asarray(x, dtype=float), (N,)).copy()
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be one real number or {N} of them, got {x!r}") from None
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite")
-    return a
-
-
-def _positive_array(x, N: int, name: str) -> np.ndarray:
-    a = _finite_array(x, N, name)
-    if not np.all((a > 0) & np.isfinite(a)):
-        raise ValueError(f"{name} must be finite and > 0, got {x!r}")
-    return a

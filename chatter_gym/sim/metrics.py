@@ -42,13 +42,13 @@ def chattering_metrics(raw: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     span = raw["t_last"] - raw["t_first"]
     osc = (nup >= 2) & np.isfinite(span) & (span > 0)
     wspan = raw["t_end"] - raw["t_window_start"]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        power_window = np.where(wspan > 0, raw["r"] / np.where(wspan > 0, wspan, 1.0), 0.0)
-        safe_span = np.where(osc, span, 1.0)
-        frequency = np.where(osc, 2 * np.pi * (nup - 1) / safe_span, 0.0)
-        power = np.where(osc, raw["q"] / safe_span, power_window)
-        hcnt = raw["harmonic_count"]
-        first = np.where(hcnt > 0, raw["harmonic_sum"] / np.where(hcnt > 0, hcnt, 1.0), 0.0)
+    # each quotient only where its denominator is valid, 0 (or power_window) elsewhere: the same
+    # divisions as masking the denominator, fewer small-array calls (this runs once per advance)
+    power_window = np.divide(raw["r"], wspan, out=np.zeros_like(wspan), where=wspan > 0)
+    frequency = np.divide(2 * np.pi * (nup - 1), span, out=np.zeros_like(span), where=osc)
+    power = np.divide(raw["q"], span, out=power_window.copy(), where=osc)
+    hcnt = raw["harmonic_count"]
+    first = np.divide(raw["harmonic_sum"], hcnt, out=np.zeros_like(hcnt), where=hcnt > 0)
     amp = raw["sup"]
     hp2p = np.where(np.isfinite(raw["max"]) & np.isfinite(raw["min"]), 0.5 * (raw["max"] - raw["min"]), 0.0)
     return {
