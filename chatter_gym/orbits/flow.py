@@ -146,7 +146,9 @@ def advance_rows(flows, z, modes, durations, steps: int, *, measure: bool = Fals
 
 
 def _check_rows(z: np.ndarray, durations) -> np.ndarray:
-    durations = np.broadcast_to(np.asarray(durations, dtype=float), (z.shape[0],))
+    durations = np.asarray(durations, dtype=float)
+    if durations.shape != (z.shape[0],):
+        durations = np.broadcast_to(durations, (z.shape[0],))
     if not (np.all(durations > 0) and np.all(np.isfinite(z))):
         raise ValueError("durations must be > 0 and z finite")
     return durations

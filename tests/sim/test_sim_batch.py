@@ -75,3 +75,26 @@ def test_assign_copies_every_per_loop_array():
     assert big.loops == sub.loops and all(a is b for a, b in zip(big.realizations, sub.realizations))
     with pytest.raises(ValueError, match="rows"):
         whole.assign([0, 1], sub)
+
+
+def test_rows_of_equal_loops_match_a_batch_of_one():
+    """Construction computes the step, bounds and initial state once per distinct loop: each row is
+    still what a batch of that loop alone holds, bit for bit."""
+    a, b = Loop.second_order_actuator(0.01), Loop.second_order_actuator(0.1)
+    ctrl = FirstOrderSMC(1.0, boundary_layer=1e-9)  # a thin layer: the phase crossover is used too
+    batch = LoopBatch([a, b, a, b], ctrl, Disturbance(1.0, 3.0), x0=[0.1, 0.2, 0.1, 0.3])
+    for i, (lp, x0) in enumerate([(a, 0.1), (b, 0.2), (a, 0.1), (b, 0.3)]):
+        one = LoopBatch(lp, ctrl, Disturbance(1.0, 3.0), x0=x0)
+        assert batch.dt[i] == one.dt[0]
+        assert np.array_equal(batch.X[i], one.X[0]) and np.array_equal(batch.ctrl[i], one.ctrl[0])
+        assert np.array_equal(batch.state_bounds[i], one.state_bounds[0])
+
+
+def test_advance_without_metrics_moves_the_state_as_with_them():
+    lp = Loop.second_order_actuator(0.01)
+    full, bare = _batch([lp] * 2), _batch([lp] * 2)
+    m = full.advance([0.3, 0.2], record_every=5)
+    out = bare.advance([0.3, 0.2], record_every=5, metrics=False)
+    assert sorted(out) == ["diverged", "record"] and "amplitude" in m
+    assert np.array_equal(full.X, bare.X) and np.array_equal(full.t, bare.t)
+    assert np.array_equal(m["record"], out["record"], equal_nan=True)
