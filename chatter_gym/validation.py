@@ -118,6 +118,17 @@ def coefficient_tuple(name: str, coeffs: Any) -> tuple:
     return tuple(np.atleast_1d(np.asarray(coeffs, dtype=object)).ravel())
 
 
+def real_array(name: str, value: Any) -> np.ndarray:
+    """``value`` as a float array, or a ``ValueError`` naming ``name``: text and complex values are
+    refused, not cast (numpy would read ``"1"`` as 1.0 and drop an imaginary part with a warning)."""
+    if isinstance(value, (str, bytes)) or np.iscomplexobj(value):
+        raise ValueError(f"{name} must be a real number or an array of them, got {value!r}")
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number or an array of them, got {value!r}") from None
+
+
 def check_int(name: str, value: Any, lo: int, *, allow_none: bool = False) -> int | None:
     """Return ``value`` as an int, or raise ``ValueError`` unless it is an integer >= ``lo`` (a
     bool is not an integer here; ``None`` passes through if ``allow_none``)."""

@@ -25,7 +25,7 @@ import numpy as np
 from scipy import integrate
 from scipy.optimize import brentq
 
-from ..validation import check_finite, check_positive
+from ..validation import check_finite, check_positive, real_array
 from .polynomials import padd
 
 __all__ = ["DescribingFunction", "IdealRelay", "RelayWithHysteresis", "Saturation", "power_constant",
@@ -52,17 +52,8 @@ def power_constant(rho: float, constant: str = "exact") -> float:
     return 2.0 * math.gamma(rho / 2 + 1.0) / (math.sqrt(math.pi) * math.gamma(rho / 2 + 1.5))  # eq. (10)
 
 
-def _real_array(x, what: str) -> np.ndarray:
-    if isinstance(x, (str, bytes)) or np.iscomplexobj(x):
-        raise ValueError(f"{what} must be a real number or array of them, got {x!r}")
-    try:
-        return np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be a real number or array of them, got {x!r}") from None
-
-
 def _amplitude(A, lower: float = 0.0, what: str = "A"):
-    A = _real_array(A, what)
+    A = real_array(what, A)
     if not np.all(np.isfinite(A)) or np.any(A <= lower):
         shown = A.item() if A.ndim == 0 else A  # a 0-d array prints rounded: show the float in full
         raise ValueError(f"{what} must be finite and > {lower!r}, got {shown!r}")
@@ -70,7 +61,7 @@ def _amplitude(A, lower: float = 0.0, what: str = "A"):
 
 
 def _frequency(w):
-    w = _real_array(w, "w")
+    w = real_array("w", w)
     if not np.all(np.isfinite(w)) or np.any(w <= 0):
         raise ValueError(f"w must be finite and > 0, got {w.item() if w.ndim == 0 else w!r}")
     return w

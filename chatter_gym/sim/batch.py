@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
+from ..validation import real_array
 from ._kernel import layout
 from ._kernel.driver import run_batch, run_batch_serial
 from .controllers import C_EPS, C_K1, C_K2, C_M, controller_row, initial_mode
@@ -65,9 +66,7 @@ class LoopBatch:
         for d in disturbances:
             if not isinstance(d, Disturbance):
                 raise ValueError(f"disturbances must be chatter_gym.Disturbance objects, got {type(d).__name__} {d!r}")
-        if isinstance(x0, (str, bytes)) or np.iscomplexobj(x0):
-            raise ValueError(f"x0 must be real, got {x0!r}")
-        x0 = _finite_array(x0, N, "x0")
+        x0 = _finite_array(real_array("x0", x0), N, "x0")
         v0 = _finite_array(v0, N, "v0")
         if not (bound > 0 and math.isfinite(bound)):
             raise ValueError(f"bound must be finite and > 0, got {bound!r}")

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..params import Disturbance, Loop
+from ..validation import check_int, real_array
 from . import budget
 from .batch import LoopBatch, _broadcast
 from .budget import MAX_REFINEMENTS, UnresolvedStepWarning, check_budget, flag_unresolved, refined_dt
@@ -94,34 +95,18 @@ def _agree(a: dict, b: dict, i: int, rtol: float) -> bool:
     return bool(a["oscillating"][i] and b["oscillating"][i])
 
 
-def _int_arg(name: str, value, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
-        raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
-    return int(value)
-
-
-def _real_arg(name: str, value):
-    """A real scalar or array argument (complex and text refused, not cast)."""
-    if isinstance(value, (str, bytes)) or np.iscomplexobj(value):
-        raise ValueError(f"{name} must be real, got {value!r}")
-    try:
-        return np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number or a sequence of them, got {value!r}") from None
-
-
 def _check_args(dt, t_final, periods, rtol, max_windows, record_every):
-    periods = _int_arg("periods", periods, 2)
-    max_windows = _int_arg("max_windows", max_windows, 1)
-    record_every = _int_arg("record_every", record_every, 0)
+    periods = check_int("periods", periods, 2)
+    max_windows = check_int("max_windows", max_windows, 1)
+    record_every = check_int("record_every", record_every, 0)
     if rtol is not None:
-        r = _real_arg("rtol", rtol)
+        r = real_array("rtol", rtol)
         if r.ndim or not (math.isfinite(float(r)) and 0 < float(r) < 1):
             raise ValueError(f"rtol must be a number in (0, 1), got {rtol!r}")
     if dt is not None:
-        _real_arg("dt", dt)
+        real_array("dt", dt)
     if t_final is not None:
-        _real_arg("t_final", t_final)
+        real_array("t_final", t_final)
     return periods, max_windows, record_every
 
 
@@ -179,7 +164,7 @@ def _run(batch, t_final, periods, rtol, max_windows, record_every, force, progre
     tol = np.where(has_dist, 1e-3, 1e-7) if rtol is None else np.full(N, float(rtol))
     if t_final is not None:
         try:
-            tf = np.broadcast_to(_real_arg("t_final", t_final), (N,))
+            tf = np.broadcast_to(real_array("t_final", t_final), (N,))
         except ValueError:
             raise ValueError(f"t_final must be one real number or one per loop, got {t_final!r}") from None
         if not np.all((tf > 0) & np.isfinite(tf)):
