@@ -1,7 +1,9 @@
 """Registered ids and the client recipes of docs/env.md (third-party-clients.md): SB3 episode
 statistics through the project's adapter, ``SubprocVecEnv`` workers from the id alone, RecordVideo."""
 
+import re
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -22,6 +24,19 @@ def test_registered_ids_carry_their_arguments():
     # the prefixed form imports the package itself, and explicit kwargs still override the built-in ones
     assert gym.make("chatter_gym:ChatteringHybrid-v0", controller="sta").action_space.shape == (2,)
     venv.close()
+
+
+def test_docs_table_of_registered_ids_matches_the_registry():
+    # docs/env.md's table is what a user reads: every registered id is a row, with each built-in
+    # argument named and the id's episode length (this table once lagged two ids behind).
+    text = (Path(__file__).parents[2] / "docs" / "env.md").read_text()
+    table = text.split("## Registered ids", 1)[1].split("\n\n**", 1)[0]
+    rows = {m.group(1): m.group(0) for m in re.finditer(r"^\| `([A-Za-z]+-v\d+)` \|.*$", table, re.M)}
+    assert set(rows) == set(VARIANTS)
+    for env_id, kwargs in VARIANTS.items():
+        cells = [c.strip() for c in rows[env_id].strip("|").split("|")]
+        assert all(f"`{key}=" in cells[1] for key in kwargs), (env_id, cells[1])
+        assert int(cells[2]) == gym.spec(env_id).max_episode_steps, env_id
 
 
 def test_unknown_env_argument_is_a_clear_error():
