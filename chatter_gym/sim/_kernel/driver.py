@@ -49,6 +49,7 @@ import numpy as np
 from numba import njit, prange
 
 from .careful import _careful_step
+from .careful3 import _careful_step3
 from .fast import _fast_steps, _fast_steps3
 from .field import _control, _disturbance, _o_cu, _o_du, _ok, _rhs, pack_parameters
 from .layout import (ACC_R, C_B, C_EPS, C_K1, C_MSUB, E_R, E_V, GRID_SNAP, K_TMARK, K_TPREV, M_DIVERGED, M_MAX, M_MIN,
@@ -115,9 +116,17 @@ def _next_stop(k, nsteps, kmeas, rec_every):
 
 
 @njit(cache=True, error_model="numpy")
-def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every, met, n, harmonic):
+def scalar_path(n):
+    """Whether a loop of state dimension n takes the scalar fast path and careful step (same
+    numbers as the generic ones, bit for bit)."""
+    return n == 3
+
+
+@njit(cache=True, error_model="numpy")
+def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every, met, n, harmonic, scalar):
     """Advance one loop (``loop`` = its rows of A, Bu, Bf, C, Cu, Du, ctrl, dist; state dimension
-    n; ``bound`` its divergence bounds, laid out as a state row) by nsteps grid steps in place."""
+    n; ``bound`` its divergence bounds, laid out as a state row) by nsteps grid steps in place.
+    ``scalar``: the careful step of 3-state loops on scalars (False: the generic one, for tests)."""
     # n: this loop's own state dimension, so that its arithmetic does not depend on the padding
     # to the batch's largest loop (a loop gives the same bits alone or in any batch)
     npad = X.shape[0] - 1
@@ -157,7 +166,7 @@ def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every,
         # fast path: plain RK4 steps up to the next bookkeeping point or the first step that needs
         # care (an event, a possible double crossing, an event due just after the grid point)
         k_stop = _next_stop(k, nsteps, kmeas, rec_every)
-        if n == 3:
+        if scalar_path(n):
             k, sig, dsig, status = _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar,
                                                 bound, msub_sing > 0)
         else:
@@ -172,9 +181,14 @@ def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every,
         t = t0 + k * h
         kt = k + 1  # merging two grid steps only where no bookkeeping falls on the skipped point
         can_merge = msub_sing > 0 and kt < nsteps and kt != kmeas and not (rec_every > 0 and kt % rec_every == 0)
-        kt, sig, dsig, mode, acc, tmark, tprev, nup, aq, ah, sing_start = _careful_step(
-            W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah, sing_start,
-            msub_sing, zero_event, tmeas, bound, harmonic)
+        if scalar and scalar_path(n):
+            kt, sig, dsig, mode, acc, tmark, tprev, nup, aq, ah, sing_start = _careful_step3(
+                W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah, sing_start,
+                msub_sing, zero_event, tmeas, bound, harmonic)
+        else:
+            kt, sig, dsig, mode, acc, tmark, tprev, nup, aq, ah, sing_start = _careful_step(
+                W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah, sing_start,
+                msub_sing, zero_event, tmeas, bound, harmonic)
         if met[M_DIVERGED] != 0.0:
             break
         k = kt
@@ -211,14 +225,15 @@ def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, 
         for j in range(starts[p], starts[p + 1]):
             i = order[j]
             _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]),
-                     t0[i], h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic)
+                     t0[i], h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, True)
 
 
 @njit(cache=True, error_model="numpy")
 def run_batch_serial(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bounds,
-                     rec, rec_every, met, nx, harmonic):
+                     rec, rec_every, met, nx, harmonic, scalar=True):
     """:func:`run_batch` on one thread: same per-loop code, so bit-identical results, without the
-    thread-pool launch (which costs more than a small batch's work)."""
+    thread-pool launch (which costs more than a small batch's work). ``scalar=False``: the generic
+    careful step for every loop (the reference the scalar one is tested against)."""
     for i in range(X.shape[0]):
         _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]), t0[i],
-                 h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic)
+                 h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, scalar)
