@@ -9,7 +9,9 @@ Settings (the env ids and their blocks in ``agents/hyperparams/ppo.yml``, preset
   its family's env (``compare_family``, issue 5's protocol).
 * ``B``, unknown actuator: ``ChatteringMeasured-v0`` (measured observation, drift on), compared with
   drift (``compare``) and without (``compare_nodrift``) against ``hb_identify``, the rules given the
-  true condition and the full-information oracle (protocol ``"family"``, as published first).
+  true condition and the full-information oracle, under the hybrid protocol as in A, and for the
+  record under the family protocol it was first published with (``compare_family``,
+  ``compare_nodrift_family``).
 
 Layout: ``ROOT/<setting>/seed_<n>/`` is one training run (``model.zip``, ``config.yml``,
 ``train_time.txt``) with its comparisons in ``compare*/compare.json``; ``ROOT/<setting>/summary*.json``
@@ -36,8 +38,9 @@ DEFAULT_ROOT = Path("models") / "study"
 SETTINGS = {"A": {"env_id": "ChatteringResidual-v0",
                   "compare": {"compare": {"protocol": "hybrid"}, "compare_family": {"protocol": "family"}}},
             "B": {"env_id": "ChatteringMeasured-v0",
-                  "compare": {"compare": {"protocol": "family"},
-                              "compare_nodrift": {"drift": 0.0, "protocol": "family"}}}}
+                  "compare": {"compare": {"protocol": "hybrid"}, "compare_nodrift": {"drift": 0.0, "protocol": "hybrid"},
+                              "compare_family": {"protocol": "family"},
+                              "compare_nodrift_family": {"drift": 0.0, "protocol": "family"}}}}
 
 
 def _setting(name: str) -> dict:

@@ -55,3 +55,31 @@ def test_setting_b_end_to_end_tiny(tmp_path):
             p = row["policies"]
             assert {"learned", "hb_identify", "hb_reward_rule", "mu_star_rule", "oracle"} <= set(p)
             assert all(math.isfinite(r["reward"]) for r in p.values())
+
+
+def test_hybrid_protocol_applies_to_the_measured_env_with_drift():
+    """Setting B under protocol="hybrid": a FOSMC design is scored in the measured, drifting hybrid env
+    after its STA warm-up, lifted exactly (the same rewards as the hybrid action run by hand), and
+    the policies that act in the hybrid env already (hb_identify, the tracking rules) are unchanged."""
+    from agents.compare import TrackingRule
+    from baselines import evaluate_policies, make_baselines
+    from baselines.identify import HbIdentifyPolicy
+    from baselines.rollout import episode_rewards, run_episodes
+    from chatter_gym.envs.registration import MEASURED_ENV_KWARGS
+
+    kw = {**MEASURED_ENV_KWARGS, "max_episode_steps": 4}
+    full = {**kw, "observation": "full"}
+    base = make_baselines(full, oracle=False)
+    pols = {"fosmc": base["fosmc"], "sta_classical": base["sta_classical"], "hb_identify": HbIdentifyPolicy(env_kwargs=kw),
+            "hb_reward_rule": TrackingRule(base["hb_reward_rule"])}
+    cond = [{"mu": 0.06, "alpha": 1.0, "Omega": 300.0}]  # mu*Omega = 18: FOSMC's warm-up matters there
+    fam = {r["policy"]: r for r in evaluate_policies(pols, cond, env_kwargs=kw, seed=3, protocol="family")}
+    hyb = {r["policy"]: r for r in evaluate_policies(pols, cond, env_kwargs=kw, seed=3, protocol="hybrid")}
+    a_m = float(base["fosmc"].predict(np.zeros(3))[0][0])
+    steps = run_episodes(lambda obs: np.array([[-1.0, 0.0, 0.0, a_m]], np.float32), cond[0], controller="hybrid",
+                         env_kwargs=kw, seeds=[3])
+    assert len(set(steps["delta"][:, 0]) | set(steps["Delta"][:, 0])) > 2  # the condition drifts
+    assert hyb["fosmc"]["reward"] == float(episode_rewards(steps)[0])
+    assert hyb["fosmc"]["reward"] != pytest.approx(fam["fosmc"]["reward"], abs=1e-3)  # the warm-up differs
+    for name in ("sta_classical", "hb_identify", "hb_reward_rule"):  # the same env and warm-up under both
+        assert hyb[name]["reward"] == fam[name]["reward"]
