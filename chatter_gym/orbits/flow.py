@@ -28,12 +28,19 @@ __all__ = ["LoopFlow", "FlowOutput", "advance_rows"]
 
 @dataclass(frozen=True)
 class FlowOutput:
-    """End points ``z (K, d)``, end modes ``(K,)``, the kernel's metric arrays and the divergence flags."""
+    """End points ``z (K, d)``, end modes ``(K,)``, the kernel's metric arrays, the divergence flags
+    and the time of each row's last up marker (the switch into mode +1; before the first: < -1e299),
+    located by the kernel's event search."""
 
     z: np.ndarray
     modes: np.ndarray
     metrics: dict
     diverged: np.ndarray
+    last_up_marker: np.ndarray
+
+
+#: Column of LoopBatch.marks that holds the time of the last up marker ([t_mark, t_prev]).
+_T_MARK = 0
 
 
 class LoopFlow:
@@ -74,12 +81,12 @@ class LoopFlow:
     def sigma(self, z: np.ndarray) -> np.ndarray:
         return np.asarray(z)[..., :self.n] @ self.C
 
-    def advance(self, z, modes, durations, steps, *, measure: bool = False,
-                record_every: int = 0) -> FlowOutput:
+    def advance(self, z, modes, durations, steps, *, measure=False, record_every: int = 0) -> FlowOutput:
         """Advance K copies from ``z (K, d)`` in ``modes (K,)`` by ``durations (K,)`` with ``steps``
         steps each (one number, or one per row), from time 0 (the disturbance's own phase).
-        ``measure``: stream the chattering metrics from the start (else the accumulators stay idle and
-        ``metrics`` holds only ``"diverged"`` and any ``"record"``)."""
+        ``measure``: stream the chattering metrics from the start, for every row or (a boolean per
+        row) for some (else the accumulators stay idle and ``metrics`` holds only ``"diverged"`` and any
+        ``"record"``)."""
         z = np.atleast_2d(np.asarray(z, dtype=float))
         K, n = z.shape[0], self.n
         if self._layer or K > self.max_rows:
@@ -88,13 +95,15 @@ class LoopFlow:
         b = self._restart(z, modes, durations / steps)
         dur = np.zeros(self.max_rows)  # rows beyond K take no step
         dur[:K] = durations
-        m = b.advance(dur, measure_from=0.0 if measure else np.inf, first_harmonic=measure,
-                      record_every=record_every, metrics=measure)
+        any_measure = bool(np.any(measure))
+        m = b.advance(dur, measure_from=_measure_from(measure, K, self.max_rows),
+                      first_harmonic=any_measure, record_every=record_every, metrics=any_measure)
         out = np.empty_like(z)
         out[:, :n] = b.X[:K, :n] @ self._x_to_z.T
         if self.has_v:
             out[:, n] = b.X[:K, n]
-        return FlowOutput(out, b.modes[:K].copy(), {k: v[:K] for k, v in m.items()}, b.diverged[:K].copy())
+        metrics = {k: v[:K] for k, v in m.items()}
+        return FlowOutput(out, b.modes[:K].copy(), metrics, b.diverged[:K].copy(), b.marks[:K, _T_MARK].copy())
 
     def _restart(self, z, modes, dt):
         """The flow's own batch (built once: a LoopBatch costs more than most shooting calls), its first
@@ -135,14 +144,25 @@ def advance_rows(flows, z, modes, durations, steps: int, *, measure: bool = Fals
         # only a relay with hysteresis has a mode that sigma does not determine (LoopBatch takes the
         # mode from sigma's side): the discrete part of the point, set as the brief of issue 13 says
         batch.modes[:] = modes
-    m = batch.advance(durations, measure_from=0.0 if measure else np.inf, first_harmonic=measure,
-                      record_every=record_every, metrics=measure)
+    any_measure = bool(np.any(measure))
+    m = batch.advance(durations, measure_from=_measure_from(measure, K, K), first_harmonic=any_measure,
+                      record_every=record_every, metrics=any_measure)
     out = np.empty_like(z)
     for i, f in enumerate(flows):
         out[i, :n] = f._from_canonical @ (f._r.T @ batch.X[i, :n])  # balanced -> canonical -> z
     if f0.has_v:
         out[:, n] = batch.X[:, n]
-    return FlowOutput(out, batch.modes.copy(), m, batch.diverged.copy())
+    return FlowOutput(out, batch.modes.copy(), m, batch.diverged.copy(), batch.marks[:, _T_MARK].copy())
+
+
+def _measure_from(measure, K: int, rows: int):
+    """LoopBatch's ``measure_from`` for ``rows`` rows: 0 (from the start) where ``measure``, never elsewhere
+    (the rows beyond K take no step)."""
+    if np.ndim(measure) == 0:
+        return 0.0 if measure else np.inf
+    out = np.full(rows, np.inf)
+    out[:K][np.asarray(measure, dtype=bool)] = 0.0
+    return out
 
 
 def _check_rows(z: np.ndarray, durations) -> np.ndarray:

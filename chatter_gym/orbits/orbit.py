@@ -18,14 +18,15 @@ default), and a first level where Newton fails is retried with twice the steps.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..params import FirstOrderSMC, Loop
 from .flow import LoopFlow
 from .results import OrbitResult
-from .shooting import (DEFAULT_FD_STEP, NewtonFailed, default_symmetric, floquet, guess_from_hb,
-                       guess_from_simulation, newton_orbit, shoot)
+from .shooting import (DEFAULT_FD_STEP, NOISE_FLOOR, NewtonFailed, _newton_step, _scales, default_symmetric,
+                       fd_jacobian, fd_points, floquet, guess_from_hb, guess_from_simulation, newton_orbit)
 
 __all__ = ["orbit", "orbit_metrics", "marker_level", "QUANTITIES", "NewtonFailed"]
 
@@ -51,16 +52,64 @@ def _metrics(m: dict, i: int) -> dict:
             "half_peak_to_peak": float(m["half_peak_to_peak"][i])}
 
 
-def _measure_and_residual(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool):
-    """:func:`orbit_metrics` at N steps per shooting interval and, in the same kernel call, the residual
-    that Newton starts from at 2N: ``(metrics, (G, end_mode_ok))``."""
+@dataclass(frozen=True)
+class _LevelEnd:
+    """What one kernel call gives at a point of a level (see :func:`_close_level`)."""
+
+    metrics: dict
+    t_up: float       # time of the first up marker after the point (NaN if not found)
+    start: tuple      # (G, end_mode_ok) at the point, N steps per interval
+    jacobian: np.ndarray
+    next_start: tuple  # (G, end_mode_ok) at the point, 2N steps per interval
+
+
+def _close_level(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, fd_step: float) -> _LevelEnd:
+    """ONE kernel call at a point ``(z, T)`` of the level with N steps per shooting interval: the
+    metrics (:func:`orbit_metrics`), the finite-difference Jacobian at N (whose first row is the
+    residual at the point; the next level's Newton starts from it, and the multipliers are taken from
+    the finest level's) and the residual at 2N that the next level starts from."""
+    d = flow.d
     spp = 2 * N if sym else N
-    out = flow.advance(np.vstack([z, z]), [mode, mode], [3 * T, T / 2 if sym else T], [3 * spp, 2 * N],
-                       measure=True)
+    P, h = fd_points(flow, z, T, fd_step)
+    k = P.shape[0]
+    pts = np.vstack([z, P[:, :d], z])
+    dur = np.concatenate([[3 * T], P[:, -1] / 2 if sym else P[:, -1], [T / 2 if sym else T]])
+    steps = np.concatenate([[3 * spp], np.full(k, N), [2 * N]])
+    measure = np.zeros(k + 2, dtype=bool)
+    measure[0] = True
+    out = flow.advance(pts, np.full(k + 2, mode), dur, steps, measure=measure)
     if out.diverged.any():
         raise NewtonFailed("the loop diverged on the orbit")
-    G = out.z[1] + z if sym else out.z[1] - z
-    return _metrics(out.metrics, 0), (G, bool(out.modes[1] == (-mode if sym else mode)))
+    G = out.z[1:] + pts[1:] if sym else out.z[1:] - pts[1:]
+    ok = out.modes[1:] == (-mode if sym else mode)
+    # the measure row's third up marker is the first one plus two periods (the run is periodic on its grid)
+    t_up = float(out.last_up_marker[0] - 2 * T)
+    return _LevelEnd(_metrics(out.metrics, 0), t_up if 0 < t_up < T else math.nan, (G[0], bool(ok[0])),
+                     fd_jacobian(G[:k], h), (G[-1], bool(ok[-1])))
+
+
+def _next_level(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, tol: float, fd_step: float,
+                prev: _LevelEnd):
+    """Newton at N steps per interval from the orbit of the level with N/2, whose Jacobian (fresh, at
+    that orbit) and residual at N it carries. The level moves the orbit by the discretisation error
+    only, so one step with that Jacobian usually lands within ``tol``: the point after it is closed at
+    once (:func:`_close_level`), and kept if the next step is below ``tol``. Returns
+    ``(z, T, iterations, level_end)``."""
+    G, ok = prev.next_start
+    step = _newton_step(flow, prev.jacobian, G, z, T, _scales(flow, z, T))
+    z1, T1 = z + step[:-1], T + step[-1]
+    if not np.all(np.isfinite(z1)):
+        raise NewtonFailed("Newton diverged")
+    end = _close_level(flow, z1, T1, mode, N, sym, fd_step)
+    G1, ok1 = end.start
+    sc1 = _scales(flow, z1, T1)
+    size1 = float(np.max(np.abs(step) / _scales(flow, z, T)))
+    size2 = float(np.max(np.abs(_newton_step(flow, end.jacobian, G1, z1, T1, sc1)) / sc1))
+    if ok1 and (size2 <= tol or (size2 <= NOISE_FLOOR and size2 > 0.5 * size1)):
+        return z1, T1, 1, end
+    z, T, _, iters = newton_orbit(flow, z1, T1, mode, N, sym, tol=tol, eps=fd_step, jacobian=end.jacobian,
+                                  start=end.start)
+    return z, T, iters + 1, _close_level(flow, z, T, mode, N, sym, fd_step)
 
 
 def marker_level(controller) -> float:
@@ -99,14 +148,32 @@ def _section_state(flow: LoopFlow, times: np.ndarray, states: np.ndarray):
     """The crossing of the marker level from the three runs of :func:`_section_runs`: the root of
     the quadratic through their sigma - level, and the state interpolated there (Lagrange)."""
     level = marker_level(flow.controller)
-    x = (times - times[0]) / (times[0] - times[1])  # 0, -1, -2
-    g = flow.sigma(states) - level
-    c = np.polyfit(x, g, 2)
-    lin = -g[0] / (g[0] - g[1])
-    roots = [r.real for r in np.roots(c) if abs(r.imag) <= 1e-12 * max(1.0, abs(r.real))] or [lin]
-    r = min(roots, key=lambda v: abs(v - lin))
-    w = np.array([np.prod([(r - x[m]) / (x[k] - x[m]) for m in range(3) if m != k]) for k in range(3)])
+    g0, g1, g2 = flow.sigma(states) - level  # at x = 0, -1, -2 (x: time in units of the runs' spacing)
+    c = 0.5 * (g0 - 2 * g1 + g2)  # g(x) = c x^2 + b x + g0 through the three points
+    b = g0 - g1 + c
+    lin = -g0 / (g0 - g1)
+    disc = b * b - 4 * c * g0
+    r = lin
+    if c != 0 and disc >= 0:
+        q = -0.5 * (b + math.copysign(math.sqrt(disc), b))
+        roots = [x for x in (q / c, g0 / q if q != 0 else math.nan) if math.isfinite(x)]
+        r = min(roots, key=lambda v: abs(v - lin), default=lin)
+    w = np.array([0.5 * (r + 1) * (r + 2), -r * (r + 2), 0.5 * r * (r + 1)])
     return w @ states, float(times[0] + r * (times[0] - times[1]))
+
+
+class _Recording:
+    """One period of the orbit, recorded at every step, run when ``OrbitResult.trajectory`` is first
+    read (plots): recording keeps the kernel from merging the two steps around an STA switch (which
+    moves the metrics by ~1e-7), so it is a run of its own, and most callers never read it."""
+
+    def __init__(self, flow: LoopFlow, z, mode: int, T: float, steps_per_period: int):
+        self.flow, self.z, self.mode, self.T, self.spp = flow, np.array(z), int(mode), float(T), int(steps_per_period)
+
+    def __call__(self) -> dict:
+        rec = self.flow.advance(self.z[None], [self.mode], self.T, self.spp, record_every=1).metrics["record"][0]
+        rec = rec[np.isfinite(rec[:, 0])]
+        return {"t": rec[:, 0], "sigma": rec[:, 1], "u": rec[:, 2], "ubar": rec[:, 3]}
 
 
 def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, steps: int = 64,
@@ -147,52 +214,57 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
 def _solve(loop, controller, flow: LoopFlow, sym: bool, steps: int, rtol: float, max_steps: int, fd_step: float,
            z, T: float, mode: int) -> OrbitResult:
     """:func:`orbit` from the first guess ``(z, T, mode)``."""
-    z, T, N, q, err, iters = _converge(flow, z, T, mode, steps, sym, rtol, max_steps, fd_step)
+    z, T, N, end, err, iters = _converge(flow, z, T, mode, steps, sym, rtol, max_steps, fd_step)
+    q = end.metrics
     spp = 2 * N if sym else N
-    # the trajectory (for plots and the section's first guess) in a run of its own: recording every step
-    # keeps the kernel from merging the two steps around an STA switch, which moves the metrics by ~1e-7
-    rec = flow.advance(z[None], [mode], T, spp, record_every=1).metrics["record"][0]
-    rec = rec[np.isfinite(rec[:, 0])]
-    q["trajectory"] = {"t": rec[:, 0], "sigma": rec[:, 1], "u": rec[:, 2], "ubar": rec[:, 3]}
-    t1 = _section_guess(flow, q["trajectory"])
-    runs = _section_runs(t1, T, spp) if math.isfinite(t1) else (np.zeros(0), 16)
-    # the multipliers need the Jacobian itself (not the quasi-Newton one) at the orbit and the finest
-    # step; the section runs go in the same kernel call
-    _, J, _, ends = shoot(flow, z, T, mode, N, sym, fd_step, extra=runs)
-    lam, half = floquet(J, sym)
-    sec, t_sec = _section_state(flow, runs[0], ends) if math.isfinite(t1) else (None, math.nan)
+    recording = _Recording(flow, z, mode, T, spp)
+    t1 = end.t_up
+    if flow._layer or not math.isfinite(t1):  # a boundary layer's marker is not the kernel's switch
+        recording = recording()
+        t1 = _section_guess(flow, recording)
+    sec, t_sec = None, math.nan
+    if math.isfinite(t1):
+        times, n = _section_runs(t1, T, spp)
+        ends = flow.advance(np.tile(z, (3, 1)), np.full(3, mode), times, n)
+        if ends.diverged.any():
+            raise NewtonFailed("the loop diverged on the orbit")
+        sec, t_sec = _section_state(flow, times, ends.z)
+    # the multipliers: the finite-difference Jacobian itself (not a quasi-Newton one) at the orbit
+    # and the finest step, from the level's last kernel call
+    lam, half = floquet(end.jacobian, sym)
     return OrbitResult(loop=loop, controller=controller, period=T, amplitude=q["amplitude"], power=q["power"],
                        first_harmonic=q["first_harmonic"], multipliers=tuple(complex(x) for x in lam),
                        half_period_multipliers=tuple(complex(x) for x in half), symmetric=sym,
                        state=tuple(z), mode=int(mode), section_state=None if sec is None else tuple(sec),
                        section_time=t_sec, steps=N, error=err, newton_iterations=iters,
-                       measured_period=q["period"], trajectory=q["trajectory"])
+                       measured_period=q["period"], recording=recording)
 
 
 def _converge(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, rtol: float, max_steps: int,
               fd_step: float):
-    """Step doubling from N steps per shooting interval until every quantity moves by < 15 rtol, the
-    Jacobian carried from level to level (each level moves the orbit by the discretisation error
-    only). Returns ``(z, T, N, metrics, error, iterations)``."""
-    prev = J = start = None
+    """Step doubling from N steps per shooting interval until every quantity moves by < 15 rtol, each
+    level's Newton starting from the level before (it moves the orbit by the discretisation error
+    only) with its fresh Jacobian. Returns ``(z, T, N, level_end, error, iterations)``."""
     z0, T0 = z, T
     # Newton to well below rtol at each level, so that the levels differ by the discretisation only
     tol = min(max(1e-3 * rtol, 1e-13), 1e-9)
     while True:
         try:
-            z, T, J, iters = newton_orbit(flow, z, T, mode, N, sym, tol=tol, eps=fd_step, jacobian=J, start=start)
+            z, T, _, iters = newton_orbit(flow, z, T, mode, N, sym, tol=tol, eps=fd_step)
+            break
         except NewtonFailed:
-            if prev is not None or 2 * N > min(COARSE_RETRY, max_steps):
+            if 2 * N > min(COARSE_RETRY, max_steps):
                 raise
             z, T, N = z0, T0, 2 * N  # a coarse first level may be too coarse for a stiff loop
-            continue
-        q, start = _measure_and_residual(flow, z, T, mode, N, sym)
-        if prev is not None:
-            err = {k: abs(q[k] - prev[k]) / 15.0 / max(abs(q[k]), 1e-300) for k in QUANTITIES}
-            if max(err.values()) <= rtol or 2 * N > max_steps:
-                return z, T, N, q, err, iters
-        prev = q
+    end = _close_level(flow, z, T, mode, N, sym, fd_step)
+    while True:
+        prev = end.metrics
         N *= 2
+        z, T, iters, end = _next_level(flow, z, T, mode, N, sym, tol, fd_step, end)
+        q = end.metrics
+        err = {k: abs(q[k] - prev[k]) / 15.0 / max(abs(q[k]), 1e-300) for k in QUANTITIES}
+        if max(err.values()) <= rtol or 2 * N > max_steps:
+            return z, T, N, end, err, iters
 
 
 def _initial(flow, guess):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -44,7 +45,13 @@ class OrbitResult:
     error: dict
     newton_iterations: int
     measured_period: float
-    trajectory: dict | None = field(default=None, repr=False, compare=False)
+    #: the trajectory over one period (a dict), or a callable that records it when first read
+    recording: Any = field(default=None, repr=False, compare=False)
+
+    @cached_property
+    def trajectory(self) -> dict | None:
+        """One period of the orbit from ``state``, every step: ``t``, ``sigma``, ``u``, ``ubar``."""
+        return self.recording() if callable(self.recording) else self.recording
 
     @property
     def frequency(self) -> float:

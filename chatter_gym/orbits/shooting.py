@@ -42,7 +42,7 @@ from ..sim.steady import window_length
 from .flow import LoopFlow
 
 __all__ = ["NewtonFailed", "shoot", "newton_orbit", "floquet", "guess_from_simulation", "guess_from_hb",
-           "DEFAULT_FD_STEP"]
+           "fd_points", "fd_jacobian", "DEFAULT_FD_STEP", "NOISE_FLOOR"]
 
 #: Relative step of the central differences: the step study (docs/orbits.md) gives the multipliers of
 #: the relay to ~1e-9 for steps 1e-6 .. 1e-4 (truncation ~h^2 above, round-off ~1e-16/h below).
@@ -75,12 +75,7 @@ def shoot(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool, eps: flo
     ``extra = (durations, steps)``: more runs from ``(z, mode)`` in the same call; their end points
     are returned as a fourth item."""
     d = flow.d
-    sc = _scales(flow, z, T)
-    h = eps * sc
-    P = np.tile(np.append(z, T), (2 * (d + 1) + 1, 1))
-    for j in range(d + 1):
-        P[1 + 2 * j, j] += h[j]
-        P[2 + 2 * j, j] -= h[j]
+    P, h = fd_points(flow, z, T, eps)
     dur = P[:, -1] / 2 if symmetric else P[:, -1]
     n_steps = np.full(P.shape[0], steps)
     if extra is not None:
@@ -90,13 +85,30 @@ def shoot(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool, eps: flo
     if out.diverged.any():
         raise NewtonFailed("the loop diverged during shooting")
     G = out.z + P[:, :d] if symmetric else out.z - P[:, :d]
-    J = np.empty((d, d + 1))
-    for j in range(d + 1):
-        J[:, j] = (G[1 + 2 * j] - G[2 + 2 * j]) / (2 * h[j])
+    J = fd_jacobian(G, h)
     ok = bool(out.modes[0] == (-mode if symmetric else mode))
     if extra is not None:
         return G[0], J, ok, out.z[2 * (d + 1) + 1:]
     return G[0], J, ok
+
+
+def fd_points(flow: LoopFlow, z, T, eps: float = DEFAULT_FD_STEP):
+    r"""The :math:`2(d+1)+1` points :math:`(z, T)` of a central-difference Jacobian, ``(z, T)`` itself
+    first, then :math:`\pm h_j` in each unknown in turn, and the steps :math:`h`."""
+    d = flow.d
+    h = eps * _scales(flow, z, T)
+    P = np.tile(np.append(z, T), (2 * (d + 1) + 1, 1))
+    j = np.arange(d + 1)
+    P[1 + 2 * j, j] += h
+    P[2 + 2 * j, j] -= h
+    return P, h
+
+
+def fd_jacobian(G: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """The Jacobian :math:`(d \times (d+1))` from the residuals ``G`` at the :func:`fd_points` (rows
+    beyond them are ignored)."""
+    k = len(h)
+    return ((G[1:2 * k:2] - G[2:2 * k + 1:2]) / (2 * h[:, None])).T
 
 
 def newton_orbit(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool, *, tol: float = 1e-13,
