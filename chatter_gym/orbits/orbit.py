@@ -26,7 +26,8 @@ from ..params import FirstOrderSMC, Loop
 from .flow import LoopFlow
 from .results import OrbitResult
 from .shooting import (DEFAULT_FD_STEP, NOISE_FLOOR, NewtonFailed, _newton_step, _scales, default_symmetric,
-                       fd_jacobian, fd_points, floquet, guess_from_hb, guess_from_simulation, newton_orbit)
+                       fd_jacobian, fd_points, floquet, guess_from_hb, guess_from_simulation, newton_orbit,
+                       residual)
 
 __all__ = ["orbit", "orbit_metrics", "marker_level", "QUANTITIES", "NewtonFailed"]
 
@@ -36,6 +37,12 @@ COARSE_RETRY = 256
 #: The simulation guess tried first: windows of 5 periods agreeing to 1e-3 (Newton needs no more
 #: where the orbit attracts; the default, 20 periods to 1e-4, is the fallback).
 LOOSE_GUESS = {"periods": 5, "rtol": 1e-3}
+#: Its resolution for the relay (FOSMC): a quarter of the default, 50 steps per estimated period.
+#: RK4's error there (~1e-5) is far below what Newton needs, and the run is most of the orbit's work
+#: where the orbit attracts slowly. Not for STA or PFSM: their discrete orbit depends at 1e-7 to
+#: 1e-6 on where the step grid starts on it (docs/orbits.md, Limits), so a guess from a coarser run
+#: lands Newton on another phase of the orbit and moves the results by that much.
+RELAY_GUESS_STEPS_PER_PERIOD = 50
 
 
 def orbit_metrics(flow: LoopFlow, z, T: float, mode: int, steps_per_period: int) -> dict:
@@ -89,27 +96,42 @@ def _close_level(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, fd_s
 
 
 def _next_level(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, tol: float, fd_step: float,
-                prev: _LevelEnd):
+                prev: _LevelEnd, curvature: float):
     """Newton at N steps per interval from the orbit of the level with N/2, whose Jacobian (fresh, at
-    that orbit) and residual at N it carries. The level moves the orbit by the discretisation error
-    only, so one step with that Jacobian usually lands within ``tol``: the point after it is closed at
-    once (:func:`_close_level`), and kept if the next step is below ``tol``. Returns
-    ``(z, T, iterations, level_end)``."""
+    that orbit) and residual at N it carries. Returns ``(z, T, iterations, level_end, curvature)``.
+
+    The level moves the orbit by the discretisation error only: the first step s1 is small and the
+    next one, from a Jacobian at that distance, is s2 ~ c s1^2. Where that is predicted below ``tol``
+    (``curvature`` c from the level before; 0 at the first), the point after s1 is closed at once
+    (:func:`_close_level`, one call) and kept if s2 is below ``tol``. Elsewhere (near a fold, where the
+    level moves the orbit ~1/(1 - lambda) times more, c ~ 100) Newton runs on single residuals first
+    and closes the converged point, which costs fewer kernel steps than a close that is not kept."""
     G, ok = prev.next_start
-    step = _newton_step(flow, prev.jacobian, G, z, T, _scales(flow, z, T))
-    z1, T1 = z + step[:-1], T + step[-1]
-    if not np.all(np.isfinite(z1)):
+    sc = _scales(flow, z, T)
+    step = _newton_step(flow, prev.jacobian, G, z, T, sc)
+    s1 = float(np.max(np.abs(step) / sc))
+    z, T = z + step[:-1], T + step[-1]
+    if not np.all(np.isfinite(z)):
         raise NewtonFailed("Newton diverged")
-    end = _close_level(flow, z1, T1, mode, N, sym, fd_step)
-    G1, ok1 = end.start
-    sc1 = _scales(flow, z1, T1)
-    size1 = float(np.max(np.abs(step) / _scales(flow, z, T)))
-    size2 = float(np.max(np.abs(_newton_step(flow, end.jacobian, G1, z1, T1, sc1)) / sc1))
-    if ok1 and (size2 <= tol or (size2 <= NOISE_FLOOR and size2 > 0.5 * size1)):
-        return z1, T1, 1, end
-    z, T, _, iters = newton_orbit(flow, z1, T1, mode, N, sym, tol=tol, eps=fd_step, jacobian=end.jacobian,
-                                  start=end.start)
-    return z, T, iters + 1, _close_level(flow, z, T, mode, N, sym, fd_step)
+    if curvature * s1 * s1 <= tol:
+        size, end = s1, None
+        for trial in (1, 2):
+            end = _close_level(flow, z, T, mode, N, sym, fd_step)
+            (G, ok), sc = end.start, _scales(flow, z, T)
+            step = _newton_step(flow, end.jacobian, G, z, T, sc)
+            new = float(np.max(np.abs(step) / sc))
+            if trial == 1:
+                curvature = new / max(s1 * s1, 1e-300)
+            if ok and (new <= tol or (new <= NOISE_FLOOR and new > 0.5 * size)):
+                return z, T, trial, end, curvature
+            z, T, size = z + step[:-1], T + step[-1], new
+        start, J = None, end.jacobian
+    else:
+        start, J = residual(flow, z, T, mode, N, sym), prev.jacobian
+        sc = _scales(flow, z, T)
+        curvature = float(np.max(np.abs(_newton_step(flow, J, start[0], z, T, sc)) / sc)) / max(s1 * s1, 1e-300)
+    z, T, _, iters = newton_orbit(flow, z, T, mode, N, sym, tol=tol, eps=fd_step, jacobian=J, start=start)
+    return z, T, iters + 1, _close_level(flow, z, T, mode, N, sym, fd_step), curvature
 
 
 def marker_level(controller) -> float:
@@ -203,7 +225,10 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
     # the stable orbit the loop settles on: a short simulation is guess enough, unless Newton then
     # fails or lands on an unstable orbit (near a fold both are close), and then a settled one is
     try:
-        o = _solve(*args, *guess_from_simulation(loop, controller, flow, x0=x0, **LOOSE_GUESS))
+        loose = dict(LOOSE_GUESS)
+        if isinstance(controller, FirstOrderSMC):
+            loose["steps_per_period"] = RELAY_GUESS_STEPS_PER_PERIOD
+        o = _solve(*args, *guess_from_simulation(loop, controller, flow, x0=x0, **loose))
         if o.stable:
             return o
     except NewtonFailed:
@@ -256,11 +281,11 @@ def _converge(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, rtol: f
             if 2 * N > min(COARSE_RETRY, max_steps):
                 raise
             z, T, N = z0, T0, 2 * N  # a coarse first level may be too coarse for a stiff loop
-    end = _close_level(flow, z, T, mode, N, sym, fd_step)
+    end, curvature = _close_level(flow, z, T, mode, N, sym, fd_step), 0.0
     while True:
         prev = end.metrics
         N *= 2
-        z, T, iters, end = _next_level(flow, z, T, mode, N, sym, tol, fd_step, end)
+        z, T, iters, end, curvature = _next_level(flow, z, T, mode, N, sym, tol, fd_step, end, curvature)
         q = end.metrics
         err = {k: abs(q[k] - prev[k]) / 15.0 / max(abs(q[k]), 1e-300) for k in QUANTITIES}
         if max(err.values()) <= rtol or 2 * N > max_steps:

@@ -38,7 +38,7 @@ import numpy as np
 
 from ..sim.batch import LoopBatch
 from ..params import FirstOrderSMC, Loop
-from ..sim.steady import window_length
+from ..sim.stepsize import STEPS_PER_PERIOD, chattering_period_estimate, step_size
 from .flow import LoopFlow
 
 __all__ = ["NewtonFailed", "shoot", "newton_orbit", "floquet", "guess_from_simulation", "guess_from_hb",
@@ -207,11 +207,13 @@ def guess_from_hb(flow: LoopFlow, amplitude: float, frequency: float):
 
 
 def guess_from_simulation(loop: Loop, controller, flow: LoopFlow, *, x0: float = 1.0, periods: int = 20,
-                          max_windows: int = 200, rtol: float = 1e-4):
+                          max_windows: int = 200, rtol: float = 1e-4, steps_per_period: int = STEPS_PER_PERIOD):
     """First guess from a run of the loop from ``x0`` until two windows agree to ``rtol``: the period
-    and the state a quarter period after an upward zero crossing of sigma (mid-arc)."""
-    b = LoopBatch(loop, controller, x0=x0)
-    W = window_length(loop, None, periods)
+    and the state a quarter period after an upward zero crossing of sigma (mid-arc). The run's step
+    is :func:`~chatter_gym.sim.stepsize.step_size` at ``steps_per_period``."""
+    est = chattering_period_estimate(loop)  # one harmonic balance for both the window and the step
+    W = periods * est  # window_length(loop, None, periods)
+    b = LoopBatch(loop, controller, x0=x0, dt=step_size(loop, steps_per_period=steps_per_period, period_estimate=est))
     b.advance(W, measure_from=np.inf, metrics=False)
     prev = b.advance(W)
     for _ in range(max_windows):

@@ -62,13 +62,16 @@ def chattering_period_estimate(loop: Loop) -> float:
     return 2.0 * math.pi * (tau if math.isfinite(tau) else 1.0)
 
 
-def step_size(loop: Loop, disturbance: Disturbance | None = None, steps_per_period: int = STEPS_PER_PERIOD) -> float:
+def step_size(loop: Loop, disturbance: Disturbance | None = None, steps_per_period: int = STEPS_PER_PERIOD, *,
+              period_estimate: float | None = None) -> float:
     """Default step: the smallest of the estimated chattering period, the fastest time constant
     and the disturbance period, each divided by its resolution (all resolutions scale with
-    ``steps_per_period`` / :data:`STEPS_PER_PERIOD`)."""
+    ``steps_per_period`` / :data:`STEPS_PER_PERIOD`). ``period_estimate``: the value of
+    :func:`chattering_period_estimate` if the caller has it already (it solves a harmonic balance)."""
     check_int("steps_per_period", steps_per_period, 4)
     scale = steps_per_period / STEPS_PER_PERIOD
-    h = chattering_period_estimate(loop) / steps_per_period
+    est = chattering_period_estimate(loop) if period_estimate is None else float(period_estimate)
+    h = est / steps_per_period
     tau = fastest_time_scale(loop)
     if math.isfinite(tau):
         h = min(h, tau / (STEPS_PER_TIME_CONSTANT * scale))
