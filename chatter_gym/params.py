@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -171,9 +172,10 @@ class Loop:
                    TransferFunction(_as_coefficients("actuator_num", actuator_num),
                                     _as_coefficients("actuator_den", actuator_den)))
 
-    @property
+    @cached_property
     def W(self) -> TransferFunction:
-        """Open-loop linear part :math:`W(s) = G_a(s) G(s)`."""
+        """Open-loop linear part :math:`W(s) = G_a(s) G(s)` (the product is formed once per loop: harmonic
+        balance, the step size and the realisation read it many times)."""
         return self.actuator * self.plant
 
     @property
