@@ -169,6 +169,8 @@ def _check_rows(z: np.ndarray, durations) -> np.ndarray:
     durations = np.asarray(durations, dtype=float)
     if durations.shape != (z.shape[0],):
         durations = np.broadcast_to(durations, (z.shape[0],))
-    if not (np.all(durations > 0) and np.all(np.isfinite(z))):
-        raise ValueError("durations must be > 0 and z finite")
+    # one reduction each (this runs at every shooting call): min > 0 is False for NaN too
+    if not (durations.min() > 0 and np.isfinite(z.sum())):
+        if not (np.all(durations > 0) and np.all(np.isfinite(z))):
+            raise ValueError("durations must be > 0 and z finite")
     return durations
