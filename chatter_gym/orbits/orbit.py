@@ -6,34 +6,30 @@ amplitude :math:`\sup|\sigma|`, power :math:`\langle\dot\sigma^2\rangle`, first 
 ``15 * rtol`` relative: RK4 is 4th order, so the error of the finer one is the difference over 15
 (Richardson), and that estimate is reported as ``error``.
 
-Work per orbit. Newton is a quasi-Newton (:func:`~chatter_gym.orbits.shooting.newton_orbit`): one
-finite-difference Jacobian at the first guess, Broyden updates after it, and the same Jacobian
-carried to the finer levels (each moves the orbit by the discretisation error only). The metrics of
-a level and the residual that the next level starts from share one kernel call; so do the final
-Jacobian (the multipliers need the Jacobian itself, at the converged orbit and the finest step) and
-the runs that locate the section state. The first level is coarse (64 steps per interval by
-default), and a first level where Newton fails is retried with twice the steps.
+Work per orbit (kernel calls cost more than their steps here, so they are few). The first level is
+a quasi-Newton (:func:`~chatter_gym.orbits.shooting.newton_orbit`: one finite-difference Jacobian at
+the first guess, Broyden updates after it); it is coarse (64 steps per interval by default), and a
+first level where Newton fails is retried with twice the steps. Each level ends in one call at its
+orbit that gives the metrics, a fresh Jacobian and the next level's starting residual, and the next
+level usually needs just that one call (:mod:`chatter_gym.orbits.levels`). The multipliers are the
+finest level's Jacobian's. One more call locates the section state from the kernel's up marker; the
+trajectory is recorded only when ``OrbitResult.trajectory`` is read.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..params import FirstOrderSMC, Loop
 from .flow import LoopFlow
 from .results import OrbitResult
-from .shooting import (DEFAULT_FD_STEP, NOISE_FLOOR, NewtonFailed, _newton_step, _scales, default_symmetric,
-                       fd_jacobian, fd_points, floquet, guess_from_hb, guess_from_simulation, newton_orbit,
-                       residual)
+from .levels import QUANTITIES, converge, level_metrics
+from .shooting import DEFAULT_FD_STEP, NewtonFailed, default_symmetric, floquet, guess_from_hb, guess_from_simulation
 
 __all__ = ["orbit", "orbit_metrics", "marker_level", "QUANTITIES", "NewtonFailed"]
 
-QUANTITIES = ("period", "amplitude", "power", "first_harmonic")
-#: A first level that fails is retried with twice the steps, up to this many per shooting interval.
-COARSE_RETRY = 256
 #: The simulation guess tried first: windows of 5 periods agreeing to 1e-3 (Newton needs no more
 #: where the orbit attracts; the default, 20 periods to 1e-4, is the fallback).
 LOOSE_GUESS = {"periods": 5, "rtol": 1e-3}
@@ -49,89 +45,7 @@ def orbit_metrics(flow: LoopFlow, z, T: float, mode: int, steps_per_period: int)
     """Kernel-measured metrics over whole periods of the orbit through ``(z, mode)``: three periods from
     a mid-arc point hold the up markers that the power (two periods) and the first harmonic (the
     second to the third marker, projected on the period before) need."""
-    return _metrics(flow.advance(z[None], [mode], 3 * T, 3 * steps_per_period, measure=True).metrics, 0)
-
-
-def _metrics(m: dict, i: int) -> dict:
-    f = float(m["frequency"][i])
-    return {"period": 2 * math.pi / f if f > 0 else math.nan, "amplitude": float(m["amplitude"][i]),
-            "power": float(m["power"][i]), "first_harmonic": float(m["first_harmonic"][i]),
-            "half_peak_to_peak": float(m["half_peak_to_peak"][i])}
-
-
-@dataclass(frozen=True)
-class _LevelEnd:
-    """What one kernel call gives at a point of a level (see :func:`_close_level`)."""
-
-    metrics: dict
-    t_up: float       # time of the first up marker after the point (NaN if not found)
-    start: tuple      # (G, end_mode_ok) at the point, N steps per interval
-    jacobian: np.ndarray
-    next_start: tuple  # (G, end_mode_ok) at the point, 2N steps per interval
-
-
-def _close_level(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, fd_step: float) -> _LevelEnd:
-    """ONE kernel call at a point ``(z, T)`` of the level with N steps per shooting interval: the
-    metrics (:func:`orbit_metrics`), the finite-difference Jacobian at N (whose first row is the
-    residual at the point; the next level's Newton starts from it, and the multipliers are taken from
-    the finest level's) and the residual at 2N that the next level starts from."""
-    d = flow.d
-    spp = 2 * N if sym else N
-    P, h = fd_points(flow, z, T, fd_step)
-    k = P.shape[0]
-    pts = np.vstack([z, P[:, :d], z])
-    dur = np.concatenate([[3 * T], P[:, -1] / 2 if sym else P[:, -1], [T / 2 if sym else T]])
-    steps = np.concatenate([[3 * spp], np.full(k, N), [2 * N]])
-    measure = np.zeros(k + 2, dtype=bool)
-    measure[0] = True
-    out = flow.advance(pts, np.full(k + 2, mode), dur, steps, measure=measure)
-    if out.diverged.any():
-        raise NewtonFailed("the loop diverged on the orbit")
-    G = out.z[1:] + pts[1:] if sym else out.z[1:] - pts[1:]
-    ok = out.modes[1:] == (-mode if sym else mode)
-    # the measure row's third up marker is the first one plus two periods (the run is periodic on its grid)
-    t_up = float(out.last_up_marker[0] - 2 * T)
-    return _LevelEnd(_metrics(out.metrics, 0), t_up if 0 < t_up < T else math.nan, (G[0], bool(ok[0])),
-                     fd_jacobian(G[:k], h), (G[-1], bool(ok[-1])))
-
-
-def _next_level(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, tol: float, fd_step: float,
-                prev: _LevelEnd, curvature: float):
-    """Newton at N steps per interval from the orbit of the level with N/2, whose Jacobian (fresh, at
-    that orbit) and residual at N it carries. Returns ``(z, T, iterations, level_end, curvature)``.
-
-    The level moves the orbit by the discretisation error only: the first step s1 is small and the
-    next one, from a Jacobian at that distance, is s2 ~ c s1^2. Where that is predicted below ``tol``
-    (``curvature`` c from the level before; 0 at the first), the point after s1 is closed at once
-    (:func:`_close_level`, one call) and kept if s2 is below ``tol``. Elsewhere (near a fold, where the
-    level moves the orbit ~1/(1 - lambda) times more, c ~ 100) Newton runs on single residuals first
-    and closes the converged point, which costs fewer kernel steps than a close that is not kept."""
-    G, ok = prev.next_start
-    sc = _scales(flow, z, T)
-    step = _newton_step(flow, prev.jacobian, G, z, T, sc)
-    s1 = float(np.max(np.abs(step) / sc))
-    z, T = z + step[:-1], T + step[-1]
-    if not np.all(np.isfinite(z)):
-        raise NewtonFailed("Newton diverged")
-    if curvature * s1 * s1 <= tol:
-        size, end = s1, None
-        for trial in (1, 2):
-            end = _close_level(flow, z, T, mode, N, sym, fd_step)
-            (G, ok), sc = end.start, _scales(flow, z, T)
-            step = _newton_step(flow, end.jacobian, G, z, T, sc)
-            new = float(np.max(np.abs(step) / sc))
-            if trial == 1:
-                curvature = new / max(s1 * s1, 1e-300)
-            if ok and (new <= tol or (new <= NOISE_FLOOR and new > 0.5 * size)):
-                return z, T, trial, end, curvature
-            z, T, size = z + step[:-1], T + step[-1], new
-        start, J = None, end.jacobian
-    else:
-        start, J = residual(flow, z, T, mode, N, sym), prev.jacobian
-        sc = _scales(flow, z, T)
-        curvature = float(np.max(np.abs(_newton_step(flow, J, start[0], z, T, sc)) / sc)) / max(s1 * s1, 1e-300)
-    z, T, _, iters = newton_orbit(flow, z, T, mode, N, sym, tol=tol, eps=fd_step, jacobian=J, start=start)
-    return z, T, iters + 1, _close_level(flow, z, T, mode, N, sym, fd_step), curvature
+    return level_metrics(flow.advance(z[None], [mode], 3 * T, 3 * steps_per_period, measure=True).metrics, 0)
 
 
 def marker_level(controller) -> float:
@@ -239,7 +153,7 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
 def _solve(loop, controller, flow: LoopFlow, sym: bool, steps: int, rtol: float, max_steps: int, fd_step: float,
            z, T: float, mode: int) -> OrbitResult:
     """:func:`orbit` from the first guess ``(z, T, mode)``."""
-    z, T, N, end, err, iters = _converge(flow, z, T, mode, steps, sym, rtol, max_steps, fd_step)
+    z, T, N, end, err, iters = converge(flow, z, T, mode, steps, sym, rtol, max_steps, fd_step)
     q = end.metrics
     spp = 2 * N if sym else N
     recording = _Recording(flow, z, mode, T, spp)
@@ -263,33 +177,6 @@ def _solve(loop, controller, flow: LoopFlow, sym: bool, steps: int, rtol: float,
                        state=tuple(z), mode=int(mode), section_state=None if sec is None else tuple(sec),
                        section_time=t_sec, steps=N, error=err, newton_iterations=iters,
                        measured_period=q["period"], recording=recording)
-
-
-def _converge(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, rtol: float, max_steps: int,
-              fd_step: float):
-    """Step doubling from N steps per shooting interval until every quantity moves by < 15 rtol, each
-    level's Newton starting from the level before (it moves the orbit by the discretisation error
-    only) with its fresh Jacobian. Returns ``(z, T, N, level_end, error, iterations)``."""
-    z0, T0 = z, T
-    # Newton to well below rtol at each level, so that the levels differ by the discretisation only
-    tol = min(max(1e-3 * rtol, 1e-13), 1e-9)
-    while True:
-        try:
-            z, T, _, iters = newton_orbit(flow, z, T, mode, N, sym, tol=tol, eps=fd_step)
-            break
-        except NewtonFailed:
-            if 2 * N > min(COARSE_RETRY, max_steps):
-                raise
-            z, T, N = z0, T0, 2 * N  # a coarse first level may be too coarse for a stiff loop
-    end, curvature = _close_level(flow, z, T, mode, N, sym, fd_step), 0.0
-    while True:
-        prev = end.metrics
-        N *= 2
-        z, T, iters, end, curvature = _next_level(flow, z, T, mode, N, sym, tol, fd_step, end, curvature)
-        q = end.metrics
-        err = {k: abs(q[k] - prev[k]) / 15.0 / max(abs(q[k]), 1e-300) for k in QUANTITIES}
-        if max(err.values()) <= rtol or 2 * N > max_steps:
-            return z, T, N, end, err, iters
 
 
 def _initial(flow, guess):

@@ -1,0 +1,134 @@
+r"""The levels of :func:`~chatter_gym.orbits.orbit`: Newton at N RK4 steps per shooting interval, then
+at 2N, ... until the quantities converge (Richardson).
+
+Each level ends in ONE kernel call at the orbit (:func:`close_level`): the metrics, a fresh
+finite-difference Jacobian (the next level's Newton starts from it, and the multipliers are those of
+the finest level's) and the residual the next level starts from. The next level's first Newton point
+is closed at once where its Newton step is predicted below the tolerance (:func:`next_level`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .flow import LoopFlow
+from .shooting import (NOISE_FLOOR, NewtonFailed, _newton_step, _scales, fd_jacobian, fd_points, newton_orbit,
+                       residual)
+
+__all__ = ["QUANTITIES", "COARSE_RETRY", "LevelEnd", "close_level", "next_level", "converge", "level_metrics"]
+
+QUANTITIES = ("period", "amplitude", "power", "first_harmonic")
+#: A first level that fails is retried with twice the steps, up to this many per shooting interval.
+COARSE_RETRY = 256
+
+
+def level_metrics(m: dict, i: int) -> dict:
+    f = float(m["frequency"][i])
+    return {"period": 2 * math.pi / f if f > 0 else math.nan, "amplitude": float(m["amplitude"][i]),
+            "power": float(m["power"][i]), "first_harmonic": float(m["first_harmonic"][i]),
+            "half_peak_to_peak": float(m["half_peak_to_peak"][i])}
+
+
+@dataclass(frozen=True)
+class LevelEnd:
+    """What one kernel call gives at a point of a level (see :func:`_close_level`)."""
+
+    metrics: dict
+    t_up: float       # time of the first up marker after the point (NaN if not found)
+    start: tuple      # (G, end_mode_ok) at the point, N steps per interval
+    jacobian: np.ndarray
+    next_start: tuple  # (G, end_mode_ok) at the point, 2N steps per interval
+
+
+def close_level(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, fd_step: float) -> LevelEnd:
+    """ONE kernel call at a point ``(z, T)`` of the level with N steps per shooting interval: the
+    metrics (:func:`orbit_metrics`), the finite-difference Jacobian at N (whose first row is the
+    residual at the point; the next level's Newton starts from it, and the multipliers are taken from
+    the finest level's) and the residual at 2N that the next level starts from."""
+    d = flow.d
+    spp = 2 * N if sym else N
+    P, h = fd_points(flow, z, T, fd_step)
+    k = P.shape[0]
+    pts = np.vstack([z, P[:, :d], z])
+    dur = np.concatenate([[3 * T], P[:, -1] / 2 if sym else P[:, -1], [T / 2 if sym else T]])
+    steps = np.concatenate([[3 * spp], np.full(k, N), [2 * N]])
+    measure = np.zeros(k + 2, dtype=bool)
+    measure[0] = True
+    out = flow.advance(pts, np.full(k + 2, mode), dur, steps, measure=measure)
+    if out.diverged.any():
+        raise NewtonFailed("the loop diverged on the orbit")
+    G = out.z[1:] + pts[1:] if sym else out.z[1:] - pts[1:]
+    ok = out.modes[1:] == (-mode if sym else mode)
+    # the measure row's third up marker is the first one plus two periods (the run is periodic on its grid)
+    t_up = float(out.last_up_marker[0] - 2 * T)
+    return LevelEnd(level_metrics(out.metrics, 0), t_up if 0 < t_up < T else math.nan, (G[0], bool(ok[0])),
+                     fd_jacobian(G[:k], h), (G[-1], bool(ok[-1])))
+
+
+def next_level(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, tol: float, fd_step: float,
+                prev: LevelEnd, curvature: float):
+    """Newton at N steps per interval from the orbit of the level with N/2, whose Jacobian (fresh, at
+    that orbit) and residual at N it carries. Returns ``(z, T, iterations, level_end, curvature)``.
+
+    The level moves the orbit by the discretisation error only: the first step s1 is small and the
+    next one, from a Jacobian at that distance, is s2 ~ c s1^2. Where that is predicted below ``tol``
+    (``curvature`` c from the level before; 0 at the first), the point after s1 is closed at once
+    (:func:`_close_level`, one call) and kept if s2 is below ``tol``. Elsewhere (near a fold, where the
+    level moves the orbit ~1/(1 - lambda) times more, c ~ 100) Newton runs on single residuals first
+    and closes the converged point, which costs fewer kernel steps than a close that is not kept."""
+    G, ok = prev.next_start
+    sc = _scales(flow, z, T)
+    step = _newton_step(flow, prev.jacobian, G, z, T, sc)
+    s1 = float(np.max(np.abs(step) / sc))
+    z, T = z + step[:-1], T + step[-1]
+    if not np.all(np.isfinite(z)):
+        raise NewtonFailed("Newton diverged")
+    if curvature * s1 * s1 <= tol:
+        size, end = s1, None
+        for trial in (1, 2):
+            end = close_level(flow, z, T, mode, N, sym, fd_step)
+            (G, ok), sc = end.start, _scales(flow, z, T)
+            step = _newton_step(flow, end.jacobian, G, z, T, sc)
+            new = float(np.max(np.abs(step) / sc))
+            if trial == 1:
+                curvature = new / max(s1 * s1, 1e-300)
+            if ok and (new <= tol or (new <= NOISE_FLOOR and new > 0.5 * size)):
+                return z, T, trial, end, curvature
+            z, T, size = z + step[:-1], T + step[-1], new
+        start, J = None, end.jacobian
+    else:
+        start, J = residual(flow, z, T, mode, N, sym), prev.jacobian
+        sc = _scales(flow, z, T)
+        curvature = float(np.max(np.abs(_newton_step(flow, J, start[0], z, T, sc)) / sc)) / max(s1 * s1, 1e-300)
+    z, T, _, iters = newton_orbit(flow, z, T, mode, N, sym, tol=tol, eps=fd_step, jacobian=J, start=start)
+    return z, T, iters + 1, close_level(flow, z, T, mode, N, sym, fd_step), curvature
+
+
+def converge(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, rtol: float, max_steps: int,
+              fd_step: float):
+    """Step doubling from N steps per shooting interval until every quantity moves by < 15 rtol, each
+    level's Newton starting from the level before (it moves the orbit by the discretisation error
+    only) with its fresh Jacobian. Returns ``(z, T, N, level_end, error, iterations)``."""
+    z0, T0 = z, T
+    # Newton to well below rtol at each level, so that the levels differ by the discretisation only
+    tol = min(max(1e-3 * rtol, 1e-13), 1e-9)
+    while True:
+        try:
+            z, T, _, iters = newton_orbit(flow, z, T, mode, N, sym, tol=tol, eps=fd_step)
+            break
+        except NewtonFailed:
+            if 2 * N > min(COARSE_RETRY, max_steps):
+                raise
+            z, T, N = z0, T0, 2 * N  # a coarse first level may be too coarse for a stiff loop
+    end, curvature = close_level(flow, z, T, mode, N, sym, fd_step), 0.0
+    while True:
+        prev = end.metrics
+        N *= 2
+        z, T, iters, end, curvature = next_level(flow, z, T, mode, N, sym, tol, fd_step, end, curvature)
+        q = end.metrics
+        err = {k: abs(q[k] - prev[k]) / 15.0 / max(abs(q[k]), 1e-300) for k in QUANTITIES}
+        if max(err.values()) <= rtol or 2 * N > max_steps:
+            return z, T, N, end, err, iters
