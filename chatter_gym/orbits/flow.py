@@ -74,8 +74,9 @@ class LoopFlow:
         self._x_to_z = self._from_canonical @ r.T
         # a boundary layer's kernel row depends on the step (thin layers run as the relay): no reuse
         self._layer = getattr(controller, "boundary_layer", 0.0) > 0
-        #: rows of the flow's batch: a central-difference Jacobian and three more (the section state)
-        self.max_rows = 2 * self.d + 6
+        #: rows of the flow's batch: a central-difference Jacobian, a metrics run and a residual (the
+        #: end of a level, orbits.levels.close_level); larger calls build a batch of their own
+        self.max_rows = 2 * self.d + 5
         self._batch = None
 
     def sigma(self, z: np.ndarray) -> np.ndarray:
