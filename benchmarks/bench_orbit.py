@@ -15,7 +15,8 @@ An orbit counts only if its own metrics are within 1e-6 of the reference too (it
 near a fold, HB's guess can lead Newton to the unstable orbit beside the stable one). The orbit's
 accuracy comes from its own Richardson estimate; the simulation setting is picked with the reference
 as the oracle, which a simulation-only user does not have. ``steps``/``calls``: kernel steps and
-kernel calls of one run (counted in an untimed pass). Goal: ratio >= 10.
+kernel calls of one run (counted in an untimed pass); the last column is the ratio of kernel steps
+(the work without the fixed costs of either side). Goal: ratio >= 10.
 Run: ``python benchmarks/bench_orbit.py``.
 """
 
@@ -112,7 +113,7 @@ def cheapest_simulation(loop, ctrl, ref, x0):
 def main() -> None:
     print(f"{'case':52s} {'lam':>5s} | {'orbit(sim)':>10s} {'err':>7s} | {'orbit(HB)':>9s} {'err':>7s} "
           f"{'steps':>6s} {'calls':>5s} | {'sim':>7s} {'err':>7s} {'setting':>19s} {'periods':>7s} {'steps':>6s} "
-          f"{'calls':>5s} | {'ratio':>6s}")
+          f"{'calls':>5s} | {'ratio':>6s} {'steps':>6s}")
     for label, loop, ctrl, x0 in CASES:
         ref = orbit(loop, ctrl, x0=x0)  # also the warm-up that compiles the kernel
         t_sim_guess, o = best_of(lambda: orbit(loop, ctrl, rtol=TOL, x0=x0))
@@ -128,9 +129,10 @@ def main() -> None:
             continue
         t_sim, setting, err, periods, n_sim = sim
         print(f"{head} {t_sim * 1e3:5.2f}ms {err:7.1e} {setting:>19s} {periods:7.0f} {n_sim['steps']:6d} "
-              f"{n_sim['calls']:5d} | {t_sim / min(valid):5.1f}x")
+              f"{n_sim['calls']:5d} | {t_sim / min(valid):5.1f}x {n_sim['steps'] / n_orb['steps']:5.1f}x")
     print(f"lam: the orbit's largest Floquet multiplier. ratio = simulation time / faster valid orbit time "
-          f"(goal >= 10x); err: worst relative difference over {', '.join(QTY)} to the reference orbit "
+          f"(goal >= 10x), steps: the same ratio of kernel steps; err: worst relative difference over "
+          f"{', '.join(QTY)} to the reference orbit "
           f"(Richardson error < 1e-10). Orbit steps/calls are those of the faster valid variant.")
 
 
