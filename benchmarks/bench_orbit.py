@@ -15,8 +15,10 @@ An orbit counts only if its own metrics are within 1e-6 of the reference too (it
 near a fold, HB's guess can lead Newton to the unstable orbit beside the stable one). The orbit's
 accuracy comes from its own Richardson estimate; the simulation setting is picked with the reference
 as the oracle, which a simulation-only user does not have. ``steps``/``calls``: kernel steps and
-kernel calls of one run (counted in an untimed pass); the last column is the ratio of kernel steps
-(the work without the fixed costs of either side). Goal: ratio >= 10.
+kernel calls of one run (counted in an untimed pass). Beside the ratio of wall-clock times, the ratio of
+CPU times (on a loaded machine the long simulation waits for a core more often than the short orbit
+runs, so best-of-N wall-clock times favour the orbit) and of kernel steps (the work without either
+side's fixed costs). Goal: ratio >= 10.
 Run: ``python benchmarks/bench_orbit.py``.
 """
 
@@ -54,12 +56,16 @@ REPEAT = 5
 
 
 def best_of(f, n=REPEAT):
-    best, out = math.inf, None
+    """``((wall, cpu), last result)``: the best wall-clock time and the best CPU time of the process
+    (``time.process_time``: without the time it waited for a core, which on a loaded machine penalises
+    long runs more than short ones; all threads' CPU is counted) over n runs."""
+    wall = cpu = math.inf
+    out = None
     for _ in range(n):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = f()
-        best = min(best, time.perf_counter() - t)
-    return best, out
+        wall, cpu = min(wall, time.perf_counter() - t), min(cpu, time.process_time() - c)
+    return (wall, cpu), out
 
 
 @contextmanager
@@ -113,7 +119,7 @@ def cheapest_simulation(loop, ctrl, ref, x0):
 def main() -> None:
     print(f"{'case':52s} {'lam':>5s} | {'orbit(sim)':>10s} {'err':>7s} | {'orbit(HB)':>9s} {'err':>7s} "
           f"{'steps':>6s} {'calls':>5s} | {'sim':>7s} {'err':>7s} {'setting':>19s} {'periods':>7s} {'steps':>6s} "
-          f"{'calls':>5s} | {'ratio':>6s} {'steps':>6s}")
+          f"{'calls':>5s} | {'ratio':>6s} {'cpu':>6s} {'steps':>6s}")
     for label, loop, ctrl, x0 in CASES:
         ref = orbit(loop, ctrl, x0=x0)  # also the warm-up that compiles the kernel
         t_sim_guess, o = best_of(lambda: orbit(loop, ctrl, rtol=TOL, x0=x0))
@@ -122,16 +128,18 @@ def main() -> None:
         with counting() as n_orb:
             hb_orbit(loop, ctrl) if t_hb == min(valid, default=math.nan) else orbit(loop, ctrl, rtol=TOL, x0=x0)
         sim, best_err = cheapest_simulation(loop, ctrl, ref, x0)
-        head = (f"{label:52s} {ref.spectral_radius:5.3f} | {t_sim_guess * 1e3:8.2f}ms {worst_error(o, ref):7.1e} | "
-                f"{t_hb * 1e3:7.2f}ms {worst_error(o_hb, ref):7.1e} {n_orb['steps']:6d} {n_orb['calls']:5d} |")
+        head = (f"{label:52s} {ref.spectral_radius:5.3f} | {t_sim_guess[0] * 1e3:8.2f}ms {worst_error(o, ref):7.1e} | "
+                f"{t_hb[0] * 1e3:7.2f}ms {worst_error(o_hb, ref):7.1e} {n_orb['steps']:6d} {n_orb['calls']:5d} |")
         if sim is None or not valid:
             print(f"{head} no valid {'simulation' if sim is None else 'orbit'} (best simulation error {best_err})")
             continue
         t_sim, setting, err, periods, n_sim = sim
-        print(f"{head} {t_sim * 1e3:5.2f}ms {err:7.1e} {setting:>19s} {periods:7.0f} {n_sim['steps']:6d} "
-              f"{n_sim['calls']:5d} | {t_sim / min(valid):5.1f}x {n_sim['steps'] / n_orb['steps']:5.1f}x")
+        best = min(valid)  # by wall-clock time, as the orbit variant counted
+        print(f"{head} {t_sim[0] * 1e3:5.2f}ms {err:7.1e} {setting:>19s} {periods:7.0f} {n_sim['steps']:6d} "
+              f"{n_sim['calls']:5d} | {t_sim[0] / best[0]:5.1f}x {t_sim[1] / best[1]:5.1f}x "
+              f"{n_sim['steps'] / n_orb['steps']:5.1f}x")
     print(f"lam: the orbit's largest Floquet multiplier. ratio = simulation time / faster valid orbit time "
-          f"(goal >= 10x), steps: the same ratio of kernel steps; err: worst relative difference over "
+          f"(goal >= 10x), cpu: the same ratio of CPU times, steps: of kernel steps; err: worst relative difference over "
           f"{', '.join(QTY)} to the reference orbit "
           f"(Richardson error < 1e-10). Orbit steps/calls are those of the faster valid variant.")
 
