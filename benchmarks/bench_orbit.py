@@ -19,7 +19,7 @@ kernel calls of one run (counted in an untimed pass). Beside the ratio of wall-c
 CPU times (on a loaded machine the long simulation waits for a core more often than the short orbit
 runs, so best-of-N wall-clock times favour the orbit) and of kernel steps (the work without either
 side's fixed costs). Goal: ratio >= 10.
-Run: ``python benchmarks/bench_orbit.py``.
+Run: ``python benchmarks/bench_orbit.py [--repeat N]``.
 """
 
 from __future__ import annotations
@@ -55,13 +55,13 @@ TOL = 1e-6
 REPEAT = 5
 
 
-def best_of(f, n=REPEAT):
+def best_of(f, n=None):
     """``((wall, cpu), last result)``: the best wall-clock time and the best CPU time of the process
     (``time.process_time``: without the time it waited for a core, which on a loaded machine penalises
     long runs more than short ones; all threads' CPU is counted) over n runs."""
     wall = cpu = math.inf
     out = None
-    for _ in range(n):
+    for _ in range(n or REPEAT):
         t, c = time.perf_counter(), time.process_time()
         out = f()
         wall, cpu = min(wall, time.perf_counter() - t), min(cpu, time.process_time() - c)
@@ -145,4 +145,9 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=REPEAT, help="best of this many runs (more on a loaded machine)")
+    REPEAT = max(1, ap.parse_args().repeat)
     main()
