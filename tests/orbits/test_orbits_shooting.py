@@ -117,3 +117,17 @@ def test_newton_reports_failure_instead_of_a_wrong_orbit():
     with pytest.raises(NewtonFailed):
         # relative degree 1 with an ideal relay: a sliding mode, no oscillation to start from
         orbit(Loop.from_coefficients([1.0], [1.0, 1.0]), FirstOrderSMC(1.0))
+
+
+def test_section_time_from_the_kernels_up_marker_agrees_with_the_recorded_period():
+    """The section crossing is taken from the kernel's event search in the metrics run; the trajectory
+    (recorded only when read) crosses the level there too (cubic through the recorded points)."""
+    import sys
+
+    orbit_module = sys.modules["chatter_gym.orbits.orbit"]
+    loop, ctrl = Loop.second_order_actuator(0.1), FirstOrderSMC(1.0, hysteresis=0.01)
+    o = orbit(loop, ctrl, rtol=1e-8)
+    tr = o.trajectory
+    h = tr["t"][1] - tr["t"][0]
+    assert tr["t"][0] == 0.0 and tr["t"][-1] == pytest.approx(o.period, rel=1e-12)
+    assert abs(o.section_time - orbit_module._section_guess(LoopFlow(loop, ctrl), tr)) < 1e-4 * h
