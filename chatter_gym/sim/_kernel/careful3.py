@@ -136,7 +136,7 @@ def _on_up_marker3(z, met, te, tmeas, tmark, tprev, nup, aq, ar, ah, harmonic):
     return (z[0], z[1], z[2], z[3], q, z[5], 0.0, 0.0), tmark, tprev, nup, aq, ah, acc
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _careful_step3(W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah,
                    sing_start, msub_sing, zero_event, tmeas, bound, harmonic):
     """:func:`~chatter_gym.sim._kernel.careful._careful_step` for n = 3 (same arguments but n, same returns)."""
