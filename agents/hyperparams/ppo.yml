@@ -109,6 +109,29 @@ ChatteringResidual-v0:
       checkpoint_freq: 100000
   eval_conditions: *held_out_eval
 
+# Setting A, residual actions with a second exact detent (ChatteringResidual-v1,
+# chatter_gym/envs/residual.py): a_c1 in [0.4, 0.65] applies the mu* rule's c1 = 2.127 exactly, so both
+# reference rules are actions the policy can hold. Otherwise the recipe of ChatteringResidual-v0.
+# Tried after the study and rejected on the validation set (agents/validation.py; docs/agents.md):
+# models/tried/A_residual_v1_seed0. Kept so that run can be reproduced.
+ChatteringResidual-v1:
+  env_kwargs:
+    mu_range: [4.0e-4, 0.25]
+    Omega_range: [0.4, 400.0]
+  max_episode_steps: 10
+  compare_episode_steps: 20
+  learning_rate: lin_1e-3
+  policy_kwargs:
+    features_extractor_class: mu_omega
+    features_extractor_kwargs: {frequencies: [0.5, 1, 2, 4, 8]}
+    log_std_init: -0.5
+  presets:
+    study:
+      timesteps: 500000
+      eval_freq: 100000
+      checkpoint_freq: 100000
+  eval_conditions: *held_out_eval
+
 # The same setting as a registered id: ChatteringHybrid-v0 has the hybrid family and the robust box
 # built in (chatter_gym.envs.registration), so it needs no env_kwargs here.
 ChatteringHybrid-v0:

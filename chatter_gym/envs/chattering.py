@@ -35,7 +35,9 @@ class ChatteringEnv(gym.Env):
     :math:`v = 0`, so STA restarts its integrator from 0. ``"residual"``: the ``"hybrid"`` physics
     with each action a bounded correction of ``hb_reward_rule``'s design (the HB design for this
     reward, :mod:`chatter_gym.hb.reward`); the zero action is that design
-    (:class:`~chatter_gym.envs.residual.ResidualActionMap`; registered as ``ChatteringResidual-v0``).
+    (:class:`~chatter_gym.envs.residual.ResidualActionMap`; registered as ``ChatteringResidual-v0``;
+    with ``residual_detent=True`` a second exact detent of :math:`a_{c1}` applies the :math:`\mu^*`
+    rule's :math:`c_1 = 2.127`, so both reference rules are exact actions: ``ChatteringResidual-v1``).
 
     **Decision interval.** One step simulates :math:`T = 16\,T_c` (``periods``), where
     :math:`T_c = 2\pi\sqrt2\,\mu` is the HB chattering period at the amplitude-optimal gains
@@ -63,6 +65,7 @@ class ChatteringEnv(gym.Env):
     | hybrid     | 1-3   | c1, c2, m as above            |                    |
     | residual   | 0     | the rule's family, overridden if a0 is beyond +-1/2 the other way | |
     | residual   | 1-3   | c = c_rule r^(a) (dead band 0.25, reflected at the box edges) | r = residual_scale (2) |
+    | residual, detent | 1 | as above for a <= 0.25; a in [0.4, 0.65]: c1 = 2.127 exactly (the mu* rule's) | |
 
     The ranges contain Levant's (1.5, 1.1), the HB-optimal (2.127 or 1.504, 1.1), the classical
     M = 1.1 delta, and non-robust designs k2 < Delta, M < delta.
@@ -123,6 +126,7 @@ class ChatteringEnv(gym.Env):
     ``m_range``, ``periods`` (16), ``settle_periods`` (6), ``steps_per_period`` (32),
     ``steps_per_disturbance_period`` (16), ``sigma_bound`` (1e3), ``divergence_penalty`` (20),
     ``residual_scale`` (2, in [1.01, 100]: the largest factor of a ``"residual"`` correction),
+    ``residual_detent`` (False: the second detent of ``"residual"`` actions; ignored by the other families),
     ``render_mode`` (None, "rgb_array", "human"). Invalid values raise ``ValueError`` naming the
     argument and its valid range.
 
@@ -134,7 +138,9 @@ class ChatteringEnv(gym.Env):
 
     * v0: initial version. Issue 10 appended delta, Delta to the ``"measured"`` observation (no
       model had been trained on it; the ``"full"`` observation is unchanged). Issue 10 added
-      ``controller="residual"`` and ``residual_scale`` (the other families are unchanged).
+      ``controller="residual"`` and ``residual_scale`` (the other families are unchanged), then
+      ``residual_detent`` (default False: ``ChatteringResidual-v0``'s actions keep their meaning;
+      ``ChatteringResidual-v1`` is the same env with it True).
 
     ## Example
 

@@ -8,7 +8,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..validation import check_int as _int_at_least
-from ..designs import K2_FACTOR
+from ..designs import HB_AMPLITUDE_C1, K2_FACTOR
 from ..validation import check_positive
 from .conditions import DEFAULT_RANGES, ConditionSampler
 from .residual import DEFAULT_RESIDUAL_SCALE, ResidualActionMap
@@ -59,6 +59,7 @@ class EnvConfig:
     sigma_bound: float = 1e3
     divergence_penalty: float = 20.0
     residual_scale: float = DEFAULT_RESIDUAL_SCALE
+    residual_detent: bool = False
     actions: ActionMap | ResidualActionMap = field(init=False, repr=False, compare=False)
     sampler: ConditionSampler = field(init=False, repr=False, compare=False)
 
@@ -97,14 +98,19 @@ class EnvConfig:
         set_("sigma_bound", check_positive("sigma_bound", self.sigma_bound))
         pen = check_positive("divergence_penalty", self.divergence_penalty, allow_zero=True)
         set_("divergence_penalty", pen)
+        if not isinstance(self.residual_detent, (bool, np.bool_)):
+            raise ValueError(f"residual_detent must be True or False, got {self.residual_detent!r}")
         if self.controller == "residual":
             from ..hb.reward import sta_hb_reward_c1
 
             c1 = sta_hb_reward_c1(wa, wp, K2_FACTOR, tuple(self.c1_range))
-            set_("actions", ResidualActionMap(c1, self.residual_scale, self.c1_range, self.c2_range, self.m_range))
+            detent = HB_AMPLITUDE_C1 if self.residual_detent else None  # the mu* rule's STA (ChatteringResidual-v1)
+            set_("actions", ResidualActionMap(c1, self.residual_scale, self.c1_range, self.c2_range, self.m_range,
+                                              c1_detent=detent))
         else:
             check_positive("residual_scale", self.residual_scale)
         set_("residual_scale", float(self.residual_scale))
+        set_("residual_detent", bool(self.residual_detent))
 
     @property
     def family(self) -> str:

@@ -16,7 +16,7 @@ from types import MappingProxyType
 import gymnasium as gym
 
 __all__ = ["ENV_ID", "EPISODE_STEPS", "VARIANTS", "MEASURED_ENV_ID", "MEASURED_ENV_KWARGS", "MEASURED_EPISODE_STEPS",
-           "RESIDUAL_ENV_ID",
+           "RESIDUAL_ENV_ID", "RESIDUAL_DETENT_ENV_ID",
            "register", "env_kwargs_of", "is_chattering_id"]
 
 #: The Gymnasium id of the gain-scheduling task.
@@ -36,6 +36,8 @@ MEASURED_ENV_KWARGS = {"controller": "hybrid", "observation": "measured", "drift
                        "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}
 #: The hybrid family with residual actions around hb_reward_rule (issue 10, setting A).
 RESIDUAL_ENV_ID = "ChatteringResidual-v0"
+#: The same with the mu* rule's STA c1 = 2.127 as a second exact detent of the c1 action.
+RESIDUAL_DETENT_ENV_ID = "ChatteringResidual-v1"
 #: Episode length of the ids whose episodes are not :data:`EPISODE_STEPS` long.
 _EPISODE_STEPS_OF = {MEASURED_ENV_ID: MEASURED_EPISODE_STEPS}
 
@@ -50,6 +52,10 @@ VARIANTS: Mapping[str, Mapping] = MappingProxyType({
     # Setting A of issue 10 with residual actions: the hybrid family in the same robust box, each
     # action a bounded correction of hb_reward_rule's design (chatter_gym.envs.residual; zero = the rule).
     RESIDUAL_ENV_ID: MappingProxyType({"controller": "residual", "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}),
+    # v1: the same, with a second exact detent at the mu* rule's STA c1 (chatter_gym.envs.residual), so that
+    # both reference rules are exact actions (v0's actions keep their meaning in v0)
+    RESIDUAL_DETENT_ENV_ID: MappingProxyType({"controller": "residual", "residual_detent": True,
+                                              "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}),
 })
 
 

@@ -28,6 +28,24 @@ dead band: at small :math:`\mu\Omega` the measured reward moves by up to 0.03 un
 measured sup and period count, not resolution), so "keep the rule" must be an action a policy can
 output, not a single point. With SB3's small initialisation of the last layer, a fresh policy
 starts as ``hb_reward_rule``.
+
+**The second detent** (``c1_detent``; ``ChatteringResidual-v1``). The two reference rules differ
+in :math:`c_1` (``hb_reward_rule``'s 1.737 against the :math:`\mu^*` rule's 2.127) and in where they
+switch family, and the measured reward is jagged in :math:`c_1` (at :math:`\mu\Omega = 0.06` it
+moves 0.27 -> 0.38 -> 0.37 -> 0.30 at :math:`c_1` = 1.9, 2.05, 2.127, 2.2). With ``c1_detent``
+:math:`c_d` the positive half of :math:`a_{c1}` is piecewise log-linear through a second flat band,
+
+.. math:: \ln c_1 = \begin{cases} \ln c_{rule} & a \le b \\
+          \ln c_{rule} + \frac{a - b}{d_0 - b}\ln\frac{c_d}{c_{rule}} & b < a < d_0 \\
+          \ln c_d & d_0 \le a \le d_1 \\
+          \ln c_d + \frac{a - d_1}{1 - d_1}\ln\frac{r\,c_{rule}}{c_d} & a > d_1 \end{cases}
+
+with :math:`[d_0, d_1]` = :data:`DETENT_BAND`: continuous, monotone, the same reach :math:`[c_{rule},
+r\,c_{rule}]` as without the detent, and every action in the band applies :math:`c_d` exactly as the
+absolute map applies it (float32 action, decoded). With :math:`c_d` = 2.127 (the :math:`\mu^*`
+rule's STA) and the rule's family overridden where the :math:`\mu^*` rule switches earlier, the
+policy can fall back exactly onto either reference rule (tests/envs/test_env_residual.py). The
+negative half and the other components are unchanged; ``c1_detent=None`` is ``ChatteringResidual-v0``.
 """
 
 from __future__ import annotations
@@ -42,13 +60,15 @@ from ..designs import K2_FACTOR, M_FACTOR
 from ..params import FirstOrderSMC, SuperTwisting, check_positive
 from .spaces import DEFAULT_C1_RANGE, DEFAULT_C2_RANGE, DEFAULT_M_RANGE, ActionMap, check_range, clipped_action
 
-__all__ = ["ResidualActionMap", "DEFAULT_RESIDUAL_SCALE", "RESIDUAL_SCALE_RANGE", "RESIDUAL_DEADBAND"]
+__all__ = ["ResidualActionMap", "DEFAULT_RESIDUAL_SCALE", "RESIDUAL_SCALE_RANGE", "RESIDUAL_DEADBAND", "DETENT_BAND"]
 
 #: Largest factor by which a residual action changes a coefficient of the rule.
 DEFAULT_RESIDUAL_SCALE = 2.0
 RESIDUAL_SCALE_RANGE = (1.01, 100.0)
 #: Residual actions with abs(a) <= this apply the rule's coefficient exactly.
 RESIDUAL_DEADBAND = 0.25
+#: Positive a_c1 in this band applies the second detent's c1 exactly (``c1_detent``).
+DETENT_BAND = (0.4, 0.65)
 _SELECT_OFFSET = 0.5
 
 
@@ -72,6 +92,10 @@ class ResidualActionMap:
         :math:`r`, the largest factor of a correction.
     c1_range, c2_range, m_range : (lo, hi)
         The action box; each must contain the rule's coefficient.
+    c1_detent : float or None
+        :math:`c_1` of a second design applied exactly on :data:`DETENT_BAND` of :math:`a_{c1}`
+        (module docstring); it must lie strictly between the rule's :math:`c_1` and
+        ``residual_scale`` times it. None: no second detent (``ChatteringResidual-v0``).
     """
 
     rule_c1: float
@@ -79,6 +103,7 @@ class ResidualActionMap:
     c1_range: tuple[float, float] = DEFAULT_C1_RANGE
     c2_range: tuple[float, float] = DEFAULT_C2_RANGE
     m_range: tuple[float, float] = DEFAULT_M_RANGE
+    c1_detent: float | None = None
     controller = "residual"
     dim = 4
 
@@ -95,6 +120,20 @@ class ResidualActionMap:
                                  f"got {getattr(self, name)!r}")
             object.__setattr__(self, name, (lo, hi))
         object.__setattr__(self, "_rule", self.rule_coefficients)
+        object.__setattr__(self, "_detent", self._check_detent())
+
+    def _check_detent(self) -> float | None:
+        """The detent's c1 as the absolute map applies it, or None; checked against the reach."""
+        if self.c1_detent is None:
+            return None
+        c = check_positive("c1_detent", self.c1_detent)
+        lo, hi = self._rule["c1"], self._rule["c1"] * self.residual_scale
+        if not (lo < c < hi and self.c1_range[0] <= c <= self.c1_range[1]):
+            raise ValueError(f"c1_detent must lie in ({lo:.6g}, {hi:.6g}) (between the rule's c1 and residual_scale "
+                             f"times it) and in c1_range, got {self.c1_detent!r}")
+        amap = ActionMap("hybrid", self.c1_range, self.c2_range, self.m_range)
+        a = amap.gains_to_action(SuperTwisting(c, K2_FACTOR), 1.0, 1.0)
+        return float(amap.coefficients(np.asarray(a, dtype=float))["c1"])
 
     @property
     def space(self) -> spaces.Box:
@@ -114,7 +153,20 @@ class ResidualActionMap:
         a = np.asarray(a, dtype=float)
         b = RESIDUAL_DEADBAND
         u = math.log(rule) + np.sign(a) * np.maximum(np.abs(a) - b, 0.0) / (1.0 - b) * math.log(self.residual_scale)
-        return np.where(np.abs(a) <= b, rule, np.exp(_reflect(u, math.log(rng[0]), math.log(rng[1]))))
+        if name == "c1" and self._detent is not None:
+            u = np.where(a > 0, self._detent_log_c1(a), u)
+        c = np.where(np.abs(a) <= b, rule, np.exp(_reflect(u, math.log(rng[0]), math.log(rng[1]))))
+        if name == "c1" and self._detent is not None:  # exactly the detent's coefficient on its band
+            c = np.where((a >= DETENT_BAND[0]) & (a <= DETENT_BAND[1]), self._detent, c)
+        return c
+
+    def _detent_log_c1(self, a: np.ndarray) -> np.ndarray:
+        """ln c1 of positive actions with the second detent (the piecewise map of the module docstring)."""
+        (d0, d1), b = DETENT_BAND, RESIDUAL_DEADBAND
+        lr, ld, lt = math.log(self._rule["c1"]), math.log(self._detent), math.log(self._rule["c1"] * self.residual_scale)
+        below = lr + (a - b) / (d0 - b) * (ld - lr)
+        above = ld + (a - d1) / (1.0 - d1) * (lt - ld)
+        return np.where(a < d0, below, np.where(a > d1, above, ld))
 
     def coefficients(self, action, rule_sta=None) -> dict[str, np.ndarray]:
         """Actions ``(..., 4)`` (clipped into [-1, 1]) at conditions where the rule picks STA
@@ -140,9 +192,21 @@ class ResidualActionMap:
         # a coefficient outside the box is applied at its edge; where the rule sits on an edge, the
         # branch pointing into the box (the reflection's other image gives the same gains)
         c = min(max(c, rng[0]), rng[1])
+        if name == "c1" and self._detent is not None and c > self._rule["c1"]:
+            return self._detent_action(c)
         x = math.log(c / self._rule[name]) / math.log(self.residual_scale)
         b = RESIDUAL_DEADBAND
         return float(np.clip(0.0 if x == 0 else math.copysign(b + (1 - b) * abs(x), x), -1.0, 1.0))
+
+    def _detent_action(self, c: float) -> float:
+        """The positive a_c1 applying ``c`` with the second detent (the band's centre for the detent's c1)."""
+        (d0, d1), b = DETENT_BAND, RESIDUAL_DEADBAND
+        lr, ld, lt = math.log(self._rule["c1"]), math.log(self._detent), math.log(self._rule["c1"] * self.residual_scale)
+        u = math.log(c)
+        if abs(u - ld) <= 1e-9:  # the detent's design (up to the rounding of k1 / sqrt(Delta))
+            return 0.5 * (d0 + d1)
+        a = b + (u - lr) / (ld - lr) * (d0 - b) if u < ld else d1 + (u - ld) / (lt - ld) * (1.0 - d1)
+        return float(min(a, 1.0))
 
     def gains_to_action(self, controller, delta: float, Delta: float, rule_sta=None) -> np.ndarray:
         """An action applying ``controller`` (inverse of :meth:`action_to_gains`; coefficients beyond

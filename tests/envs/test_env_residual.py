@@ -96,3 +96,63 @@ def test_residual_vector_env_is_deterministic_and_matches_single_envs():
     env.reset(seed=8)
     single = [env.step(a[1])[1] for a in acts]
     np.testing.assert_array_equal(np.array(out[0])[:, 1], single)
+
+
+# ChatteringResidual-v1: the mu* rule's STA c1 as a second exact detent of a_c1
+V1 = {**KW, "residual_detent": True}
+# mu* rule: STA at x = 0.006 and 0.06, FOSMC at x = 0.15 where hb_reward_rule still picks STA
+MU_STAR_CONDITIONS = [{"mu": 5e-4, "alpha": 1.0, "Omega": 12.0}, {"mu": 0.015, "alpha": 1.0, "Omega": 4.0},
+                      {"mu": 5e-4, "alpha": 1.0, "Omega": 300.0}]
+
+
+def _lifted_reward(policy, cond, seeds):
+    p = policy.for_condition(cond)
+    controller, act = protocol_env(p.controller, lambda obs: p.predict(obs)[0], "hybrid")
+    return episode_rewards(run_episodes(act, cond, controller=controller, env_kwargs=KW, seeds=seeds)), p.controller
+
+
+@pytest.mark.parametrize("cond", MU_STAR_CONDITIONS)
+def test_v1_detent_is_the_mu_star_rule_exactly_and_zero_is_still_hb_reward_rule(cond):
+    from baselines.policies import MuStarRulePolicy
+    from chatter_gym.envs.residual import DETENT_BAND
+
+    seeds = [0, 1]
+    rule_sta = bool(HbRewardRulePolicy(env_kwargs=KW).gains(cond["mu"], 1.0, cond["Omega"]).__class__ is SuperTwisting)
+    want, family = _lifted_reward(MuStarRulePolicy(env_kwargs=KW), cond, seeds)
+    for a_c1 in (DETENT_BAND[0], 0.5, DETENT_BAND[1]):
+        # keep (or override into) STA where the mu* rule picks it, FOSMC with m in the dead band otherwise
+        a0 = (0.0 if rule_sta else 1.0) if family == "sta" else (-1.0 if rule_sta else 0.0)
+        a = np.array([[a0, a_c1, 0.1, -0.1]] * len(seeds), np.float32)
+        got = episode_rewards(run_episodes(lambda obs: a, cond, controller="residual", env_kwargs=V1, seeds=seeds))
+        np.testing.assert_array_equal(got, want)
+    zero = episode_rewards(run_episodes(lambda obs: np.zeros((len(seeds), 4)), cond, controller="residual",
+                                        env_kwargs=V1, seeds=seeds))
+    np.testing.assert_array_equal(zero, _rule_reward(cond, seeds))
+
+
+def test_v1_map_is_continuous_monotone_with_v0s_reach_and_inverse():
+    from chatter_gym.designs import HB_AMPLITUDE_C1
+    from chatter_gym.envs.residual import DETENT_BAND
+
+    v0 = ResidualActionMap(1.7366, 2.0, (0.5, 8.0), (1.1, 8.0), (1.1, 8.0))
+    v1 = ResidualActionMap(1.7366, 2.0, (0.5, 8.0), (1.1, 8.0), (1.1, 8.0), c1_detent=HB_AMPLITUDE_C1)
+    a = np.zeros((2001, 4))
+    a[:, 1] = np.linspace(-1, 1, 2001)
+    c0 = v0.coefficients(a, rule_sta=True)["c1"]
+    c1 = v1.coefficients(a, rule_sta=True)["c1"]
+    assert np.all(np.diff(c1) >= 0) and np.max(np.abs(np.diff(np.log(c1)))) < 2e-3  # monotone, no jump
+    assert c1[0] == c0[0] and c1[-1] == pytest.approx(c0[-1], rel=1e-12)  # the same reach
+    np.testing.assert_array_equal(c1[a[:, 1] <= 0.25], c0[a[:, 1] <= 0.25])  # negative half and dead band unchanged
+    band = (a[:, 1] >= DETENT_BAND[0]) & (a[:, 1] <= DETENT_BAND[1])
+    assert band.sum() > 200 and np.all(c1[band] == v1._detent) and v1._detent == pytest.approx(HB_AMPLITUDE_C1, 1e-8)
+    for c in (1.5, 1.9, HB_AMPLITUDE_C1, 2.3, 3.4):
+        g = SuperTwisting(c * math.sqrt(3.0), 1.1 * 3.0)
+        back = v1.action_to_gains(v1.gains_to_action(g, 2.0, 3.0, True), 2.0, 3.0, True)
+        assert back.k1 == pytest.approx(g.k1, rel=1e-6)
+    with pytest.raises(ValueError, match="c1_detent"):
+        ResidualActionMap(1.7366, 1.1, c1_detent=HB_AMPLITUDE_C1)  # beyond the residual's reach
+    with pytest.raises(ValueError, match="residual_detent"):
+        gym.make("ChatteringResidual-v0", residual_detent="yes")
+    env = gym.make("ChatteringResidual-v1")
+    assert env.unwrapped.config.actions.c1_detent == HB_AMPLITUDE_C1
+    env.close()

@@ -1,0 +1,13 @@
+env_id: ChatteringResidual-v1
+timesteps: 300000
+seed: 0
+n_envs: null
+preset: study
+env_kwargs: {}
+hyperparams: {}
+out_dir: models/tried/validation_300k/v1_300k_s0
+tensorboard: false
+eval_freq: 0
+progress_bar: false
+resume_from: null
+overwrite: false
