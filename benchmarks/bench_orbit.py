@@ -31,7 +31,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from chatter_gym.hb import harmonic_balance
-from chatter_gym.orbits import orbit
+from chatter_gym.orbits import NewtonFailed, orbit
 from chatter_gym.params import FirstOrderSMC, Loop, SuperTwisting
 from chatter_gym.sim import LoopBatch, simulate, step_size
 
@@ -88,13 +88,18 @@ def counting():
 
 
 def worst_error(r, ref) -> float:
+    if r is None:  # a variant whose Newton failed
+        return math.inf
     return max(abs(getattr(r, k) / getattr(ref, k) - 1) for k in QTY)
 
 
 def hb_orbit(loop, ctrl):
     sols = harmonic_balance(loop, ctrl).solutions
     stable = [s for s in sols if s.stable] or list(sols)
-    return orbit(loop, ctrl, rtol=TOL, guess=max(stable, key=lambda s: s.amplitude))
+    try:
+        return orbit(loop, ctrl, rtol=TOL, guess=max(stable, key=lambda s: s.amplitude))
+    except NewtonFailed:  # near a fold HB's guess can be far from any orbit: the variant is invalid
+        return None
 
 
 def cheapest_simulation(loop, ctrl, ref, x0):
@@ -116,32 +121,45 @@ def cheapest_simulation(loop, ctrl, ref, x0):
     return (t, f"dt/{div} rtol {rtol:g} {periods}P", err, s.t_final * s.frequency / (2 * math.pi), n), None
 
 
-def main() -> None:
-    print(f"{'case':52s} {'lam':>5s} | {'orbit(sim)':>10s} {'err':>7s} | {'orbit(HB)':>9s} {'err':>7s} "
+HEADER = (f"{'case':52s} {'lam':>5s} | {'orbit(sim)':>10s} {'err':>7s} | {'orbit(HB)':>9s} {'err':>7s} "
           f"{'steps':>6s} {'calls':>5s} | {'sim':>7s} {'err':>7s} {'setting':>19s} {'periods':>7s} {'steps':>6s} "
           f"{'calls':>5s} | {'ratio':>6s} {'cpu':>6s} {'steps':>6s}")
-    for label, loop, ctrl, x0 in CASES:
-        ref = orbit(loop, ctrl, x0=x0)  # also the warm-up that compiles the kernel
-        t_sim_guess, o = best_of(lambda: orbit(loop, ctrl, rtol=TOL, x0=x0))
-        t_hb, o_hb = best_of(lambda: hb_orbit(loop, ctrl))
-        valid = [t for t, r in ((t_sim_guess, o), (t_hb, o_hb)) if worst_error(r, ref) <= TOL]
-        with counting() as n_orb:
-            hb_orbit(loop, ctrl) if t_hb == min(valid, default=math.nan) else orbit(loop, ctrl, rtol=TOL, x0=x0)
-        sim, best_err = cheapest_simulation(loop, ctrl, ref, x0)
-        head = (f"{label:52s} {ref.spectral_radius:5.3f} | {t_sim_guess[0] * 1e3:8.2f}ms {worst_error(o, ref):7.1e} | "
-                f"{t_hb[0] * 1e3:7.2f}ms {worst_error(o_hb, ref):7.1e} {n_orb['steps']:6d} {n_orb['calls']:5d} |")
-        if sim is None or not valid:
-            print(f"{head} no valid {'simulation' if sim is None else 'orbit'} (best simulation error {best_err})")
-            continue
-        t_sim, setting, err, periods, n_sim = sim
-        best = min(valid)  # by wall-clock time, as the orbit variant counted
-        print(f"{head} {t_sim[0] * 1e3:5.2f}ms {err:7.1e} {setting:>19s} {periods:7.0f} {n_sim['steps']:6d} "
-              f"{n_sim['calls']:5d} | {t_sim[0] / best[0]:5.1f}x {t_sim[1] / best[1]:5.1f}x "
-              f"{n_sim['steps'] / n_orb['steps']:5.1f}x")
-    print(f"lam: the orbit's largest Floquet multiplier. ratio = simulation time / faster valid orbit time "
-          f"(goal >= 10x), cpu: the same ratio of CPU times, steps: of kernel steps; err: worst relative difference over "
-          f"{', '.join(QTY)} to the reference orbit "
+FOOTER = (f"lam: the orbit's largest Floquet multiplier. ratio = simulation time / faster valid orbit time "
+          f"(goal >= 10x), cpu: the same ratio of CPU times, steps: of kernel steps; err: worst relative difference "
+          f"over {', '.join(QTY)} to the reference orbit "
           f"(Richardson error < 1e-10). Orbit steps/calls are those of the faster valid variant.")
+
+
+def bench_case(label, loop, ctrl, x0) -> dict:
+    """Time one case (orbit variants, then the cheapest valid simulation) and return its printed ``line``
+    beside the figures: ``lam``, ``periods`` (the simulation's), ``cpu`` and ``steps`` ratios (NaN where
+    no simulation or no orbit is valid)."""
+    ref = orbit(loop, ctrl, x0=x0)  # also the warm-up that compiles the kernel
+    t_sim_guess, o = best_of(lambda: orbit(loop, ctrl, rtol=TOL, x0=x0))
+    t_hb, o_hb = best_of(lambda: hb_orbit(loop, ctrl))
+    valid = [t for t, r in ((t_sim_guess, o), (t_hb, o_hb)) if worst_error(r, ref) <= TOL]
+    with counting() as n_orb:
+        hb_orbit(loop, ctrl) if t_hb == min(valid, default=math.nan) else orbit(loop, ctrl, rtol=TOL, x0=x0)
+    sim, best_err = cheapest_simulation(loop, ctrl, ref, x0)
+    head = (f"{label:52s} {ref.spectral_radius:5.3f} | {t_sim_guess[0] * 1e3:8.2f}ms {worst_error(o, ref):7.1e} | "
+            f"{t_hb[0] * 1e3:7.2f}ms {worst_error(o_hb, ref):7.1e} {n_orb['steps']:6d} {n_orb['calls']:5d} |")
+    out = {"lam": ref.spectral_radius, "periods": math.nan, "cpu": math.nan, "steps": math.nan}
+    if sim is None or not valid:
+        return {**out, "line": f"{head} no valid {'simulation' if sim is None else 'orbit'} "
+                               f"(best simulation error {best_err})"}
+    t_sim, setting, err, periods, n_sim = sim
+    best = min(valid)  # by wall-clock time, as the orbit variant counted
+    out.update(periods=periods, cpu=t_sim[1] / best[1], steps=n_sim["steps"] / n_orb["steps"])
+    return {**out, "line": f"{head} {t_sim[0] * 1e3:5.2f}ms {err:7.1e} {setting:>19s} {periods:7.0f} "
+                           f"{n_sim['steps']:6d} {n_sim['calls']:5d} | {t_sim[0] / best[0]:5.1f}x "
+                           f"{out['cpu']:5.1f}x {out['steps']:5.1f}x"}
+
+
+def main() -> None:
+    print(HEADER)
+    for case in CASES:
+        print(bench_case(*case)["line"], flush=True)
+    print(FOOTER)
 
 
 if __name__ == "__main__":
