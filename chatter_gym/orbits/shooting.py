@@ -50,6 +50,8 @@ DEFAULT_FD_STEP = 1e-5
 #: Newton stops when its relative step is below ``tol``, or below this and no longer shrinking: the
 #: flow map of the event-located kernel is smooth only to ~1e-12 (event times located to 1e-13).
 NOISE_FLOOR = 1e-9
+#: Newton fails after this many converged steps in a row at a point whose end mode is wrong.
+WRONG_MODE_FAILS = 2
 
 
 class NewtonFailed(RuntimeError):
@@ -129,7 +131,7 @@ def newton_orbit(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool, *
         J = np.array(jacobian, dtype=float)
         G, ok = residual(flow, z, T, mode, steps, symmetric) if start is None else start
     sc = _scales(flow, z, T)
-    last, size = math.inf, math.inf
+    last, size, wrong_mode = math.inf, math.inf, 0
     for it in range(1, maxiter + 1):
         step = _newton_step(flow, J, G, z, T, sc)
         z_new, T_new = z + step[:-1], T + step[-1]
@@ -137,8 +139,18 @@ def newton_orbit(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool, *
             raise NewtonFailed("Newton diverged")
         size = float(np.max(np.abs(step) / sc))
         # converged, or at the noise floor of the kernel's flow map (the steps stop shrinking)
-        if ok and (size <= tol or (size <= NOISE_FLOOR and size > 0.5 * last)):
-            return z_new, T_new, J, it
+        if size <= tol or (size <= NOISE_FLOOR and size > 0.5 * last):
+            if ok:
+                return z_new, T_new, J, it
+            # converged on a point whose end mode is wrong (no switch where the orbit has one: from a
+            # guess far off, e.g. HB's near a fold): further steps stay there, so fail now, not after
+            # maxiter residuals; twice in a row, so that a point on a mode's edge is not failed
+            wrong_mode += 1
+            if wrong_mode == WRONG_MODE_FAILS:
+                raise NewtonFailed(f"Newton converged (relative step {size:.2e}) on a point whose end mode is not the "
+                                   "orbit's: not a periodic orbit of this loop; try another guess")
+        else:
+            wrong_mode = 0
         G_new, ok = residual(flow, z_new, T_new, mode, steps, symmetric)
         if np.linalg.norm(G_new / sc[:-1]) > 0.5 * np.linalg.norm(G / sc[:-1]):
             G_new, J, ok = shoot(flow, z_new, T_new, mode, steps, symmetric, eps)

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from orbit_systems import fold_loop
 from orbit_systems import h_multiple
 from orbit_systems import table_cases
 
@@ -117,6 +118,22 @@ def test_newton_reports_failure_instead_of_a_wrong_orbit():
     with pytest.raises(NewtonFailed):
         # relative degree 1 with an ideal relay: a sliding mode, no oscillation to start from
         orbit(Loop.from_coefficients([1.0], [1.0, 1.0]), FirstOrderSMC(1.0))
+
+
+def test_newton_fails_fast_where_it_converges_on_a_point_of_the_wrong_end_mode(monkeypatch):
+    """HB's stable solution for the fold loop at b = 1.44 is far from the orbit: Newton converges (residual
+    ~1e-16) on a point whose half period ends without the switch. It used to iterate there to maxiter
+    (30 residuals) at each of the three first-level step counts; now it fails after two converged steps."""
+    loop, ctrl = fold_loop(), FirstOrderSMC(1.0, hysteresis=1.44)
+    guess = max((s for s in harmonic_balance(loop, ctrl).solutions if s.stable), key=lambda s: s.amplitude)
+    calls = []
+    advance = LoopFlow.advance
+    monkeypatch.setattr(LoopFlow, "advance", lambda self, *a, **k: calls.append(1) or advance(self, *a, **k))
+    with pytest.raises(NewtonFailed, match="end mode"):
+        orbit(loop, ctrl, rtol=1e-6, guess=guess)
+    assert len(calls) <= 3 * 15, len(calls)
+    # the stable orbit itself, from the default (simulation) guess, is unaffected
+    assert orbit(loop, ctrl, rtol=1e-6, x0=3.0).stable
 
 
 def test_section_time_from_the_kernels_up_marker_agrees_with_the_recorded_period():
