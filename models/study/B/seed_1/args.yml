@@ -5,8 +5,9 @@ n_envs: null
 preset: study
 env_kwargs: {}
 hyperparams: {}
-out_dir: /work/wt-rl/models/study/B/seed_1
+out_dir: models/study/B/seed_1
 tensorboard: false
 eval_freq: null
 progress_bar: false
 resume_from: null
+overwrite: false

@@ -1,0 +1,12 @@
+env_id: ChatteringMeasured-v0
+timesteps: null
+seed: 2
+n_envs: null
+preset: study
+env_kwargs: {}
+hyperparams: {}
+out_dir: /work/wt-rl/models/study/B/seed_2
+tensorboard: false
+eval_freq: null
+progress_bar: false
+resume_from: null
