@@ -109,12 +109,12 @@ ChatteringResidual-v0:
       checkpoint_freq: 100000
   eval_conditions: *held_out_eval
 
-# Setting A, residual actions with a second exact detent (ChatteringResidual-v1,
+# Setting A, residual actions with a second exact detent (ChatteringResidualDetent-v0,
 # chatter_gym/envs/residual.py): a_c1 in [0.4, 0.65] applies the mu* rule's c1 = 2.127 exactly, so both
 # reference rules are actions the policy can hold. Otherwise the recipe of ChatteringResidual-v0.
 # Tried after the study and rejected on the validation set (agents/validation.py; docs/agents.md):
 # models/tried/A_residual_v1_seed0. Kept so that run can be reproduced.
-ChatteringResidual-v1:
+ChatteringResidualDetent-v0:
   env_kwargs:
     mu_range: [4.0e-4, 0.25]
     Omega_range: [0.4, 400.0]

@@ -37,7 +37,7 @@ class ChatteringEnv(gym.Env):
     reward, :mod:`chatter_gym.hb.reward`); the zero action is that design
     (:class:`~chatter_gym.envs.residual.ResidualActionMap`; registered as ``ChatteringResidual-v0``;
     with ``residual_detent=True`` a second exact detent of :math:`a_{c1}` applies the :math:`\mu^*`
-    rule's :math:`c_1 = 2.127`, so both reference rules are exact actions: ``ChatteringResidual-v1``).
+    rule's :math:`c_1 = 2.127`, so both reference rules are exact actions: ``ChatteringResidualDetent-v0``).
 
     **Decision interval.** One step simulates :math:`T = 16\,T_c` (``periods``), where
     :math:`T_c = 2\pi\sqrt2\,\mu` is the HB chattering period at the amplitude-optimal gains
@@ -140,7 +140,7 @@ class ChatteringEnv(gym.Env):
       model had been trained on it; the ``"full"`` observation is unchanged). Issue 10 added
       ``controller="residual"`` and ``residual_scale`` (the other families are unchanged), then
       ``residual_detent`` (default False: ``ChatteringResidual-v0``'s actions keep their meaning;
-      ``ChatteringResidual-v1`` is the same env with it True).
+      ``ChatteringResidualDetent-v0`` is the same env with it True).
 
     ## Example
 

@@ -104,7 +104,7 @@ class EnvConfig:
             from ..hb.reward import sta_hb_reward_c1
 
             c1 = sta_hb_reward_c1(wa, wp, K2_FACTOR, tuple(self.c1_range))
-            detent = HB_AMPLITUDE_C1 if self.residual_detent else None  # the mu* rule's STA (ChatteringResidual-v1)
+            detent = HB_AMPLITUDE_C1 if self.residual_detent else None  # the mu* rule's STA (ChatteringResidualDetent-v0)
             set_("actions", ResidualActionMap(c1, self.residual_scale, self.c1_range, self.c2_range, self.m_range,
                                               c1_detent=detent))
         else:

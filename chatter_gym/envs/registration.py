@@ -37,7 +37,7 @@ MEASURED_ENV_KWARGS = {"controller": "hybrid", "observation": "measured", "drift
 #: The hybrid family with residual actions around hb_reward_rule (issue 10, setting A).
 RESIDUAL_ENV_ID = "ChatteringResidual-v0"
 #: The same with the mu* rule's STA c1 = 2.127 as a second exact detent of the c1 action.
-RESIDUAL_DETENT_ENV_ID = "ChatteringResidual-v1"
+RESIDUAL_DETENT_ENV_ID = "ChatteringResidualDetent-v0"
 #: Episode length of the ids whose episodes are not :data:`EPISODE_STEPS` long.
 _EPISODE_STEPS_OF = {MEASURED_ENV_ID: MEASURED_EPISODE_STEPS}
 
@@ -52,8 +52,9 @@ VARIANTS: Mapping[str, Mapping] = MappingProxyType({
     # Setting A of issue 10 with residual actions: the hybrid family in the same robust box, each
     # action a bounded correction of hb_reward_rule's design (chatter_gym.envs.residual; zero = the rule).
     RESIDUAL_ENV_ID: MappingProxyType({"controller": "residual", "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}),
-    # v1: the same, with a second exact detent at the mu* rule's STA c1 (chatter_gym.envs.residual), so that
-    # both reference rules are exact actions (v0's actions keep their meaning in v0)
+    # The same with a second exact detent at the mu* rule's STA c1 (chatter_gym.envs.residual), so that both
+    # reference rules are exact actions. A variant under its own name, not "ChatteringResidual-v1": a
+    # higher version would make Gymnasium call v0, the env of the published study, out of date.
     RESIDUAL_DETENT_ENV_ID: MappingProxyType({"controller": "residual", "residual_detent": True,
                                               "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}),
 })

@@ -29,7 +29,7 @@ measured sup and period count, not resolution), so "keep the rule" must be an ac
 output, not a single point. With SB3's small initialisation of the last layer, a fresh policy
 starts as ``hb_reward_rule``.
 
-**The second detent** (``c1_detent``; ``ChatteringResidual-v1``). The two reference rules differ
+**The second detent** (``c1_detent``; ``ChatteringResidualDetent-v0``). The two reference rules differ
 in :math:`c_1` (``hb_reward_rule``'s 1.737 against the :math:`\mu^*` rule's 2.127) and in where they
 switch family, and the measured reward is jagged in :math:`c_1` (at :math:`\mu\Omega = 0.06` it
 moves 0.27 -> 0.38 -> 0.37 -> 0.30 at :math:`c_1` = 1.9, 2.05, 2.127, 2.2). With ``c1_detent``

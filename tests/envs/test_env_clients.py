@@ -39,6 +39,16 @@ def test_docs_table_of_registered_ids_matches_the_registry():
         assert int(cells[2]) == gym.spec(env_id).max_episode_steps, env_id
 
 
+@pytest.mark.parametrize("env_id", sorted(VARIANTS))
+def test_no_registered_id_is_called_out_of_date(env_id):
+    # Gymnasium calls an id out of date when the same name is registered with a higher version: a
+    # variant of an env gets its own name, so the env of a published study never warns.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        gym.make(env_id).close()
+    assert not [w for w in caught if "out of date" in str(w.message)]
+
+
 def test_unknown_env_argument_is_a_clear_error():
     with pytest.raises(ValueError, match=r"unknown env argument.*'foo'.*valid arguments"):
         gym.make(ENV_ID, foo=1)

@@ -98,7 +98,7 @@ def test_residual_vector_env_is_deterministic_and_matches_single_envs():
     np.testing.assert_array_equal(np.array(out[0])[:, 1], single)
 
 
-# ChatteringResidual-v1: the mu* rule's STA c1 as a second exact detent of a_c1
+# ChatteringResidualDetent-v0: the mu* rule's STA c1 as a second exact detent of a_c1
 V1 = {**KW, "residual_detent": True}
 # mu* rule: STA at x = 0.006 and 0.06, FOSMC at x = 0.15 where hb_reward_rule still picks STA
 MU_STAR_CONDITIONS = [{"mu": 5e-4, "alpha": 1.0, "Omega": 12.0}, {"mu": 0.015, "alpha": 1.0, "Omega": 4.0},
@@ -153,6 +153,6 @@ def test_v1_map_is_continuous_monotone_with_v0s_reach_and_inverse():
         ResidualActionMap(1.7366, 1.1, c1_detent=HB_AMPLITUDE_C1)  # beyond the residual's reach
     with pytest.raises(ValueError, match="residual_detent"):
         gym.make("ChatteringResidual-v0", residual_detent="yes")
-    env = gym.make("ChatteringResidual-v1")
+    env = gym.make("ChatteringResidualDetent-v0")
     assert env.unwrapped.config.actions.c1_detent == HB_AMPLITUDE_C1
     env.close()

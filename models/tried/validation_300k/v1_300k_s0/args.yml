@@ -1,4 +1,4 @@
-env_id: ChatteringResidual-v1
+env_id: ChatteringResidualDetent-v0
 timesteps: 300000
 seed: 0
 n_envs: null

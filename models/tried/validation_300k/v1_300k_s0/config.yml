@@ -57,6 +57,6 @@ eval_conditions:
 - mu: 0.05
   alpha: 1.0
   Omega: 80.0
-env_id: ChatteringResidual-v1
+env_id: ChatteringResidualDetent-v0
 preset: study
 seed: 0
