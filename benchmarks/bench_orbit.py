@@ -19,7 +19,12 @@ kernel calls of one run (counted in an untimed pass). Beside the ratio of wall-c
 CPU times (on a loaded machine the long simulation waits for a core more often than the short orbit
 runs, so best-of-N wall-clock times favour the orbit) and of kernel steps (the work without either
 side's fixed costs). Goal: ratio >= 10.
-Run: ``python benchmarks/bench_orbit.py [--repeat N]``.
+Every kernel call runs on one thread (``--pool``: the dispatcher's measured choice of one thread or
+the pool, :mod:`chatter_gym.sim.threads`). The orbit's calls hold enough rows for the pool and the
+one-loop simulation's do not, so on a machine with a free core the pool makes the orbit's wall time
+shorter and its CPU time longer (the pool's threads), and the CPU ratio would compare two cores'
+time with one's.
+Run: ``python benchmarks/bench_orbit.py [--repeat N] [--pool]``.
 """
 
 from __future__ import annotations
@@ -33,7 +38,7 @@ import numpy as np
 from chatter_gym.hb import harmonic_balance
 from chatter_gym.orbits import NewtonFailed, orbit
 from chatter_gym.params import FirstOrderSMC, Loop, SuperTwisting
-from chatter_gym.sim import LoopBatch, simulate, step_size
+from chatter_gym.sim import LoopBatch, simulate, step_size, threads
 
 #: (label, loop, controller, x0 of the simulations). The last case is near the fold of docs/orbits.md
 #: (largest multiplier 0.976): the simulation's transient is long there; 002's loops have multipliers
@@ -53,6 +58,11 @@ CASES = [("STA k1=1.5 sqrt(10), k2=11, mu=0.01 (000 Table II)", Loop.second_orde
 QTY = ("amplitude", "frequency", "power", "first_harmonic")
 TOL = 1e-6
 REPEAT = 5
+
+
+def one_thread(pin: bool = True) -> None:
+    """Every kernel call on one thread (``pin``), or the dispatcher's measured choice (see the docstring)."""
+    threads.FORCE = False if pin else None
 
 
 def best_of(f, n=None):
@@ -167,5 +177,8 @@ if __name__ == "__main__":
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=REPEAT, help="best of this many runs (more on a loaded machine)")
-    REPEAT = max(1, ap.parse_args().repeat)
+    ap.add_argument("--pool", action="store_true", help="let the kernel dispatcher use the thread pool")
+    args = ap.parse_args()
+    REPEAT = max(1, args.repeat)
+    one_thread(not args.pool)
     main()

@@ -11,8 +11,8 @@ periods over which a transient of size 1 decays to 1e-6.
 
 The crossover printed at the end is the largest multiplier where the CPU ratio reaches 10x, by linear
 interpolation in ln(1 - lambda) between the two rows around it.
-Run: ``python benchmarks/bench_orbit_branch.py [--repeat N] [--cases]`` (``--cases``: bench_orbit's own
-rows first, in the same run).
+Run: ``python benchmarks/bench_orbit_branch.py [--repeat N] [--cases] [--pool]`` (``--cases``: bench_orbit's
+own rows first, in the same run; ``--pool``: as in bench_orbit, one thread by default).
 """
 
 from __future__ import annotations
@@ -75,6 +75,8 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=bench_orbit.REPEAT, help="best of this many runs")
     ap.add_argument("--cases", action="store_true", help="bench_orbit's own rows first, in the same run")
+    ap.add_argument("--pool", action="store_true", help="let the kernel dispatcher use the thread pool")
     args = ap.parse_args()
     bench_orbit.REPEAT = max(1, args.repeat)
+    bench_orbit.one_thread(not args.pool)
     main(args.cases)
