@@ -60,10 +60,19 @@ def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sin
     at the end of the bracket on the valid side. (w leaving its range is no test here: w reaches 0 at
     the end of these sub-steps, and for large m it does inside at a rounding past the zero.)"""
     c0, c1, c2, c3 = _hermite(ga, cg * dsig, gb, cg * db, H)
-    x = 0.0 if ga <= 0.0 else _cubic_root(c0, c1, c2, c3, 0.0, xhi)
+    if ga > 0.0:
+        x = _cubic_root(c0, c1, c2, c3, 0.0, xhi)
+    elif sing_start and zero_event and c1 > 0.0:
+        # the step starts at the event just taken and g leaves 0 the right way: ga <= 0 is that event's
+        # rounding, no event of this mode (taken at tau = 0, it flipped the mode back and forth), and the
+        # next zero is that of the cubic's g / x
+        x = _cubic_root(c1, c2, c3, 0.0, 0.0, xhi)
+    else:
+        x = 0.0
     lo, hi = 0.0, xhi * H
     tau = x * H
     sc, dc, gc, valid = sig, dsig, ga, True
+    converged = False
     for _it in range(_MAX_NEWTON):
         sc, dc = _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev)
         gc = cg * sc + dg
@@ -77,9 +86,10 @@ def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sin
         if not (lo <= tn <= hi):
             tn = 0.5 * (lo + hi)
         if abs(tn - tau) <= NEWTON_RTOL * H + NEWTON_ATOL * abs(ta):
+            converged = True
             break
         tau = tn
-    if not valid:
+    if not (valid and converged):  # the last iterate is no state, or (not converged) not the event
         tau = lo
         sc, dc = _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev)
         gc = cg * sc + dg
