@@ -67,9 +67,6 @@ def test_f19_options_of_the_wrong_type_are_value_errors(options):
         env.reset(seed=0, options=options)
 
 
-@pytest.mark.xfail(strict=True, reason="known bug, open (README setting B): a super-twisting decision of "
-                   "ChatteringMeasured-v0 right after a drift step returns numerical garbage (sup|sigma| 45 for "
-                   "2.7e-5, omega 2.3e5 rad/s) at the env's step; the same decision at dt/2, dt/4, dt/8 is sane")
 def test_drifting_sta_decision_is_not_numerical_garbage():
     # seed 0 at mu = 3e-3, Omega = 0.5: the drift moves mu to 3.2e-3 and replaces the loop (state mapped
     # with sigma, sigma', sigma'' continuous), then STA k1 = 1.80, k2 = 0.557 = 1.1 Delta runs 16 periods.

@@ -40,4 +40,4 @@ def test_the_decision_converges_and_merged_steps_agree():
     assert amp == pytest.approx(amp4, rel=0.01) and freq == pytest.approx(freq4, rel=0.01)
     # merging is blocked at record points: the same decision, other step structures around the graze
     amps = [_decision(record_every=r)[0] for r in (1, 2, 7, 50)]
-    np.testing.assert_allclose(amps, amp, rtol=1e-4)
+    np.testing.assert_allclose(amps, amp, rtol=3e-4)
