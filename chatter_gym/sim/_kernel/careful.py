@@ -58,27 +58,22 @@ def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sin
     as past the zero (F7, where a stretched sub-step through the next zero of sigma gave sigma = -4e7
     after 8e-9 s from sigma ~ 1e-48 at a rate of 5e-3); if the last iterate is one, the event is taken
     at the end of the bracket on the valid side. (w leaving its range is no test here: w reaches 0 at
-    the end of these sub-steps, and for large m it does inside at a rounding past the zero.)"""
+    the end of these sub-steps, and for large m it does inside at a rounding past the zero; it is a test
+    only when Newton ran out of iterations on such a sub-step: docs/simulation.md, "Near tangencies".)"""
     c0, c1, c2, c3 = _hermite(ga, cg * dsig, gb, cg * db, H)
-    if ga > 0.0:
-        x = _cubic_root(c0, c1, c2, c3, 0.0, xhi)
-    elif sing_start and zero_event and c1 > 0.0:
-        # the step starts at the event just taken and g leaves 0 the right way: ga <= 0 is that event's
-        # rounding, no event of this mode (taken at tau = 0, it flipped the mode back and forth), and the
-        # next zero is that of the cubic's g / x
-        x = _cubic_root(c1, c2, c3, 0.0, 0.0, xhi)
-    else:
-        x = 0.0
+    x = 0.0 if ga <= 0.0 else _cubic_root(c0, c1, c2, c3, 0.0, xhi)
     lo, hi = 0.0, xhi * H
     tau = x * H
-    sc, dc, gc, valid = sig, dsig, ga, True
+    sc, dc, gc, valid, xc = sig, dsig, ga, True, False
     converged = False
+    glo = ga  # g at lo
     for _it in range(_MAX_NEWTON):
-        sc, dc = _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev)
+        sc, dc, xc = _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev)
         gc = cg * sc + dg
         valid = _reachable(sig, dsig, sc, dc, tau)
         if gc > 0.0 and valid:
             lo = tau
+            glo = gc
         else:
             hi = tau
         slope = cg * dc
@@ -89,9 +84,11 @@ def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sin
             converged = True
             break
         tau = tn
-    if not (valid and converged):  # the last iterate is no state, or (not converged) not the event
+    # out of iterations on a sub-step that ran through the zero and ended farther from it than the valid
+    # end of the bracket: that state is garbage (docs/simulation.md, "Near tangencies"), take lo
+    if not valid or (xc and not converged and abs(gc) > glo):
         tau = lo
-        sc, dc = _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev)
+        sc, dc, _ = _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev)
         gc = cg * sc + dg
     return tau, sc, dc, gc
 
@@ -106,15 +103,15 @@ def _reachable(sa, da, sb, db, tau):
 @njit(cache=True, error_model="numpy", inline="always")
 def _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev):
     """The sub-step of length tau from the step's start (rows R_Z, R_FA) to a trial event time,
-    into rows R_ZC, R_FC; returns (sigma, dsigma) there."""
+    into rows R_ZC, R_FC; returns (sigma, dsigma) there and whether it ran through a zero of sigma."""
     if tau <= 0.0:
         _copy_row(W, R_Z, R_ZC)
         _copy_row(W, R_FA, R_FC)
-        return sig, dsig
+        return sig, dsig, False
     nthe = 2 * me if tau > LONG_STEP * h else me
-    sc, dc, _ = _advance(W, R_Z, R_FA, R_ZC, R_FC, ta, tau, me, nthe, sing_start, zero_event, P, n, mode, acc,
+    sc, dc, xc = _advance(W, R_Z, R_FA, R_ZC, R_FC, ta, tau, me, nthe, sing_start, zero_event, P, n, mode, acc,
                          tmark, tprev)
-    return sc, dc
+    return sc, dc, xc
 
 
 @njit(cache=True, error_model="numpy", inline="always")

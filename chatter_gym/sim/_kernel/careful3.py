@@ -71,12 +71,12 @@ def _leave_frozen_mode3(z, f, mode, sig, dsig, t, acc, tmark, tprev, cf, dist, e
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _event_substep3(z, f, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev, cf, dist):
-    """:func:`~chatter_gym.sim._kernel.careful._event_substep`: (zc, sigma, dsigma)."""
+    """:func:`~chatter_gym.sim._kernel.careful._event_substep`: (zc, sigma, dsigma, crossed)."""
     if tau <= 0.0:
-        return z, sig, dsig
+        return z, sig, dsig, False
     nthe = 2 * me if tau > LONG_STEP * h else me
-    zc, _, sc, dc, _ = _advance3(z, f, ta, tau, me, nthe, sing_start, zero_event, mode, acc, tmark, tprev, cf, dist)
-    return zc, sc, dc
+    zc, _, sc, dc, xc = _advance3(z, f, ta, tau, me, nthe, sing_start, zero_event, mode, acc, tmark, tprev, cf, dist)
+    return zc, sc, dc, xc
 
 
 @njit(cache=True, error_model="numpy")
@@ -84,26 +84,20 @@ def _locate_event3(z, f, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_
                    tmark, tprev, cf, dist):
     """:func:`~chatter_gym.sim._kernel.careful._locate_event`: (tau, zc, sigma, dsigma, g) at the event."""
     c0, c1, c2, c3 = _hermite(ga, cg * dsig, gb, cg * db, H)
-    if ga > 0.0:
-        x = _cubic_root(c0, c1, c2, c3, 0.0, xhi)
-    elif sing_start and zero_event and c1 > 0.0:
-        # the step starts at the event just taken and g leaves 0 the right way: ga <= 0 is that event's
-        # rounding, no event of this mode (taken at tau = 0, it flipped the mode back and forth), and the
-        # next zero is that of the cubic's g / x
-        x = _cubic_root(c1, c2, c3, 0.0, 0.0, xhi)
-    else:
-        x = 0.0
+    x = 0.0 if ga <= 0.0 else _cubic_root(c0, c1, c2, c3, 0.0, xhi)
     lo, hi = 0.0, xhi * H
     tau = x * H
-    zc, sc, dc, gc, valid = z, sig, dsig, ga, True
+    zc, sc, dc, gc, valid, xc = z, sig, dsig, ga, True, False
     converged = False
+    glo = ga  # g at lo
     for _it in range(_MAX_NEWTON):
-        zc, sc, dc = _event_substep3(z, f, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev,
-                                     cf, dist)
+        zc, sc, dc, xc = _event_substep3(z, f, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark,
+                                         tprev, cf, dist)
         gc = cg * sc + dg
         valid = _reachable(sig, dsig, sc, dc, tau)
         if gc > 0.0 and valid:
             lo = tau
+            glo = gc
         else:
             hi = tau
         slope = cg * dc
@@ -114,9 +108,11 @@ def _locate_event3(z, f, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_
             converged = True
             break
         tau = tn
-    if not (valid and converged):  # the last iterate is no state, or (not converged) not the event
+    # out of iterations on a sub-step that ran through the zero and ended farther from it than the valid
+    # end of the bracket: that state is garbage (docs/simulation.md, "Near tangencies"), take lo
+    if not valid or (xc and not converged and abs(gc) > glo):
         tau = lo
-        zc, sc, dc = _event_substep3(z, f, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev,
+        zc, sc, dc, _ = _event_substep3(z, f, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev,
                                      cf, dist)
         gc = cg * sc + dg
     return tau, zc, sc, dc, gc
