@@ -10,7 +10,9 @@ not tell apart. The feature is computed from the observation alone (no model of 
 HB): the learned schedule still has to find the family and the gains for every :math:`x`.
 
 ``measured_scaled`` (setting B): the same scaling applied to what a ``"measured"`` observation
-holds (:class:`MeasuredScaledFeatures`).
+holds (:class:`MeasuredScaledFeatures`). ``identified`` (setting B with residual actions around
+``hb_identify``, ``ChatteringMeasuredResidual-v0``): the same, with the base's identified
+:math:`\hat x = \hat\mu\Delta/\delta` as ``mu_omega`` treats :math:`x` (:class:`IdentifiedFeatures`).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 from chatter_gym.envs import OBS_SCALES
 
-__all__ = ["MuOmegaFeatures", "MeasuredScaledFeatures", "FEATURE_EXTRACTORS"]
+__all__ = ["MuOmegaFeatures", "MeasuredScaledFeatures", "IdentifiedFeatures", "FEATURE_EXTRACTORS"]
 
 _EDGE = 1.0 - 1e-6  # float32 observations reach +-1 only far outside any training range
 
@@ -48,20 +50,30 @@ class MuOmegaFeatures(BaseFeaturesExtractor):
         if observation_space.shape != (3,):
             raise ValueError(f"observation_space: mu_omega needs the 'full' observation (3,), got "
                              f"{observation_space.shape}")
-        freq = [float(f) for f in frequencies]
-        if not all(f > 0 for f in freq):
-            raise ValueError(f"frequencies must be > 0 (cycles per decade), got {frequencies!r}")
+        freq = _check_frequencies(frequencies)
         super().__init__(observation_space, features_dim=1 + 2 * len(freq))
         self.centre, self.scale = float(centre), float(scale)
         self.register_buffer("omega", 2 * torch.pi * torch.tensor(freq, dtype=torch.float32))
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
         lx = _log10(observations[:, 0], "mu") + _log10(observations[:, 2], "Delta") - _log10(observations[:, 1], "delta")
-        cols = [((lx - self.centre) / self.scale).unsqueeze(-1)]
-        if self.omega.numel():
-            phase = lx.unsqueeze(-1) * self.omega
-            cols += [torch.sin(phase), torch.cos(phase)]
-        return torch.cat(cols, dim=-1)
+        return _x_features(lx, self.centre, self.scale, self.omega)
+
+
+def _check_frequencies(frequencies) -> list[float]:
+    freq = [float(f) for f in frequencies]
+    if not all(f > 0 for f in freq):
+        raise ValueError(f"frequencies must be > 0 (cycles per decade), got {frequencies!r}")
+    return freq
+
+
+def _x_features(lx: torch.Tensor, centre: float, scale: float, omega: torch.Tensor) -> torch.Tensor:
+    """``(log10 x - centre) / scale`` and the Fourier features of ``log10 x`` (MuOmegaFeatures)."""
+    cols = [((lx - centre) / scale).unsqueeze(-1)]
+    if omega.numel():
+        phase = lx.unsqueeze(-1) * omega
+        cols += [torch.sin(phase), torch.cos(phase)]
+    return torch.cat(cols, dim=-1)
 
 
 class MeasuredScaledFeatures(BaseFeaturesExtractor):
@@ -84,12 +96,45 @@ class MeasuredScaledFeatures(BaseFeaturesExtractor):
         super().__init__(observation_space, features_dim=n - 2)
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
-        lA, lw, lP = (_log10(observations[:, i], k) for i, k in enumerate(("amplitude", "frequency", "power")))
-        ld, lD = _log10(observations[:, -2], "delta"), _log10(observations[:, -1], "Delta")
-        scaled = (lA + lD - 2 * ld, lw + ld - lD, lP - 2 * ld)
-        cols = [(v - c) / s for v, (c, s) in zip(scaled, self._SCALES)]
-        return torch.cat([torch.stack(cols, dim=-1), observations[:, 3:-2]], dim=-1)
+        return _measured_scaled(observations, observations.shape[1] - 5)
+
+
+def _measured_scaled(obs: torch.Tensor, n_action: int) -> torch.Tensor:
+    """MeasuredScaledFeatures of the first ``5 + n_action`` entries (A, w, P, action, delta, Delta)."""
+    lA, lw, lP = (_log10(obs[:, i], k) for i, k in enumerate(("amplitude", "frequency", "power")))
+    ld, lD = _log10(obs[:, 3 + n_action], "delta"), _log10(obs[:, 4 + n_action], "Delta")
+    scaled = (lA + lD - 2 * ld, lw + ld - lD, lP - 2 * ld)
+    cols = [(v - c) / s for v, (c, s) in zip(scaled, MeasuredScaledFeatures._SCALES)]
+    return torch.cat([torch.stack(cols, dim=-1), obs[:, 3:3 + n_action]], dim=-1)
+
+
+class IdentifiedFeatures(BaseFeaturesExtractor):
+    r"""``ChatteringMeasuredResidual-v0`` observations ``(n, 12)`` (A, w, P, action (4), delta, Delta,
+    :math:`\hat\mu`, applied family, base family) -> :class:`MeasuredScaledFeatures` of the first nine,
+    the two families (+-1), and :math:`\hat x = \hat\mu\Delta/\delta` as :class:`MuOmegaFeatures`
+    treats :math:`x` (scaled :math:`\log_{10}\hat x`, its Fourier features at ``frequencies``).
+
+    :math:`\hat\mu` is ``hb_identify``'s estimate from the last measurement (a function of what the
+    agent measured, no hidden state): the base of the residual action switches family where
+    :math:`\hat x` crosses the rule's threshold, so the policy sees it on the scale it acts on."""
+
+    def __init__(self, observation_space: gym.spaces.Box, centre: float = -1.0, scale: float = 2.0,
+                 frequencies: tuple[float, ...] = ()):
+        if observation_space.shape != (12,):
+            raise ValueError(f"observation_space: identified needs the ChatteringMeasuredResidual-v0 observation "
+                             f"(12,), got {observation_space.shape}")
+        freq = _check_frequencies(frequencies)
+        super().__init__(observation_space, features_dim=7 + 2 + 1 + 2 * len(freq))
+        self.centre, self.scale = float(centre), float(scale)
+        self.register_buffer("omega", 2 * torch.pi * torch.tensor(freq, dtype=torch.float32))
+
+    def forward(self, observations: torch.Tensor) -> torch.Tensor:
+        o = observations
+        lx = _log10(o[:, 9], "mu") + _log10(o[:, 8], "Delta") - _log10(o[:, 7], "delta")
+        return torch.cat([_measured_scaled(o, 4), o[:, 10:12], _x_features(lx, self.centre, self.scale, self.omega)],
+                         dim=-1)
 
 
 #: Names usable as ``policy_kwargs.features_extractor_class`` in ``ppo.yml``.
-FEATURE_EXTRACTORS = {"mu_omega": MuOmegaFeatures, "measured_scaled": MeasuredScaledFeatures}
+FEATURE_EXTRACTORS = {"mu_omega": MuOmegaFeatures, "measured_scaled": MeasuredScaledFeatures,
+                      "identified": IdentifiedFeatures}

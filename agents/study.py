@@ -12,6 +12,9 @@ Settings (the env ids and their blocks in ``agents/hyperparams/ppo.yml``, preset
   true condition and the full-information oracle, under the hybrid protocol as in A, and for the
   record under the family protocol it was first published with (``compare_family``,
   ``compare_nodrift_family``).
+* ``B_residual``, unknown actuator with residual actions: ``ChatteringMeasuredResidual-v0`` (as
+  ``B``, each action a bounded correction of ``hb_identify``'s design), compared as ``B`` under the
+  hybrid protocol, with and without drift.
 
 Layout: ``ROOT/<setting>/seed_<n>/`` is one training run (``model.zip``, ``config.yml``,
 ``train_time.txt``) with its comparisons in ``compare*/compare.json``; ``ROOT/<setting>/summary*.json``
@@ -40,7 +43,10 @@ SETTINGS = {"A": {"env_id": "ChatteringResidual-v0",
             "B": {"env_id": "ChatteringMeasured-v0",
                   "compare": {"compare": {"protocol": "hybrid"}, "compare_nodrift": {"drift": 0.0, "protocol": "hybrid"},
                               "compare_family": {"protocol": "family"},
-                              "compare_nodrift_family": {"drift": 0.0, "protocol": "family"}}}}
+                              "compare_nodrift_family": {"drift": 0.0, "protocol": "family"}}},
+            "B_residual": {"env_id": "ChatteringMeasuredResidual-v0",
+                           "compare": {"compare": {"protocol": "hybrid"},
+                                       "compare_nodrift": {"drift": 0.0, "protocol": "hybrid"}}}}
 
 
 def _setting(name: str) -> dict:

@@ -2,60 +2,31 @@ r"""``hb_identify``: model-based adaptation when the actuator time constant :mat
 
 With ``observation="measured"`` the policy sees the last interval's amplitude :math:`A`, chattering
 frequency :math:`\omega` and power, the action it applied, and the bounds :math:`\delta`,
-:math:`\Delta`. Every step it inverts the model's frequency prediction for the gains it applied,
+:math:`\Delta`. Every step it inverts the model's frequency prediction for the gains it applied
+(:func:`chatter_gym.hb.identify.estimate_mu`: 000 eq. 17 for STA, the exact relay orbit for FOSMC;
+the amplitude where no frequency is measured), and applies
+:class:`~baselines.model_based.HbRewardRulePolicy` at :math:`\hat\mu`. With neither a frequency nor
+an amplitude, the estimate is the geometric centre of ``mu_range``.
 
-.. math:: \text{STA (000 eq. 17): } \hat\mu = K_\omega(k_1, k_2)/\omega,\qquad
-          \text{FOSMC: } \hat\mu = \kappa/\omega,
-
-and applies :class:`~baselines.model_based.HbRewardRulePolicy` at :math:`\hat\mu`. For the relay
-HB predicts :math:`\kappa = 1` (eq. 13); the exact relay orbit of the same loop
-(:func:`chatter_gym.hb.relay_orbits`) gives :math:`\kappa = 0.978`, which the simulation reproduces
-to 4 digits, so the exact orbit is used (the describing function's 2.2 % error would bias
-:math:`\hat\mu`). The frequency is used rather than the amplitude because it depends least on the
-disturbance (the measured :math:`A` is 1.2-2.5 times HB's under :math:`F`). Without a measured
-frequency (no oscillation) the amplitude is inverted (:math:`A = \mu^2K_A`, eq. 16, or
-:math:`A = 2M\mu/\pi`, eq. 12); with neither, the estimate is the geometric centre of ``mu_range``.
+The env's residual actions under the ``"measured"`` observation (``ChatteringMeasuredResidual-v0``)
+are corrections of this policy: the zero action applies its design (tests/envs/test_env_measured_residual.py).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from functools import lru_cache
 
 import numpy as np
 
 from chatter_gym.envs import EnvConfig, unsquash_log
 from chatter_gym.envs.registration import MEASURED_ENV_KWARGS
-from chatter_gym.hb import relay_orbits, sta_closed_form
-from chatter_gym.params import Loop, SuperTwisting
+from chatter_gym.hb.identify import estimate_mu, relay_frequency_constant
 
 from .model_based import HbRewardRulePolicy
 from .rollout import split_env_kwargs
 
 __all__ = ["HbIdentifyPolicy", "relay_frequency_constant", "estimate_mu"]
-
-
-@lru_cache(maxsize=1)
-def relay_frequency_constant() -> float:
-    r""":math:`\kappa = \omega\mu` of the exact relay orbit on :math:`1/(s(\mu s+1)^2)` (independent of
-    :math:`\mu` and :math:`M` by scaling)."""
-    return float(relay_orbits(Loop.second_order_actuator(1.0), 1.0).predicted().frequency)
-
-
-def estimate_mu(controller, frequency: float, amplitude: float) -> float | None:
-    r""":math:`\hat\mu` from the measured ``frequency`` (else ``amplitude``) under ``controller``; None if neither."""
-    sta = isinstance(controller, SuperTwisting)
-    if sta:
-        cf = sta_closed_form(controller.k1, controller.k2, 1.0)  # at mu = 1: omega mu = K_w, A / mu^2 = K_A
-        k_w, k_a = cf.frequency, cf.amplitude
-    else:
-        k_w, k_a = relay_frequency_constant(), 2.0 * controller.M / math.pi
-    if math.isfinite(frequency) and frequency > 0:
-        return k_w / frequency
-    if math.isfinite(amplitude) and amplitude > 0:
-        return math.sqrt(amplitude / k_a) if sta else amplitude / k_a
-    return None
 
 
 class HbIdentifyPolicy:

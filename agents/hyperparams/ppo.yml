@@ -154,3 +154,25 @@ ChatteringMeasured-v0:
       eval_freq: 100000
       checkpoint_freq: 100000
   eval_conditions: *held_out_eval
+
+# Setting B with residual actions around hb_identify (ChatteringMeasuredResidual-v0): the measured
+# observation, drift and episodes of ChatteringMeasured-v0, and each action a bounded correction of
+# hb_identify's design (the HB design for this reward at the mu identified from the last measurement;
+# chatter_gym/envs/residual.py), so PPO starts from the identifying design, as A starts from
+# hb_reward_rule. The policy sees the base's identified mu_hat*Omega with A's Fourier features.
+ChatteringMeasuredResidual-v0:
+  max_episode_steps: 40
+  compare_episode_steps: 40
+  gamma: 0.9
+  gae_lambda: 0.95
+  learning_rate: lin_1e-3
+  policy_kwargs:
+    features_extractor_class: identified
+    features_extractor_kwargs: {frequencies: [0.5, 1, 2, 4, 8]}
+    log_std_init: -0.5
+  presets:
+    study:
+      timesteps: 300000
+      eval_freq: 100000
+      checkpoint_freq: 100000
+  eval_conditions: *held_out_eval

@@ -119,7 +119,10 @@ class EnvConfig:
 
     @property
     def obs_dim(self) -> int:
-        return 3 if self.observation == "full" else 5 + self.actions.dim  # A, w, P, action, delta, Delta
+        if self.observation == "full":
+            return 3
+        # A, w, P, action, delta, Delta (+ mu_hat, applied and base family under residual actions)
+        return 5 + self.actions.dim + (3 if self.controller == "residual" else 0)
 
     @property
     def observation_space(self) -> spaces.Box:

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..designs import K2_FACTOR, LEVANT_C1, M_FACTOR
 from ..hb import design_sta
+from ..hb.identify import estimate_mu
 from ..hb.reward import hb_reward_rule_picks_sta
 from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
 from ..sim import LoopBatch
@@ -48,8 +49,11 @@ class ChatteringCore:
         self.A_ref, self.P_ref, self.T = z(), z(), z()
         self.k1, self.k2, self.M = z(), z(), z()
         self.sta = np.zeros(self.N, bool)
-        # controller="residual": where hb_reward_rule picks STA (the base of the residual actions)
+        # controller="residual": where hb_reward_rule picks STA (the base of the residual actions), at the
+        # true condition ("full" observation) or at the identified mu_hat ("measured": hb_identify's design)
         self.rule_sta = np.ones(self.N, bool)
+        self.identifying = config.controller == "residual" and config.observation == "measured"
+        self.mu_hat = np.full(self.N, math.sqrt(config.mu_range[0] * config.mu_range[1]))
         self.prev_action = np.zeros((self.N, config.actions.dim))
         self.metrics: dict[str, np.ndarray] = {}
         self.last_record: np.ndarray | None = None
@@ -63,7 +67,7 @@ class ChatteringCore:
         dP = design_sta(Delta, mu=mu, objective="power")
         self.mu[i], self.alpha[i], self.Omega[i] = mu, alpha, Omega
         self.A_ref[i], self.P_ref[i] = dA.amplitude, dP.power
-        if self.cfg.controller == "residual":
+        if self.cfg.controller == "residual" and not self.identifying:
             self.rule_sta[i] = hb_reward_rule_picks_sta(mu, alpha, Delta, self.cfg.actions.rule_c1,
                                                         self.cfg.w_amplitude, self.cfg.w_power)
         Tc = 2 * math.pi / dA.frequency  # HB period at the amplitude-optimal gains
@@ -108,6 +112,8 @@ class ChatteringCore:
                 v0.append(-a * math.sin(c["phase"]))
             ctrls.append(ctrl)
             self._store_gains(i, ctrl)
+            if self.identifying:  # nothing measured yet: the STA warm-up is encoded against an STA base
+                self.rule_sta[i] = True
             self.prev_action[i] = self.cfg.actions.gains_to_action(ctrl, c["alpha"], Delta, **self.rule_of(i))
         sub = LoopBatch(loops, ctrls, dists, x0=np.array(x0), dt=np.array(dts), v0=np.array(v0))
         if self.batch is None:
@@ -182,6 +188,22 @@ class ChatteringCore:
                 self.metrics[k][active] = m[k][active]
         if self.record and active[0]:
             self.last_record = m["record"][0]
+        if self.identifying:
+            self._identify(np.flatnonzero(active))
+
+    def _identify(self, idx: np.ndarray) -> None:
+        """hb_identify's step for sub-envs ``idx`` (:mod:`chatter_gym.hb.identify`): mu_hat from the interval
+        just measured under the gains it applied, then hb_reward_rule's family at mu_hat and the current
+        bounds, the base of the next residual action. Without a measurement, the centre of ``mu_range``."""
+        m, cfg = self.metrics, self.cfg
+        fallback = math.sqrt(cfg.mu_range[0] * cfg.mu_range[1])
+        for i in idx:
+            ctrl = SuperTwisting(self.k1[i], self.k2[i]) if self.sta[i] else FirstOrderSMC(self.M[i])
+            f = float(m["frequency"][i])
+            mu = estimate_mu(ctrl, f if math.isfinite(f) else 0.0, float(m["amplitude"][i])) or fallback
+            self.mu_hat[i] = mu
+            self.rule_sta[i] = hb_reward_rule_picks_sta(mu, self.alpha[i], self.alpha[i] * self.Omega[i],
+                                                        cfg.actions.rule_c1, cfg.w_amplitude, cfg.w_power)
 
     def observe(self, idx) -> np.ndarray:
         idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))
@@ -196,6 +218,9 @@ class ChatteringCore:
                     squash_log(g("power"), "power")] + list(self.prev_action[idx].T)
             # the designer's bounds: known even when the actuator is not (issue 10, setting B)
             cols += [squash_log(self.alpha[idx], "delta"), squash_log(self.alpha[idx] * self.Omega[idx], "Delta")]
+            if self.identifying:  # what the residual's base (hb_identify) made of the measurement
+                cols += [squash_log(self.mu_hat[idx], "mu"), np.where(self.sta[idx], 1.0, -1.0),
+                         np.where(self.rule_sta[idx], 1.0, -1.0)]
         return np.stack(cols, axis=-1).astype(np.float32)
 
     def outcome(self, idx) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:

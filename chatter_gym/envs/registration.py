@@ -16,7 +16,7 @@ from types import MappingProxyType
 import gymnasium as gym
 
 __all__ = ["ENV_ID", "EPISODE_STEPS", "VARIANTS", "MEASURED_ENV_ID", "MEASURED_ENV_KWARGS", "MEASURED_EPISODE_STEPS",
-           "RESIDUAL_ENV_ID", "RESIDUAL_DETENT_ENV_ID",
+           "RESIDUAL_ENV_ID", "RESIDUAL_DETENT_ENV_ID", "MEASURED_RESIDUAL_ENV_ID",
            "register", "env_kwargs_of", "is_chattering_id"]
 
 #: The Gymnasium id of the gain-scheduling task.
@@ -38,8 +38,11 @@ MEASURED_ENV_KWARGS = {"controller": "hybrid", "observation": "measured", "drift
 RESIDUAL_ENV_ID = "ChatteringResidual-v0"
 #: The same with the mu* rule's STA c1 = 2.127 as a second exact detent of the c1 action.
 RESIDUAL_DETENT_ENV_ID = "ChatteringResidualDetent-v0"
+#: Setting B with residual actions around hb_identify (the HB design at the mu identified from the
+#: last measurement; chatter_gym.envs.residual): zero = hb_identify.
+MEASURED_RESIDUAL_ENV_ID = "ChatteringMeasuredResidual-v0"
 #: Episode length of the ids whose episodes are not :data:`EPISODE_STEPS` long.
-_EPISODE_STEPS_OF = {MEASURED_ENV_ID: MEASURED_EPISODE_STEPS}
+_EPISODE_STEPS_OF = {MEASURED_ENV_ID: MEASURED_EPISODE_STEPS, MEASURED_RESIDUAL_ENV_ID: MEASURED_EPISODE_STEPS}
 
 #: Registered id -> the env arguments built into it (on top of ChatteringEnv's defaults).
 VARIANTS: Mapping[str, Mapping] = MappingProxyType({
@@ -57,6 +60,9 @@ VARIANTS: Mapping[str, Mapping] = MappingProxyType({
     # higher version would make Gymnasium call v0, the env of the published study, out of date.
     RESIDUAL_DETENT_ENV_ID: MappingProxyType({"controller": "residual", "residual_detent": True,
                                               "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}),
+    # Setting B with residual actions: the measured observation and drift of ChatteringMeasured-v0,
+    # each action a bounded correction of hb_identify's design (the base's mu_hat is observed)
+    MEASURED_RESIDUAL_ENV_ID: MappingProxyType({**MEASURED_ENV_KWARGS, "controller": "residual"}),
 })
 
 

@@ -1,0 +1,55 @@
+r"""Identification of the actuator time constant :math:`\mu` from measured chattering, by inverting HB.
+
+Under known gains, the chattering frequency of paper 000's loop :math:`1/(s(\mu s+1)^2)` scales as
+:math:`1/\mu` for either family, so one measured frequency gives :math:`\mu`:
+
+.. math:: \text{STA (000 eq. 17): } \hat\mu = K_\omega(k_1, k_2)/\omega,\qquad
+          \text{FOSMC: } \hat\mu = \kappa/\omega.
+
+For the relay HB predicts :math:`\kappa = 1` (eq. 13); the exact relay orbit of the same loop
+(:func:`~chatter_gym.hb.relay_orbits`) gives :math:`\kappa = 0.978`, which the simulation reproduces
+to 4 digits, so the exact orbit is used (the describing function's 2.2 % error would bias
+:math:`\hat\mu`). The frequency is used rather than the amplitude because it depends least on the
+disturbance (the measured :math:`A` is 1.2-2.5 times HB's under :math:`F`). Without a measured
+frequency (no oscillation) the amplitude is inverted (:math:`A = \mu^2K_A`, eq. 16, or
+:math:`A = 2M\mu/\pi`, eq. 12).
+
+Used by the ``hb_identify`` baseline (:mod:`baselines.identify`) and, as the base of residual
+actions under the ``"measured"`` observation, by the env (:mod:`chatter_gym.envs.residual`): one
+copy of the inversion for both.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+from ..params import Loop, SuperTwisting
+from .closed_form import sta_closed_form
+from .relay_orbit import relay_orbits
+
+__all__ = ["relay_frequency_constant", "estimate_mu"]
+
+
+@lru_cache(maxsize=1)
+def relay_frequency_constant() -> float:
+    r""":math:`\kappa = \omega\mu` of the exact relay orbit on :math:`1/(s(\mu s+1)^2)` (independent of
+    :math:`\mu` and :math:`M` by scaling)."""
+    return float(relay_orbits(Loop.second_order_actuator(1.0), 1.0).predicted().frequency)
+
+
+def estimate_mu(controller, frequency: float, amplitude: float) -> float | None:
+    r""":math:`\hat\mu` from the measured ``frequency`` (else ``amplitude``) under ``controller``
+    (a :class:`~chatter_gym.params.SuperTwisting` or :class:`~chatter_gym.params.FirstOrderSMC`);
+    None if neither is a positive finite number."""
+    sta = isinstance(controller, SuperTwisting)
+    if sta:
+        cf = sta_closed_form(controller.k1, controller.k2, 1.0)  # at mu = 1: omega mu = K_w, A / mu^2 = K_A
+        k_w, k_a = cf.frequency, cf.amplitude
+    else:
+        k_w, k_a = relay_frequency_constant(), 2.0 * controller.M / math.pi
+    if math.isfinite(frequency) and frequency > 0:
+        return k_w / frequency  # eq. (17) (STA), the exact relay orbit (FOSMC)
+    if math.isfinite(amplitude) and amplitude > 0:
+        return math.sqrt(amplitude / k_a) if sta else amplitude / k_a  # eq. (16), eq. (12)
+    return None
