@@ -38,6 +38,11 @@ class ChatteringEnv(gym.Env):
     (:class:`~chatter_gym.envs.residual.ResidualActionMap`; registered as ``ChatteringResidual-v0``;
     with ``residual_detent=True`` a second exact detent of :math:`a_{c1}` applies the :math:`\mu^*`
     rule's :math:`c_1 = 2.127`, so both reference rules are exact actions: ``ChatteringResidualDetent-v0``).
+    With ``observation="measured"`` the true :math:`\mu` is hidden, so the base of ``"residual"``
+    actions is ``hb_identify``'s design instead: after each interval the env inverts HB for the gains
+    just applied (:func:`chatter_gym.hb.identify.estimate_mu`, from the measured frequency) and takes
+    ``hb_reward_rule``'s family at that :math:`\hat\mu` and the current bounds; the zero action is
+    then the ``hb_identify`` baseline, bit for bit (``ChatteringMeasuredResidual-v0``).
 
     **Decision interval.** One step simulates :math:`T = 16\,T_c` (``periods``), where
     :math:`T_c = 2\pi\sqrt2\,\mu` is the HB chattering period at the amplitude-optimal gains
@@ -86,6 +91,9 @@ class ChatteringEnv(gym.Env):
     | measured | 3...  | previous action (as applied, clipped), d entries   | identity    |
     | measured | 3 + d | delta = alpha (the designer's bound)               | (0, 0.5)    |
     | measured | 4 + d | Delta = alpha Omega                                | (1, 1.5)    |
+    | measured, residual | 5 + d | mu_hat [s], the base's estimate (see Description) | (-2, 1) |
+    | measured, residual | 6 + d | family applied in the last interval: +1 STA, -1 FOSMC | identity |
+    | measured, residual | 7 + d | the base's family for the next action: +1 STA, -1 FOSMC | identity |
 
     ## Rewards
 
@@ -140,7 +148,10 @@ class ChatteringEnv(gym.Env):
       model had been trained on it; the ``"full"`` observation is unchanged). Issue 10 added
       ``controller="residual"`` and ``residual_scale`` (the other families are unchanged), then
       ``residual_detent`` (default False: ``ChatteringResidual-v0``'s actions keep their meaning;
-      ``ChatteringResidualDetent-v0`` is the same env with it True).
+      ``ChatteringResidualDetent-v0`` is the same env with it True). Issue 10 then gave
+      ``controller="residual"`` with ``observation="measured"`` (previously allowed, never
+      registered or trained on) the base ``hb_identify`` and three more observation entries
+      (``ChatteringMeasuredResidual-v0``).
 
     ## Example
 

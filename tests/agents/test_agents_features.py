@@ -61,3 +61,29 @@ def test_mu_omega_fourier_features_are_functions_of_mu_omega():
     np.testing.assert_allclose(out[2, 1:], expected, atol=1e-4)
     with pytest.raises(ValueError, match="frequencies"):
         MuOmegaFeatures(gym.spaces.Box(-1, 1, (3,)), frequencies=(0.0,))
+
+
+def test_identified_features_scale_free_and_see_the_base_estimate():
+    from agents.features import IdentifiedFeatures, MeasuredScaledFeatures
+
+    f = IdentifiedFeatures(gym.spaces.Box(-1, 1, (12,)), frequencies=(1.0, 2.0))
+    g = MeasuredScaledFeatures(gym.spaces.Box(-1, 1, (9,)))
+    act = [0.5, 0.1, -1.0, 0.0]
+
+    def obs(A, w, P, delta, Delta, mu_hat, applied, base):
+        return [squash_log(A, "amplitude"), squash_log(w, "frequency"), squash_log(P, "power"), *act,
+                squash_log(delta, "delta"), squash_log(Delta, "Delta"), squash_log(mu_hat, "mu"), applied, base]
+
+    # the same loop scaled (delta x 2, Delta x 5: Omega x 5/2, mu_hat x 2/5): the same features
+    o = torch.tensor([obs(0.01, 100.0, 0.3, 1.0, 10.0, 0.02, 1.0, -1.0),
+                      obs(0.008, 250.0, 1.2, 2.0, 50.0, 0.008, 1.0, -1.0)], dtype=torch.float32)
+    out = f(o)
+    assert out.shape == (2, 7 + 2 + 1 + 4) and f.features_dim == 14
+    np.testing.assert_allclose(out[0].numpy(), out[1].numpy(), atol=1e-4)
+    np.testing.assert_allclose(out[:, :7].numpy(), g(o[:, :9]).numpy(), atol=0)  # the measured part as B's
+    np.testing.assert_allclose(out[0, 7:9].numpy(), [1.0, -1.0])
+    lx = np.log10(0.02 * 10.0)  # mu_hat * Delta / delta
+    assert out[0, 9].item() == pytest.approx((lx + 1) / 2, abs=1e-5)
+    assert out[0, 10].item() == pytest.approx(np.sin(2 * np.pi * lx), abs=1e-4)
+    with pytest.raises(ValueError, match="observation_space"):
+        IdentifiedFeatures(gym.spaces.Box(-1, 1, (9,)))

@@ -30,13 +30,14 @@ def test_measured_env_id_observes_measurements_action_and_bounds_only():
     assert unsquash_log(obs[-1], "Delta") == pytest.approx(info["Delta"], rel=1e-4)
 
 
-def test_setting_b_end_to_end_tiny(tmp_path):
+@pytest.mark.parametrize("env_id", ["ChatteringMeasured-v0", "ChatteringMeasuredResidual-v0"])
+def test_setting_b_end_to_end_tiny(tmp_path, env_id):
     from agents.compare import compare
     from agents.training import train
     from baselines import OracleBudget
 
     run = tmp_path / "b"
-    train("ChatteringMeasured-v0", preset="tiny", timesteps=128, n_envs=2, seed=0, out_dir=run, eval_freq=0,
+    train(env_id, preset="tiny", timesteps=128, n_envs=2, seed=0, out_dir=run, eval_freq=0,
           hyperparams={"n_steps": 32, "batch_size": 32, "n_epochs": 1, "checkpoint_freq": 0,
                        "max_episode_steps": 4, "compare_episode_steps": 3})
     conds = [{"set": "between", "mu": 0.003, "alpha": 1.0, "Omega": 4.0},
