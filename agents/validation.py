@@ -1,4 +1,4 @@
-r"""The validation set of setting A: where recipes are chosen, never on the held-out grid.
+r"""The validation set of settings A and B: where recipes are chosen, never on the held-out grid.
 
 The held-out grid of :func:`agents.compare.heldout_conditions` scores the published study, so a
 recipe chosen by its score there would be tuned to it. Recipe changes are chosen here instead.
@@ -65,8 +65,10 @@ def validate(run: str | Path, *, out_dir: str | Path | None = None, n_jobs: int 
 def summary_line(rep: dict) -> str:
     s = rep["summary"]
     m = s["mean_reward"]
+    keys = _KEYS + (("fraction_at_least_hb_identify",) if s.get("fraction_at_least_hb_identify") is not None else ())
+    ident = f", hb_identify {m['hb_identify']:.3f}" if "hb_identify" in m else ""
     return (f"{rep['model']}: mean {m['learned']:.3f} (mu* rule {m['mu_star_rule']:.3f}, hb_reward_rule "
-            f"{m['hb_reward_rule']:.3f}); " + ", ".join(f"{k[18:]} {s[k]:.3f}" for k in _KEYS))
+            f"{m['hb_reward_rule']:.3f}{ident}); " + ", ".join(f"{k[18:]} {s[k]:.3f}" for k in keys))
 
 
 def main(argv: list[str] | None = None) -> int:
