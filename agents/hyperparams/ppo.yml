@@ -175,4 +175,25 @@ ChatteringMeasuredResidual-v0:
       timesteps: 300000
       eval_freq: 100000
       checkpoint_freq: 100000
+    # generalized state-dependent exploration (Raffin et al. 2021, SB3's use_sde): the exploration
+    # noise is a function of the state, drawn once per rollout, so an override of the base's family
+    # is held across the steps of a region of mu_hat*Omega instead of tried for one step at a time
+    # (a one-step switch pays the integrator's restart and looks worse than it is held). std of the
+    # noise weights exp(-2) times the 64 latent units' norm (RL Zoo's log_std_init for gSDE).
+    study_gsde:
+      timesteps: 300000
+      eval_freq: 100000
+      checkpoint_freq: 100000
+      use_sde: true
+      sde_sample_freq: -1
+      policy_kwargs:
+        log_std_init: -2.0
+    # wider exploration (std 1): overriding the base's FOSMC with STA near the switch pays only with
+    # c1 raised by ~40 % at the same time (a joint event, as in setting A at mu*Omega = 0.16-0.2)
+    study_explore:
+      timesteps: 300000
+      eval_freq: 100000
+      checkpoint_freq: 100000
+      policy_kwargs:
+        log_std_init: 0.0
   eval_conditions: *held_out_eval

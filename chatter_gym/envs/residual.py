@@ -29,6 +29,13 @@ measured sup and period count, not resolution), so "keep the rule" must be an ac
 output, not a single point. With SB3's small initialisation of the last layer, a fresh policy
 starts as ``hb_reward_rule``.
 
+**Under the "measured" observation** (``ChatteringMeasuredResidual-v0``, setting B) the true
+:math:`\mu` is hidden, so the base is ``hb_identify``'s design: after each interval the env
+inverts HB for the gains just applied (:func:`chatter_gym.hb.identify.estimate_mu`) and the rule's
+family is taken at that :math:`\hat\mu` (:meth:`ChatteringCore._identify
+<chatter_gym.envs.core.ChatteringCore._identify>`); the map itself is the same. The zero action
+then reproduces the ``hb_identify`` baseline's rewards exactly (tests/envs/test_env_measured_residual.py).
+
 **The second detent** (``c1_detent``; ``ChatteringResidualDetent-v0``). The two reference rules differ
 in :math:`c_1` (``hb_reward_rule``'s 1.737 against the :math:`\mu^*` rule's 2.127) and in where they
 switch family, and the measured reward is jagged in :math:`c_1` (at :math:`\mu\Omega = 0.06` it
