@@ -196,4 +196,22 @@ ChatteringMeasuredResidual-v0:
       checkpoint_freq: 100000
       policy_kwargs:
         log_std_init: 0.0
+    # an entropy bonus: the learned std of the family action otherwise shrinks to ~0.2 within 300k
+    # steps (the base is right almost everywhere), after which an override beyond |a0| = 1/2 is no
+    # longer sampled where it would pay
+    study_entropy:
+      timesteps: 300000
+      eval_freq: 100000
+      checkpoint_freq: 100000
+      ent_coef: 0.01
+    # the family nearly free (|s| = 0.1 instead of 1/2; the gains stay residual with their dead bands):
+    # the base's family is kept for |a0| < 0.1, so a fresh policy samples the other family ~44 % of the
+    # time everywhere, as the absolute recipe (ChatteringMeasured-v0), which learns the family near the
+    # switch, does; the zero action is still hb_identify
+    study_freefamily:
+      timesteps: 300000
+      eval_freq: 100000
+      checkpoint_freq: 100000
+      env_kwargs:
+        residual_select_offset: 0.1
   eval_conditions: *held_out_eval

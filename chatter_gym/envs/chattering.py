@@ -135,6 +135,8 @@ class ChatteringEnv(gym.Env):
     ``steps_per_disturbance_period`` (16), ``sigma_bound`` (1e3), ``divergence_penalty`` (20),
     ``residual_scale`` (2, in [1.01, 100]: the largest factor of a ``"residual"`` correction),
     ``residual_detent`` (False: the second detent of ``"residual"`` actions; ignored by the other families),
+    ``residual_select_offset`` (0.5, in (0, 1): how far beyond 0 the family action must go the other
+    way to override the base's family; ignored by the other families),
     ``render_mode`` (None, "rgb_array", "human"). Invalid values raise ``ValueError`` naming the
     argument and its valid range.
 
@@ -151,7 +153,8 @@ class ChatteringEnv(gym.Env):
       ``ChatteringResidualDetent-v0`` is the same env with it True). Issue 10 then gave
       ``controller="residual"`` with ``observation="measured"`` (previously allowed, never
       registered or trained on) the base ``hb_identify`` and three more observation entries
-      (``ChatteringMeasuredResidual-v0``).
+      (``ChatteringMeasuredResidual-v0``), and added ``residual_select_offset`` (default 0.5: the
+      registered ids' actions keep their meaning).
 
     ## Example
 

@@ -11,7 +11,7 @@ from ..validation import check_int as _int_at_least
 from ..designs import HB_AMPLITUDE_C1, K2_FACTOR
 from ..validation import check_positive
 from .conditions import DEFAULT_RANGES, ConditionSampler
-from .residual import DEFAULT_RESIDUAL_SCALE, ResidualActionMap
+from .residual import DEFAULT_RESIDUAL_SCALE, DEFAULT_SELECT_OFFSET, ResidualActionMap
 from .spaces import CONTROLLERS, DEFAULT_C1_RANGE, DEFAULT_C2_RANGE, DEFAULT_M_RANGE, ActionMap
 
 __all__ = ["EnvConfig", "OBSERVATIONS", "ENV_CONTROLLERS", "UnknownEnvArgument", "make_config"]
@@ -60,6 +60,7 @@ class EnvConfig:
     divergence_penalty: float = 20.0
     residual_scale: float = DEFAULT_RESIDUAL_SCALE
     residual_detent: bool = False
+    residual_select_offset: float = DEFAULT_SELECT_OFFSET
     actions: ActionMap | ResidualActionMap = field(init=False, repr=False, compare=False)
     sampler: ConditionSampler = field(init=False, repr=False, compare=False)
 
@@ -106,11 +107,15 @@ class EnvConfig:
             c1 = sta_hb_reward_c1(wa, wp, K2_FACTOR, tuple(self.c1_range))
             detent = HB_AMPLITUDE_C1 if self.residual_detent else None  # the mu* rule's STA (ChatteringResidualDetent-v0)
             set_("actions", ResidualActionMap(c1, self.residual_scale, self.c1_range, self.c2_range, self.m_range,
-                                              c1_detent=detent))
+                                              c1_detent=detent, select_offset=self.residual_select_offset))
         else:
             check_positive("residual_scale", self.residual_scale)
+            so = check_positive("residual_select_offset", self.residual_select_offset)
+            if not so < 1.0:
+                raise ValueError(f"residual_select_offset must lie in (0, 1), got {self.residual_select_offset!r}")
         set_("residual_scale", float(self.residual_scale))
         set_("residual_detent", bool(self.residual_detent))
+        set_("residual_select_offset", float(self.residual_select_offset))
 
     @property
     def family(self) -> str:

@@ -11,7 +11,7 @@ FOSMC with :math:`m = 1.1`):
 
 * family: STA if :math:`a_{select} + s \ge 0`, with :math:`s = +1/2` where the rule picks STA and
   :math:`-1/2` where it picks FOSMC (the agent overrides the rule's family with
-  :math:`|a_{select}| > 1/2` the other way);
+  :math:`|a_{select}| > 1/2` the other way; ``residual_select_offset`` sets :math:`|s|` in (0, 1));
 * each coefficient on a log scale around the rule's, by at most the factor ``residual_scale``
   :math:`r`: :math:`\ln c = \ln c_{rule} + \mathrm{sign}(a)\,\frac{(|a| - b)^+}{1 - b}\ln r`, with a
   dead band :math:`b` = :data:`RESIDUAL_DEADBAND` and reflected at the edges of the action box
@@ -67,7 +67,8 @@ from ..designs import K2_FACTOR, M_FACTOR
 from ..params import FirstOrderSMC, SuperTwisting, check_positive
 from .spaces import DEFAULT_C1_RANGE, DEFAULT_C2_RANGE, DEFAULT_M_RANGE, ActionMap, check_range, clipped_action
 
-__all__ = ["ResidualActionMap", "DEFAULT_RESIDUAL_SCALE", "RESIDUAL_SCALE_RANGE", "RESIDUAL_DEADBAND", "DETENT_BAND"]
+__all__ = ["ResidualActionMap", "DEFAULT_RESIDUAL_SCALE", "RESIDUAL_SCALE_RANGE", "RESIDUAL_DEADBAND", "DETENT_BAND",
+           "DEFAULT_SELECT_OFFSET"]
 
 #: Largest factor by which a residual action changes a coefficient of the rule.
 DEFAULT_RESIDUAL_SCALE = 2.0
@@ -76,7 +77,8 @@ RESIDUAL_SCALE_RANGE = (1.01, 100.0)
 RESIDUAL_DEADBAND = 0.25
 #: Positive a_c1 in this band applies the second detent's c1 exactly (``c1_detent``).
 DETENT_BAND = (0.4, 0.65)
-_SELECT_OFFSET = 0.5
+#: s of the family rule: STA iff a_select + s >= 0, s = +offset where the rule picks STA, -offset elsewhere.
+DEFAULT_SELECT_OFFSET = 0.5
 
 
 def _reflect(u: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -103,6 +105,9 @@ class ResidualActionMap:
         :math:`c_1` of a second design applied exactly on :data:`DETENT_BAND` of :math:`a_{c1}`
         (module docstring); it must lie strictly between the rule's :math:`c_1` and
         ``residual_scale`` times it. None: no second detent (``ChatteringResidual-v0``).
+    select_offset : float in (0, 1)
+        :math:`|s|` of the family rule (module docstring; 1/2 by default): the zero action keeps the
+        rule's family for any value, and an override needs :math:`|a_{select}| > |s|` the other way.
     """
 
     rule_c1: float
@@ -111,6 +116,7 @@ class ResidualActionMap:
     c2_range: tuple[float, float] = DEFAULT_C2_RANGE
     m_range: tuple[float, float] = DEFAULT_M_RANGE
     c1_detent: float | None = None
+    select_offset: float = DEFAULT_SELECT_OFFSET
     controller = "residual"
     dim = 4
 
@@ -120,6 +126,10 @@ class ResidualActionMap:
             raise ValueError(f"residual_scale must lie in [{RESIDUAL_SCALE_RANGE[0]}, {RESIDUAL_SCALE_RANGE[1]}], "
                              f"got {self.residual_scale!r}")
         object.__setattr__(self, "residual_scale", r)
+        s = check_positive("residual_select_offset", self.select_offset)
+        if not s < 1.0:  # a_select = +-1 must override the rule's family either way
+            raise ValueError(f"residual_select_offset must lie in (0, 1), got {self.select_offset!r}")
+        object.__setattr__(self, "select_offset", s)
         for name, rule in (("c1_range", self.rule_c1), ("c2_range", K2_FACTOR), ("m_range", M_FACTOR)):
             lo, hi = check_range(name, getattr(self, name))
             if not lo <= rule <= hi:
@@ -181,7 +191,7 @@ class ResidualActionMap:
         if rule_sta is None:
             raise ValueError("rule_sta: residual actions need the rule's family at the condition")
         a = clipped_action(action, self.dim)
-        offset = np.where(np.asarray(rule_sta, bool), _SELECT_OFFSET, -_SELECT_OFFSET)
+        offset = np.where(np.asarray(rule_sta, bool), self.select_offset, -self.select_offset)
         return {"sta": a[..., 0] + offset >= 0, "c1": self._coef(a[..., 1], "c1", self.c1_range),
                 "c2": self._coef(a[..., 2], "c2", self.c2_range), "m": self._coef(a[..., 3], "m", self.m_range)}
 

@@ -156,3 +156,20 @@ def test_v1_map_is_continuous_monotone_with_v0s_reach_and_inverse():
     env = gym.make("ChatteringResidualDetent-v0")
     assert env.unwrapped.config.actions.c1_detent == HB_AMPLITUDE_C1
     env.close()
+
+
+@pytest.mark.parametrize("offset", [0.1, 0.5, 0.9])
+def test_select_offset_keeps_the_rule_at_zero_and_sets_the_override_threshold(offset):
+    amap = ResidualActionMap(1.737, select_offset=offset)
+    rule_sta = np.array([True, True, False, False])
+    a = np.zeros((4, 4))
+    a[:, 0] = [0.0, -(offset + 0.05), 0.0, offset + 0.05]
+    np.testing.assert_array_equal(amap.coefficients(a, rule_sta)["sta"], [True, False, False, True])
+    a[:, 0] = [-(offset - 0.05), -1.0, offset - 0.05, 1.0]  # inside the threshold: the rule; +-1: overridden
+    np.testing.assert_array_equal(amap.coefficients(a, rule_sta)["sta"], [True, False, False, True])
+
+
+@pytest.mark.parametrize("bad", [0.0, 1.0, -0.5, float("nan")])
+def test_select_offset_out_of_range_is_refused_naming_it(bad):
+    with pytest.raises(ValueError, match="residual_select_offset"):
+        gym.make("ChatteringResidual-v0", residual_select_offset=bad)

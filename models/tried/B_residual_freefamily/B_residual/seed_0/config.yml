@@ -1,12 +1,13 @@
 policy: MlpPolicy
-timesteps: 1000000
+timesteps: 300000
 n_envs: 16
 max_episode_steps: 40
 torch_threads: 1
 eval_freq: 100000
 checkpoint_freq: 100000
 eval_seed: 12345
-env_kwargs: {}
+env_kwargs:
+  residual_select_offset: 0.1
 learning_rate: lin_1e-3
 n_steps: 64
 batch_size: 256
@@ -22,7 +23,7 @@ policy_kwargs:
   - 64
   - 64
   activation_fn: tanh
-  log_std_init: 0.0
+  log_std_init: -0.5
   features_extractor_class: identified
   features_extractor_kwargs:
     frequencies:
@@ -52,5 +53,5 @@ eval_conditions:
   alpha: 1.0
   Omega: 80.0
 env_id: ChatteringMeasuredResidual-v0
-preset: study_explore
+preset: study_freefamily
 seed: 0

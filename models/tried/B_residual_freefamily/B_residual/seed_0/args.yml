@@ -1,11 +1,11 @@
 env_id: ChatteringMeasuredResidual-v0
-timesteps: 1000000
+timesteps: null
 seed: 0
 n_envs: null
-preset: study_explore
+preset: study_freefamily
 env_kwargs: {}
 hyperparams: {}
-out_dir: models/tried/B_residual_explore_1M/B_residual/seed_0
+out_dir: models/tried/B_residual_freefamily/B_residual/seed_0
 tensorboard: false
 eval_freq: null
 progress_bar: false
