@@ -84,3 +84,14 @@ def test_hybrid_protocol_applies_to_the_measured_env_with_drift():
     assert hyb["fosmc"]["reward"] != pytest.approx(fam["fosmc"]["reward"], abs=1e-3)  # the warm-up differs
     for name in ("sta_classical", "hb_identify", "hb_reward_rule"):  # the same env and warm-up under both
         assert hyb[name]["reward"] == fam[name]["reward"]
+
+
+def test_identify_bias_rows_near_the_switch():
+    from agents.identify_bias import identify_bias
+
+    rows = identify_bias(drift=0.05, episodes=1, x_range=(0.11, 0.13))
+    assert len(rows) == 1 and rows[0]["x"] == pytest.approx(0.122, abs=1e-3)
+    r = rows[0]
+    assert all(math.isfinite(r[k]) for k in ("zero", "sta", "sta+c1"))
+    # under the disturbance the frequency-based estimate is high (the loop chatters slower than HB's)
+    assert 1.0 < r["mu_hat_over_mu"] < 2.0
