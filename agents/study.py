@@ -1,6 +1,7 @@
 r"""The multi-seed study of issue 10: train, compare and summarise over seeds, one run per seed.
 
-Settings (the env ids and their blocks in ``agents/hyperparams/ppo.yml``, preset ``study``):
+Settings (the env ids and their blocks in ``agents/hyperparams/ppo.yml``, preset ``study`` unless
+the setting names another):
 
 * ``A``, known condition: ``ChatteringResidual-v0`` (``"full"`` observation; each action a bounded
   correction of ``hb_reward_rule``, :mod:`chatter_gym.envs.residual`), compared on the held-out
@@ -12,9 +13,10 @@ Settings (the env ids and their blocks in ``agents/hyperparams/ppo.yml``, preset
   true condition and the full-information oracle, under the hybrid protocol as in A, and for the
   record under the family protocol it was first published with (``compare_family``,
   ``compare_nodrift_family``).
-* ``B_residual``, unknown actuator with residual actions: ``ChatteringMeasuredResidual-v0`` (as
-  ``B``, each action a bounded correction of ``hb_identify``'s design), compared as ``B`` under the
-  hybrid protocol, with and without drift.
+* ``B_residual``, unknown actuator with residual actions, setting B's recipe of record:
+  ``ChatteringMeasuredResidual-v0`` (as ``B``, each action a bounded correction of
+  ``hb_identify``'s design; preset ``study_myopic``, gamma 0.5), compared as ``B`` under the hybrid
+  protocol, with and without drift.
 
 Layout: ``ROOT/<setting>/seed_<n>/`` is one training run (``model.zip``, ``config.yml``,
 ``train_time.txt``) with its comparisons in ``compare*/compare.json``; ``ROOT/<setting>/summary*.json``
@@ -44,7 +46,7 @@ SETTINGS = {"A": {"env_id": "ChatteringResidual-v0",
                   "compare": {"compare": {"protocol": "hybrid"}, "compare_nodrift": {"drift": 0.0, "protocol": "hybrid"},
                               "compare_family": {"protocol": "family"},
                               "compare_nodrift_family": {"drift": 0.0, "protocol": "family"}}},
-            "B_residual": {"env_id": "ChatteringMeasuredResidual-v0",
+            "B_residual": {"env_id": "ChatteringMeasuredResidual-v0", "preset": "study_myopic",
                            "compare": {"compare": {"protocol": "hybrid"},
                                        "compare_nodrift": {"drift": 0.0, "protocol": "hybrid"}}}}
 
@@ -55,13 +57,14 @@ def _setting(name: str) -> dict:
     return SETTINGS[name]
 
 
-def run_seed(setting: str, seed: int, root: str | Path = DEFAULT_ROOT, *, preset: str = "study", n_jobs: int = 1,
+def run_seed(setting: str, seed: int, root: str | Path = DEFAULT_ROOT, *, preset: str | None = None, n_jobs: int = 1,
              timesteps: int | None = None, progress: bool = False) -> Path:
     """Train (unless ``model.zip`` exists) and compare (unless ``compare.json`` exists) one seed."""
     from .compare import compare
     from .training import train
 
     spec = _setting(setting)
+    preset = preset or spec.get("preset", "study")
     run = Path(root) / setting / f"seed_{int(seed)}"
     if not (run / "model.zip").exists():
         train(spec["env_id"], preset=preset, seed=int(seed), out_dir=run, timesteps=timesteps,
@@ -127,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--setting", required=True, choices=sorted(SETTINGS))
     r.add_argument("--seeds", type=int, nargs="+", required=True)
     r.add_argument("--root", default=str(DEFAULT_ROOT))
-    r.add_argument("--preset", default="study")
+    r.add_argument("--preset", default=None, help="ppo.yml preset (default: the setting's, else 'study')")
     r.add_argument("--timesteps", type=int, default=None)
     r.add_argument("--n-jobs", type=int, default=1, help="comparison worker processes (default 1)")
     s = sub.add_parser("summary", help="mean and 95 %% CI over the seeds found")

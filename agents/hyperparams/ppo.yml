@@ -160,6 +160,9 @@ ChatteringMeasured-v0:
 # hb_identify's design (the HB design for this reward at the mu identified from the last measurement;
 # chatter_gym/envs/residual.py), so PPO starts from the identifying design, as A starts from
 # hb_reward_rule. The policy sees the base's identified mu_hat*Omega with A's Fourier features.
+# Setting B's recipe of record is the preset study_myopic (gamma 0.5; agents/study.py uses it for
+# B_residual), chosen on the validation set over study (gamma 0.9, the first residual study, kept in
+# models/tried/B_residual_gamma09) and the gamma-0.9 variants below (README, setting B).
 ChatteringMeasuredResidual-v0:
   max_episode_steps: 40
   compare_episode_steps: 40
@@ -214,4 +217,13 @@ ChatteringMeasuredResidual-v0:
       checkpoint_freq: 100000
       env_kwargs:
         residual_select_offset: 0.1
+    # the recipe of record: nearly myopic returns (A's gamma): an override of the base is credited
+    # with its own interval's reward, not with the following ones, where a policy still following
+    # the base reverts it
+    study_myopic:
+      timesteps: 300000
+      eval_freq: 100000
+      checkpoint_freq: 100000
+      gamma: 0.5
+      gae_lambda: 0.9
   eval_conditions: *held_out_eval

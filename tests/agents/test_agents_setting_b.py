@@ -95,3 +95,18 @@ def test_identify_bias_rows_near_the_switch():
     assert all(math.isfinite(r[k]) for k in ("zero", "sta", "sta+c1"))
     # under the disturbance the frequency-based estimate is high (the loop chatters slower than HB's)
     assert 1.0 < r["mu_hat_over_mu"] < 2.0
+
+
+def test_study_uses_each_settings_preset(tmp_path, monkeypatch):
+    import agents.compare
+    import agents.training
+    from agents.study import run_seed
+
+    seen = []
+    monkeypatch.setattr(agents.training, "train", lambda env_id, preset, **kw: seen.append((env_id, preset)))
+    monkeypatch.setattr(agents.compare, "compare", lambda *a, **kw: None)
+    run_seed("B_residual", 0, tmp_path)
+    run_seed("B", 0, tmp_path)
+    run_seed("B_residual", 1, tmp_path, preset="study")
+    assert seen == [("ChatteringMeasuredResidual-v0", "study_myopic"), ("ChatteringMeasured-v0", "study"),
+                    ("ChatteringMeasuredResidual-v0", "study")]

@@ -2,10 +2,10 @@ env_id: ChatteringMeasuredResidual-v0
 timesteps: null
 seed: 0
 n_envs: null
-preset: study
+preset: study_myopic
 env_kwargs: {}
 hyperparams: {}
-out_dir: models/study/B_residual/seed_0
+out_dir: models/tried/B_residual_myopic/B_residual/seed_0
 tensorboard: false
 eval_freq: null
 progress_bar: false

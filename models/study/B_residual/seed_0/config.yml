@@ -11,8 +11,8 @@ learning_rate: lin_1e-3
 n_steps: 64
 batch_size: 256
 n_epochs: 10
-gamma: 0.9
-gae_lambda: 0.95
+gamma: 0.5
+gae_lambda: 0.9
 clip_range: 0.2
 ent_coef: 0.0
 vf_coef: 0.5
@@ -52,5 +52,5 @@ eval_conditions:
   alpha: 1.0
   Omega: 80.0
 env_id: ChatteringMeasuredResidual-v0
-preset: study
+preset: study_myopic
 seed: 0
