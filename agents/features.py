@@ -52,8 +52,7 @@ class MuOmegaFeatures(BaseFeaturesExtractor):
                              f"{observation_space.shape}")
         freq = _check_frequencies(frequencies)
         super().__init__(observation_space, features_dim=1 + 2 * len(freq))
-        self.centre, self.scale = float(centre), float(scale)
-        self.register_buffer("omega", 2 * torch.pi * torch.tensor(freq, dtype=torch.float32))
+        _set_x_features(self, centre, scale, freq)
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
         lx = _log10(observations[:, 0], "mu") + _log10(observations[:, 2], "Delta") - _log10(observations[:, 1], "delta")
@@ -65,6 +64,13 @@ def _check_frequencies(frequencies) -> list[float]:
     if not all(f > 0 for f in freq):
         raise ValueError(f"frequencies must be > 0 (cycles per decade), got {frequencies!r}")
     return freq
+
+
+def _set_x_features(module: torch.nn.Module, centre: float, scale: float, freq: list[float]) -> None:
+    """The parameters of :func:`_x_features` on ``module`` (the Fourier frequencies as a buffer, so
+    they travel with the saved policy)."""
+    module.centre, module.scale = float(centre), float(scale)
+    module.register_buffer("omega", 2 * torch.pi * torch.tensor(freq, dtype=torch.float32))
 
 
 def _x_features(lx: torch.Tensor, centre: float, scale: float, omega: torch.Tensor) -> torch.Tensor:
@@ -125,8 +131,7 @@ class IdentifiedFeatures(BaseFeaturesExtractor):
                              f"(12,), got {observation_space.shape}")
         freq = _check_frequencies(frequencies)
         super().__init__(observation_space, features_dim=7 + 2 + 1 + 2 * len(freq))
-        self.centre, self.scale = float(centre), float(scale)
-        self.register_buffer("omega", 2 * torch.pi * torch.tensor(freq, dtype=torch.float32))
+        _set_x_features(self, centre, scale, freq)
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
         o = observations

@@ -11,7 +11,7 @@ from ..validation import check_int as _int_at_least
 from ..designs import HB_AMPLITUDE_C1, K2_FACTOR
 from ..validation import check_positive
 from .conditions import DEFAULT_RANGES, ConditionSampler
-from .residual import DEFAULT_RESIDUAL_SCALE, DEFAULT_SELECT_OFFSET, ResidualActionMap
+from .residual import DEFAULT_RESIDUAL_SCALE, DEFAULT_SELECT_OFFSET, ResidualActionMap, check_select_offset
 from .spaces import CONTROLLERS, DEFAULT_C1_RANGE, DEFAULT_C2_RANGE, DEFAULT_M_RANGE, ActionMap
 
 __all__ = ["EnvConfig", "OBSERVATIONS", "ENV_CONTROLLERS", "UnknownEnvArgument", "make_config"]
@@ -110,9 +110,7 @@ class EnvConfig:
                                               c1_detent=detent, select_offset=self.residual_select_offset))
         else:
             check_positive("residual_scale", self.residual_scale)
-            so = check_positive("residual_select_offset", self.residual_select_offset)
-            if not so < 1.0:
-                raise ValueError(f"residual_select_offset must lie in (0, 1), got {self.residual_select_offset!r}")
+            check_select_offset(self.residual_select_offset)
         set_("residual_scale", float(self.residual_scale))
         set_("residual_detent", bool(self.residual_detent))
         set_("residual_select_offset", float(self.residual_select_offset))

@@ -53,7 +53,9 @@ class ChatteringCore:
         # true condition ("full" observation) or at the identified mu_hat ("measured": hb_identify's design)
         self.rule_sta = np.ones(self.N, bool)
         self.identifying = config.controller == "residual" and config.observation == "measured"
-        self.mu_hat = np.full(self.N, math.sqrt(config.mu_range[0] * config.mu_range[1]))
+        # without a measurement the estimate is the geometric centre of mu_range (as hb_identify's)
+        self._mu_fallback = math.sqrt(config.mu_range[0] * config.mu_range[1])
+        self.mu_hat = np.full(self.N, self._mu_fallback)
         self.prev_action = np.zeros((self.N, config.actions.dim))
         self.metrics: dict[str, np.ndarray] = {}
         self.last_record: np.ndarray | None = None
@@ -196,11 +198,10 @@ class ChatteringCore:
         just measured under the gains it applied, then hb_reward_rule's family at mu_hat and the current
         bounds, the base of the next residual action. Without a measurement, the centre of ``mu_range``."""
         m, cfg = self.metrics, self.cfg
-        fallback = math.sqrt(cfg.mu_range[0] * cfg.mu_range[1])
         for i in idx:
             ctrl = SuperTwisting(self.k1[i], self.k2[i]) if self.sta[i] else FirstOrderSMC(self.M[i])
             f = float(m["frequency"][i])
-            mu = estimate_mu(ctrl, f if math.isfinite(f) else 0.0, float(m["amplitude"][i])) or fallback
+            mu = estimate_mu(ctrl, f if math.isfinite(f) else 0.0, float(m["amplitude"][i])) or self._mu_fallback
             self.mu_hat[i] = mu
             self.rule_sta[i] = hb_reward_rule_picks_sta(mu, self.alpha[i], self.alpha[i] * self.Omega[i],
                                                         cfg.actions.rule_c1, cfg.w_amplitude, cfg.w_power)

@@ -68,7 +68,7 @@ from ..params import FirstOrderSMC, SuperTwisting, check_positive
 from .spaces import DEFAULT_C1_RANGE, DEFAULT_C2_RANGE, DEFAULT_M_RANGE, ActionMap, check_range, clipped_action
 
 __all__ = ["ResidualActionMap", "DEFAULT_RESIDUAL_SCALE", "RESIDUAL_SCALE_RANGE", "RESIDUAL_DEADBAND", "DETENT_BAND",
-           "DEFAULT_SELECT_OFFSET"]
+           "DEFAULT_SELECT_OFFSET", "check_select_offset"]
 
 #: Largest factor by which a residual action changes a coefficient of the rule.
 DEFAULT_RESIDUAL_SCALE = 2.0
@@ -79,6 +79,15 @@ RESIDUAL_DEADBAND = 0.25
 DETENT_BAND = (0.4, 0.65)
 #: s of the family rule: STA iff a_select + s >= 0, s = +offset where the rule picks STA, -offset elsewhere.
 DEFAULT_SELECT_OFFSET = 0.5
+
+
+def check_select_offset(value) -> float:
+    """``residual_select_offset`` as a float in (0, 1), or a ``ValueError`` naming it: a_select = +-1
+    must override the rule's family either way."""
+    s = check_positive("residual_select_offset", value)
+    if not s < 1.0:
+        raise ValueError(f"residual_select_offset must lie in (0, 1), got {value!r}")
+    return s
 
 
 def _reflect(u: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -126,10 +135,7 @@ class ResidualActionMap:
             raise ValueError(f"residual_scale must lie in [{RESIDUAL_SCALE_RANGE[0]}, {RESIDUAL_SCALE_RANGE[1]}], "
                              f"got {self.residual_scale!r}")
         object.__setattr__(self, "residual_scale", r)
-        s = check_positive("residual_select_offset", self.select_offset)
-        if not s < 1.0:  # a_select = +-1 must override the rule's family either way
-            raise ValueError(f"residual_select_offset must lie in (0, 1), got {self.select_offset!r}")
-        object.__setattr__(self, "select_offset", s)
+        object.__setattr__(self, "select_offset", check_select_offset(self.select_offset))
         for name, rule in (("c1_range", self.rule_c1), ("c2_range", K2_FACTOR), ("m_range", M_FACTOR)):
             lo, hi = check_range(name, getattr(self, name))
             if not lo <= rule <= hi:
@@ -148,9 +154,14 @@ class ResidualActionMap:
         if not (lo < c < hi and self.c1_range[0] <= c <= self.c1_range[1]):
             raise ValueError(f"c1_detent must lie in ({lo:.6g}, {hi:.6g}) (between the rule's c1 and residual_scale "
                              f"times it) and in c1_range, got {self.c1_detent!r}")
+        return self._as_applied(SuperTwisting(c, K2_FACTOR))["c1"]
+
+    def _as_applied(self, controller) -> dict[str, float]:
+        """The coefficients of ``controller`` (at delta = Delta = 1) as the absolute hybrid map applies
+        them: through its float32 action, so that a residual action applies them bit for bit."""
         amap = ActionMap("hybrid", self.c1_range, self.c2_range, self.m_range)
-        a = amap.gains_to_action(SuperTwisting(c, K2_FACTOR), 1.0, 1.0)
-        return float(amap.coefficients(np.asarray(a, dtype=float))["c1"])
+        c = amap.coefficients(np.asarray(amap.gains_to_action(controller, 1.0, 1.0), dtype=float))
+        return {k: float(v) for k, v in c.items() if k in ("c1", "c2", "m")}
 
     @property
     def space(self) -> spaces.Box:
@@ -159,11 +170,8 @@ class ResidualActionMap:
     @property
     def rule_coefficients(self) -> dict[str, float]:
         """The rule's ``c1``, ``c2``, ``m`` as the absolute hybrid map applies them (float32 action)."""
-        amap = ActionMap("hybrid", self.c1_range, self.c2_range, self.m_range)
-        a = amap.gains_to_action(SuperTwisting(self.rule_c1, K2_FACTOR), 1.0, 1.0)
-        c = amap.coefficients(np.asarray(a, dtype=float))
-        m = amap.coefficients(np.asarray(amap.gains_to_action(FirstOrderSMC(M_FACTOR), 1.0, 1.0), dtype=float))["m"]
-        return {"c1": float(c["c1"]), "c2": float(c["c2"]), "m": float(m)}
+        sta = self._as_applied(SuperTwisting(self.rule_c1, K2_FACTOR))
+        return {"c1": sta["c1"], "c2": sta["c2"], "m": self._as_applied(FirstOrderSMC(M_FACTOR))["m"]}
 
     def _coef(self, a, name: str, rng) -> np.ndarray:
         rule = self._rule[name]

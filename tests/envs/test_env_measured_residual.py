@@ -69,6 +69,7 @@ def test_family_override_and_deterministic_reset():
     a = np.array([[-1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]], np.float32)
     r1, f1, o1 = _rollout(MEASURED_RESIDUAL_ENV_ID, lambda o: a, (3e-3, 4.0), 0.05)
     r2, f2, o2 = _rollout(MEASURED_RESIDUAL_ENV_ID, lambda o: a, (3e-3, 4.0), 0.05)
-    np.testing.assert_array_equal(o1, o2) and np.testing.assert_array_equal(r1, r2)
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(r1, r2)
     assert not f1[:, 0].any() and f1[:, 1].all()  # -1 forces FOSMC where the base picks STA
     assert math.isfinite(r1.sum())
