@@ -163,6 +163,9 @@ def policy_kwargs_from_config(policy_kwargs: Mapping | None) -> dict:
     return kw
 
 
+#: Names usable as ``policy`` in ``ppo.yml``: SB3's own, and :mod:`agents.asymmetric`'s.
+POLICY_NAMES = ("MlpPolicy", "AsymmetricMlpPolicy")
+
 #: Largest number of parallel sub-envs a run may ask for (memory grows with it; 2 cores gain nothing past ~64).
 MAX_N_ENVS = 1024
 
@@ -250,6 +253,8 @@ def validate_config(cfg: Mapping) -> None:
         raise ValueError(f"n_steps must be an integer >= 1 with n_steps * n_envs > 1, got {n_steps!r}")
     if "batch_size" in cfg and not (_int(batch) and 2 <= batch <= n_steps * n_envs):
         raise ValueError(f"batch_size must be an integer in [2, n_steps * n_envs = {n_steps * n_envs}], got {batch!r}")
+    if "policy" in cfg and cfg["policy"] not in POLICY_NAMES:
+        raise ValueError(f"policy must be one of {list(POLICY_NAMES)}, got {cfg['policy']!r}")
     arch = (cfg.get("policy_kwargs") or {}).get("net_arch")
     layers = arch if isinstance(arch, list) else [*(arch or {}).get("pi", []), *(arch or {}).get("vf", [])] \
         if isinstance(arch, Mapping) else None

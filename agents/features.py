@@ -13,6 +13,9 @@ HB): the learned schedule still has to find the family and the gains for every :
 holds (:class:`MeasuredScaledFeatures`). ``identified`` (setting B with residual actions around
 ``hb_identify``, ``ChatteringMeasuredResidual-v0``): the same, with the base's identified
 :math:`\hat x = \hat\mu\Delta/\delta` as ``mu_omega`` treats :math:`x` (:class:`IdentifiedFeatures`).
+
+``privileged``: another extractor's features plus entries only a critic may use
+(:class:`PrivilegedFeatures`, for :mod:`agents.asymmetric`).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 from chatter_gym.envs import OBS_SCALES
 
-__all__ = ["MuOmegaFeatures", "MeasuredScaledFeatures", "IdentifiedFeatures", "FEATURE_EXTRACTORS"]
+__all__ = ["MuOmegaFeatures", "MeasuredScaledFeatures", "IdentifiedFeatures", "PrivilegedFeatures", "FEATURE_EXTRACTORS"]
 
 _EDGE = 1.0 - 1e-6  # float32 observations reach +-1 only far outside any training range
 
@@ -140,6 +143,38 @@ class IdentifiedFeatures(BaseFeaturesExtractor):
                          dim=-1)
 
 
+class PrivilegedFeatures(BaseFeaturesExtractor):
+    r"""An observation whose last ``privileged`` entries only a critic may use (the env's
+    ``critic_phase`` pair): ``inner``'s features of the other entries, then the privileged ones
+    times the buffer ``sees_privileged`` (0 by default; 1 in the critic's extractor of
+    :class:`agents.asymmetric.AsymmetricActorCriticPolicy`). With 0 the output does not depend on
+    the privileged entries at all, so the actor is a function of what a deployed controller
+    measures; both extractors have the same width, as SB3's separate actor and critic networks need.
+
+    ``inner``: a name of :data:`FEATURE_EXTRACTORS` (not ``"privileged"``); ``inner_kwargs`` are its arguments."""
+
+    def __init__(self, observation_space: gym.spaces.Box, inner: str = "mu_omega", privileged: int = 2,
+                 **inner_kwargs):
+        n = observation_space.shape[0] if len(observation_space.shape) == 1 else 0
+        k = int(privileged)
+        if not (isinstance(privileged, (int,)) and 1 <= k < n):
+            raise ValueError(f"privileged must be an int in [1, {n - 1}] (entries at the end of the observation), "
+                             f"got {privileged!r}")
+        inner_cls = FEATURE_EXTRACTORS.get(inner) if isinstance(inner, str) else None
+        if inner_cls is None or inner_cls is PrivilegedFeatures:
+            raise ValueError(f"inner must be one of {sorted(set(FEATURE_EXTRACTORS) - {'privileged'})}, got {inner!r}")
+        space = gym.spaces.Box(observation_space.low[:n - k], observation_space.high[:n - k],
+                               dtype=observation_space.dtype)
+        net = inner_cls(space, **inner_kwargs)
+        super().__init__(observation_space, features_dim=net.features_dim + k)
+        self.inner, self.privileged = net, k
+        self.register_buffer("sees_privileged", torch.zeros(()))
+
+    def forward(self, observations: torch.Tensor) -> torch.Tensor:
+        k = self.privileged
+        return torch.cat([self.inner(observations[:, :-k]), observations[:, -k:] * self.sees_privileged], dim=-1)
+
+
 #: Names usable as ``policy_kwargs.features_extractor_class`` in ``ppo.yml``.
 FEATURE_EXTRACTORS = {"mu_omega": MuOmegaFeatures, "measured_scaled": MeasuredScaledFeatures,
-                      "identified": IdentifiedFeatures}
+                      "identified": IdentifiedFeatures, "privileged": PrivilegedFeatures}

@@ -164,8 +164,10 @@ def _build_model(cfg: Mapping, env, checkpoint: Path | None, tb: str | None, ver
         model = PPO.load(str(checkpoint), env=env, device="cpu", tensorboard_log=tb, verbose=verbose)
         model.set_random_seed(cfg["seed"] + model.num_timesteps)  # a fresh but reproducible stream
         return model
+    from .asymmetric import policy_from_config
+
     ppo_kw = ppo_kwargs_from_config(cfg)
-    return PPO(cfg.get("policy", "MlpPolicy"), env, seed=cfg["seed"], device="cpu", verbose=verbose,
+    return PPO(policy_from_config(cfg.get("policy", "MlpPolicy")), env, seed=cfg["seed"], device="cpu", verbose=verbose,
                tensorboard_log=tb, policy_kwargs=policy_kwargs_from_config(cfg.get("policy_kwargs")), **ppo_kw)
 
 

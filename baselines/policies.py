@@ -106,6 +106,7 @@ class GainRulePolicy:
         cfg = EnvConfig(**{**kw, "controller": controller})
         self.name, self.controller = str(name), controller
         self.observation = cfg.observation
+        self.obs_dim = cfg.obs_dim
         self.action_map = cfg.actions
         self._conditions: np.ndarray | None = None
 
@@ -129,8 +130,8 @@ class GainRulePolicy:
 
     def _batch_conditions(self, obs: np.ndarray) -> np.ndarray:
         n = obs.shape[0]
-        if self.observation == "full" and obs.shape[1] == 3:
-            return decode_conditions(obs)
+        if self.observation == "full" and obs.shape[1] in (3, self.obs_dim):
+            return decode_conditions(obs[:, :3])  # (mu, delta, Delta) lead; critic_phase entries follow
         if self._conditions is not None:
             if len(self._conditions) not in (1, n):
                 raise ValueError(f"conditions: {len(self._conditions)} set for a batch of {n} observations")

@@ -107,6 +107,20 @@ ChatteringResidual-v0:
       timesteps: 500000
       eval_freq: 100000
       checkpoint_freq: 100000
+    # asymmetric actor-critic (agents/asymmetric.py): the critic also sees the disturbance's phase
+    # (env argument critic_phase), the actor does not. At small mu*Omega that phase sets most of the
+    # training reward's spread between episodes (python -m agents.reward_noise: std 1.3-1.4 per
+    # decision, against 0.01-0.025 between c1 = 1.737 and 2.0), noise a blind critic leaves in the
+    # actor's advantages. Tried and rejected on the validation set (README): models/tried/A_residual_asymmetric
+    study_asymmetric:
+      timesteps: 500000
+      eval_freq: 100000
+      checkpoint_freq: 100000
+      env_kwargs: {critic_phase: true}
+      policy: AsymmetricMlpPolicy
+      policy_kwargs:
+        features_extractor_class: privileged
+        features_extractor_kwargs: {inner: mu_omega, privileged: 2}
   eval_conditions: *held_out_eval
 
 # Setting A, residual actions with a second exact detent (ChatteringResidualDetent-v0,

@@ -94,6 +94,13 @@ class ChatteringEnv(gym.Env):
     | measured, residual | 5 + d | mu_hat [s], the base's estimate (see Description) | (-2, 1) |
     | measured, residual | 6 + d | family applied in the last interval: +1 STA, -1 FOSMC | identity |
     | measured, residual | 7 + d | the base's family for the next action: +1 STA, -1 FOSMC | identity |
+    | any, critic_phase | last 2 | sin, cos of the disturbance phase Omega t + phi where the next interval starts | identity |
+
+    ``critic_phase=True`` appends the last pair: state a deployed controller cannot measure (F is
+    unknown to it), meant for an asymmetric actor-critic whose actor ignores it (Pinto et al. 2018;
+    :class:`agents.asymmetric.AsymmetricActorCriticPolicy`). Over one interval at small
+    :math:`\mu\Omega` the disturbance barely turns, so the phase sets most of the reward's spread
+    between episodes; a critic that sees it removes that spread from the actor's advantages.
 
     ## Rewards
 
@@ -137,6 +144,7 @@ class ChatteringEnv(gym.Env):
     ``residual_detent`` (False: the second detent of ``"residual"`` actions; ignored by the other families),
     ``residual_select_offset`` (0.5, in (0, 1): how far beyond 0 the family action must go the other
     way to override the base's family; ignored by the other families),
+    ``critic_phase`` (False: append the disturbance phase for a critic, see Observation Space),
     ``render_mode`` (None, "rgb_array", "human"). Invalid values raise ``ValueError`` naming the
     argument and its valid range.
 
@@ -154,7 +162,8 @@ class ChatteringEnv(gym.Env):
       ``controller="residual"`` with ``observation="measured"`` (previously allowed, never
       registered or trained on) the base ``hb_identify`` and three more observation entries
       (``ChatteringMeasuredResidual-v0``), and added ``residual_select_offset`` (default 0.5: the
-      registered ids' actions keep their meaning).
+      registered ids' actions keep their meaning). Issue 10 added ``critic_phase`` (default False:
+      every registered id's observation is unchanged).
 
     ## Example
 

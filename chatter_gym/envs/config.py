@@ -61,6 +61,7 @@ class EnvConfig:
     residual_scale: float = DEFAULT_RESIDUAL_SCALE
     residual_detent: bool = False
     residual_select_offset: float = DEFAULT_SELECT_OFFSET
+    critic_phase: bool = False
     actions: ActionMap | ResidualActionMap = field(init=False, repr=False, compare=False)
     sampler: ConditionSampler = field(init=False, repr=False, compare=False)
 
@@ -99,8 +100,10 @@ class EnvConfig:
         set_("sigma_bound", check_positive("sigma_bound", self.sigma_bound))
         pen = check_positive("divergence_penalty", self.divergence_penalty, allow_zero=True)
         set_("divergence_penalty", pen)
-        if not isinstance(self.residual_detent, (bool, np.bool_)):
-            raise ValueError(f"residual_detent must be True or False, got {self.residual_detent!r}")
+        for k in ("residual_detent", "critic_phase"):
+            if not isinstance(getattr(self, k), (bool, np.bool_)):
+                raise ValueError(f"{k} must be True or False, got {getattr(self, k)!r}")
+        set_("critic_phase", bool(self.critic_phase))
         if self.controller == "residual":
             from ..hb.reward import sta_hb_reward_c1
 
@@ -122,6 +125,11 @@ class EnvConfig:
 
     @property
     def obs_dim(self) -> int:
+        return self.policy_obs_dim + (2 if self.critic_phase else 0)
+
+    @property
+    def policy_obs_dim(self) -> int:
+        """The entries a deployed policy may use: all but the ``critic_phase`` pair."""
         if self.observation == "full":
             return 3
         # A, w, P, action, delta, Delta (+ mu_hat, applied and base family under residual actions)

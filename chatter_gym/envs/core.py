@@ -222,6 +222,9 @@ class ChatteringCore:
             if self.identifying:  # what the residual's base (hb_identify) made of the measurement
                 cols += [squash_log(self.mu_hat[idx], "mu"), np.where(self.sta[idx], 1.0, -1.0),
                          np.where(self.rule_sta[idx], 1.0, -1.0)]
+        if self.cfg.critic_phase:  # privileged, for a critic only: F's phase where the next interval starts
+            phi = self.Omega[idx] * self.batch.t[idx] + self.phase[idx]
+            cols += [np.sin(phi), np.cos(phi)]
         return np.stack(cols, axis=-1).astype(np.float32)
 
     def outcome(self, idx) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
