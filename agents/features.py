@@ -156,8 +156,8 @@ class PrivilegedFeatures(BaseFeaturesExtractor):
     def __init__(self, observation_space: gym.spaces.Box, inner: str = "mu_omega", privileged: int = 2,
                  **inner_kwargs):
         n = observation_space.shape[0] if len(observation_space.shape) == 1 else 0
-        k = int(privileged)
-        if not (isinstance(privileged, (int,)) and 1 <= k < n):
+        k = privileged
+        if not (isinstance(k, int) and not isinstance(k, bool) and 1 <= k < n):
             raise ValueError(f"privileged must be an int in [1, {n - 1}] (entries at the end of the observation), "
                              f"got {privileged!r}")
         inner_cls = FEATURE_EXTRACTORS.get(inner) if isinstance(inner, str) else None

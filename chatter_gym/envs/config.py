@@ -125,15 +125,11 @@ class EnvConfig:
 
     @property
     def obs_dim(self) -> int:
-        return self.policy_obs_dim + (2 if self.critic_phase else 0)
-
-    @property
-    def policy_obs_dim(self) -> int:
-        """The entries a deployed policy may use: all but the ``critic_phase`` pair."""
+        extra = 2 if self.critic_phase else 0  # for a critic only: the disturbance phase (sin, cos)
         if self.observation == "full":
-            return 3
+            return 3 + extra
         # A, w, P, action, delta, Delta (+ mu_hat, applied and base family under residual actions)
-        return 5 + self.actions.dim + (3 if self.controller == "residual" else 0)
+        return 5 + self.actions.dim + (3 if self.controller == "residual" else 0) + extra
 
     @property
     def observation_space(self) -> spaces.Box:

@@ -14,6 +14,7 @@ from agents.asymmetric import AsymmetricActorCriticPolicy, policy_from_config  #
 from agents.config import validate_config  # noqa: E402
 from agents.features import MuOmegaFeatures, PrivilegedFeatures  # noqa: E402
 from agents.training import load_model, train  # noqa: E402
+from baselines.saved import infer_family  # noqa: E402
 
 KW = {"features_extractor_class": PrivilegedFeatures,
       "features_extractor_kwargs": {"inner": "mu_omega", "privileged": 2, "frequencies": [1, 4]}}
@@ -36,7 +37,8 @@ def test_privileged_features_are_the_inner_ones_then_the_masked_entries():
 
 
 @pytest.mark.parametrize("kwargs, match", [({"privileged": 0}, "privileged"), ({"privileged": 5}, "privileged"),
-                                           ({"privileged": 1.5}, "privileged"), ({"inner": "privileged"}, "inner"),
+                                           ({"privileged": 1.5}, "privileged"), ({"privileged": True}, "privileged"),
+                                           ({"inner": "privileged"}, "inner"),
                                            ({"inner": "os.system"}, "inner")])
 def test_privileged_features_reject_bad_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -61,6 +63,7 @@ def test_actor_ignores_the_privileged_entries_and_the_critic_does_not(tmp_path):
     model.save(tmp_path / "m.zip")
     back = PPO.load(tmp_path / "m.zip", device="cpu")
     assert type(back.policy) is AsymmetricActorCriticPolicy
+    assert infer_family(back.action_space, back.observation_space) == ("hybrid", "full")  # 5 entries: full + phase
     np.testing.assert_array_equal(back.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
     with torch.no_grad():
         torch.testing.assert_close(back.policy.predict_values(torch.as_tensor(obs)), v, rtol=0, atol=0)
