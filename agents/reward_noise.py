@@ -28,15 +28,14 @@ DEFAULT_CONDITIONS = ((6.1e-4 / 0.7, 0.7), (1.7e-3 / 0.7, 0.7), (0.015, 4.0))
 
 
 def _rewards(action, mu, Omega, seeds, steps, phase) -> np.ndarray:
-    from chatter_gym.envs import ChatteringVectorEnv
+    """Rewards ``(steps, episodes)`` of the constant ``action`` (the evaluation's rollout)."""
+    from baselines.rollout import run_episodes
     from chatter_gym.envs.registration import RESIDUAL_ENV_ID, env_kwargs_of
 
-    env = ChatteringVectorEnv(len(seeds), max_episode_steps=steps, **env_kwargs_of(RESIDUAL_ENV_ID, {}))
-    opts = {"mu": mu, "alpha": 1.0, "Omega": Omega, **({} if phase is None else {"phase": phase})}
-    env.reset(seed=list(seeds), options=opts)
-    out = np.array([env.step(np.tile(action, (len(seeds), 1)))[1] for _ in range(steps)])
-    env.close()
-    return out  # (steps, episodes)
+    cond = {"mu": mu, "alpha": 1.0, "Omega": Omega, **({} if phase is None else {"phase": phase})}
+    kw = {**env_kwargs_of(RESIDUAL_ENV_ID, {}), "max_episode_steps": steps}
+    return run_episodes(lambda obs: np.tile(action, (len(obs), 1)), cond, controller=kw.pop("controller"),
+                        env_kwargs=kw, seeds=list(seeds))["reward"]
 
 
 def reward_noise(conditions=DEFAULT_CONDITIONS, *, episodes: int = 12, steps: int = 10, c1: float = 2.0,
