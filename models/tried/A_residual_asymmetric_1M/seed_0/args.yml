@@ -1,0 +1,13 @@
+env_id: ChatteringResidual-v0
+timesteps: 1000000
+seed: 0
+n_envs: null
+preset: study_asymmetric
+env_kwargs: {}
+hyperparams: {}
+out_dir: models/tried/A_residual_asymmetric_1M/seed_0
+tensorboard: false
+eval_freq: null
+progress_bar: false
+resume_from: null
+overwrite: false
