@@ -103,6 +103,21 @@ class Executor:
         self.close()
 
 
+def _check_spawnable_main() -> None:
+    """A spawned worker re-imports the parent's main script by its path; a script read from stdin
+    (``python - <<EOF``) has the path ``"<stdin>"``, and every worker would die at start-up (Python
+    reports that only as ``BrokenProcessPool``). ``python -c``, notebooks and the REPL have no path
+    and are fine."""
+    import os
+    import sys
+
+    path = getattr(sys.modules.get("__main__"), "__file__", None)
+    if path is not None and not os.path.exists(path):
+        raise ValueError(f"n_jobs > 1 runs tasks in spawned processes, which re-import the main script, and its "
+                         f"path {path!r} is not a file (a script read from stdin?): run it from a file, or use "
+                         f"n_jobs=1")
+
+
 class LocalExecutor(Executor):
     """In this process (``n_jobs == 1``) or a pool of ``n_jobs`` spawned processes (kept for the
     executor's lifetime, so consecutive phases of one command pay the process start-up once)."""
@@ -111,6 +126,8 @@ class LocalExecutor(Executor):
 
     def __init__(self, n_jobs: int = 1):
         self.n_jobs = _check_jobs(n_jobs)
+        if self.n_jobs > 1:
+            _check_spawnable_main()
         self._pool: cf.ProcessPoolExecutor | None = None
 
     @property
