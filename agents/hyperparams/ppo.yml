@@ -121,6 +121,19 @@ ChatteringResidual-v0:
       policy_kwargs:
         features_extractor_class: privileged
         features_extractor_kwargs: {inner: mu_omega, privileged: 2}
+    # the asymmetric critic with the residual's box edges clipped, not reflected (env argument
+    # residual_edge): in the FOSMC band the rule's M = 1.1 delta sits on the robust edge and the
+    # deterministic a_m wanders in the flat dead band (python -m agents.action_probe); reflected, a step
+    # past either edge of the band raises M, clipped only a positive one does
+    study_asymmetric_clip:
+      timesteps: 500000
+      eval_freq: 100000
+      checkpoint_freq: 100000
+      env_kwargs: {critic_phase: true, residual_edge: clip}
+      policy: AsymmetricMlpPolicy
+      policy_kwargs:
+        features_extractor_class: privileged
+        features_extractor_kwargs: {inner: mu_omega, privileged: 2}
   eval_conditions: *held_out_eval
 
 # Setting A, residual actions with a second exact detent (ChatteringResidualDetent-v0,

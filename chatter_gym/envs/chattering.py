@@ -145,6 +145,8 @@ class ChatteringEnv(gym.Env):
     ``residual_select_offset`` (0.5, in (0, 1): how far beyond 0 the family action must go the other
     way to override the base's family; ignored by the other families),
     ``critic_phase`` (False: append the disturbance phase for a critic, see Observation Space),
+    ``residual_edge`` ("reflect"; "clip": a ``"residual"`` correction beyond an edge of the box is
+    clipped to it, and where the rule sits on that edge it keeps the rule's coefficient exactly),
     ``render_mode`` (None, "rgb_array", "human"). Invalid values raise ``ValueError`` naming the
     argument and its valid range.
 
@@ -163,7 +165,8 @@ class ChatteringEnv(gym.Env):
       registered or trained on) the base ``hb_identify`` and three more observation entries
       (``ChatteringMeasuredResidual-v0``), and added ``residual_select_offset`` (default 0.5: the
       registered ids' actions keep their meaning). Issue 10 added ``critic_phase`` (default False:
-      every registered id's observation is unchanged).
+      every registered id's observation is unchanged) and ``residual_edge`` (default "reflect": the
+      registered ids' actions keep their meaning).
 
     ## Example
 

@@ -11,7 +11,7 @@ from ..validation import check_int as _int_at_least
 from ..designs import HB_AMPLITUDE_C1, K2_FACTOR
 from ..validation import check_positive
 from .conditions import DEFAULT_RANGES, ConditionSampler
-from .residual import DEFAULT_RESIDUAL_SCALE, DEFAULT_SELECT_OFFSET, ResidualActionMap, check_select_offset
+from .residual import DEFAULT_RESIDUAL_SCALE, DEFAULT_SELECT_OFFSET, ResidualActionMap, check_edge, check_select_offset
 from .spaces import CONTROLLERS, DEFAULT_C1_RANGE, DEFAULT_C2_RANGE, DEFAULT_M_RANGE, ActionMap
 
 __all__ = ["EnvConfig", "OBSERVATIONS", "ENV_CONTROLLERS", "UnknownEnvArgument", "make_config"]
@@ -61,6 +61,7 @@ class EnvConfig:
     residual_scale: float = DEFAULT_RESIDUAL_SCALE
     residual_detent: bool = False
     residual_select_offset: float = DEFAULT_SELECT_OFFSET
+    residual_edge: str = "reflect"
     critic_phase: bool = False
     actions: ActionMap | ResidualActionMap = field(init=False, repr=False, compare=False)
     sampler: ConditionSampler = field(init=False, repr=False, compare=False)
@@ -110,10 +111,12 @@ class EnvConfig:
             c1 = sta_hb_reward_c1(wa, wp, K2_FACTOR, tuple(self.c1_range))
             detent = HB_AMPLITUDE_C1 if self.residual_detent else None  # the mu* rule's STA (ChatteringResidualDetent-v0)
             set_("actions", ResidualActionMap(c1, self.residual_scale, self.c1_range, self.c2_range, self.m_range,
-                                              c1_detent=detent, select_offset=self.residual_select_offset))
+                                              c1_detent=detent, select_offset=self.residual_select_offset,
+                                              edge=self.residual_edge))
         else:
             check_positive("residual_scale", self.residual_scale)
             check_select_offset(self.residual_select_offset)
+            check_edge(self.residual_edge)
         set_("residual_scale", float(self.residual_scale))
         set_("residual_detent", bool(self.residual_detent))
         set_("residual_select_offset", float(self.residual_select_offset))

@@ -68,7 +68,7 @@ from ..params import FirstOrderSMC, SuperTwisting, check_positive
 from .spaces import DEFAULT_C1_RANGE, DEFAULT_C2_RANGE, DEFAULT_M_RANGE, ActionMap, check_range, clipped_action
 
 __all__ = ["ResidualActionMap", "DEFAULT_RESIDUAL_SCALE", "RESIDUAL_SCALE_RANGE", "RESIDUAL_DEADBAND", "DETENT_BAND",
-           "DEFAULT_SELECT_OFFSET", "check_select_offset"]
+           "DEFAULT_SELECT_OFFSET", "RESIDUAL_EDGES", "check_select_offset", "check_edge"]
 
 #: Largest factor by which a residual action changes a coefficient of the rule.
 DEFAULT_RESIDUAL_SCALE = 2.0
@@ -77,6 +77,9 @@ RESIDUAL_SCALE_RANGE = (1.01, 100.0)
 RESIDUAL_DEADBAND = 0.25
 #: Positive a_c1 in this band applies the second detent's c1 exactly (``c1_detent``).
 DETENT_BAND = (0.4, 0.65)
+#: What a correction beyond an edge of the action box does: "reflect" back into the box (default),
+#: or "clip" to the edge (where the rule sits on that edge: the rule's coefficient, exactly).
+RESIDUAL_EDGES = ("reflect", "clip")
 #: s of the family rule: STA iff a_select + s >= 0, s = +offset where the rule picks STA, -offset elsewhere.
 DEFAULT_SELECT_OFFSET = 0.5
 
@@ -88,6 +91,17 @@ def check_select_offset(value) -> float:
     if not s < 1.0:
         raise ValueError(f"residual_select_offset must lie in (0, 1), got {value!r}")
     return s
+
+
+#: A rule's coefficient this close (relative) to an edge sits on it (the float32 round trip of its action)
+_ON_EDGE = 1e-6
+
+
+def check_edge(value) -> str:
+    """``residual_edge`` as one of :data:`RESIDUAL_EDGES`, or a ``ValueError`` naming it."""
+    if not isinstance(value, str) or value not in RESIDUAL_EDGES:
+        raise ValueError(f"residual_edge must be one of {RESIDUAL_EDGES}, got {value!r}")
+    return value
 
 
 def _reflect(u: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -117,6 +131,9 @@ class ResidualActionMap:
     select_offset : float in (0, 1)
         :math:`|s|` of the family rule (module docstring; 1/2 by default): the zero action keeps the
         rule's family for any value, and an override needs :math:`|a_{select}| > |s|` the other way.
+    edge : {"reflect", "clip"}
+        A correction beyond an edge of the box: reflected back into it (default), or clipped to the
+        edge, where a rule that sits on that edge keeps its coefficient exactly (:data:`RESIDUAL_EDGES`).
     """
 
     rule_c1: float
@@ -126,6 +143,7 @@ class ResidualActionMap:
     m_range: tuple[float, float] = DEFAULT_M_RANGE
     c1_detent: float | None = None
     select_offset: float = DEFAULT_SELECT_OFFSET
+    edge: str = "reflect"
     controller = "residual"
     dim = 4
 
@@ -136,6 +154,7 @@ class ResidualActionMap:
                              f"got {self.residual_scale!r}")
         object.__setattr__(self, "residual_scale", r)
         object.__setattr__(self, "select_offset", check_select_offset(self.select_offset))
+        check_edge(self.edge)
         for name, rule in (("c1_range", self.rule_c1), ("c2_range", K2_FACTOR), ("m_range", M_FACTOR)):
             lo, hi = check_range(name, getattr(self, name))
             if not lo <= rule <= hi:
@@ -180,7 +199,13 @@ class ResidualActionMap:
         u = math.log(rule) + np.sign(a) * np.maximum(np.abs(a) - b, 0.0) / (1.0 - b) * math.log(self.residual_scale)
         if name == "c1" and self._detent is not None:
             u = np.where(a > 0, self._detent_log_c1(a), u)
-        c = np.where(np.abs(a) <= b, rule, np.exp(_reflect(u, math.log(rng[0]), math.log(rng[1]))))
+        lo, hi = math.log(rng[0]), math.log(rng[1])
+        if self.edge == "reflect":
+            c = np.where(np.abs(a) <= b, rule, np.exp(_reflect(u, lo, hi)))
+        else:  # beyond an edge, the edge; the rule's own coefficient where the rule sits on it
+            c = np.where(np.abs(a) <= b, rule, np.exp(np.clip(u, lo, hi)))
+            on_lo, on_hi = rule <= rng[0] * (1 + _ON_EDGE), rule >= rng[1] * (1 - _ON_EDGE)
+            c = np.where(((u <= lo) & on_lo) | ((u >= hi) & on_hi), rule, c)
         if name == "c1" and self._detent is not None:  # exactly the detent's coefficient on its band
             c = np.where((a >= DETENT_BAND[0]) & (a <= DETENT_BAND[1]), self._detent, c)
         return c

@@ -173,3 +173,30 @@ def test_select_offset_keeps_the_rule_at_zero_and_sets_the_override_threshold(of
 def test_select_offset_out_of_range_is_refused_naming_it(bad):
     with pytest.raises(ValueError, match="residual_select_offset"):
         gym.make("ChatteringResidual-v0", residual_select_offset=bad)
+
+
+def test_residual_edge_clip_keeps_the_rule_on_its_edge_and_changes_nothing_inside():
+    from chatter_gym.envs.config import EnvConfig
+
+    kw = {"controller": "residual", "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}
+    refl, clip = EnvConfig(**kw).actions, EnvConfig(**kw, residual_edge="clip").actions
+    assert refl.edge == "reflect" and clip.edge == "clip"
+    a = np.linspace(-1, 1, 81)
+    acts = np.zeros((a.size, 4))
+    acts[:, 1] = acts[:, 2] = acts[:, 3] = a
+    cr, cc = refl.coefficients(acts, rule_sta=True), clip.coefficients(acts, rule_sta=True)
+    rule = refl.rule_coefficients
+    # c1's reach [1.737 / 2, 1.737 * 2] lies inside its box: no edge, the two maps agree everywhere
+    np.testing.assert_array_equal(cc["c1"], cr["c1"])
+    for k in ("c2", "m"):  # the rule sits on the robust box's lower edge (1.1)
+        up = a > RESIDUAL_DEADBAND
+        np.testing.assert_array_equal(cc[k][up], cr[k][up])  # into the box: the same corrections
+        assert np.all(cc[k][a <= RESIDUAL_DEADBAND] == rule[k])  # toward the edge: the rule, bit for bit
+        assert np.all(cr[k][a < -RESIDUAL_DEADBAND] > rule[k])  # reflection: raised on that side too
+
+
+def test_residual_edge_must_be_named():
+    with pytest.raises(ValueError, match="residual_edge"):
+        gym.make("ChatteringResidual-v0", residual_edge="wrap")
+    with pytest.raises(ValueError, match="residual_edge"):
+        gym.make("Chattering-v0", residual_edge=None)
