@@ -26,21 +26,16 @@ _NAMES = ("select", "c1", "c2", "m")
 
 def probe(run, component: int = 3, x_range=(0.3, 100.0)) -> dict:
     """``{"x": [...], "action": [...], "std": [...]}`` for one run (module docstring)."""
-    from chatter_gym.envs import ChatteringVectorEnv
+    from chatter_gym.envs import ChatteringEnv
+    from chatter_gym.envs.registration import env_kwargs_of
 
     from .training import load_model
     from .validation import validation_conditions
 
     model, cfg = load_model(run)
     conds = [c for c in validation_conditions() if x_range[0] <= c["mu"] * c["Omega"] <= x_range[1]]
-    from chatter_gym.envs.registration import env_kwargs_of
-
-    kw = env_kwargs_of(cfg["env_id"], cfg.get("env_kwargs"))
-    kw = {k: v for k, v in kw.items() if k not in ("mu_range", "Omega_range")}
-    env = ChatteringVectorEnv(len(conds), **kw)
-    obs = np.stack([env.reset(seed=0, options={k: c[k] for k in ("mu", "alpha", "Omega")})[0][i]
-                    for i, c in enumerate(conds)])
-    env.close()
+    env = ChatteringEnv(**env_kwargs_of(cfg["env_id"], cfg.get("env_kwargs")))
+    obs = np.stack([env.reset(seed=0, options={k: c[k] for k in ("mu", "alpha", "Omega")})[0] for c in conds])
     act, _ = model.predict(obs, deterministic=True)
     std = np.exp(model.policy.log_std.detach().numpy()) if hasattr(model.policy, "log_std") else np.full(4, np.nan)
     return {"x": [c["mu"] * c["Omega"] for c in conds], "action": act[:, int(component)].tolist(),

@@ -10,8 +10,6 @@ import numpy as np
 __all__ = ["SavedModelPolicy", "infer_family"]
 
 _FAMILY_BY_DIM = {2: "sta", 1: "fosmc", 4: "hybrid"}
-#: Entries of a "full" observation: 3, or 5 with the env's ``critic_phase`` pair ("measured" has >= 6)
-_FULL_DIMS = (3, 5)
 
 
 def infer_family(action_space, observation_space=None) -> tuple[str | None, str | None]:
@@ -21,7 +19,11 @@ def infer_family(action_space, observation_space=None) -> tuple[str | None, str 
     observation = None
     oshape = getattr(observation_space, "shape", None)
     if oshape and len(oshape) == 1:
-        observation = "full" if oshape[0] in _FULL_DIMS else "measured"
+        from chatter_gym.envs import EnvConfig
+
+        # a "full" observation without or with the env's critic_phase pair ("measured" has more entries)
+        full = {EnvConfig(critic_phase=c).obs_dim for c in (False, True)}
+        observation = "full" if oshape[0] in full else "measured"
     return controller, observation
 
 

@@ -35,6 +35,8 @@ from __future__ import annotations
 import argparse
 import concurrent.futures as cf
 import multiprocessing as mp
+import os
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
@@ -108,9 +110,6 @@ def _check_spawnable_main() -> None:
     (``python - <<EOF``) has the path ``"<stdin>"``, and every worker would die at start-up (Python
     reports that only as ``BrokenProcessPool``). ``python -c``, notebooks and the REPL have no path
     and are fine."""
-    import os
-    import sys
-
     path = getattr(sys.modules.get("__main__"), "__file__", None)
     if path is not None and not os.path.exists(path):
         raise ValueError(f"n_jobs > 1 runs tasks in spawned processes, which re-import the main script, and its "
