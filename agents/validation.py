@@ -16,6 +16,11 @@ references), so a run costs a minute or two.
 ::
 
     python -m agents.validation RUN_DIR [RUN_DIR ...]   # writes RUN_DIR/validation/compare.json
+    python -m agents.validation RUN_DIR ... --pooled     # and the means over the runs (a recipe's seeds)
+
+Each run is scored afresh, never read back from an earlier ``validation/compare.json``: a report
+written before a kernel change would compare another simulator's numbers (the study's reports of
+6dbc36e predate the near-tangency fix, which moved one of their cells).
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["VALIDATION_X", "validation_conditions", "validate", "main"]
+__all__ = ["VALIDATION_X", "validation_conditions", "validate", "pooled", "main"]
 
 
 
@@ -71,18 +76,45 @@ def summary_line(rep: dict) -> str:
             f"{m['hb_reward_rule']:.3f}{ident}); " + ", ".join(f"{k[18:]} {s[k]:.3f}" for k in keys))
 
 
+#: The figures a recipe is chosen on (README, "What was tried"): mean reward per step of the learned
+#: schedule and its fractions >= each rule - 0.01.
+POOLED_KEYS = ("mean_reward", "fraction_at_least_mu_star_rule", "fraction_at_least_hb_reward_rule")
+
+
+def pooled(reports: list[dict]) -> dict:
+    """Means over ``reports`` (one per seed of a recipe) of :data:`POOLED_KEYS`, and the runs' own
+    values: every run weighs the same (each scores the same 24 conditions)."""
+    if not reports:
+        raise ValueError("reports must hold at least one validation report")
+    per = {k: [float(r["summary"][k]["learned"] if k == "mean_reward" else r["summary"][k]) for r in reports]
+           for k in POOLED_KEYS}
+    return {"runs": len(reports), "mean": {k: float(np.mean(v)) for k, v in per.items()}, "per_run": per}
+
+
+def pooled_line(p: dict) -> str:
+    m = p["mean"]
+    return (f"pooled over {p['runs']} runs: mean {m['mean_reward']:.4f}, >= mu* rule - 0.01 on "
+            f"{100 * m['fraction_at_least_mu_star_rule']:.1f} %, >= hb_reward_rule - 0.01 on "
+            f"{100 * m['fraction_at_least_hb_reward_rule']:.1f} %")
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m agents.validation", description=__doc__.split("\n\n")[0])
     p.add_argument("runs", nargs="+", help="run directories (model.zip + config.yml)")
     p.add_argument("--n-jobs", type=int, default=1)
+    p.add_argument("--pooled", action="store_true", help="also print the means over the runs")
     args = p.parse_args(argv)
+    reports = []
     for run in args.runs:
         rep = validate(run, n_jobs=args.n_jobs)
+        reports.append(rep)
         print(summary_line(rep))
         lost = [(r["mu"] * r["Omega"], r["policies"]["learned"]["reward"] - r["policies"]["mu_star_rule"]["reward"])
                 for r in rep["conditions"]
                 if r["policies"]["learned"]["reward"] < r["policies"]["mu_star_rule"]["reward"] - 0.01]
         print("  lost to the mu* rule at mu*Omega: " + json.dumps([[round(x, 5), round(d, 3)] for x, d in lost]))
+    if args.pooled:
+        print(pooled_line(pooled(reports)))
     return 0
 
 
