@@ -4,7 +4,8 @@ Settings (the env ids and their blocks in ``agents/hyperparams/ppo.yml``, preset
 the setting names another):
 
 * ``A``, known condition: ``ChatteringResidual-v0`` (``"full"`` observation; each action a bounded
-  correction of ``hb_reward_rule``, :mod:`chatter_gym.envs.residual`), compared on the held-out
+  correction of ``hb_reward_rule``, :mod:`chatter_gym.envs.residual`; preset ``study_asymmetric``:
+  the critic alone also sees the disturbance's phase, :mod:`agents.asymmetric`), compared on the held-out
   grid with every baseline, ``oracle_table`` and the oracle, every policy scored in the hybrid env
   with the same warm-up (``compare``, protocol ``"hybrid"``) and, for the record, with each rule in
   its family's env (``compare_family``, issue 5's protocol).
@@ -40,7 +41,7 @@ __all__ = ["SETTINGS", "run_seed", "summarize_setting", "format_summary", "markd
 
 DEFAULT_ROOT = Path("models") / "study"
 #: setting -> env id and the comparisons (directory name -> arguments of agents.compare.compare).
-SETTINGS = {"A": {"env_id": "ChatteringResidual-v0",
+SETTINGS = {"A": {"env_id": "ChatteringResidual-v0", "preset": "study_asymmetric",
                   "compare": {"compare": {"protocol": "hybrid"}, "compare_family": {"protocol": "family"}}},
             "B": {"env_id": "ChatteringMeasured-v0",
                   "compare": {"compare": {"protocol": "hybrid"}, "compare_nodrift": {"drift": 0.0, "protocol": "hybrid"},

@@ -108,5 +108,6 @@ def test_study_uses_each_settings_preset(tmp_path, monkeypatch):
     run_seed("B_residual", 0, tmp_path)
     run_seed("B", 0, tmp_path)
     run_seed("B_residual", 1, tmp_path, preset="study")
+    run_seed("A", 0, tmp_path)
     assert seen == [("ChatteringMeasuredResidual-v0", "study_myopic"), ("ChatteringMeasured-v0", "study"),
-                    ("ChatteringMeasuredResidual-v0", "study")]
+                    ("ChatteringMeasuredResidual-v0", "study"), ("ChatteringResidual-v0", "study_asymmetric")]

@@ -2,10 +2,10 @@ env_id: ChatteringResidual-v0
 timesteps: null
 seed: 1
 n_envs: null
-preset: study
+preset: study_asymmetric
 env_kwargs: {}
 hyperparams: {}
-out_dir: models/study/A/seed_1
+out_dir: models/tried/A_residual_asymmetric/seed_1
 tensorboard: false
 eval_freq: null
 progress_bar: false

@@ -1,4 +1,4 @@
-policy: MlpPolicy
+policy: AsymmetricMlpPolicy
 timesteps: 500000
 n_envs: 16
 max_episode_steps: 10
@@ -13,6 +13,7 @@ env_kwargs:
   Omega_range:
   - 0.4
   - 400.0
+  critic_phase: true
 learning_rate: lin_1e-3
 n_steps: 64
 batch_size: 256
@@ -29,7 +30,7 @@ policy_kwargs:
   - 64
   activation_fn: tanh
   log_std_init: -0.5
-  features_extractor_class: mu_omega
+  features_extractor_class: privileged
   features_extractor_kwargs:
     frequencies:
     - 0.5
@@ -37,6 +38,8 @@ policy_kwargs:
     - 2
     - 4
     - 8
+    inner: mu_omega
+    privileged: 2
 compare_episode_steps: 20
 eval_conditions:
 - mu: 0.002
@@ -58,5 +61,5 @@ eval_conditions:
   alpha: 1.0
   Omega: 80.0
 env_id: ChatteringResidual-v0
-preset: study
+preset: study_asymmetric
 seed: 1
