@@ -103,15 +103,17 @@ ChatteringResidual-v0:
     # large enough k1 correction (mu Omega = 0.16-0.2), a joint event that std 0.37 rarely sampled
     log_std_init: -0.5
   presets:
+    # the study's first recipe (its 3 seeds: models/tried/A_study)
     study:
       timesteps: 500000
       eval_freq: 100000
       checkpoint_freq: 100000
-    # asymmetric actor-critic (agents/asymmetric.py): the critic also sees the disturbance's phase
+    # setting A's recipe of record (agents/study.py): asymmetric actor-critic (agents/asymmetric.py): the critic also sees the disturbance's phase
     # (env argument critic_phase), the actor does not. At small mu*Omega that phase sets most of the
     # training reward's spread between episodes (python -m agents.reward_noise: std 1.3-1.4 per
     # decision, against 0.01-0.025 between c1 = 1.737 and 2.0), noise a blind critic leaves in the
-    # actor's advantages. Tried and rejected on the validation set (README): models/tried/A_residual_asymmetric
+    # actor's advantages. Chosen over `study` on the validation set by a pooled 6-seed replication
+    # (README, "How the recipe was chosen"); models/study/A (seeds 0-2), models/tried/A_residual_asymmetric (3-5)
     study_asymmetric:
       timesteps: 500000
       eval_freq: 100000
