@@ -5,7 +5,11 @@ threads; default Chattering-v0, the PPO setting) beside the same PPO on a trivia
 of the same spaces, interleaved in one run. ``--accuracy`` also reports the reward change of the
 default resolution against a fine one.
 
-    python benchmarks/bench_env.py [--steps 2000] [--ppo-steps 4096] [--ppo-repeats 2] [--env-id ID] [--accuracy]
+    python benchmarks/bench_env.py [--steps 2000] [--ppo-steps 4096] [--ppo-repeats 2] [--env-id ID] [--preset P] [--accuracy]
+
+``--preset`` takes a preset's environment arguments and policy too (setting A's recipe of record:
+``--env-id ChatteringResidual-v0 --preset study_asymmetric``, the critic's phase entries and the
+asymmetric policy on both envs).
 """
 
 from __future__ import annotations
@@ -59,11 +63,11 @@ def bench_vector(n: int, steps: int) -> float:
     return calls * n / (time.perf_counter() - t0)
 
 
-def ppo_config(env_id: str, n_envs: int | None) -> dict:
+def ppo_config(env_id: str, n_envs: int | None, preset: str | None = None) -> dict:
     """The training recipe of ``env_id`` (``agents/hyperparams/ppo.yml``, as ``chatter-gym train`` resolves it)."""
     from agents.training import resolve_config
 
-    return resolve_config(env_id, n_envs=n_envs)
+    return resolve_config(env_id, preset=preset, n_envs=n_envs)
 
 
 def bench_ppo(cfg: dict, timesteps: int, trivial: bool, repeats: int = 1) -> float:
@@ -122,6 +126,7 @@ def main() -> None:
     p.add_argument("--ppo-envs", type=int, default=None, help="default: the recipe's n_envs")
     p.add_argument("--ppo-repeats", type=int, default=2)
     p.add_argument("--env-id", default=ENV_ID, help="whose training recipe (default %(default)s)")
+    p.add_argument("--preset", default=None, help="a preset of that recipe (ppo.yml), e.g. study_asymmetric")
     p.add_argument("--accuracy", action="store_true")
     a = p.parse_args()
     bench_vector(4, 8)  # compile / load the kernel before timing
@@ -131,12 +136,13 @@ def main() -> None:
     print(f"{'env':<28}{'num_envs':>9}{'env-steps/s':>14}{'ms/env-step':>13}")
     for name, n, sps in rows:
         print(f"{name:<28}{n:>9}{sps:>14.0f}{1e3 / sps:>13.3f}")
-    cfg = ppo_config(a.env_id, a.ppo_envs)
+    cfg = ppo_config(a.env_id, a.ppo_envs, a.preset)
     chat, triv = [], []
     for r in range(a.ppo_repeats):  # interleaved, side by side: the machine is shared
         for trivial in ((False, True) if r % 2 == 0 else (True, False)):
             (triv if trivial else chat).append(bench_ppo(cfg, a.ppo_steps, trivial))
-    print(f"\nPPO, the training recipe of {a.env_id} (agents/hyperparams/ppo.yml): {cfg['n_envs']} envs, "
+    recipe = a.env_id + (f", preset {a.preset}" if a.preset else "")
+    print(f"\nPPO, the training recipe of {recipe} (agents/hyperparams/ppo.yml): {cfg['n_envs']} envs, "
           f"n_steps={cfg['n_steps']}, batch_size={cfg['batch_size']}, n_epochs={cfg['n_epochs']}, "
           f"torch_threads={cfg['torch_threads']}; timesteps/s, best of {a.ppo_repeats} (wall, CPU):")
     for name, rows in ((a.env_id, chat), ("constant-cost env", triv)):
