@@ -57,7 +57,12 @@ def stratified_bootstrap_ci(scores: np.ndarray, statistic: Callable[[np.ndarray]
     boot = np.array([np.atleast_1d(np.asarray(statistic(m[rng.integers(0, n, size=(n, t)), cols]), float))
                      for _ in range(reps)])
     tail = 100 * (1 - confidence) / 2
-    low, high = np.nanpercentile(boot, [tail, 100 - tail], axis=0)
+    # a statistic undefined on every resample (a key a setting does not have, e.g. hb_identify in A)
+    # has no interval: NaN, without numpy's all-NaN warning
+    low, high = np.full(boot.shape[1], np.nan), np.full(boot.shape[1], np.nan)
+    some = ~np.all(np.isnan(boot), axis=0)
+    if some.any():
+        low[some], high[some] = np.nanpercentile(boot[:, some], [tail, 100 - tail], axis=0)
     return np.atleast_1d(np.asarray(statistic(m), float)), low, high
 
 

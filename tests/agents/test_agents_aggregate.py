@@ -18,6 +18,18 @@ def test_bootstrap_resamples_runs_within_each_task():
         stratified_bootstrap_ci(np.ones(3), np.mean)
 
 
+def test_bootstrap_of_an_undefined_statistic_is_nan_without_a_warning():
+    import warnings
+
+    m = np.array([[0.0, 1.0], [1.0, 2.0], [2.0, 4.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy's all-NaN RuntimeWarning would raise here
+        point, lo, hi = stratified_bootstrap_ci(m, lambda x: [np.nan, x[:, 1].mean()], reps=500, seed=2)
+    assert np.isnan(point[0]) and np.isnan(lo[0]) and np.isnan(hi[0])
+    _, lo_ref, hi_ref = stratified_bootstrap_ci(m, lambda x: [x[:, 1].mean()], reps=500, seed=2)
+    assert (lo[1], hi[1]) == (lo_ref[0], hi_ref[0])  # the defined entry's interval is unchanged
+
+
 def _report(model, learned, hb=(0.0, 0.0, 0.0), oracle=(1.0, 1.0, 1.0)):
     conds = []
     for i, r in enumerate(learned):
