@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["SUMMARY_KEYS", "IMPROVEMENT_OVER", "aggregate_files", "aggregate_reports", "run_summary",
-           "stratified_bootstrap_ci", "write_aggregate"]
+           "stratified_bootstrap_ci", "write_aggregate", "physics_status", "physics_note"]
 
 _HB = ("sta_hb_amplitude", "sta_hb_power")
 
@@ -170,7 +170,28 @@ def aggregate_files(paths: Sequence[str | Path], *, reps: int = 2000, seed: int 
                           "learned_mean": float(R[:, j].mean()), "learned_min": float(R[:, j].min()),
                           "learned_max": float(R[:, j].max()), **{n: float(v[j]) for n, v in base.items()}}
                          for j, c in enumerate(reports[0]["conditions"])]
+    agg["physics"] = physics_status(reports)
     return agg
+
+
+def physics_status(reports: Sequence[Mapping]) -> dict:
+    """Which reports were scored by another simulator, env or HB code than this tree's (their
+    ``physics`` fingerprint, :func:`baselines.oracle.physics_fingerprint`, differs: rescore them)
+    and which do not record one (written before the fingerprint was)."""
+    from baselines.oracle import physics_fingerprint
+
+    now = physics_fingerprint()
+    return {"current": now, "other": sorted(str(r["model"]) for r in reports if r.get("physics") not in (None, now)),
+            "unrecorded": sorted(str(r["model"]) for r in reports if r.get("physics") is None)}
+
+
+def physics_note(status: Mapping) -> str | None:
+    """A warning line for :func:`physics_status`'s ``other`` reports, or None."""
+    if not status.get("other"):
+        return None
+    return (f"note: {len(status['other'])} report(s) were scored by other physics code than this tree's "
+            f"({', '.join(status['other'])}): their numbers may not be today's; delete their compare*/ "
+            "directories and rerun to rescore")
 
 
 def write_aggregate(agg: Mapping, out_dir: str | Path) -> dict[str, Path]:

@@ -209,7 +209,8 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     Returns
     -------
     dict
-        ``{"model", "env_kwargs", "seed", "n_episodes", "summary", "conditions", "files"}``; each row of
+        ``{"model", "env_kwargs", "seed", "n_episodes", "protocol", "physics", "summary", "conditions",
+        "files"}`` (``physics``: :func:`baselines.oracle.physics_fingerprint` of the scoring code); each row of
         ``conditions`` has ``mu, alpha, Omega, set`` and ``policies``: name -> the full record of
         :func:`baselines.evaluate_policies` (amplitude, power, reward, gains, HB predictions, ...).
     """
@@ -239,8 +240,13 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     summary = summarize(rows)
     summary["in_range"] = summarize([r for r in rows if r["set"] == "between"])
     summary["beyond"] = summarize([r for r in rows if r["set"] == "beyond"])
+    # which simulator, env and HB references scored it (the oracle cache's key): a report kept across a
+    # physics change is flagged by agents.aggregate instead of being read as today's numbers
+    from baselines.oracle import physics_fingerprint
+
     report = {"model": str(model_dir), "env_kwargs": env_kwargs, "seed": seed, "n_episodes": n_episodes,
-              "protocol": protocol, "summary": summary, "conditions": rows, "files": {}}
+              "protocol": protocol, "physics": physics_fingerprint(), "summary": summary, "conditions": rows,
+              "files": {}}
     return _write_report(report, out, plot)
 
 

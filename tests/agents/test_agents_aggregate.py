@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from agents.aggregate import aggregate_reports, stratified_bootstrap_ci
+from agents.aggregate import aggregate_reports, physics_note, physics_status, stratified_bootstrap_ci
 
 
 def test_bootstrap_resamples_runs_within_each_task():
@@ -54,3 +54,15 @@ def test_aggregate_over_runs():
         aggregate_reports([reps[0], _report("c", [0.0, 0.0, 0.0], hb=(0.1, 0.0, 0.0))])
     with pytest.raises(ValueError, match="at least 2"):
         aggregate_reports(reps[:1])
+
+
+def test_reports_scored_by_other_physics_code_are_flagged():
+    from baselines.oracle import physics_fingerprint
+
+    now = physics_fingerprint()
+    reps = [{"model": "a", "physics": now}, {"model": "b", "physics": "0123456789abcdef"}, {"model": "c"}]
+    st = physics_status(reps)
+    assert st == {"current": now, "other": ["b"], "unrecorded": ["c"]}
+    note = physics_note(st)
+    assert "1 report(s)" in note and "(b)" in note and "rescore" in note
+    assert physics_note(physics_status(reps[:1] + reps[2:])) is None  # current or unrecorded only: silent

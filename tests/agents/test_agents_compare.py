@@ -63,6 +63,9 @@ def test_compare_tiny_model_writes_complete_report(tmp_path):
     assert rep["summary"]["n_conditions"] == 2 and rep["summary"]["in_range"]["n_conditions"] == 1
     on_disk = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     assert on_disk["summary"]["mean_reward"] == pytest.approx(rep["summary"]["mean_reward"])
+    from baselines.oracle import physics_fingerprint
+
+    assert on_disk["physics"] == physics_fingerprint()  # which simulator scored it
     md = (tmp_path / "cmp" / "compare.md").read_text()
     for heading in ("## Summary", "## Reward per step", "## Amplitude", "## Power", "## Learned gains"):
         assert heading in md
