@@ -240,14 +240,17 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     summary = summarize(rows)
     summary["in_range"] = summarize([r for r in rows if r["set"] == "between"])
     summary["beyond"] = summarize([r for r in rows if r["set"] == "beyond"])
-    # which simulator, env and HB references scored it (the oracle cache's key): a report kept across a
-    # physics change is flagged by agents.aggregate instead of being read as today's numbers
+    # "physics": the code that scored it (the oracle cache's key), so agents.aggregate can flag a
+    # report kept across a physics change instead of reading it as today's numbers
+    report = {"model": str(model_dir), "env_kwargs": env_kwargs, "seed": seed, "n_episodes": n_episodes,
+              "protocol": protocol, "physics": _physics(), "summary": summary, "conditions": rows, "files": {}}
+    return _write_report(report, out, plot)
+
+
+def _physics() -> str:
     from baselines.oracle import physics_fingerprint
 
-    report = {"model": str(model_dir), "env_kwargs": env_kwargs, "seed": seed, "n_episodes": n_episodes,
-              "protocol": protocol, "physics": physics_fingerprint(), "summary": summary, "conditions": rows,
-              "files": {}}
-    return _write_report(report, out, plot)
+    return physics_fingerprint()
 
 
 def _write_report(report: dict, out: Path, plot: bool) -> dict:
