@@ -103,13 +103,25 @@ def worst_error(r, ref) -> float:
     return max(abs(getattr(r, k) / getattr(ref, k) - 1) for k in QTY)
 
 
-def hb_orbit(loop, ctrl):
+def hb_orbit(loop, ctrl, method="shooting"):
     sols = harmonic_balance(loop, ctrl).solutions
     stable = [s for s in sols if s.stable] or list(sols)
     try:
-        return orbit(loop, ctrl, rtol=TOL, guess=max(stable, key=lambda s: s.amplitude))
-    except NewtonFailed:  # near a fold HB's guess can be far from any orbit: the variant is invalid
+        return orbit(loop, ctrl, rtol=TOL, guess=max(stable, key=lambda s: s.amplitude), method=method)
+    except (NewtonFailed, ValueError):  # near a fold HB's guess can be far from any orbit: the variant is invalid
         return None
+
+
+def exact_sim_orbit(loop, ctrl, x0):
+    try:
+        return orbit(loop, ctrl, x0=x0, method="exact")
+    except (NewtonFailed, ValueError):
+        return None
+
+
+def is_relay(ctrl) -> bool:
+    """The closed form of ``orbit(method="exact")`` applies (FOSMC without boundary layer)."""
+    return isinstance(ctrl, FirstOrderSMC) and ctrl.boundary_layer == 0
 
 
 def cheapest_simulation(loop, ctrl, ref, x0):
@@ -131,10 +143,12 @@ def cheapest_simulation(loop, ctrl, ref, x0):
     return (t, f"dt/{div} rtol {rtol:g} {periods}P", err, s.t_final * s.frequency / (2 * math.pi), n), None
 
 
-HEADER = (f"{'case':52s} {'lam':>5s} | {'orbit(sim)':>10s} {'err':>7s} | {'orbit(HB)':>9s} {'err':>7s} "
+HEADER = (f"{'case':52s} {'lam':>5s} | {'orbit(sim)':>10s} {'err':>7s} | {'orbit(HB)':>9s} {'err':>7s} | "
+          f"{'exact(sim)':>10s} {'exact(HB)':>9s} "
           f"{'steps':>6s} {'calls':>5s} | {'sim':>7s} {'err':>7s} {'setting':>19s} {'periods':>7s} {'steps':>6s} "
           f"{'calls':>5s} | {'ratio':>6s} {'cpu':>6s} {'steps':>6s}")
-FOOTER = (f"lam: the orbit's largest Floquet multiplier. ratio = simulation time / faster valid orbit time "
+FOOTER = (f"lam: the orbit's largest Floquet multiplier. exact(sim), exact(HB): orbit(method='exact'), the relay's "
+          f"closed form, from the same guesses ('-': not a relay). ratio = simulation time / fastest valid orbit time "
           f"(goal >= 10x), cpu: the same ratio of CPU times, steps: of kernel steps; err: worst relative difference "
           f"over {', '.join(QTY)} to the reference orbit "
           f"(Richardson error < 1e-10). Orbit steps/calls are those of the faster valid variant.")
@@ -145,21 +159,35 @@ def bench_case(label, loop, ctrl, x0) -> dict:
     beside the figures: ``lam``, ``periods`` (the simulation's), ``cpu`` and ``steps`` ratios (NaN where
     no simulation or no orbit is valid)."""
     ref = orbit(loop, ctrl, x0=x0)  # also the warm-up that compiles the kernel
-    t_sim_guess, o = best_of(lambda: orbit(loop, ctrl, rtol=TOL, x0=x0))
-    t_hb, o_hb = best_of(lambda: hb_orbit(loop, ctrl))
-    valid = [t for t, r in ((t_sim_guess, o), (t_hb, o_hb)) if worst_error(r, ref) <= TOL]
+    variants = {"sim": lambda: orbit(loop, ctrl, rtol=TOL, x0=x0), "hb": lambda: hb_orbit(loop, ctrl)}
+    if is_relay(ctrl):  # the closed form (orbit(method="exact")) from the same two guesses
+        hb_orbit(loop, ctrl, "exact")  # compiles it
+        variants.update(exact_sim=lambda: exact_sim_orbit(loop, ctrl, x0), exact_hb=lambda: hb_orbit(loop, ctrl, "exact"))
+    timed = {k: best_of(f) for k, f in variants.items()}
+    valid = {k: t for k, (t, r) in timed.items() if worst_error(r, ref) <= TOL}
+    fastest = min(valid, key=lambda k: valid[k][0], default=None)
     with counting() as n_orb:
-        hb_orbit(loop, ctrl) if t_hb == min(valid, default=math.nan) else orbit(loop, ctrl, rtol=TOL, x0=x0)
+        if fastest is not None:
+            variants[fastest]()
+
+    def cell(k, width):
+        if k not in timed:
+            return f"{'-':>{width}s}"
+        (t, _), r = timed[k]
+        return f"{t * 1e3:{width - 2}.2f}ms" if worst_error(r, ref) <= TOL else f"{'invalid':>{width}s}"
+
     sim, best_err = cheapest_simulation(loop, ctrl, ref, x0)
-    head = (f"{label:52s} {ref.spectral_radius:5.3f} | {t_sim_guess[0] * 1e3:8.2f}ms {worst_error(o, ref):7.1e} | "
-            f"{t_hb[0] * 1e3:7.2f}ms {worst_error(o_hb, ref):7.1e} {n_orb['steps']:6d} {n_orb['calls']:5d} |")
+    head = (f"{label:52s} {ref.spectral_radius:5.3f} | {cell('sim', 10)} {worst_error(timed['sim'][1], ref):7.1e} | "
+            f"{cell('hb', 9)} {worst_error(timed['hb'][1], ref):7.1e} | {cell('exact_sim', 10)} {cell('exact_hb', 9)} "
+            f"{n_orb['steps']:6d} {n_orb['calls']:5d} |")
     out = {"lam": ref.spectral_radius, "periods": math.nan, "cpu": math.nan, "steps": math.nan}
     if sim is None or not valid:
         return {**out, "line": f"{head} no valid {'simulation' if sim is None else 'orbit'} "
                                f"(best simulation error {best_err})"}
     t_sim, setting, err, periods, n_sim = sim
-    best = min(valid)  # by wall-clock time, as the orbit variant counted
-    out.update(periods=periods, cpu=t_sim[1] / best[1], steps=n_sim["steps"] / n_orb["steps"])
+    best = valid[fastest]  # by wall-clock time, as the orbit variant counted
+    out.update(periods=periods, cpu=t_sim[1] / best[1],
+               steps=n_sim["steps"] / n_orb["steps"] if n_orb["steps"] else math.inf)  # the closed form: no steps
     return {**out, "line": f"{head} {t_sim[0] * 1e3:5.2f}ms {err:7.1e} {setting:>19s} {periods:7.0f} "
                            f"{n_sim['steps']:6d} {n_sim['calls']:5d} | {t_sim[0] / best[0]:5.1f}x "
                            f"{out['cpu']:5.1f}x {out['steps']:5.1f}x"}

@@ -29,6 +29,8 @@ def add_orbit_parser(subparsers) -> argparse.ArgumentParser:
     g.add_argument("--steps", type=int, default=64, help="initial RK4 steps per shooting interval (default 64)")
     g.add_argument("--rtol", type=float, default=1e-10, help="convergence of the step doubling (default 1e-10)")
     g.add_argument("--asymmetric", action="store_true", help="shoot over the whole period (no half-period symmetry)")
+    g.add_argument("--method", choices=("shooting", "exact"), default="shooting",
+                   help="exact: the relay's closed form (FOSMC without boundary layer; docs/orbits.md)")
     g.add_argument("--hb-floquet", action="store_true",
                    help="harmonic balance's solutions, each with 'stable' from the Floquet multipliers of the exact "
                         "orbit found from it (Loeb's test kept as loeb_stable)")
@@ -101,7 +103,7 @@ def run_orbit(args: argparse.Namespace) -> int:
         from .orbit import orbit
 
         res = orbit(loop, ctrl, guess=_guess(args, loop, ctrl), symmetric=False if args.asymmetric else None,
-                    steps=args.steps, rtol=args.rtol, x0=args.x0)
+                    steps=args.steps, rtol=args.rtol, x0=args.x0, method=args.method)
         text = "\n".join([f"period {res.period:.12g} s (frequency {res.frequency:.12g} rad/s)",
                           f"amplitude sup|sigma| {res.amplitude:.12g}", f"power <dsigma/dt^2> {res.power:.12g}",
                           f"first harmonic {res.first_harmonic:.12g}",

@@ -18,6 +18,7 @@ trajectory is recorded only when ``OrbitResult.trajectory`` is read.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -114,7 +115,7 @@ class _Recording:
 
 def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, steps: int = 64,
           rtol: float = 1e-10, max_steps: int = 1 << 15, x0: float = 1.0,
-          fd_step: float = DEFAULT_FD_STEP) -> OrbitResult:
+          fd_step: float = DEFAULT_FD_STEP, method: str = "shooting") -> OrbitResult:
     r"""The periodic chattering orbit of the nominal loop ``loop`` under ``controller``.
 
     Parameters
@@ -128,7 +129,15 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
     steps : initial RK4 steps per shooting interval, doubled until the quantities converge to ``rtol``
         (64: about 4e-6 relative on the paper-000 orbits, so two or three levels reach 1e-6 and five
         or six 1e-10).
+    method : ``"shooting"`` (any controller), or ``"exact"`` for a relay (FOSMC without boundary
+        layer; symmetric orbits): the closed form of :mod:`chatter_gym.orbits.relay_exact`, Newton on
+        the half period from the guess's frequency, exact to rounding, no time steps (``steps``,
+        ``rtol``, ``max_steps`` and ``fd_step`` do not apply; ``error`` is Newton's last step).
     """
+    if method not in ("shooting", "exact"):
+        raise ValueError(f"method must be 'shooting' or 'exact', got {method!r}")
+    if method == "exact":
+        return _exact(loop, controller, guess, symmetric, x0)
     flow = LoopFlow(loop, controller)
     sym = default_symmetric(flow) if symmetric is None else bool(symmetric)
     if int(steps) < 16 or int(max_steps) < int(steps):
@@ -177,6 +186,42 @@ def _solve(loop, controller, flow: LoopFlow, sym: bool, steps: int, rtol: float,
                        state=tuple(z), mode=int(mode), section_state=None if sec is None else tuple(sec),
                        section_time=t_sec, steps=N, error=err, newton_iterations=iters,
                        measured_period=q["period"], recording=recording)
+
+
+def _exact(loop, controller, guess, symmetric, x0) -> OrbitResult:
+    """``orbit(method="exact")``: the relay's closed form from the guess's frequency (a short
+    simulation's period when there is no guess)."""
+    from ..hb.results import PeriodicSolution
+    from .relay_exact import exact_relay_orbit
+
+    if symmetric is False:
+        raise ValueError("method='exact' solves symmetric relay orbits only (symmetric must be None or True)")
+    if not isinstance(controller, FirstOrderSMC) or controller.boundary_layer > 0:
+        raise ValueError("method='exact' needs a relay: a FirstOrderSMC without boundary layer")
+    if isinstance(guess, (PeriodicSolution, OrbitResult)):
+        frequency = float(guess.frequency)
+    elif guess is None:
+        # as for shooting: a short simulation's period first, a settled one's if that leads to an
+        # unstable orbit (near a fold the two orbits' half periods differ by less than the first's error)
+        flow = LoopFlow(loop, controller)
+        _, T, _ = guess_from_simulation(loop, controller, flow, x0=x0, steps_per_period=RELAY_GUESS_STEPS_PER_PERIOD,
+                                        **LOOSE_GUESS)
+        try:
+            o = _exact(loop, controller, (None, T, 1), symmetric, x0)
+            if o.stable:
+                return o
+        except ValueError:
+            pass
+        _, T, _ = guess_from_simulation(loop, controller, flow, x0=x0, steps_per_period=RELAY_GUESS_STEPS_PER_PERIOD)
+        frequency = 2 * math.pi / T
+    else:
+        try:
+            frequency = 2 * math.pi / float(guess[1])
+        except (TypeError, ValueError, IndexError, ZeroDivisionError):
+            raise ValueError("guess must be None, a PeriodicSolution, an OrbitResult or (z, T, mode)") from None
+    o = exact_relay_orbit(loop, controller, frequency)
+    # the trajectory (plots) is the kernel's, recorded when first read, as for a shot orbit
+    return dataclasses.replace(o, recording=lambda: _Recording(LoopFlow(loop, controller), o.state, 1, o.period, 128)())
 
 
 def _initial(flow, guess):

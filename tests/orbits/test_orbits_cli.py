@@ -17,6 +17,12 @@ def test_orbit_json_has_the_issue_fields(capsys):
         assert k in d
     (s,) = relay_orbits(Loop.second_order_actuator(0.1), 1.0, 0.01).solutions
     assert d["period"] == pytest.approx(s.period, rel=1e-9) and d["stable"] is True
+    assert main(["orbit", "--mu", "0.1", "--controller", "fosmc", "--hysteresis", "0.01", "--method", "exact",
+                 "--json"]) == 0
+    e = json.loads(capsys.readouterr().out)  # the closed form: the same orbit, to rounding
+    assert e["period"] == pytest.approx(s.period, rel=1e-12) and e["stable"] is True
+    assert main(["orbit", "--mu", "0.1", "--controller", "sta", "--method", "exact"]) == 2
+    assert "needs a relay" in capsys.readouterr().err
 
 
 def test_orbit_continuation_and_errors(capsys):
