@@ -7,6 +7,9 @@ warm-up that compiles the kernel (compile time is excluded on both sides):
 * ``orbit (sim guess)``: ``orbit(rtol=1e-6)`` from its default guess, a simulation that settles to 1e-4;
 * ``orbit (HB guess)``: ``harmonic_balance`` (timed too) and ``orbit(rtol=1e-6)`` from its stable solution
   of largest amplitude: no simulation at all;
+* ``exact (sim guess)``, ``exact (HB guess)``, relays only (FOSMC without boundary layer):
+  ``orbit(method="exact")``, the closed form of :mod:`chatter_gym.orbits.relay_exact`, from the same
+  two guesses (HB's solve timed too);
 * ``simulation``: the cheapest :func:`chatter_gym.sim.simulate` setting (fewest kernel steps), over step
   divisors 1, 2, 4, transient tolerances 1e-7, 1e-8, 1e-9 and windows of 5, 10, 20 periods, whose
   amplitude, frequency, power and first harmonic all agree with the reference to 1e-6.
