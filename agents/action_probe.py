@@ -37,7 +37,7 @@ def probe(run, component: int = 3, x_range=(0.3, 100.0)) -> dict:
     env = ChatteringEnv(**env_kwargs_of(cfg["env_id"], cfg.get("env_kwargs")))
     obs = np.stack([env.reset(seed=0, options={k: c[k] for k in ("mu", "alpha", "Omega")})[0] for c in conds])
     act, _ = model.predict(obs, deterministic=True)
-    std = np.exp(model.policy.log_std.detach().numpy()) if hasattr(model.policy, "log_std") else np.full(4, np.nan)
+    std = np.exp(model.policy.log_std.detach().numpy()) if hasattr(model.policy, "log_std") else np.full(act.shape[1], np.nan)
     return {"x": [c["mu"] * c["Omega"] for c in conds], "action": act[:, int(component)].tolist(),
             "std": std.tolist()}
 

@@ -38,20 +38,27 @@ def _rewards(action, mu, Omega, seeds, steps, phase) -> np.ndarray:
                         env_kwargs=kw, seeds=list(seeds))["reward"]
 
 
+def _action_map():
+    """ChatteringResidual-v0's action map (its rule's c1 is hb_reward_rule's)."""
+    from chatter_gym.envs.config import EnvConfig
+    from chatter_gym.envs.registration import RESIDUAL_ENV_ID, env_kwargs_of
+
+    return EnvConfig(**env_kwargs_of(RESIDUAL_ENV_ID, {})).actions
+
+
 def reward_noise(conditions=DEFAULT_CONDITIONS, *, episodes: int = 12, steps: int = 10, c1: float = 2.0,
                  phase: float = 0.3) -> list[dict]:
     """One row per (mu, Omega): ``x``, ``std_free``, ``std_pinned`` (zero action), ``difference``
     (mean reward at ``c1`` minus the zero action's, phase drawn), ``std_free_c1`` (module docstring)."""
-    from chatter_gym.envs.config import EnvConfig
-    from chatter_gym.envs.registration import RESIDUAL_ENV_ID, env_kwargs_of
+    from chatter_gym.designs import K2_FACTOR
     from chatter_gym.params import SuperTwisting
 
-    amap = EnvConfig(**env_kwargs_of(RESIDUAL_ENV_ID, {})).actions
+    amap = _action_map()
     seeds = list(range(100, 100 + int(episodes)))
     zero = np.zeros(amap.dim, np.float32)
     rows = []
     for mu, Omega in conditions:
-        sta = amap.gains_to_action(SuperTwisting(c1 * math.sqrt(Omega), 1.1 * Omega), 1.0, Omega, rule_sta=True)
+        sta = amap.gains_to_action(SuperTwisting(c1 * math.sqrt(Omega), K2_FACTOR * Omega), 1.0, Omega, rule_sta=True)
         free, pinned = _rewards(zero, mu, Omega, seeds, steps, None), _rewards(zero, mu, Omega, seeds, steps, phase)
         other = _rewards(sta, mu, Omega, seeds, steps, None)
         rows.append({"x": mu * Omega, "mu": mu, "Omega": Omega, "std_free": float(np.median(free.std(axis=1))),
@@ -66,8 +73,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--steps", type=int, default=10)
     p.add_argument("--c1", type=float, default=2.0)
     args = p.parse_args(argv)
-    print(f"| mu*Omega | reward std, phase drawn (c1 1.737 / {args.c1}) | std, phase pinned | "
-          f"mean reward, c1 {args.c1} - 1.737 |")
+    rule = f"{_action_map().rule_c1:.3f}"
+    print(f"| mu*Omega | reward std, phase drawn (c1 {rule} / {args.c1}) | std, phase pinned | "
+          f"mean reward, c1 {args.c1} - {rule} |")
     print("|---|---|---|---|")
     for r in reward_noise(episodes=args.episodes, steps=args.steps, c1=args.c1):
         print(f"| {r['x']:.3g} | {r['std_free']:.3f} / {r['std_free_c1']:.3f} | {r['std_pinned']:.3f} | "

@@ -40,6 +40,7 @@ import numpy as np
 
 from chatter_gym.hb import harmonic_balance
 from chatter_gym.orbits import NewtonFailed, orbit
+from chatter_gym.orbits.relay_exact import is_relay
 from chatter_gym.params import FirstOrderSMC, Loop, SuperTwisting
 from chatter_gym.sim import LoopBatch, simulate, step_size, threads
 
@@ -120,11 +121,6 @@ def exact_sim_orbit(loop, ctrl, x0):
         return orbit(loop, ctrl, x0=x0, method="exact")
     except (NewtonFailed, ValueError):
         return None
-
-
-def is_relay(ctrl) -> bool:
-    """The closed form of ``orbit(method="exact")`` applies (FOSMC without boundary layer)."""
-    return isinstance(ctrl, FirstOrderSMC) and ctrl.boundary_layer == 0
 
 
 def cheapest_simulation(loop, ctrl, ref, x0):

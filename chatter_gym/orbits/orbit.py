@@ -190,38 +190,41 @@ def _solve(loop, controller, flow: LoopFlow, sym: bool, steps: int, rtol: float,
 
 def _exact(loop, controller, guess, symmetric, x0) -> OrbitResult:
     """``orbit(method="exact")``: the relay's closed form from the guess's frequency (a short
-    simulation's period when there is no guess)."""
+    simulation's period when there is no guess, a settled one's if that leads to an unstable orbit:
+    as for shooting; near a fold the two orbits' half periods differ by less than the first's error)."""
     from ..hb.results import PeriodicSolution
-    from .relay_exact import exact_relay_orbit
+    from .relay_exact import exact_relay_orbit, is_relay
 
     if symmetric is False:
         raise ValueError("method='exact' solves symmetric relay orbits only (symmetric must be None or True)")
-    if not isinstance(controller, FirstOrderSMC) or controller.boundary_layer > 0:
+    if not is_relay(controller):
         raise ValueError("method='exact' needs a relay: a FirstOrderSMC without boundary layer")
+
+    def solved(frequency: float) -> OrbitResult:
+        o = exact_relay_orbit(loop, controller, frequency)
+        # the trajectory (plots) is the kernel's, recorded when first read, as for a shot orbit
+        return dataclasses.replace(o, recording=lambda: _Recording(LoopFlow(loop, controller), o.state, 1, o.period,
+                                                                   128)())
+
     if isinstance(guess, (PeriodicSolution, OrbitResult)):
-        frequency = float(guess.frequency)
-    elif guess is None:
-        # as for shooting: a short simulation's period first, a settled one's if that leads to an
-        # unstable orbit (near a fold the two orbits' half periods differ by less than the first's error)
-        flow = LoopFlow(loop, controller)
-        _, T, _ = guess_from_simulation(loop, controller, flow, x0=x0, steps_per_period=RELAY_GUESS_STEPS_PER_PERIOD,
-                                        **LOOSE_GUESS)
+        return solved(float(guess.frequency))
+    if guess is not None:
         try:
-            o = _exact(loop, controller, (None, T, 1), symmetric, x0)
-            if o.stable:
-                return o
-        except ValueError:
-            pass
-        _, T, _ = guess_from_simulation(loop, controller, flow, x0=x0, steps_per_period=RELAY_GUESS_STEPS_PER_PERIOD)
-        frequency = 2 * math.pi / T
-    else:
-        try:
-            frequency = 2 * math.pi / float(guess[1])
-        except (TypeError, ValueError, IndexError, ZeroDivisionError):
+            T = float(guess[1])
+        except (TypeError, ValueError, IndexError):
             raise ValueError("guess must be None, a PeriodicSolution, an OrbitResult or (z, T, mode)") from None
-    o = exact_relay_orbit(loop, controller, frequency)
-    # the trajectory (plots) is the kernel's, recorded when first read, as for a shot orbit
-    return dataclasses.replace(o, recording=lambda: _Recording(LoopFlow(loop, controller), o.state, 1, o.period, 128)())
+        return solved(2 * math.pi / T if T else math.nan)
+    flow = LoopFlow(loop, controller)
+    _, T, _ = guess_from_simulation(loop, controller, flow, x0=x0, steps_per_period=RELAY_GUESS_STEPS_PER_PERIOD,
+                                    **LOOSE_GUESS)
+    try:
+        o = solved(2 * math.pi / T)
+        if o.stable:
+            return o
+    except ValueError:
+        pass
+    _, T, _ = guess_from_simulation(loop, controller, flow, x0=x0, steps_per_period=RELAY_GUESS_STEPS_PER_PERIOD)
+    return solved(2 * math.pi / T)
 
 
 def _initial(flow, guess):

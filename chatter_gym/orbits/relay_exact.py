@@ -32,7 +32,7 @@ from ..params import FirstOrderSMC, Loop
 from ..sim.realization import realize
 from .results import OrbitResult
 
-__all__ = ["exact_relay_orbit", "expm_pade6"]
+__all__ = ["exact_relay_orbit", "expm_pade6", "is_relay"]
 
 _PADE6 = np.array([1.0, 1.0 / 2, 5.0 / 44, 1.0 / 66, 1.0 / 792, 1.0 / 15840, 1.0 / 665280])
 
@@ -159,13 +159,18 @@ def _power(A, Bu, C, M, z0, h):
     return total / h
 
 
+def is_relay(controller) -> bool:
+    """Whether the closed form applies: FOSMC, ideal or with hysteresis, without boundary layer."""
+    return isinstance(controller, FirstOrderSMC) and controller.boundary_layer == 0
+
+
 def exact_relay_orbit(loop: Loop, controller: FirstOrderSMC, frequency: float, *, n_grid: int = 64,
                       maxiter: int = 50) -> OrbitResult:
     r"""The symmetric orbit of the relay loop in closed form, by Newton on the half period from
     :math:`h_0 = \pi/\omega` (``frequency``: e.g. harmonic balance's). Raises ``ValueError`` for a
     boundary layer (not a relay) and when Newton fails or lands on no valid orbit (a switch before
     :math:`h`, or :math:`\sigma` not rising at the section)."""
-    if not isinstance(controller, FirstOrderSMC) or controller.boundary_layer > 0:
+    if not is_relay(controller):
         raise ValueError("controller must be a FirstOrderSMC without boundary layer (a relay)")
     if not (isinstance(frequency, (int, float)) and math.isfinite(frequency) and frequency > 0):
         raise ValueError(f"frequency must be a finite number > 0, got {frequency!r}")
