@@ -7,9 +7,10 @@ warm-up that compiles the kernel (compile time is excluded on both sides):
 * ``orbit (sim guess)``: ``orbit(rtol=1e-6)`` from its default guess, a simulation that settles to 1e-4;
 * ``orbit (HB guess)``: ``harmonic_balance`` (timed too) and ``orbit(rtol=1e-6)`` from its stable solution
   of largest amplitude: no simulation at all;
-* ``exact (sim guess)``, ``exact (HB guess)``, relays only (FOSMC without boundary layer):
-  ``orbit(method="exact")``, the closed form of :mod:`chatter_gym.orbits.relay_exact`, from the same
-  two guesses (HB's solve timed too);
+* ``exact()``, ``exact (sim guess)``, ``exact (HB guess)``, relays only (FOSMC without boundary layer):
+  ``orbit(method="exact")``, the closed form of :mod:`chatter_gym.orbits.relay_exact`, from its own
+  start (no guess, no ``x0``: the relay's describing-function frequencies, located in numba by
+  :mod:`chatter_gym.orbits.relay_start`) and from the same two guesses as above (HB's solve timed too);
 * ``simulation``: the cheapest :func:`chatter_gym.sim.simulate` setting (fewest kernel steps), over step
   divisors 1, 2, 4, transient tolerances 1e-7, 1e-8, 1e-9 and windows of 5, 10, 20 periods, whose
   amplitude, frequency, power and first harmonic all agree with the reference to 1e-6.
@@ -116,7 +117,8 @@ def hb_orbit(loop, ctrl, method="shooting"):
         return None
 
 
-def exact_sim_orbit(loop, ctrl, x0):
+def exact_orbit(loop, ctrl, x0=None):
+    """``orbit(method="exact")`` from its own start (``x0=None``) or from a simulation from ``x0``."""
     try:
         return orbit(loop, ctrl, x0=x0, method="exact")
     except (NewtonFailed, ValueError):
@@ -143,12 +145,13 @@ def cheapest_simulation(loop, ctrl, ref, x0):
 
 
 HEADER = (f"{'case':52s} {'lam':>5s} | {'orbit(sim)':>10s} {'err':>7s} | {'orbit(HB)':>9s} {'err':>7s} | "
-          f"{'exact(sim)':>10s} {'exact(HB)':>9s} "
+          f"{'exact()':>9s} {'exact(sim)':>10s} {'exact(HB)':>9s} "
           f"{'steps':>6s} {'calls':>5s} | {'sim':>7s} {'err':>7s} {'setting':>19s} {'periods':>7s} {'steps':>6s} "
           f"{'calls':>5s} | {'ratio':>6s} {'cpu':>6s} {'steps':>6s}")
-FOOTER = (f"lam: the orbit's largest Floquet multiplier. exact(sim), exact(HB): orbit(method='exact'), the relay's "
-          f"closed form, from the same guesses ('-': not a relay). ratio = simulation time / fastest valid orbit time "
-          f"(goal >= 10x), cpu: the same ratio of CPU times, steps: of kernel steps; err: worst relative difference "
+FOOTER = (f"lam: the orbit's largest Floquet multiplier. exact(), exact(sim), exact(HB): orbit(method='exact'), the "
+          f"relay's closed form, from its own start and from the same guesses ('-': not a relay). "
+          f"ratio = simulation time / fastest valid orbit time (goal >= 10x), cpu: the same ratio of CPU times, "
+          f"steps: of kernel steps; err: worst relative difference "
           f"over {', '.join(QTY)} to the reference orbit "
           f"(Richardson error < 1e-10). Orbit steps/calls are those of the faster valid variant.")
 
@@ -161,7 +164,8 @@ def bench_case(label, loop, ctrl, x0) -> dict:
     variants = {"sim": lambda: orbit(loop, ctrl, rtol=TOL, x0=x0), "hb": lambda: hb_orbit(loop, ctrl)}
     if is_relay(ctrl):  # the closed form (orbit(method="exact")) from the same two guesses
         hb_orbit(loop, ctrl, "exact")  # compiles it
-        variants.update(exact_sim=lambda: exact_sim_orbit(loop, ctrl, x0), exact_hb=lambda: hb_orbit(loop, ctrl, "exact"))
+        variants.update(exact=lambda: exact_orbit(loop, ctrl), exact_sim=lambda: exact_orbit(loop, ctrl, x0),
+                        exact_hb=lambda: hb_orbit(loop, ctrl, "exact"))
     timed = {k: best_of(f) for k, f in variants.items()}
     valid = {k: t for k, (t, r) in timed.items() if worst_error(r, ref) <= TOL}
     fastest = min(valid, key=lambda k: valid[k][0], default=None)
@@ -177,7 +181,8 @@ def bench_case(label, loop, ctrl, x0) -> dict:
 
     sim, best_err = cheapest_simulation(loop, ctrl, ref, x0)
     head = (f"{label:52s} {ref.spectral_radius:5.3f} | {cell('sim', 10)} {worst_error(timed['sim'][1], ref):7.1e} | "
-            f"{cell('hb', 9)} {worst_error(timed['hb'][1], ref):7.1e} | {cell('exact_sim', 10)} {cell('exact_hb', 9)} "
+            f"{cell('hb', 9)} {worst_error(timed['hb'][1], ref):7.1e} | {cell('exact', 9)} {cell('exact_sim', 10)} "
+            f"{cell('exact_hb', 9)} "
             f"{n_orb['steps']:6d} {n_orb['calls']:5d} |")
     out = {"lam": ref.spectral_radius, "periods": math.nan, "cpu": math.nan, "steps": math.nan}
     if sim is None or not valid:

@@ -64,9 +64,16 @@ def main(with_cases: bool) -> None:
         rows.append(row)
         print(f"{row['line']} | {math.log(1e-6) / math.log(row['lam']):5.0f}", flush=True)
     print(FOOTER + " need: ln(1e-6)/ln(lam) periods.")
-    cross = crossover([r for r in rows if math.isfinite(r["cpu"])])
-    print("CPU ratio >= 10x: " + ("never on this path" if cross is None else
-                                  f"from lam ~ {cross[0]:.3f} on (simulation ~ {cross[1]:.0f} periods)"))
+    timed = [r for r in rows if math.isfinite(r["cpu"])]
+    cross = crossover(timed)
+    if cross is not None:
+        verdict = f"from lam ~ {cross[0]:.3f} on (simulation ~ {cross[1]:.0f} periods)"
+    elif timed and min(r["cpu"] for r in timed) >= GOAL:
+        least = min(timed, key=lambda r: r["cpu"])
+        verdict = f"on every row (least {least['cpu']:.1f}x, at lam = {least['lam']:.3f})"
+    else:
+        verdict = "never on this path"
+    print("CPU ratio >= 10x: " + verdict)
 
 
 if __name__ == "__main__":

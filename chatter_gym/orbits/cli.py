@@ -25,7 +25,9 @@ def add_orbit_parser(subparsers) -> argparse.ArgumentParser:
     g.add_argument("--guess", choices=("simulation", "hb"), default="simulation",
                    help="start Newton from a simulation (the stable orbit) or from HB's predicted solution "
                         "(default simulation)")
-    g.add_argument("--x0", type=float, default=1.0, help="initial sigma of the simulation guess (default 1)")
+    g.add_argument("--x0", type=float, default=None,
+                   help="initial sigma of the simulation guess (default 1; with --method exact and no --x0, the "
+                        "relay's describing-function frequencies are tried first, without a simulation)")
     g.add_argument("--steps", type=int, default=64, help="initial RK4 steps per shooting interval (default 64)")
     g.add_argument("--rtol", type=float, default=1e-10, help="convergence of the step doubling (default 1e-10)")
     g.add_argument("--asymmetric", action="store_true", help="shoot over the whole period (no half-period symmetry)")

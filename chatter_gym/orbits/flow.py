@@ -23,7 +23,7 @@ from ..sim.batch import LoopBatch
 from ..params import Disturbance, Loop, SuperTwisting
 from ..sim.realization import realize
 
-__all__ = ["LoopFlow", "FlowOutput", "advance_rows"]
+__all__ = ["LoopFlow", "FlowOutput", "PeriodRecording", "advance_rows"]
 
 
 @dataclass(frozen=True)
@@ -123,6 +123,23 @@ class LoopFlow:
         b.t[:] = 0.0
         b.diverged[:] = False
         return b
+
+
+class PeriodRecording:
+    """One period of an orbit, recorded at every step, run when ``OrbitResult.trajectory`` is first
+    read (plots): recording keeps the kernel from merging the two steps around an STA switch (which
+    moves the metrics by ~1e-7), so it is a run of its own, and most callers never read it.
+    ``flow``: a :class:`LoopFlow`, or ``(loop, controller)`` to build one only then (the closed form
+    has none, and building one costs more than its orbit)."""
+
+    def __init__(self, flow, z, mode: int, T: float, steps_per_period: int):
+        self.flow, self.z, self.mode, self.T, self.spp = flow, np.array(z), int(mode), float(T), int(steps_per_period)
+
+    def __call__(self) -> dict:
+        flow = self.flow if isinstance(self.flow, LoopFlow) else LoopFlow(*self.flow)
+        rec = flow.advance(self.z[None], [self.mode], self.T, self.spp, record_every=1).metrics["record"][0]
+        rec = rec[np.isfinite(rec[:, 0])]
+        return {"t": rec[:, 0], "sigma": rec[:, 1], "u": rec[:, 2], "ubar": rec[:, 3]}
 
 
 def advance_rows(flows, z, modes, durations, steps: int, *, measure: bool = False,

@@ -18,13 +18,12 @@ trajectory is recorded only when ``OrbitResult.trajectory`` is read.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 
 from ..params import FirstOrderSMC, Loop
-from .flow import LoopFlow
+from .flow import LoopFlow, PeriodRecording
 from .results import OrbitResult
 from .levels import QUANTITIES, converge, level_metrics
 from .shooting import DEFAULT_FD_STEP, NewtonFailed, default_symmetric, floquet, guess_from_hb, guess_from_simulation
@@ -40,6 +39,8 @@ LOOSE_GUESS = {"periods": 5, "rtol": 1e-3}
 #: 1e-6 on where the step grid starts on it (docs/orbits.md, Limits), so a guess from a coarser run
 #: lands Newton on another phase of the orbit and moves the results by that much.
 RELAY_GUESS_STEPS_PER_PERIOD = 50
+#: Where the simulation guess starts when ``x0`` is not given: sigma = 1.
+DEFAULT_X0 = 1.0
 
 
 def orbit_metrics(flow: LoopFlow, z, T: float, mode: int, steps_per_period: int) -> dict:
@@ -99,28 +100,14 @@ def _section_state(flow: LoopFlow, times: np.ndarray, states: np.ndarray):
     return w @ states, float(times[0] + r * (times[0] - times[1]))
 
 
-class _Recording:
-    """One period of the orbit, recorded at every step, run when ``OrbitResult.trajectory`` is first
-    read (plots): recording keeps the kernel from merging the two steps around an STA switch (which
-    moves the metrics by ~1e-7), so it is a run of its own, and most callers never read it."""
-
-    def __init__(self, flow: LoopFlow, z, mode: int, T: float, steps_per_period: int):
-        self.flow, self.z, self.mode, self.T, self.spp = flow, np.array(z), int(mode), float(T), int(steps_per_period)
-
-    def __call__(self) -> dict:
-        rec = self.flow.advance(self.z[None], [self.mode], self.T, self.spp, record_every=1).metrics["record"][0]
-        rec = rec[np.isfinite(rec[:, 0])]
-        return {"t": rec[:, 0], "sigma": rec[:, 1], "u": rec[:, 2], "ubar": rec[:, 3]}
-
-
 def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, steps: int = 64,
-          rtol: float = 1e-10, max_steps: int = 1 << 15, x0: float = 1.0,
+          rtol: float = 1e-10, max_steps: int = 1 << 15, x0: float | None = None,
           fd_step: float = DEFAULT_FD_STEP, method: str = "shooting") -> OrbitResult:
     r"""The periodic chattering orbit of the nominal loop ``loop`` under ``controller``.
 
     Parameters
     ----------
-    guess : where Newton starts. ``None``: a simulation from ``x0`` (finds the stable orbit the
+    guess : where Newton starts. ``None``: a simulation from ``x0`` (default 1; finds the stable orbit the
         loop settles on: first a short one, :data:`LOOSE_GUESS`, then a settled one if Newton fails
         from it or finds an unstable orbit); a :class:`~chatter_gym.hb.PeriodicSolution` (HB's quasi-linear motion,
         also for unstable orbits); an :class:`OrbitResult`; or ``(z, T, mode)``.
@@ -132,12 +119,17 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
     method : ``"shooting"`` (any controller), or ``"exact"`` for a relay (FOSMC without boundary
         layer; symmetric orbits): the closed form of :mod:`chatter_gym.orbits.relay_exact`, Newton on
         the half period from the guess's frequency, exact to rounding, no time steps (``steps``,
-        ``rtol``, ``max_steps`` and ``fd_step`` do not apply; ``error`` is Newton's last step).
+        ``rtol``, ``max_steps`` and ``fd_step`` do not apply; ``error`` is Newton's last step). With
+        neither ``guess`` nor ``x0`` it starts from the relay's describing-function frequencies
+        (:mod:`chatter_gym.orbits.relay_start`) and returns the stable orbit of largest amplitude
+        that Newton reaches from them, without a simulation; if none is stable, the simulation from
+        ``x0 = 1`` decides, as for shooting. Give ``x0`` for the orbit the loop settles on from there.
     """
     if method not in ("shooting", "exact"):
         raise ValueError(f"method must be 'shooting' or 'exact', got {method!r}")
     if method == "exact":
         return _exact(loop, controller, guess, symmetric, x0)
+    x0 = DEFAULT_X0 if x0 is None else x0
     flow = LoopFlow(loop, controller)
     sym = default_symmetric(flow) if symmetric is None else bool(symmetric)
     if int(steps) < 16 or int(max_steps) < int(steps):
@@ -165,7 +157,7 @@ def _solve(loop, controller, flow: LoopFlow, sym: bool, steps: int, rtol: float,
     z, T, N, end, err, iters = converge(flow, z, T, mode, steps, sym, rtol, max_steps, fd_step)
     q = end.metrics
     spp = 2 * N if sym else N
-    recording = _Recording(flow, z, mode, T, spp)
+    recording = PeriodRecording(flow, z, mode, T, spp)
     t1 = end.t_up
     if flow._layer or not math.isfinite(t1):  # a boundary layer's marker is not the kernel's switch
         recording = recording()
@@ -193,7 +185,7 @@ def _exact(loop, controller, guess, symmetric, x0) -> OrbitResult:
     simulation's period when there is no guess, a settled one's if that leads to an unstable orbit:
     as for shooting; near a fold the two orbits' half periods differ by less than the first's error)."""
     from ..hb.results import PeriodicSolution
-    from .relay_exact import exact_relay_orbit, is_relay
+    from .relay_exact import exact_relay_orbit, is_relay, stable_relay_orbit
 
     if symmetric is False:
         raise ValueError("method='exact' solves symmetric relay orbits only (symmetric must be None or True)")
@@ -201,10 +193,7 @@ def _exact(loop, controller, guess, symmetric, x0) -> OrbitResult:
         raise ValueError("method='exact' needs a relay: a FirstOrderSMC without boundary layer")
 
     def solved(frequency: float) -> OrbitResult:
-        o = exact_relay_orbit(loop, controller, frequency)
-        # the trajectory (plots) is the kernel's, recorded when first read, as for a shot orbit
-        return dataclasses.replace(o, recording=lambda: _Recording(LoopFlow(loop, controller), o.state, 1, o.period,
-                                                                   128)())
+        return exact_relay_orbit(loop, controller, frequency)
 
     if isinstance(guess, (PeriodicSolution, OrbitResult)):
         return solved(float(guess.frequency))
@@ -214,6 +203,11 @@ def _exact(loop, controller, guess, symmetric, x0) -> OrbitResult:
         except (TypeError, ValueError, IndexError):
             raise ValueError("guess must be None, a PeriodicSolution, an OrbitResult or (z, T, mode)") from None
         return solved(2 * math.pi / T if T else math.nan)
+    if x0 is None:  # the describing function's frequencies: no simulation unless none leads to a stable orbit
+        o = stable_relay_orbit(loop, controller)
+        if o is not None:
+            return o
+        x0 = DEFAULT_X0
     flow = LoopFlow(loop, controller)
     _, T, _ = guess_from_simulation(loop, controller, flow, x0=x0, steps_per_period=RELAY_GUESS_STEPS_PER_PERIOD,
                                     **LOOSE_GUESS)

@@ -30,38 +30,18 @@ from numba import njit
 
 from ..params import FirstOrderSMC, Loop
 from ..sim.realization import realize
+from .dense import dot, expm_apply, expm_pade6, matmul, matvec, solve
+from .flow import PeriodRecording
+from .relay_start import balance_frequencies
 from .results import OrbitResult
 
-__all__ = ["exact_relay_orbit", "expm_pade6", "is_relay"]
+__all__ = ["exact_relay_orbit", "expm_pade6", "is_relay", "stable_relay_orbit"]
 
-_PADE6 = np.array([1.0, 1.0 / 2, 5.0 / 44, 1.0 / 66, 1.0 / 792, 1.0 / 15840, 1.0 / 665280])
-
-
-@njit(cache=True)
-def expm_pade6(A):
-    """e^A by the (6, 6) Padé approximant of A / 2^s, ||A / 2^s||_1 <= 1/2, squared s times."""
-    n = A.shape[0]
-    norm = 0.0
-    for j in range(n):
-        c = 0.0
-        for i in range(n):
-            c += abs(A[i, j])
-        norm = max(norm, c)
-    s = 0 if norm <= 0.5 else int(math.ceil(math.log2(norm / 0.5)))
-    X = A / 2.0 ** s
-    eye = np.eye(n)
-    P = _PADE6[6] * eye
-    Q = _PADE6[6] * eye
-    for k in range(5, -1, -1):  # Horner: N(X) = sum c_k X^k, D(X) = sum (-1)^k c_k X^k
-        P = X @ P + _PADE6[k] * eye
-        Q = -(X @ Q) + _PADE6[k] * eye
-    E = np.ascontiguousarray(np.linalg.solve(Q, P))
-    for _ in range(s):
-        E = E @ E
-    return E
+#: steps of the kernel's recording of one period (``OrbitResult.trajectory``)
+_RECORD_STEPS = 128
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _half_period(A, Bu, C, M, b, h):
     """(z0(h), f(h), f'(h), Phi(h)) of the symmetric orbit's condition (module docstring)."""
     n = A.shape[0]
@@ -70,32 +50,43 @@ def _half_period(A, Bu, C, M, b, h):
     aug[:n, n] = Bu * h
     E = expm_pade6(aug)
     Phi = np.ascontiguousarray(E[:n, :n])
-    G = np.ascontiguousarray(E[:n, n])  # Gamma(h) Bu
     K = np.eye(n) + Phi
-    z0 = np.linalg.solve(K, M * G)
-    dz0 = np.linalg.solve(K, M * (Phi @ Bu) - A @ (Phi @ z0))
-    return z0, C @ z0 - b, C @ dz0, Phi
+    rhs = np.empty((n, 2))
+    rhs[:, 0] = M * E[:n, n]  # M Gamma(h) Bu
+    x = solve(K, rhs[:, :1])
+    z0 = x[:, 0].copy()
+    rhs[:, 1] = M * matvec(Phi, Bu) - matvec(A, matvec(Phi, z0))
+    dz0 = solve(K, np.ascontiguousarray(rhs[:, 1:]))[:, 0].copy()
+    return z0, dot(C, z0) - b, dot(C, dz0), Phi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _solve(A, Bu, C, M, b, h0, maxiter):
     """Newton on f(h) from h0 (steps limited to a factor 2): (h, iterations, last |dh| / h), h = NaN
-    if it does not converge."""
-    h, rel = h0, np.inf
+    if it does not converge. Beside a fold f has a near-double root: there the steps stall at
+    rounding (~1e-12 of h) instead of reaching 1e-15, and the iteration stops after three steps that
+    no longer shrink, at the point of least |f|."""
+    h, rel, prev = h0, np.inf, np.inf
+    best_h, best_f, stalled = math.nan, np.inf, 0
     for it in range(1, maxiter + 1):
         _, f, df, _ = _half_period(A, Bu, C, M, b, h)
         if not (math.isfinite(f) and math.isfinite(df)) or df == 0.0:
             return math.nan, it, rel
+        if abs(f) < best_f:
+            best_h, best_f = h, abs(f)
         step = -f / df
         step = min(max(step, -0.5 * h), h)
         h += step
-        rel = abs(step) / h
+        prev, rel = rel, abs(step) / h
         if rel < 1e-15:
             return h, it, rel
-    return (h if rel < 1e-12 else math.nan), maxiter, rel
+        stalled = stalled + 1 if rel < 1e-10 and rel > 0.7 * prev else 0
+        if stalled >= 3:
+            return best_h, it, rel
+    return (best_h if rel < 1e-10 else math.nan), maxiter, rel
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _amplitude(A, Bu, C, M, z0, h, n_grid):
     """sup |sigma| over the half period (the other half is its mirror): the grid's largest point,
     then Newton on sigma' = C(A z - M Bu) = 0 from it; and the grid's least sigma + b (validity)."""
@@ -105,33 +96,36 @@ def _amplitude(A, Bu, C, M, z0, h, n_grid):
     aug[:n, n] = -M * Bu
     step = expm_pade6(aug * (h / n_grid))
     z = np.append(z0, 1.0)
-    best, t_best, least = abs(C @ z0), 0.0, np.inf
+    best, k_best, least = abs(dot(C, z0)), 0, np.inf
+    z_best = z.copy()
     for k in range(1, n_grid):
-        z = step @ z
-        s = C @ z[:n]
+        z = matvec(step, z)
+        s = dot(C, z)
         least = min(least, s)
         if abs(s) > best:
-            best, t_best = abs(s), k * h / n_grid
-    t = t_best
-    for _ in range(30):  # Newton on sigma'(t) = 0 near the grid's maximum
-        zt = expm_pade6(aug * t) @ np.append(z0, 1.0)
-        x = zt[:n]
-        d1 = C @ (A @ x - M * Bu)
-        d2 = C @ (A @ (A @ x - M * Bu))
+            best, k_best = abs(s), k
+            z_best[:] = z
+    dt_total = 0.0  # Newton on sigma'(t) = 0 near the grid's maximum, from its state there
+    for _ in range(30):
+        x = expm_apply(aug, z_best, dt_total)
+        f = matvec(A, x) - M * Bu
+        d1 = dot(C, f)
+        d2 = dot(C, matvec(A, f))
         if d2 == 0.0:
             break
         dt = -d1 / d2
-        if abs(dt) > h / n_grid:
+        if abs(dt_total + dt) > h / n_grid:
             break
-        t += dt
+        dt_total += dt
         if abs(dt) < 1e-15 * h:
             break
+    t = k_best * h / n_grid + dt_total
     if 0.0 <= t <= h:
-        best = max(best, abs(C @ (expm_pade6(aug * t) @ np.append(z0, 1.0))[:n]))
+        best = max(best, abs(dot(C, expm_apply(aug, z_best, dt_total))))
     return best, least
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _power(A, Bu, C, M, z0, h):
     """<sigma'^2> over the half period: Van Loan's block exponential, in pieces of length <= 1/||A||."""
     n = A.shape[0]
@@ -140,8 +134,9 @@ def _power(A, Bu, C, M, z0, h):
     Ab[:n, :n] = A
     Ab[:n, n] = -M * Bu
     c = np.zeros(m)
-    c[:n] = C @ A
-    c[n] = -M * (C @ Bu)
+    for j in range(n):
+        c[j] = dot(C, np.ascontiguousarray(A[:, j]))
+    c[n] = -M * dot(C, Bu)
     norm = np.max(np.sum(np.abs(A), axis=0))
     k = max(1, int(math.ceil(h * norm)))
     VL = np.zeros((2 * m, 2 * m))
@@ -150,13 +145,63 @@ def _power(A, Bu, C, M, z0, h):
     VL[m:, m:] = Ab * (h / k)
     F = expm_pade6(VL)
     E = np.ascontiguousarray(F[m:, m:])
-    G = E.T @ np.ascontiguousarray(F[:m, m:])
+    G = matmul(np.ascontiguousarray(E.T), np.ascontiguousarray(F[:m, m:]))
     z = np.append(z0, 1.0)
     total = 0.0
     for _ in range(k):
-        total += z @ (G @ z)
-        z = E @ z
+        total += dot(z, matvec(G, z))
+        z = matvec(E, z)
     return total / h
+
+
+@njit(cache=True, error_model="numpy")
+def _gain(A, Bu, C, w):
+    """|W(jw)| = |C (jwI - A)^-1 Bu|, from the real form [[-A, -wI], [wI, -A]] [xr; xi] = [Bu; 0]."""
+    n = A.shape[0]
+    K = np.zeros((2 * n, 2 * n))
+    K[:n, :n] = -A
+    K[n:, n:] = -A
+    rhs = np.zeros((2 * n, 1))
+    rhs[:n, 0] = Bu
+    for i in range(n):
+        K[i, n + i] = -w
+        K[n + i, i] = w
+    x = solve(K, rhs)[:, 0].copy()
+    return math.hypot(dot(C, x[:n]), dot(C, x[n:]))
+
+
+@njit(cache=True, error_model="numpy")
+def _relay_core(A, Bu, C, M, b, h0, maxiter, n_grid):
+    """The whole orbit from the start h0 in one call: (status, h, iterations, last relative step, z0,
+    amplitude, power, first harmonic, half-period multipliers without the trivial one); status 0: an
+    orbit, 1: Newton did not converge, 2: it converged to no valid orbit."""
+    n = A.shape[0]
+    z0 = np.zeros(n)
+    none = np.zeros(n - 1, dtype=np.complex128)
+    h, iters, rel = _solve(A, Bu, C, M, b, h0, maxiter)
+    if not math.isfinite(h) or h <= 0:
+        return 1, h, iters, rel, z0, math.nan, math.nan, math.nan, none
+    z0, _, _, Phi = _half_period(A, Bu, C, M, b, h)
+    amp, least = _amplitude(A, Bu, C, M, z0, h, n_grid)
+    fm = matvec(A, z0) + M * Bu  # the field just before the switch at z0 (u = +M) and just after
+    fp = matvec(A, z0) - M * Bu
+    if not dot(C, fm) > 0 or least < -b - 1e-9 * amp:  # sigma not rising at the section, or an earlier switch
+        return 2, h, iters, rel, z0, amp, math.nan, math.nan, none
+    power = _power(A, Bu, C, M, z0, h)
+    first = 4 * M * _gain(A, Bu, C, math.pi / h) / math.pi
+    S = np.outer(fp - fm, C) / dot(C, fm)
+    for i in range(n):
+        S[i, i] += 1.0
+    J = -matmul(S, Phi)  # the half-period map's Jacobian at -z0 = z(h), mirrored
+    lam = np.linalg.eigvals(J.astype(np.complex128))
+    trivial = np.argmin(np.abs(lam - 1.0))  # the one along the flow
+    half = np.empty(n - 1, dtype=np.complex128)
+    j = 0
+    for i in range(n):
+        if i != trivial:
+            half[j] = lam[i]
+            j += 1
+    return 0, h, iters, rel, z0, amp, power, first, half
 
 
 def is_relay(controller) -> bool:
@@ -174,29 +219,47 @@ def exact_relay_orbit(loop: Loop, controller: FirstOrderSMC, frequency: float, *
         raise ValueError("controller must be a FirstOrderSMC without boundary layer (a relay)")
     if not (isinstance(frequency, (int, float)) and math.isfinite(frequency) and frequency > 0):
         raise ValueError(f"frequency must be a finite number > 0, got {frequency!r}")
-    r = realize(loop)
-    A, Bu, C = (np.ascontiguousarray(v, dtype=float) for v in (r.A, r.Bu, r.C))
-    M, b = float(controller.M), float(controller.hysteresis)
-    h, iters, rel = _solve(A, Bu, C, M, b, math.pi / frequency, int(maxiter))
-    if not math.isfinite(h) or h <= 0:
-        raise ValueError(f"no relay orbit found from frequency {frequency!r} (Newton did not converge)")
-    z0, _, _, Phi = _half_period(A, Bu, C, M, b, h)
-    amp, least = _amplitude(A, Bu, C, M, z0, h, int(n_grid))
-    rising = float(C @ (A @ z0 + M * Bu))  # just before the switch, u = +M
-    if rising <= 0 or least < -b - 1e-9 * amp:
-        raise ValueError(f"Newton from frequency {frequency!r} found no valid symmetric relay orbit")
-    power = _power(A, Bu, C, M, z0, h)
-    w = math.pi / h
-    first = 4 * M * abs(complex(C @ np.linalg.solve(1j * w * np.eye(A.shape[0]) - A, Bu))) / math.pi
-    fm, fp = A @ z0 + M * Bu, A @ z0 - M * Bu  # the field before and after the switch at z0
-    S = np.eye(A.shape[0]) + np.outer(fp - fm, C) / float(C @ fm)
-    half = np.linalg.eigvals(-(S @ Phi))  # the half-period map's Jacobian at -z0 = z(h), mirrored
-    half = np.delete(half, np.argmin(np.abs(half - 1.0)))  # the trivial one, along the flow
-    half = half[np.argsort(-np.abs(half))]
-    T = 2 * h
-    err = {q: float(rel) for q in ("period", "amplitude", "power", "first_harmonic")}
-    return OrbitResult(loop=loop, controller=controller, period=T, amplitude=float(amp), power=float(power),
-                       first_harmonic=float(first), multipliers=tuple(complex(x) for x in half * half),
-                       half_period_multipliers=tuple(complex(x) for x in half), symmetric=True,
-                       state=tuple(float(x) for x in z0), mode=1, section_state=tuple(float(x) for x in z0),
-                       section_time=0.0, steps=0, error=err, newton_iterations=int(iters), measured_period=T)
+    out = _RelayProblem(loop, controller).orbit(frequency, int(n_grid), int(maxiter))
+    if isinstance(out, str):
+        raise ValueError(f"{out} from frequency {frequency!r}")
+    return out
+
+
+def stable_relay_orbit(loop: Loop, controller: FirstOrderSMC) -> OrbitResult | None:
+    """The stable symmetric orbit of largest amplitude among those Newton reaches from the relay's
+    describing-function frequencies (:func:`.relay_start.balance_frequencies`), or None."""
+    problem = _RelayProblem(loop, controller)
+    found = [o for w in balance_frequencies(loop.W, problem.M, problem.b)
+             if not isinstance(o := problem.orbit(float(w)), str) and o.stable]
+    return max(found, key=lambda o: o.amplitude, default=None)
+
+
+class _RelayProblem:
+    """One relay loop realised once (the realisation costs more than an orbit), its orbits from
+    start frequencies."""
+
+    def __init__(self, loop: Loop, controller: FirstOrderSMC):
+        self.loop, self.controller = loop, controller
+        r = realize(loop)
+        self.A, self.Bu, self.C = (np.ascontiguousarray(v, dtype=float) for v in (r.A, r.Bu, r.C))
+        self.M, self.b = float(controller.M), float(controller.hysteresis)
+
+    def orbit(self, frequency: float, n_grid: int = 64, maxiter: int = 50):
+        """The orbit Newton reaches from ``frequency``, or why there is none (a string)."""
+        status, h, iters, rel, z0, amp, power, first, half = _relay_core(
+            self.A, self.Bu, self.C, self.M, self.b, math.pi / frequency, maxiter, n_grid)
+        if status == 1:
+            return "no relay orbit found (Newton did not converge)"
+        if status == 2:
+            return "Newton found no valid symmetric relay orbit"
+        half = half[np.argsort(-np.abs(half))]
+        T = 2 * h
+        err = dict.fromkeys(("period", "amplitude", "power", "first_harmonic"), float(rel))
+        state = tuple(z0.tolist())
+        return OrbitResult(loop=self.loop, controller=self.controller, period=T, amplitude=amp, power=power,
+                           first_harmonic=first, multipliers=tuple((half * half).tolist()),
+                           half_period_multipliers=tuple(half.tolist()), symmetric=True, state=state, mode=1,
+                           section_state=state, section_time=0.0, steps=0, error=err, newton_iterations=iters,
+                           measured_period=T,
+                           # the trajectory (plots) is the kernel's, recorded when first read, as for a shot orbit
+                           recording=PeriodRecording((self.loop, self.controller), z0, 1, T, _RECORD_STEPS))
