@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["dot", "expm_apply", "expm_pade6", "matmul", "matvec", "solve"]
+__all__ = ["dot", "expm_apply", "expm_pade6", "matmul", "matvec", "norm1", "solve"]
 
 
 @njit(cache=True, error_model="numpy")
@@ -87,12 +87,9 @@ def solve(K, R):
     return x
 
 
-_PADE6 = np.array([1.0, 1.0 / 2, 5.0 / 44, 1.0 / 66, 1.0 / 792, 1.0 / 15840, 1.0 / 665280])
-
-
 @njit(cache=True, error_model="numpy")
-def expm_pade6(A):
-    """e^A by the (6, 6) Padé approximant of A / 2^s, ||A / 2^s||_1 <= 1/2, squared s times."""
+def norm1(A):
+    """The 1-norm of a square matrix: its largest column sum of moduli."""
     n = A.shape[0]
     norm = 0.0
     for j in range(n):
@@ -100,6 +97,17 @@ def expm_pade6(A):
         for i in range(n):
             c += abs(A[i, j])
         norm = max(norm, c)
+    return norm
+
+
+_PADE6 = np.array([1.0, 1.0 / 2, 5.0 / 44, 1.0 / 66, 1.0 / 792, 1.0 / 15840, 1.0 / 665280])
+
+
+@njit(cache=True, error_model="numpy")
+def expm_pade6(A):
+    """e^A by the (6, 6) Padé approximant of A / 2^s, ||A / 2^s||_1 <= 1/2, squared s times."""
+    n = A.shape[0]
+    norm = norm1(A)
     s = 0 if norm <= 0.5 else int(math.ceil(math.log2(norm / 0.5)))
     X = A / 2.0 ** s
     # N(X) = V + U, D(X) = V - U with V the even terms and U the odd ones: four products, not twelve
@@ -125,13 +133,7 @@ def expm_apply(aug, z, t):
     """e^(aug t) z by its Taylor series where ||aug t||_1 <= 1/2 (within a grid step of the
     amplitude's search; terms until they no longer change the sum), else by the Padé exponential."""
     n = aug.shape[0]
-    norm = 0.0
-    for j in range(n):
-        c = 0.0
-        for i in range(n):
-            c += abs(aug[i, j])
-        norm = max(norm, c)
-    if norm * abs(t) > 0.5:
+    if norm1(aug) * abs(t) > 0.5:
         return matvec(expm_pade6(aug * t), z)
     out = z.copy()
     term = z.copy()

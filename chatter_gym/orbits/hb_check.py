@@ -3,8 +3,10 @@ r"""Floquet stability for harmonic-balance results: ``stable`` backed by the exa
 Loeb's criterion (:func:`chatter_gym.hb.stability_index`) looks only at the perturbation of the
 amplitude of the assumed harmonic; it misses the other modes of the loop (on python-control's
 ``H_multiple`` it calls the cycle at :math:`\omega = 1.327` stable, and a simulation started there
-leaves it). Here each HB solution seeds :func:`~chatter_gym.orbits.orbit`; where the shooting finds
+leaves it). Here each HB solution seeds :func:`~chatter_gym.orbits.orbit`; where Newton finds
 the orbit near it, ``stable`` becomes the Floquet verdict and Loeb's answer is kept as ``loeb_stable``.
+For a relay (FOSMC without boundary layer) the orbit is the closed form (``method="exact"``, no time
+steps, multipliers exact to rounding); for every other controller, shooting.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from ..hb.results import HarmonicBalanceResult
 from ..hb.solver import harmonic_balance
 from ..params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting, TransferFunction
 from .orbit import orbit
+from .relay_exact import is_relay
 from .shooting import NewtonFailed
 
 __all__ = ["controller_of", "floquet_check", "harmonic_balance_floquet", "MATCH_RTOL"]
@@ -47,6 +50,8 @@ def floquet_check(result: HarmonicBalanceResult, loop: Loop | None = None, **orb
     if loop is None:
         W = result.W if isinstance(result.W, TransferFunction) else TransferFunction.from_any(result.W)
         loop = Loop(W)
+    if ctrl is not None and "method" not in orbit_kwargs:
+        orbit_kwargs = {**orbit_kwargs, "method": "exact" if is_relay(ctrl) else "shooting"}
     sols = []
     for s in result.solutions:
         info: dict
@@ -62,7 +67,7 @@ def floquet_check(result: HarmonicBalanceResult, loop: Loop | None = None, **orb
                             "multipliers": list(o.multipliers), "spectral_radius": o.spectral_radius}
                 else:
                     info = {"found": False, "reason": f"shooting converged to another orbit (w = {o.frequency:.6g})"}
-            except NewtonFailed as e:
+            except (NewtonFailed, ValueError) as e:  # the closed form raises ValueError when Newton fails
                 info = {"found": False, "reason": str(e)}
         extra = dict(s.extra)
         extra["floquet"] = info

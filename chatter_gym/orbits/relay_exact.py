@@ -30,7 +30,7 @@ from numba import njit
 
 from ..params import FirstOrderSMC, Loop
 from ..sim.realization import realize
-from .dense import dot, expm_apply, expm_pade6, matmul, matvec, solve
+from .dense import dot, expm_apply, expm_pade6, matmul, matvec, norm1, solve
 from .flow import PeriodRecording
 from .relay_start import balance_frequencies
 from .results import OrbitResult
@@ -137,7 +137,7 @@ def _power(A, Bu, C, M, z0, h):
     for j in range(n):
         c[j] = dot(C, np.ascontiguousarray(A[:, j]))
     c[n] = -M * dot(C, Bu)
-    norm = np.max(np.sum(np.abs(A), axis=0))
+    norm = norm1(A)
     k = max(1, int(math.ceil(h * norm)))
     VL = np.zeros((2 * m, 2 * m))
     VL[:m, :m] = -Ab.T * (h / k)

@@ -125,3 +125,23 @@ def test_dense_solve_pivots():
     np.testing.assert_allclose(solve(K, R), np.linalg.solve(K, R), rtol=1e-13)
     assert not np.all(np.isfinite(solve(np.zeros((2, 2)), np.ones((2, 1)))))
     assert math.isfinite(float(solve(np.eye(1), np.ones((1, 1)))[0, 0]))
+
+
+def test_floquet_check_of_a_relay_uses_the_closed_form(kernel_calls):
+    """harmonic_balance_floquet on H_multiple under the ideal relay: every HB solution is matched with
+    the exact relay orbit by the closed form (no kernel call), its stability that of relay_orbits."""
+    from chatter_gym.hb import IdealRelay
+    from chatter_gym.orbits import harmonic_balance_floquet
+
+    loop = h_multiple()
+    res = harmonic_balance_floquet(loop, IdealRelay(1.0))
+    assert not kernel_calls
+    exact = relay_orbits(loop, 1.0).solutions
+    assert len(res.solutions) == 3
+    for s in res.solutions:
+        info = s.extra["floquet"]
+        assert info["found"], info
+        (e,) = [x for x in exact if abs(x.frequency / info["frequency"] - 1) < 1e-9]
+        assert s.stable == e.stable and info["amplitude"] == pytest.approx(e.amplitude, rel=1e-12)
+        assert info["spectral_radius"] == pytest.approx(e.stability_index ** 2, rel=1e-9)  # half-period rho, squared
+    assert {s.stable for s in res.solutions} == {True, False}
