@@ -32,7 +32,7 @@ from ..params import FirstOrderSMC, Loop
 from ..sim.realization import realize
 from .dense import dot, expm_apply, expm_pade6, matmul, matvec, norm1, solve
 from .flow import PeriodRecording
-from .relay_start import balance_frequencies
+from .relay_start import PER_DECADE, balance_scan
 from .results import OrbitResult
 
 __all__ = ["exact_relay_orbit", "expm_pade6", "is_relay", "stable_relay_orbit"]
@@ -225,13 +225,27 @@ def exact_relay_orbit(loop: Loop, controller: FirstOrderSMC, frequency: float, *
     return out
 
 
+@njit(cache=True, error_model="numpy")
+def _stable_from_balance(num, den, A, Bu, C, M, b, maxiter, n_grid):
+    """:func:`stable_relay_orbit` in one call: the balance frequencies, the orbit from each, and the
+    stable one of largest amplitude (status 3 when there is none)."""
+    best = (3, math.nan, 0, math.nan, np.zeros(A.shape[0]), -1.0, math.nan, math.nan,
+            np.zeros(A.shape[0] - 1, dtype=np.complex128))
+    for w in balance_scan(num, den, math.pi * b / (4.0 * M), PER_DECADE):
+        out = _relay_core(A, Bu, C, M, b, math.pi / w, maxiter, n_grid)
+        if out[0] == 0 and out[5] > best[5] and (out[8].size == 0 or np.max(np.abs(out[8])) < 1.0):
+            best = out
+    return best
+
+
 def stable_relay_orbit(loop: Loop, controller: FirstOrderSMC) -> OrbitResult | None:
     """The stable symmetric orbit of largest amplitude among those Newton reaches from the relay's
-    describing-function frequencies (:func:`.relay_start.balance_frequencies`), or None."""
+    describing-function frequencies (:func:`.relay_start.balance_frequencies`, in numba), or None."""
     problem = _RelayProblem(loop, controller)
-    found = [o for w in balance_frequencies(loop.W, problem.M, problem.b)
-             if not isinstance(o := problem.orbit(float(w)), str) and o.stable]
-    return max(found, key=lambda o: o.amplitude, default=None)
+    W = loop.W
+    out = _stable_from_balance(np.asarray(W.num, dtype=float), np.asarray(W.den, dtype=float), problem.A,
+                               problem.Bu, problem.C, problem.M, problem.b, 50, 64)
+    return None if out[0] == 3 else problem.result(out)
 
 
 class _RelayProblem:
@@ -246,12 +260,16 @@ class _RelayProblem:
 
     def orbit(self, frequency: float, n_grid: int = 64, maxiter: int = 50):
         """The orbit Newton reaches from ``frequency``, or why there is none (a string)."""
-        status, h, iters, rel, z0, amp, power, first, half = _relay_core(
-            self.A, self.Bu, self.C, self.M, self.b, math.pi / frequency, maxiter, n_grid)
-        if status == 1:
+        out = _relay_core(self.A, self.Bu, self.C, self.M, self.b, math.pi / frequency, maxiter, n_grid)
+        if out[0] == 1:
             return "no relay orbit found (Newton did not converge)"
-        if status == 2:
+        if out[0] == 2:
             return "Newton found no valid symmetric relay orbit"
+        return self.result(out)
+
+    def result(self, core) -> OrbitResult:
+        """The OrbitResult of a valid orbit from :func:`_relay_core`'s output."""
+        _, h, iters, rel, z0, amp, power, first, half = core
         half = half[np.argsort(-np.abs(half))]
         T = 2 * h
         err = dict.fromkeys(("period", "amplitude", "power", "first_harmonic"), float(rel))

@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["balance_frequencies", "PER_DECADE"]
+__all__ = ["balance_frequencies", "balance_scan", "PER_DECADE"]
 
 #: grid points per decade of frequency
 PER_DECADE = 48
@@ -60,7 +60,8 @@ def _g(num, den, c, w):
 
 
 @njit(cache=True, error_model="numpy")
-def _scan(num, den, c, per_decade):
+def balance_scan(num, den, c, per_decade):
+    """The frequencies of :func:`balance_frequencies` from W's coefficients, ``c = pi b / (4M)``."""
     lo_n, hi_n = _root_bounds(num)
     lo_d, hi_d = _root_bounds(den)
     lo, hi = min(lo_n, lo_d) * 1e-3, max(hi_n, hi_d) * 1e3
@@ -95,5 +96,5 @@ def _scan(num, den, c, per_decade):
 def balance_frequencies(W, M: float, b: float) -> np.ndarray:
     """The frequencies (rad/s, ascending) where the describing function of the relay ``(M, b)``
     balances the loop ``W`` (a :class:`~chatter_gym.params.TransferFunction`)."""
-    return _scan(np.asarray(W.num, dtype=float), np.asarray(W.den, dtype=float), math.pi * b / (4.0 * M),
+    return balance_scan(np.asarray(W.num, dtype=float), np.asarray(W.den, dtype=float), math.pi * b / (4.0 * M),
                  PER_DECADE)

@@ -78,7 +78,10 @@ def test_exact_orbit_without_guess_is_the_stable_orbit_of_largest_amplitude():
 def test_exact_orbit_without_a_stable_start_falls_back_to_the_simulation(monkeypatch, kernel_calls):
     loop, ctrl = Loop.second_order_actuator(0.1), FirstOrderSMC(1.0, hysteresis=0.01)
     direct = orbit(loop, ctrl, method="exact")
-    monkeypatch.setattr(relay_exact, "balance_frequencies", lambda W, M, b: np.array([]))
+    none = relay_exact._stable_from_balance(np.array([1.0]), np.array([1.0, 1.0]), np.zeros((1, 1)), np.ones(1),
+                                            np.ones(1), 1.0, 0.0, 50, 64)  # 1/(s+1): no balance at all
+    assert none[0] == 3
+    monkeypatch.setattr(relay_exact, "_stable_from_balance", lambda *args: none)
     assert relay_exact.stable_relay_orbit(loop, ctrl) is None
     fallback = orbit(loop, ctrl, method="exact")
     assert kernel_calls and fallback.period == pytest.approx(direct.period, rel=1e-12)
