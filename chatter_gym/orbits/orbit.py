@@ -181,9 +181,10 @@ def _solve(loop, controller, flow: LoopFlow, sym: bool, steps: int, rtol: float,
 
 
 def _exact(loop, controller, guess, symmetric, x0) -> OrbitResult:
-    """``orbit(method="exact")``: the relay's closed form from the guess's frequency (a short
-    simulation's period when there is no guess, a settled one's if that leads to an unstable orbit:
-    as for shooting; near a fold the two orbits' half periods differ by less than the first's error)."""
+    """``orbit(method="exact")``: the relay's closed form from the guess's frequency; without a guess,
+    from the describing-function frequencies (``x0`` None) or a short simulation's period from ``x0``
+    (a settled one's if that leads to an unstable orbit: as for shooting; near a fold the two orbits'
+    half periods differ by less than the first's error)."""
     from ..hb.results import PeriodicSolution
     from .relay_exact import exact_relay_orbit, is_relay, stable_relay_orbit
 
@@ -192,17 +193,14 @@ def _exact(loop, controller, guess, symmetric, x0) -> OrbitResult:
     if not is_relay(controller):
         raise ValueError("method='exact' needs a relay: a FirstOrderSMC without boundary layer")
 
-    def solved(frequency: float) -> OrbitResult:
-        return exact_relay_orbit(loop, controller, frequency)
-
     if isinstance(guess, (PeriodicSolution, OrbitResult)):
-        return solved(float(guess.frequency))
+        return exact_relay_orbit(loop, controller, float(guess.frequency))
     if guess is not None:
         try:
             T = float(guess[1])
         except (TypeError, ValueError, IndexError):
             raise ValueError("guess must be None, a PeriodicSolution, an OrbitResult or (z, T, mode)") from None
-        return solved(2 * math.pi / T if T else math.nan)
+        return exact_relay_orbit(loop, controller, 2 * math.pi / T if T else math.nan)
     if x0 is None:  # the describing function's frequencies: no simulation unless none leads to a stable orbit
         o = stable_relay_orbit(loop, controller)
         if o is not None:
@@ -212,13 +210,13 @@ def _exact(loop, controller, guess, symmetric, x0) -> OrbitResult:
     _, T, _ = guess_from_simulation(loop, controller, flow, x0=x0, steps_per_period=RELAY_GUESS_STEPS_PER_PERIOD,
                                     **LOOSE_GUESS)
     try:
-        o = solved(2 * math.pi / T)
+        o = exact_relay_orbit(loop, controller, 2 * math.pi / T)
         if o.stable:
             return o
     except ValueError:
         pass
     _, T, _ = guess_from_simulation(loop, controller, flow, x0=x0, steps_per_period=RELAY_GUESS_STEPS_PER_PERIOD)
-    return solved(2 * math.pi / T)
+    return exact_relay_orbit(loop, controller, 2 * math.pi / T)
 
 
 def _initial(flow, guess):
