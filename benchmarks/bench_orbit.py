@@ -1,8 +1,9 @@
 """One exact orbit against the cheapest long simulation that gives the same metrics to 1e-6 (issue 13).
 
 For each case, the reference is :func:`chatter_gym.orbits.orbit` at its default tolerance (step
-doubling to a Richardson error < 1e-10). Timed side by side in this run, best of ``REPEAT``, after a
-warm-up that compiles the kernel (compile time is excluded on both sides):
+doubling to a Richardson error < 1e-10). Timed side by side in this run, best of ``REPEAT`` runs (and
+of at least 0.1 s of them), after a warm-up that compiles the kernel (compile time is excluded on
+both sides):
 
 * ``orbit (sim guess)``: ``orbit(rtol=1e-6)`` from its default guess, a simulation that settles to 1e-4;
 * ``orbit (HB guess)``: ``harmonic_balance`` (timed too) and ``orbit(rtol=1e-6)`` from its stable solution
@@ -63,6 +64,8 @@ CASES = [("STA k1=1.5 sqrt(10), k2=11, mu=0.01 (000 Table II)", Loop.second_orde
 QTY = ("amplitude", "frequency", "power", "first_harmonic")
 TOL = 1e-6
 REPEAT = 5
+#: best_of runs a call at least REPEAT times and until this many seconds have passed (at most MAX_RUNS)
+MIN_TOTAL, MAX_RUNS = 0.1, 1000
 
 
 def one_thread(pin: bool = True) -> None:
@@ -73,13 +76,17 @@ def one_thread(pin: bool = True) -> None:
 def best_of(f, n=None):
     """``((wall, cpu), last result)``: the best wall-clock time and the best CPU time of the process
     (``time.process_time``: without the time it waited for a core, which on a loaded machine penalises
-    long runs more than short ones; all threads' CPU is counted) over n runs."""
+    long runs more than short ones; all threads' CPU is counted) over n runs, and more until the runs
+    took :data:`MIN_TOTAL` seconds (as ``timeit``'s autorange: the minimum of five runs of a 0.2 ms
+    call caught a slow spell of the machine in one run of 2026-12-22, 9.0x where 11.7x was typical)."""
     wall = cpu = math.inf
     out = None
-    for _ in range(n or REPEAT):
+    runs, start = 0, time.perf_counter()
+    while runs < (n or REPEAT) or (time.perf_counter() - start < MIN_TOTAL and runs < MAX_RUNS):
         t, c = time.perf_counter(), time.process_time()
         out = f()
         wall, cpu = min(wall, time.perf_counter() - t), min(cpu, time.process_time() - c)
+        runs += 1
     return (wall, cpu), out
 
 
@@ -208,7 +215,7 @@ if __name__ == "__main__":
     import argparse
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=REPEAT, help="best of this many runs (more on a loaded machine)")
+    ap.add_argument("--repeat", type=int, default=REPEAT, help="best of at least this many runs (more on a loaded machine)")
     ap.add_argument("--pool", action="store_true", help="let the kernel dispatcher use the thread pool")
     args = ap.parse_args()
     REPEAT = max(1, args.repeat)

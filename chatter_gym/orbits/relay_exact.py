@@ -32,7 +32,7 @@ from ..params import FirstOrderSMC, Loop
 from ..sim.realization import realize
 from .dense import dot, expm_apply, expm_pade6, matmul, matvec, norm1, solve
 from .flow import PeriodRecording
-from .relay_start import PER_DECADE, balance_scan
+from .relay_start import balance_roots
 from .results import OrbitResult
 
 __all__ = ["exact_relay_orbit", "expm_pade6", "is_relay", "stable_relay_orbit"]
@@ -231,7 +231,7 @@ def _stable_from_balance(num, den, A, Bu, C, M, b, maxiter, n_grid):
     stable one of largest amplitude (status 3 when there is none)."""
     best = (3, math.nan, 0, math.nan, np.zeros(A.shape[0]), -1.0, math.nan, math.nan,
             np.zeros(A.shape[0] - 1, dtype=np.complex128))
-    for w in balance_scan(num, den, math.pi * b / (4.0 * M), PER_DECADE):
+    for w in balance_roots(num, den, math.pi * b / (4.0 * M)):
         out = _relay_core(A, Bu, C, M, b, math.pi / w, maxiter, n_grid)
         if out[0] == 0 and out[5] > best[5] and (out[8].size == 0 or np.max(np.abs(out[8])) < 1.0):
             best = out

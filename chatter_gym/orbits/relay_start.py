@@ -2,17 +2,20 @@ r"""Where Newton on the relay's closed form starts without a guess: the describi
 
 The relay with hysteresis :math:`b \ge 0` and level :math:`M` balances where the Nyquist plot meets
 :math:`-1/N`, the half-line :math:`\mathrm{Im} = -\pi b/(4M)`, :math:`\mathrm{Re} < 0` (the equation
-of :class:`chatter_gym.hb.RelayWithHysteresis`; :math:`b = 0`: the phase crossovers). Its
-frequencies are found here by a scan of the scale-free function
+of :class:`chatter_gym.hb.RelayWithHysteresis`; :math:`b = 0`: the phase crossovers). With
+:math:`W = N_W/D_W` and :math:`x = \omega/\omega_0` that is the polynomial equation
 
-.. math:: g(\omega) = \frac{\mathrm{Im}\,W(j\omega) + \pi b/(4M)}{|W(j\omega)| + \pi b/(4M)}
-          \quad (\mathrm{Re}\,W(j\omega) < 0)
+.. math:: \mathrm{Im}\big(N_W(j\omega)\overline{D_W(j\omega)}\big) + \frac{\pi b}{4M}|D_W(j\omega)|^2 = 0,
+          \qquad \mathrm{Re}\,W(j\omega) < 0,
 
-on a log grid, sign changes refined by bisection, all in numba: ``harmonic_balance``'s polynomial
-roots and checks cost several times more than the closed-form orbit itself. The grid spans three
-decades beyond Cauchy's bounds on the moduli of the poles and zeros of :math:`W`. These frequencies are
+whose positive real roots are every balance, however close together (the candidates of
+``harmonic_balance``, :meth:`chatter_gym.hb.RelayWithHysteresis.balance_polynomial`; a grid can miss a
+crossing next to a lightly damped resonance). Here they come from the companion matrix in numba,
+with :math:`\omega_0` the geometric mean of the moduli of the nonzero poles and zeros (Vieta: no
+roots needed), ~10 us for paper 000's loop: ``harmonic_balance`` also polishes, judges stability and
+builds its result, which costs several times the closed-form orbit itself. These frequencies are
 only starts: every orbit comes from the closed form's Newton and its validity test
-(:mod:`.relay_exact`), and a crossing pair closer than the grid's spacing (a tangency) gives no start.
+(:mod:`.relay_exact`).
 """
 
 from __future__ import annotations
@@ -22,79 +25,93 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["balance_frequencies", "balance_scan", "PER_DECADE"]
-
-#: grid points per decade of frequency
-PER_DECADE = 48
+__all__ = ["balance_frequencies", "balance_roots"]
 
 
 @njit(cache=True, error_model="numpy")
-def _root_bounds(p):
-    """(lower, upper) bounds on the moduli of the nonzero roots of p (highest power first): Cauchy's
-    bound on p and on its reversal. (inf, 0) for a constant."""
+def _log_moduli(p):
+    """(sum of log moduli, count) of the nonzero roots of p (highest power first), from its first
+    and last nonzero coefficients."""
     last = p.size - 1
     while last > 0 and p[last] == 0.0:
-        last -= 1  # roots at 0 do not bound anything
+        last -= 1
     if last == 0:
-        return math.inf, 0.0
-    hi, lo = 0.0, 0.0
-    for i in range(1, last + 1):
-        hi = max(hi, abs(p[i] / p[0]))
-    for i in range(last):
-        lo = max(lo, abs(p[i] / p[last]))
-    return 1.0 / (1.0 + lo), 1.0 + hi
+        return 0.0, 0
+    return math.log(abs(p[last] / p[0])), last
 
 
 @njit(cache=True, error_model="numpy")
-def _g(num, den, c, w):
-    """(g(w), Re W(jw)) of the module docstring."""
+def _jw_parts(p, w0):
+    """Real and imaginary parts of p(j w0 x) as polynomials in x (highest power first)."""
+    m = p.size
+    re, im = np.zeros(m), np.zeros(m)
+    for i in range(m):
+        k = m - 1 - i
+        c = p[i] * w0 ** k
+        r = k % 4
+        if r == 0:
+            re[i] = c
+        elif r == 1:
+            im[i] = c
+        elif r == 2:
+            re[i] = -c
+        else:
+            im[i] = -c
+    return re, im
+
+
+@njit(cache=True, error_model="numpy")
+def _padd(a, b):
+    """a + b, both highest power first, aligned at the constant term."""
+    if a.size < b.size:
+        a, b = b, a
+    out = a.copy()
+    out[a.size - b.size:] += b
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _real_w(num, den, w):
     s = 1j * w
-    a = 0j
+    a, d = 0j, 0j
     for x in num:
         a = a * s + x
-    d = 0j
     for x in den:
         d = d * s + x
-    W = a / d
-    return (W.imag + c) / (abs(W) + c), W.real
+    return (a / d).real
 
 
 @njit(cache=True, error_model="numpy")
-def balance_scan(num, den, c, per_decade):
+def balance_roots(num, den, c):
     """The frequencies of :func:`balance_frequencies` from W's coefficients, ``c = pi b / (4M)``."""
-    lo_n, hi_n = _root_bounds(num)
-    lo_d, hi_d = _root_bounds(den)
-    lo, hi = min(lo_n, lo_d) * 1e-3, max(hi_n, hi_d) * 1e3
-    n = max(2, int(math.ceil(math.log10(hi / lo) * per_decade)) + 1)
-    ratio = (hi / lo) ** (1.0 / (n - 1))
-    out = np.empty(n)
+    sn, kn = _log_moduli(num)
+    sd, kd = _log_moduli(den)
+    w0 = math.exp((sn + sd) / (kn + kd)) if kn + kd > 0 else 1.0
+    Nr, Ni = _jw_parts(num, w0)
+    Dr, Di = _jw_parts(den, w0)
+    P = _padd(np.convolve(Ni, Dr), -np.convolve(Nr, Di))
+    if c != 0.0:
+        P = _padd(P, c * _padd(np.convolve(Dr, Dr), np.convolve(Di, Di)))
+    first, last = 0, P.size - 1
+    while first < P.size and P[first] == 0.0:
+        first += 1
+    while last > first and P[last] == 0.0:
+        last -= 1  # roots at x = 0
+    out = np.empty(max(last - first, 0))
+    if last - first < 1:
+        return out
+    P = P[first:last + 1] / np.max(np.abs(P[first:last + 1]))
+    r = np.roots(P.astype(np.complex128))
     m = 0
-    w_a = lo
-    g_a, re_a = _g(num, den, c, w_a)
-    for _ in range(1, n):
-        w_b = w_a * ratio
-        g_b, re_b = _g(num, den, c, w_b)
-        if re_a < 0.0 and re_b < 0.0 and g_a * g_b <= 0.0:
-            a, b, ga = w_a, w_b, g_a  # bisection in log w, to the last bits
-            for _ in range(60):
-                mid = math.sqrt(a * b)
-                gm, rm = _g(num, den, c, mid)
-                if not rm < 0.0:
-                    break
-                if ga * gm <= 0.0:
-                    b = mid
-                else:
-                    a, ga = mid, gm
-                if b - a <= 1e-15 * b:
-                    break
-            out[m] = math.sqrt(a * b)
+    for x in r:
+        # a double root splits ~sqrt(eps) off the axis: a loose filter can only add starts
+        if x.real > 0 and abs(x.imag) <= 1e-5 * abs(x) and _real_w(num, den, w0 * x.real) < 0:
+            out[m] = w0 * x.real
             m += 1
-        w_a, g_a, re_a = w_b, g_b, re_b
-    return out[:m]
+    return np.sort(out[:m])
 
 
 def balance_frequencies(W, M: float, b: float) -> np.ndarray:
     """The frequencies (rad/s, ascending) where the describing function of the relay ``(M, b)``
     balances the loop ``W`` (a :class:`~chatter_gym.params.TransferFunction`)."""
-    return balance_scan(np.asarray(W.num, dtype=float), np.asarray(W.den, dtype=float), math.pi * b / (4.0 * M),
-                 PER_DECADE)
+    return balance_roots(np.asarray(W.num, dtype=float), np.asarray(W.den, dtype=float), math.pi * b / (4.0 * M))

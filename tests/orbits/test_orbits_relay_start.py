@@ -148,3 +148,42 @@ def test_floquet_check_of_a_relay_uses_the_closed_form(kernel_calls):
         assert s.stable == e.stable and info["amplitude"] == pytest.approx(e.amplitude, rel=1e-12)
         assert info["spectral_radius"] == pytest.approx(e.stability_index ** 2, rel=1e-9)  # half-period rho, squared
     assert {s.stable for s in res.solutions} == {True, False}
+
+
+@st.composite
+def relay_loops(draw):
+    """Random strictly proper loops (real and complex poles over five decades, an integrator or not,
+    zeros) under an ideal relay or one with hysteresis."""
+    from chatter_gym.params import TransferFunction
+
+    den = [1.0]
+    for _ in range(draw(st.integers(1, 3))):
+        if draw(st.booleans()):
+            den = np.polymul(den, [1.0, 10 ** draw(st.floats(-2, 3))])
+        else:
+            wn, zeta = 10 ** draw(st.floats(-2, 3)), draw(st.floats(0.05, 1.5))
+            den = np.polymul(den, [1.0, 2 * zeta * wn, wn * wn])
+    if draw(st.booleans()):
+        den = np.polymul(den, [1.0, 0.0])
+    num = [10 ** draw(st.floats(-2, 4))]
+    for _ in range(draw(st.integers(0, max(0, len(den) - 3)))):
+        num = np.polymul(num, [1.0, 10 ** draw(st.floats(-2, 3))])
+    W = TransferFunction(tuple(num), tuple(den))
+    M = 10 ** draw(st.floats(-1, 1))
+    b = draw(st.sampled_from([0.0, 0.01, 0.1])) * M * abs(complex(W(1j * 10.0)))
+    return W, FirstOrderSMC(M, hysteresis=b)
+
+
+@settings(max_examples=80, deadline=None)
+@given(relay_loops())
+def test_balance_frequencies_are_every_harmonic_balance(case):
+    """Every frequency harmonic_balance finds (polished, |NW + 1| < 1e-9) is a start, and every start
+    is a balance: Im W + pi b/(4M) = 0 with Re W < 0."""
+    W, ctrl = case
+    got = balance_frequencies(W, ctrl.M, ctrl.hysteresis)
+    for s in harmonic_balance(W, ctrl).solutions:
+        assert any(abs(w / s.frequency - 1) < 1e-7 for w in got), (s.frequency, got)
+    c = np.pi * ctrl.hysteresis / (4 * ctrl.M)
+    for w in got:
+        Wj = complex(W(1j * w))
+        assert Wj.real < 0 and abs(Wj.imag + c) <= 1e-7 * (abs(Wj) + c), (w, Wj)
