@@ -66,7 +66,7 @@ def floquet_check(result: HarmonicBalanceResult, loop: Loop | None = None, **orb
                     info = {"found": True, "frequency": o.frequency, "amplitude": o.amplitude,
                             "multipliers": list(o.multipliers), "spectral_radius": o.spectral_radius}
                 else:
-                    info = {"found": False, "reason": f"shooting converged to another orbit (w = {o.frequency:.6g})"}
+                    info = {"found": False, "reason": f"Newton converged to another orbit (w = {o.frequency:.6g})"}
             except (NewtonFailed, ValueError) as e:  # the closed form raises ValueError when Newton fails
                 info = {"found": False, "reason": str(e)}
         extra = dict(s.extra)
