@@ -12,7 +12,7 @@ whose positive real roots are every balance, however close together (the candida
 ``harmonic_balance``, :meth:`chatter_gym.hb.RelayWithHysteresis.balance_polynomial`; a grid can miss a
 crossing next to a lightly damped resonance). Here they come from the companion matrix in numba,
 with :math:`\omega_0` the geometric mean of the moduli of the nonzero poles and zeros (Vieta: no
-roots needed), ~10 us for paper 000's loop: ``harmonic_balance`` also polishes, judges stability and
+roots needed), ~15 us for paper 000's loop: ``harmonic_balance`` also polishes, judges stability and
 builds its result, which costs several times the closed-form orbit itself. These frequencies are
 only starts: every orbit comes from the closed form's Newton and its validity test
 (:mod:`.relay_exact`).
