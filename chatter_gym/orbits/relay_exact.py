@@ -39,6 +39,8 @@ __all__ = ["exact_relay_orbit", "expm_pade6", "is_relay", "stable_relay_orbit"]
 
 #: steps of the kernel's recording of one period (``OrbitResult.trajectory``)
 _RECORD_STEPS = 128
+#: Newton's iterations on the half period, and the grid of the amplitude's search over it
+MAXITER, N_GRID = 50, 64
 
 
 @njit(cache=True, error_model="numpy")
@@ -51,12 +53,8 @@ def _half_period(A, Bu, C, M, b, h):
     E = expm_pade6(aug)
     Phi = np.ascontiguousarray(E[:n, :n])
     K = np.eye(n) + Phi
-    rhs = np.empty((n, 2))
-    rhs[:, 0] = M * E[:n, n]  # M Gamma(h) Bu
-    x = solve(K, rhs[:, :1])
-    z0 = x[:, 0].copy()
-    rhs[:, 1] = M * matvec(Phi, Bu) - matvec(A, matvec(Phi, z0))
-    dz0 = solve(K, np.ascontiguousarray(rhs[:, 1:]))[:, 0].copy()
+    z0 = solve(K, (M * E[:n, n]).reshape(n, 1))[:, 0].copy()  # M Gamma(h) Bu
+    dz0 = solve(K, (M * matvec(Phi, Bu) - matvec(A, matvec(Phi, z0))).reshape(n, 1))[:, 0].copy()
     return z0, dot(C, z0) - b, dot(C, dz0), Phi
 
 
@@ -183,8 +181,8 @@ def _relay_core(A, Bu, C, M, b, h0, maxiter, n_grid):
         return 1, h, iters, rel, z0, math.nan, math.nan, math.nan, none
     z0, _, _, Phi = _half_period(A, Bu, C, M, b, h)
     amp, least = _amplitude(A, Bu, C, M, z0, h, n_grid)
-    fm = matvec(A, z0) + M * Bu  # the field just before the switch at z0 (u = +M) and just after
-    fp = matvec(A, z0) - M * Bu
+    Az = matvec(A, z0)
+    fm, fp = Az + M * Bu, Az - M * Bu  # the field just before the switch at z0 (u = +M) and just after
     if not dot(C, fm) > 0 or least < -b - 1e-9 * amp:  # sigma not rising at the section, or an earlier switch
         return 2, h, iters, rel, z0, amp, math.nan, math.nan, none
     power = _power(A, Bu, C, M, z0, h)
@@ -209,8 +207,8 @@ def is_relay(controller) -> bool:
     return isinstance(controller, FirstOrderSMC) and controller.boundary_layer == 0
 
 
-def exact_relay_orbit(loop: Loop, controller: FirstOrderSMC, frequency: float, *, n_grid: int = 64,
-                      maxiter: int = 50) -> OrbitResult:
+def exact_relay_orbit(loop: Loop, controller: FirstOrderSMC, frequency: float, *, n_grid: int = N_GRID,
+                      maxiter: int = MAXITER) -> OrbitResult:
     r"""The symmetric orbit of the relay loop in closed form, by Newton on the half period from
     :math:`h_0 = \pi/\omega` (``frequency``: e.g. harmonic balance's). Raises ``ValueError`` for a
     boundary layer (not a relay) and when Newton fails or lands on no valid orbit (a switch before
@@ -244,7 +242,7 @@ def stable_relay_orbit(loop: Loop, controller: FirstOrderSMC) -> OrbitResult | N
     problem = _RelayProblem(loop, controller)
     W = loop.W
     out = _stable_from_balance(np.asarray(W.num, dtype=float), np.asarray(W.den, dtype=float), problem.A,
-                               problem.Bu, problem.C, problem.M, problem.b, 50, 64)
+                               problem.Bu, problem.C, problem.M, problem.b, MAXITER, N_GRID)
     return None if out[0] == 3 else problem.result(out)
 
 
@@ -258,7 +256,7 @@ class _RelayProblem:
         self.A, self.Bu, self.C = (np.ascontiguousarray(v, dtype=float) for v in (r.A, r.Bu, r.C))
         self.M, self.b = float(controller.M), float(controller.hysteresis)
 
-    def orbit(self, frequency: float, n_grid: int = 64, maxiter: int = 50):
+    def orbit(self, frequency: float, n_grid: int = N_GRID, maxiter: int = MAXITER):
         """The orbit Newton reaches from ``frequency``, or why there is none (a string)."""
         out = _relay_core(self.A, self.Bu, self.C, self.M, self.b, math.pi / frequency, maxiter, n_grid)
         if out[0] == 1:
