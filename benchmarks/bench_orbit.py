@@ -41,7 +41,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from chatter_gym.hb import harmonic_balance
-from chatter_gym.orbits import NewtonFailed, orbit
+from chatter_gym.orbits import NewtonFailed, compiled_orbit, orbit
 from chatter_gym.orbits.relay_exact import is_relay
 from chatter_gym.params import FirstOrderSMC, Loop, SuperTwisting
 from chatter_gym.sim import LoopBatch, simulate, step_size, threads
@@ -92,9 +92,11 @@ def best_of(f, n=None):
 
 @contextmanager
 def counting():
-    """Kernel steps and calls of everything run inside (LoopBatch.advance wrapped; untimed pass only)."""
+    """Kernel steps and calls of everything run inside (untimed pass only): LoopBatch.advance wrapped,
+    and the compiled shooting's numba calls, which return the steps they ran (one call each)."""
     tally = {"steps": 0, "calls": 0}
     original = LoopBatch.advance
+    numba_calls = {name: getattr(compiled_orbit, name) for name in ("core_levels", "fd_jacobian", "section_runs")}
 
     def counted(self, duration, *args, **kwargs):
         d = np.broadcast_to(np.asarray(duration, dtype=float), (self.N,))
@@ -102,11 +104,23 @@ def counting():
         tally["calls"] += 1
         return original(self, duration, *args, **kwargs)
 
+    def counted_compiled(f):
+        def run(*args):
+            out = f(*args)
+            tally["steps"] += int(out[-1])
+            tally["calls"] += 1
+            return out
+        return run
+
     LoopBatch.advance = counted
+    for name, f in numba_calls.items():
+        setattr(compiled_orbit, name, counted_compiled(f))
     try:
         yield tally
     finally:
         LoopBatch.advance = original
+        for name, f in numba_calls.items():
+            setattr(compiled_orbit, name, f)
 
 
 def worst_error(r, ref) -> float:
@@ -121,6 +135,14 @@ def hb_orbit(loop, ctrl, method="shooting"):
     try:
         return orbit(loop, ctrl, rtol=TOL, guess=max(stable, key=lambda s: s.amplitude), method=method)
     except (NewtonFailed, ValueError):  # near a fold HB's guess can be far from any orbit: the variant is invalid
+        return None
+
+
+def compiled(loop, ctrl):
+    """``orbit(method="compiled")`` from its own start (the describing-function balances)."""
+    try:
+        return orbit(loop, ctrl, rtol=TOL, method="compiled")
+    except (NewtonFailed, ValueError):
         return None
 
 
@@ -152,6 +174,7 @@ def cheapest_simulation(loop, ctrl, ref, x0):
 
 
 HEADER = (f"{'case':52s} {'lam':>5s} | {'orbit(sim)':>10s} {'err':>7s} | {'orbit(HB)':>9s} {'err':>7s} | "
+          f"{'compiled':>9s} {'err':>7s} | "
           f"{'exact()':>9s} {'exact(sim)':>10s} {'exact(HB)':>9s} "
           f"{'steps':>6s} {'calls':>5s} | {'sim':>7s} {'err':>7s} {'setting':>19s} {'periods':>7s} {'steps':>6s} "
           f"{'calls':>5s} | {'ratio':>6s} {'cpu':>6s} {'steps':>6s}")
@@ -168,7 +191,8 @@ def bench_case(label, loop, ctrl, x0) -> dict:
     beside the figures: ``lam``, ``periods`` (the simulation's), ``cpu`` and ``steps`` ratios (NaN where
     no simulation or no orbit is valid)."""
     ref = orbit(loop, ctrl, x0=x0)  # also the warm-up that compiles the kernel
-    variants = {"sim": lambda: orbit(loop, ctrl, rtol=TOL, x0=x0), "hb": lambda: hb_orbit(loop, ctrl)}
+    variants = {"sim": lambda: orbit(loop, ctrl, rtol=TOL, x0=x0), "hb": lambda: hb_orbit(loop, ctrl),
+                "compiled": lambda: compiled(loop, ctrl)}
     if is_relay(ctrl):  # the closed form (orbit(method="exact")) from the same two guesses
         hb_orbit(loop, ctrl, "exact")  # compiles it
         variants.update(exact=lambda: exact_orbit(loop, ctrl), exact_sim=lambda: exact_orbit(loop, ctrl, x0),
@@ -188,7 +212,8 @@ def bench_case(label, loop, ctrl, x0) -> dict:
 
     sim, best_err = cheapest_simulation(loop, ctrl, ref, x0)
     head = (f"{label:52s} {ref.spectral_radius:5.3f} | {cell('sim', 10)} {worst_error(timed['sim'][1], ref):7.1e} | "
-            f"{cell('hb', 9)} {worst_error(timed['hb'][1], ref):7.1e} | {cell('exact', 9)} {cell('exact_sim', 10)} "
+            f"{cell('hb', 9)} {worst_error(timed['hb'][1], ref):7.1e} | "
+            f"{cell('compiled', 9)} {worst_error(timed['compiled'][1], ref):7.1e} | {cell('exact', 9)} {cell('exact_sim', 10)} "
             f"{cell('exact_hb', 9)} "
             f"{n_orb['steps']:6d} {n_orb['calls']:5d} |")
     out = {"lam": ref.spectral_radius, "periods": math.nan, "cpu": math.nan, "steps": math.nan}

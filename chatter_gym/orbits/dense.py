@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["dot", "expm_apply", "expm_pade6", "matmul", "matvec", "norm1", "solve"]
+__all__ = ["dot", "eigvals_across", "expm_apply", "expm_pade6", "matmul", "matvec", "norm1", "solve"]
 
 
 @njit(cache=True, error_model="numpy")
@@ -147,3 +147,22 @@ def expm_apply(aug, z, t):
         if small <= 1e-17 * big:
             break
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def eigvals_across(D, f):
+    r"""The eigenvalues of :math:`Q^\top D Q` with :math:`Q` an orthonormal basis of
+    :math:`f^\perp` (the columns after the first of the Householder reflection that maps
+    :math:`f/|f|` to a multiple of :math:`e_1`): the map :math:`D` induces on
+    :math:`\mathbb{R}^d/\mathrm{span}(f)` where :math:`Df = f`; any other orthonormal basis of
+    :math:`f^\perp` gives a similar matrix, so the same eigenvalues."""
+    d = f.shape[0]
+    w = f / math.sqrt(dot(f, f))
+    w[0] += 1.0 if w[0] >= 0.0 else -1.0
+    beta = 2.0 / dot(w, w)
+    Q = np.empty((d, d - 1))
+    for i in range(d):
+        for j in range(1, d):
+            Q[i, j - 1] = (1.0 if i == j else 0.0) - beta * w[i] * w[j]
+    M = matmul(Q.T.copy(), matmul(D, Q))
+    return np.linalg.eigvals(M.astype(np.complex128))

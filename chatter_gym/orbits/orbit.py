@@ -25,6 +25,7 @@ import numpy as np
 from ..params import FirstOrderSMC, Loop
 from .flow import LoopFlow, PeriodRecording
 from .results import OrbitResult
+from .section import marker_level, section_crossing
 from .levels import QUANTITIES, converge, level_metrics
 from .shooting import DEFAULT_FD_STEP, NewtonFailed, default_symmetric, floquet, guess_from_hb, guess_from_simulation
 
@@ -41,6 +42,9 @@ LOOSE_GUESS = {"periods": 5, "rtol": 1e-3}
 RELAY_GUESS_STEPS_PER_PERIOD = 50
 #: Where the simulation guess starts when ``x0`` is not given: sigma = 1.
 DEFAULT_X0 = 1.0
+METHODS = ("shooting", "exact", "compiled")
+#: First level of shooting, in steps per shooting interval.
+SHOOTING_STEPS = 64
 
 
 def orbit_metrics(flow: LoopFlow, z, T: float, mode: int, steps_per_period: int) -> dict:
@@ -48,14 +52,6 @@ def orbit_metrics(flow: LoopFlow, z, T: float, mode: int, steps_per_period: int)
     a mid-arc point hold the up markers that the power (two periods) and the first harmonic (the
     second to the third marker, projected on the period before) need."""
     return level_metrics(flow.advance(z[None], [mode], 3 * T, 3 * steps_per_period, measure=True).metrics, 0)
-
-
-def marker_level(controller) -> float:
-    """Value of sigma at the up marker (the switch into mode +1): +b for a relay with hysteresis, +eps
-    at the edge of a boundary layer, 0 for the ideal switches of the relay, STA and PFSM."""
-    if isinstance(controller, FirstOrderSMC):
-        return controller.hysteresis + controller.boundary_layer
-    return 0.0
 
 
 def _section_guess(flow: LoopFlow, trajectory: dict) -> float:
@@ -83,24 +79,11 @@ def _section_runs(t1: float, T: float, steps_per_period: int):
 
 
 def _section_state(flow: LoopFlow, times: np.ndarray, states: np.ndarray):
-    """The crossing of the marker level from the three runs of :func:`_section_runs`: the root of
-    the quadratic through their sigma - level, and the state interpolated there (Lagrange)."""
-    level = marker_level(flow.controller)
-    g0, g1, g2 = flow.sigma(states) - level  # at x = 0, -1, -2 (x: time in units of the runs' spacing)
-    c = 0.5 * (g0 - 2 * g1 + g2)  # g(x) = c x^2 + b x + g0 through the three points
-    b = g0 - g1 + c
-    lin = -g0 / (g0 - g1)
-    disc = b * b - 4 * c * g0
-    r = lin
-    if c != 0 and disc >= 0:
-        q = -0.5 * (b + math.copysign(math.sqrt(disc), b))
-        roots = [x for x in (q / c, g0 / q if q != 0 else math.nan) if math.isfinite(x)]
-        r = min(roots, key=lambda v: abs(v - lin), default=lin)
-    w = np.array([0.5 * (r + 1) * (r + 2), -r * (r + 2), 0.5 * r * (r + 1)])
-    return w @ states, float(times[0] + r * (times[0] - times[1]))
+    """The crossing of the marker level from the three runs of :func:`_section_runs`."""
+    return section_crossing(flow.sigma(states) - marker_level(flow.controller), times, states)
 
 
-def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, steps: int = 64,
+def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, steps: int | None = None,
           rtol: float = 1e-10, max_steps: int = 1 << 15, x0: float | None = None,
           fd_step: float = DEFAULT_FD_STEP, method: str = "shooting") -> OrbitResult:
     r"""The periodic chattering orbit of the nominal loop ``loop`` under ``controller``.
@@ -114,8 +97,8 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
     symmetric : shoot over half the period with :math:`z(t+T/2) = -z(t)` (default: yes, the loop
         without disturbance is odd; ``False`` for orbits that break the symmetry).
     steps : initial RK4 steps per shooting interval, doubled until the quantities converge to ``rtol``
-        (64: about 4e-6 relative on the paper-000 orbits, so two or three levels reach 1e-6 and five
-        or six 1e-10).
+        (default :data:`SHOOTING_STEPS` = 64: about 4e-6 relative on the paper-000 orbits, so two or
+        three levels reach 1e-6 and five or six 1e-10; ``"compiled"``: 32 per half period).
     method : ``"shooting"`` (any controller), or ``"exact"`` for a relay (FOSMC without boundary
         layer; symmetric orbits): the closed form of :mod:`chatter_gym.orbits.relay_exact`, Newton on
         the half period from the guess's frequency, exact to rounding, no time steps (``steps``,
@@ -124,12 +107,22 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
         (:mod:`chatter_gym.orbits.relay_start`) and returns the stable orbit of largest amplitude
         that Newton reaches from them, without a simulation; if none is stable, the simulation from
         ``x0 = 1`` decides, as for shooting. Give ``x0`` for the orbit the loop settles on from there.
+        ``"compiled"``: shooting for symmetric orbits without boundary layer, the whole Newton and its
+        levels in one numba call over the kernel (:mod:`chatter_gym.orbits.compiled_orbit`), several
+        times faster than ``"shooting"``; its error estimate assumes convergence of order 2, not 4
+        (the STA orbits' measured order is ~2.5), and its multipliers come from a forward-difference
+        Jacobian at the finest level (~1e-5, as shooting's). Without ``guess`` and ``x0`` it starts from the
+        describing-function balances and returns the stable orbit of largest amplitude that Newton
+        reaches from them (:class:`NewtonFailed` if none).
     """
-    if method not in ("shooting", "exact"):
-        raise ValueError(f"method must be 'shooting' or 'exact', got {method!r}")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if method == "exact":
         return _exact(loop, controller, guess, symmetric, x0)
+    if method == "compiled":
+        return _compiled(loop, controller, guess, symmetric, x0, steps, rtol, max_steps)
     x0 = DEFAULT_X0 if x0 is None else x0
+    steps = SHOOTING_STEPS if steps is None else steps
     flow = LoopFlow(loop, controller)
     sym = default_symmetric(flow) if symmetric is None else bool(symmetric)
     if int(steps) < 16 or int(max_steps) < int(steps):
@@ -217,6 +210,26 @@ def _exact(loop, controller, guess, symmetric, x0) -> OrbitResult:
         pass
     _, T, _ = guess_from_simulation(loop, controller, flow, x0=x0, steps_per_period=RELAY_GUESS_STEPS_PER_PERIOD)
     return exact_relay_orbit(loop, controller, 2 * math.pi / T)
+
+
+def _compiled(loop, controller, guess, symmetric, x0, steps, rtol, max_steps) -> OrbitResult:
+    """``orbit(method="compiled")``: :func:`.compiled_orbit.compiled_orbit` from the guess, from the
+    describing-function balances (no guess, no ``x0``), or from the simulation from ``x0``."""
+    from .compiled_orbit import COMPILED_STEPS, compiled_orbit
+
+    if symmetric is False:
+        raise ValueError("method='compiled' solves symmetric orbits only (symmetric must be None or True); "
+                         "use method='shooting'")
+    if getattr(controller, "boundary_layer", 0.0) > 0:
+        raise ValueError("method='compiled' does not take a boundary layer (its kernel row depends on the step); "
+                         "use method='shooting'")
+    steps = COMPILED_STEPS if steps is None else int(steps)
+    if steps < 16 or int(max_steps) < steps:
+        raise ValueError(f"steps must be >= 16 and <= max_steps, got steps={steps!r}, max_steps={max_steps!r}")
+    if guess is None and x0 is not None:
+        flow = LoopFlow(loop, controller)
+        guess = guess_from_simulation(loop, controller, flow, x0=x0, **LOOSE_GUESS)
+    return compiled_orbit(loop, controller, guess=guess, steps=steps, rtol=rtol, max_steps=int(max_steps))
 
 
 def _initial(flow, guess):

@@ -39,6 +39,7 @@ import numpy as np
 from ..sim.batch import LoopBatch
 from ..params import FirstOrderSMC, Loop
 from ..sim.stepsize import STEPS_PER_PERIOD, chattering_period_estimate, step_size
+from .dense import eigvals_across
 from .flow import LoopFlow
 
 __all__ = ["NewtonFailed", "shoot", "newton_orbit", "floquet", "guess_from_simulation", "guess_from_hb",
@@ -194,9 +195,7 @@ def floquet(J: np.ndarray, symmetric: bool) -> tuple[np.ndarray, np.ndarray]:
     """
     d = J.shape[0]
     D = (np.eye(d) - J[:, :d]) if symmetric else (np.eye(d) + J[:, :d])
-    f = J[:, -1] / np.linalg.norm(J[:, -1])
-    Q = np.linalg.svd(np.eye(d) - np.outer(f, f))[0][:, :d - 1]
-    lam = np.linalg.eigvals(Q.T @ D @ Q)
+    lam = eigvals_across(D, np.ascontiguousarray(J[:, -1]))
     lam = lam[np.argsort(-np.abs(lam))]
     if symmetric:
         return lam * lam, lam

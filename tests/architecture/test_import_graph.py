@@ -97,7 +97,13 @@ def test_no_star_import():
     assert stars == []
 
 
-def test_only_the_batch_module_imports_the_kernel():
+#: The kernel's importers: LoopBatch, the only packer and writer of batches, and the compiled shooting,
+#: which calls the kernel's single-loop runner from numba (a Python entry cannot be called there) on
+#: one loop's rows; it runs the kernel's physics and has none of its own (docs/architecture.md).
+KERNEL_IMPORTERS = {"chatter_gym.sim.batch", "chatter_gym.orbits.compiled"}
+
+
+def test_only_the_batch_module_and_the_compiled_shooting_import_the_kernel():
     users = {m for m, deps in _graph().items() for d in deps
              if d.startswith("chatter_gym.sim._kernel") and not m.startswith("chatter_gym.sim._kernel")}
-    assert users == {"chatter_gym.sim.batch"}
+    assert users == KERNEL_IMPORTERS

@@ -1,0 +1,276 @@
+r"""Shooting in one numba call: the symmetric orbit's Newton, levels and metrics over the kernel's own
+single-loop runner, for super-twisting (and any controller the kernel runs) without Python in the loop.
+
+:mod:`.shooting` and :mod:`.levels` solve the same problem in Python, one kernel call per Newton
+step; on a strongly attracting loop (paper 000's Table II) those calls cost more than the long
+simulation they replace. Here every run is a call of the kernel's ``_run_one`` from numba, on
+the loop's own packed rows, so the physics is still the kernel's alone. The unknowns are those of
+:mod:`.shooting` (:math:`z = (x, v)` in the loop's balanced coordinates, and :math:`T`), the
+residual the half-period one, :math:`G = \varphi_{T/2}(z) + z`, and each Newton step orthogonal to
+the flow. What differs, to spend fewer steps:
+
+* the first Newton runs at half the first level's steps (its discretisation error is far below
+  the guess's), from one forward-difference Jacobian, with Broyden updates after it;
+* each level starts from the level before with that level's Jacobian (chord steps);
+* one forward-difference Jacobian per metric level, at its converged orbit: the next level's chord
+  and the multipliers (forward differences: ~1e-6 of the Jacobian against shooting's central
+  ~1e-9; the multipliers are those of the coarsest metric level, see :func:`compiled_orbit`);
+* the metrics run starts from the orbit's mirror point :math:`(-z, -s)`, a quarter period before an
+  up marker, so that the three markers the first harmonic needs fall in 2.5 periods, not 3.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..sim._kernel.driver import _run_one
+from ..sim._kernel.layout import K_TMARK, K_TPREV, M_DIVERGED, M_NUP, M_TLAST, N_METRICS, NO_MARK
+from .dense import solve
+
+__all__ = ["core_levels", "fd_jacobian", "section_runs", "OK", "FAILED_NEWTON", "DIVERGED", "WRONG_MODE", "FEW_MARKERS"]
+
+#: status codes of :func:`core_levels`
+OK, FAILED_NEWTON, DIVERGED, WRONG_MODE, FEW_MARKERS = 0, 1, 2, 3, 4
+#: forward-difference step, relative to each unknown's scale: the kernel's flow map is smooth to
+#: ~1e-12 (event times to 1e-13), so the step error ~eps and the round-off ~1e-12/eps balance here
+FD_STEP = 1e-6
+#: Newton's relative step at or below which it stops where the steps no longer shrink (the kernel's
+#: noise floor, as shooting.NOISE_FLOOR)
+NOISE_FLOOR = 1e-9
+#: the metrics run, in periods from the mirror point: markers at ~1/4, 5/4, 9/4
+METRIC_PERIODS = 2.5
+
+
+@njit(cache=True, error_model="numpy")
+def _advance(loop, bound, n, z, mode, dur, N, measure, harmonic, X, modes, marks, met, rec, count):
+    """One run of N steps of dur / N from (z, mode) at t = 0, in place in the work arrays (X: the
+    end state [x, v]; ``count[0]``: steps so far); returns whether it did not diverge."""
+    d = z.shape[0]
+    for q in range(n + 1):
+        X[q] = z[q] if q < d else 0.0
+    count[0] += N
+    modes[0] = mode
+    marks[K_TMARK], marks[K_TPREV] = NO_MARK, 0.0
+    _run_one(X, modes, marks, loop, 0.0, dur / N, N, 0.0 if measure else np.inf, bound, rec, 0, met, n,
+             harmonic, True)
+    return met[M_DIVERGED] == 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _work(n):
+    """The work arrays of :func:`_advance`: X, modes, marks, met, rec, count."""
+    return (np.zeros(n + 1), np.zeros(1, dtype=np.int64), np.zeros(2), np.zeros(N_METRICS), np.zeros((1, 4)),
+            np.zeros(1, dtype=np.int64))
+
+
+@njit(cache=True, error_model="numpy")
+def _residual(loop, bound, n, y, mode, N, G, work):
+    """G(y) = phi_{T/2}(z) + z into G; returns (finite, end mode is -mode)."""
+    X, modes, marks, met, rec, count = work
+    d = G.shape[0]
+    if not _advance(loop, bound, n, y[:d], mode, 0.5 * y[d], N, False, False, X, modes, marks, met, rec, count):
+        return False, False
+    for q in range(d):
+        G[q] = (X[q] if q < n else X[n]) + y[q]
+    return True, modes[0] == -mode
+
+
+@njit(cache=True, error_model="numpy")
+def _scales(y, n, has_v, k2):
+    """Size of each unknown (shooting._scales): the linear state's sup norm, v's triangle-wave
+    amplitude k2 T/4, and T."""
+    d = y.shape[0] - 1
+    xs = 1e-300
+    for q in range(n):
+        xs = max(xs, abs(y[q]))
+    sc = np.full(d + 1, xs)
+    if has_v:
+        sc[n] = max(abs(y[n]), k2 * y[d] / 4.0, 1e-300)
+    sc[d] = y[d]
+    return sc
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobian(loop, bound, n, y, mode, N, G, sc, work):
+    """Forward differences of G at y (G given): a d x (d+1) matrix, or a NaN one if a run fails."""
+    d = G.shape[0]
+    J = np.empty((d, d + 1))
+    Gp = np.empty(d)
+    for j in range(d + 1):
+        yp = y.copy()
+        hj = FD_STEP * sc[j]
+        yp[j] += hj
+        fin, _ = _residual(loop, bound, n, yp, mode, N, Gp, work)
+        if not fin:
+            J[:, :] = np.nan
+            return J
+        for i in range(d):
+            J[i, j] = (Gp[i] - G[i]) / hj
+    return J
+
+
+@njit(cache=True, error_model="numpy")
+def _newton_step(J, G, y, sc):
+    """The step solving the linearised G = 0 orthogonally to the flow (shooting._newton_step), in
+    scaled unknowns, damped so that T never shrinks below a fifth."""
+    d = G.shape[0]
+    f = J[:, d] / math.sqrt(np.sum(J[:, d] ** 2))
+    aug = np.zeros((d + 1, d + 1))
+    rhs = np.zeros((d + 1, 1))
+    for i in range(d):
+        for j in range(d + 1):
+            aug[i, j] = J[i, j] * sc[j]
+        aug[d, i] = f[i] * sc[i]
+        rhs[i, 0] = -G[i]
+    delta = solve(aug, rhs)[:, 0] * sc
+    lam = 1.0
+    while y[d] + lam * delta[d] <= 0.2 * y[d]:
+        lam *= 0.5
+    return lam * delta
+
+
+@njit(cache=True, error_model="numpy")
+def _newton(loop, bound, n, has_v, k2, y, mode, N, J, G, ok, tol, maxiter, work):
+    """Quasi-Newton at N steps per half period from y with the Jacobian J (updated by Broyden's
+    formula, evaluated afresh where a step does not halve the residual); y, J and G in place.
+    ``ok``: None to evaluate G at y first, else whether G (given) ends in the right mode.
+
+    It stops at the first point whose Newton step is below ``tol`` relative (or below the noise
+    floor and no longer shrinking), without taking that step or evaluating a residual after it: y
+    is then within the tolerance of the level's orbit, and G is the residual at y. Returns
+    (status, iterations)."""
+    d = J.shape[0]
+    Gn = np.empty(d)
+    if ok is None:
+        fin, ok = _residual(loop, bound, n, y, mode, N, G, work)
+        if not fin:
+            return DIVERGED, 0
+    last, wrong = math.inf, 0
+    for it in range(1, maxiter + 1):
+        sc = _scales(y, n, has_v, k2)
+        step = _newton_step(J, G, y, sc)
+        size = 0.0
+        for j in range(d + 1):
+            size = max(size, abs(step[j]) / sc[j])
+        if not math.isfinite(size):
+            return FAILED_NEWTON, it
+        if size <= tol or (size <= NOISE_FLOOR and size > 0.5 * last):
+            if ok:
+                return OK, it
+            # a converged point whose end mode is wrong (no switch where the orbit has one): twice
+            # in a row, so that a point on a mode's edge is not failed (shooting.WRONG_MODE_FAILS)
+            wrong += 1
+            if wrong == 2:
+                return WRONG_MODE, it
+        else:
+            wrong = 0
+        yn = y + step
+        fin, ok = _residual(loop, bound, n, yn, mode, N, Gn, work)
+        if not fin:
+            return DIVERGED, it
+        if np.sum((Gn / sc[:d]) ** 2) > 0.25 * np.sum((G / sc[:d]) ** 2):
+            J[:, :] = _jacobian(loop, bound, n, yn, mode, N, Gn, _scales(yn, n, has_v, k2), work)
+            if not np.all(np.isfinite(J)):
+                return DIVERGED, it
+        else:  # Broyden's update in the scaled unknowns
+            u = step / sc
+            J += np.outer(Gn - G - J @ step, u / sc) / np.sum(u * u)
+        y[:] = yn
+        G[:] = Gn
+        last = size
+    return FAILED_NEWTON, maxiter
+
+
+@njit(cache=True, error_model="numpy")
+def _metrics(loop, bound, n, y, mode, N, met_out, work):
+    """The kernel's metrics over METRIC_PERIODS periods from the mirror point (-z, -mode) at N steps per
+    half period, into met_out; returns (status, time of the first up marker after the mirror point)."""
+    X, modes, marks, met, rec, count = work
+    d = y.shape[0] - 1
+    T = y[d]
+    if not _advance(loop, bound, n, -y[:d], -mode, METRIC_PERIODS * T, int(2 * METRIC_PERIODS * N), True, True,
+                    X, modes, marks, met, rec, count):
+        return DIVERGED, math.nan
+    met_out[:] = met
+    if met[M_NUP] < 3:
+        return FEW_MARKERS, math.nan
+    # the up markers are T apart on the periodic run: the first is the last one less (count - 1) periods
+    return OK, met[M_TLAST] - (met[M_NUP] - 1) * T
+
+
+@njit(cache=True, error_model="numpy")
+def core_levels(loop, bound, n, has_v, k2, y, mode, N, levels, J, tol, pre_tol, maxiter, pre):
+    """Newton and metrics at ``levels`` levels of N, 2N, ... steps per half period from y, in place.
+
+    ``pre``: first a Newton to ``pre_tol`` at N/2 from a forward-difference Jacobian at y (a first
+    guess), then a fresh one J at its orbit, from which every level's Newton starts (chord and
+    Broyden steps, on a copy); else J is that one (from a call before). Returns (status, levels
+    done, iterations, met (levels, N_METRICS), the first up marker after each level's mirror point
+    (levels,), J, kernel steps run)."""
+    d = y.shape[0] - 1
+    work = _work(n)
+    mets = np.full((levels, N_METRICS), np.nan)
+    marks = np.full(levels, np.nan)
+    iters = 0
+    G = np.empty(d)
+    J = J.copy()
+    if pre:
+        h = N // 2
+        fin, ok = _residual(loop, bound, n, y, mode, h, G, work)
+        if not fin:
+            return DIVERGED, 0, iters, mets, marks, J, work[5][0]
+        J = _jacobian(loop, bound, n, y, mode, h, G, _scales(y, n, has_v, k2), work)
+        status, it = _newton(loop, bound, n, has_v, k2, y, mode, h, J, G, ok, pre_tol, maxiter, work)
+        iters += it
+        if status != OK:
+            return status, 0, iters, mets, marks, J, work[5][0]
+        J = _jacobian(loop, bound, n, y, mode, h, G, _scales(y, n, has_v, k2), work)
+    chord = J.copy()  # Newton updates its Jacobian in place; J stays the difference quotient
+    for lev in range(levels):
+        M = N << lev
+        status, it = _newton(loop, bound, n, has_v, k2, y, mode, M, chord, G, None, tol, maxiter, work)
+        iters += it
+        if status != OK:
+            return status, lev, iters, mets, marks, J, work[5][0]
+        status, marks[lev] = _metrics(loop, bound, n, y, mode, M, mets[lev], work)
+        if status != OK:
+            return status, lev, iters, mets, marks, J, work[5][0]
+    return OK, levels, iters, mets, marks, J, work[5][0]
+
+
+@njit(cache=True, error_model="numpy")
+def fd_jacobian(loop, bound, n, has_v, k2, y, mode, N):
+    """The forward-difference Jacobian of the half-period residual at y, N steps per half period,
+    and the kernel steps run (NaN entries if a run diverged)."""
+    work = _work(n)
+    G = np.empty(y.shape[0] - 1)
+    _residual(loop, bound, n, y, mode, N, G, work)
+    return _jacobian(loop, bound, n, y, mode, N, G, _scales(y, n, has_v, k2), work), work[5][0]
+
+
+@njit(cache=True, error_model="numpy")
+def section_runs(loop, bound, n, y, mode, N, tau):
+    """The states 1, 2 and 3 thousandths of a step before the up marker ``tau`` after the mirror point
+    (-z, -mode), at N steps per half period (the three runs of ``orbit._section_runs``: one run to the
+    earliest, then one step to each of the others). Returns (times (3,), states (3, d), kernel steps)."""
+    d = y.shape[0] - 1
+    T = y[d]
+    work = _work(n)
+    X, modes, marks, met, rec, count = work
+    delta = 1e-3 * T / (2 * N)
+    times = tau - delta * np.arange(1.0, 4.0)
+    states = np.full((3, d), np.nan)
+    z = -y[:d]
+    m = -mode
+    for k in (2, 1, 0):
+        dur = times[2] if k == 2 else delta
+        steps = max(16, int(round(2 * N * times[2] / T))) if k == 2 else 1
+        if not _advance(loop, bound, n, z, m, dur, steps, False, False, X, modes, marks, met, rec, count):
+            return times, states, work[5][0]
+        for q in range(d):
+            states[k, q] = X[q] if q < n else X[n]
+        z, m = states[k].copy(), modes[0]
+    return times, states, work[5][0]

@@ -1,0 +1,175 @@
+r"""``orbit(method="compiled")``: the symmetric orbit by shooting in numba (:mod:`.compiled`), with its
+levels, metrics, multipliers and section state, from the describing-function balance.
+
+Levels and their error. Newton runs at N steps per half period (``steps``, default
+:data:`COMPILED_STEPS`), then 2N, ..., each level measured by the kernel over whole periods, until
+every quantity of :data:`~chatter_gym.orbits.levels.QUANTITIES` moves by less than
+:data:`ORDER_DIVISOR` ``* rtol`` between the last two levels. The divisor is not RK4's 15: the STA
+and PFSM orbits converge at order ~2.5 in the step, not 4 (successive differences shrink 5 to 6
+times per halving on paper 000's Table II and 002's STA loop; ``docs/orbits.md``, "Convergence
+order"), so :math:`|q_{2N} - q_N|/(2^2 - 1)` bounds the error of :math:`q_{2N}` where 1/15 of it
+does not. The relay's orbits converge as :math:`h^4` (ratios 16-18), so for them the bound is
+conservative; the relay has its closed form anyway (``method="exact"``).
+
+Without a guess, the starts are the describing-function balances (for super-twisting with
+:math:`\rho = 1/2` from :func:`.sta_start.sta_balance` in numba; else ``harmonic_balance``'s
+solutions), and the result is the stable orbit of largest amplitude among those Newton reaches.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..params import FirstOrderSMC, Loop, SuperTwisting
+from ..sim.batch import DEFAULT_STATE_BOUND
+from ..sim.controllers import controller_row
+from ..sim.realization import realize
+from .compiled import OK, core_levels, fd_jacobian, section_runs
+from .flow import PeriodRecording
+from .levels import QUANTITIES
+from .results import OrbitResult
+from .section import marker_level, section_crossing
+from .shooting import NewtonFailed, floquet
+from .sta_start import quasi_linear_state, sta_balance
+
+__all__ = ["compiled_orbit", "COMPILED_STEPS", "ORDER_DIVISOR", "level_quantities"]
+
+#: First level: steps per half period (the Newton before it runs at half of them).
+COMPILED_STEPS = 32
+#: |q_2N - q_N| / ORDER_DIVISOR bounds the error of q_2N for convergence of order >= 2 (module docstring).
+ORDER_DIVISOR = 3.0
+#: The first Newton (at half the first level's steps) stops at this relative step: the level after it
+#: moves the orbit by its discretisation error (~1e-5) anyway.
+PRE_TOL = 1e-4
+MAXITER = 30
+_STATUS = {1: "Newton did not converge", 2: "the loop diverged during shooting",
+           3: "Newton converged on a point whose end mode is not the orbit's",
+           4: "the orbit's run has fewer than three up markers (no oscillation)"}
+
+
+def level_quantities(met: np.ndarray) -> dict:
+    """The quantities of one level from the kernel's raw metrics row: :func:`chatter_gym.sim.metrics.chattering_metrics`'s
+    definitions for an oscillating run (>= 3 up markers; tested equal to it), without its ~30 us of
+    small-array calls."""
+    span = met[2] - met[1]  # t_last - t_first
+    return {"period": span / (met[0] - 1), "amplitude": float(met[4]), "power": float(met[3] / span),
+            "first_harmonic": float(met[7] / met[8])}
+
+
+class _Packed:
+    """The loop's kernel rows (as LoopBatch writes them for one loop) and its balanced matrices."""
+
+    def __init__(self, loop: Loop, controller):
+        r = realize(loop)
+        self.n, self.r = r.n, r
+        self.rows = (r.A, r.Bu, r.Bf, r.C, r.Cu, float(r.Du), controller_row(controller), np.zeros(3))
+        self.bound = r.state_bounds(DEFAULT_STATE_BOUND)
+        self.has_v = isinstance(controller, SuperTwisting) and controller.k2 > 0
+        self.k2 = controller.k2 if self.has_v else 0.0
+
+
+def _starts(loop: Loop, controller, p: _Packed):
+    """(amplitude, frequency) of each describing-function balance."""
+    if isinstance(controller, SuperTwisting) and controller.rho == 0.5 and controller.k2 > 0:
+        from ..hb import power_constant
+
+        W = loop.W
+        w, a = sta_balance(np.asarray(W.num, dtype=float), np.asarray(W.den, dtype=float), controller.k1,
+                           controller.k2, power_constant(0.5))
+        return list(zip(a, w))
+    from ..hb import harmonic_balance
+
+    return [(s.amplitude, s.frequency) for s in harmonic_balance(loop, controller).solutions]
+
+
+def _first_mode(controller, amplitude: float) -> int:
+    return 0 if isinstance(controller, FirstOrderSMC) and controller.boundary_layer >= amplitude else 1
+
+
+def _solve(p: _Packed, y, mode, steps, rtol, max_steps):
+    """Levels from y until converged: (y, N, quantities, error, chord J, mirror-point marker, iterations)."""
+    tol = min(max(1e-3 * rtol, 1e-13), 1e-9)
+    d = y.size - 1
+    status, done, iters, mets, marks, J, _ = core_levels(p.rows, p.bound, p.n, p.has_v, p.k2, y, mode, steps, 2,
+                                                     np.zeros((d, d + 1)), tol, PRE_TOL, MAXITER, True)
+    N = steps << 1
+    while status == OK:
+        prev, q = level_quantities(mets[-2]), level_quantities(mets[-1])
+        err = {k: abs(q[k] - prev[k]) / ORDER_DIVISOR / max(abs(q[k]), 1e-300) for k in QUANTITIES}
+        if max(err.values()) <= rtol or 2 * N > max_steps:
+            return y, N, q, err, J, float(marks[-1]), iters
+        N *= 2
+        last = mets[-1]
+        status, done, it, mets, marks, J, _ = core_levels(p.rows, p.bound, p.n, p.has_v, p.k2, y, mode, N, 1, J, tol,
+                                                      PRE_TOL, MAXITER, False)
+        mets = np.vstack([last, mets])
+        iters += it
+    raise NewtonFailed(f"compiled shooting at {N} steps per half period: {_STATUS[status]}")
+
+
+def _result(loop, controller, p: _Packed, y, mode, N, q, err, J, tau, iters) -> OrbitResult:
+    d = y.size - 1
+    z, T = y[:d].copy(), float(y[d])
+    # the first up marker after the mirror point (-z, -mode) is tau after it, i.e. tau + T/2 after z
+    t_sec = tau + 0.5 * T if tau < 0.5 * T else tau - 0.5 * T
+    times, states, _ = section_runs(p.rows, p.bound, p.n, y, mode, N, tau)
+    sec, _ = section_crossing(states[:, :p.n] @ p.r.C - marker_level(controller), times, states)
+    # the multipliers: a fresh forward-difference Jacobian at the orbit of the finest level (the
+    # Newton's own, from the first Newton's orbit and updated, is no Jacobian at the orbit)
+    J, _ = fd_jacobian(p.rows, p.bound, p.n, p.has_v, p.k2, y, mode, N)
+    lam, half = floquet(J, True)
+    return OrbitResult(loop=loop, controller=controller, period=T, amplitude=q["amplitude"], power=q["power"],
+                       first_harmonic=q["first_harmonic"], multipliers=tuple(complex(x) for x in lam),
+                       half_period_multipliers=tuple(complex(x) for x in half), symmetric=True,
+                       state=tuple(z), mode=int(mode), section_state=tuple(sec), section_time=t_sec, steps=N,
+                       error=err, newton_iterations=iters, measured_period=q["period"],
+                       recording=PeriodRecording((loop, controller), z, mode, T, 2 * N))
+
+
+def compiled_orbit(loop: Loop, controller, *, guess=None, steps: int = COMPILED_STEPS, rtol: float = 1e-10,
+                   max_steps: int = 1 << 15) -> OrbitResult:
+    """The symmetric orbit by :mod:`.compiled` shooting (see the module docstring). ``guess``: a
+    :class:`~chatter_gym.hb.PeriodicSolution`, an :class:`OrbitResult` or ``(z, T, mode)`` (z in the
+    loop's balanced coordinates, as ``OrbitResult.state``); None: the balances' stable orbit of
+    largest amplitude (:class:`NewtonFailed` if Newton reaches none, or none is stable)."""
+    p = _Packed(loop, controller)
+    if guess is not None:
+        y, mode = _from_guess(p, controller, guess)
+        return _result(loop, controller, p, *_with_mode(_solve(p, y, mode, steps, rtol, max_steps), mode))
+    best, reasons = None, []
+    for a, w in _starts(loop, controller, p):
+        y = quasi_linear_state(p.r.A, p.r.Bu, p.r.C, a, w, p.has_v)
+        mode = _first_mode(controller, a)
+        try:
+            o = _result(loop, controller, p, *_with_mode(_solve(p, y, mode, steps, rtol, max_steps), mode))
+        except NewtonFailed as e:
+            reasons.append(str(e))
+            continue
+        if o.stable and (best is None or o.amplitude > best.amplitude):
+            best = o
+    if best is None:
+        raise NewtonFailed("no stable orbit from the describing-function balances"
+                           + (f" ({'; '.join(reasons)})" if reasons else ": there are none"))
+    return best
+
+
+def _with_mode(solved, mode):
+    y, N, q, err, J, tau, iters = solved
+    return y, mode, N, q, err, J, tau, iters
+
+
+def _from_guess(p: _Packed, controller, guess):
+    from ..hb.results import PeriodicSolution
+
+    if isinstance(guess, PeriodicSolution):
+        return (quasi_linear_state(p.r.A, p.r.Bu, p.r.C, guess.amplitude, guess.frequency, p.has_v),
+                _first_mode(controller, guess.amplitude))
+    if isinstance(guess, OrbitResult):
+        return np.append(np.asarray(guess.state, dtype=float), guess.period), int(guess.mode)
+    try:
+        z, T, mode = guess
+        z = np.asarray(z, dtype=float).reshape(p.n + int(p.has_v))
+        return np.append(z, float(T)), int(mode)
+    except (TypeError, ValueError):
+        raise ValueError("guess must be None, a PeriodicSolution, an OrbitResult or (z, T, mode) with "
+                         f"z of length {p.n + int(p.has_v)}") from None

@@ -1,0 +1,39 @@
+"""Where an orbit crosses its section: the marker level (the switch into mode +1) and the crossing
+from three runs that end just before it (shared by shooting, :mod:`.orbit`, and the compiled
+shooting, :mod:`.compiled_orbit`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..params import FirstOrderSMC
+
+__all__ = ["marker_level", "section_crossing"]
+
+
+def marker_level(controller) -> float:
+    """Value of sigma at the up marker (the switch into mode +1): +b for a relay with hysteresis, +eps
+    at the edge of a boundary layer, 0 for the ideal switches of the relay, STA and PFSM."""
+    if isinstance(controller, FirstOrderSMC):
+        return controller.hysteresis + controller.boundary_layer
+    return 0.0
+
+
+def section_crossing(g, times: np.ndarray, states: np.ndarray):
+    """The crossing from three runs ending at ``times`` (equally spaced, latest first) in ``states``,
+    where sigma - level is ``g``: the root of the quadratic through g, and the state interpolated
+    there (Lagrange). Returns (state, time)."""
+    g0, g1, g2 = g  # at x = 0, -1, -2 (x: time in units of the runs' spacing)
+    c = 0.5 * (g0 - 2 * g1 + g2)  # g(x) = c x^2 + b x + g0 through the three points
+    b = g0 - g1 + c
+    lin = -g0 / (g0 - g1)
+    disc = b * b - 4 * c * g0
+    r = lin
+    if c != 0 and disc >= 0:
+        q = -0.5 * (b + math.copysign(math.sqrt(disc), b))
+        roots = [x for x in (q / c, g0 / q if q != 0 else math.nan) if math.isfinite(x)]
+        r = min(roots, key=lambda v: abs(v - lin), default=lin)
+    w = np.array([0.5 * (r + 1) * (r + 2), -r * (r + 2), 0.5 * r * (r + 1)])
+    return w @ states, float(times[0] + r * (times[0] - times[1]))
