@@ -3,13 +3,9 @@ levels, metrics, multipliers and section state, from the describing-function bal
 
 Levels and their error. Newton runs at N steps per half period (``steps``, default
 :data:`COMPILED_STEPS`), then 2N, ..., each level measured by the kernel over whole periods, until
-every quantity of :data:`~chatter_gym.orbits.levels.QUANTITIES` moves by less than
-:data:`ORDER_DIVISOR` ``* rtol`` between the last two levels. The divisor is not RK4's 15: the STA
-and PFSM orbits converge at order ~2.5 in the step, not 4 (successive differences shrink 5 to 6
-times per halving on paper 000's Table II and 002's STA loop; ``docs/orbits.md``, "Convergence
-order"), so :math:`|q_{2N} - q_N|/(2^2 - 1)` bounds the error of :math:`q_{2N}` where 1/15 of it
-does not. The relay's orbits converge as :math:`h^4` (ratios 16-18), so for them the bound is
-conservative; the relay has its closed form anyway (``method="exact"``).
+every quantity of :data:`~chatter_gym.orbits.levels.QUANTITIES` moves by less than ``divisor * rtol``
+between the last two levels, as for shooting (:func:`~chatter_gym.orbits.levels.error_divisor`: 3
+for STA and PFSM, whose levels converge at order ~2.5, not RK4's 4; 15 for the relay).
 
 Without a guess, the starts are the describing-function balances (for super-twisting with
 :math:`\rho = 1/2` from :func:`.sta_start.sta_balance` in numba; else ``harmonic_balance``'s
@@ -26,18 +22,16 @@ from ..sim.controllers import controller_row
 from ..sim.realization import realize
 from .compiled import OK, core_levels, fd_jacobian, section_runs
 from .flow import PeriodRecording
-from .levels import QUANTITIES
+from .levels import QUANTITIES, error_divisor
 from .results import OrbitResult
 from .section import marker_level, section_crossing
 from .shooting import NewtonFailed, floquet
 from .sta_start import quasi_linear_state, sta_balance
 
-__all__ = ["compiled_orbit", "COMPILED_STEPS", "ORDER_DIVISOR", "level_quantities"]
+__all__ = ["compiled_orbit", "COMPILED_STEPS", "level_quantities"]
 
 #: First level: steps per half period (the Newton before it runs at half of them).
 COMPILED_STEPS = 32
-#: |q_2N - q_N| / ORDER_DIVISOR bounds the error of q_2N for convergence of order >= 2 (module docstring).
-ORDER_DIVISOR = 3.0
 #: The first Newton (at half the first level's steps) stops at this relative step: the level after it
 #: moves the orbit by its discretisation error (~1e-5) anyway.
 PRE_TOL = 1e-4
@@ -86,16 +80,17 @@ def _first_mode(controller, amplitude: float) -> int:
     return 0 if isinstance(controller, FirstOrderSMC) and controller.boundary_layer >= amplitude else 1
 
 
-def _solve(p: _Packed, y, mode, steps, rtol, max_steps):
+def _solve(p: _Packed, controller, y, mode, steps, rtol, max_steps):
     """Levels from y until converged: (y, N, quantities, error, chord J, mirror-point marker, iterations)."""
     tol = min(max(1e-3 * rtol, 1e-13), 1e-9)
     d = y.size - 1
+    divisor = error_divisor(controller)
     status, done, iters, mets, marks, J, _ = core_levels(p.rows, p.bound, p.n, p.has_v, p.k2, y, mode, steps, 2,
                                                      np.zeros((d, d + 1)), tol, PRE_TOL, MAXITER, True)
     N = steps << 1
     while status == OK:
         prev, q = level_quantities(mets[-2]), level_quantities(mets[-1])
-        err = {k: abs(q[k] - prev[k]) / ORDER_DIVISOR / max(abs(q[k]), 1e-300) for k in QUANTITIES}
+        err = {k: abs(q[k] - prev[k]) / divisor / max(abs(q[k]), 1e-300) for k in QUANTITIES}
         if max(err.values()) <= rtol or 2 * N > max_steps:
             return y, N, q, err, J, float(marks[-1]), iters
         N *= 2
@@ -135,13 +130,13 @@ def compiled_orbit(loop: Loop, controller, *, guess=None, steps: int = COMPILED_
     p = _Packed(loop, controller)
     if guess is not None:
         y, mode = _from_guess(p, controller, guess)
-        return _result(loop, controller, p, *_with_mode(_solve(p, y, mode, steps, rtol, max_steps), mode))
+        return _result(loop, controller, p, *_with_mode(_solve(p, controller, y, mode, steps, rtol, max_steps), mode))
     best, reasons = None, []
     for a, w in _starts(loop, controller, p):
         y = quasi_linear_state(p.r.A, p.r.Bu, p.r.C, a, w, p.has_v)
         mode = _first_mode(controller, a)
         try:
-            o = _result(loop, controller, p, *_with_mode(_solve(p, y, mode, steps, rtol, max_steps), mode))
+            o = _result(loop, controller, p, *_with_mode(_solve(p, controller, y, mode, steps, rtol, max_steps), mode))
         except NewtonFailed as e:
             reasons.append(str(e))
             continue

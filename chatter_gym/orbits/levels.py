@@ -14,13 +14,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..params import FirstOrderSMC
 from .flow import LoopFlow
 from .shooting import (NOISE_FLOOR, NewtonFailed, _newton_step, _scales, fd_jacobian, fd_points, newton_orbit,
                        residual)
 
-__all__ = ["QUANTITIES", "COARSE_RETRY", "LevelEnd", "close_level", "next_level", "converge", "level_metrics"]
+__all__ = ["QUANTITIES", "RELAY_DIVISOR", "POWER_DIVISOR", "error_divisor", "COARSE_RETRY", "LevelEnd", "close_level",
+           "next_level", "converge", "level_metrics"]
 
 QUANTITIES = ("period", "amplitude", "power", "first_harmonic")
+#: |q_2N - q_N| / divisor is the error estimate of q_2N: 2^4 - 1 for the relay (FOSMC), whose levels
+#: converge as h^4 (successive ratios 15-18); 2^2 - 1 for the controllers with |sigma|^rho (STA,
+#: PFSM), whose levels converge at order ~2.5 only (ratios 4-8, tested), where 1/15 of a difference
+#: understated the error ~3.5 times (docs/orbits.md, "Convergence order of the STA levels").
+RELAY_DIVISOR, POWER_DIVISOR = 15.0, 3.0
+
+
+def error_divisor(controller) -> float:
+    """The divisor of :data:`RELAY_DIVISOR` / :data:`POWER_DIVISOR` for ``controller``."""
+    return RELAY_DIVISOR if isinstance(controller, FirstOrderSMC) else POWER_DIVISOR
 #: A first level that fails is retried with twice the steps, up to this many per shooting interval.
 COARSE_RETRY = 256
 
@@ -109,10 +121,12 @@ def next_level(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, tol: f
 
 def converge(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, rtol: float, max_steps: int,
               fd_step: float):
-    """Step doubling from N steps per shooting interval until every quantity moves by < 15 rtol, each
+    """Step doubling from N steps per shooting interval until every quantity moves by < divisor rtol
+    (:func:`error_divisor` of the flow's controller), each
     level's Newton starting from the level before (it moves the orbit by the discretisation error
     only) with its fresh Jacobian. Returns ``(z, T, N, level_end, error, iterations)``."""
     z0, T0 = z, T
+    divisor = error_divisor(flow.controller)
     # Newton to well below rtol at each level, so that the levels differ by the discretisation only
     tol = min(max(1e-3 * rtol, 1e-13), 1e-9)
     while True:
@@ -129,6 +143,6 @@ def converge(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, rtol: fl
         N *= 2
         z, T, iters, end, curvature = next_level(flow, z, T, mode, N, sym, tol, fd_step, end, curvature)
         q = end.metrics
-        err = {k: abs(q[k] - prev[k]) / 15.0 / max(abs(q[k]), 1e-300) for k in QUANTITIES}
+        err = {k: abs(q[k] - prev[k]) / divisor / max(abs(q[k]), 1e-300) for k in QUANTITIES}
         if max(err.values()) <= rtol or 2 * N > max_steps:
             return z, T, N, end, err, iters

@@ -3,8 +3,9 @@ r""":func:`orbit`: one periodic chattering orbit of the nominal loop, converged 
 The orbit is solved by shooting (:mod:`chatter_gym.orbits.shooting`) at ``steps`` RK4 steps per
 shooting interval, then again with the steps doubled, until every reported quantity (period,
 amplitude :math:`\sup|\sigma|`, power :math:`\langle\dot\sigma^2\rangle`, first harmonic) moves by less than
-``15 * rtol`` relative: RK4 is 4th order, so the error of the finer one is the difference over 15
-(Richardson), and that estimate is reported as ``error``.
+``divisor * rtol`` relative, and the difference over the divisor is reported as ``error``: 15 for the
+relay, whose levels converge as RK4's :math:`h^4` (Richardson), 3 for super-twisting and PFSM, whose
+levels converge at order ~2.5 only (:func:`~chatter_gym.orbits.levels.error_divisor`).
 
 Work per orbit (kernel calls cost more than their steps here, so they are few). The first level is
 a quasi-Newton (:func:`~chatter_gym.orbits.shooting.newton_orbit`: one finite-difference Jacobian at

@@ -25,7 +25,8 @@ class OrbitResult:
     reference coordinates (:mod:`chatter_gym.orbits.flow`); ``section_state``: the state where
     :math:`\sigma` rises through the marker level (0, or :math:`b`, :math:`\varepsilon`) at
     ``section_time`` after ``state``. ``error``: Richardson estimate of the relative error of each
-    quantity (difference to the solve with half the steps, over 15).
+    quantity (difference to the solve with half the steps, over 15 for the relay and 3 for STA and
+    PFSM: :func:`~chatter_gym.orbits.levels.error_divisor`).
     """
 
     loop: Any

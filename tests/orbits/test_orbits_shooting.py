@@ -88,8 +88,11 @@ def test_symmetric_and_full_period_shooting_agree(rho):
     ctrl = SuperTwisting(1.5 * math.sqrt(10.0), 11.0, rho=rho)
     a = orbit(loop, ctrl)
     b = orbit(loop, ctrl, guess=a, symmetric=False)
-    assert b.period == pytest.approx(a.period, rel=1e-9)
-    assert b.amplitude == pytest.approx(a.amplitude, rel=1e-9)
+    # within the two solves' own error estimates (rho = 1/3 stops at max_steps with ~2e-9: the STA
+    # levels converge at order ~2.5, and the estimate says so since it divides by 3, not 15)
+    for k in ("period", "amplitude"):
+        assert abs(getattr(b, k) / getattr(a, k) - 1) <= a.error[k] + b.error[k], k
+        assert a.error[k] + b.error[k] < 1e-8, k
     # STA multipliers are accurate to ~1e-5 only: over FD steps 1e-6 .. 1e-3 they spread by ~1e-5
     # (the stretched event steps make the kernel's flow map smooth to ~1e-10, not 1e-13 as for the
     # relay, whose multipliers match the saltation-matrix ones to 1e-9; docs/orbits.md)
