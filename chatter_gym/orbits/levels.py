@@ -15,24 +15,28 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..params import FirstOrderSMC
+from ..sim.controllers import stretch_order
 from .flow import LoopFlow
 from .shooting import (NOISE_FLOOR, NewtonFailed, _newton_step, _scales, fd_jacobian, fd_points, newton_orbit,
                        residual)
 
-__all__ = ["QUANTITIES", "RELAY_DIVISOR", "POWER_DIVISOR", "error_divisor", "COARSE_RETRY", "LevelEnd", "close_level",
-           "next_level", "converge", "level_metrics"]
+__all__ = ["QUANTITIES", "RELAY_DIVISOR", "POWER_DIVISOR", "FIRST_ORDER_DIVISOR", "error_divisor", "COARSE_RETRY",
+           "LevelEnd", "close_level", "next_level", "converge", "level_metrics"]
 
 QUANTITIES = ("period", "amplitude", "power", "first_harmonic")
-#: |q_2N - q_N| / divisor is the error estimate of q_2N: 2^4 - 1 for the relay (FOSMC), whose levels
-#: converge as h^4 (successive ratios 15-18); 2^2 - 1 for the controllers with |sigma|^rho (STA,
-#: PFSM), whose levels converge at order ~2.5 only (ratios 4-8, tested), where 1/15 of a difference
-#: understated the error ~3.5 times (docs/orbits.md, "Convergence order of the STA levels").
-RELAY_DIVISOR, POWER_DIVISOR = 15.0, 3.0
+#: |q_2N - q_N| / divisor is the error estimate of q_2N, 2^p - 1 for the levels' order p: 15 for the
+#: relay (FOSMC), whose levels converge as h^4 (successive ratios 15-18); 3 for |sigma|^rho with a
+#: stretch of order m <= 4 (STA and PFSM at rho = 1/2, 1/3, 2/3, 3/4), whose levels converge at
+#: order ~2.5 only (ratios 4-8, tested; 1/15 of a difference understated the error ~3.5 times);
+#: 1 for m >= 5 (rho = 0.4, 0.6, ...), order ~1 (docs/simulation.md, "Order for other rho").
+RELAY_DIVISOR, POWER_DIVISOR, FIRST_ORDER_DIVISOR = 15.0, 3.0, 1.0
 
 
 def error_divisor(controller) -> float:
-    """The divisor of :data:`RELAY_DIVISOR` / :data:`POWER_DIVISOR` for ``controller``."""
-    return RELAY_DIVISOR if isinstance(controller, FirstOrderSMC) else POWER_DIVISOR
+    """The divisor of the levels' error estimate for ``controller`` (see :data:`POWER_DIVISOR`)."""
+    if isinstance(controller, FirstOrderSMC):
+        return RELAY_DIVISOR
+    return POWER_DIVISOR if stretch_order(controller.rho) <= 4 else FIRST_ORDER_DIVISOR
 #: A first level that fails is retried with twice the steps, up to this many per shooting interval.
 COARSE_RETRY = 256
 

@@ -172,3 +172,12 @@ def test_compiled_from_a_guess_and_from_x0_reach_the_same_orbit():
     c = orbit(loop, ctrl, method="compiled", rtol=1e-8, x0=1.0)
     for o in (b, c):
         assert o.period == pytest.approx(a.period, rel=1e-8) and o.amplitude == pytest.approx(a.amplitude, rel=1e-7)
+
+
+def test_error_divisor_follows_the_levels_order():
+    from chatter_gym.orbits.levels import error_divisor
+
+    assert error_divisor(FirstOrderSMC(1.0, hysteresis=0.1)) == 15.0  # h^4
+    assert error_divisor(SuperTwisting(1.0, 1.0)) == 3.0  # order ~2.5
+    assert error_divisor(PowerFractional(1.0, 1.0 / 3.0)) == 3.0
+    assert error_divisor(SuperTwisting(1.0, 1.0, rho=0.4)) == 1.0  # stretch m = 5: order ~1
