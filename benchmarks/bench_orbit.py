@@ -8,6 +8,9 @@ both sides):
 * ``orbit (sim guess)``: ``orbit(rtol=1e-6)`` from its default guess, a simulation that settles to 1e-4;
 * ``orbit (HB guess)``: ``harmonic_balance`` (timed too) and ``orbit(rtol=1e-6)`` from its stable solution
   of largest amplitude: no simulation at all;
+* ``compiled``: ``orbit(rtol=1e-6, method="compiled")``, shooting in one numba call over the kernel
+  (:mod:`chatter_gym.orbits.compiled_orbit`) from the describing-function balance (for STA in numba,
+  else ``harmonic_balance``, timed): no simulation;
 * ``exact()``, ``exact (sim guess)``, ``exact (HB guess)``, relays only (FOSMC without boundary layer):
   ``orbit(method="exact")``, the closed form of :mod:`chatter_gym.orbits.relay_exact`, from its own
   start (no guess, no ``x0``: the relay's describing-function frequencies, located in numba by
@@ -178,7 +181,8 @@ HEADER = (f"{'case':52s} {'lam':>5s} | {'orbit(sim)':>10s} {'err':>7s} | {'orbit
           f"{'exact()':>9s} {'exact(sim)':>10s} {'exact(HB)':>9s} "
           f"{'steps':>6s} {'calls':>5s} | {'sim':>7s} {'err':>7s} {'setting':>19s} {'periods':>7s} {'steps':>6s} "
           f"{'calls':>5s} | {'ratio':>6s} {'cpu':>6s} {'steps':>6s}")
-FOOTER = (f"lam: the orbit's largest Floquet multiplier. exact(), exact(sim), exact(HB): orbit(method='exact'), the "
+FOOTER = (f"lam: the orbit's largest Floquet multiplier. compiled: orbit(method='compiled'), shooting in one numba "
+          f"call from the describing-function balance. exact(), exact(sim), exact(HB): orbit(method='exact'), the "
           f"relay's closed form, from its own start and from the same guesses ('-': not a relay). "
           f"ratio = simulation time / fastest valid orbit time (goal >= 10x), cpu: the same ratio of CPU times, "
           f"steps: of kernel steps; err: worst relative difference "

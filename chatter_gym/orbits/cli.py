@@ -26,13 +26,16 @@ def add_orbit_parser(subparsers) -> argparse.ArgumentParser:
                    help="start Newton from a simulation (the stable orbit) or from HB's predicted solution "
                         "(default simulation)")
     g.add_argument("--x0", type=float, default=None,
-                   help="initial sigma of the simulation guess (default 1; with --method exact and no --x0, the "
-                        "relay's describing-function frequencies are tried first, without a simulation)")
-    g.add_argument("--steps", type=int, default=64, help="initial RK4 steps per shooting interval (default 64)")
+                   help="initial sigma of the simulation guess (default 1; with --method exact or compiled and no "
+                        "--x0, the describing-function balances are tried first, without a simulation)")
+    g.add_argument("--steps", type=int, default=None,
+                   help="initial RK4 steps per shooting interval (default 64; --method compiled: 32 per half period)")
     g.add_argument("--rtol", type=float, default=1e-10, help="convergence of the step doubling (default 1e-10)")
     g.add_argument("--asymmetric", action="store_true", help="shoot over the whole period (no half-period symmetry)")
-    g.add_argument("--method", choices=("shooting", "exact"), default="shooting",
-                   help="exact: the relay's closed form (FOSMC without boundary layer; docs/orbits.md)")
+    g.add_argument("--method", choices=("shooting", "exact", "compiled"), default="shooting",
+                   help="exact: the relay's closed form (FOSMC without boundary layer); compiled: shooting in one "
+                        "numba call, from the describing-function balance without --x0 (symmetric orbits, no "
+                        "boundary layer; docs/orbits.md)")
     g.add_argument("--hb-floquet", action="store_true",
                    help="harmonic balance's solutions, each with 'stable' from the Floquet multipliers of the exact "
                         "orbit found from it (Loeb's test kept as loeb_stable)")

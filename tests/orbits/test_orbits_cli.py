@@ -25,6 +25,19 @@ def test_orbit_json_has_the_issue_fields(capsys):
     assert "needs a relay" in capsys.readouterr().err
 
 
+def test_orbit_compiled_from_the_cli(capsys):
+    argv = ["orbit", "--mu", "0.01", "--k1", "4.743", "--k2", "11", "--rtol", "1e-8", "--json"]
+    assert main(argv + ["--method", "compiled"]) == 0
+    c = json.loads(capsys.readouterr().out)
+    assert main(argv) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert c["period"] == pytest.approx(s["period"], rel=1e-7) and c["stable"] is True
+    assert c["amplitude"] == pytest.approx(s["amplitude"], rel=1e-6)
+    assert main(["orbit", "--mu", "0.1", "--controller", "fosmc", "--boundary-layer", "0.01", "--method",
+                 "compiled"]) == 2
+    assert "boundary layer" in capsys.readouterr().err
+
+
 def test_orbit_continuation_and_errors(capsys):
     argv = ["orbit", "--plant-num", "1", "--plant-den", "1,2.4,2.8,2.4,1", "--controller", "fosmc",
             "--hysteresis", "1.4", "--continue", "hysteresis", "--to", "1.6", "--max-points", "8", "--ds", "0.1",
