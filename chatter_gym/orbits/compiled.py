@@ -30,7 +30,8 @@ from ..sim._kernel.driver import _run_one
 from ..sim._kernel.layout import K_TMARK, K_TPREV, M_DIVERGED, M_NUP, M_TLAST, N_METRICS, NO_MARK
 from .dense import solve
 
-__all__ = ["core_levels", "fd_jacobian", "section_runs", "OK", "FAILED_NEWTON", "DIVERGED", "WRONG_MODE", "FEW_MARKERS"]
+__all__ = ["core_levels", "fd_jacobian", "phase_probe", "section_runs", "OK", "FAILED_NEWTON", "DIVERGED", "WRONG_MODE",
+           "FEW_MARKERS"]
 
 #: status codes of :func:`core_levels`
 OK, FAILED_NEWTON, DIVERGED, WRONG_MODE, FEW_MARKERS = 0, 1, 2, 3, 4
@@ -274,3 +275,24 @@ def section_runs(loop, bound, n, y, mode, N, tau):
             states[k, q] = X[q] if q < n else X[n]
         z, m = states[k].copy(), modes[0]
     return times, states, work[5][0]
+
+
+@njit(cache=True, error_model="numpy")
+def phase_probe(loop, bound, n, has_v, k2, y, mode, N, J, tol, maxiter):
+    """The orbit solved again at N steps per half period with the step grid shifted by half a step
+    along it (from the point half a step after y, J as chord), and its metrics: the grid-phase part of
+    the error (``levels.phase_spread``). Returns (status, met, kernel steps)."""
+    work = _work(n)
+    X, modes, marks, met, rec, count = work
+    d = y.shape[0] - 1
+    ys = y.copy()
+    met_out = np.full(N_METRICS, np.nan)
+    if not _advance(loop, bound, n, y[:d], mode, 0.25 * y[d] / N, 1, False, False, X, modes, marks, met, rec, count):
+        return DIVERGED, met_out, count[0]
+    for q in range(d):
+        ys[q] = X[q] if q < n else X[n]
+    G = np.empty(d)
+    status, _ = _newton(loop, bound, n, has_v, k2, ys, mode, N, J.copy(), G, None, tol, maxiter, work)
+    if status == OK:
+        status, _ = _metrics(loop, bound, n, ys, mode, N, met_out, work)
+    return status, met_out, count[0]

@@ -20,9 +20,9 @@ from ..params import FirstOrderSMC, Loop, SuperTwisting
 from ..sim.batch import DEFAULT_STATE_BOUND
 from ..sim.controllers import controller_row
 from ..sim.realization import realize
-from .compiled import OK, core_levels, fd_jacobian, section_runs
+from .compiled import OK, core_levels, fd_jacobian, phase_probe, section_runs
 from .flow import PeriodRecording
-from .levels import QUANTITIES, error_divisor
+from .levels import QUANTITIES, depends_on_grid_phase, error_divisor
 from .results import OrbitResult
 from .section import marker_level, section_crossing
 from .shooting import NewtonFailed, floquet
@@ -91,7 +91,15 @@ def _solve(p: _Packed, controller, y, mode, steps, rtol, max_steps):
     while status == OK:
         prev, q = level_quantities(mets[-2]), level_quantities(mets[-1])
         err = {k: abs(q[k] - prev[k]) / divisor / max(abs(q[k]), 1e-300) for k in QUANTITIES}
-        if max(err.values()) <= rtol or 2 * N > max_steps:
+        last = 2 * N > max_steps
+        if (max(err.values()) <= rtol or last) and depends_on_grid_phase(controller):
+            # as levels.converge: the grid-phase part of the error, where the step doubling is done
+            status, met, _ = phase_probe(p.rows, p.bound, p.n, p.has_v, p.k2, y, mode, N, J, tol, MAXITER)
+            if status != OK:
+                break
+            qs = level_quantities(met)
+            err = {k: max(err[k], abs(qs[k] - q[k]) / max(abs(q[k]), 1e-300)) for k in QUANTITIES}
+        if max(err.values()) <= rtol or last:
             return y, N, q, err, J, float(marks[-1]), iters
         N *= 2
         last = mets[-1]

@@ -20,7 +20,8 @@ from .flow import LoopFlow
 from .shooting import (NOISE_FLOOR, NewtonFailed, _newton_step, _scales, fd_jacobian, fd_points, newton_orbit,
                        residual)
 
-__all__ = ["QUANTITIES", "RELAY_DIVISOR", "POWER_DIVISOR", "FIRST_ORDER_DIVISOR", "error_divisor", "COARSE_RETRY",
+__all__ = ["QUANTITIES", "RELAY_DIVISOR", "POWER_DIVISOR", "FIRST_ORDER_DIVISOR", "error_divisor", "phase_spread",
+           "depends_on_grid_phase", "COARSE_RETRY",
            "LevelEnd", "close_level", "next_level", "converge", "level_metrics"]
 
 QUANTITIES = ("period", "amplitude", "power", "first_harmonic")
@@ -123,14 +124,38 @@ def next_level(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, tol: f
     return z, T, iters + 1, close_level(flow, z, T, mode, N, sym, fd_step), curvature
 
 
+def depends_on_grid_phase(controller) -> bool:
+    """Whether the discrete orbit depends on where the step grid starts on it beyond the step doubling's
+    estimate: for |sigma|^rho (STA, PFSM), whose steps after an event lose order with the event's
+    position in its step (docs/orbits.md, "The grid phase"); not for the relay (clean h^4)."""
+    return not isinstance(controller, FirstOrderSMC)
+
+
+def phase_spread(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, tol: float, fd_step: float,
+                 end: LevelEnd) -> dict:
+    """Relative change of each quantity when the orbit is solved again at the same N with the step grid
+    shifted by half a step along it (from the point half a step on, the level's Jacobian as chord):
+    the part of the discretisation error that depends on the grid's phase, which the step doubling
+    from one phase does not see."""
+    h = T / (2 * N if sym else N)
+    zs = flow.advance(np.asarray(z)[None], [mode], 0.5 * h, 1).z[0]
+    zs, Ts, _, _ = newton_orbit(flow, zs, T, mode, N, sym, tol=tol, eps=fd_step, jacobian=end.jacobian)
+    spp = 2 * N if sym else N
+    qs = level_metrics(flow.advance(zs[None], [mode], 3 * Ts, 3 * spp, measure=True).metrics, 0)
+    q = end.metrics
+    return {k: abs(qs[k] - q[k]) / max(abs(q[k]), 1e-300) for k in QUANTITIES}
+
+
 def converge(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, rtol: float, max_steps: int,
               fd_step: float):
     """Step doubling from N steps per shooting interval until every quantity moves by < divisor rtol
-    (:func:`error_divisor` of the flow's controller), each
-    level's Newton starting from the level before (it moves the orbit by the discretisation error
-    only) with its fresh Jacobian. Returns ``(z, T, N, level_end, error, iterations)``."""
+    (:func:`error_divisor` of the flow's controller) and, for STA and PFSM, by less than rtol under
+    a shift of the step grid (:func:`phase_spread`), each level's Newton starting from the level
+    before (it moves the orbit by the discretisation error only) with its fresh Jacobian. Returns
+    ``(z, T, N, level_end, error, iterations)``."""
     z0, T0 = z, T
     divisor = error_divisor(flow.controller)
+    probe = depends_on_grid_phase(flow.controller)
     # Newton to well below rtol at each level, so that the levels differ by the discretisation only
     tol = min(max(1e-3 * rtol, 1e-13), 1e-9)
     while True:
@@ -148,5 +173,10 @@ def converge(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, rtol: fl
         z, T, iters, end, curvature = next_level(flow, z, T, mode, N, sym, tol, fd_step, end, curvature)
         q = end.metrics
         err = {k: abs(q[k] - prev[k]) / divisor / max(abs(q[k]), 1e-300) for k in QUANTITIES}
-        if max(err.values()) <= rtol or 2 * N > max_steps:
-            return z, T, N, end, err, iters
+        last = 2 * N > max_steps
+        if max(err.values()) <= rtol or last:
+            if probe:  # only where the step doubling is done: the probe costs a level's Newton
+                spread = phase_spread(flow, z, T, mode, N, sym, tol, fd_step, end)
+                err = {k: max(err[k], spread[k]) for k in QUANTITIES}
+            if max(err.values()) <= rtol or last:
+                return z, T, N, end, err, iters

@@ -56,13 +56,13 @@ def test_sta_balance_agrees_with_harmonic_balance_on_random_loops(a1, a0, mu, k1
 
 @pytest.mark.parametrize("loop, ctrl", STA_CASES[:3])
 def test_compiled_orbit_equals_shooting(loop, ctrl):
-    """The same orbit as shooting's at rtol 1e-10; STA orbits are known to a few 1e-9 from two starts
-    (docs/orbits.md, Limits) and Table V's levels wander by ~1e-8, so 5e-8."""
+    """The same orbit as shooting's at the default rtol 1e-10: both stop at max_steps with an honest
+    error below 1e-9 (the grid-phase part, docs/orbits.md), and agree within the sum of the two."""
     ref = orbit(loop, ctrl)
     o = orbit(loop, ctrl, method="compiled")
-    assert max(o.error.values()) <= 1e-10
+    assert max(o.error.values()) < 1e-9 and max(ref.error.values()) < 1e-9
     for k in QTY:
-        assert getattr(o, k) == pytest.approx(getattr(ref, k), rel=5e-8), k
+        assert abs(getattr(o, k) / getattr(ref, k) - 1) <= o.error[k] + ref.error[k], k
     assert o.symmetric and o.stable == ref.stable
     # multipliers from a forward-difference Jacobian at the finest level (shooting's: central, ~1e-5)
     np.testing.assert_allclose(np.abs(o.multipliers), np.abs(ref.multipliers), atol=1e-4)
@@ -181,3 +181,23 @@ def test_error_divisor_follows_the_levels_order():
     assert error_divisor(SuperTwisting(1.0, 1.0)) == 3.0  # order ~2.5
     assert error_divisor(PowerFractional(1.0, 1.0 / 3.0)) == 3.0
     assert error_divisor(SuperTwisting(1.0, 1.0, rho=0.4)) == 1.0  # stretch m = 5: order ~1
+
+
+@pytest.mark.parametrize("loop, ctrl", STA_CASES[:3])
+def test_the_reported_error_bounds_the_true_one_grid_phase_included(loop, ctrl):
+    """At rtol 1e-6 the grid-phase part dominates (a half-step shift of the grid moves the 128-step
+    orbit by 1-3e-6): both methods go on until it is below rtol, and report a bound of the error."""
+    from chatter_gym.orbits.flow import LoopFlow
+    from chatter_gym.orbits.levels import close_level, phase_spread
+    from chatter_gym.orbits.shooting import newton_orbit
+
+    fine = orbit(loop, ctrl, method="compiled", rtol=1e-9)
+    for method in ("shooting", "compiled"):
+        o = orbit(loop, ctrl, rtol=1e-6, method=method)
+        assert max(o.error.values()) <= 1e-6
+        for k in QTY:
+            assert abs(getattr(o, k) / getattr(fine, k) - 1) <= o.error[k] + fine.error[k], (method, k)
+    flow = LoopFlow(loop, ctrl)
+    z, T, _, _ = newton_orbit(flow, np.array(fine.state), fine.period, fine.mode, 128, True, tol=1e-12)
+    end = close_level(flow, z, T, fine.mode, 128, True, 1e-5)
+    assert max(phase_spread(flow, z, T, fine.mode, 128, True, 1e-12, 1e-5, end).values()) > 1e-6
