@@ -5,7 +5,10 @@ shooting interval, then again with the steps doubled, until every reported quant
 amplitude :math:`\sup|\sigma|`, power :math:`\langle\dot\sigma^2\rangle`, first harmonic) moves by less than
 ``divisor * rtol`` relative, and the difference over the divisor is reported as ``error``: 15 for the
 relay, whose levels converge as RK4's :math:`h^4` (Richardson), 3 for super-twisting and PFSM, whose
-levels converge at order ~2.5 only (:func:`~chatter_gym.orbits.levels.error_divisor`).
+levels converge at order ~2.5 only (:func:`~chatter_gym.orbits.levels.error_divisor`). For those two the
+orbit is also solved again at the last level with the step grid shifted by half a step
+(:func:`~chatter_gym.orbits.levels.phase_spread`): the part of the error that depends on where the grid
+starts on the orbit, which the step doubling cannot see, counts too.
 
 Work per orbit (kernel calls cost more than their steps here, so they are few). The first level is
 a quasi-Newton (:func:`~chatter_gym.orbits.shooting.newton_orbit`: one finite-difference Jacobian at
@@ -110,9 +113,9 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
         ``x0 = 1`` decides, as for shooting. Give ``x0`` for the orbit the loop settles on from there.
         ``"compiled"``: shooting for symmetric orbits without boundary layer, the whole Newton and its
         levels in one numba call over the kernel (:mod:`chatter_gym.orbits.compiled_orbit`), several
-        times faster than ``"shooting"``; its error estimate assumes convergence of order 2, not 4
-        (the STA orbits' measured order is ~2.5), and its multipliers come from a forward-difference
-        Jacobian at the finest level (~1e-5, as shooting's). Without ``guess`` and ``x0`` it starts from the
+        times faster than ``"shooting"``, with the same error estimate (levels and grid phase, as
+        above); its multipliers come from a forward-difference Jacobian at the finest level (~1e-5,
+        as shooting's). Without ``guess`` and ``x0`` it starts from the
         describing-function balances and returns the stable orbit of largest amplitude that Newton
         reaches from them (:class:`NewtonFailed` if none).
     """
