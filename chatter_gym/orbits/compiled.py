@@ -10,13 +10,13 @@ residual the half-period one, :math:`G = \varphi_{T/2}(z) + z`, and each Newton 
 the flow. What differs, to spend fewer steps:
 
 * the first Newton runs at half the first level's steps (its discretisation error is far below
-  the guess's), from one forward-difference Jacobian, with Broyden updates after it;
-* each level starts from the level before with that level's Jacobian (chord steps);
-* one forward-difference Jacobian per metric level, at its converged orbit: the next level's chord
-  and the multipliers (forward differences: ~1e-6 of the Jacobian against shooting's central
-  ~1e-9; the multipliers are those of the coarsest metric level, see :func:`compiled_orbit`);
+  the guess's), from one forward-difference Jacobian, with Broyden updates after it; a fresh one at
+  its orbit starts every level's Newton (chord and Broyden steps, on a copy);
+* Newton stops at the first point whose step is below the tolerance, without taking it;
 * the metrics run starts from the orbit's mirror point :math:`(-z, -s)`, a quarter period before an
-  up marker, so that the three markers the first harmonic needs fall in 2.5 periods, not 3.
+  up marker, so that the three markers the first harmonic needs fall in 2.5 periods, not 3;
+* the multipliers (:func:`fd_jacobian`, at the finest level) and the grid-phase probe
+  (:func:`phase_probe`) are calls of their own, made by :mod:`.compiled_orbit` where needed.
 """
 
 from __future__ import annotations

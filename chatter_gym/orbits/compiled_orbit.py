@@ -5,7 +5,9 @@ Levels and their error. Newton runs at N steps per half period (``steps``, defau
 :data:`COMPILED_STEPS`), then 2N, ..., each level measured by the kernel over whole periods, until
 every quantity of :data:`~chatter_gym.orbits.levels.QUANTITIES` moves by less than ``divisor * rtol``
 between the last two levels, as for shooting (:func:`~chatter_gym.orbits.levels.error_divisor`: 3
-for STA and PFSM, whose levels converge at order ~2.5, not RK4's 4; 15 for the relay).
+for STA and PFSM, whose levels converge at order ~2.5, not RK4's 4; 15 for the relay), and, for STA
+and PFSM, by less than ``rtol`` when the last level is solved again with the step grid shifted by
+half a step (:func:`.compiled.phase_probe`, as :func:`~chatter_gym.orbits.levels.phase_spread`).
 
 Without a guess, the starts are the describing-function balances (for super-twisting with
 :math:`\rho = 1/2` from :func:`.sta_start.sta_balance` in numba; else ``harmonic_balance``'s
@@ -102,10 +104,10 @@ def _solve(p: _Packed, controller, y, mode, steps, rtol, max_steps):
         if max(err.values()) <= rtol or last:
             return y, N, q, err, J, float(marks[-1]), iters
         N *= 2
-        last = mets[-1]
+        finest = mets[-1]
         status, done, it, mets, marks, J, _ = core_levels(p.rows, p.bound, p.n, p.has_v, p.k2, y, mode, N, 1, J, tol,
                                                       PRE_TOL, MAXITER, False)
-        mets = np.vstack([last, mets])
+        mets = np.vstack([finest, mets])
         iters += it
     raise NewtonFailed(f"compiled shooting at {N} steps per half period: {_STATUS[status]}")
 
