@@ -1,7 +1,8 @@
 """One exact orbit against the cheapest long simulation that gives the same metrics to 1e-6 (issue 13).
 
 For each case, the reference is :func:`chatter_gym.orbits.orbit` at its default tolerance (step
-doubling to a Richardson error < 1e-10). Timed side by side in this run, best of ``REPEAT`` runs (and
+doubling to an error estimate < 1e-10; the STA orbits stop at ``max_steps`` with ~1e-9, their
+grid-phase part, docs/orbits.md). Timed side by side in this run, best of ``REPEAT`` runs (and
 of at least 0.1 s of them), after a warm-up that compiles the kernel (compile time is excluded on
 both sides):
 
@@ -187,7 +188,7 @@ FOOTER = (f"lam: the orbit's largest Floquet multiplier. compiled: orbit(method=
           f"ratio = simulation time / fastest valid orbit time (goal >= 10x), cpu: the same ratio of CPU times, "
           f"steps: of kernel steps; err: worst relative difference "
           f"over {', '.join(QTY)} to the reference orbit "
-          f"(Richardson error < 1e-10). Orbit steps/calls are those of the faster valid variant.")
+          f"(estimated error < 1e-10, STA ~1e-9). Orbit steps/calls are those of the faster valid variant.")
 
 
 def bench_case(label, loop, ctrl, x0) -> dict:
