@@ -100,7 +100,7 @@ def counting():
     and the compiled shooting's numba calls, which return the steps they ran (one call each)."""
     tally = {"steps": 0, "calls": 0}
     original = LoopBatch.advance
-    numba_calls = {name: getattr(compiled_orbit, name) for name in ("core_levels", "fd_jacobian", "section_runs")}
+    numba_calls = {name: getattr(compiled_orbit, name) for name in ("core_levels", "fd_jacobian", "phase_probe", "section_runs")}
 
     def counted(self, duration, *args, **kwargs):
         d = np.broadcast_to(np.asarray(duration, dtype=float), (self.N,))

@@ -217,7 +217,6 @@ def core_levels(loop, bound, n, has_v, k2, y, mode, N, levels, J, tol, pre_tol, 
     marks = np.full(levels, np.nan)
     iters = 0
     G = np.empty(d)
-    J = J.copy()
     if pre:
         h = N // 2
         fin, ok = _residual(loop, bound, n, y, mode, h, G, work)

@@ -18,16 +18,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import FirstOrderSMC, Loop, SuperTwisting
+from ..hb import PeriodicSolution, harmonic_balance, power_constant
+from ..params import Loop, SuperTwisting
 from ..sim.batch import DEFAULT_STATE_BOUND
 from ..sim.controllers import controller_row
 from ..sim.realization import realize
 from .compiled import OK, core_levels, fd_jacobian, phase_probe, section_runs
 from .flow import PeriodRecording
-from .levels import QUANTITIES, depends_on_grid_phase, error_divisor
+from .levels import QUANTITIES, depends_on_grid_phase, error_divisor, relative_change, step_doubling_error
 from .results import OrbitResult
 from .section import marker_level, section_crossing
-from .shooting import NewtonFailed, floquet
+from .shooting import NewtonFailed, floquet, state_guess
 from .sta_start import quasi_linear_state, sta_balance
 
 __all__ = ["compiled_orbit", "COMPILED_STEPS", "level_quantities"]
@@ -67,23 +68,16 @@ class _Packed:
 def _starts(loop: Loop, controller, p: _Packed):
     """(amplitude, frequency) of each describing-function balance."""
     if isinstance(controller, SuperTwisting) and controller.rho == 0.5 and controller.k2 > 0:
-        from ..hb import power_constant
-
         W = loop.W
         w, a = sta_balance(np.asarray(W.num, dtype=float), np.asarray(W.den, dtype=float), controller.k1,
                            controller.k2, power_constant(0.5))
         return list(zip(a, w))
-    from ..hb import harmonic_balance
-
     return [(s.amplitude, s.frequency) for s in harmonic_balance(loop, controller).solutions]
 
 
-def _first_mode(controller, amplitude: float) -> int:
-    return 0 if isinstance(controller, FirstOrderSMC) and controller.boundary_layer >= amplitude else 1
-
-
 def _solve(p: _Packed, controller, y, mode, steps, rtol, max_steps):
-    """Levels from y until converged: (y, N, quantities, error, chord J, mirror-point marker, iterations)."""
+    """Levels from (y, mode) until converged: (y, mode, N, quantities, error, chord J, mirror-point marker,
+    iterations), the arguments of :func:`_result` after its first three."""
     tol = min(max(1e-3 * rtol, 1e-13), 1e-9)
     d = y.size - 1
     divisor = error_divisor(controller)
@@ -92,17 +86,17 @@ def _solve(p: _Packed, controller, y, mode, steps, rtol, max_steps):
     N = steps << 1
     while status == OK:
         prev, q = level_quantities(mets[-2]), level_quantities(mets[-1])
-        err = {k: abs(q[k] - prev[k]) / divisor / max(abs(q[k]), 1e-300) for k in QUANTITIES}
+        err = step_doubling_error(prev, q, divisor)
         last = 2 * N > max_steps
         if (max(err.values()) <= rtol or last) and depends_on_grid_phase(controller):
             # as levels.converge: the grid-phase part of the error, where the step doubling is done
             status, met, _ = phase_probe(p.rows, p.bound, p.n, p.has_v, p.k2, y, mode, N, J, tol, MAXITER)
             if status != OK:
                 break
-            qs = level_quantities(met)
-            err = {k: max(err[k], abs(qs[k] - q[k]) / max(abs(q[k]), 1e-300)) for k in QUANTITIES}
+            spread = relative_change(level_quantities(met), q)
+            err = {k: max(err[k], spread[k]) for k in QUANTITIES}
         if max(err.values()) <= rtol or last:
-            return y, N, q, err, J, float(marks[-1]), iters
+            return y, mode, N, q, err, J, float(marks[-1]), iters
         N *= 2
         finest = mets[-1]
         status, done, it, mets, marks, J, _ = core_levels(p.rows, p.bound, p.n, p.has_v, p.k2, y, mode, N, 1, J, tol,
@@ -137,16 +131,19 @@ def compiled_orbit(loop: Loop, controller, *, guess=None, steps: int = COMPILED_
     :class:`~chatter_gym.hb.PeriodicSolution`, an :class:`OrbitResult` or ``(z, T, mode)`` (z in the
     loop's balanced coordinates, as ``OrbitResult.state``); None: the balances' stable orbit of
     largest amplitude (:class:`NewtonFailed` if Newton reaches none, or none is stable)."""
+    if getattr(controller, "boundary_layer", 0.0) > 0:  # so every start is in mode 1 (sigma > 0)
+        raise ValueError("method='compiled' does not take a boundary layer (its kernel row depends on the step); "
+                         "use method='shooting'")
     p = _Packed(loop, controller)
     if guess is not None:
-        y, mode = _from_guess(p, controller, guess)
-        return _result(loop, controller, p, *_with_mode(_solve(p, controller, y, mode, steps, rtol, max_steps), mode))
+        y, mode = _from_guess(p, guess)
+        return _result(loop, controller, p, *_solve(p, controller, y, mode, steps, rtol, max_steps))
     best, reasons = None, []
     for a, w in _starts(loop, controller, p):
         y = quasi_linear_state(p.r.A, p.r.Bu, p.r.C, a, w, p.has_v)
-        mode = _first_mode(controller, a)
+        mode = 1  # sigma at its maximum: the mode of a switch without boundary layer
         try:
-            o = _result(loop, controller, p, *_with_mode(_solve(p, controller, y, mode, steps, rtol, max_steps), mode))
+            o = _result(loop, controller, p, *_solve(p, controller, y, mode, steps, rtol, max_steps))
         except NewtonFailed as e:
             reasons.append(str(e))
             continue
@@ -158,23 +155,8 @@ def compiled_orbit(loop: Loop, controller, *, guess=None, steps: int = COMPILED_
     return best
 
 
-def _with_mode(solved, mode):
-    y, N, q, err, J, tau, iters = solved
-    return y, mode, N, q, err, J, tau, iters
-
-
-def _from_guess(p: _Packed, controller, guess):
-    from ..hb.results import PeriodicSolution
-
+def _from_guess(p: _Packed, guess):
     if isinstance(guess, PeriodicSolution):
-        return (quasi_linear_state(p.r.A, p.r.Bu, p.r.C, guess.amplitude, guess.frequency, p.has_v),
-                _first_mode(controller, guess.amplitude))
-    if isinstance(guess, OrbitResult):
-        return np.append(np.asarray(guess.state, dtype=float), guess.period), int(guess.mode)
-    try:
-        z, T, mode = guess
-        z = np.asarray(z, dtype=float).reshape(p.n + int(p.has_v))
-        return np.append(z, float(T)), int(mode)
-    except (TypeError, ValueError):
-        raise ValueError("guess must be None, a PeriodicSolution, an OrbitResult or (z, T, mode) with "
-                         f"z of length {p.n + int(p.has_v)}") from None
+        return quasi_linear_state(p.r.A, p.r.Bu, p.r.C, guess.amplitude, guess.frequency, p.has_v), 1
+    z, T, mode = state_guess(guess, p.n + int(p.has_v))
+    return np.append(z, T), int(mode)

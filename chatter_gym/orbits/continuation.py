@@ -27,7 +27,8 @@ import math
 import numpy as np
 
 from .flow import LoopFlow, advance_rows
-from .orbit import orbit, orbit_metrics
+from .levels import orbit_metrics
+from .orbit import orbit
 from .results import Bifurcation, Branch
 from .shooting import DEFAULT_FD_STEP, NewtonFailed, _scales, floquet
 

@@ -20,9 +20,9 @@ from .flow import LoopFlow
 from .shooting import (NOISE_FLOOR, NewtonFailed, _newton_step, _scales, fd_jacobian, fd_points, newton_orbit,
                        residual)
 
-__all__ = ["QUANTITIES", "RELAY_DIVISOR", "POWER_DIVISOR", "FIRST_ORDER_DIVISOR", "error_divisor", "phase_spread",
-           "depends_on_grid_phase", "COARSE_RETRY",
-           "LevelEnd", "close_level", "next_level", "converge", "level_metrics"]
+__all__ = ["QUANTITIES", "orbit_metrics", "relative_change", "step_doubling_error", "RELAY_DIVISOR", "POWER_DIVISOR",
+           "FIRST_ORDER_DIVISOR", "error_divisor", "phase_spread", "depends_on_grid_phase", "COARSE_RETRY", "LevelEnd",
+           "close_level", "next_level", "converge", "level_metrics"]
 
 QUANTITIES = ("period", "amplitude", "power", "first_harmonic")
 #: |q_2N - q_N| / divisor is the error estimate of q_2N, 2^p - 1 for the levels' order p: 15 for the
@@ -40,6 +40,24 @@ def error_divisor(controller) -> float:
     return POWER_DIVISOR if stretch_order(controller.rho) <= 4 else FIRST_ORDER_DIVISOR
 #: A first level that fails is retried with twice the steps, up to this many per shooting interval.
 COARSE_RETRY = 256
+
+
+def orbit_metrics(flow: LoopFlow, z, T: float, mode: int, steps_per_period: int) -> dict:
+    """Kernel-measured metrics over whole periods of the orbit through ``(z, mode)``: three periods from
+    a mid-arc point hold the up markers that the power (two periods) and the first harmonic (the
+    second to the third marker, projected on the period before) need."""
+    return level_metrics(flow.advance(np.asarray(z)[None], [mode], 3 * T, 3 * steps_per_period, measure=True).metrics, 0)
+
+
+def relative_change(q: dict, ref: dict) -> dict:
+    """|q - ref| / |ref| for each of :data:`QUANTITIES`."""
+    return {k: abs(q[k] - ref[k]) / max(abs(ref[k]), 1e-300) for k in QUANTITIES}
+
+
+def step_doubling_error(prev: dict, q: dict, divisor: float) -> dict:
+    """The error estimate of ``q`` from the level before, ``prev``: their difference over ``divisor``
+    (:func:`error_divisor`), relative."""
+    return {k: abs(q[k] - prev[k]) / divisor / max(abs(q[k]), 1e-300) for k in QUANTITIES}
 
 
 def level_metrics(m: dict, i: int) -> dict:
@@ -140,10 +158,7 @@ def phase_spread(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, tol:
     h = T / (2 * N if sym else N)
     zs = flow.advance(np.asarray(z)[None], [mode], 0.5 * h, 1).z[0]
     zs, Ts, _, _ = newton_orbit(flow, zs, T, mode, N, sym, tol=tol, eps=fd_step, jacobian=end.jacobian)
-    spp = 2 * N if sym else N
-    qs = level_metrics(flow.advance(zs[None], [mode], 3 * Ts, 3 * spp, measure=True).metrics, 0)
-    q = end.metrics
-    return {k: abs(qs[k] - q[k]) / max(abs(q[k]), 1e-300) for k in QUANTITIES}
+    return relative_change(orbit_metrics(flow, zs, Ts, mode, 2 * N if sym else N), end.metrics)
 
 
 def converge(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, rtol: float, max_steps: int,
@@ -172,7 +187,7 @@ def converge(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, rtol: fl
         N *= 2
         z, T, iters, end, curvature = next_level(flow, z, T, mode, N, sym, tol, fd_step, end, curvature)
         q = end.metrics
-        err = {k: abs(q[k] - prev[k]) / divisor / max(abs(q[k]), 1e-300) for k in QUANTITIES}
+        err = step_doubling_error(prev, q, divisor)
         last = 2 * N > max_steps
         if max(err.values()) <= rtol or last:
             if probe:  # only where the step doubling is done: the probe costs a level's Newton

@@ -27,11 +27,13 @@ import math
 import numpy as np
 
 from ..params import FirstOrderSMC, Loop
+from .compiled_orbit import COMPILED_STEPS, compiled_orbit
 from .flow import LoopFlow, PeriodRecording
 from .results import OrbitResult
 from .section import marker_level, section_crossing
-from .levels import QUANTITIES, converge, level_metrics
-from .shooting import DEFAULT_FD_STEP, NewtonFailed, default_symmetric, floquet, guess_from_hb, guess_from_simulation
+from .levels import QUANTITIES, converge, orbit_metrics
+from .shooting import (DEFAULT_FD_STEP, NewtonFailed, default_symmetric, floquet, guess_from_hb, guess_from_simulation,
+                       state_guess)
 
 __all__ = ["orbit", "orbit_metrics", "marker_level", "QUANTITIES", "NewtonFailed"]
 
@@ -49,13 +51,6 @@ DEFAULT_X0 = 1.0
 METHODS = ("shooting", "exact", "compiled")
 #: First level of shooting, in steps per shooting interval.
 SHOOTING_STEPS = 64
-
-
-def orbit_metrics(flow: LoopFlow, z, T: float, mode: int, steps_per_period: int) -> dict:
-    """Kernel-measured metrics over whole periods of the orbit through ``(z, mode)``: three periods from
-    a mid-arc point hold the up markers that the power (two periods) and the first harmonic (the
-    second to the third marker, projected on the period before) need."""
-    return level_metrics(flow.advance(z[None], [mode], 3 * T, 3 * steps_per_period, measure=True).metrics, 0)
 
 
 def _section_guess(flow: LoopFlow, trajectory: dict) -> float:
@@ -123,15 +118,15 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if method == "exact":
         return _exact(loop, controller, guess, symmetric, x0)
+    steps = (COMPILED_STEPS if method == "compiled" else SHOOTING_STEPS) if steps is None else int(steps)
+    if steps < 16 or int(max_steps) < steps:
+        raise ValueError(f"steps must be >= 16 and <= max_steps, got steps={steps!r}, max_steps={max_steps!r}")
     if method == "compiled":
-        return _compiled(loop, controller, guess, symmetric, x0, steps, rtol, max_steps)
+        return _compiled(loop, controller, guess, symmetric, x0, steps, rtol, int(max_steps))
     x0 = DEFAULT_X0 if x0 is None else x0
-    steps = SHOOTING_STEPS if steps is None else steps
     flow = LoopFlow(loop, controller)
     sym = default_symmetric(flow) if symmetric is None else bool(symmetric)
-    if int(steps) < 16 or int(max_steps) < int(steps):
-        raise ValueError(f"steps must be >= 16 and <= max_steps, got steps={steps!r}, max_steps={max_steps!r}")
-    args = (loop, controller, flow, sym, int(steps), rtol, int(max_steps), fd_step)
+    args = (loop, controller, flow, sym, steps, rtol, int(max_steps), fd_step)
     if guess is not None:
         return _solve(*args, *_initial(flow, guess))
     # the stable orbit the loop settles on: a short simulation is guess enough, unless Newton then
@@ -219,21 +214,12 @@ def _exact(loop, controller, guess, symmetric, x0) -> OrbitResult:
 def _compiled(loop, controller, guess, symmetric, x0, steps, rtol, max_steps) -> OrbitResult:
     """``orbit(method="compiled")``: :func:`.compiled_orbit.compiled_orbit` from the guess, from the
     describing-function balances (no guess, no ``x0``), or from the simulation from ``x0``."""
-    from .compiled_orbit import COMPILED_STEPS, compiled_orbit
-
     if symmetric is False:
         raise ValueError("method='compiled' solves symmetric orbits only (symmetric must be None or True); "
                          "use method='shooting'")
-    if getattr(controller, "boundary_layer", 0.0) > 0:
-        raise ValueError("method='compiled' does not take a boundary layer (its kernel row depends on the step); "
-                         "use method='shooting'")
-    steps = COMPILED_STEPS if steps is None else int(steps)
-    if steps < 16 or int(max_steps) < steps:
-        raise ValueError(f"steps must be >= 16 and <= max_steps, got steps={steps!r}, max_steps={max_steps!r}")
     if guess is None and x0 is not None:
-        flow = LoopFlow(loop, controller)
-        guess = guess_from_simulation(loop, controller, flow, x0=x0, **LOOSE_GUESS)
-    return compiled_orbit(loop, controller, guess=guess, steps=steps, rtol=rtol, max_steps=int(max_steps))
+        guess = guess_from_simulation(loop, controller, LoopFlow(loop, controller), x0=x0, **LOOSE_GUESS)
+    return compiled_orbit(loop, controller, guess=guess, steps=steps, rtol=rtol, max_steps=max_steps)
 
 
 def _initial(flow, guess):
@@ -241,13 +227,4 @@ def _initial(flow, guess):
 
     if isinstance(guess, PeriodicSolution):
         return guess_from_hb(flow, guess.amplitude, guess.frequency)
-    if isinstance(guess, OrbitResult):
-        return np.array(guess.state), guess.period, guess.mode
-    try:
-        z, T, mode = guess
-        z = np.asarray(z, dtype=float).reshape(flow.d)
-        return z, float(T), int(mode)
-    except (TypeError, ValueError):
-        raise ValueError("guess must be None, a PeriodicSolution, an OrbitResult or (z, T, mode) with "
-                         f"z of length {flow.d}") from None
-
+    return state_guess(guess, flow.d)

@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["balance_frequencies", "balance_roots"]
+__all__ = ["balance_frequencies", "balance_roots", "horner", "positive_real_roots"]
 
 
 @njit(cache=True, error_model="numpy")
@@ -71,14 +71,40 @@ def _padd(a, b):
 
 
 @njit(cache=True, error_model="numpy")
+def horner(p, s):
+    """p(s) for complex s (coefficients highest power first)."""
+    acc = 0j
+    for x in p:
+        acc = acc * s + x
+    return acc
+
+
+@njit(cache=True, error_model="numpy")
 def _real_w(num, den, w):
     s = 1j * w
-    a, d = 0j, 0j
-    for x in num:
-        a = a * s + x
-    for x in den:
-        d = d * s + x
-    return (a / d).real
+    return (horner(num, s) / horner(den, s)).real
+
+
+@njit(cache=True, error_model="numpy")
+def positive_real_roots(P):
+    """The positive real roots x of the polynomial P (highest power first; leading zeros and roots at
+    0 dropped, scaled to a largest coefficient of 1), from the companion matrix. A double root splits
+    ~sqrt(eps) off the axis, so the filter is loose: it can only add starts."""
+    first, last = 0, P.size - 1
+    while first < P.size and P[first] == 0.0:
+        first += 1
+    while last > first and P[last] == 0.0:
+        last -= 1  # roots at x = 0
+    out = np.empty(max(last - first, 0))
+    if last - first < 1:
+        return out
+    P = P[first:last + 1] / np.max(np.abs(P[first:last + 1]))
+    m = 0
+    for x in np.roots(P.astype(np.complex128)):
+        if x.real > 0 and abs(x.imag) <= 1e-5 * abs(x):
+            out[m] = x.real
+            m += 1
+    return out[:m]
 
 
 @njit(cache=True, error_model="numpy")
@@ -92,21 +118,12 @@ def balance_roots(num, den, c):
     P = _padd(np.convolve(Ni, Dr), -np.convolve(Nr, Di))
     if c != 0.0:
         P = _padd(P, c * _padd(np.convolve(Dr, Dr), np.convolve(Di, Di)))
-    first, last = 0, P.size - 1
-    while first < P.size and P[first] == 0.0:
-        first += 1
-    while last > first and P[last] == 0.0:
-        last -= 1  # roots at x = 0
-    out = np.empty(max(last - first, 0))
-    if last - first < 1:
-        return out
-    P = P[first:last + 1] / np.max(np.abs(P[first:last + 1]))
-    r = np.roots(P.astype(np.complex128))
+    x = positive_real_roots(P)
+    out = np.empty(x.size)
     m = 0
-    for x in r:
-        # a double root splits ~sqrt(eps) off the axis: a loose filter can only add starts
-        if x.real > 0 and abs(x.imag) <= 1e-5 * abs(x) and _real_w(num, den, w0 * x.real) < 0:
-            out[m] = w0 * x.real
+    for xi in x:
+        if _real_w(num, den, w0 * xi) < 0:
+            out[m] = w0 * xi
             m += 1
     return np.sort(out[:m])
 

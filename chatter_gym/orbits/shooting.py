@@ -43,7 +43,7 @@ from .dense import eigvals_across
 from .flow import LoopFlow
 
 __all__ = ["NewtonFailed", "shoot", "newton_orbit", "floquet", "guess_from_simulation", "guess_from_hb",
-           "fd_points", "fd_jacobian", "DEFAULT_FD_STEP", "NOISE_FLOOR"]
+           "fd_points", "fd_jacobian", "state_guess", "DEFAULT_FD_STEP", "NOISE_FLOOR"]
 
 #: Relative step of the central differences: the step study (docs/orbits.md) gives the multipliers of
 #: the relay to ~1e-9 for steps 1e-6 .. 1e-4 (truncation ~h^2 above, round-off ~1e-16/h below).
@@ -200,6 +200,22 @@ def floquet(J: np.ndarray, symmetric: bool) -> tuple[np.ndarray, np.ndarray]:
     if symmetric:
         return lam * lam, lam
     return lam, np.zeros(0, complex)
+
+
+def state_guess(guess, d: int):
+    """``(z, T, mode)`` of a guess that is an :class:`~chatter_gym.orbits.results.OrbitResult` or a
+    triple ``(z, T, mode)`` with z of length d (a ``ValueError`` for anything else)."""
+    from .results import OrbitResult
+
+    if isinstance(guess, OrbitResult):
+        return np.array(guess.state), guess.period, guess.mode
+    try:
+        z, T, mode = guess
+        z = np.asarray(z, dtype=float).reshape(d)
+        return z, float(T), int(mode)
+    except (TypeError, ValueError):
+        raise ValueError("guess must be None, a PeriodicSolution, an OrbitResult or (z, T, mode) with "
+                         f"z of length {d}") from None
 
 
 def guess_from_hb(flow: LoopFlow, amplitude: float, frequency: float):

@@ -21,17 +21,9 @@ import math
 import numpy as np
 from numba import njit
 
-from .relay_start import _jw_parts, _log_moduli, _padd
+from .relay_start import _jw_parts, _log_moduli, _padd, horner, positive_real_roots
 
 __all__ = ["sta_balance", "quasi_linear_state"]
-
-
-@njit(cache=True, error_model="numpy")
-def _horner(p, s):
-    acc = 0j
-    for x in p:
-        acc = acc * s + x
-    return acc
 
 
 @njit(cache=True, error_model="numpy")
@@ -49,25 +41,15 @@ def sta_balance(num, den, k1, k2, c):
     NN = _padd(np.convolve(Nr, Nr), np.convolve(Ni, Ni))
     xI = np.append(np.convolve(I, NN), 0.0)  # times x
     P = _padd(4.0 * k2 * np.convolve(R, R), c * c * k1 * k1 * math.pi * w0 * xI)
-    first, last = 0, P.size - 1
-    while first < P.size and P[first] == 0.0:
-        first += 1
-    while last > first and P[last] == 0.0:
-        last -= 1  # roots at x = 0
-    m = max(last - first, 0)
-    freq, amp = np.empty(m), np.empty(m)
-    if m < 1:
-        return freq, amp
-    P = P[first:last + 1] / np.max(np.abs(P[first:last + 1]))
+    x = positive_real_roots(P)
+    freq, amp = np.empty(x.size), np.empty(x.size)
     k = 0
-    for x in np.roots(P.astype(np.complex128)):
-        if x.real > 0 and abs(x.imag) <= 1e-5 * abs(x):
-            w = w0 * x.real
-            s = 1j * w
-            V = _horner(den, s) / _horner(num, s)  # 1 / W
-            if V.real < 0 and V.imag > 0:
-                freq[k], amp[k] = w, 4.0 * k2 / (math.pi * w * V.imag)
-                k += 1
+    for xi in x:
+        w = w0 * xi
+        V = horner(den, 1j * w) / horner(num, 1j * w)  # 1 / W
+        if V.real < 0 and V.imag > 0:
+            freq[k], amp[k] = w, 4.0 * k2 / (math.pi * w * V.imag)
+            k += 1
     order = np.argsort(freq[:k])
     return freq[:k][order], amp[:k][order]
 
