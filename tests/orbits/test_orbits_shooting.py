@@ -90,8 +90,8 @@ def test_symmetric_and_full_period_shooting_agree(rho):
     ctrl = SuperTwisting(1.5 * math.sqrt(10.0), 11.0, rho=rho)
     a = orbit(loop, ctrl)
     b = orbit(loop, ctrl, guess=a, symmetric=False)
-    # within the two solves' own error estimates (rho = 1/3 stops at max_steps with ~2e-9: the STA
-    # levels converge at order ~2.5, and the estimate says so since it divides by 3, not 15)
+    # within the two solves' own error estimates (both stop at max_steps with ~1e-9: the STA levels
+    # converge at order ~2.5 and the grid phase at ~1.5, and the estimate now counts both)
     for k in ("period", "amplitude"):
         assert abs(getattr(b, k) / getattr(a, k) - 1) <= a.error[k] + b.error[k], k
         assert a.error[k] + b.error[k] < 1e-8, k
