@@ -45,7 +45,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from chatter_gym.hb import harmonic_balance
-from chatter_gym.orbits import NewtonFailed, compiled_orbit, orbit
+from chatter_gym.orbits import NewtonFailed, compiled_orbit, locked_orbit, orbit
 from chatter_gym.orbits.relay_exact import is_relay
 from chatter_gym.params import FirstOrderSMC, Loop, SuperTwisting
 from chatter_gym.sim import LoopBatch, simulate, step_size, threads
@@ -68,6 +68,9 @@ CASES = [("STA k1=1.5 sqrt(10), k2=11, mu=0.01 (000 Table II)", Loop.second_orde
 QTY = ("amplitude", "frequency", "power", "first_harmonic")
 TOL = 1e-6
 REPEAT = 5
+#: the compiled paths' numba entry points, each returning the kernel steps it ran last
+NUMBA_CALLS = ((compiled_orbit, ("core_levels", "fd_jacobian", "phase_probe", "section_runs")),
+               (locked_orbit, ("locked_levels",)))
 #: best_of runs a call at least REPEAT times and until this many seconds have passed (at most MAX_RUNS)
 MIN_TOTAL, MAX_RUNS = 0.1, 1000
 
@@ -100,7 +103,7 @@ def counting():
     and the compiled shooting's numba calls, which return the steps they ran (one call each)."""
     tally = {"steps": 0, "calls": 0}
     original = LoopBatch.advance
-    numba_calls = {name: getattr(compiled_orbit, name) for name in ("core_levels", "fd_jacobian", "phase_probe", "section_runs")}
+    numba_calls = {(mod, name): getattr(mod, name) for mod, names in NUMBA_CALLS for name in names}
 
     def counted(self, duration, *args, **kwargs):
         d = np.broadcast_to(np.asarray(duration, dtype=float), (self.N,))
@@ -117,14 +120,14 @@ def counting():
         return run
 
     LoopBatch.advance = counted
-    for name, f in numba_calls.items():
-        setattr(compiled_orbit, name, counted_compiled(f))
+    for (mod, name), f in numba_calls.items():
+        setattr(mod, name, counted_compiled(f))
     try:
         yield tally
     finally:
         LoopBatch.advance = original
-        for name, f in numba_calls.items():
-            setattr(compiled_orbit, name, f)
+        for (mod, name), f in numba_calls.items():
+            setattr(mod, name, f)
 
 
 def worst_error(r, ref) -> float:

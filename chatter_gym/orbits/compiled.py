@@ -46,15 +46,16 @@ METRIC_PERIODS = 2.5
 
 
 @njit(cache=True, error_model="numpy")
-def _advance(loop, bound, n, z, mode, dur, N, measure, harmonic, X, modes, marks, met, rec, count):
+def _advance(loop, bound, n, z, mode, dur, N, measure, harmonic, X, modes, marks, met, rec, count, period=0.0):
     """One run of N steps of dur / N from (z, mode) at t = 0, in place in the work arrays (X: the
-    end state [x, v]; ``count[0]``: steps so far); returns whether it did not diverge."""
+    end state [x, v]; ``count[0]``: steps so far; ``period`` > 0: the first harmonic's period until a
+    second up marker measures it); returns whether it did not diverge."""
     d = z.shape[0]
     for q in range(n + 1):
         X[q] = z[q] if q < d else 0.0
     count[0] += N
     modes[0] = mode
-    marks[K_TMARK], marks[K_TPREV] = NO_MARK, 0.0
+    marks[K_TMARK], marks[K_TPREV] = NO_MARK, period
     _run_one(X, modes, marks, loop, 0.0, dur / N, N, 0.0 if measure else np.inf, bound, rec, 0, met, n,
              harmonic, True)
     return met[M_DIVERGED] == 0.0

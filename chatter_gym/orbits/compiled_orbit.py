@@ -26,12 +26,13 @@ from ..sim.realization import realize
 from .compiled import OK, core_levels, fd_jacobian, phase_probe, section_runs
 from .flow import PeriodRecording
 from .levels import QUANTITIES, depends_on_grid_phase, error_divisor, relative_change, step_doubling_error
+from .locked_orbit import LOCKED_STEPS, locked_result, locked_solve, locks_phase
 from .results import OrbitResult
 from .section import marker_level, section_crossing
 from .shooting import NewtonFailed, floquet, state_guess
 from .sta_start import quasi_linear_state, sta_balance
 
-__all__ = ["compiled_orbit", "COMPILED_STEPS", "level_quantities"]
+__all__ = ["compiled_orbit", "compiled_steps", "COMPILED_STEPS", "level_quantities"]
 
 #: First level: steps per half period (the Newton before it runs at half of them).
 COMPILED_STEPS = 32
@@ -42,6 +43,11 @@ MAXITER = 30
 _STATUS = {1: "Newton did not converge", 2: "the loop diverged during shooting",
            3: "Newton converged on a point whose end mode is not the orbit's",
            4: "the orbit's run has fewer than three up markers (no oscillation)"}
+
+
+def compiled_steps(controller) -> int:
+    """The default first level of :func:`compiled_orbit` for ``controller``."""
+    return LOCKED_STEPS if locks_phase(controller) else COMPILED_STEPS
 
 
 def level_quantities(met: np.ndarray) -> dict:
@@ -125,7 +131,7 @@ def _result(loop, controller, p: _Packed, y, mode, N, q, err, J, tau, iters) -> 
                        recording=PeriodRecording((loop, controller), z, mode, T, 2 * N))
 
 
-def compiled_orbit(loop: Loop, controller, *, guess=None, steps: int = COMPILED_STEPS, rtol: float = 1e-10,
+def compiled_orbit(loop: Loop, controller, *, guess=None, steps: int | None = None, rtol: float = 1e-10,
                    max_steps: int = 1 << 15) -> OrbitResult:
     """The symmetric orbit by :mod:`.compiled` shooting (see the module docstring). ``guess``: a
     :class:`~chatter_gym.hb.PeriodicSolution`, an :class:`OrbitResult` or ``(z, T, mode)`` (z in the
@@ -135,15 +141,16 @@ def compiled_orbit(loop: Loop, controller, *, guess=None, steps: int = COMPILED_
         raise ValueError("method='compiled' does not take a boundary layer (its kernel row depends on the step); "
                          "use method='shooting'")
     p = _Packed(loop, controller)
+    steps = compiled_steps(controller) if steps is None else int(steps)
     if guess is not None:
         y, mode = _from_guess(p, guess)
-        return _result(loop, controller, p, *_solve(p, controller, y, mode, steps, rtol, max_steps))
+        return _solve_and_build(loop, controller, p, y, mode, steps, rtol, max_steps)
     best, reasons = None, []
     for a, w in _starts(loop, controller, p):
         y = quasi_linear_state(p.r.A, p.r.Bu, p.r.C, a, w, p.has_v)
         mode = 1  # sigma at its maximum: the mode of a switch without boundary layer
         try:
-            o = _result(loop, controller, p, *_solve(p, controller, y, mode, steps, rtol, max_steps))
+            o = _solve_and_build(loop, controller, p, y, mode, steps, rtol, max_steps)
         except NewtonFailed as e:
             reasons.append(str(e))
             continue
@@ -153,6 +160,14 @@ def compiled_orbit(loop: Loop, controller, *, guess=None, steps: int = COMPILED_
         raise NewtonFailed("no stable orbit from the describing-function balances"
                            + (f" ({'; '.join(reasons)})" if reasons else ": there are none"))
     return best
+
+
+def _solve_and_build(loop, controller, p: _Packed, y, mode, steps, rtol, max_steps) -> OrbitResult:
+    if locks_phase(controller):  # phase-locked levels, extrapolated (locked_orbit)
+        if mode != 1:  # the mirror point is on the orbit too, in mode +1
+            y, mode = np.append(-y[:-1], y[-1]), 1
+        return locked_result(loop, controller, p, *locked_solve(p, controller, y, steps, rtol, max_steps))
+    return _result(loop, controller, p, *_solve(p, controller, y, mode, steps, rtol, max_steps))
 
 
 def _from_guess(p: _Packed, guess):

@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from ..params import FirstOrderSMC, Loop
-from .compiled_orbit import COMPILED_STEPS, compiled_orbit
+from .compiled_orbit import compiled_orbit, compiled_steps
 from .flow import LoopFlow, PeriodRecording
 from .results import OrbitResult
 from .section import marker_level, section_crossing
@@ -118,7 +118,7 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if method == "exact":
         return _exact(loop, controller, guess, symmetric, x0)
-    steps = (COMPILED_STEPS if method == "compiled" else SHOOTING_STEPS) if steps is None else int(steps)
+    steps = (compiled_steps(controller) if method == "compiled" else SHOOTING_STEPS) if steps is None else int(steps)
     if steps < 16 or int(max_steps) < steps:
         raise ValueError(f"steps must be >= 16 and <= max_steps, got steps={steps!r}, max_steps={max_steps!r}")
     if method == "compiled":

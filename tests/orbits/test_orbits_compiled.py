@@ -88,11 +88,22 @@ def test_compiled_orbit_runs_no_simulation(monkeypatch):
     assert o.stable and max(o.error.values()) <= 1e-6
 
 
+def _unlocked(loop, ctrl, N):
+    """The compiled path's unlocked levels N, 2N (what it runs for controllers it does not lock) from the
+    balance of largest amplitude."""
+    p = co._Packed(loop, ctrl)
+    a, w = max(co._starts(loop, ctrl, p))
+    y = co.quasi_linear_state(p.r.A, p.r.Bu, p.r.C, a, w, p.has_v)
+    return co._result(loop, ctrl, p, *co._solve(p, ctrl, y, 1, N, 1e-15, 2 * N))
+
+
 def test_levels_converge_at_order_about_two_and_a_half_so_the_estimate_divides_by_three():
-    """Successive level differences of 002's STA orbit shrink ~5.5 times per halving (order ~2.5), not
-    16: 1/15 of a difference would understate the error ~3.5 times; 1/3 bounds it."""
+    """Successive unlocked level differences of 002's STA orbit (each level solved from about the same
+    mid-arc point; the compiled path locks the grid phase for STA, test_orbits_locked) shrink ~5.5 times
+    per halving (order ~2.5), not 16: 1/15 of a difference would understate the error ~3.5 times; 1/3
+    bounds it."""
     loop, ctrl = STA_002
-    q = {N: orbit(loop, ctrl, method="compiled", steps=N, max_steps=2 * N, rtol=1e-15) for N in (32, 64, 128, 256)}
+    q = {N: _unlocked(loop, ctrl, N) for N in (32, 64, 128, 256)}
     fine = orbit(loop, ctrl, method="compiled", rtol=1e-11)
     for k in ("period", "amplitude"):
         v = [getattr(q[N], k) for N in sorted(q)]  # each at 2N (its finer level)

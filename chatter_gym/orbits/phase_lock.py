@@ -1,0 +1,281 @@
+r"""Phase-locked shooting in numba: the symmetric orbit at levels whose step grid meets the switch at
+the same place in its step, so that the levels' error is a clean power series in the step.
+
+The kernel's super-twisting steps lose order next to a switch: :math:`|\sigma|^{1/2}` makes the
+vector field :math:`\sim |t - t_e|^{1/2}` there, and the RK4 steps within a few steps of the switch
+leave errors of :math:`h^{3/2}` and :math:`h^{5/2}` whose constants depend on the switch's place
+in its step (docs/orbits.md, "The grid phase"). Held at one place at every level, the constants are
+the same and the error is
+
+.. math:: Q_h - Q = a\,h^{3/2} + b\,h^{5/2} + O(h^3)
+
+(measured: the differences after eliminating the two terms shrink 15-26 times per halving, order
+~4), so that Richardson's extrapolation (:mod:`.extrapolation`) removes them. The lock is a condition
+of the Newton in place of shooting's step orthogonal to the flow: the base point :math:`z` is the
+orbit's state whose mirror point :math:`-z` lies ``lock`` steps before an up marker,
+
+.. math:: \varphi_{T/2}(-z) - z = 0, \qquad \tau(z, T) - \mathrm{lock}\,\frac{T}{2N} = 0,
+
+with :math:`\tau` the kernel's event time of the marker and ``lock`` = K + ``PHASE``: the marker a
+quarter of the way into its step, as far as can be from the kernel's merge rule (a grid point
+closer than h/2 to the switch is merged into the stretched sub-step), which switches at 0 and 1/2
+and makes the map kinky there; K whole steps of about a quarter period, so the base point is mid-arc
+and stays (to a quarter of the first level's step) at one place of the orbit over all levels, where
+one Jacobian serves all their Newtons. The residual is shooting's (:mod:`.compiled`) seen from the
+mirror point, which is the same by the symmetry :math:`\varphi_{T/2}(-z) = -\varphi_{T/2}(z)`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .compiled import (DIVERGED, FAILED_NEWTON, FD_STEP, FEW_MARKERS, K_TMARK, M_DIVERGED, M_NUP, M_TLAST, N_METRICS,
+                       NOISE_FLOOR, OK, WRONG_MODE, _advance, _scales, _work, section_runs)
+from .dense import solve
+from .section import crossing
+
+__all__ = ["PHASE", "locked_levels", "next_lock"]
+
+#: the up marker's place in its step
+PHASE = 0.25
+#: the metrics run's steps beyond one period
+METRIC_EXTRA = 3
+
+
+@njit(cache=True, error_model="numpy")
+def _residual(loop, bound, n, y, N, lock, F, work):
+    """F(y) = (phi_{T/2}(-z) - z, tau - lock T / (2N)) into F; returns (finite, end mode +1 after a marker)."""
+    X, modes, marks, met, rec, count = work
+    d = y.shape[0] - 1
+    T = y[d]
+    if not _advance(loop, bound, n, -y[:d], -1, 0.5 * T, N, False, False, X, modes, marks, met, rec, count):
+        return False, False
+    for q in range(d):
+        F[q] = (X[q] if q < n else X[n]) - y[q]
+    tau = marks[K_TMARK]  # the run's last up marker (NO_MARK, -1e300, if none)
+    seen = tau >= 0.0
+    F[d] = (tau if seen else 0.0) - lock * 0.5 * T / N
+    return True, seen and modes[0] == 1
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobian(loop, bound, n, y, N, lock, F, sc, work):
+    """Forward differences of F at y (F given): (d+1) x (d+1), NaN if a run fails."""
+    m = y.shape[0]
+    J = np.empty((m, m))
+    Fp = np.empty(m)
+    for j in range(m):
+        yp = y.copy()
+        hj = FD_STEP * sc[j]
+        yp[j] += hj
+        fin, _ = _residual(loop, bound, n, yp, N, lock, Fp, work)
+        if not fin:
+            J[:, :] = np.nan
+            return J
+        for i in range(m):
+            J[i, j] = (Fp[i] - F[i]) / hj
+    return J
+
+
+@njit(cache=True, error_model="numpy")
+def _step(J, F, y, sc):
+    """The Newton step of the square system, rows and columns scaled by the unknowns' sizes, damped
+    so that T never shrinks below a fifth."""
+    m = y.shape[0]
+    K = np.empty((m, m))
+    rhs = np.empty((m, 1))
+    for i in range(m):
+        for j in range(m):
+            K[i, j] = J[i, j] * sc[j] / sc[i]
+        rhs[i, 0] = -F[i] / sc[i]
+    delta = solve(K, rhs)[:, 0] * sc
+    lam = 1.0
+    while y[m - 1] + lam * delta[m - 1] <= 0.2 * y[m - 1]:
+        lam *= 0.5
+    return lam * delta
+
+
+@njit(cache=True, error_model="numpy")
+def _newton(loop, bound, n, has_v, k2, y, N, lock, J, F, tol, maxiter, work, update=True):
+    """Quasi-Newton from y (F: the residual there), as :func:`.compiled._newton`: Broyden updates of J, a
+    fresh J where a step does not halve the residual, a stop at the first point whose step is below
+    ``tol`` without taking it. y, J and F in place; returns (status, iterations)."""
+    m = y.shape[0]
+    Fn = np.empty(m)
+    fin, ok = _residual(loop, bound, n, y, N, lock, F, work)
+    if not fin:
+        return DIVERGED, 0
+    last, wrong = math.inf, 0
+    for it in range(1, maxiter + 1):
+        sc = _scales(y, n, has_v, k2)
+        step = _step(J, F, y, sc)
+        size = np.max(np.abs(step) / sc)
+        if not math.isfinite(size):
+            return FAILED_NEWTON, it
+        if size <= tol or (size <= NOISE_FLOOR and size > 0.5 * last):
+            if ok:
+                return OK, it
+            wrong += 1  # twice in a row, as shooting.WRONG_MODE_FAILS
+            if wrong == 2:
+                return WRONG_MODE, it
+        else:
+            wrong = 0
+        yn = y + step
+        fin, ok = _residual(loop, bound, n, yn, N, lock, Fn, work)
+        if not fin:
+            return DIVERGED, it
+        if np.sum((Fn / sc) ** 2) > 0.25 * np.sum((F / sc) ** 2):
+            J[:, :] = _jacobian(loop, bound, n, yn, N, lock, Fn, _scales(yn, n, has_v, k2), work)
+            if not np.all(np.isfinite(J)):
+                return DIVERGED, it
+        elif update:
+            u = step / sc
+            J += np.outer(Fn - F - J @ step, u / sc) / np.sum(u * u)
+        y[:] = yn
+        F[:] = Fn
+        last = size
+    return FAILED_NEWTON, maxiter
+
+
+@njit(cache=True, error_model="numpy")
+def _shift(loop, bound, n, y, dt, N, work):
+    """y with z moved dt >= 0 along the flow (a run from (z, +1) at steps of at most T/(2N)); past the
+    switch z's mirror image, by the symmetry, so that z stays on the arc of mode +1. False if it diverged."""
+    X, modes, marks, met, rec, count = work
+    d = y.shape[0] - 1
+    if dt <= 0.0:
+        return True
+    steps = max(1, int(math.ceil(dt / (0.5 * y[d] / N))))
+    if not _advance(loop, bound, n, y[:d], 1, dt, steps, False, False, X, modes, marks, met, rec, count):
+        return False
+    sign = 1.0 if modes[0] == 1 else -1.0
+    for q in range(d):
+        y[q] = sign * (X[q] if q < n else X[n])
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work):
+    """The locked orbit at N steps per half period from a guess y = (z, T) with z on the arc of mode +1:
+    z moved along the flow until the marker lies ``lock`` = K + PHASE steps after its mirror point, K
+    the whole steps of about a quarter period (mid-arc, where the flow map's Jacobian varies slowly
+    along the orbit: it is the chord of every level after), then Newton from a forward-difference
+    Jacobian. y in place; returns (status, lock, iterations, the Jacobian at the orbit)."""
+    m = y.shape[0]
+    F = np.empty(m)
+    nan = np.full((m, m), np.nan)
+    fin, ok = _residual(loop, bound, n, y, N, 0.0, F, work)  # F[d] = tau
+    if not fin:
+        return DIVERGED, 0.0, 0, nan
+    if not ok:
+        return FEW_MARKERS, 0.0, 0, nan
+    half = 0.5 * y[m - 1]
+    lock = math.floor(0.5 * N) + PHASE  # a quarter period: N / 2 steps
+    if not _shift(loop, bound, n, y, (F[m - 1] - lock * half / N) % half, N, work):
+        return DIVERGED, lock, 0, nan
+    fin, ok = _residual(loop, bound, n, y, N, lock, F, work)
+    J = _jacobian(loop, bound, n, y, N, lock, F, _scales(y, n, has_v, k2), work)
+    if not (fin and np.all(np.isfinite(J))):
+        return DIVERGED, lock, 0, J
+    status, it = _newton(loop, bound, n, has_v, k2, y, N, lock, J, F, tol, maxiter, work)
+    if status == OK:
+        J = _jacobian(loop, bound, n, y, N, lock, F, _scales(y, n, has_v, k2), work)
+    return status, lock, it, J
+
+
+@njit(cache=True, error_model="numpy")
+def next_lock(lock):
+    """The lock of the level with twice the steps: the same whole time before the marker, the marker
+    again PHASE into its step (the base point moves by PHASE of a new step along the orbit)."""
+    return 2.0 * (lock - PHASE) + PHASE
+
+
+@njit(cache=True, error_model="numpy")
+def _level(loop, bound, n, has_v, k2, y, N, lock, chord, Nc, lock_c, delta, tol, maxiter, work):
+    """The locked orbit at N steps per half period, ``lock`` (:func:`next_lock`), from that at N / 2 (y,
+    in place): z moved PHASE of a new step along the flow, plus the level before's correction ``delta``
+    over 2^1.5 (the leading term of the series), then chord Newton from the Jacobian of level Nc (its
+    lock row's T entry moved to this level; Broyden's updates did not converge faster here). ``delta``
+    becomes this level's correction. Returns (status, iterations)."""
+    m = y.shape[0]
+    if not _shift(loop, bound, n, y, PHASE * 0.5 * y[m - 1] / N, N, work):
+        return DIVERGED, 0
+    shifted = y.copy()
+    y += delta * 2.0 ** -1.5
+    J = chord.copy()
+    J[m - 1, m - 1] += 0.5 * lock_c / Nc - 0.5 * lock / N  # d/dT of -lock T / (2N)
+    status, it = _newton(loop, bound, n, has_v, k2, y, N, lock, J, np.empty(m), tol, maxiter, work, False)
+    delta[:] = y - shifted
+    return status, it
+
+
+@njit(cache=True, error_model="numpy")
+def _measure(loop, bound, n, y, N, lock, met_out, sec, work):
+    """The level's metrics and section state, from the orbit's grid point K = int(lock) - 1 steps after
+    the mirror point (one run there; the split changes the orbit at rounding level only), 1.25 steps
+    before the up marker: the kernel's metrics over one period and METRIC_EXTRA steps (two up markers,
+    1.25 and 2N + 1.25 steps in, each in the merged step the orbit's run takes; the first harmonic's
+    period given as T until the second measures it) into met_out, then the section runs before the
+    first marker (:func:`.compiled.section_runs`) and their crossing (:func:`.section.crossing`; the
+    marker level is 0): its time after the mirror point and state into sec (1 + d,). Returns whether
+    all ran."""
+    X, modes, marks, met, rec, count = work
+    d = y.shape[0] - 1
+    T = y[d]
+    h = 0.5 * T / N
+    K = int(lock) - 1
+    if not _advance(loop, bound, n, -y[:d], -1, K * h, K, False, False, X, modes, marks, met, rec, count):
+        return False
+    ys = y.copy()  # section_runs starts from the mirror point of its y: -ys[:d] = the state at K
+    for q in range(d):
+        ys[q] = -(X[q] if q < n else X[n])
+    steps = 2 * N + METRIC_EXTRA
+    ok = _advance(loop, bound, n, -ys[:d], -1, steps * h, steps, True, True, X, modes, marks, met, rec, count, T)
+    met_out[:] = met
+    if not ok or met[M_NUP] < 2:
+        return False
+    # the first marker: the last one less the periods between (compiled._metrics)
+    tt, ss, c = section_runs(loop, bound, n, ys, 1, N, met[M_TLAST] - (met[M_NUP] - 1) * T)
+    count[0] += c
+    tt += K * h
+    g = np.zeros(3)
+    for k in range(3):
+        for q in range(n):
+            g[k] += ss[k, q] * loop[3][q]  # sigma = C x
+    state, t = crossing(g[0], g[1], g[2], tt, ss)
+    sec[0] = t
+    sec[1:] = state
+    return np.all(np.isfinite(sec))
+
+
+@njit(cache=True, error_model="numpy")
+def locked_levels(loop, bound, n, has_v, k2, y, N, lock, J, N0, lock0, delta, levels, tol, maxiter):
+    """``levels`` locked levels, each measured: from the guess y at N steps per half period if ``lock`` is
+    0 (the first level, :func:`_start`, whose Jacobian becomes J), else from the orbit y of level N with
+    its ``lock`` (J: the first level's, of N0 and lock0; ``delta``: its correction, :func:`_level`, zero
+    before the second level). y and delta in place. Returns (status, the last level's N
+    and lock, N0, lock0, iterations, each level's T (levels,), raw metrics (levels, N_METRICS), section
+    time and state (levels, 1 + d), J, kernel steps)."""
+    work = _work(n)
+    d = y.shape[0] - 1
+    Ts = np.full(levels, np.nan)
+    mets = np.full((levels, N_METRICS), np.nan)
+    secs = np.full((levels, 1 + d), np.nan)
+    iters = 0
+    for lev in range(levels):
+        if lock == 0.0:
+            status, lock, it, J = _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work)
+            N0, lock0 = N, lock
+        else:
+            N, lock = 2 * N, next_lock(lock)
+            status, it = _level(loop, bound, n, has_v, k2, y, N, lock, J, N0, lock0, delta, tol, maxiter, work)
+        iters += it
+        Ts[lev] = y[d]
+        if status == OK and not _measure(loop, bound, n, y, N, lock, mets[lev], secs[lev], work):
+            status = FEW_MARKERS if mets[lev, M_DIVERGED] == 0.0 else DIVERGED
+        if status != OK:
+            break
+    return status, N, lock, N0, lock0, iters, Ts, mets, secs, J, work[5][0]

@@ -1,0 +1,116 @@
+"""Phase-locked levels (orbit(method="compiled") for |sigma|^(1/2)): their error series in the step, the
+extrapolation's estimate against the true error, and the extrapolation itself on a known series."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from chatter_gym.orbits import orbit
+from chatter_gym.orbits.compiled_orbit import _Packed
+from chatter_gym.orbits.extrapolation import extrapolate, richardson_table
+from chatter_gym.orbits.locked_orbit import EXPONENTS, LOCKED_STEPS, locked_solve, locks_phase
+from chatter_gym.orbits.sta_start import quasi_linear_state
+from chatter_gym.params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting
+
+STA_002 = (Loop.from_coefficients((1.0, 1.0), (1.0, 1.0, 1.0), (1.0,), (0.01, 1.0)), SuperTwisting(0.6, 0.8))
+TABLE_II = (Loop.second_order_actuator(0.01), SuperTwisting(1.5 * math.sqrt(10.0), 11.0))
+TABLE_V = (Loop.second_order_actuator(0.1768), SuperTwisting(2.127 * math.sqrt(60.0), 66.0))
+QTY = ("period", "amplitude", "power", "first_harmonic")
+
+
+def _levels(loop, ctrl, top):
+    """The locked levels 16 ... top of the loop's orbit (rtol 0: every level), as (levels, 5) values."""
+    p = _Packed(loop, ctrl)
+    o = orbit(loop, ctrl, method="compiled", rtol=1e-6)
+    y = np.append(o.state, o.period)
+    rows, *_ = locked_solve(p, ctrl, y, LOCKED_STEPS, 0.0, top)
+    return rows[:, :5]
+
+
+@pytest.mark.parametrize("loop, ctrl", [TABLE_II, TABLE_V, STA_002])
+def test_locked_levels_error_is_a_series_in_h_to_the_three_halves_and_five_halves(loop, ctrl):
+    """Differences of successive levels shrink by ~2^1.5 (order 3/2, approached from below by the h^2.5
+    term: 2.2-2.9 from level 128 on; 1.7 on 002 at 64); with the h^1.5 and h^2.5 terms eliminated, by at least 10 (order
+    ~4, measured 12-23), where the estimate assumes 2^3 - 1. (The column with h^1.5 alone eliminated is
+    not tested: its differences change sign at the coarse levels, where b h^2.5 is not yet above c h^4.)"""
+    rows = _levels(loop, ctrl, 1024)  # levels 16 ... 1024: T, period, amplitude, power, harmonic
+    cols = richardson_table(rows, EXPONENTS)
+    raw, last = (np.abs(np.diff(cols[k], axis=0)) for k in (0, 2))
+    raw_ratio, last_ratio = raw[:-1] / raw[1:], last[:-1] / last[1:]
+    assert np.all((raw_ratio[3:] > 2.2) & (raw_ratio[3:] < 3.2)), raw_ratio
+    assert np.all(last_ratio > 10), last_ratio
+
+
+@pytest.mark.parametrize("loop, ctrl", [TABLE_II, TABLE_V, STA_002])
+def test_the_locked_estimate_bounds_the_true_error(loop, ctrl):
+    """At rtol 1e-6 and 1e-8 the reported error bounds the distance to a fine orbit (rtol 1e-11, itself
+    ~1e-12 off: its levels' last extrapolants agree to that)."""
+    fine = orbit(loop, ctrl, method="compiled", rtol=1e-11)
+    assert max(fine.error.values()) <= 1e-11
+    for rtol in (1e-6, 1e-8):
+        o = orbit(loop, ctrl, method="compiled", rtol=rtol)
+        assert max(o.error.values()) <= rtol
+        for k in QTY:
+            true = abs(getattr(o, k) / getattr(fine, k) - 1)
+            assert true <= o.error[k] + fine.error[k], (rtol, k, true, o.error[k])
+            assert true > 1e-3 * o.error[k] or true < 1e-12, (rtol, k, true, o.error[k])  # not a vacuous bound
+
+
+def test_locked_orbit_is_shootings_in_few_steps():
+    """Against shooting's orbit (unlocked levels to max_steps, honest ~1e-9): within the two estimates,
+    from at most 1024 steps per half period at rtol 1e-10."""
+    loop, ctrl = TABLE_V
+    ref = orbit(loop, ctrl)
+    o = orbit(loop, ctrl, method="compiled")
+    assert o.steps <= 1024 and max(o.error.values()) <= 1e-10
+    for k in QTY:
+        assert abs(getattr(o, k) / getattr(ref, k) - 1) <= o.error[k] + ref.error[k], k
+
+
+def test_pfsm_at_one_half_is_locked_too():
+    loop = Loop.from_coefficients((1.0, 1.0), (1.0, 1.0, 1.0), (1.0,), (1e-4, 0.01, 1.0))
+    ctrl = PowerFractional(1.0, 0.5)
+    ref = orbit(loop, ctrl, rtol=1e-8)
+    o = orbit(loop, ctrl, method="compiled", rtol=1e-8)
+    assert o.steps < ref.steps
+    for k in QTY:
+        assert abs(getattr(o, k) / getattr(ref, k) - 1) <= o.error[k] + ref.error[k], k
+
+
+def test_locks_phase_only_for_the_square_root():
+    assert locks_phase(SuperTwisting(1.0, 1.0)) and locks_phase(PowerFractional(1.0, 0.5))
+    assert not locks_phase(SuperTwisting(1.0, 1.0, rho=1.0 / 3.0)) and not locks_phase(FirstOrderSMC(1.0))
+
+
+def test_a_locked_start_from_a_far_guess_converges_or_fails_loudly():
+    """From the describing-function state at twice the amplitude (Newton from far): the same orbit."""
+    loop, ctrl = TABLE_II
+    a = orbit(loop, ctrl, method="compiled", rtol=1e-8)
+    p = _Packed(loop, ctrl)
+    y = quasi_linear_state(p.r.A, p.r.Bu, p.r.C, 2 * a.amplitude, 0.8 * a.frequency, p.has_v)
+    b = orbit(loop, ctrl, method="compiled", rtol=1e-8, guess=(y[:-1], y[-1], 1))
+    assert b.period == pytest.approx(a.period, rel=1e-8) and b.amplitude == pytest.approx(a.amplitude, rel=1e-7)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-2.0, 2.0), st.floats(-2.0, 2.0), st.floats(-2.0, 2.0), st.floats(0.01, 0.2))
+def test_extrapolation_recovers_a_known_series(a, b, c, h0):
+    """Q_h = 1 + a h^1.5 + b h^2.5 + c h^4: two eliminations leave 16 c h^4 at the finest h (the factors
+    (2^p - 16) / (2^p - 1) of p = 1.5, 2.5), and the estimate (remainder taken as order 3) bounds it."""
+    h = h0 / 2.0 ** np.arange(5)
+    values = 1.0 + a * h ** 1.5 + b * h ** 2.5 + c * h ** 4
+    value, err, col = extrapolate(values, EXPONENTS, 3.0)
+    assert col == 2
+    true = abs(value - 1.0)
+    assert true <= 16.01 * abs(c) * h[-1] ** 4 + 1e-15
+    assert true <= err + 1e-15
+
+
+def test_extrapolation_needs_two_levels():
+    with pytest.raises(ValueError, match="two levels"):
+        extrapolate([1.0], EXPONENTS, 3.0)
+    value, err, col = extrapolate([1.1, 1.05], EXPONENTS, 3.0)  # two levels: no elimination, the raw levels' estimate
+    assert col == 0 and value == 1.05 and err == pytest.approx(0.05 / (2 ** 1.5 - 1))
