@@ -1,5 +1,6 @@
 r"""Shooting in one numba call: the symmetric orbit's Newton, levels and metrics over the kernel's own
-single-loop runner, for super-twisting (and any controller the kernel runs) without Python in the loop.
+single-loop runner, for any controller the kernel runs, without Python in the loop (for |sigma|^(1/2)
+the levels are phase-locked instead, :mod:`.phase_lock`, on this module's runs).
 
 :mod:`.shooting` and :mod:`.levels` solve the same problem in Python, one kernel call per Newton
 step; on a strongly attracting loop (paper 000's Table II) those calls cost more than the long

@@ -1,7 +1,9 @@
 r"""``orbit(method="compiled")``: the symmetric orbit by shooting in numba (:mod:`.compiled`), with its
 levels, metrics, multipliers and section state, from the describing-function balance.
 
-Levels and their error. Newton runs at N steps per half period (``steps``, default
+For :math:`|\sigma|^{1/2}` (super-twisting and PFSM at rho = 1/2) the levels are phase-locked and
+extrapolated (:mod:`.locked_orbit`, first level :data:`~.locked_orbit.LOCKED_STEPS`). For the other
+controllers (the relay, other rho): Newton runs at N steps per half period (``steps``, default
 :data:`COMPILED_STEPS`), then 2N, ..., each level measured by the kernel over whole periods, until
 every quantity of :data:`~chatter_gym.orbits.levels.QUANTITIES` moves by less than ``divisor * rtol``
 between the last two levels, as for shooting (:func:`~chatter_gym.orbits.levels.error_divisor`: 3

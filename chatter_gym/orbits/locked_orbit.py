@@ -59,7 +59,8 @@ def locked_solve(p, controller, y, steps: int, rtol: float, max_steps: int):
     """The locked levels from the guess y (z on the arc of mode +1, T) until the extrapolation's estimate
     is below rtol for every quantity, or the next level would pass ``max_steps`` (at least two levels).
     The first numba call runs :data:`FIRST_LEVELS` levels (what rtol 1e-6 needs), each later call one.
-    Returns (values (levels, k), the finest y, its N, the first level's Jacobian, iterations)."""
+    Returns (values (levels, k), their extrapolation and its error (:func:`errors`), the finest y, its N,
+    the first level's Jacobian, iterations)."""
     tol = min(max(1e-2 * rtol, 1e-13), 1e-8)  # each level's Newton error enters the extrapolation ~3 times
     y = np.array(y, dtype=float)
     count = min(FIRST_LEVELS, max(2, int(np.log2(max_steps // steps)) + 1))
@@ -72,9 +73,9 @@ def locked_solve(p, controller, y, steps: int, rtol: float, max_steps: int):
         if status != OK:
             raise NewtonFailed(f"compiled shooting at {N} steps per half period: {_STATUS[status]}")
         rows.extend(np.concatenate([Ts[:, None], _values(mets), secs], axis=1))
-        _, err = errors(np.array(rows))
+        value, err = errors(np.array(rows))
         if max(err.values()) <= rtol or 2 * N > max_steps:
-            return np.array(rows), y, N, J, iters
+            return np.array(rows), value, err, y, N, J, iters
         count = 1
 
 
@@ -89,10 +90,9 @@ def errors(values: np.ndarray):
     return value, {k: float(out[k]) for k in QUANTITIES}
 
 
-def locked_result(loop, controller, p, rows, y, N, J, iters) -> OrbitResult:
+def locked_result(loop, controller, p, rows, value, err, y, N, J, iters) -> OrbitResult:
     """The :class:`OrbitResult` of :func:`locked_solve`'s levels."""
     d = y.size - 1
-    value, err = errors(rows)
     T = float(value[0])
     # the Jacobian of shooting's G = phi_{T/2}(z) + z is minus the locked residual's first d rows
     lam, half = floquet(-J[:d, :], True)

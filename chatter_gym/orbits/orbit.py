@@ -97,7 +97,8 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
         without disturbance is odd; ``False`` for orbits that break the symmetry).
     steps : initial RK4 steps per shooting interval, doubled until the quantities converge to ``rtol``
         (default :data:`SHOOTING_STEPS` = 64: about 4e-6 relative on the paper-000 orbits, so two or
-        three levels reach 1e-6 and five or six 1e-10; ``"compiled"``: 32 per half period).
+        three levels reach 1e-6 and five or six 1e-10; ``"compiled"``: 16 per half period for
+        :math:`|\sigma|^{1/2}` (STA, PFSM at rho = 1/2: locked levels), else 32).
     method : ``"shooting"`` (any controller), or ``"exact"`` for a relay (FOSMC without boundary
         layer; symmetric orbits): the closed form of :mod:`chatter_gym.orbits.relay_exact`, Newton on
         the half period from the guess's frequency, exact to rounding, no time steps (``steps``,
@@ -108,9 +109,12 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
         ``x0 = 1`` decides, as for shooting. Give ``x0`` for the orbit the loop settles on from there.
         ``"compiled"``: shooting for symmetric orbits without boundary layer, the whole Newton and its
         levels in one numba call over the kernel (:mod:`chatter_gym.orbits.compiled_orbit`), several
-        times faster than ``"shooting"``, with the same error estimate (levels and grid phase, as
-        above); its multipliers come from a forward-difference Jacobian at the finest level (~1e-5,
-        as shooting's). Without ``guess`` and ``x0`` it starts from the
+        times faster than ``"shooting"``. For :math:`|\sigma|^{1/2}` its levels hold the switch at one
+        place in its step and are extrapolated in :math:`h^{3/2}, h^{5/2}`
+        (:mod:`chatter_gym.orbits.locked_orbit`): the default rtol 1e-10 is reached at ~1024 steps
+        per half period, where shooting stops at ``max_steps`` with ~1e-9; for other controllers it
+        has shooting's error estimate (levels and grid phase). Its multipliers come from a
+        forward-difference Jacobian (~1e-5, as shooting's). Without ``guess`` and ``x0`` it starts from the
         describing-function balances and returns the stable orbit of largest amplitude that Newton
         reaches from them (:class:`NewtonFailed` if none).
     """

@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 from chatter_gym.orbits import orbit
 from chatter_gym.orbits.compiled_orbit import _Packed
 from chatter_gym.orbits.extrapolation import extrapolate, richardson_table
-from chatter_gym.orbits.locked_orbit import EXPONENTS, LOCKED_STEPS, locked_solve, locks_phase
+from chatter_gym.orbits.level_study import levels
+from chatter_gym.orbits.locked_orbit import EXPONENTS, locks_phase
 from chatter_gym.orbits.sta_start import quasi_linear_state
 from chatter_gym.params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 
@@ -21,22 +22,13 @@ TABLE_V = (Loop.second_order_actuator(0.1768), SuperTwisting(2.127 * math.sqrt(6
 QTY = ("period", "amplitude", "power", "first_harmonic")
 
 
-def _levels(loop, ctrl, top):
-    """The locked levels 16 ... top of the loop's orbit (rtol 0: every level), as (levels, 5) values."""
-    p = _Packed(loop, ctrl)
-    o = orbit(loop, ctrl, method="compiled", rtol=1e-6)
-    y = np.append(o.state, o.period)
-    rows, *_ = locked_solve(p, ctrl, y, LOCKED_STEPS, 0.0, top)
-    return rows[:, :5]
-
-
 @pytest.mark.parametrize("loop, ctrl", [TABLE_II, TABLE_V, STA_002])
 def test_locked_levels_error_is_a_series_in_h_to_the_three_halves_and_five_halves(loop, ctrl):
     """Differences of successive levels shrink by ~2^1.5 (order 3/2, approached from below by the h^2.5
     term: 2.2-2.9 from level 128 on; 1.7 on 002 at 64); with the h^1.5 and h^2.5 terms eliminated, by at least 10 (order
     ~4, measured 12-23), where the estimate assumes 2^3 - 1. (The column with h^1.5 alone eliminated is
     not tested: its differences change sign at the coarse levels, where b h^2.5 is not yet above c h^4.)"""
-    rows = _levels(loop, ctrl, 1024)  # levels 16 ... 1024: T, period, amplitude, power, harmonic
+    rows = levels(loop, ctrl, 1024)  # levels 16 ... 1024: T, amplitude, power, first harmonic
     cols = richardson_table(rows, EXPONENTS)
     raw, last = (np.abs(np.diff(cols[k], axis=0)) for k in (0, 2))
     raw_ratio, last_ratio = raw[:-1] / raw[1:], last[:-1] / last[1:]

@@ -1,0 +1,66 @@
+"""The phase-locked levels' error series, measured (docs/orbits.md, "Phase-locked levels"):
+``python -m chatter_gym.orbits.level_study`` (~10 s).
+
+For the three STA cases of the orbit benchmark it solves the locked levels 16 ... 1024 steps per half
+period and prints, for each of T, amplitude, power and first harmonic, the relative distance of each
+level (raw), of the column with h^1.5 eliminated and of the column with h^1.5 and h^2.5 eliminated to
+the last entry of the last column, with the ratios of successive differences; then the compiled orbit
+at rtol 1e-6, 1e-8 and 1e-10: its finest level and its error estimate against that distance.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..params import Loop, SuperTwisting
+from .compiled_orbit import _Packed
+from .extrapolation import richardson_table
+from .locked_orbit import EXPONENTS, LOCKED_STEPS, locked_solve
+from .orbit import orbit
+
+CASES = [("000 Table II", Loop.second_order_actuator(0.01), SuperTwisting(1.5 * math.sqrt(10.0), 11.0)),
+         ("000 Table V", Loop.second_order_actuator(0.1768), SuperTwisting(2.127 * math.sqrt(60.0), 66.0)),
+         ("002's STA loop", Loop.from_coefficients((1.0, 1.0), (1.0, 1.0, 1.0), (1.0,), (0.01, 1.0)),
+          SuperTwisting(0.6, 0.8))]
+NAMES = ("T", "amplitude", "power", "first_harmonic")
+COLUMNS = (0, 2, 3, 4)  # of the levels' values: T, (markers' period), amplitude, power, first harmonic
+
+
+def levels(loop, ctrl, top: int = 1024) -> np.ndarray:
+    """The locked levels LOCKED_STEPS ... top of the loop's orbit (every level: rtol 0), values (levels, 4)."""
+    o = orbit(loop, ctrl, method="compiled", rtol=1e-6)
+    rows, *_ = locked_solve(_Packed(loop, ctrl), ctrl, np.append(o.state, o.period), LOCKED_STEPS, 0.0, top)
+    return rows[:, COLUMNS]
+
+
+def _line(label: str, xs) -> str:
+    return f"    {label:<14s}" + " ".join(f"{x:9.1e}" for x in xs)
+
+
+def main() -> None:
+    for label, loop, ctrl in CASES:
+        rows = levels(loop, ctrl)
+        cols = richardson_table(rows, EXPONENTS)
+        ref = cols[-1][-1]
+        Ns = LOCKED_STEPS << np.arange(len(rows))
+        print(f"{label}: locked levels N = {', '.join(map(str, Ns))} per half period")
+        for i, name in enumerate(NAMES):
+            print(f"  {name}")
+            for k, col in enumerate(cols):
+                what = ("raw", "-h^1.5", "-h^1.5,h^2.5")[k]
+                print(_line(what, np.abs(col[:, i] / ref[i] - 1)))
+                d = np.abs(np.diff(col[:, i]))
+                print(_line("  ratios", d[:-1] / d[1:]))
+        for rtol in (1e-6, 1e-8, 1e-10):
+            o = orbit(loop, ctrl, method="compiled", rtol=rtol)
+            true = [abs(getattr(o, k) / r - 1) for k, r in zip(("period", "amplitude", "power", "first_harmonic"), ref)]
+            est = [o.error[k] for k in ("period", "amplitude", "power", "first_harmonic")]
+            print(f"  rtol {rtol:.0e}: finest N = {o.steps}; error estimate {max(est):.1e}, distance to the "
+                  f"1024-level extrapolant {max(true):.1e}")
+        print()
+
+
+if __name__ == "__main__":
+    main()
