@@ -16,8 +16,12 @@ the flow. What differs, to spend fewer steps:
 * Newton stops at the first point whose step is below the tolerance, without taking it;
 * the metrics run starts from the orbit's mirror point :math:`(-z, -s)`, a quarter period before an
   up marker, so that the three markers the first harmonic needs fall in 2.5 periods, not 3;
-* the multipliers (:func:`fd_jacobian`, at the finest level) and the grid-phase probe
-  (:func:`phase_probe`) are calls of their own, made by :mod:`.compiled_orbit` where needed.
+* the multipliers (:func:`.compiled_levels.fd_jacobian`, at the finest level) and the grid-phase probe
+  (:func:`.compiled_levels.phase_probe`) are calls of their own, made by :mod:`.compiled_orbit` where needed.
+
+This module holds the runs on the kernel (its one importer outside ``sim``), the residuals and Newton
+steps, and the section runs; :mod:`.quasi_newton` the Newton, :mod:`.compiled_levels` the unlocked
+levels and :mod:`.phase_lock` the locked ones.
 """
 
 from __future__ import annotations
@@ -31,10 +35,10 @@ from ..sim._kernel.driver import _run_one
 from ..sim._kernel.layout import K_TMARK, K_TPREV, M_DIVERGED, M_NUP, M_TLAST, N_METRICS, NO_MARK
 from .dense import solve
 
-__all__ = ["core_levels", "fd_jacobian", "phase_probe", "section_runs", "OK", "FAILED_NEWTON", "DIVERGED", "WRONG_MODE",
-           "FEW_MARKERS"]
+__all__ = ["section_runs", "scales", "locked_residual", "locked_step", "OK", "FAILED_NEWTON", "DIVERGED",
+           "WRONG_MODE", "FEW_MARKERS", "FD_STEP", "NOISE_FLOOR"]
 
-#: status codes of :func:`core_levels`
+#: status codes of the compiled shootings
 OK, FAILED_NEWTON, DIVERGED, WRONG_MODE, FEW_MARKERS = 0, 1, 2, 3, 4
 #: forward-difference step, relative to each unknown's scale: the kernel's flow map is smooth to
 #: ~1e-12 (event times to 1e-13), so the step error ~eps and the round-off ~1e-12/eps balance here
@@ -70,19 +74,7 @@ def _work(n):
 
 
 @njit(cache=True, error_model="numpy")
-def _residual(loop, bound, n, y, mode, N, G, work):
-    """G(y) = phi_{T/2}(z) + z into G; returns (finite, end mode is -mode)."""
-    X, modes, marks, met, rec, count = work
-    d = G.shape[0]
-    if not _advance(loop, bound, n, y[:d], mode, 0.5 * y[d], N, False, False, X, modes, marks, met, rec, count):
-        return False, False
-    for q in range(d):
-        G[q] = (X[q] if q < n else X[n]) + y[q]
-    return True, modes[0] == -mode
-
-
-@njit(cache=True, error_model="numpy")
-def _scales(y, n, has_v, k2):
+def scales(y, n, has_v, k2):
     """Size of each unknown (shooting._scales): the linear state's sup norm, v's triangle-wave
     amplitude k2 T/4, and T."""
     d = y.shape[0] - 1
@@ -96,23 +88,17 @@ def _scales(y, n, has_v, k2):
     return sc
 
 
+
 @njit(cache=True, error_model="numpy")
-def _jacobian(loop, bound, n, y, mode, N, G, sc, work):
-    """Forward differences of G at y (G given): a d x (d+1) matrix, or a NaN one if a run fails."""
+def _residual(loop, bound, n, y, mode, N, G, work):
+    """G(y) = phi_{T/2}(z) + z into G; returns (finite, end mode is -mode)."""
+    X, modes, marks, met, rec, count = work
     d = G.shape[0]
-    J = np.empty((d, d + 1))
-    Gp = np.empty(d)
-    for j in range(d + 1):
-        yp = y.copy()
-        hj = FD_STEP * sc[j]
-        yp[j] += hj
-        fin, _ = _residual(loop, bound, n, yp, mode, N, Gp, work)
-        if not fin:
-            J[:, :] = np.nan
-            return J
-        for i in range(d):
-            J[i, j] = (Gp[i] - G[i]) / hj
-    return J
+    if not _advance(loop, bound, n, y[:d], mode, 0.5 * y[d], N, False, False, X, modes, marks, met, rec, count):
+        return False, False
+    for q in range(d):
+        G[q] = (X[q] if q < n else X[n]) + y[q]
+    return True, modes[0] == -mode
 
 
 @njit(cache=True, error_model="numpy")
@@ -136,55 +122,40 @@ def _newton_step(J, G, y, sc):
 
 
 @njit(cache=True, error_model="numpy")
-def _newton(loop, bound, n, has_v, k2, y, mode, N, J, G, ok, tol, maxiter, work):
-    """Quasi-Newton at N steps per half period from y with the Jacobian J (updated by Broyden's
-    formula, evaluated afresh where a step does not halve the residual); y, J and G in place.
-    ``ok``: None to evaluate G at y first, else whether G (given) ends in the right mode.
+def locked_residual(loop, bound, n, y, lock, N, F, work):
+    """The phase-locked residual (:mod:`.phase_lock`): F(y) = (phi_{T/2}(-z) - z, tau - lock T / (2N)) into F;
+    returns (finite, end mode +1 after a marker)."""
+    X, modes, marks, met, rec, count = work
+    d = y.shape[0] - 1
+    T = y[d]
+    if not _advance(loop, bound, n, -y[:d], -1, 0.5 * T, N, False, False, X, modes, marks, met, rec, count):
+        return False, False
+    for q in range(d):
+        F[q] = (X[q] if q < n else X[n]) - y[q]
+    tau = marks[K_TMARK]  # the run's last up marker (NO_MARK, -1e300, if none)
+    seen = tau >= 0.0
+    F[d] = (tau if seen else 0.0) - lock * 0.5 * T / N
+    return True, seen and modes[0] == 1
 
-    It stops at the first point whose Newton step is below ``tol`` relative (or below the noise
-    floor and no longer shrinking), without taking that step or evaluating a residual after it: y
-    is then within the tolerance of the level's orbit, and G is the residual at y. Returns
-    (status, iterations)."""
-    d = J.shape[0]
-    Gn = np.empty(d)
-    if ok is None:
-        fin, ok = _residual(loop, bound, n, y, mode, N, G, work)
-        if not fin:
-            return DIVERGED, 0
-    last, wrong = math.inf, 0
-    for it in range(1, maxiter + 1):
-        sc = _scales(y, n, has_v, k2)
-        step = _newton_step(J, G, y, sc)
-        size = 0.0
-        for j in range(d + 1):
-            size = max(size, abs(step[j]) / sc[j])
-        if not math.isfinite(size):
-            return FAILED_NEWTON, it
-        if size <= tol or (size <= NOISE_FLOOR and size > 0.5 * last):
-            if ok:
-                return OK, it
-            # a converged point whose end mode is wrong (no switch where the orbit has one): twice
-            # in a row, so that a point on a mode's edge is not failed (shooting.WRONG_MODE_FAILS)
-            wrong += 1
-            if wrong == 2:
-                return WRONG_MODE, it
-        else:
-            wrong = 0
-        yn = y + step
-        fin, ok = _residual(loop, bound, n, yn, mode, N, Gn, work)
-        if not fin:
-            return DIVERGED, it
-        if np.sum((Gn / sc[:d]) ** 2) > 0.25 * np.sum((G / sc[:d]) ** 2):
-            J[:, :] = _jacobian(loop, bound, n, yn, mode, N, Gn, _scales(yn, n, has_v, k2), work)
-            if not np.all(np.isfinite(J)):
-                return DIVERGED, it
-        else:  # Broyden's update in the scaled unknowns
-            u = step / sc
-            J += np.outer(Gn - G - J @ step, u / sc) / np.sum(u * u)
-        y[:] = yn
-        G[:] = Gn
-        last = size
-    return FAILED_NEWTON, maxiter
+
+
+@njit(cache=True, error_model="numpy")
+def locked_step(J, F, y, sc):
+    """The Newton step of the phase-locked square system, rows and columns scaled by the unknowns' sizes, damped
+    so that T never shrinks below a fifth."""
+    m = y.shape[0]
+    K = np.empty((m, m))
+    rhs = np.empty((m, 1))
+    for i in range(m):
+        for j in range(m):
+            K[i, j] = J[i, j] * sc[j] / sc[i]
+        rhs[i, 0] = -F[i] / sc[i]
+    delta = solve(K, rhs)[:, 0] * sc
+    lam = 1.0
+    while y[m - 1] + lam * delta[m - 1] <= 0.2 * y[m - 1]:
+        lam *= 0.5
+    return lam * delta
+
 
 
 @njit(cache=True, error_model="numpy")
@@ -202,55 +173,6 @@ def _metrics(loop, bound, n, y, mode, N, met_out, work):
         return FEW_MARKERS, math.nan
     # the up markers are T apart on the periodic run: the first is the last one less (count - 1) periods
     return OK, met[M_TLAST] - (met[M_NUP] - 1) * T
-
-
-@njit(cache=True, error_model="numpy")
-def core_levels(loop, bound, n, has_v, k2, y, mode, N, levels, J, tol, pre_tol, maxiter, pre):
-    """Newton and metrics at ``levels`` levels of N, 2N, ... steps per half period from y, in place.
-
-    ``pre``: first a Newton to ``pre_tol`` at N/2 from a forward-difference Jacobian at y (a first
-    guess), then a fresh one J at its orbit, from which every level's Newton starts (chord and
-    Broyden steps, on a copy); else J is that one (from a call before). Returns (status, levels
-    done, iterations, met (levels, N_METRICS), the first up marker after each level's mirror point
-    (levels,), J, kernel steps run)."""
-    d = y.shape[0] - 1
-    work = _work(n)
-    mets = np.full((levels, N_METRICS), np.nan)
-    marks = np.full(levels, np.nan)
-    iters = 0
-    G = np.empty(d)
-    if pre:
-        h = N // 2
-        fin, ok = _residual(loop, bound, n, y, mode, h, G, work)
-        if not fin:
-            return DIVERGED, 0, iters, mets, marks, J, work[5][0]
-        J = _jacobian(loop, bound, n, y, mode, h, G, _scales(y, n, has_v, k2), work)
-        status, it = _newton(loop, bound, n, has_v, k2, y, mode, h, J, G, ok, pre_tol, maxiter, work)
-        iters += it
-        if status != OK:
-            return status, 0, iters, mets, marks, J, work[5][0]
-        J = _jacobian(loop, bound, n, y, mode, h, G, _scales(y, n, has_v, k2), work)
-    chord = J.copy()  # Newton updates its Jacobian in place; J stays the difference quotient
-    for lev in range(levels):
-        M = N << lev
-        status, it = _newton(loop, bound, n, has_v, k2, y, mode, M, chord, G, None, tol, maxiter, work)
-        iters += it
-        if status != OK:
-            return status, lev, iters, mets, marks, J, work[5][0]
-        status, marks[lev] = _metrics(loop, bound, n, y, mode, M, mets[lev], work)
-        if status != OK:
-            return status, lev, iters, mets, marks, J, work[5][0]
-    return OK, levels, iters, mets, marks, J, work[5][0]
-
-
-@njit(cache=True, error_model="numpy")
-def fd_jacobian(loop, bound, n, has_v, k2, y, mode, N):
-    """The forward-difference Jacobian of the half-period residual at y, N steps per half period,
-    and the kernel steps run (NaN entries if a run diverged)."""
-    work = _work(n)
-    G = np.empty(y.shape[0] - 1)
-    _residual(loop, bound, n, y, mode, N, G, work)
-    return _jacobian(loop, bound, n, y, mode, N, G, _scales(y, n, has_v, k2), work), work[5][0]
 
 
 @njit(cache=True, error_model="numpy")
@@ -278,22 +200,3 @@ def section_runs(loop, bound, n, y, mode, N, tau):
     return times, states, work[5][0]
 
 
-@njit(cache=True, error_model="numpy")
-def phase_probe(loop, bound, n, has_v, k2, y, mode, N, J, tol, maxiter):
-    """The orbit solved again at N steps per half period with the step grid shifted by half a step
-    along it (from the point half a step after y, J as chord), and its metrics: the grid-phase part of
-    the error (``levels.phase_spread``). Returns (status, met, kernel steps)."""
-    work = _work(n)
-    X, modes, marks, met, rec, count = work
-    d = y.shape[0] - 1
-    ys = y.copy()
-    met_out = np.full(N_METRICS, np.nan)
-    if not _advance(loop, bound, n, y[:d], mode, 0.25 * y[d] / N, 1, False, False, X, modes, marks, met, rec, count):
-        return DIVERGED, met_out, count[0]
-    for q in range(d):
-        ys[q] = X[q] if q < n else X[n]
-    G = np.empty(d)
-    status, _ = _newton(loop, bound, n, has_v, k2, ys, mode, N, J.copy(), G, None, tol, maxiter, work)
-    if status == OK:
-        status, _ = _metrics(loop, bound, n, ys, mode, N, met_out, work)
-    return status, met_out, count[0]

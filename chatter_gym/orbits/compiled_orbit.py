@@ -25,7 +25,8 @@ from ..params import Loop, SuperTwisting
 from ..sim.batch import DEFAULT_STATE_BOUND
 from ..sim.controllers import controller_row
 from ..sim.realization import realize
-from .compiled import OK, core_levels, fd_jacobian, phase_probe, section_runs
+from .compiled import OK, section_runs
+from .compiled_levels import core_levels, fd_jacobian, phase_probe
 from .flow import PeriodRecording
 from .levels import QUANTITIES, depends_on_grid_phase, error_divisor, relative_change, step_doubling_error
 from .locked_orbit import LOCKED_STEPS, locked_result, locked_solve, locks_phase

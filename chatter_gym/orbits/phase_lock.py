@@ -32,9 +32,9 @@ import math
 import numpy as np
 from numba import njit
 
-from .compiled import (DIVERGED, FAILED_NEWTON, FD_STEP, FEW_MARKERS, K_TMARK, M_DIVERGED, M_NUP, M_TLAST, N_METRICS,
-                       NOISE_FLOOR, OK, WRONG_MODE, _advance, _scales, _work, section_runs)
-from .dense import solve
+from .compiled import (DIVERGED, FEW_MARKERS, M_DIVERGED, M_NUP, M_TLAST, N_METRICS, OK, _advance, _work, locked_residual,
+                       scales, section_runs)
+from .quasi_newton import LOCKED, fd_columns, quasi_newton
 from .section import crossing
 
 __all__ = ["PHASE", "locked_levels", "next_lock"]
@@ -43,101 +43,6 @@ __all__ = ["PHASE", "locked_levels", "next_lock"]
 PHASE = 0.25
 #: the metrics run's steps beyond one period
 METRIC_EXTRA = 3
-
-
-@njit(cache=True, error_model="numpy")
-def _residual(loop, bound, n, y, N, lock, F, work):
-    """F(y) = (phi_{T/2}(-z) - z, tau - lock T / (2N)) into F; returns (finite, end mode +1 after a marker)."""
-    X, modes, marks, met, rec, count = work
-    d = y.shape[0] - 1
-    T = y[d]
-    if not _advance(loop, bound, n, -y[:d], -1, 0.5 * T, N, False, False, X, modes, marks, met, rec, count):
-        return False, False
-    for q in range(d):
-        F[q] = (X[q] if q < n else X[n]) - y[q]
-    tau = marks[K_TMARK]  # the run's last up marker (NO_MARK, -1e300, if none)
-    seen = tau >= 0.0
-    F[d] = (tau if seen else 0.0) - lock * 0.5 * T / N
-    return True, seen and modes[0] == 1
-
-
-@njit(cache=True, error_model="numpy")
-def _jacobian(loop, bound, n, y, N, lock, F, sc, work):
-    """Forward differences of F at y (F given): (d+1) x (d+1), NaN if a run fails."""
-    m = y.shape[0]
-    J = np.empty((m, m))
-    Fp = np.empty(m)
-    for j in range(m):
-        yp = y.copy()
-        hj = FD_STEP * sc[j]
-        yp[j] += hj
-        fin, _ = _residual(loop, bound, n, yp, N, lock, Fp, work)
-        if not fin:
-            J[:, :] = np.nan
-            return J
-        for i in range(m):
-            J[i, j] = (Fp[i] - F[i]) / hj
-    return J
-
-
-@njit(cache=True, error_model="numpy")
-def _step(J, F, y, sc):
-    """The Newton step of the square system, rows and columns scaled by the unknowns' sizes, damped
-    so that T never shrinks below a fifth."""
-    m = y.shape[0]
-    K = np.empty((m, m))
-    rhs = np.empty((m, 1))
-    for i in range(m):
-        for j in range(m):
-            K[i, j] = J[i, j] * sc[j] / sc[i]
-        rhs[i, 0] = -F[i] / sc[i]
-    delta = solve(K, rhs)[:, 0] * sc
-    lam = 1.0
-    while y[m - 1] + lam * delta[m - 1] <= 0.2 * y[m - 1]:
-        lam *= 0.5
-    return lam * delta
-
-
-@njit(cache=True, error_model="numpy")
-def _newton(loop, bound, n, has_v, k2, y, N, lock, J, F, tol, maxiter, work, update=True):
-    """Quasi-Newton from y (F: the residual there), as :func:`.compiled._newton`: Broyden updates of J, a
-    fresh J where a step does not halve the residual, a stop at the first point whose step is below
-    ``tol`` without taking it. y, J and F in place; returns (status, iterations)."""
-    m = y.shape[0]
-    Fn = np.empty(m)
-    fin, ok = _residual(loop, bound, n, y, N, lock, F, work)
-    if not fin:
-        return DIVERGED, 0
-    last, wrong = math.inf, 0
-    for it in range(1, maxiter + 1):
-        sc = _scales(y, n, has_v, k2)
-        step = _step(J, F, y, sc)
-        size = np.max(np.abs(step) / sc)
-        if not math.isfinite(size):
-            return FAILED_NEWTON, it
-        if size <= tol or (size <= NOISE_FLOOR and size > 0.5 * last):
-            if ok:
-                return OK, it
-            wrong += 1  # twice in a row, as shooting.WRONG_MODE_FAILS
-            if wrong == 2:
-                return WRONG_MODE, it
-        else:
-            wrong = 0
-        yn = y + step
-        fin, ok = _residual(loop, bound, n, yn, N, lock, Fn, work)
-        if not fin:
-            return DIVERGED, it
-        if np.sum((Fn / sc) ** 2) > 0.25 * np.sum((F / sc) ** 2):
-            J[:, :] = _jacobian(loop, bound, n, yn, N, lock, Fn, _scales(yn, n, has_v, k2), work)
-            if not np.all(np.isfinite(J)):
-                return DIVERGED, it
-        elif update:
-            u = step / sc
-            J += np.outer(Fn - F - J @ step, u / sc) / np.sum(u * u)
-        y[:] = yn
-        F[:] = Fn
-        last = size
-    return FAILED_NEWTON, maxiter
 
 
 @njit(cache=True, error_model="numpy")
@@ -167,7 +72,7 @@ def _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work):
     m = y.shape[0]
     F = np.empty(m)
     nan = np.full((m, m), np.nan)
-    fin, ok = _residual(loop, bound, n, y, N, 0.0, F, work)  # F[d] = tau
+    fin, ok = locked_residual(loop, bound, n, y, 0.0, N, F, work)  # F[d] = tau
     if not fin:
         return DIVERGED, 0.0, 0, nan
     if not ok:
@@ -176,13 +81,13 @@ def _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work):
     lock = math.floor(0.5 * N) + PHASE  # a quarter period: N / 2 steps
     if not _shift(loop, bound, n, y, (F[m - 1] - lock * half / N) % half, N, work):
         return DIVERGED, lock, 0, nan
-    fin, ok = _residual(loop, bound, n, y, N, lock, F, work)
-    J = _jacobian(loop, bound, n, y, N, lock, F, _scales(y, n, has_v, k2), work)
+    fin, ok = locked_residual(loop, bound, n, y, lock, N, F, work)
+    J = fd_columns(LOCKED, loop, bound, n, y, lock, N, F, scales(y, n, has_v, k2), work)
     if not (fin and np.all(np.isfinite(J))):
         return DIVERGED, lock, 0, J
-    status, it = _newton(loop, bound, n, has_v, k2, y, N, lock, J, F, tol, maxiter, work)
+    status, it = quasi_newton(LOCKED, loop, bound, n, has_v, k2, y, lock, N, J, F, None, tol, maxiter, work, True)
     if status == OK:
-        J = _jacobian(loop, bound, n, y, N, lock, F, _scales(y, n, has_v, k2), work)
+        J = fd_columns(LOCKED, loop, bound, n, y, lock, N, F, scales(y, n, has_v, k2), work)
     return status, lock, it, J
 
 
@@ -207,7 +112,8 @@ def _level(loop, bound, n, has_v, k2, y, N, lock, chord, Nc, lock_c, delta, tol,
     y += delta * 2.0 ** -1.5
     J = chord.copy()
     J[m - 1, m - 1] += 0.5 * lock_c / Nc - 0.5 * lock / N  # d/dT of -lock T / (2N)
-    status, it = _newton(loop, bound, n, has_v, k2, y, N, lock, J, np.empty(m), tol, maxiter, work, False)
+    status, it = quasi_newton(LOCKED, loop, bound, n, has_v, k2, y, lock, N, J, np.empty(m), None, tol, maxiter,
+                              work, False)
     delta[:] = y - shifted
     return status, it
 
