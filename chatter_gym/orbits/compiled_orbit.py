@@ -9,7 +9,7 @@ every quantity of :data:`~chatter_gym.orbits.levels.QUANTITIES` moves by less th
 between the last two levels, as for shooting (:func:`~chatter_gym.orbits.levels.error_divisor`: 3
 for STA and PFSM, whose levels converge at order ~2.5, not RK4's 4; 15 for the relay), and, for STA
 and PFSM, by less than ``rtol`` when the last level is solved again with the step grid shifted by
-half a step (:func:`.compiled.phase_probe`, as :func:`~chatter_gym.orbits.levels.phase_spread`).
+half a step (:func:`.compiled_levels.phase_probe`, as :func:`~chatter_gym.orbits.levels.phase_spread`).
 
 Without a guess, the starts are the describing-function balances (for super-twisting with
 :math:`\rho = 1/2` from :func:`.sta_start.sta_balance` in numba; else ``harmonic_balance``'s
