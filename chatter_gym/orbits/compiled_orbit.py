@@ -25,10 +25,11 @@ from ..params import Loop, SuperTwisting
 from ..sim.batch import DEFAULT_STATE_BOUND
 from ..sim.controllers import controller_row
 from ..sim.realization import realize
-from .compiled import OK, section_runs
+from .compiled import OK, STATUS_MESSAGES, section_runs
 from .compiled_levels import core_levels, fd_jacobian, phase_probe
 from .flow import PeriodRecording
-from .levels import QUANTITIES, depends_on_grid_phase, error_divisor, relative_change, step_doubling_error
+from .levels import (QUANTITIES, depends_on_grid_phase, error_divisor, level_quantities, relative_change,
+                     step_doubling_error)
 from .locked_orbit import LOCKED_STEPS, locked_result, locked_solve, locks_phase
 from .results import OrbitResult
 from .section import marker_level, section_crossing
@@ -43,23 +44,11 @@ COMPILED_STEPS = 32
 #: moves the orbit by its discretisation error (~1e-5) anyway.
 PRE_TOL = 1e-4
 MAXITER = 30
-_STATUS = {1: "Newton did not converge", 2: "the loop diverged during shooting",
-           3: "Newton converged on a point whose end mode is not the orbit's",
-           4: "the orbit's run has fewer than three up markers (no oscillation)"}
 
 
 def compiled_steps(controller) -> int:
     """The default first level of :func:`compiled_orbit` for ``controller``."""
     return LOCKED_STEPS if locks_phase(controller) else COMPILED_STEPS
-
-
-def level_quantities(met: np.ndarray) -> dict:
-    """The quantities of one level from the kernel's raw metrics row: :func:`chatter_gym.sim.metrics.chattering_metrics`'s
-    definitions for an oscillating run (>= 3 up markers; tested equal to it), without its ~30 us of
-    small-array calls."""
-    span = met[2] - met[1]  # t_last - t_first
-    return {"period": span / (met[0] - 1), "amplitude": float(met[4]), "power": float(met[3] / span),
-            "first_harmonic": float(met[7] / met[8])}
 
 
 class _Packed:
@@ -112,7 +101,7 @@ def _solve(p: _Packed, controller, y, mode, steps, rtol, max_steps):
                                                       PRE_TOL, MAXITER, False)
         mets = np.vstack([finest, mets])
         iters += it
-    raise NewtonFailed(f"compiled shooting at {N} steps per half period: {_STATUS[status]}")
+    raise NewtonFailed(f"compiled shooting at {N} steps per half period: {STATUS_MESSAGES[status]}")
 
 
 def _result(loop, controller, p: _Packed, y, mode, N, q, err, J, tau, iters) -> OrbitResult:

@@ -17,10 +17,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import PowerFractional, SuperTwisting
-from .compiled import OK
+from .compiled import OK, STATUS_MESSAGES
 from .extrapolation import extrapolate
 from .flow import PeriodRecording
-from .levels import QUANTITIES
+from .levels import QUANTITIES, level_quantities
 from .phase_lock import locked_levels
 from .results import OrbitResult
 from .shooting import NewtonFailed, floquet
@@ -34,9 +34,6 @@ EXPONENTS, NEXT_ORDER = (1.5, 2.5), 3.0
 #: Levels of the first call (16 ... 128 by default: the estimate after them is ~3e-7 on the table cases).
 FIRST_LEVELS = 4
 MAXITER = 30
-_STATUS = {1: "Newton did not converge", 2: "the loop diverged during shooting",
-           3: "Newton converged on a point whose end mode is not the orbit's",
-           4: "the half period from the guess meets no up marker (no oscillation)"}
 # the levels' values: Newton's T, the level quantities (:func:`_values`), then the section crossing's time after
 # the mirror point (not extrapolated: the base point moves with the level) and its state
 _KEYS = ("T", "period", "amplitude", "power", "first_harmonic")
@@ -49,10 +46,9 @@ def locks_phase(controller) -> bool:
 
 
 def _values(mets: np.ndarray) -> np.ndarray:
-    """The level quantities of each level's raw metrics row, as
-    :func:`.compiled_orbit.level_quantities` defines them (period, amplitude, power, first harmonic)."""
-    span = mets[:, 2] - mets[:, 1]
-    return np.stack([span / (mets[:, 0] - 1), mets[:, 4], mets[:, 3] / span, mets[:, 7] / mets[:, 8]], axis=1)
+    """The level quantities (:func:`~chatter_gym.orbits.levels.level_quantities`) of each level's raw
+    metrics row: period, amplitude, power, first harmonic."""
+    return np.array([[q[k] for k in QUANTITIES] for q in map(level_quantities, mets)])
 
 
 def locked_solve(p, controller, y, steps: int, rtol: float, max_steps: int):
@@ -71,7 +67,7 @@ def locked_solve(p, controller, y, steps: int, rtol: float, max_steps: int):
             p.rows, p.bound, p.n, p.has_v, p.k2, y, N, lock, J, N0, lock0, delta, count, tol, MAXITER)
         iters += it
         if status != OK:
-            raise NewtonFailed(f"compiled shooting at {N} steps per half period: {_STATUS[status]}")
+            raise NewtonFailed(f"compiled shooting at {N} steps per half period: {STATUS_MESSAGES[status]}")
         rows.extend(np.concatenate([Ts[:, None], _values(mets), secs], axis=1))
         value, err = errors(np.array(rows))
         if max(err.values()) <= rtol or 2 * N > max_steps:
