@@ -43,6 +43,8 @@ COMPILED_STEPS = 32
 #: The first Newton (at half the first level's steps) stops at this relative step: the level after it
 #: moves the orbit by its discretisation error (~1e-5) anyway.
 PRE_TOL = 1e-4
+#: The first run resolves the loop's fastest time constant with at least this many steps.
+STEPS_PER_TIME_CONSTANT = 2
 MAXITER = 30
 
 
@@ -154,11 +156,27 @@ def compiled_orbit(loop: Loop, controller, *, guess=None, steps: int | None = No
     return best
 
 
+def resolved_steps(p: _Packed, T: float, steps: int, max_steps: int) -> int:
+    """``steps`` doubled (up to ``max_steps``) until a step of T / (2 steps) resolves the fastest time
+    constant of the loop with :data:`STEPS_PER_TIME_CONSTANT` steps: a coarser first run of RK4 can
+    diverge (a fast actuator at 16 steps per half period; docs/orbits.md, "Phase-locked levels")."""
+    h = 0.5 * T / steps
+    if h * STEPS_PER_TIME_CONSTANT * np.abs(p.r.A).sum(axis=1).max() <= 1.0:  # the row-sum norm bounds |eig|
+        return steps
+    rate = float(np.abs(np.linalg.eigvals(p.r.A)).max())
+    while 2 * steps <= max_steps and 0.5 * T / steps * STEPS_PER_TIME_CONSTANT * rate > 1.0:
+        steps *= 2
+    return steps
+
+
 def _solve_and_build(loop, controller, p: _Packed, y, mode, steps, rtol, max_steps) -> OrbitResult:
     if locks_phase(controller):  # phase-locked levels, extrapolated (locked_orbit)
         if mode != 1:  # the mirror point is on the orbit too, in mode +1
             y, mode = np.append(-y[:-1], y[-1]), 1
+        steps = resolved_steps(p, float(y[-1]), steps, max_steps)
         return locked_result(loop, controller, p, *locked_solve(p, controller, y, steps, rtol, max_steps))
+    # the unlocked levels run their first Newton at half the steps
+    steps = 2 * resolved_steps(p, float(y[-1]), max(steps // 2, 1), max_steps // 2)
     return _result(loop, controller, p, *_solve(p, controller, y, mode, steps, rtol, max_steps))
 
 

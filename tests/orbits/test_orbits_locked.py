@@ -12,7 +12,7 @@ from chatter_gym.orbits import orbit
 from chatter_gym.orbits.compiled_orbit import _Packed
 from chatter_gym.orbits.extrapolation import extrapolate, richardson_table
 from chatter_gym.orbits.level_study import levels
-from chatter_gym.orbits.locked_orbit import EXPONENTS, locks_phase
+from chatter_gym.orbits.locked_orbit import EXPONENTS, LOCKED_STEPS, locks_phase
 from chatter_gym.orbits.sta_start import quasi_linear_state
 from chatter_gym.params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 
@@ -106,3 +106,22 @@ def test_extrapolation_needs_two_levels():
         extrapolate([1.0], EXPONENTS, 3.0)
     value, err, col = extrapolate([1.1, 1.05], EXPONENTS, 3.0)  # two levels: no elimination, the raw levels' estimate
     assert col == 0 and value == 1.05 and err == pytest.approx(0.05 / (2 ** 1.5 - 1))
+
+
+def test_a_fast_actuator_gets_a_first_level_that_resolves_it():
+    """mu = 0.01 under a slow plant: at 16 steps per half period (T ~ 1.4 s) a step is ~4 actuator time
+    constants and RK4 diverged from the balance (NewtonFailed, as the unlocked path did at 32). The first
+    level is doubled until a step resolves 1/max|eig A| twice; the orbit is then shooting's."""
+    from chatter_gym.orbits.compiled_orbit import resolved_steps
+
+    mu = 0.01
+    loop = Loop.from_coefficients([1.0], [1.0, 0.98, 0.91], [1.0], [mu * mu, 2 * mu, 1.0])
+    ctrl = SuperTwisting(1.47, 1.81)
+    p = _Packed(loop, ctrl)
+    T = orbit(loop, ctrl, method="compiled", rtol=1e-6).period
+    assert resolved_steps(p, T, LOCKED_STEPS, 1 << 15) >= 64
+    assert resolved_steps(_Packed(*TABLE_II), 0.11, LOCKED_STEPS, 1 << 15) == LOCKED_STEPS  # resolved already
+    o = orbit(loop, ctrl, method="compiled", rtol=1e-8)
+    ref = orbit(loop, ctrl, rtol=1e-8)
+    for k in QTY:
+        assert abs(getattr(o, k) / getattr(ref, k) - 1) <= o.error[k] + ref.error[k], k
