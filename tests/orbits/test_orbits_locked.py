@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from chatter_gym.orbits import orbit
+from chatter_gym.orbits import NewtonFailed, orbit
 from chatter_gym.orbits.compiled_orbit import _Packed
 from chatter_gym.orbits.extrapolation import extrapolate, richardson_table
 from chatter_gym.orbits.level_study import levels
@@ -125,3 +125,25 @@ def test_a_fast_actuator_gets_a_first_level_that_resolves_it():
     ref = orbit(loop, ctrl, rtol=1e-8)
     for k in QTY:
         assert abs(getattr(o, k) / getattr(ref, k) - 1) <= o.error[k] + ref.error[k], k
+
+
+def test_compiled_agrees_with_shooting_on_random_sta_loops():
+    """Twelve random loops (plant 1/(s^2 + a1 s + a0), actuator 1/(mu s + 1)^2, seed 7; docs/orbits.md):
+    the compiled orbit converges on every one, and agrees with shooting's within the two estimates
+    wherever shooting's simulation guess oscillates (all but one)."""
+    rng = np.random.default_rng(7)
+    compared = 0
+    for _ in range(12):
+        a1, a0, mu = rng.uniform(0.1, 3), rng.uniform(0.1, 3), 10 ** rng.uniform(-2.5, -0.5)
+        ctrl = SuperTwisting(10 ** rng.uniform(-0.5, 1), 10 ** rng.uniform(-0.5, 1))
+        loop = Loop.from_coefficients([1.0], [1.0, a1, a0], [1.0], [mu * mu, 2 * mu, 1.0])
+        o = orbit(loop, ctrl, method="compiled", rtol=1e-8)
+        assert o.stable and max(o.error.values()) <= 1e-8
+        try:
+            ref = orbit(loop, ctrl, rtol=1e-8)
+        except NewtonFailed:  # its simulation from x0 = 1 does not oscillate
+            continue
+        compared += 1
+        for k in QTY:
+            assert abs(getattr(o, k) / getattr(ref, k) - 1) <= o.error[k] + ref.error[k], (a1, a0, mu, ctrl, k)
+    assert compared == 11
