@@ -32,18 +32,21 @@ import numpy as np
 from numba import njit
 
 from ..sim._kernel.driver import _run_one
-from ..sim._kernel.layout import K_TMARK, K_TPREV, M_DIVERGED, M_NUP, M_TLAST, N_METRICS, NO_MARK
+from ..sim._kernel.layout import K_TMARK, K_TPREV, M_DIVERGED, M_NEV, M_NUP, M_TLAST, N_METRICS, NO_MARK
 from .dense import solve
 
 __all__ = ["section_runs", "scales", "locked_residual", "locked_step", "OK", "FAILED_NEWTON", "DIVERGED",
-           "WRONG_MODE", "FEW_MARKERS", "STATUS_MESSAGES", "FD_STEP", "NOISE_FLOOR"]
+           "WRONG_MODE", "FEW_MARKERS", "SWITCHES", "M_NEV", "STATUS_MESSAGES", "FD_STEP", "NOISE_FLOOR"]
 
 #: status codes of the compiled shootings
 OK, FAILED_NEWTON, DIVERGED, WRONG_MODE, FEW_MARKERS = 0, 1, 2, 3, 4
+#: the locked levels' own: the orbit switches more than twice a period (:mod:`.phase_lock` holds one switch)
+SWITCHES = 5
 #: what each failing status means, for the error of the caller
 STATUS_MESSAGES = {FAILED_NEWTON: "Newton did not converge", DIVERGED: "the loop diverged during shooting",
                    WRONG_MODE: "Newton converged on a point whose end mode is not the orbit's",
-                   FEW_MARKERS: "the run met too few up markers (no oscillation)"}
+                   FEW_MARKERS: "the run met too few up markers (no oscillation)",
+                   SWITCHES: "the orbit switches more than twice a period (the lock holds one switch in place)"}
 #: forward-difference step, relative to each unknown's scale: the kernel's flow map is smooth to
 #: ~1e-12 (event times to 1e-13), so the step error ~eps and the round-off ~1e-12/eps balance here
 FD_STEP = 1e-6

@@ -30,7 +30,7 @@ from .compiled_levels import core_levels, fd_jacobian, phase_probe
 from .flow import PeriodRecording
 from .levels import (QUANTITIES, depends_on_grid_phase, error_divisor, level_quantities, relative_change,
                      step_doubling_error)
-from .locked_orbit import LOCKED_STEPS, locked_result, locked_solve, locks_phase
+from .locked_orbit import LOCKED_STEPS, LockUnsuitable, locked_result, locked_solve, locks_phase
 from .results import OrbitResult
 from .section import marker_level, section_crossing
 from .shooting import NewtonFailed, floquet, state_guess
@@ -173,8 +173,11 @@ def _solve_and_build(loop, controller, p: _Packed, y, mode, steps, rtol, max_ste
     if locks_phase(controller):  # phase-locked levels, extrapolated (locked_orbit)
         if mode != 1:  # the mirror point is on the orbit too, in mode +1
             y, mode = np.append(-y[:-1], y[-1]), 1
-        steps = resolved_steps(p, float(y[-1]), steps, max_steps)
-        return locked_result(loop, controller, p, *locked_solve(p, controller, y, steps, rtol, max_steps))
+        try:
+            locked = resolved_steps(p, float(y[-1]), steps, max_steps)
+            return locked_result(loop, controller, p, *locked_solve(p, controller, y, locked, rtol, max_steps))
+        except LockUnsuitable:  # more switches than the lock holds: the unlocked levels (and their probe)
+            steps = max(steps, COMPILED_STEPS)
     # the unlocked levels run their first Newton at half the steps
     steps = 2 * resolved_steps(p, float(y[-1]), max(steps // 2, 1), max_steps // 2)
     return _result(loop, controller, p, *_solve(p, controller, y, mode, steps, rtol, max_steps))

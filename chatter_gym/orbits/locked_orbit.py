@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import PowerFractional, SuperTwisting
-from .compiled import OK, STATUS_MESSAGES
+from .compiled import OK, STATUS_MESSAGES, SWITCHES
 from .extrapolation import extrapolate
 from .flow import PeriodRecording
 from .levels import QUANTITIES, level_quantities
@@ -25,7 +25,7 @@ from .phase_lock import locked_levels
 from .results import OrbitResult
 from .shooting import NewtonFailed, floquet
 
-__all__ = ["LOCKED_STEPS", "EXPONENTS", "NEXT_ORDER", "locks_phase", "locked_solve", "locked_result"]
+__all__ = ["LOCKED_STEPS", "EXPONENTS", "NEXT_ORDER", "LockUnsuitable", "locks_phase", "locked_solve", "locked_result"]
 
 #: First level, in steps per half period (the extrapolation is asymptotic from 16 on: docs/orbits.md).
 LOCKED_STEPS = 16
@@ -37,6 +37,11 @@ MAXITER = 30
 # the levels' values: Newton's T, the level quantities (:func:`_values`), then the section crossing's time after
 # the mirror point (not extrapolated: the base point moves with the level) and its state
 _KEYS = ("T", "period", "amplitude", "power", "first_harmonic")
+
+
+class LockUnsuitable(NewtonFailed):
+    """The orbit is not one the lock makes a clean series of (more than two switches a period): the
+    caller solves it at unlocked levels instead (:func:`.compiled_orbit.compiled_orbit`)."""
 
 
 def locks_phase(controller) -> bool:
@@ -67,7 +72,8 @@ def locked_solve(p, controller, y, steps: int, rtol: float, max_steps: int):
             p.rows, p.bound, p.n, p.has_v, p.k2, y, N, lock, J, N0, lock0, delta, count, tol, MAXITER)
         iters += it
         if status != OK:
-            raise NewtonFailed(f"compiled shooting at {N} steps per half period: {STATUS_MESSAGES[status]}")
+            kind = LockUnsuitable if status == SWITCHES else NewtonFailed
+            raise kind(f"compiled shooting at {N} steps per half period: {STATUS_MESSAGES[status]}")
         rows.extend(np.concatenate([Ts[:, None], _values(mets), secs], axis=1))
         value, err = errors(np.array(rows))
         if max(err.values()) <= rtol or 2 * N > max_steps:

@@ -32,8 +32,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .compiled import (DIVERGED, FEW_MARKERS, M_DIVERGED, M_NUP, M_TLAST, N_METRICS, OK, _advance, _work, locked_residual,
-                       scales, section_runs)
+from .compiled import (DIVERGED, FEW_MARKERS, M_DIVERGED, M_NEV, M_NUP, M_TLAST, N_METRICS, OK, SWITCHES, _advance, _work,
+                       locked_residual, scales, section_runs)
 from .quasi_newton import LOCKED, fd_columns, quasi_newton
 from .section import crossing
 
@@ -126,15 +126,16 @@ def _measure(loop, bound, n, y, N, lock, met_out, sec, work):
     1.25 and 2N + 1.25 steps in, each in the merged step the orbit's run takes; the first harmonic's
     period given as T until the second measures it) into met_out, then the section runs before the
     first marker (:func:`.compiled.section_runs`) and their crossing (:func:`.section.crossing`; the
-    marker level is 0): its time after the mirror point and state into sec (1 + d,). Returns whether
-    all ran."""
+    marker level is 0): its time after the mirror point and state into sec (1 + d,). Returns a status:
+    SWITCHES if the period holds other switches than the two the lock accounts for (their places in
+    their steps would drift from level to level, and the series would not hold)."""
     X, modes, marks, met, rec, count = work
     d = y.shape[0] - 1
     T = y[d]
     h = 0.5 * T / N
     K = int(lock) - 1
     if not _advance(loop, bound, n, -y[:d], -1, K * h, K, False, False, X, modes, marks, met, rec, count):
-        return False
+        return DIVERGED
     ys = y.copy()  # section_runs starts from the mirror point of its y: -ys[:d] = the state at K
     for q in range(d):
         ys[q] = -(X[q] if q < n else X[n])
@@ -142,7 +143,9 @@ def _measure(loop, bound, n, y, N, lock, met_out, sec, work):
     ok = _advance(loop, bound, n, -ys[:d], -1, steps * h, steps, True, True, X, modes, marks, met, rec, count, T)
     met_out[:] = met
     if not ok or met[M_NUP] < 2:
-        return False
+        return DIVERGED if met[M_DIVERGED] != 0.0 else FEW_MARKERS
+    if met[M_NEV] != 3:  # up at 1.25 steps, down half a period on, up at 2N + 1.25: nothing else
+        return SWITCHES
     # the first marker: the last one less the periods between (compiled._metrics)
     tt, ss, c = section_runs(loop, bound, n, ys, 1, N, met[M_TLAST] - (met[M_NUP] - 1) * T)
     count[0] += c
@@ -154,7 +157,7 @@ def _measure(loop, bound, n, y, N, lock, met_out, sec, work):
     state, t = crossing(g[0], g[1], g[2], tt, ss)
     sec[0] = t
     sec[1:] = state
-    return np.all(np.isfinite(sec))
+    return OK if np.all(np.isfinite(sec)) else DIVERGED
 
 
 @njit(cache=True, error_model="numpy")
@@ -180,8 +183,8 @@ def locked_levels(loop, bound, n, has_v, k2, y, N, lock, J, N0, lock0, delta, le
             status, it = _level(loop, bound, n, has_v, k2, y, N, lock, J, N0, lock0, delta, tol, maxiter, work)
         iters += it
         Ts[lev] = y[d]
-        if status == OK and not _measure(loop, bound, n, y, N, lock, mets[lev], secs[lev], work):
-            status = FEW_MARKERS if mets[lev, M_DIVERGED] == 0.0 else DIVERGED
+        if status == OK:
+            status = _measure(loop, bound, n, y, N, lock, mets[lev], secs[lev], work)
         if status != OK:
             break
     return status, N, lock, N0, lock0, iters, Ts, mets, secs, J, work[5][0]

@@ -147,3 +147,28 @@ def test_compiled_agrees_with_shooting_on_random_sta_loops():
         for k in QTY:
             assert abs(getattr(o, k) / getattr(ref, k) - 1) <= o.error[k] + ref.error[k], (a1, a0, mu, ctrl, k)
     assert compared == 11
+
+
+def test_an_orbit_with_more_switches_than_the_lock_holds_is_solved_unlocked(monkeypatch):
+    """The locked metrics run counts its events (up, down, up: 3 on every orbit measured). Where there
+    are more, the other switches' places in their steps drift between levels and the series does not
+    hold: the compiled path then solves the unlocked levels, with their grid-phase probe. (Forced here:
+    no paper loop has such an orbit.)"""
+    from chatter_gym.orbits import compiled_orbit as co
+    from chatter_gym.orbits import locked_orbit as lo
+    from chatter_gym.orbits.compiled import SWITCHES
+
+    def more_switches(*args):
+        out = list(original(*args))
+        out[0] = SWITCHES
+        return tuple(out)
+
+    original = lo.locked_levels
+    monkeypatch.setattr(lo, "locked_levels", more_switches)
+    loop, ctrl = TABLE_II
+    o = orbit(loop, ctrl, method="compiled", rtol=1e-6)
+    p = _Packed(loop, ctrl)
+    a, w = max(co._starts(loop, ctrl, p))
+    y = quasi_linear_state(p.r.A, p.r.Bu, p.r.C, a, w, p.has_v)
+    ref = co._result(loop, ctrl, p, *co._solve(p, ctrl, y, 1, co.COMPILED_STEPS, 1e-6, 1 << 15))
+    assert o.steps == ref.steps >= 256 and o.period == ref.period and o.error == ref.error
