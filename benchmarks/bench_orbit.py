@@ -10,7 +10,8 @@ both sides):
 * ``orbit (HB guess)``: ``harmonic_balance`` (timed too) and ``orbit(rtol=1e-6)`` from its stable solution
   of largest amplitude: no simulation at all;
 * ``compiled``: ``orbit(rtol=1e-6, method="compiled")``, shooting in one numba call over the kernel
-  (:mod:`chatter_gym.orbits.compiled_orbit`) from the describing-function balance (for STA in numba,
+  (:mod:`chatter_gym.orbits.compiled_orbit`; for STA phase-locked levels, extrapolated,
+  :mod:`chatter_gym.orbits.locked_orbit`) from the describing-function balance (for STA in numba,
   else ``harmonic_balance``, timed): no simulation;
 * ``exact()``, ``exact (sim guess)``, ``exact (HB guess)``, relays only (FOSMC without boundary layer):
   ``orbit(method="exact")``, the closed form of :mod:`chatter_gym.orbits.relay_exact`, from its own
