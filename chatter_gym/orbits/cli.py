@@ -29,7 +29,8 @@ def add_orbit_parser(subparsers) -> argparse.ArgumentParser:
                    help="initial sigma of the simulation guess (default 1; with --method exact or compiled and no "
                         "--x0, the describing-function balances are tried first, without a simulation)")
     g.add_argument("--steps", type=int, default=None,
-                   help="initial RK4 steps per shooting interval (default 64; --method compiled: 32 per half period)")
+                   help="initial RK4 steps per shooting interval (default 64; --method compiled: per half period, "
+                        "16 for STA and PFSM at rho = 1/2, else 32)")
     g.add_argument("--rtol", type=float, default=1e-10, help="convergence of the step doubling (default 1e-10)")
     g.add_argument("--asymmetric", action="store_true", help="shoot over the whole period (no half-period symmetry)")
     g.add_argument("--method", choices=("shooting", "exact", "compiled"), default="shooting",

@@ -32,11 +32,11 @@ from .levels import (QUANTITIES, depends_on_grid_phase, error_divisor, level_qua
                      step_doubling_error)
 from .locked_orbit import LOCKED_STEPS, LockUnsuitable, locked_result, locked_solve, locks_phase
 from .results import OrbitResult
-from .section import marker_level, section_crossing
+from .section import marker_level, section_crossing, time_from_base
 from .shooting import NewtonFailed, floquet, state_guess
 from .sta_start import quasi_linear_state, sta_balance
 
-__all__ = ["compiled_orbit", "compiled_steps", "COMPILED_STEPS", "level_quantities"]
+__all__ = ["compiled_orbit", "compiled_steps", "resolved_steps", "COMPILED_STEPS"]
 
 #: First level: steps per half period (the Newton before it runs at half of them).
 COMPILED_STEPS = 32
@@ -109,8 +109,7 @@ def _solve(p: _Packed, controller, y, mode, steps, rtol, max_steps):
 def _result(loop, controller, p: _Packed, y, mode, N, q, err, J, tau, iters) -> OrbitResult:
     d = y.size - 1
     z, T = y[:d].copy(), float(y[d])
-    # the first up marker after the mirror point (-z, -mode) is tau after it, i.e. tau + T/2 after z
-    t_sec = tau + 0.5 * T if tau < 0.5 * T else tau - 0.5 * T
+    t_sec = time_from_base(tau, T)  # tau: the first up marker after the mirror point (-z, -mode)
     times, states, _ = section_runs(p.rows, p.bound, p.n, y, mode, N, tau)
     sec, _ = section_crossing(states[:, :p.n] @ p.r.C - marker_level(controller), times, states)
     # the multipliers: a fresh forward-difference Jacobian at the orbit of the finest level (the

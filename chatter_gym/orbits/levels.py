@@ -38,6 +38,8 @@ def error_divisor(controller) -> float:
     if isinstance(controller, FirstOrderSMC):
         return RELAY_DIVISOR
     return POWER_DIVISOR if stretch_order(controller.rho) <= 4 else FIRST_ORDER_DIVISOR
+
+
 #: A first level that fails is retried with twice the steps, up to this many per shooting interval.
 COARSE_RETRY = 256
 

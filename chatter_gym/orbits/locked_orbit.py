@@ -23,6 +23,7 @@ from .flow import PeriodRecording
 from .levels import QUANTITIES, level_quantities
 from .phase_lock import locked_levels
 from .results import OrbitResult
+from .section import time_from_base
 from .shooting import NewtonFailed, floquet
 
 __all__ = ["LOCKED_STEPS", "EXPONENTS", "NEXT_ORDER", "LockUnsuitable", "locks_phase", "locked_solve", "locked_result"]
@@ -65,11 +66,11 @@ def locked_solve(p, controller, y, steps: int, rtol: float, max_steps: int):
     tol = min(max(1e-2 * rtol, 1e-13), 1e-8)  # each level's Newton error enters the extrapolation ~3 times
     y = np.array(y, dtype=float)
     count = min(FIRST_LEVELS, max(2, int(np.log2(max_steps // steps)) + 1))
-    N, lock, N0, lock0, J, delta = steps, 0.0, steps, 0.0, np.zeros((y.size, y.size)), np.zeros(y.size)
+    N, J, delta = 0, np.zeros((y.size, y.size)), np.zeros(y.size)  # N: the last level solved, none yet
     rows, iters = [], 0
     while True:
-        status, N, lock, N0, lock0, it, Ts, mets, secs, J, _ = locked_levels(
-            p.rows, p.bound, p.n, p.has_v, p.k2, y, N, lock, J, N0, lock0, delta, count, tol, MAXITER)
+        status, N, it, Ts, mets, secs, J, _ = locked_levels(p.rows, p.bound, p.n, p.has_v, p.k2, y, steps, N, J, delta,
+                                                            count, tol, MAXITER)
         iters += it
         if status != OK:
             kind = LockUnsuitable if status == SWITCHES else NewtonFailed
@@ -99,8 +100,7 @@ def locked_result(loop, controller, p, rows, value, err, y, N, J, iters) -> Orbi
     # the Jacobian of shooting's G = phi_{T/2}(z) + z is minus the locked residual's first d rows
     lam, half = floquet(-J[:d, :], True)
     z = y[:d].copy()
-    tau = float(rows[-1][len(_KEYS)])  # the crossing, after the mirror point (-z, -1): T/2 after z
-    t_sec = tau + 0.5 * float(y[d]) if tau < 0.5 * float(y[d]) else tau - 0.5 * float(y[d])
+    t_sec = time_from_base(float(rows[-1][len(_KEYS)]), float(y[d]))  # the crossing, after the mirror point
     return OrbitResult(loop=loop, controller=controller, period=T, amplitude=float(value[2]),
                        power=float(value[3]), first_harmonic=float(value[4]),
                        multipliers=tuple(complex(x) for x in lam), half_period_multipliers=tuple(complex(x) for x in half),

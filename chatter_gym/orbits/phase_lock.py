@@ -37,7 +37,7 @@ from .compiled import (DIVERGED, FEW_MARKERS, M_DIVERGED, M_NEV, M_NUP, M_TLAST,
 from .quasi_newton import LOCKED, fd_columns, quasi_newton
 from .section import crossing
 
-__all__ = ["PHASE", "locked_levels", "next_lock"]
+__all__ = ["PHASE", "locked_levels", "lock_of"]
 
 #: the up marker's place in its step
 PHASE = 0.25
@@ -68,50 +68,52 @@ def _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work):
     z moved along the flow until the marker lies ``lock`` = K + PHASE steps after its mirror point, K
     the whole steps of about a quarter period (mid-arc, where the flow map's Jacobian varies slowly
     along the orbit: it is the chord of every level after), then Newton from a forward-difference
-    Jacobian. y in place; returns (status, lock, iterations, the Jacobian at the orbit)."""
+    Jacobian. y in place; returns (status, iterations, the Jacobian at the orbit)."""
     m = y.shape[0]
     F = np.empty(m)
     nan = np.full((m, m), np.nan)
     fin, ok = locked_residual(loop, bound, n, y, 0.0, N, F, work)  # F[d] = tau
     if not fin:
-        return DIVERGED, 0.0, 0, nan
+        return DIVERGED, 0, nan
     if not ok:
-        return FEW_MARKERS, 0.0, 0, nan
+        return FEW_MARKERS, 0, nan
     half = 0.5 * y[m - 1]
-    lock = math.floor(0.5 * N) + PHASE  # a quarter period: N / 2 steps
+    lock = lock_of(N, N)
     if not _shift(loop, bound, n, y, (F[m - 1] - lock * half / N) % half, N, work):
-        return DIVERGED, lock, 0, nan
+        return DIVERGED, 0, nan
     fin, ok = locked_residual(loop, bound, n, y, lock, N, F, work)
     J = fd_columns(LOCKED, loop, bound, n, y, lock, N, F, scales(y, n, has_v, k2), work)
     if not (fin and np.all(np.isfinite(J))):
-        return DIVERGED, lock, 0, J
+        return DIVERGED, 0, J
     status, it = quasi_newton(LOCKED, loop, bound, n, has_v, k2, y, lock, N, J, F, None, tol, maxiter, work, True)
     if status == OK:
         J = fd_columns(LOCKED, loop, bound, n, y, lock, N, F, scales(y, n, has_v, k2), work)
-    return status, lock, it, J
+    return status, it, J
 
 
 @njit(cache=True, error_model="numpy")
-def next_lock(lock):
-    """The lock of the level with twice the steps: the same whole time before the marker, the marker
-    again PHASE into its step (the base point moves by PHASE of a new step along the orbit)."""
-    return 2.0 * (lock - PHASE) + PHASE
+def lock_of(N, N0):
+    """The lock of level N of a series from N0: about a quarter period of N0's whole steps (N0 // 2), the
+    same time before the marker at every level (N / N0 times as many steps), the marker PHASE into its
+    step; from one level to the next the base point moves by PHASE of a new step along the orbit."""
+    return (N // N0) * (N0 // 2) + PHASE
 
 
 @njit(cache=True, error_model="numpy")
-def _level(loop, bound, n, has_v, k2, y, N, lock, chord, Nc, lock_c, delta, tol, maxiter, work):
-    """The locked orbit at N steps per half period, ``lock`` (:func:`next_lock`), from that at N / 2 (y,
-    in place): z moved PHASE of a new step along the flow, plus the level before's correction ``delta``
-    over 2^1.5 (the leading term of the series), then chord Newton from the Jacobian of level Nc (its
+def _level(loop, bound, n, has_v, k2, y, N, chord, N0, delta, tol, maxiter, work):
+    """The locked orbit at N steps per half period of the series from N0, from that at N / 2 (y, in
+    place): z moved PHASE of a new step along the flow, plus the level before's correction ``delta``
+    over 2^1.5 (the leading term of the series), then chord Newton from the Jacobian of level N0 (its
     lock row's T entry moved to this level; Broyden's updates did not converge faster here). ``delta``
     becomes this level's correction. Returns (status, iterations)."""
     m = y.shape[0]
+    lock = lock_of(N, N0)
     if not _shift(loop, bound, n, y, PHASE * 0.5 * y[m - 1] / N, N, work):
         return DIVERGED, 0
     shifted = y.copy()
     y += delta * 2.0 ** -1.5
     J = chord.copy()
-    J[m - 1, m - 1] += 0.5 * lock_c / Nc - 0.5 * lock / N  # d/dT of -lock T / (2N)
+    J[m - 1, m - 1] += 0.5 * lock_of(N0, N0) / N0 - 0.5 * lock / N  # d/dT of -lock T / (2N)
     status, it = quasi_newton(LOCKED, loop, bound, n, has_v, k2, y, lock, N, J, np.empty(m), None, tol, maxiter,
                               work, False)
     delta[:] = y - shifted
@@ -161,13 +163,12 @@ def _measure(loop, bound, n, y, N, lock, met_out, sec, work):
 
 
 @njit(cache=True, error_model="numpy")
-def locked_levels(loop, bound, n, has_v, k2, y, N, lock, J, N0, lock0, delta, levels, tol, maxiter):
-    """``levels`` locked levels, each measured: from the guess y at N steps per half period if ``lock`` is
-    0 (the first level, :func:`_start`, whose Jacobian becomes J), else from the orbit y of level N with
-    its ``lock`` (J: the first level's, of N0 and lock0; ``delta``: its correction, :func:`_level`, zero
-    before the second level). y and delta in place. Returns (status, the last level's N
-    and lock, N0, lock0, iterations, each level's T (levels,), raw metrics (levels, N_METRICS), section
-    time and state (levels, 1 + d), J, kernel steps)."""
+def locked_levels(loop, bound, n, has_v, k2, y, N0, N, J, delta, levels, tol, maxiter):
+    """``levels`` locked levels of the series from N0 steps per half period, each measured: from the guess
+    y if N is 0 (the first level, N0, by :func:`_start`, whose Jacobian becomes J), else from the orbit y
+    of level N (J: level N0's; ``delta``: level N's correction, :func:`_level`, zero before the second
+    level). y and delta in place. Returns (status, the last level's N, iterations, each level's T
+    (levels,), raw metrics (levels, N_METRICS), section time and state (levels, 1 + d), J, kernel steps)."""
     work = _work(n)
     d = y.shape[0] - 1
     Ts = np.full(levels, np.nan)
@@ -175,16 +176,16 @@ def locked_levels(loop, bound, n, has_v, k2, y, N, lock, J, N0, lock0, delta, le
     secs = np.full((levels, 1 + d), np.nan)
     iters = 0
     for lev in range(levels):
-        if lock == 0.0:
-            status, lock, it, J = _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work)
-            N0, lock0 = N, lock
+        if N == 0:
+            N = N0
+            status, it, J = _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work)
         else:
-            N, lock = 2 * N, next_lock(lock)
-            status, it = _level(loop, bound, n, has_v, k2, y, N, lock, J, N0, lock0, delta, tol, maxiter, work)
+            N *= 2
+            status, it = _level(loop, bound, n, has_v, k2, y, N, J, N0, delta, tol, maxiter, work)
         iters += it
         Ts[lev] = y[d]
         if status == OK:
-            status = _measure(loop, bound, n, y, N, lock, mets[lev], secs[lev], work)
+            status = _measure(loop, bound, n, y, N, lock_of(N, N0), mets[lev], secs[lev], work)
         if status != OK:
             break
-    return status, N, lock, N0, lock0, iters, Ts, mets, secs, J, work[5][0]
+    return status, N, iters, Ts, mets, secs, J, work[5][0]

@@ -11,7 +11,7 @@ from numba import njit
 
 from ..params import FirstOrderSMC
 
-__all__ = ["marker_level", "section_crossing", "crossing"]
+__all__ = ["marker_level", "section_crossing", "crossing", "time_from_base"]
 
 
 def marker_level(controller) -> float:
@@ -20,6 +20,12 @@ def marker_level(controller) -> float:
     if isinstance(controller, FirstOrderSMC):
         return controller.hysteresis + controller.boundary_layer
     return 0.0
+
+
+def time_from_base(tau: float, T: float) -> float:
+    """The crossing's time after the base point z of a symmetric orbit, from its time ``tau`` after the
+    mirror point -z (which the orbit reaches T/2 after z), within one period."""
+    return tau + 0.5 * T if tau < 0.5 * T else tau - 0.5 * T
 
 
 def section_crossing(g, times: np.ndarray, states: np.ndarray):

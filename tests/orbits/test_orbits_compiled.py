@@ -14,6 +14,7 @@ from chatter_gym.hb import harmonic_balance, power_constant
 from chatter_gym.orbits import NewtonFailed, orbit
 from chatter_gym.orbits import compiled_orbit as co
 from chatter_gym.orbits.dense import eigvals_across
+from chatter_gym.orbits.levels import level_quantities
 from chatter_gym.orbits.sta_start import sta_balance
 from chatter_gym.params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 from chatter_gym.sim import LoopBatch, simulate, step_size
@@ -134,7 +135,7 @@ def test_level_quantities_are_chattering_metrics():
     finally:
         batch.chattering_metrics = original
     met = np.array([captured[c][0] for c in METRIC_COLUMNS])
-    q = co.level_quantities(met)
+    q = level_quantities(met)
     ref = chattering_metrics({c: np.array([met[i]]) for i, c in enumerate(METRIC_COLUMNS)})
     assert q["amplitude"] == m["amplitude"][0] == ref["amplitude"][0]
     assert q["power"] == ref["power"][0] and q["first_harmonic"] == ref["first_harmonic"][0]
