@@ -25,7 +25,10 @@ An orbit counts only if its own metrics are within 1e-6 of the reference too (it
 near a fold, HB's guess can lead Newton to the unstable orbit beside the stable one). The orbit's
 accuracy comes from its own Richardson estimate; the simulation setting is picked with the reference
 as the oracle, which a simulation-only user does not have. ``steps``/``calls``: kernel steps and
-kernel calls of one run (counted in an untimed pass). Beside the ratio of wall-clock times, the ratio of
+kernel calls of one run (counted in an untimed pass). The ratios come from the fastest valid orbit
+variant and the simulation timed once more, in alternating blocks (:func:`best_of_pair`: each side
+timed alone caught the machine in different spells, 6.7x and 10.1x for one case in two runs), and
+the ``sim`` column is that time. Beside the ratio of wall-clock times, the ratio of
 CPU times (on a loaded machine the long simulation waits for a core more often than the short orbit
 runs, so best-of-N wall-clock times favour the orbit) and of kernel steps (the work without either
 side's fixed costs). Goal: ratio >= 10.
@@ -74,6 +77,8 @@ NUMBA_CALLS = ((compiled_orbit, ("core_levels", "fd_jacobian", "phase_probe", "s
                (locked_orbit, ("locked_levels",)))
 #: best_of runs a call at least REPEAT times and until this many seconds have passed (at most MAX_RUNS)
 MIN_TOTAL, MAX_RUNS = 0.1, 1000
+#: best_of_pair's blocks, in seconds of one side's runs
+BLOCK = 0.01
 
 
 def one_thread(pin: bool = True) -> None:
@@ -96,6 +101,31 @@ def best_of(f, n=None):
         wall, cpu = min(wall, time.perf_counter() - t), min(cpu, time.process_time() - c)
         runs += 1
     return (wall, cpu), out
+
+
+def best_of_pair(f, g):
+    """:func:`best_of` of f and of g in alternating blocks (f for :data:`BLOCK` seconds, at least one
+    run, then g, ...) until each ran REPEAT times and g for :data:`MIN_TOTAL` seconds: the two best
+    times then come from the same spells of the machine, so their ratio does not depend on how loaded
+    it was when each was timed (two runs of 2026-12-22, each side timed alone, gave 6.7x and 10.1x
+    for one case), and each block's later runs are warm, as in :func:`best_of` (single calls
+    alternated ran the short orbit cold after the simulation's, 0.1-0.25 ms slower)."""
+    best = {f: [math.inf, math.inf, 0], g: [math.inf, math.inf, 0]}
+    spent = 0.0
+    while min(best[f][2], best[g][2]) < REPEAT or (spent < MIN_TOTAL and best[g][2] < MAX_RUNS):
+        for h in (f, g):
+            start = time.perf_counter()
+            while True:
+                t, c = time.perf_counter(), time.process_time()
+                h()
+                wall, cpu = time.perf_counter() - t, time.process_time() - c
+                b = best[h]
+                b[:] = [min(b[0], wall), min(b[1], cpu), b[2] + 1]
+                if time.perf_counter() - start >= BLOCK:
+                    break
+            if h is g:
+                spent += time.perf_counter() - start
+    return tuple(best[f][:2]), tuple(best[g][:2])
 
 
 @contextmanager
@@ -164,7 +194,8 @@ def exact_orbit(loop, ctrl, x0=None):
 
 def cheapest_simulation(loop, ctrl, ref, x0):
     """The setting with the fewest kernel steps (then calls) whose metrics are within TOL of the
-    reference, chosen from one counted run each (by work, not by a noisy time), then timed."""
+    reference, chosen from one counted run each (by work, not by a noisy time): (setting, error,
+    periods, counts, the call that runs it), or (None, the smallest error) if none is valid."""
     h = step_size(loop)
     tried = []
     for div in (1, 2, 4):
@@ -177,8 +208,11 @@ def cheapest_simulation(loop, ctrl, ref, x0):
     if not ok:
         return None, min(x[5] for x in tried)
     _, _, div, rtol, periods, err, s, n = min(ok, key=lambda x: x[:2])
-    t, _ = best_of(lambda: simulate(loop, ctrl, dt=step_size(loop) / div, rtol=rtol, periods=periods, x0=x0))
-    return (t, f"dt/{div} rtol {rtol:g} {periods}P", err, s.t_final * s.frequency / (2 * math.pi), n), None
+
+    def run():
+        return simulate(loop, ctrl, dt=step_size(loop) / div, rtol=rtol, periods=periods, x0=x0)
+
+    return (f"dt/{div} rtol {rtol:g} {periods}P", err, s.t_final * s.frequency / (2 * math.pi), n, run), None
 
 
 HEADER = (f"{'case':52s} {'lam':>5s} | {'orbit(sim)':>10s} {'err':>7s} | {'orbit(HB)':>9s} {'err':>7s} | "
@@ -229,8 +263,9 @@ def bench_case(label, loop, ctrl, x0) -> dict:
     if sim is None or not valid:
         return {**out, "line": f"{head} no valid {'simulation' if sim is None else 'orbit'} "
                                f"(best simulation error {best_err})"}
-    t_sim, setting, err, periods, n_sim = sim
-    best = valid[fastest]  # by wall-clock time, as the orbit variant counted
+    setting, err, periods, n_sim, run_sim = sim
+    # the ratio from the fastest orbit variant and the simulation timed alternately (best_of_pair)
+    best, t_sim = best_of_pair(variants[fastest], run_sim)
     out.update(periods=periods, cpu=t_sim[1] / best[1],
                steps=n_sim["steps"] / n_orb["steps"] if n_orb["steps"] else math.inf)  # the closed form: no steps
     return {**out, "line": f"{head} {t_sim[0] * 1e3:5.2f}ms {err:7.1e} {setting:>19s} {periods:7.0f} "

@@ -35,8 +35,9 @@ from ..sim._kernel.driver import _run_one
 from ..sim._kernel.layout import K_TMARK, K_TPREV, M_DIVERGED, M_NEV, M_NUP, M_TLAST, N_METRICS, NO_MARK
 from .dense import solve
 
-__all__ = ["section_runs", "scales", "locked_residual", "locked_step", "OK", "FAILED_NEWTON", "DIVERGED",
-           "WRONG_MODE", "FEW_MARKERS", "SWITCHES", "M_NEV", "STATUS_MESSAGES", "FD_STEP", "NOISE_FLOOR"]
+__all__ = ["section_runs", "scales", "resolved", "STEPS_PER_TIME_CONSTANT", "locked_residual", "locked_step", "OK",
+           "FAILED_NEWTON", "DIVERGED", "WRONG_MODE", "FEW_MARKERS", "SWITCHES", "M_NEV", "STATUS_MESSAGES", "FD_STEP",
+           "NOISE_FLOOR"]
 
 #: status codes of the compiled shootings
 OK, FAILED_NEWTON, DIVERGED, WRONG_MODE, FEW_MARKERS = 0, 1, 2, 3, 4
@@ -55,6 +56,8 @@ FD_STEP = 1e-6
 NOISE_FLOOR = 1e-9
 #: the metrics run, in periods from the mirror point: markers at ~1/4, 5/4, 9/4
 METRIC_PERIODS = 2.5
+#: The first run resolves the loop's fastest time constant with at least this many steps.
+STEPS_PER_TIME_CONSTANT = 2
 
 
 @njit(cache=True, error_model="numpy")
@@ -71,6 +74,23 @@ def _advance(loop, bound, n, z, mode, dur, N, measure, harmonic, X, modes, marks
     _run_one(X, modes, marks, loop, 0.0, dur / N, N, 0.0 if measure else np.inf, bound, rec, 0, met, n,
              harmonic, True)
     return met[M_DIVERGED] == 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def resolved(A, T, steps, max_steps):
+    """``steps`` doubled (up to ``max_steps``) until a step of T / (2 steps) resolves the fastest time
+    constant of the loop (state matrix A) with :data:`STEPS_PER_TIME_CONSTANT` steps: a coarser first
+    run of RK4 can diverge (a fast actuator at 16 steps per half period; docs/orbits.md, "Phase-locked
+    levels"). The row-sum norm, which bounds every |eig A|, is tried first."""
+    norm = 0.0
+    for i in range(A.shape[0]):
+        norm = max(norm, np.sum(np.abs(A[i])))
+    if 0.5 * T / steps * STEPS_PER_TIME_CONSTANT * norm <= 1.0:
+        return steps
+    rate = np.max(np.abs(np.linalg.eigvals(A.astype(np.complex128))))
+    while 2 * steps <= max_steps and 0.5 * T / steps * STEPS_PER_TIME_CONSTANT * rate > 1.0:
+        steps *= 2
+    return steps
 
 
 @njit(cache=True, error_model="numpy")

@@ -25,7 +25,7 @@ from ..params import Loop, SuperTwisting
 from ..sim.batch import DEFAULT_STATE_BOUND
 from ..sim.controllers import controller_row
 from ..sim.realization import realize
-from .compiled import OK, STATUS_MESSAGES, section_runs
+from .compiled import OK, STATUS_MESSAGES, resolved, section_runs
 from .compiled_levels import core_levels, fd_jacobian, phase_probe
 from .flow import PeriodRecording
 from .levels import (QUANTITIES, depends_on_grid_phase, error_divisor, level_quantities, relative_change,
@@ -43,8 +43,6 @@ COMPILED_STEPS = 32
 #: The first Newton (at half the first level's steps) stops at this relative step: the level after it
 #: moves the orbit by its discretisation error (~1e-5) anyway.
 PRE_TOL = 1e-4
-#: The first run resolves the loop's fastest time constant with at least this many steps.
-STEPS_PER_TIME_CONSTANT = 2
 MAXITER = 30
 
 
@@ -156,16 +154,8 @@ def compiled_orbit(loop: Loop, controller, *, guess=None, steps: int | None = No
 
 
 def resolved_steps(p: _Packed, T: float, steps: int, max_steps: int) -> int:
-    """``steps`` doubled (up to ``max_steps``) until a step of T / (2 steps) resolves the fastest time
-    constant of the loop with :data:`STEPS_PER_TIME_CONSTANT` steps: a coarser first run of RK4 can
-    diverge (a fast actuator at 16 steps per half period; docs/orbits.md, "Phase-locked levels")."""
-    h = 0.5 * T / steps
-    if h * STEPS_PER_TIME_CONSTANT * np.abs(p.r.A).sum(axis=1).max() <= 1.0:  # the row-sum norm bounds |eig|
-        return steps
-    rate = float(np.abs(np.linalg.eigvals(p.r.A)).max())
-    while 2 * steps <= max_steps and 0.5 * T / steps * STEPS_PER_TIME_CONSTANT * rate > 1.0:
-        steps *= 2
-    return steps
+    """:func:`.compiled.resolved` for the packed loop ``p``."""
+    return int(resolved(p.r.A, float(T), int(steps), int(max_steps)))
 
 
 def _solve_and_build(loop, controller, p: _Packed, y, mode, steps, rtol, max_steps) -> OrbitResult:
@@ -173,8 +163,7 @@ def _solve_and_build(loop, controller, p: _Packed, y, mode, steps, rtol, max_ste
         if mode != 1:  # the mirror point is on the orbit too, in mode +1
             y, mode = np.append(-y[:-1], y[-1]), 1
         try:
-            locked = resolved_steps(p, float(y[-1]), steps, max_steps)
-            return locked_result(loop, controller, p, *locked_solve(p, controller, y, locked, rtol, max_steps))
+            return locked_result(loop, controller, p, *locked_solve(p, controller, y, steps, rtol, max_steps))
         except LockUnsuitable:  # more switches than the lock holds: the unlocked levels (and their probe)
             steps = max(steps, COMPILED_STEPS)
     # the unlocked levels run their first Newton at half the steps

@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..params import FirstOrderSMC
 from ..sim.controllers import stretch_order
@@ -20,9 +21,9 @@ from .flow import LoopFlow
 from .shooting import (NOISE_FLOOR, NewtonFailed, _newton_step, _scales, fd_jacobian, fd_points, newton_orbit,
                        residual)
 
-__all__ = ["QUANTITIES", "level_quantities", "orbit_metrics", "relative_change", "step_doubling_error", "RELAY_DIVISOR",
-           "POWER_DIVISOR", "FIRST_ORDER_DIVISOR", "error_divisor", "phase_spread", "depends_on_grid_phase", "COARSE_RETRY",
-           "LevelEnd", "close_level", "next_level", "converge", "level_metrics"]
+__all__ = ["QUANTITIES", "quantity_values", "level_quantities", "orbit_metrics", "relative_change", "step_doubling_error",
+           "RELAY_DIVISOR", "POWER_DIVISOR", "FIRST_ORDER_DIVISOR", "error_divisor", "phase_spread", "depends_on_grid_phase",
+           "COARSE_RETRY", "LevelEnd", "close_level", "next_level", "converge", "level_metrics"]
 
 QUANTITIES = ("period", "amplitude", "power", "first_harmonic")
 #: |q_2N - q_N| / divisor is the error estimate of q_2N, 2^p - 1 for the levels' order p: 15 for the
@@ -44,13 +45,19 @@ def error_divisor(controller) -> float:
 COARSE_RETRY = 256
 
 
-def level_quantities(met: np.ndarray) -> dict:
-    """The quantities of one level from the kernel's raw metrics row: :func:`chatter_gym.sim.metrics.chattering_metrics`'s
-    definitions for an oscillating run (>= 2 up markers; tested equal to it), without its ~30 us of
-    small-array calls."""
+@njit(cache=True, error_model="numpy")
+def quantity_values(met):
+    """The level's :data:`QUANTITIES` (in that order) from the kernel's raw metrics row:
+    :func:`chatter_gym.sim.metrics.chattering_metrics`'s definitions for an oscillating run (>= 2 up
+    markers; tested equal to it), without its ~30 us of small-array calls; in numba, for the locked
+    levels' own call (:mod:`.phase_lock`)."""
     span = met[2] - met[1]  # t_last - t_first
-    return {"period": span / (met[0] - 1), "amplitude": float(met[4]), "power": float(met[3] / span),
-            "first_harmonic": float(met[7] / met[8])}
+    return np.array([span / (met[0] - 1), met[4], met[3] / span, met[7] / met[8]])
+
+
+def level_quantities(met: np.ndarray) -> dict:
+    """:func:`quantity_values` by name."""
+    return dict(zip(QUANTITIES, quantity_values(met).tolist()))
 
 
 def orbit_metrics(flow: LoopFlow, z, T: float, mode: int, steps_per_period: int) -> dict:

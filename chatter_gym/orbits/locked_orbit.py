@@ -18,26 +18,24 @@ import numpy as np
 
 from ..params import PowerFractional, SuperTwisting
 from .compiled import OK, STATUS_MESSAGES, SWITCHES
-from .extrapolation import extrapolate
 from .flow import PeriodRecording
-from .levels import QUANTITIES, level_quantities
-from .phase_lock import locked_levels
+from .levels import QUANTITIES
+from .phase_lock import EXPONENTS, NEXT_ORDER, locked_levels
 from .results import OrbitResult
 from .section import time_from_base
-from .shooting import NewtonFailed, floquet
+from .shooting import NewtonFailed
 
 __all__ = ["LOCKED_STEPS", "EXPONENTS", "NEXT_ORDER", "LockUnsuitable", "locks_phase", "locked_solve", "locked_result"]
 
 #: First level, in steps per half period (the extrapolation is asymptotic from 16 on: docs/orbits.md).
 LOCKED_STEPS = 16
-#: The exponents of the locked levels' error, in the step, and the order taken for what is left.
-EXPONENTS, NEXT_ORDER = (1.5, 2.5), 3.0
-#: Levels of the first call (16 ... 128 by default: the estimate after them is ~3e-7 on the table cases).
+#: Levels before the first estimate (16 ... 128 by default: the estimate after them is ~3e-7 on the table cases).
 FIRST_LEVELS = 4
 MAXITER = 30
-# the levels' values: Newton's T, the level quantities (:func:`_values`), then the section crossing's time after
-# the mirror point (not extrapolated: the base point moves with the level) and its state
-_KEYS = ("T", "period", "amplitude", "power", "first_harmonic")
+#: the levels' values (:func:`.phase_lock.locked_levels`' rows): Newton's T, the level quantities, then the
+#: section crossing's time after the mirror point (not extrapolated: the base point moves with the level)
+#: and its state
+_SECTION = 1 + len(QUANTITIES)
 
 
 class LockUnsuitable(NewtonFailed):
@@ -51,60 +49,33 @@ def locks_phase(controller) -> bool:
     return isinstance(controller, (SuperTwisting, PowerFractional)) and controller.rho == 0.5
 
 
-def _values(mets: np.ndarray) -> np.ndarray:
-    """The level quantities (:func:`~chatter_gym.orbits.levels.level_quantities`) of each level's raw
-    metrics row: period, amplitude, power, first harmonic."""
-    return np.array([[q[k] for k in QUANTITIES] for q in map(level_quantities, mets)])
-
-
 def locked_solve(p, controller, y, steps: int, rtol: float, max_steps: int):
     """The locked levels from the guess y (z on the arc of mode +1, T) until the extrapolation's estimate
-    is below rtol for every quantity, or the next level would pass ``max_steps`` (at least two levels).
-    The first numba call runs :data:`FIRST_LEVELS` levels (what rtol 1e-6 needs), each later call one.
-    Returns (values (levels, k), their extrapolation and its error (:func:`errors`), the finest y, its N,
-    the first level's Jacobian, iterations)."""
+    is below rtol for every quantity, or the next level would pass ``max_steps`` (at least two levels,
+    and :data:`FIRST_LEVELS` where max_steps allows): one numba call. Returns (the levels' rows, their
+    extrapolation, its error by quantity, the finest y, its N, the multipliers and half-period multipliers
+    (from the first level's Jacobian), iterations)."""
     tol = min(max(1e-2 * rtol, 1e-13), 1e-8)  # each level's Newton error enters the extrapolation ~3 times
     y = np.array(y, dtype=float)
-    count = min(FIRST_LEVELS, max(2, int(np.log2(max_steps // steps)) + 1))
-    N, J, delta = 0, np.zeros((y.size, y.size)), np.zeros(y.size)  # N: the last level solved, none yet
-    rows, iters = [], 0
-    while True:
-        status, N, it, Ts, mets, secs, J, _ = locked_levels(p.rows, p.bound, p.n, p.has_v, p.k2, y, steps, N, J, delta,
-                                                            count, tol, MAXITER)
-        iters += it
-        if status != OK:
-            kind = LockUnsuitable if status == SWITCHES else NewtonFailed
-            raise kind(f"compiled shooting at {N} steps per half period: {STATUS_MESSAGES[status]}")
-        rows.extend(np.concatenate([Ts[:, None], _values(mets), secs], axis=1))
-        value, err = errors(np.array(rows))
-        if max(err.values()) <= rtol or 2 * N > max_steps:
-            return np.array(rows), value, err, y, N, J, iters
-        count = 1
+    status, N, iters, rows, value, err, lam, half, _ = locked_levels(p.rows, p.bound, p.n, p.has_v, p.k2, y, steps,
+                                                                     FIRST_LEVELS, rtol, max_steps, tol, MAXITER)
+    if status != OK:
+        kind = LockUnsuitable if status == SWITCHES else NewtonFailed
+        raise kind(f"compiled shooting at {N} steps per half period: {STATUS_MESSAGES[status]}")
+    return rows, value, dict(zip(QUANTITIES, err.tolist())), y, N, (lam, half), iters
 
 
-def errors(values: np.ndarray):
-    """The extrapolated values of the levels ``values`` and the relative error estimate of each of
-    :data:`~chatter_gym.orbits.levels.QUANTITIES` (the period's: the larger of Newton's T and the
-    markers' period)."""
-    value, err, _ = extrapolate(values, EXPONENTS, NEXT_ORDER)
-    rel = err / np.maximum(np.abs(value), 1e-300)
-    out = dict(zip(_KEYS, rel[:len(_KEYS)]))
-    out["period"] = max(out["period"], out.pop("T"))
-    return value, {k: float(out[k]) for k in QUANTITIES}
-
-
-def locked_result(loop, controller, p, rows, value, err, y, N, J, iters) -> OrbitResult:
+def locked_result(loop, controller, p, rows, value, err, y, N, multipliers, iters) -> OrbitResult:
     """The :class:`OrbitResult` of :func:`locked_solve`'s levels."""
     d = y.size - 1
     T = float(value[0])
-    # the Jacobian of shooting's G = phi_{T/2}(z) + z is minus the locked residual's first d rows
-    lam, half = floquet(-J[:d, :], True)
+    lam, half = multipliers
     z = y[:d].copy()
-    t_sec = time_from_base(float(rows[-1][len(_KEYS)]), float(y[d]))  # the crossing, after the mirror point
+    t_sec = time_from_base(float(rows[-1][_SECTION]), float(y[d]))  # the crossing, after the mirror point
     return OrbitResult(loop=loop, controller=controller, period=T, amplitude=float(value[2]),
                        power=float(value[3]), first_harmonic=float(value[4]),
                        multipliers=tuple(complex(x) for x in lam), half_period_multipliers=tuple(complex(x) for x in half),
-                       symmetric=True, state=tuple(z), mode=1, section_state=tuple(float(x) for x in value[len(_KEYS) + 1:]),
+                       symmetric=True, state=tuple(z), mode=1, section_state=tuple(value[_SECTION + 1:].tolist()),
                        section_time=t_sec, steps=N, error=err, newton_iterations=iters,
                        measured_period=float(value[1]),
                        recording=PeriodRecording((loop, controller), z, 1, float(y[d]), 2 * N))

@@ -32,17 +32,27 @@ import math
 import numpy as np
 from numba import njit
 
-from .compiled import (DIVERGED, FEW_MARKERS, M_DIVERGED, M_NEV, M_NUP, M_TLAST, N_METRICS, OK, SWITCHES, _advance, _work,
-                       locked_residual, scales, section_runs)
+from .compiled import (DIVERGED, FAILED_NEWTON, FEW_MARKERS, M_DIVERGED, M_NEV, M_NUP, M_TLAST, N_METRICS, OK,
+                       SWITCHES, _advance, _work, locked_residual, resolved, scales, section_runs)
+from .extrapolation import extrapolated
+from .levels import QUANTITIES, quantity_values
 from .quasi_newton import LOCKED, fd_columns, quasi_newton
 from .section import crossing
+from .shooting import floquet
 
-__all__ = ["PHASE", "locked_levels", "lock_of"]
+__all__ = ["PHASE", "EXPONENTS", "NEXT_ORDER", "locked_levels", "lock_of", "series_error"]
 
 #: the up marker's place in its step
 PHASE = 0.25
 #: the metrics run's steps beyond one period
 METRIC_EXTRA = 3
+#: The exponents of the locked levels' error, in the step, and the order taken for what is left.
+EXPONENTS, NEXT_ORDER = (1.5, 2.5), 3.0
+#: the first level's Newton takes a fresh Jacobian where its steps are below this (relative): the
+#: multipliers' error from its base point is then below the first level's own (~1e-4, tested)
+JACOBIAN_TOL = 1e-5
+#: levels at most (N0 * 2^31 steps per half period: far past any max_steps)
+MAX_LEVELS = 32
 
 
 @njit(cache=True, error_model="numpy")
@@ -68,7 +78,8 @@ def _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work):
     z moved along the flow until the marker lies ``lock`` = K + PHASE steps after its mirror point, K
     the whole steps of about a quarter period (mid-arc, where the flow map's Jacobian varies slowly
     along the orbit: it is the chord of every level after), then Newton from a forward-difference
-    Jacobian. y in place; returns (status, iterations, the Jacobian at the orbit)."""
+    Jacobian (to ``tol``, < :data:`JACOBIAN_TOL`). y in place; returns (status, iterations, the
+    Jacobian at the orbit: within JACOBIAN_TOL of it)."""
     m = y.shape[0]
     F = np.empty(m)
     nan = np.full((m, m), np.nan)
@@ -85,10 +96,19 @@ def _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work):
     J = fd_columns(LOCKED, loop, bound, n, y, lock, N, F, scales(y, n, has_v, k2), work)
     if not (fin and np.all(np.isfinite(J))):
         return DIVERGED, 0, J
-    status, it = quasi_newton(LOCKED, loop, bound, n, has_v, k2, y, lock, N, J, F, None, tol, maxiter, work, True)
-    if status == OK:
+    # Broyden's steps from the guess's Jacobian converge slowly (a digit a step): Newton goes to
+    # JACOBIAN_TOL with them, the Jacobian is then taken afresh there (if Newton moved), the chord of
+    # the rest of the way and of every level after; its base is within JACOBIAN_TOL of the orbit
+    status, it = quasi_newton(LOCKED, loop, bound, n, has_v, k2, y, lock, N, J, F, ok, JACOBIAN_TOL, maxiter, work, True)
+    if status != OK:
+        return status, it, J
+    if it > 1:
         J = fd_columns(LOCKED, loop, bound, n, y, lock, N, F, scales(y, n, has_v, k2), work)
-    return status, it, J
+        if not np.all(np.isfinite(J)):
+            return DIVERGED, it, J
+    chord = J.copy()
+    status, more = quasi_newton(LOCKED, loop, bound, n, has_v, k2, y, lock, N, chord, F, True, tol, maxiter, work, False)
+    return status, it + more, J
 
 
 @njit(cache=True, error_model="numpy")
@@ -163,19 +183,51 @@ def _measure(loop, bound, n, y, N, lock, met_out, sec, work):
 
 
 @njit(cache=True, error_model="numpy")
-def locked_levels(loop, bound, n, has_v, k2, y, N0, N, J, delta, levels, tol, maxiter):
-    """``levels`` locked levels of the series from N0 steps per half period, each measured: from the guess
-    y if N is 0 (the first level, N0, by :func:`_start`, whose Jacobian becomes J), else from the orbit y
-    of level N (J: level N0's; ``delta``: level N's correction, :func:`_level`, zero before the second
-    level). y and delta in place. Returns (status, the last level's N, iterations, each level's T
-    (levels,), raw metrics (levels, N_METRICS), section time and state (levels, 1 + d), J, kernel steps)."""
+def _row(T, met, sec, out):
+    """A level's values into ``out``: Newton's T, :func:`~.levels.quantity_values`, the section time and state."""
+    out[0] = T
+    out[1:1 + len(QUANTITIES)] = quantity_values(met)
+    out[1 + len(QUANTITIES):] = sec
+
+
+@njit(cache=True, error_model="numpy")
+def series_error(rows):
+    """The extrapolation of the levels' ``rows`` (:func:`_row`; exponents :data:`EXPONENTS`, remainder of order
+    :data:`NEXT_ORDER`) and the relative error estimate of each of :data:`~.levels.QUANTITIES` (the
+    period's: the larger of Newton's T's and the markers' period's). Returns (value, error (4,))."""
+    value, err, _ = extrapolated(rows, np.array(EXPONENTS), NEXT_ORDER)
+    rel = err / np.maximum(np.abs(value), 1e-300)
+    out = rel[1:1 + len(QUANTITIES)].copy()
+    out[0] = max(out[0], rel[0])
+    return value, out
+
+
+@njit(cache=True, error_model="numpy")
+def locked_levels(loop, bound, n, has_v, k2, y, N0, first, rtol, max_steps, tol, maxiter):
+    """Locked levels of the series from N0 steps per half period (doubled until the loop is resolved,
+    :func:`.compiled.resolved`) from the guess y (the first by
+    :func:`_start`, whose Jacobian J is the chord of the others, :func:`_level`), each measured, until
+    the extrapolation's error estimate (:func:`series_error`) is below ``rtol`` for every quantity or
+    the next level would pass ``max_steps``, after at least ``first`` levels (two where max_steps allows
+    fewer). y in place (the finest
+    level's orbit). Returns (status, the last level's N, iterations, the levels' rows (levels, 6 + d:
+    :func:`_row`), their extrapolation, its error (4,), the multipliers and half-period multipliers
+    (:func:`~.shooting.floquet`, from J), kernel steps)."""
     work = _work(n)
     d = y.shape[0] - 1
-    Ts = np.full(levels, np.nan)
-    mets = np.full((levels, N_METRICS), np.nan)
-    secs = np.full((levels, 1 + d), np.nan)
-    iters = 0
-    for lev in range(levels):
+    N0 = resolved(loop[0], y[d], N0, max_steps)
+    levels = 1
+    while levels < first and N0 << levels <= max_steps:
+        levels += 1
+    first = max(2, levels)
+    rows = np.full((MAX_LEVELS, 2 + len(QUANTITIES) + d), np.nan)
+    met, sec = np.full(N_METRICS, np.nan), np.full(1 + d, np.nan)
+    delta = np.zeros(d + 1)
+    value, err = np.full(rows.shape[1], np.nan), np.full(len(QUANTITIES), np.nan)
+    J = np.zeros((d + 1, d + 1))
+    none = np.zeros(0, np.complex128)
+    N, iters = 0, 0
+    for lev in range(MAX_LEVELS):
         if N == 0:
             N = N0
             status, it, J = _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work)
@@ -183,9 +235,15 @@ def locked_levels(loop, bound, n, has_v, k2, y, N0, N, J, delta, levels, tol, ma
             N *= 2
             status, it = _level(loop, bound, n, has_v, k2, y, N, J, N0, delta, tol, maxiter, work)
         iters += it
-        Ts[lev] = y[d]
         if status == OK:
-            status = _measure(loop, bound, n, y, N, lock_of(N, N0), mets[lev], secs[lev], work)
+            status = _measure(loop, bound, n, y, N, lock_of(N, N0), met, sec, work)
         if status != OK:
-            break
-    return status, N, iters, Ts, mets, secs, J, work[5][0]
+            return status, N, iters, rows[:lev], value, err, none, none, work[5][0]
+        _row(y[d], met, sec, rows[lev])
+        if lev + 1 >= first:
+            value, err = series_error(rows[:lev + 1])
+            if np.max(err) <= rtol or 2 * N > max_steps:
+                # the Jacobian of shooting's G = phi_{T/2}(z) + z is minus the locked residual's first d rows
+                lam, half = floquet(-J[:d, :], True)
+                return status, N, iters, rows[:lev + 1], value, err, lam, half, work[5][0]
+    return FAILED_NEWTON, N, iters, rows, value, err, none, none, work[5][0]

@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from ..sim.batch import LoopBatch
 from ..params import FirstOrderSMC, Loop
@@ -187,19 +188,22 @@ def residual(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool):
     return G, bool(out.modes[0] == (-mode if symmetric else mode))
 
 
-def floquet(J: np.ndarray, symmetric: bool) -> tuple[np.ndarray, np.ndarray]:
-    r"""Non-trivial multipliers from the shooting Jacobian: ``(multipliers, half_period_multipliers)``.
+@njit(cache=True, error_model="numpy")
+def floquet(J, symmetric):
+    r"""Non-trivial multipliers from the shooting Jacobian: ``(multipliers, half_period_multipliers)``,
+    largest first (a stable sort: a complex pair keeps its order).
 
     Full period: eigenvalues of :math:`Q^\top D Q` (module docstring); symmetric orbits: those of the
     half-period map, whose squares are the full-period ones (``half`` is empty for ``symmetric=False``).
+    In numba, so that the compiled levels (:mod:`.phase_lock`) take them inside their call.
     """
     d = J.shape[0]
     D = (np.eye(d) - J[:, :d]) if symmetric else (np.eye(d) + J[:, :d])
     lam = eigvals_across(D, np.ascontiguousarray(J[:, -1]))
-    lam = lam[np.argsort(-np.abs(lam))]
+    lam = lam[np.argsort(-np.abs(lam), kind="mergesort")]
     if symmetric:
         return lam * lam, lam
-    return lam, np.zeros(0, complex)
+    return lam, np.zeros(0, np.complex128)
 
 
 def state_guess(guess, d: int):
