@@ -40,6 +40,8 @@ __all__ = ["compiled_orbit", "compiled_steps", "resolved_steps", "COMPILED_STEPS
 
 #: First level: steps per half period (the Newton before it runs at half of them).
 COMPILED_STEPS = 32
+#: c(1/2) of the super-twisting describing function (002 eq. 10), for :func:`.sta_start.sta_balance`
+C_HALF = power_constant(0.5)
 #: The first Newton (at half the first level's steps) stops at this relative step: the level after it
 #: moves the orbit by its discretisation error (~1e-5) anyway.
 PRE_TOL = 1e-4
@@ -68,7 +70,7 @@ def _starts(loop: Loop, controller, p: _Packed):
     if isinstance(controller, SuperTwisting) and controller.rho == 0.5 and controller.k2 > 0:
         W = loop.W
         w, a = sta_balance(np.asarray(W.num, dtype=float), np.asarray(W.den, dtype=float), controller.k1,
-                           controller.k2, power_constant(0.5))
+                           controller.k2, C_HALF)
         return list(zip(a, w))
     return [(s.amplitude, s.frequency) for s in harmonic_balance(loop, controller).solutions]
 

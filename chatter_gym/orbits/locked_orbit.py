@@ -74,7 +74,7 @@ def locked_result(loop, controller, p, rows, value, err, y, N, multipliers, iter
     t_sec = time_from_base(float(rows[-1][_SECTION]), float(y[d]))  # the crossing, after the mirror point
     return OrbitResult(loop=loop, controller=controller, period=T, amplitude=float(value[2]),
                        power=float(value[3]), first_harmonic=float(value[4]),
-                       multipliers=tuple(complex(x) for x in lam), half_period_multipliers=tuple(complex(x) for x in half),
+                       multipliers=tuple(lam.tolist()), half_period_multipliers=tuple(half.tolist()),
                        symmetric=True, state=tuple(z), mode=1, section_state=tuple(value[_SECTION + 1:].tolist()),
                        section_time=t_sec, steps=N, error=err, newton_iterations=iters,
                        measured_period=float(value[1]),

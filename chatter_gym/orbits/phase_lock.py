@@ -73,7 +73,7 @@ def _shift(loop, bound, n, y, dt, N, work):
 
 
 @njit(cache=True, error_model="numpy")
-def _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work, rate):
+def _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work):
     """The locked orbit at N steps per half period from a guess y = (z, T) with z on the arc of mode +1:
     z moved along the flow until the marker lies ``lock`` = K + PHASE steps after its mirror point, K
     the whole steps of about a quarter period (mid-arc, where the flow map's Jacobian varies slowly
@@ -107,8 +107,7 @@ def _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work, rate):
         if not np.all(np.isfinite(J)):
             return DIVERGED, it, J
     chord = J.copy()
-    status, more = quasi_newton(LOCKED, loop, bound, n, has_v, k2, y, lock, N, chord, F, True, tol, maxiter, work, False,
-                                rate)
+    status, more = quasi_newton(LOCKED, loop, bound, n, has_v, k2, y, lock, N, chord, F, True, tol, maxiter, work, False)
     return status, it + more, J
 
 
@@ -121,7 +120,7 @@ def lock_of(N, N0):
 
 
 @njit(cache=True, error_model="numpy")
-def _level(loop, bound, n, has_v, k2, y, N, chord, N0, delta, tol, maxiter, work, rate):
+def _level(loop, bound, n, has_v, k2, y, N, chord, N0, delta, tol, maxiter, work):
     """The locked orbit at N steps per half period of the series from N0, from that at N / 2 (y, in
     place): z moved PHASE of a new step along the flow, plus the level before's correction ``delta``
     over 2^1.5 (the leading term of the series), then chord Newton from the Jacobian of level N0 (its
@@ -136,7 +135,7 @@ def _level(loop, bound, n, has_v, k2, y, N, chord, N0, delta, tol, maxiter, work
     J = chord.copy()
     J[m - 1, m - 1] += 0.5 * lock_of(N0, N0) / N0 - 0.5 * lock / N  # d/dT of -lock T / (2N)
     status, it = quasi_newton(LOCKED, loop, bound, n, has_v, k2, y, lock, N, J, np.empty(m), None, tol, maxiter,
-                              work, False, rate)
+                              work, False)
     delta[:] = y - shifted
     return status, it
 
@@ -227,15 +226,14 @@ def locked_levels(loop, bound, n, has_v, k2, y, N0, first, rtol, max_steps, tol,
     value, err = np.full(rows.shape[1], np.nan), np.full(len(QUANTITIES), np.nan)
     J = np.zeros((d + 1, d + 1))
     none = np.zeros(0, np.complex128)
-    rate = np.zeros(1)  # the chord's contraction per step (quasi_newton's stopping rule), measured as it goes
     N, iters = 0, 0
     for lev in range(MAX_LEVELS):
         if N == 0:
             N = N0
-            status, it, J = _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work, rate)
+            status, it, J = _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work)
         else:
             N *= 2
-            status, it = _level(loop, bound, n, has_v, k2, y, N, J, N0, delta, tol, maxiter, work, rate)
+            status, it = _level(loop, bound, n, has_v, k2, y, N, J, N0, delta, tol, maxiter, work)
         iters += it
         if status == OK:
             status = _measure(loop, bound, n, y, N, lock_of(N, N0), met, sec, work)

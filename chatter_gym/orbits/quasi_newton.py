@@ -55,19 +55,15 @@ def fd_columns(kind, loop, bound, n, y, arg, N, G, sc, work):
 
 
 @njit(cache=True, error_model="numpy")
-def quasi_newton(kind, loop, bound, n, has_v, k2, y, arg, N, J, G, ok, tol, maxiter, work, update, rate=None):
-    r"""Quasi-Newton at N steps per half period from y with the Jacobian J (updated by Broyden's
+def quasi_newton(kind, loop, bound, n, has_v, k2, y, arg, N, J, G, ok, tol, maxiter, work, update):
+    """Quasi-Newton at N steps per half period from y with the Jacobian J (updated by Broyden's
     formula if ``update``, evaluated afresh where a step does not halve the residual); y, J and G in
     place. ``ok``: None to evaluate G at y first, else whether G (given) ends in the right mode.
 
     It stops at the first point whose Newton step is below ``tol`` relative (or below the noise
     floor and no longer shrinking), without taking that step or evaluating a residual after it: y
-    is then within the tolerance of the level's orbit, and G is the residual at y. With ``rate`` (a
-    1-array: the contraction per step, from an earlier solve with the same chord; 0 if none yet), it
-    also stops after taking a step s when :math:`\theta/(1-\theta)\,|s| \le` tol, the error left
-    after it for a contraction :math:`\theta` (the larger of rate and this solve's last ratio of
-    steps; Hairer and Wanner's stopping rule for simplified Newton), without the residual there (G is
-    then the last point's); rate[0] becomes the last ratio measured. Returns (status, iterations)."""
+    is then within the tolerance of the level's orbit, and G is the residual at y. Returns
+    (status, iterations)."""
     rows, cols = J.shape[0], y.shape[0]
     Gn = np.empty(rows)
     if ok is None:
@@ -94,13 +90,6 @@ def quasi_newton(kind, loop, bound, n, has_v, k2, y, arg, N, J, G, ok, tol, maxi
         else:
             wrong = 0
         yn = y + step
-        if rate is not None and ok:
-            theta = max(rate[0], size / last) if last < math.inf else rate[0]
-            if last < math.inf:
-                rate[0] = size / last
-            if 0.0 < theta < 1.0 and theta / (1.0 - theta) * size <= tol:
-                y[:] = yn
-                return OK, it
         fin, ok = _resid(kind, loop, bound, n, yn, arg, N, Gn, work)
         if not fin:
             return DIVERGED, it
