@@ -5,6 +5,13 @@ Predict it with harmonic balance (:mod:`chatter_gym.hb`), measure it in accurate
 (``gymnasium.make("Chattering-v0")``).
 """
 
+import os as _os
+
+from .numba_cache import clear_stale as _clear_stale
+
+if _os.environ.get("CHATTER_GYM_NUMBA_CHECK", "1") != "0":  # before any numba function loads its cache
+    _clear_stale()
+
 from .params import Disturbance, FirstOrderSMC, Loop, PowerFractional, SuperTwisting, TransferFunction
 from .sim import LoopBatch, SimulationResult, simulate, simulate_batch
 

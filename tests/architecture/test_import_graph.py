@@ -1,55 +1,23 @@
 """The house plan (docs/architecture.md): no import cycle among the project's modules, no star
 import, the numba kernel imported by the batch module only."""
 
-import ast
 from pathlib import Path
+
+from chatter_gym.numba_cache import import_graph, imports_of, project_modules
 
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("chatter_gym", "baselines", "agents")
 
 
-def _module_name(path: Path) -> str:
-    parts = list(path.relative_to(ROOT).with_suffix("").parts)
-    if parts[-1] == "__init__":
-        parts.pop()
-    return ".".join(parts)
-
-
-def _sources() -> dict[str, Path]:
-    return {_module_name(p): p for pkg in PACKAGES for p in sorted((ROOT / pkg).rglob("*.py"))}
-
-
-MODULES = _sources()
+MODULES = project_modules(ROOT, PACKAGES)
 
 
 def _imports(name: str, path: Path):
-    """(imported module, line, star) for every import statement at any depth, project modules only."""
-    is_pkg = path.name == "__init__.py"
-    base = name.split(".") if is_pkg else name.split(".")[:-1]
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
-        if isinstance(node, ast.Import):
-            for a in node.names:
-                yield a.name, node.lineno, False
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                stem = base[:len(base) - node.level + 1]
-                mod = ".".join(stem + ([node.module] if node.module else []))
-            else:
-                mod = node.module
-            for a in node.names:
-                sub = f"{mod}.{a.name}"
-                yield (sub if sub in MODULES else mod), node.lineno, a.name == "*"
+    return imports_of(name, path, MODULES)
 
 
 def _graph() -> dict[str, set[str]]:
-    g = {m: set() for m in MODULES}
-    for m, p in MODULES.items():
-        for target, _, _ in _imports(m, p):
-            while target and target not in MODULES:  # "import a.b.c" of a non-module attribute path
-                target = target.rpartition(".")[0]
-            if target and target != m:
-                g[m].add(target)
-    return g
+    return import_graph(MODULES)
 
 
 def _find_cycle(g: dict[str, set[str]]):
