@@ -12,8 +12,9 @@ clone has no caches; this bit the orbits' own development once, 2026-12-22).
 imports, directly or through other modules of the package (any import statement, at any depth of
 the file), so that numba compiles it afresh; numba tolerates the missing files. It runs when
 ``chatter_gym`` is imported, and costs one ``stat`` per source file when nothing changed since the
-last check (a stamp in the package's ``__pycache__``). ``CHATTER_GYM_NUMBA_CHECK=0`` turns it off;
-an unwritable install (no caches beside the sources) is left alone.
+last check (a stamp in the package's ``__pycache__``). ``CHATTER_GYM_NUMBA_CHECK=0`` turns it off.
+Only the caches beside the sources (numba's default) are searched: a ``NUMBA_CACHE_DIR``, or the
+user-wide directory numba falls back to for an unwritable install, is left alone.
 """
 
 from __future__ import annotations
