@@ -51,6 +51,11 @@ EXPONENTS, NEXT_ORDER = (1.5, 2.5), 3.0
 #: the first level's Newton takes a fresh Jacobian where its steps are below this (relative): the
 #: multipliers' error from its base point is then below the first level's own (~1e-4, tested)
 JACOBIAN_TOL = 1e-5
+#: a relative error d of a level's orbit moves its power (quadratic in sigma) by ~2 d, the other
+#: quantities by ~d: the factor on the Newton tolerance in the error estimate (:func:`series_error`;
+#: on a fast actuator, mu = 0.004, first level 1024, whose table error is ~1e-13, the orbit at rtol 1e-8,
+#: tol 1e-10, is 1.5e-10 (power) and 1.1e-10 (amplitude) off: tests/orbits/test_orbits_locked.py)
+NEWTON_SENSITIVITY = 2.0
 #: levels at most (N0 * 2^31 steps per half period: far past any max_steps)
 MAX_LEVELS = 32
 
@@ -191,12 +196,16 @@ def _row(T, met, sec, out):
 
 
 @njit(cache=True, error_model="numpy")
-def series_error(rows):
+def series_error(rows, tol):
     """The extrapolation of the levels' ``rows`` (:func:`_row`; exponents :data:`EXPONENTS`, remainder of order
     :data:`NEXT_ORDER`) and the relative error estimate of each of :data:`~.levels.QUANTITIES` (the
-    period's: the larger of Newton's T's and the markers' period's). Returns (value, error (4,))."""
-    value, err, _ = extrapolated(rows, np.array(EXPONENTS), NEXT_ORDER)
-    rel = err / np.maximum(np.abs(value), 1e-300)
+    period's: the larger of Newton's T's and the markers' period's): the table's, plus the levels'
+    Newton errors (each below ``tol``, relative) through the table's coefficients (their absolute sum,
+    2.99 for two eliminations) times :data:`NEWTON_SENSITIVITY`. Returns (value, error (4,))."""
+    exps = np.array(EXPONENTS)
+    value, err, _ = extrapolated(rows, exps, NEXT_ORDER)
+    coef, _, _ = extrapolated(np.eye(rows.shape[0]), exps, NEXT_ORDER)  # the value's weights on the levels
+    rel = err / np.maximum(np.abs(value), 1e-300) + NEWTON_SENSITIVITY * np.sum(np.abs(coef)) * tol
     out = rel[1:1 + len(QUANTITIES)].copy()
     out[0] = max(out[0], rel[0])
     return value, out
@@ -241,7 +250,7 @@ def locked_levels(loop, bound, n, has_v, k2, y, N0, first, rtol, max_steps, tol,
             return status, N, iters, rows[:lev], value, err, none, none, work[5][0]
         _row(y[d], met, sec, rows[lev])
         if lev + 1 >= first:
-            value, err = series_error(rows[:lev + 1])
+            value, err = series_error(rows[:lev + 1], tol)
             if np.max(err) <= rtol or 2 * N > max_steps:
                 # the Jacobian of shooting's G = phi_{T/2}(z) + z is minus the locked residual's first d rows
                 lam, half = floquet(-J[:d, :], True)

@@ -172,3 +172,20 @@ def test_an_orbit_with_more_switches_than_the_lock_holds_is_solved_unlocked(monk
     y = quasi_linear_state(p.r.A, p.r.Bu, p.r.C, a, w, p.has_v)
     ref = co._result(loop, ctrl, p, *co._solve(p, ctrl, y, 1, co.COMPILED_STEPS, 1e-6, 1 << 15))
     assert o.steps == ref.steps >= 256 and o.period == ref.period and o.error == ref.error
+
+
+def test_the_estimate_counts_the_levels_newton_error():
+    """A fast actuator (mu = 0.004; a random loop of seed 11's sweep) makes the first level 1024 steps per
+    half period: the table's error there is ~1e-13, and what is left is each level's Newton error (below
+    tol = 1e-2 rtol) through the table (its weights sum to 2.99). At rtol 1e-8 the orbit is 1.5e-10 off
+    an rtol 1e-11 one, where the table alone claimed 4e-13: the estimate now bounds it."""
+    a1, a0, mu = 0.5173976938276924, 1.4483368054793768, 0.003968672947013333
+    loop = Loop.from_coefficients([1.0], [1.0, a1, a0], [1.0], [mu * mu, 2 * mu, 1.0])
+    ctrl = SuperTwisting(5.044451465982367, 3.7840017256297327)
+    fine = orbit(loop, ctrl, method="compiled", rtol=1e-11)
+    o = orbit(loop, ctrl, method="compiled", rtol=1e-8)
+    assert o.steps >= 4096 and max(o.error.values()) <= 1e-8
+    true = {k: abs(getattr(o, k) / getattr(fine, k) - 1) for k in QTY}
+    assert max(true.values()) > 1e-11  # the Newton error is there to bound
+    for k in QTY:
+        assert true[k] <= o.error[k] + fine.error[k], (k, true[k], o.error[k])

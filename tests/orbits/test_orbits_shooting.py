@@ -153,3 +153,19 @@ def test_section_time_from_the_kernels_up_marker_agrees_with_the_recorded_period
     h = tr["t"][1] - tr["t"][0]
     assert tr["t"][0] == 0.0 and tr["t"][-1] == pytest.approx(o.period, rel=1e-12)
     assert abs(o.section_time - orbit_module._section_guess(LoopFlow(loop, ctrl), tr)) < 1e-4 * h
+
+
+def test_the_simulation_guess_survives_a_window_of_under_two_periods():
+    """A random STA loop (seed 11 of the locked path's sweep) whose describing-function period estimate
+    (1.06 s) is 2.6 times short of the orbit's (2.75 s): the guess's windows (5 estimates) hold under
+    two periods, and the recorded window met one up marker only, so its frequency was 0 and shooting
+    raised ZeroDivisionError. The guess now takes the settled windows' frequency there; the orbit is
+    the compiled path's within the two estimates."""
+    a1, a0, mu, k1, k2 = 2.944649553962186, 0.6930774378571302, 0.04050053178986901, 1.6804943063568132, 1.0713029050527891
+    loop = Loop.from_coefficients([1.0], [1.0, a1, a0], [1.0], [mu * mu, 2 * mu, 1.0])
+    ctrl = SuperTwisting(k1, k2)
+    ref = orbit(loop, ctrl, rtol=1e-8)
+    o = orbit(loop, ctrl, method="compiled", rtol=1e-8)
+    assert ref.period == pytest.approx(2.7535, rel=1e-4)
+    for k in ("period", "amplitude", "power", "first_harmonic"):
+        assert abs(getattr(o, k) / getattr(ref, k) - 1) <= o.error[k] + ref.error[k], k
