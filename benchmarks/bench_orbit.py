@@ -96,11 +96,17 @@ def best_of(f, n=None):
     out = None
     runs, start = 0, time.perf_counter()
     while runs < (n or REPEAT) or (time.perf_counter() - start < MIN_TOTAL and runs < MAX_RUNS):
-        t, c = time.perf_counter(), time.process_time()
-        out = f()
-        wall, cpu = min(wall, time.perf_counter() - t), min(cpu, time.process_time() - c)
+        w, c, out = _timed(f)
+        wall, cpu = min(wall, w), min(cpu, c)
         runs += 1
     return (wall, cpu), out
+
+
+def _timed(f):
+    """(wall-clock time, CPU time, result) of one call."""
+    t, c = time.perf_counter(), time.process_time()
+    out = f()
+    return time.perf_counter() - t, time.process_time() - c, out
 
 
 def best_of_pair(f, g):
@@ -116,9 +122,7 @@ def best_of_pair(f, g):
         for h in (f, g):
             start = time.perf_counter()
             while True:
-                t, c = time.perf_counter(), time.process_time()
-                h()
-                wall, cpu = time.perf_counter() - t, time.process_time() - c
+                wall, cpu, _ = _timed(h)
                 b = best[h]
                 b[:] = [min(b[0], wall), min(b[1], cpu), b[2] + 1]
                 if time.perf_counter() - start >= BLOCK:

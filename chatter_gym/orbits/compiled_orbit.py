@@ -33,7 +33,8 @@ from .levels import (QUANTITIES, depends_on_grid_phase, error_divisor, level_qua
 from .locked_orbit import LOCKED_STEPS, LockUnsuitable, locked_result, locked_solve, locks_phase
 from .results import OrbitResult
 from .section import marker_level, section_crossing, time_from_base
-from .shooting import NewtonFailed, floquet, state_guess
+from .dense import floquet
+from .shooting import NewtonFailed, state_guess
 from .sta_start import quasi_linear_state, sta_balance
 
 __all__ = ["compiled_orbit", "compiled_steps", "resolved_steps", "COMPILED_STEPS"]

@@ -30,7 +30,8 @@ from .flow import LoopFlow, advance_rows
 from .levels import orbit_metrics
 from .orbit import orbit
 from .results import Bifurcation, Branch
-from .shooting import DEFAULT_FD_STEP, NewtonFailed, _scales, floquet
+from .dense import floquet
+from .shooting import DEFAULT_FD_STEP, NewtonFailed, _scales
 
 __all__ = ["continuation"]
 

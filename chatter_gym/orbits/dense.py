@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["dot", "eigvals_across", "expm_apply", "expm_pade6", "matmul", "matvec", "norm1", "solve"]
+__all__ = ["dot", "eigvals_across", "floquet", "expm_apply", "expm_pade6", "matmul", "matvec", "norm1", "solve"]
 
 
 @njit(cache=True, error_model="numpy")
@@ -166,3 +166,22 @@ def eigvals_across(D, f):
             Q[i, j - 1] = (1.0 if i == j else 0.0) - beta * w[i] * w[j]
     M = matmul(Q.T.copy(), matmul(D, Q))
     return np.linalg.eigvals(M.astype(np.complex128))
+
+
+@njit(cache=True, error_model="numpy")
+def floquet(J, symmetric):
+    r"""Non-trivial multipliers from the shooting Jacobian: ``(multipliers, half_period_multipliers)``,
+    largest first (a stable sort: a complex pair keeps its order).
+
+    Full period: eigenvalues of :math:`Q^\top D Q` (:mod:`.shooting`'s docstring); symmetric orbits: those of the
+    half-period map, whose squares are the full-period ones (``half`` is empty for ``symmetric=False``).
+    In numba, so that the compiled levels (:mod:`.phase_lock`) take them inside their call; beside
+    :func:`eigvals_across`, so that they do not import the Python shooting.
+    """
+    d = J.shape[0]
+    D = (np.eye(d) - J[:, :d]) if symmetric else (np.eye(d) + J[:, :d])
+    lam = eigvals_across(D, np.ascontiguousarray(J[:, -1]))
+    lam = lam[np.argsort(-np.abs(lam), kind="mergesort")]
+    if symmetric:
+        return lam * lam, lam
+    return lam, np.zeros(0, np.complex128)

@@ -32,7 +32,8 @@ from .flow import LoopFlow, PeriodRecording
 from .results import OrbitResult
 from .section import marker_level, section_crossing
 from .levels import QUANTITIES, converge, orbit_metrics
-from .shooting import (DEFAULT_FD_STEP, NewtonFailed, default_symmetric, floquet, guess_from_hb, guess_from_simulation,
+from .dense import floquet
+from .shooting import (DEFAULT_FD_STEP, NewtonFailed, default_symmetric, guess_from_hb, guess_from_simulation,
                        state_guess)
 
 __all__ = ["orbit", "orbit_metrics", "marker_level", "QUANTITIES", "NewtonFailed"]

@@ -34,11 +34,11 @@ from numba import njit
 
 from .compiled import (DIVERGED, FAILED_NEWTON, FEW_MARKERS, M_DIVERGED, M_NEV, M_NUP, M_TLAST, N_METRICS, OK,
                        SWITCHES, _advance, _work, locked_residual, resolved, scales, section_runs)
+from .dense import floquet
 from .extrapolation import extrapolated
 from .levels import QUANTITIES, quantity_values
 from .quasi_newton import LOCKED, fd_columns, quasi_newton
 from .section import crossing
-from .shooting import floquet
 
 __all__ = ["PHASE", "EXPONENTS", "NEXT_ORDER", "locked_levels", "lock_of", "series_error"]
 
@@ -221,7 +221,7 @@ def locked_levels(loop, bound, n, has_v, k2, y, N0, first, rtol, max_steps, tol,
     fewer). y in place (the finest
     level's orbit). Returns (status, the last level's N, iterations, the levels' rows (levels, 6 + d:
     :func:`_row`), their extrapolation, its error (4,), the multipliers and half-period multipliers
-    (:func:`~.shooting.floquet`, from J), kernel steps)."""
+    (:func:`~.dense.floquet`, from J), kernel steps)."""
     work = _work(n)
     d = y.shape[0] - 1
     N0 = resolved(loop[0], y[d], N0, max_steps)

@@ -35,15 +35,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from ..sim.batch import LoopBatch
 from ..params import FirstOrderSMC, Loop
 from ..sim.stepsize import STEPS_PER_PERIOD, chattering_period_estimate, step_size
-from .dense import eigvals_across
 from .flow import LoopFlow
 
-__all__ = ["NewtonFailed", "shoot", "newton_orbit", "floquet", "guess_from_simulation", "guess_from_hb",
+__all__ = ["NewtonFailed", "shoot", "newton_orbit", "guess_from_simulation", "guess_from_hb",
            "fd_points", "fd_jacobian", "state_guess", "DEFAULT_FD_STEP", "NOISE_FLOOR"]
 
 #: Relative step of the central differences: the step study (docs/orbits.md) gives the multipliers of
@@ -186,24 +184,6 @@ def residual(flow: LoopFlow, z, T, mode: int, steps: int, symmetric: bool):
         raise NewtonFailed("the loop diverged during shooting")
     G = out.z[0] + z if symmetric else out.z[0] - z
     return G, bool(out.modes[0] == (-mode if symmetric else mode))
-
-
-@njit(cache=True, error_model="numpy")
-def floquet(J, symmetric):
-    r"""Non-trivial multipliers from the shooting Jacobian: ``(multipliers, half_period_multipliers)``,
-    largest first (a stable sort: a complex pair keeps its order).
-
-    Full period: eigenvalues of :math:`Q^\top D Q` (module docstring); symmetric orbits: those of the
-    half-period map, whose squares are the full-period ones (``half`` is empty for ``symmetric=False``).
-    In numba, so that the compiled levels (:mod:`.phase_lock`) take them inside their call.
-    """
-    d = J.shape[0]
-    D = (np.eye(d) - J[:, :d]) if symmetric else (np.eye(d) + J[:, :d])
-    lam = eigvals_across(D, np.ascontiguousarray(J[:, -1]))
-    lam = lam[np.argsort(-np.abs(lam), kind="mergesort")]
-    if symmetric:
-        return lam * lam, lam
-    return lam, np.zeros(0, np.complex128)
 
 
 def state_guess(guess, d: int):
