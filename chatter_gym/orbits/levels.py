@@ -13,11 +13,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from ..params import FirstOrderSMC
 from ..sim.controllers import stretch_order
 from .flow import LoopFlow
+from .quantities import QUANTITIES, level_quantities, quantity_values
 from .shooting import (NOISE_FLOOR, NewtonFailed, _newton_step, _scales, fd_jacobian, fd_points, newton_orbit,
                        residual)
 
@@ -25,7 +25,6 @@ __all__ = ["QUANTITIES", "quantity_values", "level_quantities", "orbit_metrics",
            "RELAY_DIVISOR", "POWER_DIVISOR", "FIRST_ORDER_DIVISOR", "error_divisor", "phase_spread", "depends_on_grid_phase",
            "COARSE_RETRY", "LevelEnd", "close_level", "next_level", "converge", "level_metrics"]
 
-QUANTITIES = ("period", "amplitude", "power", "first_harmonic")
 #: |q_2N - q_N| / divisor is the error estimate of q_2N, 2^p - 1 for the levels' order p: 15 for the
 #: relay (FOSMC), whose levels converge as h^4 (successive ratios 15-18); 3 for |sigma|^rho with a
 #: stretch of order m <= 4 (STA and PFSM at rho = 1/2, 1/3, 2/3, 3/4), whose levels converge at
@@ -43,21 +42,6 @@ def error_divisor(controller) -> float:
 
 #: A first level that fails is retried with twice the steps, up to this many per shooting interval.
 COARSE_RETRY = 256
-
-
-@njit(cache=True, error_model="numpy")
-def quantity_values(met):
-    """The level's :data:`QUANTITIES` (in that order) from the kernel's raw metrics row:
-    :func:`chatter_gym.sim.metrics.chattering_metrics`'s definitions for an oscillating run (>= 2 up
-    markers; tested equal to it), without its ~30 us of small-array calls; in numba, for the locked
-    levels' own call (:mod:`.phase_lock`)."""
-    span = met[2] - met[1]  # t_last - t_first
-    return np.array([span / (met[0] - 1), met[4], met[3] / span, met[7] / met[8]])
-
-
-def level_quantities(met: np.ndarray) -> dict:
-    """:func:`quantity_values` by name."""
-    return dict(zip(QUANTITIES, quantity_values(met).tolist()))
 
 
 def orbit_metrics(flow: LoopFlow, z, T: float, mode: int, steps_per_period: int) -> dict:

@@ -19,7 +19,7 @@ import numpy as np
 from ..params import PowerFractional, SuperTwisting
 from .compiled import OK, STATUS_MESSAGES, SWITCHES
 from .flow import PeriodRecording
-from .levels import QUANTITIES
+from .quantities import QUANTITIES
 from .phase_lock import EXPONENTS, NEXT_ORDER, locked_levels
 from .results import OrbitResult
 from .section import time_from_base

@@ -36,7 +36,7 @@ from .compiled import (DIVERGED, FAILED_NEWTON, FEW_MARKERS, M_DIVERGED, M_NEV, 
                        SWITCHES, _advance, _work, locked_residual, resolved, scales, section_runs)
 from .dense import floquet
 from .extrapolation import extrapolated
-from .levels import QUANTITIES, quantity_values
+from .quantities import QUANTITIES, quantity_values
 from .quasi_newton import LOCKED, fd_columns, quasi_newton
 from .section import crossing
 
@@ -189,7 +189,7 @@ def _measure(loop, bound, n, y, N, lock, met_out, sec, work):
 
 @njit(cache=True, error_model="numpy")
 def _row(T, met, sec, out):
-    """A level's values into ``out``: Newton's T, :func:`~.levels.quantity_values`, the section time and state."""
+    """A level's values into ``out``: Newton's T, :func:`~.quantities.quantity_values`, the section time and state."""
     out[0] = T
     out[1:1 + len(QUANTITIES)] = quantity_values(met)
     out[1 + len(QUANTITIES):] = sec
@@ -198,7 +198,7 @@ def _row(T, met, sec, out):
 @njit(cache=True, error_model="numpy")
 def series_error(rows, tol):
     """The extrapolation of the levels' ``rows`` (:func:`_row`; exponents :data:`EXPONENTS`, remainder of order
-    :data:`NEXT_ORDER`) and the relative error estimate of each of :data:`~.levels.QUANTITIES` (the
+    :data:`NEXT_ORDER`) and the relative error estimate of each of :data:`~.quantities.QUANTITIES` (the
     period's: the larger of Newton's T's and the markers' period's): the table's, plus the levels'
     Newton errors (each below ``tol``, relative) through the table's coefficients (their absolute sum,
     2.99 for two eliminations) times :data:`NEWTON_SENSITIVITY`. Returns (value, error (4,))."""

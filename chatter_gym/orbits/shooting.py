@@ -241,12 +241,11 @@ def guess_from_simulation(loop: Loop, controller, flow: LoopFlow, *, x0: float =
     else:
         raise NewtonFailed(f"the simulation from x0 did not settle in {max_windows} windows (a sliding mode, "
                            "chaos or a very slow transient): give a guess, e.g. an HB solution")
-    settled = cur
-    cur = b.advance(W, record_every=1)
-    f = float(cur["frequency"][0])
-    if not f > 0:  # one up marker in a window of under two periods (the estimate 2.6x short, 2026-12-22)
-        f = float(settled["frequency"][0])
-    T = 2 * math.pi / f
+    # the recorded window follows the settled period: at least three of them, so that it holds the two
+    # up markers its frequency needs where ``periods`` estimates do not (HB's estimate 2.6x short of the
+    # orbit's period: one marker, frequency 0, 2026-12-22); where they do, it is the window W as before
+    cur = b.advance(max(W, 3 * 2 * math.pi / float(cur["frequency"][0])), record_every=1)
+    T = 2 * math.pi / float(cur["frequency"][0])
     rec = cur["record"][0]
     rec = rec[np.isfinite(rec[:, 0])]
     t, s = rec[:, 0], rec[:, 1]

@@ -43,3 +43,7 @@ def test_the_orbits_caches_depend_on_the_kernel():
     closure = import_closure(import_graph(modules), "chatter_gym.orbits.phase_lock")
     assert {"chatter_gym.sim._kernel.driver", "chatter_gym.sim._kernel.field", "chatter_gym.orbits.quasi_newton",
             "chatter_gym.orbits.extrapolation"} <= closure
+    # and only them: the Python shooting, the simulator's API and HB are no part of the numba call, so
+    # editing them must not recompile it (quantity_values lives apart from levels for this)
+    assert not {"chatter_gym.orbits.shooting", "chatter_gym.orbits.levels", "chatter_gym.sim.batch",
+                "chatter_gym.hb"} & closure

@@ -159,8 +159,8 @@ def test_the_simulation_guess_survives_a_window_of_under_two_periods():
     """A random STA loop (seed 11 of the locked path's sweep) whose describing-function period estimate
     (1.06 s) is 2.6 times short of the orbit's (2.75 s): the guess's windows (5 estimates) hold under
     two periods, and the recorded window met one up marker only, so its frequency was 0 and shooting
-    raised ZeroDivisionError. The guess now takes the settled windows' frequency there; the orbit is
-    the compiled path's within the two estimates."""
+    raised ZeroDivisionError. The recorded window now holds three settled periods at least; the orbit
+    is the compiled path's within the two estimates."""
     a1, a0, mu, k1, k2 = 2.944649553962186, 0.6930774378571302, 0.04050053178986901, 1.6804943063568132, 1.0713029050527891
     loop = Loop.from_coefficients([1.0], [1.0, a1, a0], [1.0], [mu * mu, 2 * mu, 1.0])
     ctrl = SuperTwisting(k1, k2)
