@@ -65,7 +65,8 @@ def test_compiled_orbit_equals_shooting(loop, ctrl):
     for k in QTY:
         assert abs(getattr(o, k) / getattr(ref, k) - 1) <= o.error[k] + ref.error[k], k
     assert o.symmetric and o.stable == ref.stable
-    # multipliers from a forward-difference Jacobian at the finest level (shooting's: central, ~1e-5)
+    # multipliers from a forward-difference Jacobian at the first locked level (shooting's: central at
+    # the finest, ~1e-5): 4e-6 to 1.6e-5 apart on these loops
     np.testing.assert_allclose(np.abs(o.multipliers), np.abs(ref.multipliers), atol=1e-4)
     # the section state is the orbit's state on sigma = 0 (rising): the same point as shooting's
     scale = np.max(np.abs(ref.section_state))
