@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["richardson_table", "extrapolate", "eliminate", "extrapolated"]
+__all__ = ["richardson_table", "extrapolate", "eliminate", "extrapolated", "guarded"]
 
 
 @njit(cache=True, error_model="numpy")
@@ -35,6 +35,59 @@ def extrapolated(values, exponents, next_order):
         col = eliminate(col, exponents[j])
     p = exponents[k] if k < exponents.shape[0] else next_order
     return col[-1].copy(), np.abs(col[-1] - col[-2]) / (2.0 ** p - 1.0), k
+
+
+#: :func:`guarded`: a last difference shrunk by more than FAST 2^p (an order two above p's) is taken
+#: for a near coincidence, not for convergence; differences below NOISE relative, for rounding
+FAST, NOISE = 4.0, 1e-13
+
+
+@njit(cache=True, error_model="numpy")
+def guarded(values, exponents, next_order, safety):
+    r"""(value (k,), absolute error (k,)) of the levels ``values`` as :func:`extrapolated`, with an error
+    estimate that does not trust a single difference. With :math:`f = 2^p` (p the remainder's order),
+    :math:`d_1, d_2` the last column's last two differences (latest last) and :math:`\rho = d_1 / d_2`,
+    it is ``safety`` times
+
+    * :math:`d_2 / (\min(\rho, f) - 1)` where :math:`f/2 \le \rho \le` :data:`FAST` :math:`f`: the
+      differences shrink about as the remainder says (the table's estimate, or the observed ratio's
+      where it is slower);
+    * :math:`\max(d_2 / (f - 1), d_1 / (f (f - 1)))` where :math:`\rho` is larger: the last entry
+      landed close to the one before by chance (the remainder changing sign between the levels:
+      :math:`\rho = 444` on a random STA loop, whose entry was 28 times further off than the table
+      said), so what the last difference would have been had it shrunk by f;
+    * where :math:`\rho < f/2`, and where the column has one difference only, the largest of
+      :math:`d_2 / (f - 1)`, :math:`d_1 / (f - 1)` and the last entry less the previous column's (the
+      best extrapolant less the second best of the finest levels, as Bulirsch-Stoer's estimate: the
+      lower-order one's error, which bounds the higher-order one's where the series does not hold yet).
+
+    Differences below :data:`NOISE` relative count as shrinking. Measured on 99 random STA loops
+    (docs/orbits.md, "Phase-locked levels")."""
+    col = values.copy()
+    k = min(exponents.shape[0], values.shape[0] - 2)
+    second = col[-1].copy()
+    for j in range(k):
+        second = col[-1].copy()
+        col = eliminate(col, exponents[j])
+    p = exponents[k] if k < exponents.shape[0] else next_order
+    f = 2.0 ** p
+    d2 = np.abs(col[-1] - col[-2])
+    err = d2 / (f - 1.0)
+    if col.shape[0] >= 3:
+        d1 = np.abs(col[-2] - col[-3])
+        for q in range(err.shape[0]):
+            rho = d1[q] / max(d2[q], 1e-300)
+            if d1[q] <= NOISE * abs(col[-1, q]):  # rounding: the table's estimate, at rounding level too
+                continue
+            if rho > FAST * f:  # a near coincidence: what the last difference should have been
+                err[q] = max(err[q], d1[q] / (f * (f - 1.0)))
+            elif rho >= 0.5 * f:  # shrinking about as the remainder says
+                err[q] = d2[q] / (min(rho, f) - 1.0)
+            else:  # not yet: the lower-order extrapolant's error too
+                err[q] = max(err[q], d1[q] / (f - 1.0), abs(col[-1, q] - second[q]))
+    elif k > 0:
+        err = np.maximum(err, np.abs(col[-1] - second))
+    return col[-1].copy(), safety * err
 
 
 def _levels_2d(values) -> np.ndarray:

@@ -35,12 +35,12 @@ from numba import njit
 from .compiled import (DIVERGED, FAILED_NEWTON, FEW_MARKERS, M_DIVERGED, M_NEV, M_NUP, M_TLAST, N_METRICS, OK,
                        SWITCHES, _advance, _work, locked_residual, resolved, scales, section_runs)
 from .dense import floquet
-from .extrapolation import extrapolated
+from .extrapolation import extrapolated, guarded
 from .quantities import QUANTITIES, quantity_values
 from .quasi_newton import LOCKED, fd_columns, quasi_newton
 from .section import crossing
 
-__all__ = ["PHASE", "EXPONENTS", "NEXT_ORDER", "locked_levels", "lock_of", "series_error"]
+__all__ = ["PHASE", "EXPONENTS", "NEXT_ORDER", "SAFETY", "locked_levels", "lock_of", "series_error"]
 
 #: the up marker's place in its step
 PHASE = 0.25
@@ -56,6 +56,10 @@ JACOBIAN_TOL = 1e-5
 #: on a fast actuator, mu = 0.004, first level 1024, whose table error is ~1e-13, the orbit at rtol 1e-8,
 #: tol 1e-10, is 1.5e-10 (power) and 1.1e-10 (amplitude) off: tests/orbits/test_orbits_locked.py)
 NEWTON_SENSITIVITY = 2.0
+#: the factor on the table's guarded estimate (:func:`.extrapolation.guarded`): with it none of the
+#: errors of 99 random STA loops at rtol 1e-6, 1e-8 and 1e-10 exceeded its estimate, with 1 instead 0, 1
+#: and 2 did, by up to 1.3x (the table's own estimate: 2, 3 and 19, by up to 5x; docs/orbits.md)
+SAFETY = 2.0
 #: levels at most (N0 * 2^31 steps per half period: far past any max_steps)
 MAX_LEVELS = 32
 
@@ -199,11 +203,12 @@ def _row(T, met, sec, out):
 def series_error(rows, tol):
     """The extrapolation of the levels' ``rows`` (:func:`_row`; exponents :data:`EXPONENTS`, remainder of order
     :data:`NEXT_ORDER`) and the relative error estimate of each of :data:`~.quantities.QUANTITIES` (the
-    period's: the larger of Newton's T's and the markers' period's): the table's, plus the levels'
-    Newton errors (each below ``tol``, relative) through the table's coefficients (their absolute sum,
-    2.99 for two eliminations) times :data:`NEWTON_SENSITIVITY`. Returns (value, error (4,))."""
+    period's: the larger of Newton's T's and the markers' period's): the table's, guarded
+    (:func:`.extrapolation.guarded`, :data:`SAFETY`), plus the levels' Newton errors (each below
+    ``tol``, relative) through the table's coefficients (their absolute sum, 2.99 for two
+    eliminations) times :data:`NEWTON_SENSITIVITY`. Returns (value, error (4,))."""
     exps = np.array(EXPONENTS)
-    value, err, _ = extrapolated(rows, exps, NEXT_ORDER)
+    value, err = guarded(rows, exps, NEXT_ORDER, SAFETY)
     coef, _, _ = extrapolated(np.eye(rows.shape[0]), exps, NEXT_ORDER)  # the value's weights on the levels
     rel = err / np.maximum(np.abs(value), 1e-300) + NEWTON_SENSITIVITY * np.sum(np.abs(coef)) * tol
     out = rel[1:1 + len(QUANTITIES)].copy()

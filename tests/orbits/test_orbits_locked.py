@@ -7,12 +7,14 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.optimize import brentq
 
 from chatter_gym.orbits import NewtonFailed, orbit
 from chatter_gym.orbits.compiled_orbit import _Packed
-from chatter_gym.orbits.extrapolation import extrapolate, richardson_table
+from chatter_gym.orbits.extrapolation import extrapolate, guarded, richardson_table
 from chatter_gym.orbits.level_study import levels
 from chatter_gym.orbits.locked_orbit import EXPONENTS, LOCKED_STEPS, locks_phase
+from chatter_gym.orbits.phase_lock import SAFETY
 from chatter_gym.orbits.sta_start import quasi_linear_state
 from chatter_gym.params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 
@@ -108,6 +110,55 @@ def test_extrapolation_needs_two_levels():
     assert col == 0 and value == 1.05 and err == pytest.approx(0.05 / (2 ** 1.5 - 1))
 
 
+@pytest.mark.parametrize("b", [0.0, -0.2, 1.0])
+def test_the_guarded_estimate_bounds_a_remainder_that_changes_sign(b):
+    """Q_h = 1 + 0.3 h^1.5 + b h^2.5 + h^3 + e h^3.5 at four levels, e such that the remainder left after
+    the two eliminations takes the same value at the last column's two entries: the table's estimate
+    (their difference) is ~0 and the error is not; the guarded one (:func:`.extrapolation.guarded`,
+    with the locked levels' SAFETY) bounds it."""
+    h = 0.1 / 2.0 ** np.arange(4)
+
+    def values(e):
+        return 1.0 + 0.3 * h ** 1.5 + b * h ** 2.5 + h ** 3 + e * h ** 3.5
+
+    def last_difference(e):
+        col = richardson_table(values(e), EXPONENTS)[2]
+        return col[-1] - col[-2]
+
+    e = brentq(last_difference, -100.0, 100.0)
+    value, table_err, _ = extrapolate(values(e), EXPONENTS, 3.0)
+    g_value, g_err = guarded(values(e)[:, None], np.array(EXPONENTS), 3.0, SAFETY)
+    true = abs(value - 1.0)
+    assert g_value[0] == value
+    assert true > 1e-7 and table_err < 1e-6 * true  # the table alone: fooled
+    assert g_err[0] >= true
+
+
+def test_the_guarded_estimate_is_small_on_an_exact_series():
+    """No remainder: the value is exact, the last column's differences vanish (they "shrink as the
+    remainder says"), and so, to rounding, does the guarded estimate."""
+    h = 0.1 / 2.0 ** np.arange(5)
+    values = 1.0 + 0.3 * h ** 1.5 - 0.2 * h ** 2.5
+    g_value, g_err = guarded(values[:, None], np.array(EXPONENTS), 3.0, SAFETY)
+    assert abs(g_value[0] - 1.0) < 1e-15 and g_err[0] < 1e-14
+
+
+def test_the_estimate_holds_where_the_remainder_changes_sign():
+    """A random STA loop (1/s, actuator mu = 0.045; seed 101 of docs/orbits.md's sweep), whose first level
+    is resolved to 64 steps per half period: at rtol 1e-8 its levels 64 ... 512 gave a table estimate
+    of 7.9e-10 for a power 1.85e-9 off, the remainder changing sign between the levels. The guarded
+    estimate bounds every quantity."""
+    loop = Loop.from_coefficients((1.0,), (1.0, 0.0), (1.0,), (0.002016980684560558, 0.08982161620813907, 1.0))
+    ctrl = SuperTwisting(0.3559014174181824, 1.7768763054892087)
+    fine = orbit(loop, ctrl, method="compiled", rtol=1e-11)
+    o = orbit(loop, ctrl, method="compiled", rtol=1e-8)
+    assert o.steps == 512 and max(o.error.values()) <= 1e-8
+    true = {k: abs(getattr(o, k) / getattr(fine, k) - 1) for k in QTY}
+    assert true["power"] > 1e-9  # the error the table's estimate missed is there
+    for k in QTY:
+        assert true[k] <= o.error[k] + fine.error[k], (k, true[k], o.error[k])
+
+
 def test_a_fast_actuator_gets_a_first_level_that_resolves_it():
     """mu = 0.01 under a slow plant: at 16 steps per half period (T ~ 1.4 s) a step is ~4 actuator time
     constants and RK4 diverged from the balance (NewtonFailed, as the unlocked path did at 32). The first
@@ -189,3 +240,18 @@ def test_the_estimate_counts_the_levels_newton_error():
     assert max(true.values()) > 1e-11  # the Newton error is there to bound
     for k in QTY:
         assert true[k] <= o.error[k] + fine.error[k], (k, true[k], o.error[k])
+
+
+def test_the_estimate_study_replays_the_stopping_rule(monkeypatch):
+    """``python -m chatter_gym.orbits.estimate_study`` on the first eight loops of its first seed: the
+    guarded estimate, doubled, bounds every replayed error, at every rtol, within the levels run."""
+    from chatter_gym.orbits import estimate_study as study
+
+    monkeypatch.setattr(study, "SEEDS", (101,))
+    monkeypatch.setattr(study, "PER_SEED", 8)
+    tables = study.tables()
+    assert len(tables) >= 4
+    for rows in tables:
+        for rtol in study.RTOLS:
+            n, ratio = study.replay(rows, "guarded", SAFETY, rtol)
+            assert 4 <= n < study.LEVELS - 1 and ratio <= 1.0, (rtol, n, ratio)

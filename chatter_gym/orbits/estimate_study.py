@@ -1,0 +1,112 @@
+"""The locked levels' error estimate on random STA loops (docs/orbits.md, "Phase-locked levels"):
+``python -m chatter_gym.orbits.estimate_study`` (~1 min).
+
+For each of 120 random loops (seeds 101, 202, 303; four shapes: paper 000's 1/s under
+1/(mu s + 1)^2, a plant with a zero under a first-order actuator, a third-order plant, an integrator
+with a lag under an underdamped actuator; super-twisting or PFSM at rho = 1/2, gains over a decade
+and more) it solves nine locked levels from the first (:func:`.level_study.levels`, Newton to 1e-13),
+takes their full extrapolant as the truth, and replays the stopping rule of
+:func:`.phase_lock.locked_levels` at rtol 1e-6, 1e-8 and 1e-10 (levels until the estimate plus the
+Newton term is below rtol) with the table's estimate (:func:`.extrapolation.extrapolated`) and with
+the guarded one (:func:`.extrapolation.guarded`, at SAFETY and at 1): how many loops' errors exceed
+their estimate (where the error is 30 times above the truth's own estimate), by how much at worst,
+and the mean number of levels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..params import Loop, PowerFractional, SuperTwisting
+from .compiled import resolved
+from .compiled_orbit import _Packed
+from .extrapolation import extrapolated, guarded, richardson_table
+from .level_study import levels
+from .locked_orbit import EXPONENTS, LOCKED_STEPS, NEXT_ORDER
+from .orbit import orbit
+from .phase_lock import NEWTON_SENSITIVITY, SAFETY
+from .shooting import NewtonFailed
+
+SEEDS, PER_SEED, LEVELS, TOP = (101, 202, 303), 40, 9, 1 << 16
+RTOLS = (1e-6, 1e-8, 1e-10)
+#: the table's weights' absolute sum for two eliminations (the Newton term of phase_lock.series_error)
+WEIGHTS = 2.99
+
+
+def random_loop(rng):
+    """(loop, controller) of one of the four shapes of the module docstring (the draws in the order of
+    the sweep that found the loop of ``tests/orbits/test_orbits_locked.py``'s sign-change test)."""
+    kind = rng.integers(4)
+    if kind == 0:
+        loop = Loop.second_order_actuator(10 ** rng.uniform(-3, 0))
+    elif kind == 1:
+        b0, a1, a0, mu = rng.uniform(0.2, 3), rng.uniform(0.1, 3), rng.uniform(0.1, 3), 10 ** rng.uniform(-2.5, -0.5)
+        loop = Loop.from_coefficients((1.0, b0), (1.0, a1, a0), (1.0,), (mu, 1.0))
+    elif kind == 2:
+        a, mu = rng.uniform(0.2, 3, size=3), 10 ** rng.uniform(-2.5, -0.5)
+        loop = Loop.from_coefficients((1.0,), (1.0, *a), (1.0,), (mu * mu, 2 * mu, 1.0))
+    else:
+        tau, mu, zeta = rng.uniform(0.05, 2), 10 ** rng.uniform(-2.5, -0.5), rng.uniform(0.3, 1)
+        loop = Loop.from_coefficients((1.0,), (tau, 1.0, 0.0), (1.0,), (mu * mu, 2 * zeta * mu, 1.0))
+    if rng.uniform() < 0.8:
+        return loop, SuperTwisting(10 ** rng.uniform(-0.5, 1.3), 10 ** rng.uniform(-0.5, 1.5))
+    return loop, PowerFractional(10 ** rng.uniform(-0.5, 1), 0.5)
+
+
+def tables() -> list[np.ndarray]:
+    """The nine-level tables (levels, T / amplitude / power / first harmonic) of the random loops that
+    have a stable orbit from the describing-function balance."""
+    out = []
+    for seed in SEEDS:
+        rng = np.random.default_rng(seed)
+        for _ in range(PER_SEED):
+            loop, ctrl = random_loop(rng)
+            try:
+                period = orbit(loop, ctrl, method="compiled", rtol=1e-6).period
+                n0 = int(resolved(_Packed(loop, ctrl).rows[0], period, LOCKED_STEPS, TOP))
+                rows = levels(loop, ctrl, min(n0 << (LEVELS - 1), TOP))
+            except NewtonFailed:  # no describing-function balance, or none stable
+                continue
+            if len(rows) == LEVELS and np.all(np.isfinite(rows)):
+                out.append(rows)
+    return out
+
+
+def _estimate(rows, rule: str, safety: float):
+    exps = np.asarray(EXPONENTS, dtype=float)
+    if rule == "table":
+        value, err, _ = extrapolated(rows, exps, NEXT_ORDER)
+    else:
+        value, err = guarded(rows, exps, NEXT_ORDER, safety)
+    return value, err / np.abs(value)
+
+
+def replay(rows, rule: str, safety: float, rtol: float):
+    """(levels used, true error / estimate, worst over the quantities, or 0 where the truth is too
+    close to tell) of the stopping rule at rtol."""
+    truth_cols = richardson_table(rows, EXPONENTS)
+    truth = truth_cols[-1][-1]
+    truth_err = np.max(np.abs(truth_cols[-1][-1] - truth_cols[-1][-2]) / 7 / np.abs(truth))
+    newton = NEWTON_SENSITIVITY * WEIGHTS * min(max(1e-2 * rtol, 1e-13), 1e-8)
+    for n in range(4, len(rows) - 1):
+        value, est = _estimate(rows[:n], rule, safety)
+        est = est + newton
+        if np.max(est) <= rtol:
+            break
+    true = np.abs(value / truth - 1)
+    return n, (float(np.max(true / est)) if np.max(true) > 30 * truth_err else 0.0)
+
+
+def main() -> None:
+    rows = tables()
+    print(f"{len(rows)} random loops with a stable orbit, levels N0 ... 2^{LEVELS - 1} N0 per half period")
+    for rtol in RTOLS:
+        for rule, safety in (("table", 1.0), ("guarded", 1.0), ("guarded", SAFETY)):
+            runs = [replay(r, rule, safety, rtol) for r in rows]
+            ratios = np.array([x for _, x in runs])
+            print(f"  rtol {rtol:.0e}, {rule:7s} x{safety:g}: estimate exceeded on {int(np.sum(ratios > 1)):2d} "
+                  f"(worst {ratios.max():.2f}x), mean levels {np.mean([n for n, _ in runs]):.2f}")
+
+
+if __name__ == "__main__":
+    main()
