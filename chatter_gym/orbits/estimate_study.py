@@ -1,23 +1,25 @@
-"""The locked levels' error estimate on random STA loops (docs/orbits.md, "Phase-locked levels"):
-``python -m chatter_gym.orbits.estimate_study`` (~1 min).
+"""The orbits' error estimates on random loops (docs/orbits.md, "Error estimates on random loops"):
+``python -m chatter_gym.orbits.estimate_study`` (~15 s).
 
-For each of 120 random loops (seeds 101, 202, 303; four shapes: paper 000's 1/s under
-1/(mu s + 1)^2, a plant with a zero under a first-order actuator, a third-order plant, an integrator
-with a lag under an underdamped actuator; super-twisting or PFSM at rho = 1/2, gains over a decade
-and more) it solves nine locked levels from the first (:func:`.level_study.levels`, Newton to 1e-13),
-takes their full extrapolant as the truth, and replays the stopping rule of
-:func:`.phase_lock.locked_levels` at rtol 1e-6, 1e-8 and 1e-10 (levels until the estimate plus the
-Newton term is below rtol) with the table's estimate (:func:`.extrapolation.extrapolated`) and with
-the guarded one (:func:`.extrapolation.guarded`, at SAFETY and at 1): how many loops' errors exceed
-their estimate (where the error is 30 times above the truth's own estimate), by how much at worst,
-and the mean number of levels.
+First the default ``orbit`` (shooting, its step-doubling estimate) at rtol 1e-8 on the random loops
+of the first seed, against the relay's closed form (their controller a relay) and against the locked
+levels at rtol 1e-11 (STA and PFSM). Then the locked levels' own estimate: for each of 120 random
+loops (seeds 101, 202, 303; four shapes: paper 000's 1/s under 1/(mu s + 1)^2, a plant with a zero
+under a first-order actuator, a third-order plant, an integrator with a lag under an underdamped
+actuator; super-twisting or PFSM at rho = 1/2, gains over a decade and more) it solves nine locked
+levels from the first (:func:`.level_study.levels`, Newton to 1e-13), takes their full extrapolant
+as the truth, and replays the stopping rule of :func:`.phase_lock.locked_levels` at rtol 1e-6, 1e-8
+and 1e-10 (levels until the estimate plus the Newton term is below rtol) with the table's estimate
+(:func:`.extrapolation.extrapolated`) and with the guarded one (:func:`.extrapolation.guarded`, at
+SAFETY and at 1): how many loops' errors exceed their estimate (where the error is 30 times above
+the truth's own estimate), by how much at worst, and the mean number of levels.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..params import Loop, PowerFractional, SuperTwisting
+from ..params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 from .compiled import resolved
 from .compiled_orbit import _Packed
 from .extrapolation import extrapolated, guarded, richardson_table
@@ -25,6 +27,7 @@ from .level_study import levels
 from .locked_orbit import EXPONENTS, LOCKED_STEPS, NEXT_ORDER
 from .orbit import orbit
 from .phase_lock import NEWTON_SENSITIVITY, SAFETY
+from .quantities import QUANTITIES
 from .shooting import NewtonFailed
 
 SEEDS, PER_SEED, LEVELS, TOP = (101, 202, 303), 40, 9, 1 << 16
@@ -97,7 +100,36 @@ def replay(rows, rule: str, safety: float, rtol: float):
     return n, (float(np.max(true / est)) if np.max(true) > 30 * truth_err else 0.0)
 
 
+def shooting_check(seed: int, relays: bool, n: int = PER_SEED) -> list[float]:
+    """The default ``orbit`` (shooting from a simulation from x0 = 1) at rtol 1e-8 on the random loops
+    of ``seed`` (their controller replaced by a relay, FOSMC with or without hysteresis, for
+    ``relays``) against the relay's closed form or the locked levels at rtol 1e-11: for each loop
+    where both exist and are the same orbit, the largest over the quantities of the distance over
+    the two estimates."""
+    rng = np.random.default_rng(seed)
+    ratios = []
+    for _ in range(n):
+        loop, ctrl = random_loop(rng)
+        if relays:
+            ctrl = FirstOrderSMC(10 ** rng.uniform(-0.5, 0.5), hysteresis=float(rng.choice([0.0, 10 ** rng.uniform(-3, -1)])))
+        try:
+            truth = (orbit(loop, ctrl, method="exact", x0=1.0) if relays
+                     else orbit(loop, ctrl, method="compiled", rtol=1e-11))
+            o = orbit(loop, ctrl, rtol=1e-8)
+        except NewtonFailed:  # no orbit from the balance, or the simulation does not settle
+            continue
+        if abs(o.period / truth.period - 1) > 1e-4:  # another orbit (several are stable)
+            continue
+        ratios.append(max(abs(getattr(o, k) / getattr(truth, k) - 1) / (o.error[k] + truth.error[k]) for k in QUANTITIES))
+    return ratios
+
+
 def main() -> None:
+    for relays in (True, False):
+        r = np.array(shooting_check(SEEDS[0], relays))
+        what = "relays, against the closed form" if relays else "STA and PFSM, against the locked levels at 1e-11"
+        print(f"shooting at rtol 1e-8 on {len(r)} random loops ({what}): distance above the two estimates on "
+              f"{int(np.sum(r > 1))}, largest ratio {r.max():.2f}, median {np.median(r):.2f}")
     rows = tables()
     print(f"{len(rows)} random loops with a stable orbit, levels N0 ... 2^{LEVELS - 1} N0 per half period")
     for rtol in RTOLS:

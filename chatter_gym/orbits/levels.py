@@ -16,12 +16,14 @@ import numpy as np
 
 from ..params import FirstOrderSMC
 from ..sim.controllers import stretch_order
+from .extrapolation import guarded
 from .flow import LoopFlow
 from .quantities import QUANTITIES, level_quantities, quantity_values
 from .shooting import (NOISE_FLOOR, NewtonFailed, _newton_step, _scales, fd_jacobian, fd_points, newton_orbit,
                        residual)
 
 __all__ = ["QUANTITIES", "quantity_values", "level_quantities", "orbit_metrics", "relative_change", "step_doubling_error",
+           "SAFETY", "MIN_LEVELS", "doubling_safety",
            "RELAY_DIVISOR", "POWER_DIVISOR", "FIRST_ORDER_DIVISOR", "error_divisor", "phase_spread", "depends_on_grid_phase",
            "COARSE_RETRY", "LevelEnd", "close_level", "next_level", "converge", "level_metrics"]
 
@@ -56,10 +58,35 @@ def relative_change(q: dict, ref: dict) -> dict:
     return {k: abs(q[k] - ref[k]) / max(abs(ref[k]), 1e-300) for k in QUANTITIES}
 
 
-def step_doubling_error(prev: dict, q: dict, divisor: float) -> dict:
-    """The error estimate of ``q`` from the level before, ``prev``: their difference over ``divisor``
-    (:func:`error_divisor`), relative."""
-    return {k: abs(q[k] - prev[k]) / divisor / max(abs(q[k]), 1e-300) for k in QUANTITIES}
+#: the factor on the step-doubling estimate where the divisor's order is the levels' own (as
+#: :data:`.phase_lock.SAFETY`): |q_2N - q_N| / (2^p - 1) is the finer level's error exactly where that
+#: error is a pure h^p, and no bound: relays (p = 4, measured 4) against their closed form at rtol
+#: 1e-8 were off by 1.00-1.61 times it on 22 of 26 random loops, 3.6-25 times on three (docs/orbits.md,
+#: "Error estimates on random loops"). STA and PFSM with a stretch of order <= 4 take p = 2 for a
+#: measured ~2.5 (POWER_DIVISOR), a margin of its own (1.55): 1 there.
+SAFETY = 2.0
+
+
+def doubling_safety(divisor: float) -> float:
+    """The factor on :func:`step_doubling_error`'s estimate for ``divisor`` (:data:`SAFETY`)."""
+    return 1.0 if divisor == POWER_DIVISOR else SAFETY
+
+
+#: levels before the estimate is trusted: two differences, so that a near coincidence of the first
+#: two levels shows (case 39 of that sweep, at two levels: 9.4 times the doubled estimate)
+MIN_LEVELS = 3
+
+
+def step_doubling_error(history: list, divisor: float) -> dict:
+    """The error estimate of the last of the levels' quantities ``history`` (coarse to fine, at least
+    two), relative: their last difference over ``divisor`` (:func:`error_divisor`, 2^p - 1 for order p),
+    guarded by the difference before it where there is one, times :func:`doubling_safety`, as the
+    locked levels' table (:func:`.extrapolation.guarded` with no term eliminated): a difference that
+    shrank by much more than 2^p is taken for a near coincidence (a first harmonic 25 times further
+    off than its difference over 15 said), one that shrank by less for a level not yet converging."""
+    rows = np.array([[h[k] for k in QUANTITIES] for h in history])
+    value, err = guarded(rows, np.zeros(0), math.log2(divisor + 1.0), doubling_safety(divisor))
+    return {k: float(e / max(abs(v), 1e-300)) for k, v, e in zip(QUANTITIES, value, err)}
 
 
 def level_metrics(m: dict, i: int) -> dict:
@@ -184,16 +211,16 @@ def converge(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, rtol: fl
                 raise
             z, T, N = z0, T0, 2 * N  # a coarse first level may be too coarse for a stiff loop
     end, curvature = close_level(flow, z, T, mode, N, sym, fd_step), 0.0
+    history = [end.metrics]
     while True:
-        prev = end.metrics
         N *= 2
         z, T, iters, end, curvature = next_level(flow, z, T, mode, N, sym, tol, fd_step, end, curvature)
-        q = end.metrics
-        err = step_doubling_error(prev, q, divisor)
+        history.append(end.metrics)
+        err = step_doubling_error(history, divisor)
         last = 2 * N > max_steps
-        if max(err.values()) <= rtol or last:
+        if (max(err.values()) <= rtol and len(history) >= MIN_LEVELS) or last:
             if probe:  # only where the step doubling is done: the probe costs a level's Newton
                 spread = phase_spread(flow, z, T, mode, N, sym, tol, fd_step, end)
                 err = {k: max(err[k], spread[k]) for k in QUANTITIES}
-            if max(err.values()) <= rtol or last:
+            if (max(err.values()) <= rtol and len(history) >= MIN_LEVELS) or last:
                 return z, T, N, end, err, iters

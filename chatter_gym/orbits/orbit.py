@@ -112,8 +112,8 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
         levels in one numba call over the kernel (:mod:`chatter_gym.orbits.compiled_orbit`), several
         times faster than ``"shooting"``. For :math:`|\sigma|^{1/2}` its levels hold the switch at one
         place in its step and are extrapolated in :math:`h^{3/2}, h^{5/2}`
-        (:mod:`chatter_gym.orbits.locked_orbit`): the default rtol 1e-10 is reached at ~1024 steps
-        per half period, where shooting stops at ``max_steps`` with ~1e-9; for other controllers it
+        (:mod:`chatter_gym.orbits.locked_orbit`): the default rtol 1e-10 is reached at 1024-2048 steps
+        per half period, where shooting stops at ``max_steps`` with estimates of ~1e-9; for other controllers it
         has shooting's error estimate (levels and grid phase). Its multipliers come from a
         forward-difference Jacobian: for the locked levels the first level's (within ~2e-4 of
         shooting's: 4e-6 to 1.6e-5 on the table loops, up to 2.2e-4 on 101 random ones), else the

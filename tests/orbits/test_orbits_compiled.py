@@ -57,13 +57,15 @@ def test_sta_balance_agrees_with_harmonic_balance_on_random_loops(a1, a0, mu, k1
 
 @pytest.mark.parametrize("loop, ctrl", STA_CASES[:3])
 def test_compiled_orbit_equals_shooting(loop, ctrl):
-    """The same orbit as shooting's at the default rtol 1e-10: both stop at max_steps with an honest
-    error below 1e-9 (the grid-phase part, docs/orbits.md), and agree within the sum of the two."""
+    """The same orbit as shooting's at the default rtol 1e-10: the locked levels reach it (an estimate
+    below 1e-10), shooting stops at max_steps with an estimate of 6e-10 to 1.4e-9 (1.4e-9 on 002's
+    loop, where it is 5e-11 off), and they agree within the sum of the two and to 1e-9, the orbits'
+    goal."""
     ref = orbit(loop, ctrl)
     o = orbit(loop, ctrl, method="compiled")
-    assert max(o.error.values()) < 1e-9 and max(ref.error.values()) < 1e-9
+    assert max(o.error.values()) <= 1e-10 and max(ref.error.values()) < 2e-9
     for k in QTY:
-        assert abs(getattr(o, k) / getattr(ref, k) - 1) <= o.error[k] + ref.error[k], k
+        assert abs(getattr(o, k) / getattr(ref, k) - 1) <= min(o.error[k] + ref.error[k], 1e-9), k
     assert o.symmetric and o.stable == ref.stable
     # multipliers from a forward-difference Jacobian at the first locked level (shooting's: central at
     # the finest, ~1e-5): 4e-6 to 1.6e-5 apart on these loops
