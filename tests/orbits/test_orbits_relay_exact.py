@@ -87,3 +87,22 @@ def test_exact_method_without_guess_finds_the_stable_orbit_beside_a_fold():
     assert o.stable and shot.stable and 0.98 < o.spectral_radius < 1.0
     assert o.amplitude == pytest.approx(shot.amplitude, rel=1e-8)
     assert o.period == pytest.approx(shot.period, rel=1e-9)
+
+
+@pytest.mark.parametrize("den, act, M", [
+    ((1.0, 2.032861300235357, 0.4784728207877643, 0.857445855254241), (0.06849083613518714, 0.5234150786333429, 1.0),
+     0.588501212093124),
+    ((1.0, 2.4724612122895033, 0.6522885484494907, 1.4960810021731878), (0.003724974438913337, 0.1220651373474562, 1.0),
+     2.06879995260289)])
+def test_shootings_estimate_bounds_its_distance_to_the_closed_form(den, act, M):
+    """Two random relay loops (seed 101 of orbits.estimate_study, its 14th and 40th): at rtol 1e-8 the
+    first two levels (64 and 128 steps) agreed by chance in one quantity, whose estimate (their
+    difference over 15) was then 25 and 19 times below its distance to the closed form. Guarded,
+    doubled and from three levels on, the estimate bounds every quantity."""
+    loop = Loop.from_coefficients((1.0,), den, (1.0,), act)
+    ctrl = FirstOrderSMC(M)
+    exact = orbit(loop, ctrl, method="exact", x0=1.0)
+    o = orbit(loop, ctrl, rtol=1e-8)
+    assert o.steps >= 256 and max(o.error.values()) <= 1e-8
+    for k in ("period", "amplitude", "power", "first_harmonic"):
+        assert abs(getattr(o, k) / getattr(exact, k) - 1) <= o.error[k] + exact.error[k], k
