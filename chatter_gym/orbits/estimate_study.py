@@ -1,7 +1,8 @@
 """The orbits' error estimates on random loops (docs/orbits.md, "Error estimates on random loops"):
 ``python -m chatter_gym.orbits.estimate_study`` (~15 s).
 
-First the default ``orbit`` (shooting, its step-doubling estimate) at rtol 1e-8 on the random loops
+First the locked levels at rtol 1e-8 against rtol 1e-11 on every random loop; then the default
+``orbit`` (shooting, its step-doubling estimate) at rtol 1e-8 on the random loops
 of the first seed, against the relay's closed form (their controller a relay) and against the locked
 levels at rtol 1e-11 (STA and PFSM). Then the locked levels' own estimate: for each of 120 random
 loops (seeds 101, 202, 303; four shapes: paper 000's 1/s under 1/(mu s + 1)^2, a plant with a zero
@@ -105,7 +106,7 @@ def shooting_check(seed: int, relays: bool, n: int = PER_SEED) -> list[float]:
     of ``seed`` (their controller replaced by a relay, FOSMC with or without hysteresis, for
     ``relays``) against the relay's closed form or the locked levels at rtol 1e-11: for each loop
     where both exist and are the same orbit, the largest over the quantities of the distance over
-    the two estimates."""
+    the two estimates, and the largest difference of the multipliers' moduli."""
     rng = np.random.default_rng(seed)
     ratios = []
     for _ in range(n):
@@ -120,16 +121,38 @@ def shooting_check(seed: int, relays: bool, n: int = PER_SEED) -> list[float]:
             continue
         if abs(o.period / truth.period - 1) > 1e-4:  # another orbit (several are stable)
             continue
-        ratios.append(max(abs(getattr(o, k) / getattr(truth, k) - 1) / (o.error[k] + truth.error[k]) for k in QUANTITIES))
+        moduli = [np.sort(np.abs(x.multipliers)) for x in (o, truth)]
+        ratios.append((max(abs(getattr(o, k) / getattr(truth, k) - 1) / (o.error[k] + truth.error[k]) for k in QUANTITIES),
+                       float(np.max(np.abs(moduli[0] - moduli[1]))) if moduli[0].size == moduli[1].size else np.nan))
+    return ratios
+
+
+def locked_check(seed: int, n: int = PER_SEED) -> list[float]:
+    """The locked levels at rtol 1e-8 against themselves at rtol 1e-11 on the random loops of ``seed``:
+    for each loop with an orbit, the largest over the quantities of the distance over the two estimates."""
+    rng = np.random.default_rng(seed)
+    ratios = []
+    for _ in range(n):
+        loop, ctrl = random_loop(rng)
+        try:
+            fine = orbit(loop, ctrl, method="compiled", rtol=1e-11)
+            o = orbit(loop, ctrl, method="compiled", rtol=1e-8)
+        except NewtonFailed:
+            continue
+        ratios.append(max(abs(getattr(o, k) / getattr(fine, k) - 1) / (o.error[k] + fine.error[k]) for k in QUANTITIES))
     return ratios
 
 
 def main() -> None:
+    r = np.array([x for seed in SEEDS for x in locked_check(seed)])
+    print(f"locked levels at rtol 1e-8 against rtol 1e-11 on {len(r)} random loops: distance above the two "
+          f"estimates on {int(np.sum(r > 1))}, largest ratio {r.max():.2f}, median {np.median(r):.2f}")
     for relays in (True, False):
-        r = np.array(shooting_check(SEEDS[0], relays))
+        r, lam = np.array(shooting_check(SEEDS[0], relays)).T
         what = "relays, against the closed form" if relays else "STA and PFSM, against the locked levels at 1e-11"
         print(f"shooting at rtol 1e-8 on {len(r)} random loops ({what}): distance above the two estimates on "
-              f"{int(np.sum(r > 1))}, largest ratio {r.max():.2f}, median {np.median(r):.2f}")
+              f"{int(np.sum(r > 1))}, largest ratio {r.max():.2f}, median {np.median(r):.2f}; multipliers' moduli "
+              f"within {np.nanmax(lam):.1e}")
     rows = tables()
     print(f"{len(rows)} random loops with a stable orbit, levels N0 ... 2^{LEVELS - 1} N0 per half period")
     for rtol in RTOLS:

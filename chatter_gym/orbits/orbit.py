@@ -116,7 +116,8 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
         per half period, where shooting stops at ``max_steps`` with estimates of ~1e-9; for other controllers it
         has shooting's error estimate (levels and grid phase). Its multipliers come from a
         forward-difference Jacobian: for the locked levels the first level's (within ~2e-4 of
-        shooting's: 4e-6 to 1.6e-5 on the table loops, up to 2.2e-4 on 101 random ones), else the
+        shooting's: within 1e-4 on the table loops, tested; up to 2.2e-4 on 32 random ones,
+        ``python -m chatter_gym.orbits.estimate_study``), else the
         finest's (~1e-5, as shooting's). Without ``guess`` and ``x0`` it starts from the
         describing-function balances and returns the stable orbit of largest amplitude that Newton
         reaches from them (:class:`NewtonFailed` if none).

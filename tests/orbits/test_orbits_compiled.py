@@ -68,7 +68,7 @@ def test_compiled_orbit_equals_shooting(loop, ctrl):
         assert abs(getattr(o, k) / getattr(ref, k) - 1) <= min(o.error[k] + ref.error[k], 1e-9), k
     assert o.symmetric and o.stable == ref.stable
     # multipliers from a forward-difference Jacobian at the first locked level (shooting's: central at
-    # the finest, ~1e-5): 4e-6 to 1.6e-5 apart on these loops
+    # the finest, ~1e-5)
     np.testing.assert_allclose(np.abs(o.multipliers), np.abs(ref.multipliers), atol=1e-4)
     # the section state is the orbit's state on sigma = 0 (rising): the same point as shooting's
     scale = np.max(np.abs(ref.section_state))
