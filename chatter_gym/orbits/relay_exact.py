@@ -125,7 +125,11 @@ def _amplitude(A, Bu, C, M, z0, h, n_grid):
 
 @njit(cache=True, error_model="numpy")
 def _power(A, Bu, C, M, z0, h):
-    """<sigma'^2> over the half period: Van Loan's block exponential, in pieces of length <= 1/||A||."""
+    """<sigma'^2> over the half period: Van Loan's block exponential, in pieces of length <= 1/||A||,
+    for sigma' = c [x; 1] scaled to |c| = 1 (and the integral by |c|^2 after): unscaled, a fast
+    actuator's c (|c| = 512 on a random loop, mu^2 = 1.3e-5) made the block's c c^T part 326 in norm,
+    ten squarings of a badly scaled matrix put the power 4.7e-11 off an adaptive quadrature of the
+    same integrand, scaled 2e-14 (docs/orbits.md, "Error estimates on random loops")."""
     n = A.shape[0]
     m = n + 1
     Ab = np.zeros((m, m))
@@ -135,6 +139,10 @@ def _power(A, Bu, C, M, z0, h):
     for j in range(n):
         c[j] = dot(C, np.ascontiguousarray(A[:, j]))
     c[n] = -M * dot(C, Bu)
+    size = math.sqrt(dot(c, c))
+    if size == 0.0:  # sigma' = 0 on the whole arc
+        return 0.0
+    c = c / size
     norm = norm1(A)
     k = max(1, int(math.ceil(h * norm)))
     VL = np.zeros((2 * m, 2 * m))
@@ -149,7 +157,7 @@ def _power(A, Bu, C, M, z0, h):
     for _ in range(k):
         total += dot(z, matvec(G, z))
         z = matvec(E, z)
-    return total / h
+    return total / h * size * size
 
 
 @njit(cache=True, error_model="numpy")

@@ -106,3 +106,29 @@ def test_shootings_estimate_bounds_its_distance_to_the_closed_form(den, act, M):
     assert o.steps >= 256 and max(o.error.values()) <= 1e-8
     for k in ("period", "amplitude", "power", "first_harmonic"):
         assert abs(getattr(o, k) / getattr(exact, k) - 1) <= o.error[k] + exact.error[k], k
+
+
+def test_the_closed_forms_power_equals_a_quadrature_on_a_fast_actuator():
+    """<sigma'^2> over the half period, sigma' = c [x; 1] along the closed-form arc (u = -M after the
+    switch at the base point), by adaptive quadrature of e^(A_b t) in 40 pieces: the closed form's Van
+    Loan integral agrees to 1e-12. Before c was scaled to unit length it was 4.7e-11 off here
+    (|c| = 512: the block's c c^T part dominated its norm and its squarings)."""
+    import scipy.integrate as si
+
+    from chatter_gym.sim.realization import realize
+
+    loop = Loop.from_coefficients((1.0,), (1.0, 2.455388430198742, 2.1065094475863635, 1.5189694594319598), (1.0,),
+                                  (1.328072800351752e-05, 0.007288546632496089, 1.0))
+    ctrl = FirstOrderSMC(0.77679828424698)
+    exact = orbit(loop, ctrl, method="exact", x0=1.0)
+    r, h = realize(loop), exact.period / 2
+    n = r.n
+    Ab = np.zeros((n + 1, n + 1))
+    Ab[:n, :n], Ab[:n, n] = r.A, -ctrl.M * r.Bu
+    c, z = np.append(r.C @ r.A, -ctrl.M * r.C @ r.Bu), np.append(exact.state, 1.0)
+    assert np.linalg.norm(c) > 100
+    np.testing.assert_allclose((sl.expm(Ab * h) @ z)[:n], -np.asarray(exact.state), atol=1e-12)  # the half period
+    edges = np.linspace(0.0, h, 41)
+    total = sum(si.quad(lambda t: float(c @ sl.expm(Ab * t) @ z) ** 2, a, b, epsabs=0, epsrel=1e-13, limit=100)[0]
+                for a, b in zip(edges[:-1], edges[1:]))
+    assert exact.power == pytest.approx(total / h, rel=1e-12)
