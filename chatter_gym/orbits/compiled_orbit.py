@@ -28,7 +28,7 @@ from ..sim.realization import realize
 from .compiled import OK, STATUS_MESSAGES, resolved, section_runs
 from .compiled_levels import core_levels, fd_jacobian, phase_probe
 from .flow import PeriodRecording
-from .levels import (MIN_LEVELS, QUANTITIES, depends_on_grid_phase, error_divisor, level_quantities, relative_change,
+from .levels import (QUANTITIES, converged, depends_on_grid_phase, error_divisor, level_quantities, relative_change,
                      step_doubling_error)
 from .locked_orbit import LOCKED_STEPS, LockUnsuitable, locked_result, locked_solve, locks_phase
 from .results import OrbitResult
@@ -90,15 +90,14 @@ def _solve(p: _Packed, controller, y, mode, steps, rtol, max_steps):
         q = history[-1]
         err = step_doubling_error(history, divisor)
         last = 2 * N > max_steps
-        converged = max(err.values()) <= rtol and len(history) >= MIN_LEVELS
-        if (converged or last) and depends_on_grid_phase(controller):
+        if (converged(err, history, rtol) or last) and depends_on_grid_phase(controller):
             # as levels.converge: the grid-phase part of the error, where the step doubling is done
             status, met, _ = phase_probe(p.rows, p.bound, p.n, p.has_v, p.k2, y, mode, N, J, tol, MAXITER)
             if status != OK:
                 break
             spread = relative_change(level_quantities(met), q)
             err = {k: max(err[k], spread[k]) for k in QUANTITIES}
-        if (max(err.values()) <= rtol and len(history) >= MIN_LEVELS) or last:
+        if converged(err, history, rtol) or last:
             return y, mode, N, q, err, J, float(marks[-1]), iters
         N *= 2
         status, done, it, mets, marks, J, _ = core_levels(p.rows, p.bound, p.n, p.has_v, p.k2, y, mode, N, 1, J, tol,

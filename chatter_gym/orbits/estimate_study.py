@@ -23,18 +23,16 @@ import numpy as np
 from ..params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 from .compiled import resolved
 from .compiled_orbit import _Packed
-from .extrapolation import extrapolated, guarded, richardson_table
+from .extrapolation import extrapolated, guarded
 from .level_study import levels
-from .locked_orbit import EXPONENTS, LOCKED_STEPS, NEXT_ORDER
+from .locked_orbit import EXPONENTS, LOCKED_STEPS, NEXT_ORDER, newton_tol
 from .orbit import orbit
-from .phase_lock import NEWTON_SENSITIVITY, SAFETY
+from .phase_lock import SAFETY, newton_term
 from .quantities import QUANTITIES
 from .shooting import NewtonFailed
 
 SEEDS, PER_SEED, LEVELS, TOP = (101, 202, 303), 40, 9, 1 << 16
 RTOLS = (1e-6, 1e-8, 1e-10)
-#: the table's weights' absolute sum for two eliminations (the Newton term of phase_lock.series_error)
-WEIGHTS = 2.99
 
 
 def random_loop(rng):
@@ -88,17 +86,14 @@ def _estimate(rows, rule: str, safety: float):
 def replay(rows, rule: str, safety: float, rtol: float):
     """(levels used, true error / estimate, worst over the quantities, or 0 where the truth is too
     close to tell) of the stopping rule at rtol."""
-    truth_cols = richardson_table(rows, EXPONENTS)
-    truth = truth_cols[-1][-1]
-    truth_err = np.max(np.abs(truth_cols[-1][-1] - truth_cols[-1][-2]) / 7 / np.abs(truth))
-    newton = NEWTON_SENSITIVITY * WEIGHTS * min(max(1e-2 * rtol, 1e-13), 1e-8)
+    truth, truth_err = _estimate(rows, "table", 1.0)  # every level's extrapolant and its own estimate
     for n in range(4, len(rows) - 1):
         value, est = _estimate(rows[:n], rule, safety)
-        est = est + newton
+        est = est + newton_term(n, newton_tol(rtol))
         if np.max(est) <= rtol:
             break
     true = np.abs(value / truth - 1)
-    return n, (float(np.max(true / est)) if np.max(true) > 30 * truth_err else 0.0)
+    return n, (float(np.max(true / est)) if np.max(true) > 30 * np.max(truth_err) else 0.0)
 
 
 def shooting_check(seed: int, relays: bool, n: int = PER_SEED) -> list[float]:

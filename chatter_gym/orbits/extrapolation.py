@@ -26,15 +26,25 @@ def eliminate(prev, p):
 
 
 @njit(cache=True, error_model="numpy")
+def _last_column(values, exponents, next_order):
+    """(the column with the most terms eliminated that has two entries, the previous column's last entry,
+    terms eliminated, 2^p for the remainder's order p) of the levels ``values``."""
+    col = values.copy()
+    k = min(exponents.shape[0], values.shape[0] - 2)
+    second = col[-1].copy()
+    for j in range(k):
+        second = col[-1].copy()
+        col = eliminate(col, exponents[j])
+    p = exponents[k] if k < exponents.shape[0] else next_order
+    return col, second, k, 2.0 ** p
+
+
+@njit(cache=True, error_model="numpy")
 def extrapolated(values, exponents, next_order):
     """(value (k,), absolute error (k,), column) of the levels ``values`` (levels >= 2, k): see
     :func:`extrapolate`."""
-    col = values.copy()
-    k = min(exponents.shape[0], values.shape[0] - 2)
-    for j in range(k):
-        col = eliminate(col, exponents[j])
-    p = exponents[k] if k < exponents.shape[0] else next_order
-    return col[-1].copy(), np.abs(col[-1] - col[-2]) / (2.0 ** p - 1.0), k
+    col, _, k, f = _last_column(values, exponents, next_order)
+    return col[-1].copy(), np.abs(col[-1] - col[-2]) / (f - 1.0), k
 
 
 #: :func:`guarded`: a last difference shrunk by more than FAST 2^p (an order two above p's) is taken
@@ -63,14 +73,7 @@ def guarded(values, exponents, next_order, safety):
 
     Differences below :data:`NOISE` relative count as shrinking. Measured on 99 random STA loops
     (docs/orbits.md, "Phase-locked levels")."""
-    col = values.copy()
-    k = min(exponents.shape[0], values.shape[0] - 2)
-    second = col[-1].copy()
-    for j in range(k):
-        second = col[-1].copy()
-        col = eliminate(col, exponents[j])
-    p = exponents[k] if k < exponents.shape[0] else next_order
-    f = 2.0 ** p
+    col, second, k, f = _last_column(values, exponents, next_order)
     d2 = np.abs(col[-1] - col[-2])
     err = d2 / (f - 1.0)
     if col.shape[0] >= 3:

@@ -23,7 +23,7 @@ from .shooting import (NOISE_FLOOR, NewtonFailed, _newton_step, _scales, fd_jaco
                        residual)
 
 __all__ = ["QUANTITIES", "quantity_values", "level_quantities", "orbit_metrics", "relative_change", "step_doubling_error",
-           "SAFETY", "MIN_LEVELS", "doubling_safety",
+           "SAFETY", "MIN_LEVELS", "doubling_safety", "converged",
            "RELAY_DIVISOR", "POWER_DIVISOR", "FIRST_ORDER_DIVISOR", "error_divisor", "phase_spread", "depends_on_grid_phase",
            "COARSE_RETRY", "LevelEnd", "close_level", "next_level", "converge", "level_metrics"]
 
@@ -75,6 +75,12 @@ def doubling_safety(divisor: float) -> float:
 #: levels before the estimate is trusted: two differences, so that a near coincidence of the first
 #: two levels shows (case 39 of that sweep, at two levels: 9.4 times the doubled estimate)
 MIN_LEVELS = 3
+
+
+def converged(err: dict, history: list, rtol: float) -> bool:
+    """Whether the levels ``history`` stop with the estimate ``err``: below rtol for every quantity,
+    from :data:`MIN_LEVELS` levels on."""
+    return max(err.values()) <= rtol and len(history) >= MIN_LEVELS
 
 
 def step_doubling_error(history: list, divisor: float) -> dict:
@@ -218,9 +224,9 @@ def converge(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, rtol: fl
         history.append(end.metrics)
         err = step_doubling_error(history, divisor)
         last = 2 * N > max_steps
-        if (max(err.values()) <= rtol and len(history) >= MIN_LEVELS) or last:
+        if converged(err, history, rtol) or last:
             if probe:  # only where the step doubling is done: the probe costs a level's Newton
                 spread = phase_spread(flow, z, T, mode, N, sym, tol, fd_step, end)
                 err = {k: max(err[k], spread[k]) for k in QUANTITIES}
-            if (max(err.values()) <= rtol and len(history) >= MIN_LEVELS) or last:
+            if converged(err, history, rtol) or last:
                 return z, T, N, end, err, iters

@@ -25,7 +25,8 @@ from .results import OrbitResult
 from .section import time_from_base
 from .shooting import NewtonFailed
 
-__all__ = ["LOCKED_STEPS", "EXPONENTS", "NEXT_ORDER", "LockUnsuitable", "locks_phase", "locked_solve", "locked_result"]
+__all__ = ["LOCKED_STEPS", "EXPONENTS", "NEXT_ORDER", "LockUnsuitable", "locks_phase", "newton_tol", "locked_solve",
+           "locked_result"]
 
 #: First level, in steps per half period (the extrapolation is asymptotic from 16 on: docs/orbits.md).
 LOCKED_STEPS = 16
@@ -49,13 +50,19 @@ def locks_phase(controller) -> bool:
     return isinstance(controller, (SuperTwisting, PowerFractional)) and controller.rho == 0.5
 
 
+def newton_tol(rtol: float) -> float:
+    """Each level's Newton tolerance (relative) for ``rtol``: each level's Newton error enters the
+    extrapolation ~3 times (:func:`.phase_lock.newton_term`)."""
+    return min(max(1e-2 * rtol, 1e-13), 1e-8)
+
+
 def locked_solve(p, controller, y, steps: int, rtol: float, max_steps: int):
     """The locked levels from the guess y (z on the arc of mode +1, T) until the extrapolation's estimate
     is below rtol for every quantity, or the next level would pass ``max_steps`` (at least two levels,
     and :data:`FIRST_LEVELS` where max_steps allows): one numba call. Returns (the levels' rows, their
     extrapolation, its error by quantity, the finest y, its N, the multipliers and half-period multipliers
     (from the first level's Jacobian), iterations)."""
-    tol = min(max(1e-2 * rtol, 1e-13), 1e-8)  # each level's Newton error enters the extrapolation ~3 times
+    tol = newton_tol(rtol)
     y = np.array(y, dtype=float)
     status, N, iters, rows, value, err, lam, half, _ = locked_levels(p.rows, p.bound, p.n, p.has_v, p.k2, y, steps,
                                                                      FIRST_LEVELS, rtol, max_steps, tol, MAXITER)

@@ -40,7 +40,7 @@ from .quantities import QUANTITIES, quantity_values
 from .quasi_newton import LOCKED, fd_columns, quasi_newton
 from .section import crossing
 
-__all__ = ["PHASE", "EXPONENTS", "NEXT_ORDER", "SAFETY", "locked_levels", "lock_of", "series_error"]
+__all__ = ["PHASE", "EXPONENTS", "NEXT_ORDER", "SAFETY", "locked_levels", "lock_of", "newton_term", "series_error"]
 
 #: the up marker's place in its step
 PHASE = 0.25
@@ -200,6 +200,14 @@ def _row(T, met, sec, out):
 
 
 @njit(cache=True, error_model="numpy")
+def newton_term(levels, tol):
+    """The relative error that ``levels`` levels' Newton errors (each below ``tol``) leave in their
+    extrapolant: the absolute sum of its weights on the levels times :data:`NEWTON_SENSITIVITY` times tol."""
+    coef, _, _ = extrapolated(np.eye(levels), np.array(EXPONENTS), NEXT_ORDER)  # the value's weights on the levels
+    return NEWTON_SENSITIVITY * np.sum(np.abs(coef)) * tol
+
+
+@njit(cache=True, error_model="numpy")
 def series_error(rows, tol):
     """The extrapolation of the levels' ``rows`` (:func:`_row`; exponents :data:`EXPONENTS`, remainder of order
     :data:`NEXT_ORDER`) and the relative error estimate of each of :data:`~.quantities.QUANTITIES` (the
@@ -207,10 +215,8 @@ def series_error(rows, tol):
     (:func:`.extrapolation.guarded`, :data:`SAFETY`), plus the levels' Newton errors (each below
     ``tol``, relative) through the table's coefficients (their absolute sum, 2.99 for two
     eliminations) times :data:`NEWTON_SENSITIVITY`. Returns (value, error (4,))."""
-    exps = np.array(EXPONENTS)
-    value, err = guarded(rows, exps, NEXT_ORDER, SAFETY)
-    coef, _, _ = extrapolated(np.eye(rows.shape[0]), exps, NEXT_ORDER)  # the value's weights on the levels
-    rel = err / np.maximum(np.abs(value), 1e-300) + NEWTON_SENSITIVITY * np.sum(np.abs(coef)) * tol
+    value, err = guarded(rows, np.array(EXPONENTS), NEXT_ORDER, SAFETY)
+    rel = err / np.maximum(np.abs(value), 1e-300) + newton_term(rows.shape[0], tol)
     out = rel[1:1 + len(QUANTITIES)].copy()
     out[0] = max(out[0], rel[0])
     return value, out

@@ -129,7 +129,7 @@ def _power(A, Bu, C, M, z0, h):
     for sigma' = c [x; 1] scaled to |c| = 1 (and the integral by |c|^2 after): unscaled, a fast
     actuator's c (|c| = 512 on a random loop, mu^2 = 1.3e-5) made the block's c c^T part 326 in norm,
     ten squarings of a badly scaled matrix put the power 4.7e-11 off an adaptive quadrature of the
-    same integrand, scaled 2e-14 (docs/orbits.md, "Error estimates on random loops")."""
+    same integrand, scaled 3.6e-14 (docs/orbits.md, "Error estimates on random loops")."""
     n = A.shape[0]
     m = n + 1
     Ab = np.zeros((m, m))
