@@ -1,5 +1,5 @@
 """The orbits' error estimates on random loops (docs/orbits.md, "Error estimates on random loops"):
-``python -m chatter_gym.orbits.estimate_study`` (~15 s).
+``python -m chatter_gym.orbits.estimate_study`` (~30 s).
 
 First the locked levels at rtol 1e-8 against rtol 1e-11 on every random loop; then the default
 ``orbit`` (shooting, its step-doubling estimate) at rtol 1e-8 on the random loops
@@ -13,7 +13,9 @@ as the truth, and replays the stopping rule of :func:`.phase_lock.locked_levels`
 and 1e-10 (levels until the estimate plus the Newton term is below rtol) with the table's estimate
 (:func:`.extrapolation.extrapolated`) and with the guarded one (:func:`.extrapolation.guarded`, at
 SAFETY and at 1): how many loops' errors exceed their estimate (where the error is 30 times above
-the truth's own estimate), by how much at worst, and the mean number of levels.
+the truth's own estimate), by how much at worst, and the mean number of levels. Last, the random
+loops that have no describing-function balance (the compiled path's NewtonFailed): what a simulation
+from x0 = 1 does on them over 200 s (:func:`unbalanced_check`).
 """
 
 from __future__ import annotations
@@ -30,8 +32,11 @@ from .orbit import orbit
 from .phase_lock import SAFETY, newton_term
 from .quantities import QUANTITIES
 from .shooting import NewtonFailed
+from ..sim import simulate
 
 SEEDS, PER_SEED, LEVELS, TOP = (101, 202, 303), 40, 9, 1 << 16
+#: unbalanced_check: the simulation's length, and the amplitudes below and above which it decayed or grew
+SIM_TIME, DECAYED, GREW = 200.0, 1e-6, 1e3
 RTOLS = (1e-6, 1e-8, 1e-10)
 
 
@@ -138,6 +143,26 @@ def locked_check(seed: int, n: int = PER_SEED) -> list[float]:
     return ratios
 
 
+def unbalanced_check(seed: int, n: int = PER_SEED) -> dict[str, int]:
+    """The random loops of ``seed`` without a describing-function balance (``orbit(method="compiled")``
+    raises NewtonFailed), counted by what a simulation from x0 = 1 over :data:`SIM_TIME` does: its last
+    window's amplitude below :data:`DECAYED` (decays: a sliding mode, no chattering), diverged or above
+    :data:`GREW` (grows), or neither (a chattering orbit the balance misses)."""
+    rng = np.random.default_rng(seed)
+    counts = {"decays": 0, "grows": 0, "neither": 0}
+    for _ in range(n):
+        loop, ctrl = random_loop(rng)
+        try:
+            orbit(loop, ctrl, method="compiled", rtol=1e-6)
+            continue
+        except NewtonFailed:
+            pass
+        r = simulate(loop, ctrl, x0=1.0, t_final=SIM_TIME)
+        key = "grows" if r.diverged or r.amplitude > GREW else "decays" if r.amplitude < DECAYED else "neither"
+        counts[key] += 1
+    return counts
+
+
 def main() -> None:
     r = np.array([x for seed in SEEDS for x in locked_check(seed)])
     print(f"locked levels at rtol 1e-8 against rtol 1e-11 on {len(r)} random loops: distance above the two "
@@ -156,6 +181,11 @@ def main() -> None:
             ratios = np.array([x for _, x in runs])
             print(f"  rtol {rtol:.0e}, {rule:7s} x{safety:g}: estimate exceeded on {int(np.sum(ratios > 1)):2d} "
                   f"(worst {ratios.max():.2f}x), mean levels {np.mean([n for n, _ in runs]):.2f}")
+    counts = [unbalanced_check(seed) for seed in SEEDS]
+    total = {k: sum(c[k] for c in counts) for k in counts[0]}
+    print(f"{sum(total.values())} of {len(SEEDS) * PER_SEED} random loops without a describing-function balance: "
+          f"the simulation from x0 = 1 over {SIM_TIME:g} s decays below {DECAYED:g} on {total['decays']}, grows past "
+          f"{GREW:g} or diverges on {total['grows']}, neither on {total['neither']}")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,10 @@ For the three STA cases of the orbit benchmark it solves the locked levels 16 ..
 period and prints, for each of T, amplitude, power and first harmonic, the relative distance of each
 level (raw), of the column with h^1.5 eliminated and of the column with h^1.5 and h^2.5 eliminated to
 the last entry of the last column, with the ratios of successive differences; then the compiled orbit
-at rtol 1e-6, 1e-8 and 1e-10: its finest level and its error estimate against that distance.
+at rtol 1e-6, 1e-8 and 1e-10: its finest level and its error estimate against that distance; then
+the locked levels at rtol 1e-6 stopped after three levels (16 ... 64) and after four (... 128):
+their kernel steps, error estimate and distance (the fewest steps an orbit to 1e-6 with a bounded
+error takes this way; docs/orbits.md, Benchmark).
 """
 
 from __future__ import annotations
@@ -15,10 +18,13 @@ import math
 import numpy as np
 
 from ..params import Loop, SuperTwisting
+from .compiled import OK, STATUS_MESSAGES
 from .compiled_orbit import _Packed
 from .extrapolation import richardson_table
-from .locked_orbit import EXPONENTS, LOCKED_STEPS, locked_solve
+from .locked_orbit import EXPONENTS, FIRST_LEVELS, LOCKED_STEPS, MAXITER, locked_solve, newton_tol
 from .orbit import orbit
+from .phase_lock import locked_levels
+from .shooting import NewtonFailed
 
 CASES = [("000 Table II", Loop.second_order_actuator(0.01), SuperTwisting(1.5 * math.sqrt(10.0), 11.0)),
          ("000 Table V", Loop.second_order_actuator(0.1768), SuperTwisting(2.127 * math.sqrt(60.0), 66.0)),
@@ -33,6 +39,20 @@ def levels(loop, ctrl, top: int = 1024) -> np.ndarray:
     o = orbit(loop, ctrl, method="compiled", rtol=1e-6)
     rows, *_ = locked_solve(_Packed(loop, ctrl), ctrl, np.append(o.state, o.period), LOCKED_STEPS, 0.0, top)
     return rows[:, COLUMNS]
+
+
+def few_levels(loop, ctrl, top: int, rtol: float = 1e-6):
+    """The locked levels of :func:`.locked_orbit.locked_solve` at ``rtol`` with ``max_steps`` = top,
+    started on the compiled orbit at ``rtol`` (its state and period: no Newton from a guess is counted):
+    (finest N, kernel steps, error estimate (4,), extrapolant (4,): T, amplitude, power, first harmonic)."""
+    o = orbit(loop, ctrl, method="compiled", rtol=rtol)
+    p = _Packed(loop, ctrl)
+    status, N, _, _, value, err, _, _, steps = locked_levels(p.rows, p.bound, p.n, p.has_v, p.k2,
+                                                             np.append(o.state, o.period), LOCKED_STEPS,
+                                                             FIRST_LEVELS, rtol, top, newton_tol(rtol), MAXITER)
+    if status != OK:
+        raise NewtonFailed(f"locked levels to {top} steps per half period: {STATUS_MESSAGES[status]}")
+    return int(N), int(steps), err, value[list(COLUMNS)]
 
 
 def _line(label: str, xs) -> str:
@@ -59,6 +79,10 @@ def main() -> None:
             est = [o.error[k] for k in ("period", "amplitude", "power", "first_harmonic")]
             print(f"  rtol {rtol:.0e}: finest N = {o.steps}; error estimate {max(est):.1e}, distance to the "
                   f"1024-level extrapolant {max(true):.1e}")
+        for top in (64, 128):
+            N, steps, est, value = few_levels(loop, ctrl, top)
+            print(f"  rtol 1e-6 stopped at N = {N}: {steps} kernel steps, error estimate {np.max(est):.1e}, "
+                  f"distance {np.max(np.abs(value / ref - 1)):.1e}")
         print()
 
 

@@ -12,7 +12,7 @@ from scipy.optimize import brentq
 from chatter_gym.orbits import NewtonFailed, orbit
 from chatter_gym.orbits.compiled_orbit import _Packed
 from chatter_gym.orbits.extrapolation import extrapolate, guarded, richardson_table
-from chatter_gym.orbits.level_study import levels
+from chatter_gym.orbits.level_study import few_levels, levels
 from chatter_gym.orbits.locked_orbit import EXPONENTS, LOCKED_STEPS, locks_phase
 from chatter_gym.orbits.phase_lock import SAFETY
 from chatter_gym.orbits.sta_start import quasi_linear_state
@@ -255,3 +255,28 @@ def test_the_estimate_study_replays_the_stopping_rule(monkeypatch):
         for rtol in study.RTOLS:
             n, ratio = study.replay(rows, "guarded", SAFETY, rtol)
             assert 4 <= n < study.LEVELS - 1 and ratio <= 1.0, (rtol, n, ratio)
+
+
+def test_level_study_few_levels_is_the_compiled_orbit_and_three_levels_do_not_bound_1e6():
+    """``level_study.few_levels`` (docs/orbits.md, "The kernel steps alone stay under 10x"): stopped at
+    128 steps per half period it is the compiled orbit at rtol 1e-6 (the same extrapolant, within its
+    estimate) in fewer kernel steps than the benchmark's simulation over 10 (10000 on Table II); stopped
+    at 64 its estimate is above 1e-6."""
+    loop, ctrl = TABLE_II
+    o = orbit(loop, ctrl, method="compiled", rtol=1e-6)
+    N, steps, est, value = few_levels(loop, ctrl, 128)
+    assert N == o.steps == 128 and np.max(est) <= 1e-6
+    for k, v in zip(QTY, value):
+        assert abs(v / getattr(o, k) - 1) <= o.error[k]
+    assert 1000 < steps < 2000
+    N3, steps3, est3, _ = few_levels(loop, ctrl, 64)
+    assert N3 == 64 and np.max(est3) > 1e-6 and steps3 < steps
+
+
+def test_loops_without_a_balance_do_not_chatter():
+    """estimate_study's ``unbalanced_check`` on the first eleven loops of its first seed: three have no
+    describing-function balance, and the simulation decays on two (PFSM, sliding) and grows on one,
+    so the compiled path's NewtonFailed there misses no chattering orbit."""
+    from chatter_gym.orbits.estimate_study import unbalanced_check
+
+    assert unbalanced_check(101, n=11) == {"decays": 2, "grows": 1, "neither": 0}
