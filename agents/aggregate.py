@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .provenance import other_note, platform_status, recorded_status
+
 __all__ = ["SUMMARY_KEYS", "IMPROVEMENT_OVER", "aggregate_files", "aggregate_reports", "run_summary",
            "stratified_bootstrap_ci", "write_aggregate", "physics_status", "physics_note"]
 
@@ -171,6 +173,7 @@ def aggregate_files(paths: Sequence[str | Path], *, reps: int = 2000, seed: int 
                           "learned_max": float(R[:, j].max()), **{n: float(v[j]) for n, v in base.items()}}
                          for j, c in enumerate(reports[0]["conditions"])]
     agg["physics"] = physics_status(reports)
+    agg["platform"] = platform_status(reports)
     return agg
 
 
@@ -180,18 +183,13 @@ def physics_status(reports: Sequence[Mapping]) -> dict:
     and which do not record one (written before the fingerprint was)."""
     from baselines.oracle import physics_fingerprint
 
-    now = physics_fingerprint()
-    return {"current": now, "other": sorted(str(r["model"]) for r in reports if r.get("physics") not in (None, now)),
-            "unrecorded": sorted(str(r["model"]) for r in reports if r.get("physics") is None)}
+    return recorded_status(reports, "physics", physics_fingerprint())
 
 
 def physics_note(status: Mapping) -> str | None:
     """A warning line for :func:`physics_status`'s ``other`` reports, or None."""
-    if not status.get("other"):
-        return None
-    return (f"note: {len(status['other'])} report(s) were scored by other physics code than this tree's "
-            f"({', '.join(status['other'])}): their numbers may not be today's; delete their compare*/ "
-            "directories and rerun to rescore")
+    return other_note(status, "by other physics code than this tree's",
+                      "their numbers may not be today's; delete their compare*/ directories and rerun to rescore")
 
 
 def write_aggregate(agg: Mapping, out_dir: str | Path) -> dict[str, Path]:

@@ -36,6 +36,7 @@ import numpy as np
 
 from chatter_gym.envs.registration import EPISODE_STEPS
 
+from .provenance import platform_record
 from .rules import rule_summary
 
 __all__ = ["HELDOUT_MU", "HELDOUT_OMEGA", "heldout_conditions", "summarize", "compare", "POLICY_ORDER",
@@ -209,8 +210,9 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     Returns
     -------
     dict
-        ``{"model", "env_kwargs", "seed", "n_episodes", "protocol", "physics", "summary", "conditions",
-        "files"}`` (``physics``: :func:`baselines.oracle.physics_fingerprint` of the scoring code); each row of
+        ``{"model", "env_kwargs", "seed", "n_episodes", "protocol", "physics", "platform", "summary",
+        "conditions", "files"}`` (``physics``: :func:`baselines.oracle.physics_fingerprint` of the scoring
+        code; ``platform``: :func:`agents.provenance.platform_record`, the machine's); each row of
         ``conditions`` has ``mu, alpha, Omega, set`` and ``policies``: name -> the full record of
         :func:`baselines.evaluate_policies` (amplitude, power, reward, gains, HB predictions, ...).
     """
@@ -243,7 +245,8 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     # "physics": the code that scored it (the oracle cache's key), so agents.aggregate can flag a
     # report kept across a physics change instead of reading it as today's numbers
     report = {"model": str(model_dir), "env_kwargs": env_kwargs, "seed": seed, "n_episodes": n_episodes,
-              "protocol": protocol, "physics": _physics(), "summary": summary, "conditions": rows, "files": {}}
+              "protocol": protocol, "physics": _physics(), "platform": platform_record(), "summary": summary,
+              "conditions": rows, "files": {}}
     return _write_report(report, out, plot)
 
 

@@ -146,13 +146,14 @@ def main(argv: list[str] | None = None) -> int:
             run_seed(args.setting, seed, args.root, preset=args.preset, n_jobs=args.n_jobs, timesteps=args.timesteps)
         return 0
     from .aggregate import physics_note
+    from .provenance import platform_note
 
     for name, summ in summarize_setting(args.setting, args.root, reps=args.reps).items():
         print(f"== setting {args.setting}, {name}")
         print(markdown_summary(summ) if args.markdown else format_summary(summ))
-        note = physics_note(summ.get("physics", {}))
-        if note:
-            print(note, file=sys.stderr)
+        for note in (physics_note(summ.get("physics", {})), platform_note(summ.get("platform", {}))):
+            if note:
+                print(note, file=sys.stderr)
     return 0
 
 

@@ -66,3 +66,20 @@ def test_reports_scored_by_other_physics_code_are_flagged():
     note = physics_note(st)
     assert "1 report(s)" in note and "(b)" in note and "rescore" in note
     assert physics_note(physics_status(reps[:1] + reps[2:])) is None  # current or unrecorded only: silent
+
+
+def test_reports_scored_on_another_machine_are_flagged():
+    """The platform record is JSON data of this machine; a report recording another CPU, or numpy's exp
+    dispatched to another SIMD level, is named in the note (agents/provenance.py)."""
+    import json
+
+    from agents.provenance import platform_note, platform_record, platform_status
+
+    now = platform_record()
+    assert json.loads(json.dumps(now)) == now and now["cpu"] and now["numpy"]
+    elsewhere = {**now, "cpu": "skylake-avx512", "numpy_exp": "X86_V4"}
+    reps = [{"model": "a", "platform": now}, {"model": "b", "platform": elsewhere}, {"model": "c"}]
+    st = platform_status(reps)
+    assert st == {"current": now, "other": ["b"], "unrecorded": ["c"]}
+    assert "1 report(s)" in platform_note(st) and "(b)" in platform_note(st)
+    assert platform_note(platform_status(reps[:1] + reps[2:])) is None

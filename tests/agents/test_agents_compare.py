@@ -66,6 +66,9 @@ def test_compare_tiny_model_writes_complete_report(tmp_path):
     from baselines.oracle import physics_fingerprint
 
     assert on_disk["physics"] == physics_fingerprint()  # which simulator scored it
+    from agents.provenance import platform_record
+
+    assert on_disk["platform"] == platform_record()  # and on which machine
     md = (tmp_path / "cmp" / "compare.md").read_text()
     for heading in ("## Summary", "## Reward per step", "## Amplitude", "## Power", "## Learned gains"):
         assert heading in md

@@ -1,0 +1,13 @@
+env_id: ChatteringResidual-v0
+timesteps: null
+seed: 0
+n_envs: null
+preset: study_asymmetric
+env_kwargs: {}
+hyperparams: {}
+out_dir: /tmp/rs/retrain_A0
+tensorboard: false
+eval_freq: null
+progress_bar: true
+resume_from: null
+overwrite: false

@@ -1,0 +1,66 @@
+"""agents.rescore_diff: two scorings of the same models compared cell by cell and by summary."""
+
+import json
+
+import pytest
+
+from agents.rescore_diff import cell_differences, main, summary_differences, verdict_flips
+
+
+def _write(root, seed, learned, rule):
+    conds = [{"mu": 0.01 * (i + 1), "alpha": 1.0, "Omega": 10.0, "set": "between",
+              "policies": {"learned": {"reward": r}, "sta_hb_amplitude": {"reward": 0.0},
+                           "sta_hb_power": {"reward": -1.0}, "mu_star_rule": {"reward": q},
+                           "oracle": {"reward": 2.0}}} for i, (r, q) in enumerate(zip(learned, rule))]
+    path = root / "A" / f"seed_{seed}" / "compare" / "compare.json"
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({"model": f"seed_{seed}", "conditions": conds}))
+    return path
+
+
+def test_a_rescore_is_compared_cell_by_cell_and_by_summary(tmp_path, capsys):
+    old, new = tmp_path / "old", tmp_path / "new"
+    rule, moved = [0.5, 0.5, 0.5], [0.5, 0.52, 0.5]
+    paths_old = [_write(old, s, [1.0, 0.495, 0.2], rule) for s in (0, 1)]
+    # the rule's second cell moves from 0.5 to 0.52 and seed 1's learned one from 0.495 to 0.485: both
+    # seeds' verdicts there (0.495 >= 0.5 - 0.01) flip
+    paths_new = [_write(new, 0, [1.0, 0.495, 0.2], moved), _write(new, 1, [1.0, 0.485, 0.2], moved)]
+    pairs = [(f"seed_{s}", json.loads(a.read_text()), json.loads(b.read_text()))
+             for s, a, b in zip((0, 1), paths_old, paths_new)]
+    cells = cell_differences(pairs)
+    assert cells["learned"][0] == pytest.approx(0.01) and "seed_1 mu=0.02" in cells["learned"][1]
+    assert cells["baselines"][0] == pytest.approx(0.02) and "mu_star_rule" in cells["baselines"][1]
+    assert verdict_flips(pairs) == {"mu_star_rule": 2, "hb_reward_rule": 0}  # both seeds' second cell
+    summ = summary_differences(paths_old, paths_new)
+    assert summ["mean_reward"][0] == pytest.approx((1.0 + 0.495 + 0.2) / 3)
+    assert summ["mean_reward"][1] == pytest.approx((1.0 + (0.495 + 0.485) / 2 + 0.2) / 3)
+    assert main([str(old), str(new), "--setting", "A"]) == 0
+    assert "verdicts flipped" in capsys.readouterr().out
+
+
+def test_other_seeds_are_refused(tmp_path):
+    old, new = tmp_path / "old", tmp_path / "new"
+    _write(old, 0, [1.0], [0.5])
+    _write(new, 1, [1.0], [0.5])
+    with pytest.raises(ValueError, match="other seeds"):
+        main([str(old), str(new), "--setting", "A"])
+
+
+def test_the_ulp_probe_shifts_every_coefficient_and_restores_the_map():
+    import numpy as np
+
+    from agents.ulp_probe import shifted_coefficients
+    from chatter_gym.envs import spaces
+
+    amap = spaces.ActionMap("hybrid")
+    a = np.array([0.3, -0.2, 0.1, 0.4], dtype=np.float32)
+    base = amap.coefficients(a)
+    for ulps in (-2, 1):
+        with shifted_coefficients(ulps):
+            moved = amap.coefficients(a)
+        for k in ("c1", "c2", "m"):
+            expect = base[k]
+            for _ in range(abs(ulps)):
+                expect = np.nextafter(expect, np.inf if ulps > 0 else 0.0)
+            assert moved[k] == expect != base[k]
+    assert amap.coefficients(a)["c1"] == base["c1"]  # restored
