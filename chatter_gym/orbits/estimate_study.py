@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting
+from ..sim import simulate
 from .compiled import resolved
 from .compiled_orbit import _Packed
 from .extrapolation import extrapolated, guarded
@@ -32,7 +33,6 @@ from .orbit import orbit
 from .phase_lock import SAFETY, newton_term
 from .quantities import QUANTITIES
 from .shooting import NewtonFailed
-from ..sim import simulate
 
 SEEDS, PER_SEED, LEVELS, TOP = (101, 202, 303), 40, 9, 1 << 16
 #: unbalanced_check: the simulation's length, and the amplitudes below and above which it decayed or grew
