@@ -60,14 +60,20 @@ def random_loop(rng):
     return loop, PowerFractional(10 ** rng.uniform(-0.5, 1), 0.5)
 
 
+def random_loops(seed: int, n: int = PER_SEED):
+    """The first n (loop, controller, rng) of ``seed``: the generator is shared, so that a caller's own
+    draws between two loops (shooting_check's relay gains) come in the sweep's order."""
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        yield (*random_loop(rng), rng)
+
+
 def tables() -> list[np.ndarray]:
     """The nine-level tables (levels, T / amplitude / power / first harmonic) of the random loops that
     have a stable orbit from the describing-function balance."""
     out = []
     for seed in SEEDS:
-        rng = np.random.default_rng(seed)
-        for _ in range(PER_SEED):
-            loop, ctrl = random_loop(rng)
+        for loop, ctrl, _ in random_loops(seed):
             try:
                 period = orbit(loop, ctrl, method="compiled", rtol=1e-6).period
                 n0 = int(resolved(_Packed(loop, ctrl).rows[0], period, LOCKED_STEPS, TOP))
@@ -107,10 +113,8 @@ def shooting_check(seed: int, relays: bool, n: int = PER_SEED) -> list[float]:
     ``relays``) against the relay's closed form or the locked levels at rtol 1e-11: for each loop
     where both exist and are the same orbit, the largest over the quantities of the distance over
     the two estimates, and the largest difference of the multipliers' moduli."""
-    rng = np.random.default_rng(seed)
     ratios = []
-    for _ in range(n):
-        loop, ctrl = random_loop(rng)
+    for loop, ctrl, rng in random_loops(seed, n):
         if relays:
             ctrl = FirstOrderSMC(10 ** rng.uniform(-0.5, 0.5), hysteresis=float(rng.choice([0.0, 10 ** rng.uniform(-3, -1)])))
         try:
@@ -130,10 +134,8 @@ def shooting_check(seed: int, relays: bool, n: int = PER_SEED) -> list[float]:
 def locked_check(seed: int, n: int = PER_SEED) -> list[float]:
     """The locked levels at rtol 1e-8 against themselves at rtol 1e-11 on the random loops of ``seed``:
     for each loop with an orbit, the largest over the quantities of the distance over the two estimates."""
-    rng = np.random.default_rng(seed)
     ratios = []
-    for _ in range(n):
-        loop, ctrl = random_loop(rng)
+    for loop, ctrl, _ in random_loops(seed, n):
         try:
             fine = orbit(loop, ctrl, method="compiled", rtol=1e-11)
             o = orbit(loop, ctrl, method="compiled", rtol=1e-8)
@@ -148,10 +150,8 @@ def unbalanced_check(seed: int, n: int = PER_SEED) -> dict[str, int]:
     raises NewtonFailed), counted by what a simulation from x0 = 1 over :data:`SIM_TIME` does: its last
     window's amplitude below :data:`DECAYED` (decays: a sliding mode, no chattering), diverged or above
     :data:`GREW` (grows), or neither (a chattering orbit the balance misses)."""
-    rng = np.random.default_rng(seed)
     counts = {"decays": 0, "grows": 0, "neither": 0}
-    for _ in range(n):
-        loop, ctrl = random_loop(rng)
+    for loop, ctrl, _ in random_loops(seed, n):
         try:
             orbit(loop, ctrl, method="compiled", rtol=1e-6)
             continue

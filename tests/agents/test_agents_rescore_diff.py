@@ -64,3 +64,33 @@ def test_the_ulp_probe_shifts_every_coefficient_and_restores_the_map():
                 expect = np.nextafter(expect, np.inf if ulps > 0 else 0.0)
             assert moved[k] == expect != base[k]
     assert amap.coefficients(a)["c1"] == base["c1"]  # restored
+
+
+def test_model_diff_counts_equal_tensors_and_the_largest_difference(tmp_path):
+    """agents.model_diff on the committed setting-A model against itself and against a copy with one
+    parameter moved by 0.25."""
+    import io
+    import zipfile
+
+    import torch
+
+    from agents.model_diff import compare_models, policy_tensors
+
+    src = "models/study/A/seed_0/model.zip"
+    state = policy_tensors(src)
+    first = next(iter(state))
+    state[first] = state[first].clone()
+    state[first].view(-1)[0] += 0.25
+    moved = tmp_path / "moved.zip"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(moved, "w") as zout:
+        for item in zin.namelist():
+            data = zin.read(item)
+            if item == "policy.pth":
+                buf = io.BytesIO()
+                torch.save(state, buf)
+                data = buf.getvalue()
+            zout.writestr(item, data)
+    n = len(state)
+    assert compare_models(src, src) == (n, n, 0.0)
+    total, equal, largest = compare_models(src, moved)
+    assert (total, equal) == (n, n - 1) and largest == pytest.approx(0.25, rel=1e-6)

@@ -260,8 +260,8 @@ def test_the_estimate_study_replays_the_stopping_rule(monkeypatch):
 def test_level_study_few_levels_is_the_compiled_orbit_and_three_levels_do_not_bound_1e6():
     """``level_study.few_levels`` (docs/orbits.md, "The kernel steps alone stay under 10x"): stopped at
     128 steps per half period it is the compiled orbit at rtol 1e-6 (the same extrapolant, within its
-    estimate) in fewer kernel steps than the benchmark's simulation over 10 (10000 on Table II); stopped
-    at 64 its estimate is above 1e-6."""
+    estimate), in more than a tenth of the benchmark simulation's 10000 kernel steps on Table II (so the
+    steps alone are under 10x); stopped at 64 its estimate is above 1e-6."""
     loop, ctrl = TABLE_II
     o = orbit(loop, ctrl, method="compiled", rtol=1e-6)
     N, steps, est, value = few_levels(loop, ctrl, 128)
