@@ -1,0 +1,1 @@
+"""A study of chatter-gym: see README.md beside this file."""
