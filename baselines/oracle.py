@@ -14,7 +14,8 @@ the finalists, the oracle's reward is >= every constant baseline's on the seeds 
 ``test_records_have_the_schema_and_the_oracle_beats_every_baseline``). On other seeds it is only
 near-optimal.
 
-Results are cached as JSON per (condition, env arguments, seed, n_episodes, budget) in
+Results are cached as JSON per (condition, env arguments, seed, n_episodes, budget, protocol, and
+:func:`physics_fingerprint`: the hash of every module that importing this one runs) in
 ``cache_dir``: argument, else ``$CHATTER_GYM_ORACLE_CACHE``, else ``runs/oracle_cache/`` in the cwd.
 The search itself (:func:`compute_oracle`) touches no file, so it can run on any worker; the
 cache is read and written by the driver (:meth:`OraclePolicy.prefetch`, docs/scale-out.md).
@@ -22,7 +23,9 @@ cache is read and written by the driver (:meth:`OraclePolicy.prefetch`, docs/sca
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import importlib.util
 import json
 import math
 import time
@@ -34,6 +37,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
+from chatter_gym.numba_cache import imports_of, project_modules
 from chatter_gym.params import FirstOrderSMC, SuperTwisting
 from chatter_gym.validation import check_int
 from chatter_gym.validation import jsonable as _jsonable
@@ -43,26 +47,76 @@ from .policies import CONSTANT_BASELINES, ConstantActionPolicy, GainRulePolicy, 
 from .rollout import check_protocol, episode_rewards, protocol_env, run_episodes, split_env_kwargs
 
 __all__ = ["OracleBudget", "OraclePolicy", "search_oracle", "oracle_request", "compute_oracle", "read_cached_oracle",
-           "write_cached_oracle", "default_cache_dir", "ORACLE_VERSION"]
+           "write_cached_oracle", "default_cache_dir", "ORACLE_VERSION", "physics_fingerprint", "physics_closure",
+           "installed_modules"]
 
 ORACLE_VERSION = 3  # 2: sta_hb_reward among the constant baselines; 3: the scoring protocol in the key
-#: Sources whose change can change a measured reward, as paths (directories whole) relative to the
-#: project's root: their hash is part of the cache key, so a cached oracle never outlives the
-#: simulator, HB references, env or search it was made with.
-PHYSICS_SOURCES = ("chatter_gym/sim", "chatter_gym/envs", "chatter_gym/hb", "chatter_gym/params.py",
-                   "baselines/rollout.py", "baselines/policies.py", "baselines/hb_reward.py", "baselines/oracle.py")
-_ROOT = Path(__file__).resolve().parent.parent
+#: The project's top-level packages (as installed): the oracle's import closure is followed through them.
+PROJECT_PACKAGES = ("chatter_gym", "baselines", "agents")
+#: The module whose import closure is hashed into the cache key.
+ORACLE_MODULE = "baselines.oracle"
 
 
-def physics_fingerprint(root: Path = _ROOT) -> str:
-    """Hash of every ``.py`` file under :data:`PHYSICS_SOURCES` (names and contents, sorted)."""
+def installed_modules(packages=PROJECT_PACKAGES) -> dict[str, Path]:
+    """Dotted module name -> source file of every module of ``packages``, found where Python imports
+    them from (:func:`importlib.util.find_spec`), so an installed copy hashes its own files."""
+    out: dict[str, Path] = {}
+    for pkg in packages:
+        spec = importlib.util.find_spec(pkg)
+        if spec is None or not spec.submodule_search_locations:
+            continue
+        for location in spec.submodule_search_locations:
+            out.update(project_modules(Path(location).resolve().parent, [pkg]))
+    return out
+
+
+def physics_closure(modules: Mapping[str, Path] | None = None, module: str = ORACLE_MODULE) -> dict[str, Path]:
+    """Module name -> file of every module that importing ``module`` runs, sorted by name: its import
+    closure (every import statement at any depth, as :func:`chatter_gym.numba_cache.import_graph` reads
+    them) with each module's parent packages, whose ``__init__`` Python runs first. Only the modules
+    reached are parsed. ``modules`` defaults to :func:`installed_modules`.
+
+    >>> closure = physics_closure()
+    >>> "chatter_gym.designs" in closure, "baselines" in closure, "chatter_gym.sweep" in closure
+    (True, True, False)
+    """
+    modules = dict(installed_modules() if modules is None else modules)
+    if module not in modules:
+        raise ValueError(f"module {module!r} is not among the {len(modules)} modules given")
+    seen, todo = {module}, [module]
+    while todo:
+        name = todo.pop()
+        deps = {name.rpartition(".")[0]}
+        for target, _, _ in imports_of(name, modules[name], modules):
+            while target and target not in modules:
+                target = target.rpartition(".")[0]
+            deps.add(target)
+        for d in deps - seen:
+            if d in modules:
+                seen.add(d)
+                todo.append(d)
+    return {m: Path(modules[m]) for m in sorted(seen)}
+
+
+def physics_fingerprint(modules: Mapping[str, Path] | None = None) -> str:
+    """Hash of the oracle's import closure (:func:`physics_closure`): module names and file contents,
+    sorted by name. Any change to a module the search runs (the simulator, the env, the designs that set
+    the warm-up gains, the baselines, this file) or a new import in one of them gives a new key, so a
+    cached oracle never outlives the code it was made with; a module outside the closure does not count.
+
+    Computed once per process for the installed modules (the code a process runs is the code it
+    imported); pass ``modules`` (name -> file) to hash another tree."""
+    if modules is None:
+        return _installed_fingerprint()
     h = hashlib.sha256()
-    for entry in PHYSICS_SOURCES:
-        p = root / entry
-        files = sorted(p.rglob("*.py")) if p.is_dir() else [p]
-        for f in files:
-            h.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    for name, path in physics_closure(modules).items():
+        h.update(name.encode() + b"\0" + Path(path).read_bytes() + b"\0")
     return h.hexdigest()[:16]
+
+
+@functools.lru_cache(maxsize=1)
+def _installed_fingerprint() -> str:
+    return physics_fingerprint(installed_modules())
 
 
 @dataclass(frozen=True)

@@ -1,42 +1,103 @@
-"""The oracle cache key hashes whole source directories: any file the reward depends on counts."""
+"""The oracle's cache key hashes its import closure: a change to any module the search runs is a miss."""
 
 import shutil
-from pathlib import Path
 
 import pytest
 
-from baselines.oracle import PHYSICS_SOURCES, physics_fingerprint
+import baselines.oracle as oracle
+from baselines.oracle import (ORACLE_MODULE, PROJECT_PACKAGES, installed_modules, oracle_request, physics_closure,
+                              physics_fingerprint, read_cached_oracle, write_cached_oracle)
+from chatter_gym.numba_cache import project_modules
 
-ROOT = Path(__file__).resolve().parents[2]
+CONDITION = {"mu": 0.05, "Omega": 1.0}
+
+
+@pytest.fixture(scope="module")
+def closure():
+    return physics_closure()
 
 
 @pytest.fixture
 def tree(tmp_path):
-    for entry in PHYSICS_SOURCES:
-        src, dst = ROOT / entry, tmp_path / entry
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        if src.is_dir():
-            shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__"))
-        else:
-            shutil.copy(src, dst)
-    return tmp_path
+    """A copy of the installed packages' sources: (modules of the copy, its root)."""
+    for pkg in PROJECT_PACKAGES:
+        src = installed_modules([pkg])[pkg].parent
+        shutil.copytree(src, tmp_path / pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    return project_modules(tmp_path, PROJECT_PACKAGES), tmp_path
 
 
-def test_the_fingerprint_is_of_the_sources(tree):
-    assert physics_fingerprint(tree) == physics_fingerprint(ROOT)
-
-
-@pytest.mark.parametrize("path", ["chatter_gym/hb/design.py", "chatter_gym/envs/conditions.py",
-                                  "chatter_gym/envs/vector.py", "chatter_gym/params.py",
-                                  "chatter_gym/sim/_kernel/careful.py", "baselines/rollout.py"])
-def test_a_change_to_any_physics_source_changes_the_key(tree, path):
-    before = physics_fingerprint(tree)
-    with open(tree / path, "a") as fh:
+def _touch(path):
+    with open(path, "a") as fh:
         fh.write("\n# changed\n")
-    assert physics_fingerprint(tree) != before
 
 
-def test_a_new_module_in_a_physics_directory_changes_the_key(tree):
-    before = physics_fingerprint(tree)
-    (tree / "chatter_gym/sim/new_module.py").write_text("X = 1\n")
-    assert physics_fingerprint(tree) != before
+def test_the_closure_is_found_from_the_installed_files(closure):
+    import baselines
+    import chatter_gym
+
+    assert closure[ORACLE_MODULE].samefile(oracle.__file__)
+    assert closure["chatter_gym"].samefile(chatter_gym.__file__) and closure["baselines"].samefile(baselines.__file__)
+    # the designs set every reset's warm-up gains and the residual's base; parent packages run on import
+    for name in ("chatter_gym.designs", "chatter_gym.params", "chatter_gym.envs.chattering", "baselines.rollout",
+                 "chatter_gym", "baselines"):
+        assert name in closure
+    assert not any(m.startswith("agents") for m in closure)  # the oracle imports no training code
+
+
+def test_the_fingerprint_is_of_the_contents_not_the_location(tree):
+    modules, _ = tree
+    assert physics_fingerprint(modules) == physics_fingerprint(installed_modules()) == physics_fingerprint()
+
+
+@pytest.mark.parametrize("module", ["chatter_gym.designs", "chatter_gym.params", "chatter_gym.envs.conditions",
+                                    "chatter_gym.sim._kernel.careful", "baselines.rollout", "baselines.oracle"])
+def test_a_change_in_the_closure_changes_the_fingerprint(tree, closure, module):
+    modules, _ = tree
+    assert module in closure
+    before = physics_fingerprint(modules)
+    _touch(modules[module])
+    assert physics_fingerprint(modules) != before
+
+
+def test_a_change_outside_the_closure_leaves_it(tree, closure):
+    modules, _ = tree
+    outside = [m for m in modules if m not in closure]
+    assert "agents.training" in outside
+    before = physics_fingerprint(modules)
+    for m in outside:
+        _touch(modules[m])
+    assert physics_fingerprint(modules) == before
+
+
+def test_a_new_import_brings_its_module_into_the_closure(tree, closure):
+    modules, root = tree
+    new = root / "chatter_gym" / "new_physics.py"
+    new.write_text("GAIN = 1.0\n")
+    modules = project_modules(root, PROJECT_PACKAGES)
+    before = physics_fingerprint(modules)
+    assert "chatter_gym.new_physics" not in physics_closure(modules)
+    with open(modules["chatter_gym.designs"], "a") as fh:
+        fh.write("\nfrom .new_physics import GAIN  # noqa\n")
+    assert "chatter_gym.new_physics" in physics_closure(modules)
+    after = physics_fingerprint(modules)
+    new.write_text("GAIN = 2.0\n")
+    assert len({before, after, physics_fingerprint(modules)}) == 3
+
+
+def test_a_changed_design_coefficient_is_a_cache_miss(tree, tmp_path, monkeypatch):
+    modules, _ = tree
+    monkeypatch.setattr(oracle, "physics_fingerprint", lambda: physics_fingerprint(modules))
+    key, payload = oracle_request(CONDITION)
+    cache = tmp_path / "cache"
+    write_cached_oracle({"key": key, **payload, "reward": -1.0}, cache)
+    assert read_cached_oracle(oracle_request(CONDITION)[0], cache)["reward"] == -1.0  # a hit
+    designs = modules["chatter_gym.designs"]
+    designs.write_text(designs.read_text() + "\nEXTRA_COEFFICIENT = 1.0001\n")
+    new_key, new_payload = oracle_request(CONDITION)
+    assert new_key != key and new_payload["physics"] != payload["physics"]
+    assert read_cached_oracle(new_key, cache) is None  # a miss: the search runs again
+
+
+def test_an_unknown_module_is_a_value_error():
+    with pytest.raises(ValueError, match="not among"):
+        physics_closure({}, "baselines.oracle")
