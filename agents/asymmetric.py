@@ -4,8 +4,8 @@ Pinto, Andrychowicz, Welinder, Zaremba, Abbeel 2018, "Asymmetric actor critic fo
 learning": a critic used only in training may see state the deployed actor cannot. Here that state
 is the disturbance's phase (the env's ``critic_phase``): at small :math:`\mu\Omega` the phase at
 which an interval starts sets most of its reward's spread between episodes (``python -m
-agents.reward_noise``: std 1.3-1.4 per decision at :math:`\mu\Omega` = 6e-4 and 1.7e-3, against
-0.01-0.025 between :math:`c_1` = 1.737 and 2.0; 0.000-0.004 with the phase pinned), which a critic
+studies.learned_schedules.reward_noise``: std 1.3-1.4 per decision at :math:`\mu\Omega` = 6e-4 and 1.7e-3,
+against 0.01-0.025 between :math:`c_1` = 1.737 and 2.0; 0.000-0.004 with the phase pinned), which a critic
 blind to it leaves in the actor's advantages.
 
 :class:`AsymmetricActorCriticPolicy` is SB3's ``ActorCriticPolicy`` with separate feature

@@ -94,17 +94,3 @@ def test_study_asymmetric_preset_trains_saves_and_loads(tmp_path):
     model, cfg = load_model(path)
     assert type(model.policy) is AsymmetricActorCriticPolicy and cfg["policy"] == "AsymmetricMlpPolicy"
     assert model.observation_space.shape == (5,) and cfg["env_kwargs"]["critic_phase"] is True
-    from agents.action_probe import probe
-
-    r = probe(path.parent if path.is_file() else path, component=3, x_range=(1.0, 40.0))
-    assert len(r["x"]) == len(r["action"]) >= 3 and all(1.0 <= x <= 40.0 for x in r["x"])
-    assert all(-1.0 <= a <= 1.0 for a in r["action"]) and len(r["std"]) == 4
-
-
-def test_reward_noise_at_small_x_is_the_disturbance_phase():
-    from agents.reward_noise import reward_noise
-
-    (row,) = reward_noise(((6.1e-4 / 0.7, 0.7),), episodes=4, steps=3)
-    assert row["x"] == pytest.approx(6.1e-4)
-    # the phase drawn per episode spreads the reward far more than the c1 change moves it; pinned, it does not
-    assert row["std_free"] > 10 * abs(row["difference"]) and row["std_pinned"] < 0.1 * row["std_free"]

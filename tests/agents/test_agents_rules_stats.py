@@ -79,17 +79,3 @@ def test_rule_metrics_over_synthetic_seeds_with_ci(tmp_path):
     _report(tmp_path / "bad" / "compare.json", seeds[0], rule + 1.0, oracle)
     with pytest.raises(ValueError, match="differ"):
         aggregate_files([paths[0], tmp_path / "bad" / "compare.json"])
-
-
-def test_study_summary_reads_the_seeds_found(tmp_path):
-    from agents.study import markdown_summary, summarize_setting
-
-    rule, oracle = np.array([1.0, 0.0]), np.array([2.0, 1.0])
-    for i, learned in enumerate((np.array([1.5, 0.5]), np.array([1.0, 1.0]), np.array([2.0, 0.0]))):
-        _report(tmp_path / "A" / f"seed_{i}" / "compare" / "compare.json", learned, rule, oracle)
-        (tmp_path / "A" / f"seed_{i}" / "train_time.txt").write_text("1.0 s for 8 steps\n")
-    out = summarize_setting("A", tmp_path, reps=100)["compare"]
-    assert out["n_runs"] == 3 and set(out["train_time"]) == {"seed_0", "seed_1", "seed_2"}
-    assert (tmp_path / "A" / "summary_compare.json").exists()
-    md = markdown_summary(out)
-    assert "`fraction_at_least_hb_reward_rule`" in md and "| hb_reward_rule |" in md

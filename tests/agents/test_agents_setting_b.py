@@ -84,30 +84,3 @@ def test_hybrid_protocol_applies_to_the_measured_env_with_drift():
     assert hyb["fosmc"]["reward"] != pytest.approx(fam["fosmc"]["reward"], abs=1e-3)  # the warm-up differs
     for name in ("sta_classical", "hb_identify", "hb_reward_rule"):  # the same env and warm-up under both
         assert hyb[name]["reward"] == fam[name]["reward"]
-
-
-def test_identify_bias_rows_near_the_switch():
-    from agents.identify_bias import identify_bias
-
-    rows = identify_bias(drift=0.05, episodes=1, x_range=(0.11, 0.13))
-    assert len(rows) == 1 and rows[0]["x"] == pytest.approx(0.122, abs=1e-3)
-    r = rows[0]
-    assert all(math.isfinite(r[k]) for k in ("zero", "sta", "sta+c1"))
-    # under the disturbance the frequency-based estimate is high (the loop chatters slower than HB's)
-    assert 1.0 < r["mu_hat_over_mu"] < 2.0
-
-
-def test_study_uses_each_settings_preset(tmp_path, monkeypatch):
-    import agents.compare
-    import agents.training
-    from agents.study import run_seed
-
-    seen = []
-    monkeypatch.setattr(agents.training, "train", lambda env_id, preset, **kw: seen.append((env_id, preset)))
-    monkeypatch.setattr(agents.compare, "compare", lambda *a, **kw: None)
-    run_seed("B_residual", 0, tmp_path)
-    run_seed("B", 0, tmp_path)
-    run_seed("B_residual", 1, tmp_path, preset="study")
-    run_seed("A", 0, tmp_path)
-    assert seen == [("ChatteringMeasuredResidual-v0", "study_myopic"), ("ChatteringMeasured-v0", "study"),
-                    ("ChatteringMeasuredResidual-v0", "study"), ("ChatteringResidual-v0", "study_asymmetric")]

@@ -11,7 +11,7 @@ pinning the phase removes it, a critic that sees the phase can remove it from th
 
 ::
 
-    python -m agents.reward_noise [--episodes 12] [--steps 10] [--c1 2.0]
+    python -m studies.learned_schedules.reward_noise [--episodes 12] [--steps 10] [--c1 2.0]
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ def reward_noise(conditions=DEFAULT_CONDITIONS, *, episodes: int = 12, steps: in
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m agents.reward_noise", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m studies.learned_schedules.reward_noise", description=__doc__.split("\n\n")[0])
     p.add_argument("--episodes", type=int, default=12)
     p.add_argument("--steps", type=int, default=10)
     p.add_argument("--c1", type=float, default=2.0)

@@ -1,8 +1,8 @@
-"""Two saved SB3 models' parameters side by side: ``python -m agents.model_diff A.zip B.zip``.
+"""Two saved SB3 models' parameters side by side: ``python -m studies.learned_schedules.model_diff A.zip B.zip``.
 
 Prints how many of the policy's parameter tensors (``policy.pth`` in the zip) are equal bit for bit
-and the largest absolute difference: the check behind "training is reproducible bit for bit" (README,
-docs/agents.md, "Across machines").
+and the largest absolute difference: the check behind "training is reproducible bit for bit" (README.md
+beside this module, "Across machines").
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ def compare_models(a: str | Path, b: str | Path) -> tuple[int, int, float]:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m agents.model_diff", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m studies.learned_schedules.model_diff", description=__doc__.split("\n\n")[0])
     p.add_argument("a", type=Path)
     p.add_argument("b", type=Path)
     args = p.parse_args(argv)

@@ -3,7 +3,7 @@ r"""The validation set of settings A and B: where recipes are chosen, never on t
 The held-out grid of :func:`agents.compare.heldout_conditions` scores the published study, so a
 recipe chosen by its score there would be tuned to it. Recipe changes are chosen here instead.
 With the ``"full"`` observation the reward depends on the condition through :math:`\mu\Omega` alone
-(docs/agents.md; the same rewards at (0.03, 2), (0.0075, 8), (0.0012, 50)), so a validation set
+(README.md beside this module; the same rewards at (0.03, 2), (0.0075, 8), (0.0012, 50)), so a validation set
 must differ from the grid in :math:`\mu\Omega`, not merely in (mu, Omega): :data:`VALIDATION_X` is
 the geometric midpoint of each pair of neighbouring :math:`\mu\Omega` values of the held-out grid
 (24 values from 6.1e-4 to 33, as far from the grid as it allows: 0.02-0.4 decades, the least in
@@ -15,8 +15,8 @@ references), so a run costs a minute or two.
 
 ::
 
-    python -m agents.validation RUN_DIR [RUN_DIR ...]   # writes RUN_DIR/validation/compare.json
-    python -m agents.validation RUN_DIR ... --pooled     # and the means over the runs (a recipe's seeds)
+    python -m studies.learned_schedules.validation_set RUN_DIR [RUN_DIR ...]   # writes RUN_DIR/validation/compare.json
+    python -m studies.learned_schedules.validation_set RUN_DIR ... --pooled     # and the means over the runs (a recipe's seeds)
 
 Each run is scored afresh, never read back from an earlier ``validation/compare.json``: a report
 written before a kernel change would compare another simulator's numbers (the study's reports of
@@ -36,7 +36,7 @@ __all__ = ["VALIDATION_X", "validation_conditions", "validate", "pooled", "main"
 
 
 def _midpoints() -> tuple[float, ...]:
-    from .compare import HELDOUT_MU, HELDOUT_OMEGA
+    from agents.compare import HELDOUT_MU, HELDOUT_OMEGA
 
     x = np.unique(np.round([mu * om for mu in HELDOUT_MU for om in HELDOUT_OMEGA], 12))
     return tuple(float(v) for v in np.sqrt(x[1:] * x[:-1]))
@@ -59,7 +59,7 @@ def validation_conditions() -> list[dict]:
 
 def validate(run: str | Path, *, out_dir: str | Path | None = None, n_jobs: int = 1) -> dict:
     """``chatter-gym compare`` of ``run`` on :func:`validation_conditions` (no oracle, no table)."""
-    from .compare import compare
+    from agents.compare import compare
 
     run = Path(run)
     rep = compare(run, conditions=validation_conditions(), out_dir=out_dir or run / "validation", n_jobs=n_jobs,
@@ -76,8 +76,8 @@ def summary_line(rep: dict) -> str:
             f"{m['hb_reward_rule']:.3f}{ident}); " + ", ".join(f"{k[18:]} {s[k]:.3f}" for k in keys))
 
 
-#: The figures a recipe is chosen on (README, "What was tried"): mean reward per step of the learned
-#: schedule and its fractions >= each rule - 0.01.
+#: The figures a recipe is chosen on (README.md beside this module, "How the recipe was chosen"):
+#: mean reward per step of the learned schedule and its fractions >= each rule - 0.01.
 POOLED_KEYS = ("mean_reward", "fraction_at_least_mu_star_rule", "fraction_at_least_hb_reward_rule")
 
 
@@ -99,7 +99,7 @@ def pooled_line(p: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m agents.validation", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m studies.learned_schedules.validation_set", description=__doc__.split("\n\n")[0])
     p.add_argument("runs", nargs="+", help="run directories (model.zip + config.yml)")
     p.add_argument("--n-jobs", type=int, default=1)
     p.add_argument("--pooled", action="store_true", help="also print the means over the runs")

@@ -1,10 +1,10 @@
-"""agents.rescore_diff: two scorings of the same models compared cell by cell and by summary."""
+"""rescore_diff, ulp_probe and model_diff: two scorings of the same models compared cell by cell and by summary."""
 
 import json
 
 import pytest
 
-from agents.rescore_diff import cell_differences, main, summary_differences, verdict_flips
+from studies.learned_schedules.rescore_diff import cell_differences, main, summary_differences, verdict_flips
 
 
 def _write(root, seed, learned, rule):
@@ -49,7 +49,7 @@ def test_other_seeds_are_refused(tmp_path):
 def test_the_ulp_probe_shifts_every_coefficient_and_restores_the_map():
     import numpy as np
 
-    from agents.ulp_probe import shifted_coefficients
+    from studies.learned_schedules.ulp_probe import shifted_coefficients
     from chatter_gym.envs import spaces
 
     amap = spaces.ActionMap("hybrid")
@@ -67,14 +67,14 @@ def test_the_ulp_probe_shifts_every_coefficient_and_restores_the_map():
 
 
 def test_model_diff_counts_equal_tensors_and_the_largest_difference(tmp_path):
-    """agents.model_diff on the committed setting-A model against itself and against a copy with one
+    """model_diff on the committed setting-A model against itself and against a copy with one
     parameter moved by 0.25."""
     import io
     import zipfile
 
     import torch
 
-    from agents.model_diff import compare_models, policy_tensors
+    from studies.learned_schedules.model_diff import compare_models, policy_tensors
 
     src = "models/study/A/seed_0/model.zip"
     state = policy_tensors(src)

@@ -1,4 +1,4 @@
-r"""The multi-seed study of issue 10: train, compare and summarise over seeds, one run per seed.
+r"""The learned-schedules study: train, compare and summarise over seeds, one run per seed.
 
 Settings (the env ids and their blocks in ``agents/hyperparams/ppo.yml``, preset ``study`` unless
 the setting names another):
@@ -8,7 +8,7 @@ the setting names another):
   the critic alone also sees the disturbance's phase, :mod:`agents.asymmetric`), compared on the held-out
   grid with every baseline, ``oracle_table`` and the oracle, every policy scored in the hybrid env
   with the same warm-up (``compare``, protocol ``"hybrid"``) and, for the record, with each rule in
-  its family's env (``compare_family``, issue 5's protocol).
+  its family's env (``compare_family``, the per-family protocol).
 * ``B``, unknown actuator: ``ChatteringMeasured-v0`` (measured observation, drift on), compared with
   drift (``compare``) and without (``compare_nodrift``) against ``hb_identify``, the rules given the
   true condition and the full-information oracle, under the hybrid protocol as in A, and for the
@@ -26,8 +26,8 @@ comparison exist is skipped, so an interrupted study resumes where it stopped.
 
 ::
 
-    python -m agents.study run --setting A --seeds 0 1 2      # one seed after the other
-    python -m agents.study summary --setting A               # mean and 95 % CI over the seeds found
+    python -m studies.learned_schedules.study run --setting A --seeds 0 1 2      # one seed after the other
+    python -m studies.learned_schedules.study summary --setting A               # mean and 95 % CI over the seeds found
 """
 
 from __future__ import annotations
@@ -61,15 +61,15 @@ def _setting(name: str) -> dict:
 def run_seed(setting: str, seed: int, root: str | Path = DEFAULT_ROOT, *, preset: str | None = None, n_jobs: int = 1,
              timesteps: int | None = None, progress: bool = False) -> Path:
     """Train (unless ``model.zip`` exists) and compare (unless ``compare.json`` exists) one seed."""
-    from .compare import compare
-    from .training import train
+    from agents.compare import compare
+    from agents.training import train
 
     spec = _setting(setting)
     preset = preset or spec.get("preset", "study")
     run = Path(root) / setting / f"seed_{int(seed)}"
     if not (run / "model.zip").exists():
         train(spec["env_id"], preset=preset, seed=int(seed), out_dir=run, timesteps=timesteps,
-              progress_bar=progress, command=f"python -m agents.study run --setting {setting} --seeds {seed}")
+              progress_bar=progress, command=f"python -m studies.learned_schedules.study run --setting {setting} --seeds {seed}")
     for name, kwargs in spec["compare"].items():
         if not (run / name / "compare.json").exists():
             compare(run, out_dir=run / name, n_jobs=n_jobs, progress=progress, **kwargs)
@@ -79,7 +79,7 @@ def run_seed(setting: str, seed: int, root: str | Path = DEFAULT_ROOT, *, preset
 def summarize_setting(setting: str, root: str | Path = DEFAULT_ROOT, *, reps: int = 2000) -> dict:
     """:func:`agents.aggregate.aggregate_files` of every comparison of the setting over the seeds
     found; written to ``ROOT/<setting>/summary_<comparison>.json``."""
-    from .aggregate import aggregate_files
+    from agents.aggregate import aggregate_files
 
     spec = _setting(setting)
     base = Path(root) / setting
@@ -125,7 +125,7 @@ def markdown_summary(s: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m agents.study", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m studies.learned_schedules.study", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="train and compare seeds, one after the other (resumable)")
     r.add_argument("--setting", required=True, choices=sorted(SETTINGS))
@@ -145,8 +145,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"[study] setting {args.setting}, seed {seed}", file=sys.stderr)
             run_seed(args.setting, seed, args.root, preset=args.preset, n_jobs=args.n_jobs, timesteps=args.timesteps)
         return 0
-    from .aggregate import physics_note
-    from .provenance import platform_note
+    from agents.aggregate import physics_note
+    from agents.provenance import platform_note
 
     for name, summ in summarize_setting(args.setting, args.root, reps=args.reps).items():
         print(f"== setting {args.setting}, {name}")

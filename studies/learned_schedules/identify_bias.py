@@ -1,7 +1,7 @@
 r"""Where ``hb_identify`` goes wrong in setting B, and what a learned residual would have to find.
 
 For conditions near the rules' family switch (:math:`\mu\Omega` = 0.06-0.25, the validation set's
-:func:`agents.validation.validation_conditions` there), episodes of ``ChatteringMeasuredResidual-v0``
+:func:`.validation_set.validation_conditions` there), episodes of ``ChatteringMeasuredResidual-v0``
 (40 decisions, drift as registered or ``--drift``) under fixed residual actions:
 
 * ``zero``: the base, i.e. ``hb_identify`` bit for bit; its median :math:`\hat\mu/\mu` over the
@@ -14,7 +14,7 @@ how much a residual policy that overrides the base's family there would gain.
 
 ::
 
-    python -m agents.identify_bias [--drift 0.05] [--episodes 4]
+    python -m studies.learned_schedules.identify_bias [--drift 0.05] [--episodes 4]
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def _episode(action, condition, drift, seeds, steps=40):
 
 def identify_bias(drift: float = 0.05, episodes: int = 4, x_range=(0.06, 0.25)) -> list[dict]:
     """One row per validation condition with mu*Omega in ``x_range`` (module docstring)."""
-    from .validation import validation_conditions
+    from .validation_set import validation_conditions
 
     seeds = list(range(int(episodes)))
     rows = []
@@ -66,7 +66,7 @@ def identify_bias(drift: float = 0.05, episodes: int = 4, x_range=(0.06, 0.25)) 
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m agents.identify_bias", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m studies.learned_schedules.identify_bias", description=__doc__.split("\n\n")[0])
     p.add_argument("--drift", type=float, default=0.05)
     p.add_argument("--episodes", type=int, default=4)
     args = p.parse_args(argv)

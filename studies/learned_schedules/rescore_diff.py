@@ -1,8 +1,8 @@
 """Two scorings of the same models, side by side: how far a rescore moved each cell and each summary.
 
-``python -m agents.rescore_diff OLD_ROOT NEW_ROOT --setting A`` reads ``ROOT/<setting>/seed_*/<comparison>/
+``python -m studies.learned_schedules.rescore_diff OLD_ROOT NEW_ROOT --setting A`` reads ``ROOT/<setting>/seed_*/<comparison>/
 compare.json`` under both roots (e.g. ``models/study`` and a copy of its models rescored elsewhere with
-``python -m agents.study run --setting A --seeds 0 1 2 --root NEW_ROOT``) and prints, per comparison:
+``python -m studies.learned_schedules.study run --setting A --seeds 0 1 2 --root NEW_ROOT``) and prints, per comparison:
 
 * the largest difference of a cell's reward per step, for the learned schedule and for any baseline,
   and where it is;
@@ -10,7 +10,8 @@ compare.json`` under both roots (e.g. ``models/study`` and a copy of its models 
   flip, for each reference rule;
 * every summary metric's mean over the seeds (:func:`agents.aggregate.aggregate_files`), old and new.
 
-The two must be the same models on the same conditions (checked). docs/agents.md, "Across machines".
+The two must be the same models on the same conditions (checked). README.md beside this module,
+"Across machines".
 """
 
 from __future__ import annotations
@@ -19,8 +20,8 @@ import argparse
 import json
 from pathlib import Path
 
-from .aggregate import aggregate_files
-from .rules import REFERENCE_RULES, TOLERANCE
+from agents.aggregate import aggregate_files
+from agents.rules import REFERENCE_RULES, TOLERANCE
 
 __all__ = ["cell_differences", "verdict_flips", "summary_differences", "main"]
 
@@ -75,7 +76,7 @@ def summary_differences(old_paths, new_paths) -> dict[str, tuple[float, float]]:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m agents.rescore_diff", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m studies.learned_schedules.rescore_diff", description=__doc__.split("\n\n")[0])
     p.add_argument("old", type=Path)
     p.add_argument("new", type=Path)
     p.add_argument("--setting", required=True)

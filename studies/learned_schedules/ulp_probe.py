@@ -1,5 +1,5 @@
 """How far one ulp moves a held-out cell: a constant baseline scored with the action map's coefficients
-shifted by a few ulps (docs/agents.md, "Across machines").
+shifted by a few ulps (README.md beside this module, "Across machines").
 
 Another CPU can give the action map's ``exp`` another last bit (:mod:`agents.provenance`); this probe
 makes that change on one machine, so that its effect on a cell is measured apart from the kernel's
@@ -8,7 +8,7 @@ one condition of the held-out grid, under the env arguments of a report, with ev
 ``c1, c2, m`` of :meth:`chatter_gym.envs.spaces.ActionMap.coefficients` moved by each of ``--shifts``
 ulps (``numpy.nextafter``), and prints the gains, the return and the measured frequency of each::
 
-    python -m agents.ulp_probe [--report models/study/A/seed_0/compare/compare.json] [--condition 0]
+    python -m studies.learned_schedules.ulp_probe [--report models/study/A/seed_0/compare/compare.json] [--condition 0]
         [--policy sta_classical] [--shifts -1 0 1]
 """
 
@@ -62,7 +62,7 @@ def probe(report: dict, condition: int, policy: str, shifts) -> list[dict]:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m agents.ulp_probe", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m studies.learned_schedules.ulp_probe", description=__doc__.split("\n\n")[0])
     p.add_argument("--report", type=Path, default=Path("models/study/A/seed_0/compare/compare.json"))
     p.add_argument("--condition", type=int, default=0, help="index in agents.compare.heldout_conditions()")
     p.add_argument("--policy", default="sta_classical")

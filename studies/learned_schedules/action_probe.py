@@ -2,7 +2,7 @@ r"""The deterministic residual action of trained setting-A models at the validat
 
 For each run directory (``model.zip`` + ``config.yml`` of ``ChatteringResidual-v0``), the action
 ``model.predict(obs, deterministic=True)`` at the first decision of each condition of
-:func:`agents.validation.validation_conditions` with :math:`\mu\Omega` in ``--x-range``, and the
+:func:`.validation_set.validation_conditions` with :math:`\mu\Omega` in ``--x-range``, and the
 policy's final exploration std per component. A component within the dead band
 (:data:`~chatter_gym.envs.residual.RESIDUAL_DEADBAND`) applies the rule's coefficient exactly;
 where the reward is flat in it, PPO has no gradient there and the mean may wander to the band's
@@ -10,7 +10,7 @@ edge. Marked ``*`` beyond the band.
 
 ::
 
-    python -m agents.action_probe RUN_DIR [RUN_DIR ...] [--component 3] [--x-range 0.3 100]
+    python -m studies.learned_schedules.action_probe RUN_DIR [RUN_DIR ...] [--component 3] [--x-range 0.3 100]
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ def probe(run, component: int = 3, x_range=(0.3, 100.0)) -> dict:
     from chatter_gym.envs import ChatteringEnv
     from chatter_gym.envs.registration import env_kwargs_of
 
-    from .training import load_model
-    from .validation import validation_conditions
+    from agents.training import load_model
+    from .validation_set import validation_conditions
 
     model, cfg = load_model(run)
     conds = [c for c in validation_conditions() if x_range[0] <= c["mu"] * c["Omega"] <= x_range[1]]
@@ -45,7 +45,7 @@ def probe(run, component: int = 3, x_range=(0.3, 100.0)) -> dict:
 def main(argv: list[str] | None = None) -> int:
     from chatter_gym.envs.residual import RESIDUAL_DEADBAND
 
-    p = argparse.ArgumentParser(prog="python -m agents.action_probe", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m studies.learned_schedules.action_probe", description=__doc__.split("\n\n")[0])
     p.add_argument("runs", nargs="+")
     p.add_argument("--component", type=int, default=3, choices=range(4), help="0 select, 1 c1, 2 c2, 3 m (default)")
     p.add_argument("--x-range", type=float, nargs=2, default=(0.3, 100.0), metavar=("LO", "HI"))

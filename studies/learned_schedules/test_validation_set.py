@@ -1,4 +1,4 @@
-"""The validation set of setting A (agents/validation.py): off the held-out grid in mu*Omega, inside the training ranges."""
+"""The validation set of setting A (validation_set.py): off the held-out grid in mu*Omega, inside the training ranges."""
 
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from agents.compare import heldout_conditions
-from agents.validation import VALIDATION_X, pooled, pooled_line, validation_conditions
+from studies.learned_schedules.validation_set import VALIDATION_X, pooled, pooled_line, validation_conditions
 
 
 def test_validation_conditions_interleave_the_heldout_grid_in_mu_omega():
