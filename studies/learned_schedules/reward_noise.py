@@ -34,7 +34,7 @@ def _rewards(action, mu, Omega, seeds, steps, phase) -> np.ndarray:
 
     cond = {"mu": mu, "alpha": 1.0, "Omega": Omega, **({} if phase is None else {"phase": phase})}
     kw = {**env_kwargs_of(RESIDUAL_ENV_ID, {}), "max_episode_steps": steps}
-    return run_episodes(lambda obs: np.tile(action, (len(obs), 1)), cond, controller=kw.pop("controller"),
+    return run_episodes(lambda obs: np.tile(action, (len(obs), 1)), cond, controller="residual",
                         env_kwargs=kw, seeds=list(seeds))["reward"]
 
 
@@ -43,7 +43,7 @@ def _action_map():
     from chatter_gym.envs.config import EnvConfig
     from chatter_gym.envs.registration import RESIDUAL_ENV_ID, env_kwargs_of
 
-    return EnvConfig(**env_kwargs_of(RESIDUAL_ENV_ID, {})).actions
+    return EnvConfig(**env_kwargs_of(RESIDUAL_ENV_ID, {})).action_map
 
 
 def reward_noise(conditions=DEFAULT_CONDITIONS, *, episodes: int = 12, steps: int = 10, c1: float = 2.0,

@@ -28,6 +28,7 @@ comparison exist is skipped, so an interrupted study resumes where it stopped.
 
     python -m studies.learned_schedules.study run --setting A --seeds 0 1 2      # one seed after the other
     python -m studies.learned_schedules.study summary --setting A               # mean and 95 % CI over the seeds found
+    python -m studies.learned_schedules.study headline   # the recipes of record in one table (writes nothing)
 """
 
 from __future__ import annotations
@@ -37,7 +38,8 @@ import json
 import sys
 from pathlib import Path
 
-__all__ = ["SETTINGS", "run_seed", "summarize_setting", "format_summary", "markdown_summary", "main", "DEFAULT_ROOT"]
+__all__ = ["SETTINGS", "HEADLINE", "run_seed", "summarize_setting", "format_summary", "markdown_summary", "headline",
+           "main", "DEFAULT_ROOT"]
 
 DEFAULT_ROOT = Path("models") / "study"
 #: setting -> env id and the comparisons (directory name -> arguments of agents.compare.compare).
@@ -124,6 +126,39 @@ def markdown_summary(s: dict) -> str:
     return "\n".join(rows)
 
 
+#: The recipes of record: setting -> (its label, its reference rules, in the order the table gives them).
+HEADLINE = {"A": ("A, known condition (`ChatteringResidual-v0`)", ("hb_reward_rule", "mu_star_rule")),
+            "B_residual": ("B, unknown actuator, drift (`ChatteringMeasuredResidual-v0`)",
+                           ("hb_reward_rule", "hb_identify"))}
+
+
+def headline(root: str | Path = DEFAULT_ROOT, *, reps: int = 2000) -> str:
+    """The recipes of record (:data:`HEADLINE`) on the held-out grid, protocol ``"hybrid"``, as one markdown
+    table: mean reward per step over the seeds with its 95 % stratified-bootstrap CI, the references' and
+    the oracle's mean reward, and the fraction of conditions where the learned schedule is at least as good
+    as each reference (``learned >= reference - 0.01``) with its CI. Reads ``compare/compare.json`` of
+    every seed found and writes nothing."""
+    from agents.aggregate import aggregate_files
+
+    def ci(m, scale=1.0, fmt="{:.3f}"):
+        return (fmt.format(scale * m["mean"]) + " [" + fmt.format(scale * m["ci_low"]) + ", "
+                + fmt.format(scale * m["ci_high"]) + "]")
+
+    rows = ["| setting (seeds) | learned | references (mean reward) | oracle | learned >= reference - 0.01 |",
+            "|---|---|---|---|---|"]
+    for setting, (label, refs) in HEADLINE.items():
+        paths = sorted((Path(root) / setting).glob("seed_*/compare/compare.json"))
+        if not paths:
+            raise ValueError(f"no reports under {Path(root) / setting}/seed_*/compare/")
+        s = aggregate_files(paths, reps=reps)
+        m, base = s["metrics"], s["baseline_mean_reward"]
+        names = {"hb_reward_rule": "`hb_reward_rule`", "mu_star_rule": "mu* rule", "hb_identify": "`hb_identify`"}
+        rows.append(f"| {label} ({s['n_runs']}) | {ci(m['mean_reward'])} | "
+                    + ", ".join(f"{names[r]} {base[r]:.3f}" for r in refs) + f" | {base['oracle']:.3f} | "
+                    + "; ".join(f"{names[r]} {ci(m[f'fraction_at_least_{r}'], 100, '{:.1f}')} %" for r in refs) + " |")
+    return "\n".join(rows)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m studies.learned_schedules.study", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -139,7 +174,13 @@ def main(argv: list[str] | None = None) -> int:
     s.add_argument("--root", default=str(DEFAULT_ROOT))
     s.add_argument("--reps", type=int, default=2000)
     s.add_argument("--markdown", action="store_true", help="markdown tables (the README's)")
+    h = sub.add_parser("headline", help="the recipes of record in one markdown table (reads the reports, writes nothing)")
+    h.add_argument("--root", default=str(DEFAULT_ROOT))
+    h.add_argument("--reps", type=int, default=2000)
     args = p.parse_args(argv)
+    if args.cmd == "headline":
+        print(headline(args.root, reps=args.reps))
+        return 0
     if args.cmd == "run":
         for seed in args.seeds:
             print(f"[study] setting {args.setting}, seed {seed}", file=sys.stderr)

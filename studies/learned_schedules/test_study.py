@@ -70,3 +70,20 @@ def test_the_published_summaries_are_what_the_committed_reports_give():
         for key in ("mean_reward", "fraction_at_least_mu_star_rule", "fraction_at_least_hb_reward_rule"):
             for stat in ("mean", "ci_low", "ci_high"):
                 assert again[key][stat] == pytest.approx(published[key][stat], abs=1e-12), (setting, key, stat)
+
+
+def test_headline_is_the_published_summaries():
+    """The front-page table's figures are those of models/study's summary_compare.json (A and B_residual)."""
+    from pathlib import Path
+
+    from studies.learned_schedules.study import HEADLINE, headline
+
+    out = headline(reps=2000).splitlines()
+    assert len(out) == 2 + len(HEADLINE)
+    for row, setting in zip(out[2:], HEADLINE):
+        m = json.loads((Path("models/study") / setting / "summary_compare.json").read_text())["metrics"]
+        r = m["mean_reward"]
+        assert f"{r['mean']:.3f} [{r['ci_low']:.3f}, {r['ci_high']:.3f}]" in row
+        for ref in HEADLINE[setting][1]:
+            f = m[f"fraction_at_least_{ref}"]
+            assert f"{100 * f['mean']:.1f} [{100 * f['ci_low']:.1f}, {100 * f['ci_high']:.1f}] %" in row
