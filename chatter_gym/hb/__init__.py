@@ -2,9 +2,8 @@
 stability, closed forms for paper 000's loop, STA gain design and the exact relay orbit."""
 
 from .closed_form import ClosedForm, fosmc_closed_form, sta_closed_form
-from .continuous_dfs import PowerFractionalDF, SuperTwistingDF, describing_function
-from .describing_functions import (CONSTANTS, PAPER_CONSTANTS, DescribingFunction, IdealRelay, RelayWithHysteresis,
-                                   Saturation, power_constant)
+from .describing_functions import (CONSTANTS, PAPER_CONSTANTS, DescribingFunction, IdealRelay, PowerFractionalDF,
+                                   RelayWithHysteresis, Saturation, SuperTwistingDF, describing_function, power_constant)
 from .design import (OBJECTIVES, StaDesign, critical_mu, design_sta, finite_time_conditions, fosmc_prediction,
                      k1_min_amplitude, k1_min_power)
 from .relay_orbit import relay_orbits

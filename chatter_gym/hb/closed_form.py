@@ -36,7 +36,17 @@ class ClosedForm:
 
 
 def fosmc_closed_form(M: float, mu: float) -> ClosedForm:
-    """Relay on :math:`1/(s(\\mu s+1)^2)`: 000 eqs. (12)-(14)."""
+    """Relay on :math:`1/(s(\\mu s+1)^2)`: 000 eqs. (12)-(14).
+
+    Examples
+    --------
+    FOSMC with :math:`M = 1.1\\delta`, :math:`\\delta = 1`, :math:`\\mu = 0.01`: :math:`A = 2M\\mu/\\pi`,
+    :math:`\\omega = 1/\\mu`, :math:`P = 2M^2/\\pi^2`:
+
+    >>> cf = fosmc_closed_form(M=1.1, mu=0.01)
+    >>> print(f"{cf.amplitude:.4g} {cf.frequency:.4g} {cf.power:.4g}")
+    0.007003 100 0.2452
+    """
     M, mu = check_positive("M", M), check_positive("mu", mu)
     return ClosedForm(amplitude=2 * M * mu / math.pi,   # eq. (12)
                       frequency=1 / mu,                 # eq. (13)
@@ -44,7 +54,18 @@ def fosmc_closed_form(M: float, mu: float) -> ClosedForm:
 
 
 def sta_closed_form(k1: float, k2: float, mu: float, constant: str = "exact") -> ClosedForm:
-    """Super-twisting (rho = 1/2) on :math:`1/(s(\\mu s+1)^2)`: 000 eqs. (16)-(18)."""
+    """Super-twisting (rho = 1/2) on :math:`1/(s(\\mu s+1)^2)`: 000 eqs. (16)-(18).
+
+    Examples
+    --------
+    Remark 2's gains :math:`k_1 = 2.127\\sqrt\\Delta`, :math:`k_2 = 1.1\\Delta` with :math:`\\Delta = 1` and
+    the paper's constant: :math:`A = 5.6023\\Delta\\mu^2`, :math:`\\omega = 1/(\\mu\\sqrt2)`,
+    :math:`P = 7.8464\\Delta^2\\mu^2`:
+
+    >>> cf = sta_closed_form(k1=2.127, k2=1.1, mu=1.0, constant="paper")
+    >>> print(f"{cf.K_A:.5g} {cf.K_omega:.4f} {cf.power:.5g}")
+    5.6023 0.7071 7.8464
+    """
     k1, k2, mu = check_positive("k1", k1), check_positive("k2", k2), check_positive("mu", mu)
     a = (power_constant(0.5, constant) * k1) ** 2
     S = a + 16 * k2 / math.pi

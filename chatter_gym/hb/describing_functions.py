@@ -1,4 +1,5 @@
-r"""Describing functions (DFs) of the sliding-mode nonlinearities.
+r"""Describing functions (DFs) of the sliding-mode nonlinearities, and :func:`describing_function`,
+the DF of any controller of :mod:`chatter_gym.params`.
 
 Modelled in form on python-control's ``control/descfcn.py`` (one class per nonlinearity, called
 as ``N(A, w)``), but each class here also gives the derivatives needed for the stability test and
@@ -14,6 +15,11 @@ The Gamma-function constant :math:`c(\rho) = 2\Gamma(\rho/2+1)/(\sqrt\pi\,\Gamma
 and it is what a simulation agrees with) or ``constant="paper"``, the rounded values the papers
 print and use for all their printed numbers (1.1128 for :math:`\rho=1/2`, 1.159 for
 :math:`\rho=1/3`; other :math:`\rho` fall back to the exact value since no paper prints one).
+
+The classes: :class:`IdealRelay`, :class:`RelayWithHysteresis` and :class:`Saturation` (FOSMC and
+its two regularisations), :class:`PowerFractionalDF` and :class:`SuperTwistingDF` (the continuous
+controllers of 002). Each one also carries the hooks through which
+:func:`~chatter_gym.hb.solver.harmonic_balance` reduces its balance to one real equation.
 """
 
 from __future__ import annotations
@@ -25,11 +31,12 @@ import numpy as np
 from scipy import integrate
 from scipy.optimize import brentq
 
+from ..params import FirstOrderSMC, PowerFractional, SuperTwisting
 from ..validation import check_finite, check_positive, real_array
 from .polynomials import padd
 
-__all__ = ["DescribingFunction", "IdealRelay", "RelayWithHysteresis", "Saturation", "power_constant",
-           "PAPER_CONSTANTS", "CONSTANTS"]
+__all__ = ["DescribingFunction", "IdealRelay", "RelayWithHysteresis", "Saturation", "PowerFractionalDF",
+           "SuperTwistingDF", "describing_function", "power_constant", "PAPER_CONSTANTS", "CONSTANTS"]
 
 CONSTANTS = ("exact", "paper")
 PAPER_CONSTANTS = {0.5: 1.1128, 1.0 / 3.0: 1.159}  # 002 eq. (9) / 000 eq. (15); 002 eq. (4)
@@ -39,6 +46,13 @@ def power_constant(rho: float, constant: str = "exact") -> float:
     r"""The constant :math:`c(\rho) = \frac{2\Gamma(\rho/2+1)}{\sqrt\pi\,\Gamma(\rho/2+3/2)}` of 002 eq. (10).
 
     ``constant="paper"`` returns the printed value where a paper prints one (see module docstring).
+
+    Examples
+    --------
+    >>> print(f"{power_constant(0.5):.5f}", power_constant(0.5, "paper"))  # 002 eq. (9): 1.1128
+    1.11284 1.1128
+    >>> print(f"{power_constant(1 / 3):.4f}", power_constant(1 / 3, "paper"))  # 002 eq. (4): 1.159
+    1.1596 1.159
     """
     if constant not in CONSTANTS:
         raise ValueError(f"constant must be one of {CONSTANTS}, got {constant!r}")
@@ -73,6 +87,17 @@ class DescribingFunction(ABC):
 
     ``frequency_dependent`` and ``real`` tell the solver which reduction of
     :math:`N W(j\omega) = -1` to a real equation in :math:`\omega` applies.
+
+    Examples
+    --------
+    :meth:`numerical` projects the waveform on its first harmonic by quadrature, the reference
+    every closed form is tested against:
+
+    >>> df = SuperTwistingDF(k1=2.0, k2=1.0)
+    >>> for N in (df(0.1, 10.0), df.numerical(0.1, 10.0)):
+    ...     print(f"{N.real:.6f} {N.imag:.6f}")
+    7.038192 -1.273240
+    7.038192 -1.273240
     """
 
     frequency_dependent = False
@@ -145,7 +170,18 @@ class DescribingFunction(ABC):
 
 
 class IdealRelay(DescribingFunction):
-    r"""Ideal relay :math:`u = M\,\mathrm{sign}\,\sigma`: :math:`N(A) = 4M/(\pi A)` (000 eq. 11)."""
+    r"""Ideal relay :math:`u = M\,\mathrm{sign}\,\sigma`: :math:`N(A) = 4M/(\pi A)` (000 eq. 11).
+
+    Examples
+    --------
+    At paper 000's relay amplitude :math:`A = 2M\mu/\pi` (eq. 12) the gain is :math:`2/\mu`, the
+    inverse of :math:`-W(j/\mu) = \mu/2` for :math:`W = 1/(s(\mu s+1)^2)`:
+
+    >>> import math
+    >>> N = IdealRelay(M=1.1)
+    >>> print(f"{N(2 * 1.1 * 0.01 / math.pi).real:.6g}")
+    200
+    """
 
     def __init__(self, M: float = 1.0):
         self.M = check_positive("M", M)
@@ -175,6 +211,13 @@ class RelayWithHysteresis(DescribingFunction):
               -\frac{1}{N} = -\frac{\pi}{4M}\Big(\sqrt{A^2-b^2} + j\,b\Big),
 
     so :math:`-1/N` is the horizontal half-line :math:`\mathrm{Im} = -\pi b/(4M)`.
+
+    Examples
+    --------
+    >>> import math
+    >>> N = RelayWithHysteresis(M=1.0, b=0.1)
+    >>> print(f"{(-1 / N(0.5)).imag:.6f} {-math.pi * 0.1 / 4:.6f}")
+    -0.078540 -0.078540
     """
 
     real = False
@@ -229,6 +272,14 @@ class Saturation(DescribingFunction):
 
     .. math:: N(A) = k \ (A \le \varepsilon), \qquad
               N(A) = \frac{2k}{\pi}\Big(\arcsin r + r\sqrt{1-r^2}\Big),\ r = \varepsilon/A \ (A > \varepsilon).
+
+    Examples
+    --------
+    The slope :math:`k = 4` inside the layer; far outside it the ideal relay's :math:`4M/(\pi A)`:
+
+    >>> N = Saturation(M=2.0, eps=0.5)
+    >>> print(f"{N(0.25).real:.6g} {N(1e6).real * 1e6:.6f}")
+    4 2.546479
     """
 
     def __init__(self, M: float = 1.0, eps: float = 1.0):
@@ -278,3 +329,150 @@ class Saturation(DescribingFunction):
             return [math.pi]
         p = math.asin(self.eps / A)
         return [p, math.pi - p, math.pi, math.pi + p, 2 * math.pi - p]
+
+
+class PowerFractionalDF(DescribingFunction):
+    r"""Power-fractional :math:`u = \beta|\sigma|^\rho\mathrm{sign}\,\sigma` (002 eqs. 2, 3, 10):
+    :math:`N(A) = c(\rho)\,\beta A^{\rho-1}`.
+
+    Examples
+    --------
+    >>> df = PowerFractionalDF(beta=1.0, rho=1 / 3)
+    >>> print(f"{df(1.0).real:.6f} {df.numerical(1.0).real:.6f}")  # c(1/3), closed form and quadrature
+    1.159595 1.159595
+    """
+
+    def __init__(self, beta: float = 1.0, rho: float = 1.0 / 3.0, constant: str = "exact"):
+        self.beta = check_positive("beta", beta)
+        self.c = power_constant(rho, constant)
+        self.rho = float(rho)
+        self.constant = constant
+
+    def __call__(self, A, w=None):
+        return self.c * self.beta * _amplitude(A) ** (self.rho - 1) + 0j  # eq. (3)
+
+    def dA(self, A, w=None):
+        return (self.rho - 1) * self.c * self.beta * _amplitude(A) ** (self.rho - 2) + 0j
+
+    def gain_inverse(self, g: float) -> float:
+        return (g / (self.c * self.beta)) ** (1.0 / (self.rho - 1))
+
+    def waveform(self, A, w, psi):
+        s = np.sin(psi)
+        return self.beta * np.abs(A * s) ** self.rho * np.sign(s)
+
+
+class SuperTwistingDF(DescribingFunction):
+    r"""Super-twisting :math:`u = k_1|\sigma|^\rho\mathrm{sign}\,\sigma + v`, :math:`\dot v = k_2\,\mathrm{sign}\,\sigma`
+    (002 eqs. 8, 11; 000 eq. 15):
+
+    .. math:: N(A,\omega) = c(\rho)\,k_1 A^{\rho-1} - j\,\frac{4k_2}{\pi A\omega}
+              = c(\rho)\,k_1 A^{\rho-1} + \frac{4k_2}{\pi A\,s}\Big|_{s=j\omega}.
+
+    The second form is the analytic continuation used by the stability test (002 Prop. 2):
+    :math:`\partial N/\partial s = -4k_2/(\pi A s^2) = 4k_2/(\pi A\omega^2)` at :math:`s=j\omega`,
+    which is :math:`h_2` of 002 eq. (15), and :math:`h_1 = -\partial N/\partial A`.
+
+    Examples
+    --------
+    Paper 000's Table II loop (:math:`\Delta = 10`, :math:`k_1 = 2.127\sqrt\Delta`, :math:`k_2 = 1.1\Delta`,
+    :math:`\mu = 0.01`) at its HB solution :math:`A = 5.602\cdot10^{-3}`, :math:`\omega = 70.71`:
+    :math:`N(A,\omega)\,W(j\omega) = -1`.
+
+    >>> import math
+    >>> df = SuperTwistingDF(k1=2.127 * math.sqrt(10), k2=11.0)
+    >>> A, w, mu = 0.005602254, 70.712076, 0.01
+    >>> NW = df(A, w) / (1j * w * (1j * mu * w + 1) ** 2)
+    >>> print(f"{NW.real:.6f} {abs(NW.imag):.6f}")
+    -1.000000 0.000000
+    """
+
+    frequency_dependent = True
+    real = False
+
+    def __init__(self, k1: float, k2: float, rho: float = 0.5, constant: str = "exact"):
+        self.k1 = check_positive("k1", k1)
+        self.k2 = check_positive("k2", k2)  # k2 = 0 is the power-fractional DF: use PowerFractionalDF
+        self.c = power_constant(rho, constant)
+        self.rho = float(rho)
+        self.constant = constant
+
+    def __call__(self, A, w=1.0):
+        A, w = _amplitude(A), _frequency(w)
+        return self.c * self.k1 * A ** (self.rho - 1) - 4j * self.k2 / (math.pi * A * w)  # eq. (11)
+
+    def dA(self, A, w=1.0):
+        A, w = _amplitude(A), _frequency(w)
+        return (self.rho - 1) * self.c * self.k1 * A ** (self.rho - 2) + 4j * self.k2 / (math.pi * A * A * w)
+
+    def dw(self, A, w=1.0):
+        A, w = _amplitude(A), _frequency(w)
+        return 4j * self.k2 / (math.pi * A * w * w) + 0 * A
+
+    # ---- harmonic-balance hooks: N is complex and frequency dependent (002 eqs. 12-14)
+    imag_boundary = True
+
+    def balance_polynomial(self, R, I, Q, NN, w0):
+        if abs(self.rho - 0.5) > 1e-15:
+            return None
+        t = np.convolve(np.convolve([self.c ** 2 * self.k1 ** 2 * math.pi * w0, 0.0], I), NN)
+        return padd(4 * self.k2 * np.convolve(R, R), t)
+
+    def reduced(self, Wj, w):
+        V = 1.0 / Wj
+        ok = (V.real < 0) & (V.imag > 0)
+        # log of a_y from Im (eq. 14) minus log of a_y from Re: the log of eq. (13)'s ratio
+        f = np.log(4 * self.k2 / (math.pi * w * V.imag)) - np.log(self.c * self.k1 / -V.real) / (1 - self.rho)
+        return np.where(ok, f, np.nan)
+
+    def amplitude_at(self, Wj, w):
+        V = 1 / Wj
+        return 4 * self.k2 / (math.pi * w * V.imag) if V.imag > 0 else None  # eq. (14)
+
+    def no_solution_reason(self, relative_degree, crossings):
+        need = " (002 Prop. 1 needs relative degree >= 2)" if relative_degree < 2 else ""
+        return (f"Psi(Omega) = 0 (002 eq. 13) has no root with arg W in (-pi, -pi/2); relative degree "
+                f"{relative_degree}{need}")
+
+    def waveform(self, A, w, psi):
+        s = np.sin(psi)
+        p = np.mod(psi, 2 * math.pi)
+        # zero-mean triangle wave v with dv/dpsi = (k2/w) sign(sin psi)
+        v = self.k2 / w * np.where(p <= math.pi, p - math.pi / 2, 1.5 * math.pi - p)
+        return self.k1 * np.abs(A * s) ** self.rho * np.sign(s) + v
+
+
+def describing_function(controller, constant: str = "exact") -> DescribingFunction:
+    """DF of a ``params`` controller: ``FirstOrderSMC`` -> ideal relay, relay with hysteresis or
+    saturation; ``SuperTwisting`` -> ``SuperTwistingDF`` (``PowerFractionalDF`` when ``k2 = 0``);
+    ``PowerFractional`` -> ``PowerFractionalDF``. A ``DescribingFunction`` is returned unchanged.
+    ``constant`` is checked for every controller: the relays do not use it, but a wrong value is a
+    mistake to report.
+
+    Examples
+    --------
+    >>> from chatter_gym import FirstOrderSMC, SuperTwisting
+    >>> describing_function(FirstOrderSMC(M=1.1, hysteresis=0.01))
+    RelayWithHysteresis(M=1.1, b=0.01, min_amplitude=0.01)
+    >>> df = describing_function(SuperTwisting(k1=1.5, k2=1.1), constant="paper")
+    >>> print(type(df).__name__, df.c)
+    SuperTwistingDF 1.1128
+    """
+    if constant not in CONSTANTS:
+        raise ValueError(f"constant must be one of {CONSTANTS}, got {constant!r}")
+    if isinstance(controller, DescribingFunction):
+        return controller
+    if isinstance(controller, FirstOrderSMC):
+        if controller.hysteresis > 0:
+            return RelayWithHysteresis(controller.M, controller.hysteresis)
+        if controller.boundary_layer > 0:
+            return Saturation(controller.M, controller.boundary_layer)
+        return IdealRelay(controller.M)
+    if isinstance(controller, SuperTwisting):
+        if controller.k2 == 0:
+            return PowerFractionalDF(controller.k1, controller.rho, constant)
+        return SuperTwistingDF(controller.k1, controller.k2, controller.rho, constant)
+    if isinstance(controller, PowerFractional):
+        return PowerFractionalDF(controller.beta, controller.rho, constant)
+    raise ValueError(f"controller must be FirstOrderSMC, SuperTwisting, PowerFractional or a "
+                     f"DescribingFunction, got {controller!r}")

@@ -58,7 +58,17 @@ def finite_time_conditions(k1: float, k2: float, Delta: float) -> dict:
 
 
 def critical_mu(M: float, k1: float, k2: float, objective: str = "amplitude", constant: str = "exact") -> float:
-    """mu* at which FOSMC (gain M) and STA (k1, k2) have equal predicted amplitude (eq. 26) or power (eq. 29)."""
+    r"""The :math:`\mu^*` at which FOSMC (gain M) and STA (k1, k2) have equal predicted amplitude (eq. 26)
+    or power (eq. 29). Below it the STA chatters less, above it the FOSMC.
+
+    Examples
+    --------
+    With :math:`\delta = \Delta = 1`, :math:`M = 1.1\delta` and Remark 2's gains, 000 eqs. (27)
+    and (34) give :math:`\mu^* = 0.125\,\delta/\Delta` (amplitude) and 0.1768 (power):
+
+    >>> print(f"{critical_mu(1.1, 2.127, 1.1):.4f}", f"{critical_mu(1.1, 2.127, 1.1, 'power'):.4f}")
+    0.1250 0.1768
+    """
     M, k1, k2 = check_positive("M", M), check_positive("k1", k1), check_positive("k2", k2)
     a = (power_constant(0.5, constant) * k1) ** 2
     S = a + 16 * k2 / math.pi
@@ -104,6 +114,21 @@ def design_sta(Delta: float, mu: float | None = 0.01, objective: str = "amplitud
     With ``loop`` (anything :func:`harmonic_balance` accepts): numerical minimisation of the stable
     predicted amplitude/power over :math:`k_1 \in` ``k1_bounds`` times :math:`\sqrt{k_2}`.
     A :class:`UserWarning` is issued when Remark 4's finite-time conditions fail.
+
+    Examples
+    --------
+    Paper 000's Remark 2 (:math:`k_1 = 2.127\sqrt\Delta`, computed) and the Table II prediction
+    at :math:`\Delta = 10`, :math:`\mu = 0.01` (:math:`5.602\cdot10^{-3}`, 70.711, :math:`7.846\cdot10^{-2}`),
+    with :math:`\mu^* = 0.125\,\delta/\Delta` for :math:`\delta = 1` (eq. 27):
+
+    >>> d = design_sta(Delta=10.0, mu=0.01, delta=1.0)
+    >>> print(f"{d.k1_coefficient:.3f} {d.amplitude:.4g} {d.frequency:.5g} {d.power:.4g} {d.mu_star_amplitude:.4g}")
+    2.127 0.005602 70.711 0.07846 0.0125
+
+    Remark 3, the power-optimal gain: :math:`k_1 = 1.504\sqrt\Delta`.
+
+    >>> print(f"{design_sta(Delta=10.0, objective='power').k1_coefficient:.3f}")
+    1.504
     """
     Delta = check_positive("Delta", Delta)
     mu = None if mu is None else check_positive("mu", mu)

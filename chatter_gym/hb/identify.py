@@ -10,7 +10,7 @@ For the relay HB predicts :math:`\kappa = 1` (eq. 13); the exact relay orbit of 
 (:func:`~chatter_gym.hb.relay_orbits`) gives :math:`\kappa = 0.978`, which the simulation reproduces
 to 4 digits, so the exact orbit is used (the describing function's 2.2 % error would bias
 :math:`\hat\mu`). The frequency is used rather than the amplitude because it depends least on the
-disturbance (the measured :math:`A` is 1.2-2.5 times HB's under :math:`F`). Without a measured
+disturbance (under :math:`F` the amplitude grows well beyond HB's, the frequency much less). Without a measured
 frequency (no oscillation) the amplitude is inverted (:math:`A = \mu^2K_A`, eq. 16, or
 :math:`A = 2M\mu/\pi`, eq. 12).
 

@@ -1,7 +1,7 @@
 """The Nyquist figure of a harmonic-balance result (extra ``plot``; matplotlib is imported lazily):
 :func:`nyquist_plot` draws W(jw) with the -1/N curves and the solutions marked (Fig. 4 of both
-papers); :meth:`HarmonicBalanceResult.plot` calls it. The design sweeps are in
-:mod:`chatter_gym.hb.sweep_plot`. Each returns the matplotlib ``Figure``.
+papers); :meth:`HarmonicBalanceResult.plot` calls it and returns the matplotlib ``Figure``.
+Paper 000's design sweeps are drawn by the study ``studies/paper000_figures``.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-r"""The env's reward as harmonic balance predicts it, and the model-based design for it (issue 10).
+r"""The env's reward as harmonic balance predicts it, and the model-based design for it.
 
 ``Chattering-v0`` rewards :math:`r = -w_A\ln(A/A_{ref}) - w_P\ln(P/P_{ref})`. :func:`hb_predicted_reward`
 evaluates it on 000's closed forms (eqs. 12-14 for the relay, 16-18 for the STA) with the env's

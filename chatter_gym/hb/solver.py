@@ -18,8 +18,8 @@ candidates, whatever their spacing - no grid can miss them. A scale-free scan on
 complex equation and kept only if :math:`|NW+1| < 10^{-9}`: python-control's absolute
 determinant threshold (:math:`10^{-8}`), which loses the relay cycle of :math:`1/(s(\mu s+1)^2)`
 from :math:`\mu \le 0.001` on (at :math:`\mu = 0.01` it still finds it on some grids, off by
-:math:`10^{-4}` to :math:`7\cdot10^{-4}`; the result depends on the grid: ``benchmarks/bench_hb.py``
-and ``python-control-crosscheck.md``), has no counterpart here.
+:math:`10^{-4}` to :math:`7\cdot10^{-4}`; the result depends on the grid: ``benchmarks/bench_hb.py``),
+has no counterpart here.
 
 Stability (Loeb criterion, generalised to frequency-dependent DFs as in 002 Prop. 2): perturbing
 :math:`N(A+\Delta a, s)\,W(s) = -1` at :math:`s = j\Omega` gives
@@ -40,8 +40,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 from ..params import Loop, TransferFunction
 from ..validation import check_positive
-from .continuous_dfs import describing_function
-from .describing_functions import DescribingFunction
+from .describing_functions import DescribingFunction, describing_function
 from .polynomials import jw_parts, padd, positive_roots
 from .relay_orbit import relay_orbits
 from .results import HarmonicBalanceResult, PeriodicSolution
@@ -70,7 +69,7 @@ class _Problem:
         self.whi = float(mags.max()) * 1e3 if mags.size else 1e3
         Nr, Ni = jw_parts(self.num, self.w0)
         Dr, Di = jw_parts(self.den, self.w0)
-        pa, pm = padd, np.convolve  # plain convolve: np.polymul's poly1d trimming costs 10x more
+        pa, pm = padd, np.convolve  # plain convolve: np.polymul's poly1d trimming is slower
         self.R = pa(pm(Nr, Dr), pm(Ni, Di))      # Re(N conj D)
         self.I = pa(pm(Ni, Dr), -pm(Nr, Di))     # Im(N conj D)
         self.Q = pa(pm(Dr, Dr), pm(Di, Di))      # |D|^2
@@ -215,6 +214,40 @@ def harmonic_balance(loop_or_W, controller_or_df, method: str = "df", *, constan
         Run the log-grid scan in addition to the polynomial roots. Default ``None``: only when the
         equation has no polynomial form (general rho); the polynomial's positive roots are every
         candidate already (the hypothesis test checks this against a dense brute-force scan).
+
+    Returns
+    -------
+    HarmonicBalanceResult
+        ``solutions`` (every :class:`~chatter_gym.hb.results.PeriodicSolution`, by frequency),
+        ``predicted()`` (the stable one of least amplitude) and ``reason`` when there is none.
+
+    See Also
+    --------
+    chatter_gym.hb.describing_functions.describing_function : the DF of each controller.
+    chatter_gym.hb.relay_orbit.relay_orbits : the exact relay orbits (``method="exact"``).
+
+    Examples
+    --------
+    Paper 000's Table II loop, :math:`W = 1/(s(\mu s+1)^2)` with :math:`\mu = 0.01` and the STA gains
+    :math:`k_1 = 2.127\sqrt\Delta`, :math:`k_2 = 1.1\Delta` for :math:`\Delta = 10` (the paper prints
+    :math:`A = 5.602\cdot10^{-3}`, :math:`\omega = 70.711`, :math:`P = 7.846\cdot10^{-2}` with its
+    rounded constant):
+
+    >>> import math
+    >>> from chatter_gym import FirstOrderSMC, Loop, SuperTwisting
+    >>> loop = Loop.second_order_actuator(mu=0.01)
+    >>> s = harmonic_balance(loop, SuperTwisting(k1=2.127 * math.sqrt(10), k2=11.0)).predicted()
+    >>> print(f"A={s.amplitude:.4g} w={s.frequency:.5g} P={s.power:.4g} stable={s.stable}")
+    A=0.005602 w=70.712 P=0.07847 stable=True
+
+    The relay's describing function and its exact orbit (FOSMC, :math:`M = 1.1`; 000 eqs. 12-14 give
+    :math:`A = 2M\mu/\pi`, :math:`\omega = 1/\mu`):
+
+    >>> for method in ("df", "exact"):
+    ...     s = harmonic_balance(loop, FirstOrderSMC(M=1.1), method=method).predicted()
+    ...     print(f"{method}: A={s.amplitude:.4g} w={s.frequency:.4g}")
+    df: A=0.007003 w=100
+    exact: A=0.007241 w=97.8
     """
     W = as_transfer_function(loop_or_W)
     if method not in ("df", "exact"):

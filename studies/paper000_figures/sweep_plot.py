@@ -1,22 +1,32 @@
-"""Figures of paper 000's design sweeps (extra ``plot``; matplotlib is imported lazily):
+"""Figures of paper 000's design sweeps, from the library's closed forms (needs matplotlib):
 
 * :func:`k1_sweep_plot` - normalised amplitude A/mu^2 and power P/mu^2 against k1 (000 Fig. 2);
 * :func:`mu_sweep_plot` - A, w, P against mu for FOSMC and STA with mu* marked (000 Figs. 3, 5).
 
-Each returns the matplotlib ``Figure``.
+Each returns the matplotlib ``Figure``. ``python -m studies.paper000_figures.sweep_plot [--out DIR]``
+writes the three figures of README.md beside this file.
 """
 
 from __future__ import annotations
 
+import argparse
 import math
+from pathlib import Path
 
 import numpy as np
 
-from .closed_form import fosmc_closed_form, sta_closed_form
-from .design import design_sta, k1_min_amplitude, k1_min_power
-from .plot import figure_axes
+from chatter_gym.hb.closed_form import fosmc_closed_form, sta_closed_form
+from chatter_gym.hb.design import design_sta, k1_min_amplitude, k1_min_power
+from chatter_gym.hb.plot import figure_axes
 
-__all__ = ["k1_sweep_plot", "mu_sweep_plot"]
+__all__ = ["k1_sweep_plot", "mu_sweep_plot", "main"]
+
+#: The figures the README shows: file name -> (function, keyword arguments).
+FIGURES = {
+    "fig2_k1_sweep.png": ("k1_sweep_plot", {}),
+    "fig3_mu_sweep_amplitude.png": ("mu_sweep_plot", {"objective": "amplitude"}),
+    "fig5_mu_sweep_power.png": ("mu_sweep_plot", {"objective": "power"}),
+}
 
 
 def k1_sweep_plot(k2: float = 1.1, k1=None, constant: str = "exact", ax=None):
@@ -57,3 +67,22 @@ def mu_sweep_plot(delta: float = 1.0, Delta: float = 1.0, objective: str = "ampl
     axs[-1].set_xlabel("mu")
     axs[0].set_title(f"delta = {delta:g}, Delta = {Delta:g}, STA gains minimising {objective}")
     return fig
+
+
+def main(argv=None) -> None:
+    """Write :data:`FIGURES` into ``--out`` (default: ``figures/`` beside this file)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    parser = argparse.ArgumentParser(prog="python -m studies.paper000_figures.sweep_plot", description=__doc__)
+    parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "figures")
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    for name, (function, kwargs) in FIGURES.items():
+        fig = globals()[function](**kwargs)
+        fig.savefig(args.out / name, dpi=100, bbox_inches="tight")
+        print(args.out / name)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,6 +1,6 @@
-"""Regression tests of reliability-findings.md F11-F16 (``hb``/``design`` and the Python API) and of
-python-control-crosscheck.md (bad inputs and the solver docstring). Each runs the report's
-reproduction and asserts a correct result or a ValueError naming the parameter."""
+"""Bad inputs to ``hb``/``design`` (the command line and the Python API) and to the HB solver: each
+call gets a correct result or a ValueError naming the parameter, never a traceback or a silent
+answer. Also the solver docstring's statement of what python-control's threshold misses."""
 
 import inspect
 import json
@@ -29,7 +29,7 @@ def _run(capsys, *argv):
     (["--Omega", "-1"], "Omega"), (["--Omega", "0"], "Omega"), (["--Omega", "nan"], "Omega"),
     (["--Omega", "inf"], "Omega"),
 ])
-def test_f11_design_checks_alpha_and_omega(capsys, argv, name):
+def test_design_checks_alpha_and_omega(capsys, argv, name):
     rc, out, err = _run(capsys, "design", "--json", *argv)
     assert rc == 2 and out == "" and name in err
 
@@ -42,7 +42,7 @@ def test_f11_design_checks_alpha_and_omega(capsys, argv, name):
     (["hb", "--k1", "1e160"], "k1"), (["hb", "--controller", "pfsm", "--beta", "1e300"], "beta"),
     (["hb", "--alpha", "1e-160"], "alpha"),
 ])
-def test_f12_extreme_magnitudes_are_named_errors_not_tracebacks(capsys, argv, name):
+def test_extreme_magnitudes_are_named_errors_not_tracebacks(capsys, argv, name):
     rc, _, err = _run(capsys, *argv)
     assert rc == 2 and name in err and "Traceback" not in err
     with pytest.raises(ValueError, match="Delta"):
@@ -54,12 +54,12 @@ def test_f12_extreme_magnitudes_are_named_errors_not_tracebacks(capsys, argv, na
     (["--controller", "pfsm", "--beta", "1e-300"], "beta"), (["--controller", "fosmc", "--M", "1e300"], "M"),
     (["--alpha", "1e300"], "alpha"), (["--controller", "fosmc", "--method", "exact", "--M", "1e300"], "M"),
 ])
-def test_f13_out_of_scale_inputs_are_rejected_not_answered(capsys, argv, name):
+def test_out_of_scale_inputs_are_rejected_not_answered(capsys, argv, name):
     rc, out, err = _run(capsys, "hb", "--json", *argv)
     assert rc == 2 and out == "" and name in err and "1e-50" in err
 
 
-def test_f13_small_but_in_scale_hysteresis_still_solves(capsys):
+def test_small_but_in_scale_hysteresis_still_solves(capsys):
     rc, out, _ = _run(capsys, "hb", "--json", "--controller", "fosmc", "--hysteresis", "1e-12")
     d = json.loads(out)
     assert rc == 0 and d["solutions"] and d["solutions"][0]["frequency"] == pytest.approx(100, rel=1e-3)
@@ -69,12 +69,12 @@ def test_f13_small_but_in_scale_hysteresis_still_solves(capsys):
     (["simulate", "--mu", "1e-300"], "mu"), (["hb", "--mu", "1e-300"], "mu"), (["design", "--mu", "1e-300"], "mu"),
     (["simulate", "--mu", "1e300"], "mu"), (["design", "--round", "-1"], "round"), (["design", "--round", "-3"], "round"),
 ])
-def test_f14_messages_name_the_parameter(capsys, argv, name):
+def test_messages_name_the_parameter(capsys, argv, name):
     rc, _, err = _run(capsys, *argv)
     assert rc == 2 and name in err and "Array must not contain" not in err
 
 
-def test_f15_text_coefficients_are_refused_not_split():
+def test_text_coefficients_are_refused_not_split():
     for num, den in (("1", "25"), ("10", [1, 0]), ([1], "25")):
         with pytest.raises(ValueError, match="text"):
             Loop.from_coefficients(num, den)
@@ -100,12 +100,12 @@ STA = SuperTwisting(1.5, 1.1)
     (lambda: design_sta(1, mu=1e300), "mu"), (lambda: design_sta(1, mu="1.5"), "mu"),
     (lambda: Loop(LOOP.plant, mu=0.01), "mu"),
 ])
-def test_f16_wrong_types_are_value_errors_naming_the_argument(call, name):
+def test_wrong_types_are_value_errors_naming_the_argument(call, name):
     with pytest.raises(ValueError, match=name):
         call()
 
 
-def test_f16_simulate_still_runs_the_good_call():
+def test_simulate_still_runs_the_good_call():
     r = simulate(LOOP, STA, Disturbance(0.0), periods=8)
     assert r.steady and r.resolved and r.amplitude > 0
 
@@ -116,42 +116,42 @@ class _DiscreteTF:  # duck-typed python-control tf(num, den, dt=0.1): num[i][j],
 
 
 @pytest.mark.parametrize("system", [ss.dlti([1.0], [1.0, 2.0, 1.0, 0.0], dt=0.1), _DiscreteTF()])
-def test_crosscheck_discrete_time_systems_are_rejected(system):
+def test_discrete_time_systems_are_rejected(system):
     with pytest.raises(ValueError, match=r"loop_or_W.*continuous-time"):
         harmonic_balance(system, FirstOrderSMC(1.0))
 
 
-def test_crosscheck_continuous_systems_still_solve():
+def test_continuous_systems_still_solve():
     for system in (ss.lti([1.0], [1.0, 2.0, 1.0, 0.0]), types.SimpleNamespace(num=[[[1.0]]], den=[[[1, 2, 1, 0]]], dt=0)):
         s = harmonic_balance(system, FirstOrderSMC(1.0)).predicted()
         assert s.amplitude == pytest.approx(2 / np.pi, rel=1e-12) and s.frequency == pytest.approx(1.0, rel=1e-12)
 
 
 @pytest.mark.parametrize("num", [[1 + 2j], [1j]])
-def test_crosscheck_complex_coefficients_are_rejected(num):
+def test_complex_coefficients_are_rejected(num):
     with pytest.raises(ValueError, match="complex"):
         harmonic_balance((num, W[1]), FirstOrderSMC(1.0))
 
 
-def test_crosscheck_constant_is_validated_for_relays():
+def test_constant_is_validated_for_relays():
     with pytest.raises(ValueError, match="constant"):
         harmonic_balance(W, FirstOrderSMC(1.0), constant="bogus")
 
 
-def test_crosscheck_ideal_relay_refuses_text():
+def test_ideal_relay_refuses_text():
     with pytest.raises(ValueError, match="M"):
         IdealRelay("1")
     with pytest.raises(ValueError, match=r"\bA\b"):
         IdealRelay(1.0)("x")
 
 
-def test_crosscheck_error_messages_show_the_amplitude_in_full():
+def test_error_messages_show_the_amplitude_in_full():
     from chatter_gym.hb import RelayWithHysteresis
 
     with pytest.raises(ValueError, match=r"0\.999999999999"):
         RelayWithHysteresis(1.0, 1.0)(1 - 1e-12)
 
 
-def test_crosscheck_solver_docstring_states_python_controls_misses_correctly():
+def test_solver_docstring_states_python_controls_misses_correctly():
     doc = inspect.getdoc(solver_module)
     assert "0.001" in doc and r"\mu \le 0.01" not in doc
