@@ -69,7 +69,7 @@ def stratified_bootstrap_ci(scores: np.ndarray, statistic: Callable[[np.ndarray]
 
 
 #: Keys of :func:`agents.compare.summarize` reported over runs (with ``mean_reward`` of the learned policy);
-#: issue 10's comparison with the two reference rules first (:mod:`agents.rules`, tolerance 0.01).
+#: the comparison with the two reference rules first (:mod:`agents.rules`, tolerance 0.01).
 SUMMARY_KEYS = ("fraction_at_least_mu_star_rule", "fraction_at_least_hb_reward_rule", "oracle_share_over_mu_star_rule",
                 "oracle_share_over_hb_reward_rule", "fraction_at_least_model_based", "fraction_at_least_oracle_table",
                 "fraction_at_least_hb_identify", "fraction_at_least_hb", "median_improvement_over_hb",

@@ -22,8 +22,8 @@ from chatter_gym.envs.registration import ENV_ID, EPISODE_STEPS
 
 from .rundir import atomic_save_model
 
-__all__ = ["PinnedConditions", "make_pinned_vec_env", "TqdmCallback", "AtomicCheckpointCallback", "RunEvalCallback",
-           "PhysicsLogger"]
+__all__ = ["PinnedConditions", "make_pinned_vec_env", "final_timesteps", "TqdmCallback", "AtomicCheckpointCallback",
+           "RunEvalCallback", "PhysicsLogger"]
 
 
 class PinnedConditions(gym.Wrapper):
@@ -59,8 +59,25 @@ def make_pinned_vec_env(conditions: Sequence[Mapping[str, float]], env_id: str =
     return DummyVecEnv([factory(c) for c in conditions])
 
 
+def final_timesteps(start: int, total: int, rollout: int) -> int:
+    """The step count at which an on-policy ``learn`` stops: it collects whole rollouts of
+    ``rollout`` (``n_steps * n_envs``) steps from ``start`` until it reaches ``total``.
+
+    >>> final_timesteps(0, 60_000, 64 * 16)  # the quick preset: 59 rollouts of 1024 steps
+    60416
+    >>> final_timesteps(0, 512, 32 * 4), final_timesteps(70_000, 60_000, 1024)
+    (512, 70000)
+    """
+    if total <= start:
+        return int(start)
+    return int(start + -(-(total - start) // rollout) * rollout)
+
+
 class TqdmCallback(BaseCallback):
-    """A tqdm progress bar over environment steps (starts from the model's step count on resume)."""
+    """A tqdm progress bar over environment steps (starts from the model's step count on resume).
+
+    Its total is the step count at which training really stops (:func:`final_timesteps`: SB3's PPO
+    rounds ``total_timesteps`` up to whole rollouts), so the bar ends full, not past its total."""
 
     def __init__(self, total_timesteps: int):
         super().__init__()
@@ -70,10 +87,16 @@ class TqdmCallback(BaseCallback):
     def _on_training_start(self) -> None:
         from tqdm.auto import tqdm
 
-        self.bar = tqdm(total=self.total, initial=self.model.num_timesteps, unit="step", desc="train")
+        start = self.model.num_timesteps
+        total = int(self.locals.get("total_timesteps", self.total))  # learn()'s, counted from step 0 on resume
+        n_steps = getattr(self.model, "n_steps", None)
+        if n_steps:
+            total = final_timesteps(start, total, n_steps * self.training_env.num_envs)
+        self.total = total
+        self.bar = tqdm(total=total, initial=start, unit="step", desc="train")
 
     def _on_step(self) -> bool:
-        self.bar.update(self.training_env.num_envs)
+        self.bar.update(self.model.num_timesteps - self.bar.n)
         return True
 
     def _on_training_end(self) -> None:

@@ -22,13 +22,16 @@ Summary (per-step reward of :func:`baselines.evaluate_policies`, one value per c
   tolerance 0.01: ``fraction_at_least_mu_star_rule``, ``fraction_at_least_hb_reward_rule``,
   ``oracle_share_over_*``, ``fraction_at_least_model_based`` (:mod:`agents.rules`).
 
-The same summary restricted to the conditions inside the training ranges is under ``in_range``.
+The same summary restricted to the conditions inside the training ranges is under ``in_range``, to
+those outside under ``beyond`` (:func:`report_summary`; ``compare.md`` shows a part only where it
+holds some conditions but not all).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -39,8 +42,8 @@ from chatter_gym.envs.registration import EPISODE_STEPS
 from .provenance import platform_record
 from .rules import rule_summary
 
-__all__ = ["HELDOUT_MU", "HELDOUT_OMEGA", "heldout_conditions", "summarize", "compare", "POLICY_ORDER",
-           "comparison_policies", "TrackingRule"]
+__all__ = ["HELDOUT_MU", "HELDOUT_OMEGA", "heldout_conditions", "summarize", "report_summary", "compare",
+           "POLICY_ORDER", "comparison_policies", "TrackingRule"]
 
 HELDOUT_MU = (5e-4, 3e-3, 1.5e-2, 6e-2, 0.2)
 HELDOUT_OMEGA = (0.5, 4.0, 12.0, 30.0, 300.0)
@@ -98,6 +101,15 @@ def summarize(rows: Sequence[Mapping]) -> dict:
     return out
 
 
+def report_summary(rows: Sequence[Mapping]) -> dict:
+    """:func:`summarize` of all ``rows``, with the same over the rows inside the training ranges
+    (``set == "between"``) under ``in_range`` and over the others under ``beyond``."""
+    summary = summarize(rows)
+    summary["in_range"] = summarize([r for r in rows if r["set"] == "between"])
+    summary["beyond"] = summarize([r for r in rows if r["set"] == "beyond"])
+    return summary
+
+
 def _check_model_spaces(model_path: Path, env_kwargs: Mapping) -> None:
     """Refuse a model whose spaces are not those of the env its config describes."""
     import gymnasium as gym
@@ -129,12 +141,13 @@ class TrackingRule:
 
 
 def comparison_policies(model_path: str, env_kwargs: Mapping, *, oracle: bool = True, table: bool = True,
-                        cache_dir=None, oracle_kwargs: Mapping | None = None, protocol: str = "family") -> dict:
+                        cache_dir=None, oracle_kwargs: Mapping | None = None, protocol: str = "family",
+                        progress: bool = False) -> dict:
     """The learned model (by path) and every baseline for its env arguments.
 
     ``"measured"`` models (setting B) meet ``hb_identify`` (measured too) and the rules given the
     true condition (``"full"`` observation; :class:`TrackingRule` under drift); ``"full"`` models
-    meet ``oracle_table`` (``table``)."""
+    meet ``oracle_table`` (``table``). ``progress``: the oracle's searches report on stderr."""
     from baselines import make_baselines
 
     kw = dict(env_kwargs)
@@ -144,7 +157,8 @@ def comparison_policies(model_path: str, env_kwargs: Mapping, *, oracle: bool = 
     from baselines.saved import SavedModelPolicy
 
     # the learned model acts in the env it was trained in (its controller: "residual" actions too)
-    learned = SavedModelPolicy(model_path, controller=kw.get("controller"), name="learned")
+    learned = SavedModelPolicy(model_path, controller="residual" if kw.get("actions") == "residual"
+                               else kw.get("controller"), name="learned")
     pols = {"learned": learned, **make_baselines(full_kw if measured else kw, oracle=oracle, cache_dir=cache_dir, **ok)}
     if measured:
         from baselines.identify import HbIdentifyPolicy
@@ -156,7 +170,12 @@ def comparison_policies(model_path: str, env_kwargs: Mapping, *, oracle: bool = 
     elif table:
         from baselines.table import OracleTablePolicy
 
+        if progress:
+            print("[oracle_table] the oracle on the table's training conditions (each search not cached yet "
+                  "takes about as long as one oracle search)", file=sys.stderr, flush=True)
         pols["oracle_table"] = OracleTablePolicy(kw, cache_dir=cache_dir, protocol=protocol, **ok)
+    if progress and "oracle" in pols:
+        pols["oracle"].progress = True  # a line and a bar while it searches the conditions not cached
     return pols
 
 
@@ -186,6 +205,9 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     backend, address, executor :
         Where the oracle searches (one task per condition) and the evaluation run
         (:mod:`chatter_gym.execution`; passed to :func:`baselines.evaluate_policies`).
+    progress : bool
+        On stderr: a line and a bar for the oracle's searches not cached yet, a bar over the
+        evaluated conditions.
     out_dir : path or None
         Where ``compare.md``, ``compare.json`` and ``gains.png`` go (default ``model_dir/compare``).
     oracle : bool
@@ -204,8 +226,8 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     protocol : "hybrid" (default) or "family"
         Where a design of one family (a rule, the oracle, the table) is scored
         (:data:`baselines.rollout.PROTOCOLS`): ``"hybrid"``, in the learned schedule's env with its
-        STA warm-up, so that every policy starts from the same state (issue 10); ``"family"``, in
-        its family's env (issue 5's protocol: a FOSMC choice starts after a FOSMC warm-up).
+        STA warm-up, so that every policy starts from the same state; ``"family"``, in its
+        family's env (a FOSMC choice starts after a FOSMC warm-up).
 
     Returns
     -------
@@ -234,14 +256,12 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     out.mkdir(parents=True, exist_ok=True)
     cache = None if cache_dir is None else str(cache_dir)
     policies = comparison_policies(str(model_dir / "model.zip"), eval_kwargs, oracle=oracle, table=table,
-                                   cache_dir=cache, oracle_kwargs=oracle_kwargs, protocol=protocol)
+                                   cache_dir=cache, oracle_kwargs=oracle_kwargs, protocol=protocol, progress=progress)
     records = evaluate_policies(policies, conditions, env_kwargs=eval_kwargs, n_episodes=n_episodes, seed=seed,
                                 n_jobs=n_jobs, progress=progress, backend=backend, address=address, executor=executor,
                                 protocol=protocol)
     rows = table_by_condition(records)
-    summary = summarize(rows)
-    summary["in_range"] = summarize([r for r in rows if r["set"] == "between"])
-    summary["beyond"] = summarize([r for r in rows if r["set"] == "beyond"])
+    summary = report_summary(rows)
     # "physics": the code that scored it (the oracle cache's key), so agents.aggregate can flag a
     # report kept across a physics change instead of reading it as today's numbers
     report = {"model": str(model_dir), "env_kwargs": env_kwargs, "seed": seed, "n_episodes": n_episodes,

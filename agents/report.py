@@ -8,7 +8,8 @@ from pathlib import Path
 
 from chatter_gym.designs import HB_C1, K2_FACTOR
 
-__all__ = ["write_markdown", "plot_gains", "summary_lines", "coefficients", "fosmc_coefficient", "HB_C1", "HB_C2"]
+__all__ = ["write_markdown", "plot_gains", "summary_lines", "coefficients", "fosmc_coefficient", "HB_C1", "HB_C2",
+           "REFERENCE_TEXT", "EXPLANATION", "HELDOUT_TEXT"]
 
 #: HB-optimal constants of 000 (Remarks 2-3): k1 / sqrt(Delta) for amplitude and power, k2 / Delta.
 HB_C2 = K2_FACTOR
@@ -18,6 +19,11 @@ def _f(x, fmt=".3f") -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "n/a"
     return format(x, fmt)
+
+
+def _blank(x, fmt=".3f") -> str:
+    """A gain of a family never chosen (NaN) as an empty cell, not "n/a"."""
+    return "" if isinstance(x, float) and math.isnan(x) else _f(x, fmt)
 
 
 def _pct(x):
@@ -43,32 +49,80 @@ def fosmc_coefficient(rec: Mapping) -> float:
     return float(rec["M"]) / f / float(rec["delta"]) if f > 0 else math.nan
 
 
-def summary_lines(summary: Mapping) -> list[str]:
-    """The headline numbers as plain sentences (also printed by ``chatter-gym demo``)."""
+#: What each reference of the summary is, in a few words (for a reader who has not read the README).
+REFERENCE_TEXT = {
+    "mu_star_rule": "paper 000's rule: FOSMC above mu*, else the HB amplitude-optimal STA",
+    "hb_reward_rule": "the same kind of switch, designed from the HB model for this reward",
+    "oracle_table": "the oracle's gains on 16 training conditions, interpolated",
+    "hb_identify": "the HB reward rule at the mu it identifies from the measurements",
+}
+
+#: The two terms of the summary a newcomer cannot guess, in plain words.
+EXPLANATION = ("The oracle is the best constant gains (STA or FOSMC) for each condition, found by searching "
+               "simulations of that condition; its headroom over a reference is the oracle's reward minus the "
+               "reference's. 'Closes x of the gap' means the learned schedule gains the fraction x of that "
+               "headroom (1: as good as the oracle, 0: no better than the reference, below 0: worse).")
+#: What the held-out conditions are.
+HELDOUT_TEXT = ("actuator time constant mu and disturbance frequency Omega that training never drew; the score is "
+                "the env's reward per step, higher is better")
+
+
+def summary_lines(summary: Mapping, *, explain: bool = True) -> list[str]:
+    """The headline numbers as plain sentences (printed by ``chatter-gym demo`` and ``compare``).
+
+    ``explain`` says what the conditions are (:data:`HELDOUT_TEXT`) and ends with
+    :data:`EXPLANATION` (what the oracle and its headroom are); lines whose figure is missing (no
+    oracle run, a reference absent) are left out.
+    """
     n = summary.get("n_conditions", 0)
-    frac = summary.get("fraction_at_least_hb")
-    tol = summary.get("tolerance")
-    lines = [f"held-out conditions: {n}"]
-    # the two reference rules first (issue 10): 000's mu* rule and the HB design for this reward
+    tol = _f(summary.get("tolerance"), ".2f")
+    lines = [f"{n} held-out condition{'' if n == 1 else 's'}" + (f" ({HELDOUT_TEXT})" if explain else "")]
+
+    def gap(share, n_above, what):
+        return (f"; closes {_f(share, '.2f')} of the gap from {what} to the oracle (pooled over the {n_above} "
+                f"condition{'' if n_above == 1 else 's'} where the oracle beats it)")
+
+    # the two reference rules first: 000's mu* rule and the HB design for this reward
     for rule in ("mu_star_rule", "hb_reward_rule", "oracle_table", "hb_identify"):
         f = summary.get(f"fraction_at_least_{rule}")
         if f is None:
             continue
-        line = f"learned >= {rule} - {_f(tol, '.2f')} on {_f(_pct(f), '.0f')}% of them"
+        line = (f"vs {rule} ({REFERENCE_TEXT[rule]}): the learned schedule is at least as good (within {tol}) "
+                f"on {_f(_pct(f), '.0f')}% of them")
         if summary.get(f"oracle_share_over_{rule}") is not None:
-            line += (f"; captures {_f(summary[f'oracle_share_over_{rule}'], '.2f')} of the oracle's headroom over it "
-                     f"(pooled, {summary.get(f'n_oracle_above_{rule}', 0)} conditions)")
+            line += gap(summary[f"oracle_share_over_{rule}"], summary.get(f"n_oracle_above_{rule}", 0), "the rule")
         lines.append(line)
     if summary.get("fraction_at_least_model_based") is not None:
-        lines.append(f"learned >= per-condition best model-based design - {_f(tol, '.2f')} on "
-                     f"{_f(_pct(summary['fraction_at_least_model_based']), '.0f')}% (its mean reward "
+        lines.append(f"vs the best model-based design of each condition: at least as good (within {tol}) on "
+                     f"{_f(_pct(summary['fraction_at_least_model_based']), '.0f')}% (that design's mean reward "
                      f"{_f(summary.get('mean_reward_model_based_best'))})")
-    lines += [f"learned >= best HB design on {_f(_pct(frac), '.0f')}% of them",
-             f"median improvement over best HB: {_f(summary.get('median_improvement_over_hb'))} (reward per step)",
-             f"share of the oracle's improvement over HB captured: {_f(summary.get('oracle_share'), '.2f')} "
-             f"(pooled; median of per-condition ratios {_f(summary.get('oracle_share_median'), '.2f')}, "
-             f"over {summary.get('n_oracle_above_hb', 0)} conditions where the oracle beats HB)"]
+    if summary.get("fraction_at_least_hb") is not None:
+        line = (f"vs the best HB design of each condition (amplitude- or power-optimal STA): at least as good on "
+                f"{_f(_pct(summary['fraction_at_least_hb']), '.0f')}%, median gain "
+                f"{_f(summary.get('median_improvement_over_hb'))} per step")
+        if summary.get("oracle_share") is not None:
+            line += gap(summary["oracle_share"], summary.get("n_oracle_above_hb", 0), "it")
+            line += f"; median of the per-condition shares {_f(summary.get('oracle_share_median'), '.2f')}"
+        lines.append(line)
+    has_oracle = any(summary.get(k) is not None for k in ("oracle_share", "oracle_share_over_mu_star_rule",
+                                                          "oracle_share_over_hb_reward_rule"))
+    if explain and has_oracle:
+        lines.append(EXPLANATION)
     return lines
+
+
+def _subsets(s: Mapping) -> list[tuple[str, Mapping]]:
+    """The summary's parts worth a paragraph: all held-out conditions, then the conditions inside
+    and outside the training ranges where each is neither empty nor all of them."""
+    n = s.get("n_conditions", 0)
+    out = [("all held-out", s)]
+    for label, key in (("inside the training ranges", "in_range"), ("outside the training ranges", "beyond")):
+        m = (s.get(key) or {}).get("n_conditions", 0)
+        if 0 < m < n:
+            out.append((label, s[key]))
+        elif m == n > 0:  # one paragraph, which says where they all are
+            out[0] = (f"all held-out, every one {label}", s)
+    return out
 
 
 def write_markdown(report: Mapping, path: str | Path) -> Path:
@@ -80,15 +134,17 @@ def write_markdown(report: Mapping, path: str | Path) -> Path:
           f"Env arguments: `{report['env_kwargs']}`; episode seed {report['seed']}, "
           f"{report['n_episodes']} episode(s) per condition; reward = mean per decision step; scoring protocol "
           f"`{report.get('protocol', 'family')}` (baselines.rollout.PROTOCOLS).", "",
-          "## Summary", ""]
-    for label, sub in (("all held-out", s), ("inside the training ranges", s.get("in_range", {})),
-                       ("outside the training ranges", s.get("beyond", {}))):
-        md.append(f"**{label}**: " + "; ".join(summary_lines(sub)) + ".")
+          "## Summary", "", f"Held-out conditions: {HELDOUT_TEXT}.", ""]
+    parts = _subsets(s)
+    for label, sub in parts:
+        md.append(f"**{label}**: " + "; ".join(summary_lines(sub, explain=False)) + ".")
         md.append("")
-    md += ["| policy | mean reward (all) | inside ranges | outside |", "|---|---|---|---|"]
+    if any(sub.get(k) is not None for _, sub in parts for k in ("oracle_share", "oracle_share_over_mu_star_rule")):
+        md += [EXPLANATION, ""]
+    columns = ["mean reward"] if len(parts) == 1 else ["mean reward (all)"] + [f"({label})" for label, _ in parts[1:]]
+    md += ["| policy | " + " | ".join(columns) + " |", "|---|" + "---|" * len(parts)]
     for n in names:
-        md.append(f"| {n} | {_f(s['mean_reward'][n])} | {_f(s.get('in_range', {}).get('mean_reward', {}).get(n))} "
-                  f"| {_f(s.get('beyond', {}).get('mean_reward', {}).get(n))} |")
+        md.append(f"| {n} | " + " | ".join(_f(sub.get("mean_reward", {}).get(n)) for _, sub in parts) + " |")
     for title, key, fmt in (("Reward per step", "reward", ".3f"), ("Amplitude sup|sigma|", "amplitude", ".3g"),
                             ("Power mean (dsigma/dt)^2", "power", ".3g")):
         md += ["", f"## {title}", "", "| set | mu | Omega | " + " | ".join(names) + " |",
@@ -100,19 +156,21 @@ def write_markdown(report: Mapping, path: str | Path) -> Path:
                 b = max(range(len(vals)), key=lambda i: vals[i])
                 cells[b] = f"**{cells[b]}**"
             md.append(f"| {r['set']} | {r['mu']:g} | {r['Omega']:g} | " + " | ".join(cells) + " |")
+    who = [n for n in ("learned", "oracle") if any(n in r["policies"] for r in rows)]  # no empty oracle columns
+    heads = [f"{'' if n == 'learned' else n + ' '}{h}" for n in who
+             for h in ("STA fraction", "k1/sqrt(Delta)", "k2/Delta", "M/delta")]
     md += ["", "## Learned gains", "", "Mean over the STA steps (k1, k2) and the FOSMC steps (M); STA fraction "
-           "= share of decision steps on STA.", "",
-           "| mu | Omega | Omega mu | STA fraction | k1/sqrt(Delta) | k2/Delta | M/delta | oracle STA fraction "
-           "| oracle k1/sqrt(Delta) | oracle k2/Delta | oracle M/delta |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+           "= share of decision steps on STA; a blank: that family never chosen.", "",
+           "| mu | Omega | Omega mu | " + " | ".join(heads) + " |", "|---|---|---|" + "---|" * len(heads)]
     for r in rows:
         cells = []
-        for name in ("learned", "oracle"):
+        for name in who:
             rec = r["policies"].get(name)
             if rec is None:
                 cells += ["n/a"] * 4
                 continue
             c1, c2 = coefficients(rec)
-            cells += [_f(rec.get("sta_fraction"), ".2f"), _f(c1), _f(c2), _f(fosmc_coefficient(rec))]
+            cells += [_f(rec.get("sta_fraction"), ".2f")] + [_blank(v) for v in (c1, c2, fosmc_coefficient(rec))]
         md.append(f"| {r['mu']:g} | {r['Omega']:g} | {r['mu'] * r['Omega']:.3g} | " + " | ".join(cells) + " |")
     if "plot" in report.get("files", {}):
         md += ["", f"![learned gains]({Path(report['files']['plot']).name})"]

@@ -1,4 +1,4 @@
-r"""The learned schedule beside the rules over :math:`\mu\Omega` (issue 10's figure), from ``compare.json`` files.
+r"""The learned schedule beside the rules over :math:`\mu\Omega`, from ``compare.json`` files.
 
 Three panels over :math:`\mu\Omega` (the one quantity the reward depends on with the ``"full"``
 observation), one marker per held-out condition and seed: the STA gain :math:`k_1/\sqrt\Delta`
@@ -18,10 +18,19 @@ from pathlib import Path
 
 from .report import coefficients, fosmc_coefficient
 
-__all__ = ["plot_schedule", "main"]
+__all__ = ["plot_schedule", "learned_label", "main"]
 
 _STYLE = {"learned": ("o", "C0"), "mu_star_rule": ("s", "C3"), "hb_reward_rule": ("D", "C2"),
           "oracle_table": ("^", "C1"), "oracle": ("x", "k"), "hb_identify": ("v", "C4")}
+
+
+def learned_label(n_runs: int) -> str:
+    """The legend entry of the learned schedule over ``n_runs`` trained models.
+
+    >>> learned_label(1), learned_label(3)
+    ('learned (1 seed)', 'learned (3 seeds)')
+    """
+    return f"learned ({n_runs} seed{'' if n_runs == 1 else 's'})"
 
 
 def plot_schedule(paths: Sequence[str | Path], out: str | Path, title: str | None = None) -> Path:
@@ -53,7 +62,7 @@ def plot_schedule(paths: Sequence[str | Path], out: str | Path, title: str | Non
                 c1s.append(c1)
                 ms.append(fosmc_coefficient(rec))
                 dr.append(rec["reward"] - ref["reward"])
-        label = f"learned ({len(reports)} seeds)" if name == "learned" else name
+        label = learned_label(len(reports)) if name == "learned" else name
         kwargs = {"marker": marker, "color": color, "ls": "none", "alpha": 0.7 if name == "learned" else 0.9,
                   "mfc": "none" if name != "oracle" else color}
         axes[0].plot(xs, c1s, label=label, **kwargs)

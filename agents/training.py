@@ -36,7 +36,42 @@ from .rundir import (
     saved_timesteps,
 )
 
-__all__ = ["train", "resolve_config", "load_model", "load_config", "make_training_env", "env_kwargs_of"]
+__all__ = ["train", "resolve_config", "load_model", "load_config", "make_training_env", "env_kwargs_of",
+           "simulator_cache_is_cold", "COMPILE_NOTE"]
+
+#: Printed to stderr before the first env step when the simulator is not compiled yet (numba).
+COMPILE_NOTE = ("[train] compiling the simulator (numba), once for this installation: about 2-3 min on 2 idle cores, "
+                "longer under load; later runs start in seconds")
+#: The same when the cache cannot be seen (``NUMBA_CACHE_DIR`` set, or an install numba cannot write to).
+MAYBE_COMPILE_NOTE = ("[train] the first env step compiles the simulator (numba) unless a compiled copy is cached "
+                      "(a few minutes, once; then seconds)")
+
+
+def simulator_cache_is_cold() -> bool | None:
+    """Whether the simulator's entry points have no numba cache beside their source yet (the first
+    env step then compiles them for minutes); None where that cannot be told cheaply (a
+    ``NUMBA_CACHE_DIR``, or a source directory numba cannot write its cache to).
+
+    One directory listing: :mod:`chatter_gym.numba_cache` has already removed, when ``chatter_gym``
+    was imported, every cached overload older than a source it depends on.
+    """
+    import importlib.util
+    import os
+
+    spec = importlib.util.find_spec("chatter_gym.sim._kernel.driver")
+    if spec is None or not spec.origin or os.environ.get("NUMBA_CACHE_DIR"):
+        return None
+    source = Path(spec.origin)
+    cache = source.parent / "__pycache__"
+    if not os.access(cache if cache.is_dir() else source.parent, os.W_OK):
+        return None
+    return not any(cache.glob(f"{source.stem}.run_batch*.nbc"))
+
+
+def _compile_note() -> None:
+    cold = simulator_cache_is_cold()
+    if cold is not False:
+        print(COMPILE_NOTE if cold else MAYBE_COMPILE_NOTE, file=sys.stderr, flush=True)
 
 
 def resolve_config(env_id: str = ENV_ID, *, preset: str | None = None, timesteps: int | None = None,
@@ -214,16 +249,21 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
         on the native vector env through the SB3 adapter.
     timesteps, n_envs, eval_freq : int or None
         Override the preset's values (environment steps; ``eval_freq=0`` disables evaluation).
+        PPO collects whole rollouts of ``n_steps * n_envs`` steps, so it stops at ``timesteps``
+        rounded up to a multiple of that (:func:`agents.callbacks.final_timesteps`).
     seed : int
         Seeds PPO (torch, action noise) and the training env (sub-env ``i`` gets ``seed + i``).
     preset : str or None
-        Block of ``agents/hyperparams/ppo.yml`` (``"tiny"``, ``"quick"``, ``"full"``).
+        A block of ``agents/hyperparams/ppo.yml`` (``"tiny"``, ``"quick"``, ``"full"``, and the
+        study's recipes: every block the file names).
     env_kwargs, hyperparams : mapping or None
         Overrides of the env arguments and of any configuration key; already-parsed data.
     out_dir : path
         Output directory: must be empty or absent unless ``resume_from`` or ``overwrite``.
     tensorboard, progress_bar : bool
         Log to ``out_dir/tb`` (SB3's scalars and ``physics/*``); a tqdm bar over environment steps.
+        Either way, a line on stderr says so before the first env step when the simulator is
+        compiled then (:func:`simulator_cache_is_cold`).
     resume_from : path or None
         A checkpoint ``.zip`` or a run directory (its newest complete checkpoint). The run's saved
         ``config.yml`` is kept (its env id, preset and seed); ``timesteps`` may extend it, any other
@@ -255,6 +295,7 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
         except ImportError:
             raise ValueError("tensorboard=True needs the tensorboard package (pip install tensorboard)") from None
     torch.set_num_threads(int(cfg.get("torch_threads", 1)))
+    _compile_note()  # before the first env step: minutes of silence otherwise
     env = make_training_env(cfg)
     tb = str(out / "tb") if tensorboard else None
     try:
@@ -265,7 +306,8 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
     history = eval_history(out, model.num_timesteps) if resume_from is not None else None
 
     _write_run_files(out, cfg, args, command, overwrite)  # everything is valid: from here on the run writes
-    remaining = cfg["timesteps"] - model.num_timesteps
+    start = model.num_timesteps
+    remaining = cfg["timesteps"] - start
     t0 = time.perf_counter()
     if remaining > 0:
         # the eval env is a DummyVecEnv of pinned single envs, the training env the native vector
@@ -274,7 +316,8 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
         model.learn(remaining, callback=_callbacks(cfg, out, progress_bar, history),
                     reset_num_timesteps=checkpoint is None, tb_log_name="ppo")
     path = atomic_save_model(model, out / "model.zip")
-    atomic_write_text(out / "train_time.txt", f"{time.perf_counter() - t0:.1f} s for {max(remaining, 0)} steps\n")
+    # PPO runs whole rollouts (n_steps x n_envs steps), so it may run past the configured total
+    atomic_write_text(out / "train_time.txt", f"{time.perf_counter() - t0:.1f} s for {model.num_timesteps - start} steps\n")
     env.close()
     return path
 

@@ -279,10 +279,11 @@ class OraclePolicy(GainRulePolicy):
     needs_conditions = True
 
     def __init__(self, env_kwargs: Mapping | None = None, *, cache_dir=None, seed: int = 0, n_episodes: int = 1,
-                 budget: OracleBudget | None = None, name: str = "oracle"):
+                 budget: OracleBudget | None = None, name: str = "oracle", progress: bool = False):
         self._env_kwargs = {k: v for k, v in dict(env_kwargs or {}).items() if k != "controller"}
         super().__init__(name, "hybrid", self._env_kwargs)
         self.cache_dir, self.seed, self.n_episodes = cache_dir, int(seed), int(n_episodes)
+        self.progress = bool(progress)  # prefetch: a line and a bar on stderr while it searches
         self.budget = budget or OracleBudget()
         self._memo: dict[str, dict] = {}  # by cache key; pickled with the policy (see prefetch)
 
@@ -310,7 +311,9 @@ class OraclePolicy(GainRulePolicy):
         """Search every condition not cached yet as one task each on ``executor``
         (:mod:`chatter_gym.execution`); this process (the driver) writes the cache and keeps the
         results in the policy, which carries them to the evaluation's workers when pickled, so
-        workers never need the cache directory. Returns the number of searches run."""
+        workers never need the cache directory. Returns the number of searches run. With
+        ``progress`` (the policy's attribute), a line saying how many searches run and a tqdm bar
+        over them go to stderr."""
         todo: dict[str, dict] = {}
         for c in conditions:
             key, payload = self._request(c, seed, n_episodes, env_kwargs, protocol)
@@ -321,11 +324,32 @@ class OraclePolicy(GainRulePolicy):
                 todo[key] = payload
             else:
                 self._memo[key] = data
-        for _, data in executor.imap_unordered(compute_oracle, list(todo.items())):
-            if self.cache_dir is not False:
-                write_cached_oracle(data, self.cache_dir)
-            self._memo[data["key"]] = data
+        bar = self._progress_bar(len(todo), len(conditions))
+        try:
+            for _, data in executor.imap_unordered(compute_oracle, list(todo.items())):
+                if self.cache_dir is not False:
+                    write_cached_oracle(data, self.cache_dir)
+                self._memo[data["key"]] = data
+                if bar is not None:
+                    bar.update()
+        finally:
+            if bar is not None:
+                bar.close()
         return len(todo)
+
+    def _progress_bar(self, n_todo: int, n_conditions: int):
+        if not (self.progress and n_todo):
+            return None
+        import sys
+
+        from tqdm.auto import tqdm
+
+        where = "not cached" if self.cache_dir is False else f"cached in {self.cache_dir or default_cache_dir()}"
+        b = self.budget  # start points, then the local searches, then the finalists and baselines re-scored
+        most = b.grid ** 2 + b.fosmc_grid + b.maxfev + b.fosmc_maxfev + b.finalists + 2 * len(CONSTANT_BASELINES)
+        print(f"[oracle] searching the best constant gains on {n_todo} of {n_conditions} conditions (up to {most} "
+              f"candidates simulated on each; {where} for later runs)", file=sys.stderr, flush=True)
+        return tqdm(total=n_todo, desc="oracle", unit="cond", file=sys.stderr)
 
     def for_condition(self, condition: Mapping, **evaluation: Any) -> ConstantActionPolicy:
         r = self.result(condition, **evaluation)

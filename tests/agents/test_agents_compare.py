@@ -77,3 +77,80 @@ def test_compare_tiny_model_writes_complete_report(tmp_path):
     for row in rep["conditions"]:
         assert set(row["policies"]) == expected
         assert all(math.isfinite(r["reward"]) for r in row["policies"].values())
+
+
+def _record(reward, sta=1.0):
+    # k1 = 2 sqrt(Delta), k2 = 1.1 Delta on STA steps, M = 1.1 delta on FOSMC steps (Delta = 10, delta = 1)
+    return {"reward": reward, "amplitude": 1e-3, "power": 1e-2, "sta_fraction": sta, "Delta": 10.0, "delta": 1.0,
+            "k1": sta * 2 * 10 ** 0.5, "k2": sta * 11.0, "M": (1 - sta) * 1.1}
+
+
+def _report(sets, oracle=True):
+    from agents.compare import report_summary
+
+    rows = []
+    for i, s in enumerate(sets):
+        pol = {"learned": _record(1.0 + i, sta=0.5), "sta_hb_amplitude": _record(0.5), "sta_hb_power": _record(0.2),
+               "mu_star_rule": _record(0.8 + i), "hb_reward_rule": _record(0.9 + i)}
+        if oracle:
+            pol["oracle"] = _record(1.5 + i, sta=0.0)
+        rows.append({"mu": 0.01 * (i + 1), "alpha": 1.0, "Omega": 10.0, "set": s, "policies": pol})
+    return {"model": "runs/demo", "env_kwargs": {}, "seed": 0, "n_episodes": 1, "protocol": "hybrid",
+            "summary": report_summary(rows), "conditions": rows, "files": {}}
+
+
+def test_compare_md_gives_the_summary_once_when_every_condition_is_inside(tmp_path):
+    from agents.report import EXPLANATION, HELDOUT_TEXT, write_markdown
+
+    md = write_markdown(_report(["between"] * 3), tmp_path / "compare.md").read_text()  # the demo's case
+    assert md.count("3 held-out conditions") == 1 and md.count(HELDOUT_TEXT) == 1
+    assert "**all held-out, every one inside the training ranges**" in md
+    assert "outside the training ranges" not in md and "n/a" not in md
+    assert md.count(EXPLANATION) == 1
+    assert "| policy | mean reward |\n" in md  # one column of means, not three copies
+
+
+def test_compare_md_splits_the_summary_where_both_sets_hold_conditions(tmp_path):
+    from agents.report import write_markdown
+
+    md = write_markdown(_report(["between", "between", "beyond"]), tmp_path / "compare.md").read_text()
+    for label in ("**all held-out**", "**inside the training ranges**", "**outside the training ranges**"):
+        assert md.count(label) == 1
+    assert "| policy | mean reward (all) | (inside the training ranges) | (outside the training ranges) |" in md
+    assert "n/a" not in md
+
+
+def test_compare_md_without_the_oracle_has_no_oracle_columns(tmp_path):
+    from agents.report import EXPLANATION, write_markdown
+
+    md = write_markdown(_report(["between", "beyond"], oracle=False), tmp_path / "compare.md").read_text()
+    assert "oracle" not in md and EXPLANATION not in md and "n/a" not in md
+
+
+def test_the_printed_summary_says_what_the_oracle_and_its_headroom_are():
+    from agents.report import EXPLANATION, HELDOUT_TEXT, summary_lines
+
+    lines = summary_lines(_report(["between"] * 3)["summary"])
+    assert lines[0] == f"3 held-out conditions ({HELDOUT_TEXT})"
+    rule = next(line for line in lines if line.startswith("vs mu_star_rule (paper 000's rule"))
+    # learned - rule = 0.2 on each, oracle - rule = 0.7: 0.2 / 0.7 of the gap
+    assert "at least as good (within 0.01) on 100% of them" in rule
+    assert "closes 0.29 of the gap from the rule to the oracle (pooled over the 3 conditions where the oracle" in rule
+    assert lines[-1] == EXPLANATION and "best constant gains" in EXPLANATION and "headroom" in EXPLANATION
+    assert EXPLANATION not in summary_lines(_report(["between"] * 3)["summary"], explain=False)
+
+
+def test_the_schedule_plot_legend_counts_seeds(tmp_path, monkeypatch):
+    import matplotlib.pyplot as plt
+
+    from agents.schedule_plot import plot_schedule
+
+    figures = []
+    real_close = plt.close
+    monkeypatch.setattr(plt, "close", lambda fig=None: (figures.append(fig), real_close(fig)))
+    path = tmp_path / "compare.json"
+    path.write_text(json.dumps(_report(["between"] * 3)))
+    for paths, label in (([path], "learned (1 seed)"), ([path, path], "learned (2 seeds)")):
+        plot_schedule(paths, tmp_path / "schedule.png")
+        texts = [t.get_text() for t in figures[-1].axes[0].get_legend().get_texts()]
+        assert label in texts

@@ -90,3 +90,45 @@ def test_cli_train(tmp_path, capsys):
     assert (out / "command.txt").read_text().startswith("chatter-gym ")
     assert main(["train", "--preset", "tiny", "--out", str(out), "--hyperparams", "bad"]) == 2
     assert "key:value" in capsys.readouterr().err
+
+
+def _kernel_source(tmp_path, monkeypatch, caches=()):
+    import importlib.util
+    from importlib.machinery import ModuleSpec
+
+    src = tmp_path / "driver.py"
+    src.write_text("")
+    (tmp_path / "__pycache__").mkdir()
+    for name in caches:
+        (tmp_path / "__pycache__" / name).write_bytes(b"")
+    real = importlib.util.find_spec
+    fake = ModuleSpec("chatter_gym.sim._kernel.driver", None, origin=str(src))
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: fake if name == fake.name else real(name, *a))
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+
+
+@pytest.mark.parametrize("caches, cold", [((), True), (("driver.run_batch-206.py311.nbi",), True),
+                                          (("driver.run_batch-206.py311.nbi", "driver.run_batch-206.py311.1.nbc"), False)])
+def test_a_cold_simulator_cache_is_announced_before_the_first_step(tmp_path, monkeypatch, capsys, caches, cold):
+    from agents import training
+
+    _kernel_source(tmp_path, monkeypatch, caches)
+    assert training.simulator_cache_is_cold() is cold
+    training._compile_note()
+    err = capsys.readouterr().err
+    assert (err == training.COMPILE_NOTE + "\n") if cold else err == ""
+
+
+def test_an_unseen_cache_is_announced_as_possible(tmp_path, monkeypatch, capsys):
+    from agents import training
+
+    _kernel_source(tmp_path, monkeypatch)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "elsewhere"))
+    assert training.simulator_cache_is_cold() is None
+    training._compile_note()
+    assert capsys.readouterr().err == training.MAYBE_COMPILE_NOTE + "\n"
+
+
+def test_train_time_counts_the_steps_run(run):
+    out, _ = run  # 256 steps asked, rollouts of 2 x 32: 256 run
+    assert (out / "train_time.txt").read_text().endswith(" s for 256 steps\n")

@@ -101,3 +101,24 @@ def test_a_changed_design_coefficient_is_a_cache_miss(tree, tmp_path, monkeypatc
 def test_an_unknown_module_is_a_value_error():
     with pytest.raises(ValueError, match="not among"):
         physics_closure({}, "baselines.oracle")
+
+
+class _Serial:
+    def imap_unordered(self, fn, arg_list):
+        for i, a in enumerate(arg_list):
+            yield i, fn(*a)
+
+
+def test_prefetch_says_what_it_searches(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(oracle, "compute_oracle", lambda key, payload: {"key": key, **payload, "reward": 0.0})
+    conditions = [{"mu": 0.01, "Omega": 10.0}, {"mu": 0.05, "Omega": 1.0}]
+    quiet = oracle.OraclePolicy(cache_dir=tmp_path)
+    assert quiet.prefetch(conditions[:1], _Serial()) == 1
+    assert capsys.readouterr().err == ""  # progress off by default
+    loud = oracle.OraclePolicy(cache_dir=tmp_path, progress=True)
+    assert loud.prefetch(conditions, _Serial()) == 1  # the first one is cached now
+    err = capsys.readouterr().err
+    assert "[oracle] searching the best constant gains on 1 of 2 conditions" in err and str(tmp_path) in err
+    assert "oracle: 100%" in err and "1/1" in err  # the bar, on stderr
+    assert loud.prefetch(conditions, _Serial()) == 0
+    assert capsys.readouterr().err == ""  # nothing to search: nothing said
