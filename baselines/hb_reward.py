@@ -24,13 +24,13 @@ __all__ = ["reward_weights", "hb_predicted_reward", "sta_hb_reward_c1", "sta_hb_
 
 def reward_weights(env_kwargs: Mapping | None = None) -> tuple[float, float]:
     """``(w_amplitude, w_power)`` of the env arguments (validated by :class:`EnvConfig`)."""
-    kw, _ = split_env_kwargs({k: v for k, v in dict(env_kwargs or {}).items() if k != "controller"})
+    kw, _ = split_env_kwargs({k: v for k, v in dict(env_kwargs or {}).items() if k not in ("controller", "actions")})
     cfg = EnvConfig(**kw)
     return cfg.w_amplitude, cfg.w_power
 
 
 def sta_hb_reward_coefficient(env_kwargs: Mapping | None = None) -> float:
     """``sta_hb_reward``'s :math:`c_1` for the reward weights and the :math:`c_1` box of ``env_kwargs``."""
-    kw, _ = split_env_kwargs({k: v for k, v in dict(env_kwargs or {}).items() if k != "controller"})
+    kw, _ = split_env_kwargs({k: v for k, v in dict(env_kwargs or {}).items() if k not in ("controller", "actions")})
     cfg = EnvConfig(**kw)
     return sta_hb_reward_c1(cfg.w_amplitude, cfg.w_power, K2_FACTOR, tuple(cfg.c1_range))

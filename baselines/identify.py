@@ -45,10 +45,10 @@ class HbIdentifyPolicy:
 
     def __init__(self, name: str = "hb_identify", env_kwargs: Mapping | None = None):
         kw, _ = split_env_kwargs({**MEASURED_ENV_KWARGS, **dict(env_kwargs or {})})
-        kw.update(observation="measured", controller="hybrid")
+        kw.update(observation="measured", controller="hybrid", actions="absolute")
         self.cfg = EnvConfig(**kw)
         self.name = str(name)
-        self.action_map = self.cfg.actions
+        self.action_map = self.cfg.action_map
         self.rule = HbRewardRulePolicy("hb_reward_rule", {k: v for k, v in kw.items() if k != "controller"})
         lo, hi = self.cfg.mu_range
         self.mu_fallback = math.sqrt(lo * hi)

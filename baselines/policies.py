@@ -103,11 +103,11 @@ class GainRulePolicy:
 
     def __init__(self, name: str, controller: str, env_kwargs: Mapping | None = None):
         kw, _ = split_env_kwargs(env_kwargs)  # max_episode_steps is not an EnvConfig argument
-        cfg = EnvConfig(**{**kw, "controller": controller})
+        cfg = EnvConfig(**{**kw, "controller": controller, "actions": "absolute"})
         self.name, self.controller = str(name), controller
         self.observation = cfg.observation
         self.obs_dim = cfg.obs_dim
-        self.action_map = cfg.actions
+        self.action_map = cfg.action_map
         self._conditions: np.ndarray | None = None
 
     def gains(self, mu: float, delta: float, Delta: float) -> SuperTwisting | FirstOrderSMC:

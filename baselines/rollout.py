@@ -66,7 +66,9 @@ def run_episodes(act: Callable[[np.ndarray], np.ndarray], condition: Mapping, *,
     Returns ``reward`` and :data:`STEP_KEYS` arrays of shape ``(steps, n)`` and the bool mask
     ``valid`` of the steps inside each episode (a diverged episode ends early)."""
     kw, steps = split_env_kwargs(env_kwargs)
-    kw["controller"] = controller
+    # the policy's action space replaces the env's: "residual" is the hybrid family with residual actions
+    residual = controller == "residual"
+    kw.update(controller="hybrid" if residual else controller, actions="residual" if residual else "absolute")
     options = {k: float(v) for k, v in condition.items() if k in RESET_OPTIONS}
     if "mu" not in options or "Omega" not in options:
         raise ValueError(f"condition must pin mu and Omega, got {dict(condition)!r}")

@@ -55,7 +55,7 @@ Chattering-v0:
     # would then win by giving up robustness. The oracle searches the same box (docs/agents.md).
     c2_range: [1.1, 8.0]
     m_range: [1.1, 8.0]
-    # Training ranges (issue 10): they cover the held-out grid of `chatter-gym compare` (mu in
+    # Training ranges: they cover the held-out grid of `chatter-gym compare` (mu in
     # [5e-4, 0.2], Omega in [0.5, 300]) with a margin, so the comparison tests interpolation, not
     # extrapolation; the reward depends on the condition through mu*Omega only, 1.6e-4 to 100 here.
     mu_range: [4.0e-4, 0.25]
@@ -65,11 +65,11 @@ Chattering-v0:
   max_episode_steps: 10
   compare_episode_steps: 20
   # The reward depends on the condition only through mu*Delta/delta: the networks see that one
-  # number (agents/features.py), not three squashed logs (tried first: models/tried/A_plain_seed0).
+  # number (agents/features.py), not three squashed logs (tried first; studies/learned_schedules/README.md).
   policy_kwargs:
     features_extractor_class: mu_omega
   presets:
-    study:                  # the multi-seed study of issue 10 (one seed per run, <= 20 min each)
+    study:                  # the multi-seed study (one seed per run, <= 20 min each)
       timesteps: 500000
       eval_freq: 100000
       checkpoint_freq: 100000
@@ -82,7 +82,7 @@ Chattering-v0:
     - {mu: 0.05, alpha: 1.0, Omega: 8.0}
     - {mu: 0.05, alpha: 1.0, Omega: 80.0}
 
-# Setting A with residual actions (issue 10): ChatteringResidual-v0 has the hybrid family and the
+# Setting A with residual actions: ChatteringResidual-v0 has the hybrid family, residual actions and the
 # robust box built in, and each action is a bounded correction of hb_reward_rule's design
 # (chatter_gym/envs/residual.py): the zero action is the rule, so PPO starts from it and only has
 # to learn where and how to depart from it. Otherwise the recipe of Chattering-v0 above.
@@ -103,17 +103,17 @@ ChatteringResidual-v0:
     # large enough k1 correction (mu Omega = 0.16-0.2), a joint event that std 0.37 rarely sampled
     log_std_init: -0.5
   presets:
-    # the study's first recipe (its 3 seeds: models/tried/A_study)
+    # the study's first recipe (studies/learned_schedules/README.md)
     study:
       timesteps: 500000
       eval_freq: 100000
       checkpoint_freq: 100000
-    # setting A's recipe of record (agents/study.py): asymmetric actor-critic (agents/asymmetric.py): the critic also sees the disturbance's phase
-    # (env argument critic_phase), the actor does not. At small mu*Omega that phase sets most of the
-    # training reward's spread between episodes (python -m agents.reward_noise: std 1.3-1.4 per
-    # decision, against 0.01-0.025 between c1 = 1.737 and 2.0), noise a blind critic leaves in the
-    # actor's advantages. Chosen over `study` on the validation set by a pooled 6-seed replication
-    # (README, "How the recipe was chosen"); models/study/A (seeds 0-2), models/tried/A_residual_asymmetric (3-5)
+    # setting A's recipe of record (studies/learned_schedules/study.py): asymmetric actor-critic
+    # (agents/asymmetric.py): the critic also sees the disturbance's phase (env argument critic_phase),
+    # the actor does not. At small mu*Omega that phase sets most of the training reward's spread between
+    # episodes (python -m studies.learned_schedules.reward_noise), noise a blind critic leaves in the
+    # actor's advantages. Chosen over `study` on the validation set (studies/learned_schedules/README.md);
+    # models/study/A (seeds 0-2)
     study_asymmetric:
       timesteps: 500000
       eval_freq: 100000
@@ -125,7 +125,7 @@ ChatteringResidual-v0:
         features_extractor_kwargs: {inner: mu_omega, privileged: 2}
     # the asymmetric critic with the residual's box edges clipped, not reflected (env argument
     # residual_edge): in the FOSMC band the rule's M = 1.1 delta sits on the robust edge and the
-    # deterministic a_m wanders in the flat dead band (python -m agents.action_probe); reflected, a step
+    # deterministic a_m wanders in the flat dead band (python -m studies.learned_schedules.action_probe); reflected, a step
     # past either edge of the band raises M, clipped only a positive one does
     study_asymmetric_clip:
       timesteps: 500000
@@ -136,29 +136,15 @@ ChatteringResidual-v0:
       policy_kwargs:
         features_extractor_class: privileged
         features_extractor_kwargs: {inner: mu_omega, privileged: 2}
-  eval_conditions: *held_out_eval
-
-# Setting A, residual actions with a second exact detent (ChatteringResidualDetent-v0,
-# chatter_gym/envs/residual.py): a_c1 in [0.4, 0.65] applies the mu* rule's c1 = 2.127 exactly, so both
-# reference rules are actions the policy can hold. Otherwise the recipe of ChatteringResidual-v0.
-# Tried after the study and rejected on the validation set (agents/validation.py; docs/agents.md):
-# models/tried/A_residual_v1_seed0. Kept so that run can be reproduced.
-ChatteringResidualDetent-v0:
-  env_kwargs:
-    mu_range: [4.0e-4, 0.25]
-    Omega_range: [0.4, 400.0]
-  max_episode_steps: 10
-  compare_episode_steps: 20
-  learning_rate: lin_1e-3
-  policy_kwargs:
-    features_extractor_class: mu_omega
-    features_extractor_kwargs: {frequencies: [0.5, 1, 2, 4, 8]}
-    log_std_init: -0.5
-  presets:
-    study:
+    # the study's first recipe with a second exact detent of the residual c1 action (env argument
+    # residual_detent; docs/env.md): a_c1 in [0.4, 0.65] applies the mu* rule's c1 = 2.127 exactly, so
+    # both reference rules are actions the policy can hold. Tried after the study and rejected on the
+    # validation set (studies/learned_schedules/README.md); kept so that run can be reproduced.
+    study_detent:
       timesteps: 500000
       eval_freq: 100000
       checkpoint_freq: 100000
+      env_kwargs: {residual_detent: true}
   eval_conditions: *held_out_eval
 
 # The same setting as a registered id: ChatteringHybrid-v0 has the hybrid family and the robust box
@@ -166,7 +152,7 @@ ChatteringResidualDetent-v0:
 ChatteringHybrid-v0:
   eval_conditions: *held_out_eval
 
-# Setting B of issue 10: unknown actuator (measured observation, drift on; registered kwargs in
+# Setting B: unknown actuator (measured observation, drift on; registered kwargs in
 # chatter_gym/envs/registration.py). Episodes of 40 decisions let the schedule identify mu and follow its drift.
 ChatteringMeasured-v0:
   max_episode_steps: 40
@@ -190,8 +176,8 @@ ChatteringMeasured-v0:
 # chatter_gym/envs/residual.py), so PPO starts from the identifying design, as A starts from
 # hb_reward_rule. The policy sees the base's identified mu_hat*Omega with A's Fourier features.
 # Setting B's recipe of record is the preset study_myopic (gamma 0.5; agents/study.py uses it for
-# B_residual), chosen on the validation set over study (gamma 0.9, the first residual study, kept in
-# models/tried/B_residual_gamma09) and the gamma-0.9 variants below (README, setting B).
+# B_residual), chosen on the validation set over study (gamma 0.9, the first residual study) and the
+# gamma-0.9 variants below (studies/learned_schedules/README.md).
 ChatteringMeasuredResidual-v0:
   max_episode_steps: 40
   compare_episode_steps: 40

@@ -2,12 +2,13 @@ r"""``Chattering-v0``: gain scheduling of a sliding-mode controller against chat
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from .config import make_config
+from .config import env_signature, make_config
 from .core import ChatteringCore
 from .render import render_interval
 
@@ -15,167 +16,99 @@ __all__ = ["ChatteringEnv"]
 
 
 class ChatteringEnv(gym.Env):
-    r"""Gain scheduling of a sliding-mode controller on paper 000's loop.
+    r"""Gain scheduling of a sliding-mode controller against chattering (paper 000's loop).
 
     ## Description
 
-    The plant :math:`\dot x = \bar u + F` (000 eq. 1) is driven through the actuator
-    :math:`\bar u = u/(\mu s + 1)^2` (eq. 5) by a sliding-mode controller on :math:`\sigma = x`,
-    with the matched disturbance :math:`F = s_F\,\alpha\sin(\Omega t + \phi)` (eq. 2;
-    ``disturbance_scale`` :math:`s_F = 1` by default). The actuator makes the sliding mode
-    *chatter*. The operating condition :math:`(\mu, \alpha, \Omega)` changes from episode to
-    episode; at each decision step the agent sets the controller gains for the next interval.
-    The designer knows the bounds :math:`\delta = \alpha \ge |F|` and :math:`\Delta = \alpha\Omega
-    \ge |\dot F|`. The physics is :class:`~chatter_gym.sim.LoopBatch` (event-located RK4).
-
-    ``controller="sta"``: super-twisting, :math:`u = -k_1|\sigma|^{1/2}\mathrm{sign}\,\sigma + v`,
-    :math:`\dot v = -k_2\,\mathrm{sign}\,\sigma` (eq. 4). ``"fosmc"``: relay
-    :math:`u = -M\,\mathrm{sign}\,\sigma` (eq. 3). ``"hybrid"``: each step the agent also picks one
-    of the two (000's question of when to substitute one for the other); entering FOSMC sets
-    :math:`v = 0`, so STA restarts its integrator from 0. ``"residual"``: the ``"hybrid"`` physics
-    with each action a bounded correction of ``hb_reward_rule``'s design (the HB design for this
-    reward, :mod:`chatter_gym.hb.reward`); the zero action is that design
-    (:class:`~chatter_gym.envs.residual.ResidualActionMap`; registered as ``ChatteringResidual-v0``;
-    with ``residual_detent=True`` a second exact detent of :math:`a_{c1}` applies the :math:`\mu^*`
-    rule's :math:`c_1 = 2.127`, so both reference rules are exact actions: ``ChatteringResidualDetent-v0``).
-    With ``observation="measured"`` the true :math:`\mu` is hidden, so the base of ``"residual"``
-    actions is ``hb_identify``'s design instead: after each interval the env inverts HB for the gains
-    just applied (:func:`chatter_gym.hb.identify.estimate_mu`, from the measured frequency) and takes
-    ``hb_reward_rule``'s family at that :math:`\hat\mu` and the current bounds; the zero action is
-    then the ``hb_identify`` baseline, bit for bit (``ChatteringMeasuredResidual-v0``).
-
-    **Decision interval.** One step simulates :math:`T = 16\,T_c` (``periods``), where
-    :math:`T_c = 2\pi\sqrt2\,\mu` is the HB chattering period at the amplitude-optimal gains
-    (:func:`~chatter_gym.hb.design_sta`), and measures over the last 10 periods (``settle_periods
-    = 6`` are discarded: the orbit re-settles after a gain change within a few periods). The state
-    carries over between steps. Scaling with :math:`T_c` keeps the cost per step independent of
-    the condition (no fixed number of disturbance periods: at :math:`\Omega\mu = 10^{-3}` that
-    would be ~1000 chattering periods). Step size :math:`\min(T_c/32, 2\pi/\Omega/16)`
-    (``steps_per_period``, ``steps_per_disturbance_period``): about 512 steps per decision; against
-    400 and 400 the reward changes by ~1e-4 (median; <2e-2 in 47 of 48 random steps;
-    one outlier of 0.13 that 64/32 reproduces, i.e. trajectory sensitivity, not resolution;
-    ``python benchmarks/bench_env.py --accuracy``).
+    The plant :math:`\dot x = \bar u + F` is driven through the actuator :math:`\bar u = u/(\mu s + 1)^2`
+    by a sliding-mode controller on :math:`\sigma = x`, with the matched disturbance
+    :math:`F = s_F\,\alpha\sin(\Omega t + \phi)` (``disturbance_scale`` :math:`s_F`). The actuator makes
+    the sliding mode chatter. The condition :math:`(\mu, \alpha, \Omega)` changes between episodes; the
+    designer knows the bounds :math:`\delta = \alpha \ge |F|`, :math:`\Delta = \alpha\Omega \ge |\dot F|`.
+    Each step sets the gains, simulates :math:`T = ` ``periods`` :math:`\cdot\,T_c` with
+    :math:`T_c = 2\sqrt2\,\pi\mu` (the HB period at the amplitude-optimal gains) and measures after
+    ``settle_periods``; the state carries over. ``controller="sta"``:
+    :math:`u = -k_1|\sigma|^{1/2}\mathrm{sign}\,\sigma + v`, :math:`\dot v = -k_2\,\mathrm{sign}\,\sigma`;
+    ``"fosmc"``: :math:`u = -M\,\mathrm{sign}\,\sigma`; ``"hybrid"``: each step also picks one of the two
+    (entering FOSMC sets :math:`v = 0`). ``actions="residual"`` (hybrid only): each action corrects
+    ``hb_reward_rule``'s design, or ``hb_identify``'s under ``observation="measured"``; the zero action
+    is that design (:mod:`chatter_gym.envs.residual`). Physics: :class:`~chatter_gym.sim.LoopBatch`.
 
     ## Action Space
 
-    ``Box(-1, 1, (d,), float32)``; each component maps on a log scale to a coefficient,
-    :math:`c = c_{lo}(c_{hi}/c_{lo})^{(a+1)/2}` (:class:`~chatter_gym.envs.ActionMap`; inverse
-    :meth:`~chatter_gym.envs.ActionMap.gains_to_action`). Actions are clipped into the box.
+    ``Box(-1, 1, (d,), float32)``, clipped; absolute actions map on a log scale, :math:`c = c_{lo}
+    (c_{hi}/c_{lo})^{(a+1)/2}`, to :math:`k_1 = c_1\sqrt\Delta`, :math:`k_2 = c_2\Delta`, :math:`M = m\,\delta`.
 
-    | controller | index | gain                          | default range of c |
-    |------------|-------|-------------------------------|--------------------|
-    | sta        | 0, 1  | k1 = c1 sqrt(Delta), k2 = c2 Delta | c1 in [0.5, 8], c2 in [0.25, 8] |
-    | fosmc      | 0     | M = m delta                   | m in [0.25, 8]     |
-    | hybrid     | 0     | STA if a0 >= 0 else FOSMC     |                    |
-    | hybrid     | 1-3   | c1, c2, m as above            |                    |
-    | residual   | 0     | the rule's family, overridden if a0 is beyond +-1/2 the other way | |
-    | residual   | 1-3   | c = c_rule r^(a) (dead band 0.25, reflected at the box edges) | r = residual_scale (2) |
-    | residual, detent | 1 | as above for a <= 0.25; a in [0.4, 0.65]: c1 = 2.127 exactly (the mu* rule's) | |
-
-    The ranges contain Levant's (1.5, 1.1), the HB-optimal (2.127 or 1.504, 1.1), the classical
-    M = 1.1 delta, and non-robust designs k2 < Delta, M < delta.
+    | controller, actions | d | entries                        | default range of c                     |
+    |---------------------|---|--------------------------------|----------------------------------------|
+    | sta                 | 2 | c1, c2                         | c1 in [0.5, 8], c2 in [0.25, 8]        |
+    | fosmc               | 1 | m                              | m in [0.25, 8]                         |
+    | hybrid              | 4 | STA iff a0 >= 0; c1, c2, m     | as above                               |
+    | hybrid, residual    | 4 | family, c1, c2, m around the rule | rule's c times r^(+-1) at most (r = 2) |
 
     ## Observation Space
 
-    ``Box(-1, 1, float32)``; every entry is :math:`\tanh((\log_{10}x - c)/s)` with fixed (c, s)
-    (:data:`~chatter_gym.envs.spaces.OBS_SCALES`), independent of the sampling ranges.
+    ``Box(-1, 1, (n,), float32)``; each entry is :math:`\tanh((\log_{10}x - c)/s)` with fixed (c, s)
+    (:data:`~chatter_gym.envs.OBS_SCALES`), or the entry itself (actions, families as +-1).
 
-    | mode     | index | quantity x                                         | (c, s)      |
-    |----------|-------|----------------------------------------------------|-------------|
-    | full     | 0     | mu [s]                                             | (-2, 1)     |
-    | full     | 1     | delta = alpha                                      | (0, 0.5)    |
-    | full     | 2     | Delta = alpha Omega [1/s]                          | (1, 1.5)    |
-    | measured | 0     | amplitude sup abs(sigma), last interval            | (-3, 2)     |
-    | measured | 1     | chattering frequency [rad/s] (0 if none)           | (1.5, 1.5)  |
-    | measured | 2     | power mean (dsigma/dt)^2                           | (-2, 3)     |
-    | measured | 3...  | previous action (as applied, clipped), d entries   | identity    |
-    | measured | 3 + d | delta = alpha (the designer's bound)               | (0, 0.5)    |
-    | measured | 4 + d | Delta = alpha Omega                                | (1, 1.5)    |
-    | measured, residual | 5 + d | mu_hat [s], the base's estimate (see Description) | (-2, 1) |
-    | measured, residual | 6 + d | family applied in the last interval: +1 STA, -1 FOSMC | identity |
-    | measured, residual | 7 + d | the base's family for the next action: +1 STA, -1 FOSMC | identity |
-    | any, critic_phase | last 2 | sin, cos of the disturbance phase Omega t + phi where the next interval starts | identity |
+    | observation | n             | entries                                                        |
+    |-------------|---------------|----------------------------------------------------------------|
+    | full        | 3             | mu [s], delta, Delta [1/s]                                     |
+    | measured    | 5 + d         | amplitude, frequency [rad/s], power of the last interval, previous action (d), delta, Delta |
+    | measured, residual | 8 + d  | as measured, then mu_hat [s], family applied, base's next family |
+    | critic_phase=True | n + 2   | sin, cos of the disturbance phase (for a critic only)          |
 
-    ``critic_phase=True`` appends the last pair: state a deployed controller cannot measure (F is
-    unknown to it), meant for an asymmetric actor-critic whose actor ignores it (Pinto et al. 2018;
-    :class:`agents.asymmetric.AsymmetricActorCriticPolicy`). Over one interval at small
-    :math:`\mu\Omega` the disturbance barely turns, so the phase sets most of the reward's spread
-    between episodes; a critic that sees it removes that spread from the actor's advantages.
+    ``info``: amplitude, frequency, power; sta, k1, k2, M (applied); mu, alpha, Omega, delta, Delta;
+    A_ref, P_ref; reward_amplitude, reward_power; diverged, oscillating, robust; t (simulated time).
 
     ## Rewards
 
     .. math:: r = -w_A\ln\frac{\max(A, \epsilon A_{ref})}{A_{ref}} - w_P\ln\frac{\max(P, \epsilon P_{ref})}{P_{ref}},
               \qquad \epsilon = 10^{-9},
 
-    with :math:`A = \sup|\sigma|` and :math:`P` the mean of :math:`\dot\sigma^2` over whole
-    chattering periods of the measured part (``"amplitude"``, ``"power"`` of
-    :mod:`chatter_gym.sim.metrics`); :math:`A_{ref}` is the HB amplitude at the amplitude-optimal STA
-    gains and :math:`P_{ref}` the HB power at the power-optimal ones (:math:`k_2 = 1.1\Delta`,
-    000 Remarks 2-3), for the current condition, whatever the controller family. Each term is 0
-    "as predicted for its HB-optimal design"; with both weights the HB designs themselves score
-    below 0 (neither minimises both). ``w_amplitude = w_power = 1`` by default. On divergence
-    :math:`r = -`\ ``divergence_penalty`` (20).
+    with :math:`A = \sup|\sigma|` and :math:`P` the mean :math:`\dot\sigma^2` over the measured periods,
+    :math:`A_{ref}`, :math:`P_{ref}` the HB amplitude and power of the amplitude- and power-optimal STA at
+    the condition. :math:`r \le (w_A + w_P)\ln(1/\epsilon) \approx 41.4`, unbounded below;
+    :math:`r = -` ``divergence_penalty`` on divergence.
 
     ## Starting State
 
-    Conditions are drawn log-uniformly: :math:`\mu \in [10^{-3}, 10^{-1}]`, :math:`\alpha \in
-    [0.5, 2]`, :math:`\Omega \in [1, 100]`, phase :math:`\phi \in [0, 2\pi)`. The state is
-    :math:`\sigma_0 = \pm[0.5, 2] A_{ref}`, actuator at rest, :math:`v_0 = -F(0)` (STA); reset
-    then runs one (measured) warm-up interval with the classical gains (STA 1.5, 1.1; FOSMC 1.1),
-    so the first observation carries a measurement and the first decision starts in chattering.
-    ``reset(options=...)`` pins any of ``mu``, ``alpha``, ``Omega``, ``phase``, ``sigma0``.
+    :math:`\mu`, :math:`\alpha`, :math:`\Omega` log-uniform in ``mu_range``, ``alpha_range``,
+    ``Omega_range``, :math:`\phi` uniform in :math:`[0, 2\pi)`, :math:`\sigma_0 = \pm[0.5, 2]A_{ref}`, the
+    actuator at rest, :math:`v_0 = -F(0)`; then one measured warm-up interval with the classical gains
+    (STA 1.5, 1.1 or FOSMC 1.1). ``reset(options=...)`` pins ``mu``, ``alpha``, ``Omega``, ``phase``, ``sigma0``.
 
     ## Episode End
 
-    Truncation after ``max_episode_steps`` = 20 decisions (TimeLimit; never a termination).
-    Termination with ``info["diverged"] = True`` if the state is not finite, a state component
-    exceeds 1e12, or :math:`\sup|\sigma|` over the measured part or the final :math:`|\sigma|`
-    exceeds ``sigma_bound`` = 1e3 (chattering amplitudes in the default ranges are below 20).
+    1. Termination: the loop diverged (``info["diverged"]``): a state not finite or above 1e12, or
+       :math:`\sup|\sigma|` of the measured part or the final :math:`|\sigma|` above ``sigma_bound``.
+    2. Truncation: ``max_episode_steps`` decisions (20; 40 for the measured ids; ``gymnasium.make``).
 
     ## Arguments
 
-    ``controller`` ("sta"), ``observation`` ("full"), ``mu_range``, ``alpha_range``,
-    ``Omega_range``, ``drift`` (0: std of the per-step log random walk of mu, alpha, Omega,
-    reflected at the range edges), ``disturbance_scale`` (1, in [0, 1]: F below the bounds;
-    0 is HB's nominal case), ``w_amplitude``, ``w_power``, ``c1_range``, ``c2_range``,
-    ``m_range``, ``periods`` (16), ``settle_periods`` (6), ``steps_per_period`` (32),
-    ``steps_per_disturbance_period`` (16), ``sigma_bound`` (1e3), ``divergence_penalty`` (20),
-    ``residual_scale`` (2, in [1.01, 100]: the largest factor of a ``"residual"`` correction),
-    ``residual_detent`` (False: the second detent of ``"residual"`` actions; ignored by the other families),
-    ``residual_select_offset`` (0.5, in (0, 1): how far beyond 0 the family action must go the other
-    way to override the base's family; ignored by the other families),
-    ``critic_phase`` (False: append the disturbance phase for a critic, see Observation Space),
-    ``residual_edge`` ("reflect"; "clip": a ``"residual"`` correction beyond an edge of the box is
-    clipped to it, and where the rule sits on that edge it keeps the rule's coefficient exactly),
-    ``render_mode`` (None, "rgb_array", "human"). Invalid values raise ``ValueError`` naming the
-    argument and its valid range.
+    ``render_mode`` (None, "rgb_array", "human"), then :class:`~chatter_gym.envs.EnvConfig`'s fields as
+    keywords (the signature lists their defaults; docs/env.md, "Arguments"): the loop (``controller``,
+    ``actions``, ``observation``), conditions (``*_range``, ``drift``, ``disturbance_scale``), reward
+    (``w_*``, ``divergence_penalty``, ``sigma_bound``), action box (``c1_range``, ``c2_range``, ``m_range``),
+    step (``periods``, ``settle_periods``, ``steps_per_*``) and the study options (``residual_*``,
+    ``critic_phase``). Invalid values raise ``ValueError`` naming the argument.
 
-    ``info``: amplitude, frequency, power (measured); sta, k1, k2, M (gains applied); mu, alpha,
-    Omega, delta, Delta (condition); A_ref, P_ref (HB references); reward_amplitude, reward_power;
-    diverged, oscillating, robust (k2 > Delta or M > delta); t (simulated time).
+    >>> import gymnasium as gym, numpy as np, chatter_gym
+    >>> env = gym.make("Chattering-v0")
+    >>> obs, info = env.reset(seed=0)
+    >>> print(obs)
+    [ 0.26727176 -0.27031574 -0.6071764 ]
+    >>> print(f"mu {info['mu']:.5f}, alpha {info['alpha']:.4f}, Omega {info['Omega']:.4f}, k1 {info['k1']:.4f}")
+    mu 0.01879, alpha 0.7268, Omega 1.2077, k1 1.4053
+    >>> obs, reward, terminated, truncated, info = env.step(np.zeros(2, np.float32))  # c1 = 2, c2 = 1.41
+    >>> print(f"k1 {info['k1']:.4f}, k2 {info['k2']:.4f}, reward {reward:.2f}", terminated, truncated)
+    k1 1.8737, k2 1.2413, reward -0.84 False False
 
     ## Version History
 
-    * v0: initial version. Issue 10 appended delta, Delta to the ``"measured"`` observation (no
-      model had been trained on it; the ``"full"`` observation is unchanged). Issue 10 added
-      ``controller="residual"`` and ``residual_scale`` (the other families are unchanged), then
-      ``residual_detent`` (default False: ``ChatteringResidual-v0``'s actions keep their meaning;
-      ``ChatteringResidualDetent-v0`` is the same env with it True). Issue 10 then gave
-      ``controller="residual"`` with ``observation="measured"`` (previously allowed, never
-      registered or trained on) the base ``hb_identify`` and three more observation entries
-      (``ChatteringMeasuredResidual-v0``), and added ``residual_select_offset`` (default 0.5: the
-      registered ids' actions keep their meaning). Issue 10 added ``critic_phase`` (default False:
-      every registered id's observation is unchanged) and ``residual_edge`` (default "reflect": the
-      registered ids' actions keep their meaning).
-
-    ## Example
-
-    >>> import gymnasium as gym, chatter_gym
-    >>> from chatter_gym.params import SuperTwisting
-    >>> env = gym.make("Chattering-v0", controller="sta")
-    >>> obs, info = env.reset(seed=0, options={"mu": 0.01, "alpha": 1.0, "Omega": 10.0})
-    >>> a = env.unwrapped.gains_to_action(SuperTwisting.classical(10.0))
-    >>> obs, reward, terminated, truncated, info = env.step(a)
+    * v0: initial release: the dynamics, spaces and reward above and the registered ids of
+      :data:`~chatter_gym.envs.VARIANTS`, under which the published models were trained and scored
+      (the measured observation's delta, Delta and the residual ids came before any model used them).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4}
@@ -188,10 +121,13 @@ class ChatteringEnv(gym.Env):
         self.render_mode = render_mode
         self.action_space = self.config.action_space
         self.observation_space = self.config.observation_space
-        self.action_map = self.config.actions
+        self.action_map = self.config.action_map
         self._core = ChatteringCore(self.config, 1, record=render_mode is not None)
         self._info: dict = {}
         self._render_state: dict = {}
+
+    __init__.__signature__ = env_signature(
+        inspect.Parameter("render_mode", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None))
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

@@ -1,8 +1,14 @@
-"""Validated constructor arguments of ``Chattering-v0``, shared by the single and the vector env."""
+"""Validated constructor arguments of ``Chattering-v0``, shared by the single and the vector env.
+
+:class:`EnvConfig`'s fields are the env's keyword arguments: :func:`env_signature` builds the
+signature that ``help()`` and IDEs show for :class:`~chatter_gym.envs.ChatteringEnv` and
+:class:`~chatter_gym.envs.ChatteringVectorEnv` from them, so the two cannot drift apart.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+import inspect
+from dataclasses import MISSING, dataclass, field, fields
 
 import numpy as np
 from gymnasium import spaces
@@ -14,12 +20,18 @@ from .conditions import DEFAULT_RANGES, ConditionSampler
 from .residual import DEFAULT_RESIDUAL_SCALE, DEFAULT_SELECT_OFFSET, ResidualActionMap, check_edge, check_select_offset
 from .spaces import CONTROLLERS, DEFAULT_C1_RANGE, DEFAULT_C2_RANGE, DEFAULT_M_RANGE, ActionMap
 
-__all__ = ["EnvConfig", "OBSERVATIONS", "ENV_CONTROLLERS", "UnknownEnvArgument", "make_config"]
+__all__ = ["EnvConfig", "OBSERVATIONS", "ACTIONS", "STUDY_OPTIONS", "UnknownEnvArgument", "make_config",
+           "env_signature"]
 
 OBSERVATIONS = ("full", "measured")
-#: The families of :class:`ActionMap`, and ``"residual"``: the hybrid family with actions as
-#: corrections of ``hb_reward_rule`` (:mod:`chatter_gym.envs.residual`).
-ENV_CONTROLLERS = CONTROLLERS + ("residual",)
+#: How an action sets the gains: ``"absolute"`` (:class:`ActionMap`, any family) or ``"residual"``
+#: (a bounded correction of the HB design for the reward, :mod:`chatter_gym.envs.residual`; hybrid only).
+ACTIONS = ("absolute", "residual")
+#: The spelling of ``controller="hybrid", actions="residual"`` in recorded env arguments (saved reports).
+_LEGACY_RESIDUAL = "residual"
+#: Options of the learned-schedules study (``studies/learned_schedules``): documented together, kept as
+#: keywords because saved configs use them; the defaults are the registered ids' behaviour.
+STUDY_OPTIONS = ("residual_scale", "residual_detent", "residual_select_offset", "residual_edge", "critic_phase")
 
 
 class UnknownEnvArgument(TypeError, ValueError):
@@ -29,18 +41,35 @@ class UnknownEnvArgument(TypeError, ValueError):
 
 def make_config(**kwargs) -> EnvConfig:
     """:class:`EnvConfig` of ``kwargs``; an unknown name raises :class:`UnknownEnvArgument` naming it."""
-    valid = [f.name for f in fields(EnvConfig)]
+    valid = [f.name for f in fields(EnvConfig) if f.init]
     unknown = sorted(set(kwargs) - set(valid))
     if unknown:
         raise UnknownEnvArgument(f"unknown env argument(s) {unknown}; valid arguments are {valid} and render_mode")
     return EnvConfig(**kwargs)
 
 
+def env_signature(*leading: inspect.Parameter) -> inspect.Signature:
+    """The env's signature: ``leading`` parameters, then every :class:`EnvConfig` field as a keyword-only
+    parameter with its default and annotation (the ``__signature__`` of the envs' ``__init__``)."""
+    params = [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD), *leading]
+    for f in fields(EnvConfig):
+        if f.init:
+            default = f.default if f.default is not MISSING else f.default_factory()
+            params.append(inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=default,
+                                            annotation=f.type))
+    return inspect.Signature(params)
+
+
 @dataclass(frozen=True)
 class EnvConfig:
-    """All constructor arguments of :class:`~chatter_gym.envs.ChatteringEnv` (documented there)."""
+    """All constructor arguments of :class:`~chatter_gym.envs.ChatteringEnv` (documented there).
+
+    :data:`STUDY_OPTIONS` are the study's switches; ``action_map`` (the map from actions to gains) and
+    ``sampler`` (the conditions' distribution) are derived from the others.
+    """
 
     controller: str = "sta"
+    actions: str = "absolute"
     observation: str = "full"
     mu_range: tuple[float, float] = DEFAULT_RANGES["mu"]
     alpha_range: tuple[float, float] = DEFAULT_RANGES["alpha"]
@@ -63,20 +92,28 @@ class EnvConfig:
     residual_select_offset: float = DEFAULT_SELECT_OFFSET
     residual_edge: str = "reflect"
     critic_phase: bool = False
-    actions: ActionMap | ResidualActionMap = field(init=False, repr=False, compare=False)
+    action_map: ActionMap | ResidualActionMap = field(init=False, repr=False, compare=False)
     sampler: ConditionSampler = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.observation not in OBSERVATIONS:
             raise ValueError(f"observation must be one of {OBSERVATIONS}, got {self.observation!r}")
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
-        if self.controller not in ENV_CONTROLLERS:
-            raise ValueError(f"controller must be one of {ENV_CONTROLLERS}, got {self.controller!r}")
-        family = "hybrid" if self.controller == "residual" else self.controller
-        set_("actions", ActionMap(family, self.c1_range, self.c2_range, self.m_range))
+        if self.controller == _LEGACY_RESIDUAL:  # recorded env arguments: the hybrid family, residual actions
+            set_("controller", "hybrid")
+            set_("actions", "residual")
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {CONTROLLERS}, got {self.controller!r}")
+        if self.actions not in ACTIONS:
+            raise ValueError(f"actions must be one of {ACTIONS}, got {self.actions!r}")
+        if self.actions == "residual" and self.controller != "hybrid":
+            raise ValueError(f"actions='residual' needs controller='hybrid' (residual actions correct a rule that "
+                             f"picks STA or FOSMC), got controller={self.controller!r}; use controller='hybrid', "
+                             f"actions='residual'")
+        set_("action_map", ActionMap(self.controller, self.c1_range, self.c2_range, self.m_range))
         set_("sampler", ConditionSampler(self.mu_range, self.alpha_range, self.Omega_range, self.drift))
         for k in ("c1_range", "c2_range", "m_range"):
-            set_(k, getattr(self.actions, k))
+            set_(k, getattr(self.action_map, k))
         for k in ("mu_range", "alpha_range", "Omega_range", "drift"):
             set_(k, getattr(self.sampler, k))
         scale = check_positive("disturbance_scale", self.disturbance_scale, allow_zero=True)
@@ -105,12 +142,12 @@ class EnvConfig:
             if not isinstance(getattr(self, k), (bool, np.bool_)):
                 raise ValueError(f"{k} must be True or False, got {getattr(self, k)!r}")
         set_("critic_phase", bool(self.critic_phase))
-        if self.controller == "residual":
+        if self.actions == "residual":
             from ..hb.reward import sta_hb_reward_c1
 
             c1 = sta_hb_reward_c1(wa, wp, K2_FACTOR, tuple(self.c1_range))
-            detent = HB_AMPLITUDE_C1 if self.residual_detent else None  # the mu* rule's STA (ChatteringResidualDetent-v0)
-            set_("actions", ResidualActionMap(c1, self.residual_scale, self.c1_range, self.c2_range, self.m_range,
+            detent = HB_AMPLITUDE_C1 if self.residual_detent else None  # the mu* rule's STA c1
+            set_("action_map", ResidualActionMap(c1, self.residual_scale, self.c1_range, self.c2_range, self.m_range,
                                               c1_detent=detent, select_offset=self.residual_select_offset,
                                               edge=self.residual_edge))
         else:
@@ -122,17 +159,12 @@ class EnvConfig:
         set_("residual_select_offset", float(self.residual_select_offset))
 
     @property
-    def family(self) -> str:
-        """The controller family of the physics: ``"hybrid"`` for ``"residual"`` actions."""
-        return "hybrid" if self.controller == "residual" else self.controller
-
-    @property
     def obs_dim(self) -> int:
         extra = 2 if self.critic_phase else 0  # for a critic only: the disturbance phase (sin, cos)
         if self.observation == "full":
             return 3 + extra
         # A, w, P, action, delta, Delta (+ mu_hat, applied and base family under residual actions)
-        return 5 + self.actions.dim + (3 if self.controller == "residual" else 0) + extra
+        return 5 + self.action_map.dim + (3 if self.actions == "residual" else 0) + extra
 
     @property
     def observation_space(self) -> spaces.Box:
@@ -140,4 +172,4 @@ class EnvConfig:
 
     @property
     def action_space(self) -> spaces.Box:
-        return self.actions.space
+        return self.action_map.space

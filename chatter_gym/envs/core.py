@@ -49,14 +49,15 @@ class ChatteringCore:
         self.A_ref, self.P_ref, self.T = z(), z(), z()
         self.k1, self.k2, self.M = z(), z(), z()
         self.sta = np.zeros(self.N, bool)
-        # controller="residual": where hb_reward_rule picks STA (the base of the residual actions), at the
+        # actions="residual": where hb_reward_rule picks STA (the base of the residual actions), at the
         # true condition ("full" observation) or at the identified mu_hat ("measured": hb_identify's design)
         self.rule_sta = np.ones(self.N, bool)
-        self.identifying = config.controller == "residual" and config.observation == "measured"
+        self.residual = config.actions == "residual"
+        self.identifying = self.residual and config.observation == "measured"
         # without a measurement the estimate is the geometric centre of mu_range (as hb_identify's)
         self._mu_fallback = math.sqrt(config.mu_range[0] * config.mu_range[1])
         self.mu_hat = np.full(self.N, self._mu_fallback)
-        self.prev_action = np.zeros((self.N, config.actions.dim))
+        self.prev_action = np.zeros((self.N, config.action_map.dim))
         self.metrics: dict[str, np.ndarray] = {}
         self.last_record: np.ndarray | None = None
         self._warned_cost = False
@@ -69,8 +70,8 @@ class ChatteringCore:
         dP = design_sta(Delta, mu=mu, objective="power")
         self.mu[i], self.alpha[i], self.Omega[i] = mu, alpha, Omega
         self.A_ref[i], self.P_ref[i] = dA.amplitude, dP.power
-        if self.cfg.controller == "residual" and not self.identifying:
-            self.rule_sta[i] = hb_reward_rule_picks_sta(mu, alpha, Delta, self.cfg.actions.rule_c1,
+        if self.residual and not self.identifying:
+            self.rule_sta[i] = hb_reward_rule_picks_sta(mu, alpha, Delta, self.cfg.action_map.rule_c1,
                                                         self.cfg.w_amplitude, self.cfg.w_power)
         Tc = 2 * math.pi / dA.frequency  # HB period at the amplitude-optimal gains
         self.T[i] = self.cfg.periods * Tc
@@ -116,7 +117,7 @@ class ChatteringCore:
             self._store_gains(i, ctrl)
             if self.identifying:  # nothing measured yet: the STA warm-up is encoded against an STA base
                 self.rule_sta[i] = True
-            self.prev_action[i] = self.cfg.actions.gains_to_action(ctrl, c["alpha"], Delta, **self.rule_of(i))
+            self.prev_action[i] = self.cfg.action_map.gains_to_action(ctrl, c["alpha"], Delta, **self.rule_of(i))
         sub = LoopBatch(loops, ctrls, dists, x0=np.array(x0), dt=np.array(dts), v0=np.array(v0))
         if self.batch is None:
             if len(idx) != self.N or np.any(idx != np.arange(self.N)):
@@ -128,7 +129,7 @@ class ChatteringCore:
     def rule_of(self, idx) -> dict:
         """Keyword arguments of the action map at sub-envs ``idx``: the rule's family for
         ``"residual"`` actions (which correct it), nothing for the absolute ones."""
-        return {"rule_sta": self.rule_sta[idx]} if self.cfg.controller == "residual" else {}
+        return {"rule_sta": self.rule_sta[idx]} if self.residual else {}
 
     def _store_gains(self, i, ctrl) -> None:
         sta = isinstance(ctrl, SuperTwisting)
@@ -142,7 +143,7 @@ class ChatteringCore:
         a = np.clip(np.asarray(actions, dtype=float).reshape(len(idx), -1), -1.0, 1.0)
         if self.cfg.drift > 0:
             self._drift(idx)
-        c = self.cfg.actions.coefficients(a, **self.rule_of(idx))
+        c = self.cfg.action_map.coefficients(a, **self.rule_of(idx))
         Delta = self.alpha[idx] * self.Omega[idx]
         sta = c["sta"]
         # entering FOSMC zeroes the integrator v, so entering STA afterwards starts it from 0 (the
@@ -204,7 +205,7 @@ class ChatteringCore:
             mu = estimate_mu(ctrl, f if math.isfinite(f) else 0.0, float(m["amplitude"][i])) or self._mu_fallback
             self.mu_hat[i] = mu
             self.rule_sta[i] = hb_reward_rule_picks_sta(mu, self.alpha[i], self.alpha[i] * self.Omega[i],
-                                                        cfg.actions.rule_c1, cfg.w_amplitude, cfg.w_power)
+                                                        cfg.action_map.rule_c1, cfg.w_amplitude, cfg.w_power)
 
     def observe(self, idx) -> np.ndarray:
         idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))
@@ -217,7 +218,7 @@ class ChatteringCore:
             g = lambda k: np.nan_to_num(m[k][idx], nan=np.inf)  # noqa: E731
             cols = [squash_log(g("amplitude"), "amplitude"), squash_log(g("frequency"), "frequency"),
                     squash_log(g("power"), "power")] + list(self.prev_action[idx].T)
-            # the designer's bounds: known even when the actuator is not (issue 10, setting B)
+            # the designer's bounds: known even when the actuator is not
             cols += [squash_log(self.alpha[idx], "delta"), squash_log(self.alpha[idx] * self.Omega[idx], "Delta")]
             if self.identifying:  # what the residual's base (hb_identify) made of the measurement
                 cols += [squash_log(self.mu_hat[idx], "mu"), np.where(self.sta[idx], 1.0, -1.0),

@@ -16,53 +16,45 @@ from types import MappingProxyType
 import gymnasium as gym
 
 __all__ = ["ENV_ID", "EPISODE_STEPS", "VARIANTS", "MEASURED_ENV_ID", "MEASURED_ENV_KWARGS", "MEASURED_EPISODE_STEPS",
-           "RESIDUAL_ENV_ID", "RESIDUAL_DETENT_ENV_ID", "MEASURED_RESIDUAL_ENV_ID",
-           "register", "env_kwargs_of", "is_chattering_id"]
+           "RESIDUAL_ENV_ID", "MEASURED_RESIDUAL_ENV_ID", "register", "env_kwargs_of", "is_chattering_id"]
 
 #: The Gymnasium id of the gain-scheduling task.
 ENV_ID = "Chattering-v0"
 #: Decisions per episode (TimeLimit of ``gymnasium.make``, default of the vector env and the tools).
 EPISODE_STEPS = 20
 
-#: Setting B of issue 10: the actuator is unknown. The agent sees only the last interval's
-#: measured A, omega, P, its previous action and the bounds delta, Delta; mu (and alpha, Omega)
-#: random-walk within an episode (drift), episodes are long enough to adapt, the ranges cover the
-#: held-out grid of agents.compare, and the action box keeps k2 >= 1.1 Delta, M >= 1.1 delta (the
-#: robustness margin of every baseline; docs/agents.md).
+#: Setting B: the actuator is unknown. The agent sees only the last interval's measured A, omega, P,
+#: its previous action and the bounds delta, Delta; mu (and alpha, Omega) random-walk within an
+#: episode (drift), episodes are long enough to adapt, the ranges cover the held-out grid of
+#: agents.compare, and the action box keeps k2 >= 1.1 Delta, M >= 1.1 delta (the robustness margin
+#: of every baseline; docs/agents.md).
 MEASURED_ENV_ID = "ChatteringMeasured-v0"
 MEASURED_EPISODE_STEPS = 40
 MEASURED_ENV_KWARGS = {"controller": "hybrid", "observation": "measured", "drift": 0.05,
                        "mu_range": (4e-4, 0.25), "Omega_range": (0.4, 400.0),
                        "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}
-#: The hybrid family with residual actions around hb_reward_rule (issue 10, setting A).
+#: Setting A with residual actions: the hybrid family, each action a correction of hb_reward_rule.
 RESIDUAL_ENV_ID = "ChatteringResidual-v0"
-#: The same with the mu* rule's STA c1 = 2.127 as a second exact detent of the c1 action.
-RESIDUAL_DETENT_ENV_ID = "ChatteringResidualDetent-v0"
 #: Setting B with residual actions around hb_identify (the HB design at the mu identified from the
 #: last measurement; chatter_gym.envs.residual): zero = hb_identify.
 MEASURED_RESIDUAL_ENV_ID = "ChatteringMeasuredResidual-v0"
 #: Episode length of the ids whose episodes are not :data:`EPISODE_STEPS` long.
 _EPISODE_STEPS_OF = {MEASURED_ENV_ID: MEASURED_EPISODE_STEPS, MEASURED_RESIDUAL_ENV_ID: MEASURED_EPISODE_STEPS}
+#: The robust action box k2 >= 1.1 Delta, M >= 1.1 delta that every baseline uses.
+_ROBUST_BOX = {"c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}
 
 #: Registered id -> the env arguments built into it (on top of ChatteringEnv's defaults).
 VARIANTS: Mapping[str, Mapping] = MappingProxyType({
     ENV_ID: MappingProxyType({}),
-    # The PPO setting of agents/hyperparams/ppo.yml: the agent picks STA or FOSMC each step,
-    # inside the robust action box k2 >= 1.1 Delta, M >= 1.1 delta that every baseline uses.
-    "ChatteringHybrid-v0": MappingProxyType({"controller": "hybrid", "c2_range": (1.1, 8.0),
-                                             "m_range": (1.1, 8.0)}),
+    # The PPO setting of agents/hyperparams/ppo.yml: the agent picks STA or FOSMC each step, in the robust box
+    "ChatteringHybrid-v0": MappingProxyType({"controller": "hybrid", **_ROBUST_BOX}),
     MEASURED_ENV_ID: MappingProxyType(MEASURED_ENV_KWARGS),
-    # Setting A of issue 10 with residual actions: the hybrid family in the same robust box, each
-    # action a bounded correction of hb_reward_rule's design (chatter_gym.envs.residual; zero = the rule).
-    RESIDUAL_ENV_ID: MappingProxyType({"controller": "residual", "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}),
-    # The same with a second exact detent at the mu* rule's STA c1 (chatter_gym.envs.residual), so that both
-    # reference rules are exact actions. A variant under its own name, not "ChatteringResidual-v1": a
-    # higher version would make Gymnasium call v0, the env of the published study, out of date.
-    RESIDUAL_DETENT_ENV_ID: MappingProxyType({"controller": "residual", "residual_detent": True,
-                                              "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}),
+    # Setting A with residual actions: the hybrid family in the robust box, each action a bounded
+    # correction of hb_reward_rule's design (chatter_gym.envs.residual; zero = the rule)
+    RESIDUAL_ENV_ID: MappingProxyType({"controller": "hybrid", "actions": "residual", **_ROBUST_BOX}),
     # Setting B with residual actions: the measured observation and drift of ChatteringMeasured-v0,
     # each action a bounded correction of hb_identify's design (the base's mu_hat is observed)
-    MEASURED_RESIDUAL_ENV_ID: MappingProxyType({**MEASURED_ENV_KWARGS, "controller": "residual"}),
+    MEASURED_RESIDUAL_ENV_ID: MappingProxyType({**MEASURED_ENV_KWARGS, "actions": "residual"}),
 })
 
 

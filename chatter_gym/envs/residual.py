@@ -1,58 +1,23 @@
-r"""Residual actions around the model-based design: ``controller="residual"`` of ``Chattering-v0``.
+r"""Residual actions: ``actions="residual"`` of ``Chattering-v0`` (``controller="hybrid"`` only).
 
-Residual policy learning (Silver et al. 2018, "Residual policy learning"; Johannink et al. 2019,
-"Residual reinforcement learning for robot control"): the action is a bounded *correction* of a
-fixed controller, here ``hb_reward_rule`` (the HB design for the env's own reward,
-:mod:`chatter_gym.hb.reward`). The family and the physics are those of ``"hybrid"`` (the agent
-picks STA or FOSMC each step); only the map from actions to gains differs. With the action
-``[a_select, a_c1, a_c2, a_m]`` in [-1, 1] and the rule's choice at the current condition
-(STA with :math:`c_1^\star = ` :func:`~chatter_gym.hb.sta_hb_reward_c1`, :math:`c_2 = 1.1`, or
-FOSMC with :math:`m = 1.1`):
+Residual policy learning (Silver et al. 2018; Johannink et al. 2019): each action is a bounded
+*correction* of a fixed controller, here ``hb_reward_rule``, the HB design for the env's own
+reward (:mod:`chatter_gym.hb.reward`). The physics is the hybrid family's; only the map from
+actions to gains differs. For the action ``[a_select, a_c1, a_c2, a_m]`` and the rule's choice at
+the current condition (STA with :math:`c_1^\star` of :func:`~chatter_gym.hb.sta_hb_reward_c1` and
+:math:`c_2 = 1.1`, or FOSMC with :math:`m = 1.1`):
 
-* family: STA if :math:`a_{select} + s \ge 0`, with :math:`s = +1/2` where the rule picks STA and
-  :math:`-1/2` where it picks FOSMC (the agent overrides the rule's family with
-  :math:`|a_{select}| > 1/2` the other way; ``residual_select_offset`` sets :math:`|s|` in (0, 1));
-* each coefficient on a log scale around the rule's, by at most the factor ``residual_scale``
-  :math:`r`: :math:`\ln c = \ln c_{rule} + \mathrm{sign}(a)\,\frac{(|a| - b)^+}{1 - b}\ln r`, with a
-  dead band :math:`b` = :data:`RESIDUAL_DEADBAND` and reflected at the edges of the action box
-  (``c1_range``, ``c2_range``, ``m_range``: the robustness constraint k2 >= 1.1 Delta, M >= 1.1 delta
-  of the robust box puts the rule's :math:`c_2` and :math:`m` on the lower edge, where the
-  reflection makes :math:`c = c_{rule}\,r^{(|a| - b)^+/(1 - b)}` for either sign: no half of the action space is lost to a
-  clipped edge, and a policy mean cannot drift beyond the edge out of reach of exploration).
+* family: STA iff :math:`a_{select} + s \ge 0`, :math:`s = \pm` ``residual_select_offset`` (+ where
+  the rule picks STA), so the zero action keeps the rule's family;
+* coefficients: :math:`\ln c = \ln c_{rule} + \mathrm{sign}(a)\,\frac{(|a| - b)^+}{1 - b}\ln r`, with
+  the dead band :math:`b` = :data:`RESIDUAL_DEADBAND`, :math:`r` = ``residual_scale``, reflected at
+  (or, ``residual_edge="clip"``, clipped to) the edges of the action box.
 
-Every action with :math:`|a| \le b` applies exactly the rule's coefficient, bit for bit the gains
-the ``hb_reward_rule`` baseline applies through the absolute map (its float32 action, decoded), so
-the zero action reproduces the baseline's rewards exactly (tests/envs/test_env_residual.py). Why a
-dead band: at small :math:`\mu\Omega` the measured reward moves by up to 0.03 under a change of
-:math:`c_1` in the 7th digit (the float32 rounding of an action; trajectory sensitivity of the
-measured sup and period count, not resolution), so "keep the rule" must be an action a policy can
-output, not a single point. With SB3's small initialisation of the last layer, a fresh policy
-starts as ``hb_reward_rule``.
-
-**Under the "measured" observation** (``ChatteringMeasuredResidual-v0``, setting B) the true
-:math:`\mu` is hidden, so the base is ``hb_identify``'s design: after each interval the env
-inverts HB for the gains just applied (:func:`chatter_gym.hb.identify.estimate_mu`) and the rule's
-family is taken at that :math:`\hat\mu` (:meth:`ChatteringCore._identify
-<chatter_gym.envs.core.ChatteringCore._identify>`); the map itself is the same. The zero action
-then reproduces the ``hb_identify`` baseline's rewards exactly (tests/envs/test_env_measured_residual.py).
-
-**The second detent** (``c1_detent``; ``ChatteringResidualDetent-v0``). The two reference rules differ
-in :math:`c_1` (``hb_reward_rule``'s 1.737 against the :math:`\mu^*` rule's 2.127) and in where they
-switch family, and the measured reward is jagged in :math:`c_1` (at :math:`\mu\Omega = 0.06` it
-moves 0.27 -> 0.38 -> 0.37 -> 0.30 at :math:`c_1` = 1.9, 2.05, 2.127, 2.2). With ``c1_detent``
-:math:`c_d` the positive half of :math:`a_{c1}` is piecewise log-linear through a second flat band,
-
-.. math:: \ln c_1 = \begin{cases} \ln c_{rule} & a \le b \\
-          \ln c_{rule} + \frac{a - b}{d_0 - b}\ln\frac{c_d}{c_{rule}} & b < a < d_0 \\
-          \ln c_d & d_0 \le a \le d_1 \\
-          \ln c_d + \frac{a - d_1}{1 - d_1}\ln\frac{r\,c_{rule}}{c_d} & a > d_1 \end{cases}
-
-with :math:`[d_0, d_1]` = :data:`DETENT_BAND`: continuous, monotone, the same reach :math:`[c_{rule},
-r\,c_{rule}]` as without the detent, and every action in the band applies :math:`c_d` exactly as the
-absolute map applies it (float32 action, decoded). With :math:`c_d` = 2.127 (the :math:`\mu^*`
-rule's STA) and the rule's family overridden where the :math:`\mu^*` rule switches earlier, the
-policy can fall back exactly onto either reference rule (tests/envs/test_env_residual.py). The
-negative half and the other components are unchanged; ``c1_detent=None`` is ``ChatteringResidual-v0``.
+The zero action applies the rule's gains bit for bit as the absolute map applies them. Under the
+``"measured"`` observation the base is ``hb_identify``'s design (the rule at the :math:`\hat\mu`
+identified from the last interval). ``c1_detent`` (env keyword ``residual_detent``) adds a second
+exact band of :math:`a_{c1}` at the :math:`\mu^*` rule's :math:`c_1`. The dead band's reason, the
+detent's piecewise map and the tests behind each claim: docs/env.md, "Residual actions".
 """
 
 from __future__ import annotations
@@ -114,7 +79,7 @@ def _reflect(u: np.ndarray, lo: float, hi: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ResidualActionMap:
-    """The ``"residual"`` family's actions and their maps to and from gains (module docstring).
+    """Residual actions of the hybrid family and their maps to and from gains (module docstring).
 
     Parameters
     ----------
@@ -127,7 +92,7 @@ class ResidualActionMap:
     c1_detent : float or None
         :math:`c_1` of a second design applied exactly on :data:`DETENT_BAND` of :math:`a_{c1}`
         (module docstring); it must lie strictly between the rule's :math:`c_1` and
-        ``residual_scale`` times it. None: no second detent (``ChatteringResidual-v0``).
+        ``residual_scale`` times it. None: no second detent (the registered ids).
     select_offset : float in (0, 1)
         :math:`|s|` of the family rule (module docstring; 1/2 by default): the zero action keeps the
         rule's family for any value, and an override needs :math:`|a_{select}| > |s|` the other way.
@@ -144,7 +109,8 @@ class ResidualActionMap:
     c1_detent: float | None = None
     select_offset: float = DEFAULT_SELECT_OFFSET
     edge: str = "reflect"
-    controller = "residual"
+    controller = "hybrid"
+    actions = "residual"
     dim = 4
 
     def __post_init__(self) -> None:
@@ -158,7 +124,7 @@ class ResidualActionMap:
         for name, rule in (("c1_range", self.rule_c1), ("c2_range", K2_FACTOR), ("m_range", M_FACTOR)):
             lo, hi = check_range(name, getattr(self, name))
             if not lo <= rule <= hi:
-                raise ValueError(f"{name} must contain the rule's coefficient {rule:.6g} for controller='residual', "
+                raise ValueError(f"{name} must contain the rule's coefficient {rule:.6g} for actions='residual', "
                                  f"got {getattr(self, name)!r}")
             object.__setattr__(self, name, (lo, hi))
         object.__setattr__(self, "_rule", self.rule_coefficients)
@@ -211,7 +177,8 @@ class ResidualActionMap:
         return c
 
     def _detent_log_c1(self, a: np.ndarray) -> np.ndarray:
-        """ln c1 of positive actions with the second detent (the piecewise map of the module docstring)."""
+        """ln c1 of positive actions with the second detent (piecewise log-linear through DETENT_BAND;
+        docs/env.md)."""
         (d0, d1), b = DETENT_BAND, RESIDUAL_DEADBAND
         lr, ld, lt = math.log(self._rule["c1"]), math.log(self._detent), math.log(self._rule["c1"] * self.residual_scale)
         below = lr + (a - b) / (d0 - b) * (ld - lr)

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from typing import Any
 
+import inspect
+
 import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .config import make_config
+from .config import env_signature, make_config
 from .core import ChatteringCore
 from ..validation import check_int
 from .registration import EPISODE_STEPS
@@ -45,7 +47,11 @@ class ChatteringVectorEnv(VectorEnv):
         episode); one kernel call per step. ``SAME_STEP``: the ending step returns the new
         episode's first observation, the final one in ``info["final_obs"]`` (SB3's convention;
         the reset warm-up then costs a second kernel call in that step).
-    **kwargs : the arguments of ChatteringEnv (``render_mode`` must be None).
+    render_mode : None
+        Render a single env instead.
+    controller, actions, observation, ... : keyword-only
+        The arguments of :class:`~chatter_gym.envs.ChatteringEnv` (:class:`~chatter_gym.envs.EnvConfig`'s
+        fields; the signature lists them with their defaults).
     """
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int | None = EPISODE_STEPS,
@@ -68,11 +74,16 @@ class ChatteringVectorEnv(VectorEnv):
         self.single_observation_space = self.config.observation_space
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.action_map = self.config.actions
+        self.action_map = self.config.action_map
         self._core = ChatteringCore(self.config, self.num_envs)
         self._elapsed = np.zeros(self.num_envs, np.int64)
         self._needs_reset = np.zeros(self.num_envs, bool)
         self._all = np.arange(self.num_envs)
+
+    __init__.__signature__ = env_signature(
+        *(inspect.Parameter(n, inspect.Parameter.POSITIONAL_OR_KEYWORD, default=d) for n, d in (
+            ("num_envs", 1), ("max_episode_steps", EPISODE_STEPS), ("autoreset_mode", AutoresetMode.NEXT_STEP),
+            ("render_mode", None))))
 
     def _seed(self, seed) -> None:
         if seed is None:

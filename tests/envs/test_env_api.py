@@ -130,3 +130,42 @@ def test_render_rgb_array_shows_the_last_interval():
     img = env.render()
     assert img.ndim == 3 and img.shape[2] == 3 and img.dtype == np.uint8 and img.std() > 0
     env.close()
+
+
+def test_signature_lists_every_env_config_field_with_its_default():
+    import dataclasses
+    import inspect
+
+    from chatter_gym.envs import EnvConfig
+
+    want = [(f.name, f.default) for f in dataclasses.fields(EnvConfig) if f.init]
+    for cls, leading in ((ChatteringEnv, ["render_mode"]),
+                         (ChatteringVectorEnv, ["num_envs", "max_episode_steps", "autoreset_mode", "render_mode"])):
+        params = list(inspect.signature(cls).parameters.values())
+        assert [p.name for p in params[:len(leading)]] == leading
+        keywords = params[len(leading):]
+        assert all(p.kind is inspect.Parameter.KEYWORD_ONLY for p in keywords)
+        assert [(p.name, p.default) for p in keywords] == want
+    assert [n for n, _ in want[:3]] == ["controller", "actions", "observation"]
+    assert dict(want)["controller"] == "sta" and dict(want)["actions"] == "absolute"
+
+
+def test_actions_residual_needs_the_hybrid_family():
+    for family in ("sta", "fosmc"):
+        with pytest.raises(ValueError, match=r"actions='residual' needs controller='hybrid'.*controller='hybrid', "
+                                             r"actions='residual'"):
+            ChatteringEnv(controller=family, actions="residual")
+    with pytest.raises(ValueError, match="actions must be one of"):
+        ChatteringEnv(actions="delta")
+    env = ChatteringEnv(controller="hybrid", actions="residual")
+    assert env.action_space.shape == (4,) and env.config.actions == "residual"
+
+
+def test_recorded_controller_residual_reads_as_hybrid_with_residual_actions():
+    from chatter_gym.envs import EnvConfig
+
+    # the spelling of the published study's reports (models/study/*/compare/compare.json env_kwargs)
+    old = EnvConfig(controller="residual", c2_range=(1.1, 8.0), m_range=(1.1, 8.0))
+    new = EnvConfig(controller="hybrid", actions="residual", c2_range=(1.1, 8.0), m_range=(1.1, 8.0))
+    assert old == new and (old.controller, old.actions) == ("hybrid", "residual")
+    assert old.action_map == new.action_map

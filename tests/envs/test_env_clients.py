@@ -1,5 +1,5 @@
-"""Registered ids and the client recipes of docs/env.md (third-party-clients.md): SB3 episode
-statistics through the project's adapter, ``SubprocVecEnv`` workers from the id alone, RecordVideo."""
+"""Registered ids and the client recipes of docs/env.md: SB3 episode statistics through the project's
+adapter, ``SubprocVecEnv`` workers from the id alone, RecordVideo."""
 
 import re
 import warnings
@@ -100,3 +100,19 @@ def test_record_video_writes_an_mp4(tmp_path):
         env.step(env.action_space.sample())
     env.close()
     assert [p.suffix for p in tmp_path.iterdir()] == [".mp4"]
+
+
+@pytest.mark.parametrize("env_id", sorted(VARIANTS))
+def test_gymnasium_checker_passes_on_every_registered_id(env_id):
+    from gymnasium.utils.env_checker import check_env
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(gym.make(env_id).unwrapped, skip_render_check=True)
+
+
+def test_the_rejected_detent_variant_is_a_keyword_not_an_id():
+    assert "ChatteringResidualDetent-v0" not in gym.registry
+    env = gym.make("ChatteringResidual-v0", residual_detent=True)
+    assert env.unwrapped.config.residual_detent and env.unwrapped.config.action_map.c1_detent is not None
+    env.close()

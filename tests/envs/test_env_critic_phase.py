@@ -48,20 +48,20 @@ def test_critic_phase_is_the_pinned_phase_advanced_by_omega_t():
 
 
 def test_vector_env_matches_the_single_env_with_critic_phase():
-    venv = ChatteringVectorEnv(3, controller="residual", critic_phase=True)
+    venv = ChatteringVectorEnv(3, controller="hybrid", actions="residual", critic_phase=True)
     obs, _ = venv.reset(seed=5)
-    single = gym.make("Chattering-v0", controller="residual", critic_phase=True)
+    single = gym.make("Chattering-v0", controller="hybrid", actions="residual", critic_phase=True)
     for i in range(3):
         o, _ = single.reset(seed=5 + i)
         np.testing.assert_array_equal(o, obs[i])
 
 
 def test_rules_read_the_condition_past_the_phase_entries():
-    kw = {"controller": "residual", "critic_phase": True}
+    kw = {"controller": "hybrid", "actions": "residual", "critic_phase": True}
     env = gym.make("Chattering-v0", **kw)
     obs, _ = env.reset(seed=0, options=COND)
     a_priv = HbRewardRulePolicy(env_kwargs=kw).predict(obs)[0]
-    a_plain = HbRewardRulePolicy(env_kwargs={"controller": "residual"}).predict(obs[:3])[0]
+    a_plain = HbRewardRulePolicy(env_kwargs={"controller": "hybrid", "actions": "residual"}).predict(obs[:3])[0]
     np.testing.assert_array_equal(a_priv, a_plain)
 
 
@@ -71,8 +71,8 @@ def test_critic_phase_must_be_a_bool(bad):
         gym.make("Chattering-v0", critic_phase=bad)
 
 
-@pytest.mark.parametrize("controller, observation", [("residual", "full"), ("hybrid", "measured")])
-def test_checkers_pass_and_pickle_round_trips_with_critic_phase(controller, observation):
+@pytest.mark.parametrize("actions, observation", [("residual", "full"), ("absolute", "measured")])
+def test_checkers_pass_and_pickle_round_trips_with_critic_phase(actions, observation):
     import pickle
     import warnings
 
@@ -81,7 +81,7 @@ def test_checkers_pass_and_pickle_round_trips_with_critic_phase(controller, obse
 
     from chatter_gym.envs import ChatteringEnv
 
-    kw = {"controller": controller, "observation": observation, "critic_phase": True}
+    kw = {"controller": "hybrid", "actions": actions, "observation": observation, "critic_phase": True}
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         gym_check(ChatteringEnv(**kw), skip_render_check=True)

@@ -1,4 +1,4 @@
-"""``ChatteringMeasuredResidual-v0``: setting B with residual actions around ``hb_identify`` (issue 10)."""
+"""``ChatteringMeasuredResidual-v0``: setting B with residual actions around ``hb_identify``."""
 
 import math
 

@@ -78,6 +78,6 @@ def test_actions_reach_the_kernel_as_the_simulator_rows_of_their_gains():
     core.apply_actions([0, 1], np.array([[0.5, 0.1, -0.2, 0.3], [-0.5, 0.1, -0.2, 0.3]]))
     assert list(core.sta) == [True, False]
     for i in range(2):
-        ctrl = cfg.actions.action_to_gains(core.prev_action[i], core.alpha[i], core.alpha[i] * core.Omega[i])
+        ctrl = cfg.action_map.action_to_gains(core.prev_action[i], core.alpha[i], core.alpha[i] * core.Omega[i])
         assert np.allclose(core.batch.ctrl[i], controller_row(ctrl), rtol=1e-12)
     assert core.batch.X[1, -1] == 0.0  # the relay runs without the integrator

@@ -1,4 +1,7 @@
-"""``controller="residual"`` (ChatteringResidual-v0): actions as corrections of hb_reward_rule (issue 10)."""
+"""``actions="residual"`` (ChatteringResidual-v0): actions as corrections of hb_reward_rule.
+
+``run_episodes(controller="residual")`` is the baselines' name of that action space (the hybrid family with
+residual actions)."""
 
 import math
 
@@ -39,7 +42,7 @@ def test_zero_residual_is_hb_reward_rule_exactly(cond):
 
 def test_registered_id_and_the_rule_family_follow_the_condition():
     env = gym.make("ChatteringResidual-v0")
-    assert env.unwrapped.config.controller == "residual" and env.unwrapped.config.family == "hybrid"
+    assert env.unwrapped.config.controller == "hybrid" and env.unwrapped.config.actions == "residual"
     rule = HbRewardRulePolicy(env_kwargs={"c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)})
     for cond in CONDITIONS:
         env.reset(seed=0, options=cond)
@@ -75,15 +78,17 @@ def test_residual_rejects_bad_arguments():
     with pytest.raises(ValueError, match="residual_scale"):
         gym.make("ChatteringResidual-v0", residual_scale=0.5)
     with pytest.raises(ValueError, match="m_range"):  # the rule's M = 1.1 delta must be applicable
-        gym.make("Chattering-v0", controller="residual", m_range=(1.5, 8.0))
+        gym.make("Chattering-v0", controller="hybrid", actions="residual", m_range=(1.5, 8.0))
     with pytest.raises(ValueError, match="controller"):
         gym.make("Chattering-v0", controller="resid")
+    with pytest.raises(ValueError, match="actions"):
+        gym.make("Chattering-v0", controller="hybrid", actions="relative")
     with pytest.raises(ValueError, match="rule_sta"):
         ResidualActionMap(1.7).coefficients(np.zeros(4))
 
 
 def test_residual_vector_env_is_deterministic_and_matches_single_envs():
-    kw = {"controller": "residual", "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}
+    kw = {"controller": "hybrid", "actions": "residual", "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}
     acts = np.random.default_rng(3).uniform(-1, 1, (3, 2, 4)).astype(np.float32)
     out = []
     for _ in range(2):
@@ -98,8 +103,8 @@ def test_residual_vector_env_is_deterministic_and_matches_single_envs():
     np.testing.assert_array_equal(np.array(out[0])[:, 1], single)
 
 
-# ChatteringResidualDetent-v0: the mu* rule's STA c1 as a second exact detent of a_c1
-V1 = {**KW, "residual_detent": True}
+# residual_detent=True: the mu* rule's STA c1 as a second exact detent of a_c1
+DETENT = {**KW, "residual_detent": True}
 # mu* rule: STA at x = 0.006 and 0.06, FOSMC at x = 0.15 where hb_reward_rule still picks STA
 MU_STAR_CONDITIONS = [{"mu": 5e-4, "alpha": 1.0, "Omega": 12.0}, {"mu": 0.015, "alpha": 1.0, "Omega": 4.0},
                       {"mu": 5e-4, "alpha": 1.0, "Omega": 300.0}]
@@ -112,7 +117,7 @@ def _lifted_reward(policy, cond, seeds):
 
 
 @pytest.mark.parametrize("cond", MU_STAR_CONDITIONS)
-def test_v1_detent_is_the_mu_star_rule_exactly_and_zero_is_still_hb_reward_rule(cond):
+def test_detent_is_the_mu_star_rule_exactly_and_zero_is_still_hb_reward_rule(cond):
     from baselines.policies import MuStarRulePolicy
     from chatter_gym.envs.residual import DETENT_BAND
 
@@ -123,14 +128,14 @@ def test_v1_detent_is_the_mu_star_rule_exactly_and_zero_is_still_hb_reward_rule(
         # keep (or override into) STA where the mu* rule picks it, FOSMC with m in the dead band otherwise
         a0 = (0.0 if rule_sta else 1.0) if family == "sta" else (-1.0 if rule_sta else 0.0)
         a = np.array([[a0, a_c1, 0.1, -0.1]] * len(seeds), np.float32)
-        got = episode_rewards(run_episodes(lambda obs: a, cond, controller="residual", env_kwargs=V1, seeds=seeds))
+        got = episode_rewards(run_episodes(lambda obs: a, cond, controller="residual", env_kwargs=DETENT, seeds=seeds))
         np.testing.assert_array_equal(got, want)
     zero = episode_rewards(run_episodes(lambda obs: np.zeros((len(seeds), 4)), cond, controller="residual",
-                                        env_kwargs=V1, seeds=seeds))
+                                        env_kwargs=DETENT, seeds=seeds))
     np.testing.assert_array_equal(zero, _rule_reward(cond, seeds))
 
 
-def test_v1_map_is_continuous_monotone_with_v0s_reach_and_inverse():
+def test_detent_map_is_continuous_monotone_with_the_plain_reach_and_inverse():
     from chatter_gym.designs import HB_AMPLITUDE_C1
     from chatter_gym.envs.residual import DETENT_BAND
 
@@ -153,8 +158,9 @@ def test_v1_map_is_continuous_monotone_with_v0s_reach_and_inverse():
         ResidualActionMap(1.7366, 1.1, c1_detent=HB_AMPLITUDE_C1)  # beyond the residual's reach
     with pytest.raises(ValueError, match="residual_detent"):
         gym.make("ChatteringResidual-v0", residual_detent="yes")
-    env = gym.make("ChatteringResidualDetent-v0")
-    assert env.unwrapped.config.actions.c1_detent == HB_AMPLITUDE_C1
+    env = gym.make("ChatteringResidual-v0", residual_detent=True)  # a keyword, not a registered id
+    assert env.unwrapped.config.action_map.c1_detent == HB_AMPLITUDE_C1
+    assert "ChatteringResidualDetent-v0" not in gym.registry
     env.close()
 
 
@@ -178,8 +184,8 @@ def test_select_offset_out_of_range_is_refused_naming_it(bad):
 def test_residual_edge_clip_keeps_the_rule_on_its_edge_and_changes_nothing_inside():
     from chatter_gym.envs.config import EnvConfig
 
-    kw = {"controller": "residual", "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}
-    refl, clip = EnvConfig(**kw).actions, EnvConfig(**kw, residual_edge="clip").actions
+    kw = {"controller": "hybrid", "actions": "residual", "c2_range": (1.1, 8.0), "m_range": (1.1, 8.0)}
+    refl, clip = EnvConfig(**kw).action_map, EnvConfig(**kw, residual_edge="clip").action_map
     assert refl.edge == "reflect" and clip.edge == "clip"
     a = np.linspace(-1, 1, 81)
     acts = np.zeros((a.size, 4))

@@ -15,6 +15,7 @@ from chatter_gym.envs import VARIANTS
 PAIRS = st.one_of(st.tuples(NUMBERS, NUMBERS), st.sampled_from([(1e-3, 1e-1), (1.0, 100.0), (1.1, 8.0), "x", None]))
 KWARGS = st.fixed_dictionaries({}, optional={
     "controller": st.sampled_from(["sta", "fosmc", "hybrid", "residual", "pid"]), "residual_scale": NUMBERS,
+    "actions": st.sampled_from(["absolute", "residual", "x"]),
     "observation": st.sampled_from(["full", "measured", "x"]),
     "mu_range": PAIRS, "alpha_range": PAIRS, "Omega_range": PAIRS, "c2_range": PAIRS,
     "drift": NUMBERS, "disturbance_scale": NUMBERS, "w_amplitude": NUMBERS,

@@ -1,4 +1,5 @@
-"""Regression tests of reliability-findings.md, env side: F4 (env), F17, F18, F19."""
+"""Inputs at the limits: conditions out of scale, decisions too costly to simulate, options of the
+wrong type, and a drifting decision that stays finite."""
 
 import warnings
 
@@ -12,7 +13,7 @@ from chatter_gym.envs import core
 
 @pytest.mark.parametrize("options, name", [({"mu": 1e-300}, "mu"), ({"mu": 1e-200}, "mu"), ({"alpha": 1e-200}, "alpha"),
                                            ({"alpha": 1e-150}, "alpha"), ({"Omega": 1e-150}, "Omega")])
-def test_f17_pinned_extreme_conditions_are_refused_not_nan(options, name):
+def test_pinned_extreme_conditions_are_refused_not_nan(options, name):
     env = gym.make("Chattering-v0")
     with pytest.raises(ValueError, match=name):
         env.reset(seed=0, options=options)
@@ -21,12 +22,12 @@ def test_f17_pinned_extreme_conditions_are_refused_not_nan(options, name):
 @pytest.mark.parametrize("kwargs, name", [({"mu_range": (1e-300, 1e-300)}, "mu_range"),
                                           ({"Omega_range": (1e-300, 1e-300)}, "Omega_range"),
                                           ({"Omega_range": (1e300, 1e300)}, "Omega_range")])
-def test_f17_extreme_ranges_are_refused_at_construction(kwargs, name):
+def test_extreme_ranges_are_refused_at_construction(kwargs, name):
     with pytest.raises(ValueError, match=name):
         gym.make("Chattering-v0", **kwargs)
 
 
-def test_f17_smallest_in_scale_conditions_give_finite_rewards():
+def test_smallest_in_scale_conditions_give_finite_rewards():
     env = gym.make("Chattering-v0")
     for options in ({"mu": 1e-50}, {"alpha": 1e-40}):
         env.reset(seed=0, options=options)
@@ -35,7 +36,7 @@ def test_f17_smallest_in_scale_conditions_give_finite_rewards():
 
 
 @pytest.mark.parametrize("options", [{"Omega": 1e50}, {"mu": 1e50}])
-def test_f4_env_step_count_overflow_is_an_error_at_reset(options):
+def test_step_count_overflow_is_an_error_at_reset(options):
     env = gym.make("Chattering-v0")
     env.reset(seed=0)  # (Gymnasium's passive checker cannot recover from a first reset that raises)
     with pytest.raises(ValueError, match="kernel steps"):
@@ -45,7 +46,7 @@ def test_f4_env_step_count_overflow_is_an_error_at_reset(options):
     assert np.isfinite(r)
 
 
-def test_f18_costly_decisions_warn_once_and_absurd_ones_are_refused(monkeypatch):
+def test_costly_decisions_warn_once_and_absurd_ones_are_refused(monkeypatch):
     monkeypatch.setattr(core, "WARN_STEPS_PER_DECISION", 100)  # so that the test itself stays cheap
     env = gym.make("Chattering-v0")
     with warnings.catch_warnings(record=True) as caught:
@@ -61,7 +62,7 @@ def test_f18_costly_decisions_warn_once_and_absurd_ones_are_refused(monkeypatch)
 
 
 @pytest.mark.parametrize("options", ["mu", ["mu"], 1.0])
-def test_f19_options_of_the_wrong_type_are_value_errors(options):
+def test_options_of_the_wrong_type_are_value_errors(options):
     env = gym.make("Chattering-v0")
     with pytest.raises(ValueError, match="options must be a dict"):
         env.reset(seed=0, options=options)
