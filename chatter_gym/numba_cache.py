@@ -6,7 +6,7 @@ recognize changes in symbols defined in a different file"). Here a caller and it
 in different files (the orbits call the kernel's ``_run_one``, the kernel its ``field`` and ``layout``),
 so an edit of a callee, or a ``git pull`` or checkout that changes only the callee, leaves the
 caller's cache running the old callee: a silent wrong answer in a working tree (a clean install or
-clone has no caches; this bit the orbits' own development once, 2026-12-22).
+clone has no caches).
 
 :func:`clear_stale` removes every cached overload (``.nbc``) older than a source file its module
 imports, directly or through other modules of the package (any import statement, at any depth of

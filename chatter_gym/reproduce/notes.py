@@ -35,7 +35,7 @@ def _window_range(cell) -> str:
             f"over [{r.window_min:.4g}, {r.amplitude:.4g}]; simulated = the largest")
 
 
-#: What the motion of the disturbed cells is (issue 13): largest Lyapunov exponent of the stroboscopic
+#: What the motion of the disturbed cells is: largest Lyapunov exponent of the stroboscopic
 #: map times mu (one number per scaling-symmetric diagonal; base / twice as long / half step agree, see
 #: docs/reproduction.md), from ``python -m chatter_gym.orbits.verdicts`` (checked by tests/orbits).
 DYNAMICS = {("I", "STA", 0.1): "chaotic: largest Lyapunov exponent x mu = +0.0103 +- 0.0010 (Omega = 1; "

@@ -3,10 +3,10 @@ r"""The simulator: steady-state chattering by accurate simulation of a batch of 
 From the model to the numbers: :mod:`~chatter_gym.sim.realization` (state space of a
 :class:`~chatter_gym.params.Loop`), :mod:`~chatter_gym.sim.stepsize` (automatic step),
 :mod:`~chatter_gym.sim.controllers` (a controller as a kernel row), :mod:`~chatter_gym.sim.batch`
-(:class:`LoopBatch`, the only user of the private numba kernel ``sim._kernel``),
+(:class:`LoopBatch`, the only writer of the private numba kernel's arrays),
 :mod:`~chatter_gym.sim.metrics` (named chattering metrics) and :mod:`~chatter_gym.sim.steady`
 (:func:`simulate`: run until the chattering is steady). ``chatter-gym simulate`` is
-:mod:`~chatter_gym.sim.cli`.
+:mod:`chatter_gym.cli.simulate`.
 """
 
 from .batch import DEFAULT_STATE_BOUND, LoopBatch

@@ -1,8 +1,9 @@
 r"""``LoopBatch``: N independent loops packed for the kernel, advanced in place.
 
-This is the only entry to the physics and the only writer of the kernel's arrays (the private
-kernel :mod:`chatter_gym.sim._kernel` is imported by no other module): :func:`~chatter_gym.simulate`,
-the environment, the evaluation scripts and the CLI all go through it.
+This is the only writer of the kernel's arrays: :func:`~chatter_gym.simulate`, the environment,
+the evaluation and the CLI all go through it. The private kernel :mod:`chatter_gym.sim._kernel`
+is imported by this module and by the compiled orbit shooting of :mod:`chatter_gym.orbits`, which
+calls its per-loop driver directly.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ _PER_LOOP_ARRAYS = ("nx", "Du", "ctrl", "dist", "dt", "modes", "marks", "t", "di
 
 
 class LoopBatch:
-    """N loops (loop, controller, disturbance, initial sigma) with their own time and step.
+    r"""N loops (loop, controller, disturbance, initial sigma) with their own time and step.
 
     Parameters
     ----------
@@ -53,6 +54,20 @@ class LoopBatch:
     dt : step(s); default :func:`~chatter_gym.sim.stepsize.step_size` of each loop
     bound : divergence bound on every state component in canonical coordinates and on ``v``
         (``state_bounds``: for the balanced state, :meth:`~chatter_gym.sim.realization.Realization.state_bounds`)
+
+    Examples
+    --------
+    Two FOSMC loops (:math:`M = 1.1`) advanced together for 3 s, measured over the last 2 s; the exact
+    relay orbit of the first has :math:`\omega = 97.80` (:func:`~chatter_gym.hb.harmonic_balance`,
+    ``method="exact"``) and the second, with an actuator twice as slow, half of it (48.90):
+
+    >>> import numpy as np
+    >>> from chatter_gym import FirstOrderSMC, Loop
+    >>> batch = LoopBatch([Loop.second_order_actuator(mu=0.01), Loop.second_order_actuator(mu=0.02)],
+    ...                   FirstOrderSMC(M=1.1))
+    >>> m = batch.advance(3.0, measure_from=1.0)
+    >>> print(np.round(m["frequency"]), np.round(batch.t, 3))
+    [98. 49.] [3. 3.]
     """
 
     def __init__(self, loops, controllers, disturbances=None, x0=1.0, *, dt=None, state0=None, v0=0.0,
@@ -123,7 +138,7 @@ class LoopBatch:
     def _thin_layers_as_relays(self, controllers) -> None:
         r"""A boundary layer crossed in under :data:`THIN_LAYER_FRACTION` of a step (crossing time
         :math:`2\varepsilon/(A\omega)` at the relay's HB amplitude and frequency) is integrated as its
-        limit, the ideal relay (F1): no RK4 step resolves the in-layer gain :math:`M/\varepsilon`, and
+        limit, the ideal relay: no RK4 step resolves the in-layer gain :math:`M/\varepsilon`, and
         the layer's effect on the chattering is of relative order :math:`\varepsilon/A < 10^{-3}\omega h/2`."""
         crossover = {}  # one harmonic balance per distinct loop
         for i, c in enumerate(controllers):
@@ -246,7 +261,7 @@ class LoopBatch:
         end state alone (shooting), the metrics' post-processing is most of a short call's cost."""
         duration = _per_loop(duration, self.N)
         ratio = np.where(self.diverged, 0.0, np.maximum(np.rint(duration / self.dt), 0.0))
-        if not np.all(ratio <= MAX_STEPS_PER_ADVANCE):  # also NaN: never cast garbage to int64 (F4)
+        if not np.all(ratio <= MAX_STEPS_PER_ADVANCE):  # also NaN: never cast garbage to int64
             i = int(np.argmax(~(ratio <= MAX_STEPS_PER_ADVANCE)))
             raise ValueError(f"duration / dt = {duration[i]:.3g} / {self.dt[i]:.3g} is {ratio[i]:.3g} steps in one "
                              f"advance; at most {MAX_STEPS_PER_ADVANCE:.0e} (raise dt or advance in parts)")
@@ -258,7 +273,7 @@ class LoopBatch:
         args = (self.X, self.modes, self.marks, self.A, self.Bu, self.Bf, self.C, self.Cu, self.Du, self.ctrl,
                 self.dist, self.t.copy(), self.dt, nsteps, tmeas, self.state_bounds, rec, int(record_every), met,
                 self.nx, bool(first_harmonic))
-        # one thread or the pool, whichever is faster on this machine now (same bits either way)
+        # one thread or the pool (:mod:`chatter_gym.sim.threads`; the same bits either way)
         run_kernel(run_batch_serial, run_batch, args, nsteps, self.ctrl[:, C_K1] > 0, PARALLEL_MIN_STEPS)
         div = met[:, layout.M_DIVERGED] != 0
         self.t = np.where(div, met[:, layout.M_TDIV], self.t + nsteps * self.dt)

@@ -4,8 +4,8 @@ a-posteriori resolution check of :func:`~chatter_gym.sim.simulate`.
 Budget (before anything runs)
 -----------------------------
 A run is a sequence of kernel calls; Python regains control (and Ctrl-C is honoured) only between
-them. So no call may take more than :data:`MAX_STEPS_PER_CALL` steps (a few seconds at the
-measured 5-10 M steps/s on one core): long lead-ins are split into calls of that size, and a
+them. So no call may take more than :data:`MAX_STEPS_PER_CALL` steps (a few seconds on one
+core): long lead-ins are split into calls of that size, and a
 measurement window larger than that is refused. The whole run is estimated up front (``t_final /
 dt``, or warm-up plus two windows without it) and refused beyond :data:`MAX_STEPS` unless
 ``force=True`` (``--force``); a convergence run that has spent the budget stops there, with
@@ -89,8 +89,8 @@ def resolution(r, loop) -> tuple[float | None, float]:
 
     A window with Zeno steps has no period to resolve (None): its switching piles up inside grid
     steps, a sliding mode whose switching frequency the step itself sets (it rises as dt falls:
-    002's relay on a relative-degree-2 loop, "converging to infinity"; the STA on 1000/s, F7, at
-    1.5e6 rad/s, 0.13 steps per "period", where a refinement to 1/200 of that ran for hours)."""
+    002's relay on a relative-degree-2 loop, "converging to infinity"; the STA on 1000/s, where the
+    step sets a "period" below one step and no refinement can resolve it)."""
     osc = r.oscillating and r.frequency > 0 and r.zeno_steps == 0
     per_period = (2 * math.pi / r.frequency / r.dt) if osc else None
     return per_period, fastest_time_scale(loop) / r.dt

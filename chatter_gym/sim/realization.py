@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import linalg, signal
+from scipy import linalg
 
 from ..params import Loop
 
@@ -54,7 +54,7 @@ class Realization:
         The balancing is a choice of arithmetic: its scales are powers of 2, so the kernel's numbers
         are the canonical ones with their exponents shifted and ``bound / T_qq`` is exact. It must not
         move the test, and it can be extreme: LAPACK's balancing scales a state whose row has no
-        other entry than a tiny diagonal against that diagonal, by 2^-66 for 1/(s^2 + 1e-20 s) (F8),
+        other entry than a tiny diagonal against that diagonal, by 2^-66 for 1/(s^2 + 1e-20 s),
         where the velocity is carried as 7e19 times itself; a bound of 1e12 on the balanced state
         ended that run at t = 0, while 1/s^2 (no entry, no scaling) ran."""
         with np.errstate(over="ignore"):  # a bound of inf (no test) for a bound near the largest float
@@ -69,6 +69,8 @@ def _ss(tf):
     fast = _canonical(tf.num, tf.den)
     if fast is not None:
         return fast
+    from scipy import signal  # only here, for the rare loop _canonical does not cover: a costly import
+
     A, B, C, D = signal.tf2ss(np.asarray(tf.num), np.asarray(tf.den))
     return (np.atleast_2d(A).astype(float), np.asarray(B, float).reshape(-1),
             np.asarray(C, float).reshape(-1), float(np.asarray(D).reshape(-1)[0]) if np.size(D) else 0.0)

@@ -243,6 +243,19 @@ def simulate(loop: Loop, controller, disturbance: Disturbance | None = None, *, 
              state0=None, force: bool = False, progress=None) -> SimulationResult:
     """Steady-state chattering of one loop (a batch of one: the same kernel as everything else).
 
+    Examples
+    --------
+    Paper 000's Table II loop (:math:`\\mu = 0.01`, :math:`k_1 = 2.127\\sqrt{10}`, :math:`k_2 = 11`); the
+    paper's simulation column prints :math:`A = 5.653\\cdot10^{-3}`, :math:`\\omega = 70.299`,
+    :math:`P = 8.009\\cdot10^{-2}` (its HB predicts 5.602e-3, 70.711, 7.846e-2). The first call compiles
+    the kernel (minutes, once; cached on disk).
+
+    >>> import math
+    >>> from chatter_gym import Loop, SuperTwisting
+    >>> r = simulate(Loop.second_order_actuator(mu=0.01), SuperTwisting(k1=2.127 * math.sqrt(10), k2=11.0))
+    >>> print(f"A={r.amplitude:.3e} w={r.frequency:.2f} P={r.power:.3e} steady={r.steady}")
+    A=5.652e-03 w=70.30 P=8.006e-02 steady=True
+
     Raises
     ------
     ValueError

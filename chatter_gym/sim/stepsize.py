@@ -37,10 +37,10 @@ def fastest_time_constant(loop: Loop) -> float:
 
 
 def gain_time_scale(loop: Loop) -> float:
-    r"""Time scale of the high-frequency gain: :math:`W(s) pprox K/s^r` for large :math:`s` has
+    r"""Time scale of the high-frequency gain: :math:`W(s) \approx K/s^r` for large :math:`s` has
     :math:`(1/K)^{1/r}` (a unit input moves the output by one unit in that time). It is the only
-    scale of a loop without poles away from 0, such as :math:`1000/s` (F7), and it bounds a
-    near-singular one such as :math:`1/(s^2 + 10^{-20}s)` (F8), whose pole time constant is absurd."""
+    scale of a loop without poles away from 0, such as :math:`1000/s`, and it bounds a
+    near-singular one such as :math:`1/(s^2 + 10^{-20}s)`, whose pole time constant is absurd."""
     W = loop.W
     K = abs(W.num[0] / W.den[0])
     return float((1.0 / K) ** (1.0 / W.relative_degree)) if W.relative_degree >= 1 else math.inf

@@ -1,5 +1,5 @@
 """Accuracy by convergence: halving the default step moves the metrics by < 1e-4 on every
-simulated table case of paper 000 (issue 2), and the event handling is 4th order for the relay."""
+simulated table case of paper 000, and the event handling is 4th order for the relay."""
 
 import copy
 

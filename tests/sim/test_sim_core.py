@@ -1,4 +1,4 @@
-"""Simulator API: batch parity, bad input, divergence, records, CLI (issue 2)."""
+"""Simulator API: batch parity, bad input, divergence, records, CLI."""
 
 import json
 import math
@@ -37,11 +37,8 @@ def test_batch_parallel_and_serial_kernels_agree():
     a = LoopBatch(loops, ctrls, dists)
     b = LoopBatch(loops, ctrls, dists)
     assert int(np.rint(4.0 / a.dt).sum()) >= batch_mod.PARALLEL_MIN_STEPS  # a takes the parallel path
-    threads_mod.FORCE = True  # (not the measured choice)
-    try:
+    with threads_mod.use_threads(2):  # the pool, asked for (one thread by default)
         ma = a.advance(4.0)
-    finally:
-        threads_mod.FORCE = None
     old = batch_mod.PARALLEL_MIN_STEPS
     batch_mod.PARALLEL_MIN_STEPS = 10 ** 18  # force the serial path
     try:

@@ -1,5 +1,5 @@
 """Simulated cells of paper 000's Tables II, III and V (F = 0), within 0.1%, and the exact relay
-orbit against the simulator to 1e-5 (issue 2)."""
+orbit against the simulator to 1e-5."""
 
 import math
 

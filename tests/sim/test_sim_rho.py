@@ -2,7 +2,7 @@
 record does to the trajectory.
 
 Before the stretched sub-steps carried w = |sigma|^(1/m), rho = 0.4 (m = 5) and 0.6 (m = 5) did not
-converge: halving the default step moved the steady amplitude of the paper-000 loop by up to 12x
+converge: halving the default step moved the steady amplitude of the paper-000 loop by a large factor
 (the |sigma|^rho term was dropped, or amplified from a rounding-size sigma, next to each switch).
 """
 
@@ -51,8 +51,8 @@ def test_record_blocks_merges_and_costs_accuracy():
     """A record point never lies inside a merged step (the driver records grid points only), so
     with ``record_every`` a switch closer than h/2 before a record point gets a plain RK4 step next
     to it: the trajectory is a different (less accurate) one, documented in docs/simulation.md.
-    Measured at rho = 0.4 after 0.5 s: record_every=1 moves the state by 2.1e-4 of its size, 20x
-    the step error of the run without a record (1.1e-5 against the run at 1/16 of the step)."""
+    At rho = 0.4 after 0.5 s, record_every=1 moves the state by more than the step error of the run
+    without a record (against the run at 1/16 of the step), which the assertions bound."""
     dt0 = LoopBatch(LOOP, _controller(0.4)).dt[0]
     T = round(0.5 / dt0) * dt0
     xs = {}

@@ -23,7 +23,7 @@ def _random_case(rng):
         loop = Loop.from_coefficients([1.0], [1.0, rng.uniform(0, 2), rng.uniform(0, 2)], [1.0], [mu, 1.0])
     elif kind == 2:  # unstable plant: the weaker controllers let it diverge
         loop = Loop.from_coefficients([1.0], [1.0, -rng.uniform(1, 30)], [1.0], [mu * mu, 2 * mu, 1.0])
-    else:  # relative degree 1: the STA slides (real sliding, Zeno freezes on the grid; F7)
+    else:  # relative degree 1: the STA slides (real sliding, Zeno freezes on the grid)
         k = 10 ** rng.uniform(1, 3)
         loop = Loop.from_coefficients([k, 3 * k, 2 * k], [1.0, 7.0, 12.0, 0.0])
     fam = 0 if kind == 3 else rng.integers(5)

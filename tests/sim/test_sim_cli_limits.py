@@ -1,7 +1,9 @@
-"""Regression tests of reliability-findings.md, simulator side (F1-F10 via ``chatter-gym simulate``).
+"""The simulator's limits through ``chatter-gym simulate``: thin boundary layers, loops without a
+crossover, the step budget and Ctrl-C, step-count overflow, zero and coarse steps, stiff and
+near-singular loops, JSON output and list arguments.
 
-Each test runs the report's reproduction command in-process (``main``) and asserts the right
-behaviour: a correct result, or a clear error naming the parameter."""
+Each test runs the command in-process (``main``) and asserts the right behaviour: a correct
+result, or a clear error naming the parameter."""
 
 import json
 import re
@@ -23,7 +25,7 @@ def _simulate(capsys, *argv):
     return rc, (json.loads(out) if rc == 0 else None), err
 
 
-def test_f1_thin_boundary_layer_gives_the_relay_answer(capsys):
+def test_thin_boundary_layer_gives_the_relay_answer(capsys):
     _, relay, _ = _simulate(capsys, "--controller", "fosmc", "--boundary-layer", "1e-7")
     for eps in ("1e-8", "1e-9", "1e-12"):
         rc, d, _ = _simulate(capsys, "--controller", "fosmc", "--boundary-layer", eps)
@@ -36,14 +38,14 @@ def test_f1_thin_boundary_layer_gives_the_relay_answer(capsys):
     assert rc == 2 and "boundary_layer" in err
 
 
-def test_f2_fast_loop_without_crossover_is_refined_automatically(capsys):
+def test_fast_loop_without_crossover_is_refined_automatically(capsys):
     rc, d, _ = _simulate(capsys, "--plant-num", "1000", "--plant-den", "1,0", "--actuator-den", "0.01,1")
     assert rc == 0 and d["steady"] and d["resolved"] and d["steps_per_period"] >= 32
     assert d["amplitude"] == pytest.approx(6.967e-5, rel=1e-3)  # the report's converged dt = 3.14e-5 run
     assert d["frequency"] == pytest.approx(4458.1, rel=1e-3)
 
 
-def test_f3_runs_beyond_the_budget_are_refused_with_a_way_out(capsys):
+def test_runs_beyond_the_budget_are_refused_with_a_way_out(capsys):
     for argv, name in ((["--t-final", "1e12"], "force"), (["--dt", "1e-12"], "dt"),
                        (["--alpha", "1", "--Omega", "1e-6"], "window")):
         t0 = time.perf_counter()
@@ -53,7 +55,7 @@ def test_f3_runs_beyond_the_budget_are_refused_with_a_way_out(capsys):
         simulate(Loop.second_order_actuator(0.01), SuperTwisting(1.5, 1.1), t_final=1e6)
 
 
-def test_f3_sigint_stops_a_forced_long_run_promptly(capsys):
+def test_sigint_stops_a_forced_long_run_promptly(capsys):
     timer = threading.Timer(1.5, lambda: signal.raise_signal(signal.SIGINT))
     timer.start()
     t0 = time.perf_counter()
@@ -67,7 +69,7 @@ def test_f3_sigint_stops_a_forced_long_run_promptly(capsys):
 
 
 @pytest.mark.parametrize("argv", [["--t-final", "1e18"], ["--dt", "1e-20"], ["--alpha", "1", "--Omega", "1e300"]])
-def test_f4_step_count_overflow_is_an_error(capsys, argv):
+def test_step_count_overflow_is_an_error(capsys, argv):
     rc, _, err = _simulate(capsys, *argv)
     assert rc == 2 and ("steps" in err or "Omega" in err)
     with pytest.raises(ValueError):
@@ -75,7 +77,7 @@ def test_f4_step_count_overflow_is_an_error(capsys, argv):
 
 
 @pytest.mark.parametrize("argv", [["--dt", "1", "--t-final", "0.5"], ["--dt", "1e300"], ["--t-final", "1e-300"]])
-def test_f5_zero_step_runs_are_errors(capsys, argv):
+def test_zero_step_runs_are_errors(capsys, argv):
     rc, _, err = _simulate(capsys, *argv)
     assert rc == 2 and ("steps" in err or "dt" in err or "t_final" in err)
     for periods in (0, -1):
@@ -83,19 +85,19 @@ def test_f5_zero_step_runs_are_errors(capsys, argv):
             simulate(Loop.second_order_actuator(0.01), SuperTwisting(1.5, 1.1), periods=periods)
 
 
-def test_f6_coarse_user_dt_is_refused_or_flagged(capsys):
+def test_coarse_user_dt_is_refused_or_flagged(capsys):
     rc, _, err = _simulate(capsys, "--dt", "0.5", "--t-final", "1")
     assert rc == 2 and "dt" in err
     rc, d, err = _simulate(capsys, "--dt", "0.01", "--t-final", "20")  # 1 step per time constant mu = 0.01
     assert rc == 0 and d["resolved"] is False and "would resolve" in err and d["warnings"]
 
 
-def test_f7_stiff_relative_degree_one_loop_gets_its_time_scale(capsys):
+def test_stiff_relative_degree_one_loop_gets_its_time_scale(capsys):
     rc, d, _ = _simulate(capsys, "--plant-num", "1000", "--plant-den", "1,0")
     assert rc == 0 and d["dt"] <= 1e-3 / 4  # 1000/s has the time scale 1/1000 s, not the fallback 1 s
 
 
-def test_f7_ideal_sliding_is_not_flagged_diverged(capsys):
+def test_ideal_sliding_is_not_flagged_diverged(capsys):
     rc, d, _ = _simulate(capsys, "--plant-num", "1000", "--plant-den", "1,0")
     # the STA slides: sigma -> 0, to the discrete real sliding's O(dt^2) (was diverged at t = 0.068
     # with sigma = 1e18 from a sub-step through the next zero); switching inside the steps has no
@@ -108,12 +110,12 @@ def test_f7_ideal_sliding_is_not_flagged_diverged(capsys):
     assert half["amplitude"] == pytest.approx(d["amplitude"] / 4, rel=0.02)  # 4.165e-6 -> 1.037e-6
 
 
-def test_f8_near_singular_plant_gets_a_sane_step(capsys):
+def test_near_singular_plant_gets_a_sane_step(capsys):
     rc, d, _ = _simulate(capsys, "--plant-num", "1", "--plant-den", "1,1e-20,0")
     assert rc == 0 and d["dt"] < 0.1  # was 3.1e18
 
 
-def test_f8_near_singular_plant_behaves_like_its_limit(capsys):
+def test_near_singular_plant_behaves_like_its_limit(capsys):
     _, limit, _ = _simulate(capsys, "--plant-num", "1", "--plant-den", "1,0,0")
     rc, d, _ = _simulate(capsys, "--plant-num", "1", "--plant-den", "1,1e-20,0")
     assert rc == 0 and d["diverged"] == limit["diverged"] and d["t_final"] > 0
@@ -123,7 +125,7 @@ def test_f8_near_singular_plant_behaves_like_its_limit(capsys):
 
 
 @pytest.mark.parametrize("den", ["1e300,1", "1e-300,1"])
-def test_f9_json_is_complete_or_absent(capsys, den):
+def test_json_is_complete_or_absent(capsys, den):
     rc = main(["simulate", "--json", "--plant-num", "1", "--plant-den", den])
     out, err = capsys.readouterr()
     assert rc == 2 and out == "" and "den" in err
@@ -132,7 +134,7 @@ def test_f9_json_is_complete_or_absent(capsys, den):
     assert rc == 2 and out == "" and "delta" in err
 
 
-def test_f9_non_finite_values_are_null_with_a_flag(capsys):
+def test_non_finite_values_are_null_with_a_flag(capsys):
     from chatter_gym.cli.options import print_json
 
     print_json({"amplitude": float("inf"), "nested": {"power": float("nan")}, "ok": 1.0})
@@ -141,7 +143,7 @@ def test_f9_non_finite_values_are_null_with_a_flag(capsys):
 
 
 @pytest.mark.parametrize("flag", ["--plant-num", "--actuator-den"])
-def test_f10_empty_list_items_are_errors(capsys, flag):
+def test_empty_list_items_are_errors(capsys, flag):
     argv = ["simulate", "--plant-num", "1", "--plant-den", "1,1,1", flag, "1,,1"]
     with pytest.raises(SystemExit) as e:
         main(argv)
