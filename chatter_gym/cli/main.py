@@ -35,7 +35,7 @@ SUBCOMMANDS = (
     Subcommand("simulate", "chatter_gym.sim.cli", "add_simulate_parser", "measure chattering in simulation"),
     Subcommand("hb", "chatter_gym.hb.cli", "add_hb_parser", "harmonic-balance prediction"),
     Subcommand("design", "chatter_gym.hb.cli", "add_design_parser", "HB-optimal STA gains"),
-    Subcommand("orbit", "chatter_gym.orbits.cli", "add_orbit_parser",
+    Subcommand("orbit", "chatter_gym.cli.orbit", "add_orbit_parser",
                "exact periodic orbit, Floquet multipliers, continuation, Lyapunov exponent"),
     Subcommand("reproduce", "chatter_gym.reproduce.cli", "add_reproduce_parser", "both papers' tables"),
     Subcommand("sweep", "chatter_gym.sweep.cli", "add_sweep_parser", "grid of loops x controllers into a resumable table",

@@ -37,7 +37,7 @@ def _window_range(cell) -> str:
 
 #: What the motion of the disturbed cells is: largest Lyapunov exponent of the stroboscopic
 #: map times mu (one number per scaling-symmetric diagonal; base / twice as long / half step agree, see
-#: docs/reproduction.md), from ``python -m chatter_gym.orbits.verdicts`` (checked by tests/orbits).
+#: docs/reproduction.md), from ``python -m studies.orbits.verdicts`` (checked by studies/orbits/test_verdicts.py).
 DYNAMICS = {("I", "STA", 0.1): "chaotic: largest Lyapunov exponent x mu = +0.0103 +- 0.0010 (Omega = 1; "
                                "+0.0104, +0.0120 at Omega = 10, 100); 0-1 test K = 0.998",
             ("I", "FOSMC", 0.1): "periodic, locked to the disturbance (period T_d): exponent x mu = -0.04694",

@@ -12,7 +12,6 @@ from scipy.optimize import brentq
 from chatter_gym.orbits import NewtonFailed, orbit
 from chatter_gym.orbits.compiled_orbit import _Packed
 from chatter_gym.orbits.extrapolation import extrapolate, guarded, richardson_table
-from chatter_gym.orbits.level_study import few_levels, levels
 from chatter_gym.orbits.locked_orbit import EXPONENTS, LOCKED_STEPS, locks_phase
 from chatter_gym.orbits.phase_lock import SAFETY
 from chatter_gym.orbits.sta_start import quasi_linear_state
@@ -24,18 +23,6 @@ TABLE_V = (Loop.second_order_actuator(0.1768), SuperTwisting(2.127 * math.sqrt(6
 QTY = ("period", "amplitude", "power", "first_harmonic")
 
 
-@pytest.mark.parametrize("loop, ctrl", [TABLE_II, TABLE_V, STA_002])
-def test_locked_levels_error_is_a_series_in_h_to_the_three_halves_and_five_halves(loop, ctrl):
-    """Differences of successive levels shrink by ~2^1.5 (order 3/2, approached from below by the h^2.5
-    term: 2.2-2.9 from level 128 on; 1.7 on 002 at 64); with the h^1.5 and h^2.5 terms eliminated, by at least 10 (order
-    ~4, measured 12-23), where the estimate assumes 2^3 - 1. (The column with h^1.5 alone eliminated is
-    not tested: its differences change sign at the coarse levels, where b h^2.5 is not yet above c h^4.)"""
-    rows = levels(loop, ctrl, 1024)  # levels 16 ... 1024: T, amplitude, power, first harmonic
-    cols = richardson_table(rows, EXPONENTS)
-    raw, last = (np.abs(np.diff(cols[k], axis=0)) for k in (0, 2))
-    raw_ratio, last_ratio = raw[:-1] / raw[1:], last[:-1] / last[1:]
-    assert np.all((raw_ratio[3:] > 2.2) & (raw_ratio[3:] < 3.2)), raw_ratio
-    assert np.all(last_ratio > 10), last_ratio
 
 
 @pytest.mark.parametrize("loop, ctrl", [TABLE_II, TABLE_V, STA_002])
@@ -240,43 +227,3 @@ def test_the_estimate_counts_the_levels_newton_error():
     assert max(true.values()) > 1e-11  # the Newton error is there to bound
     for k in QTY:
         assert true[k] <= o.error[k] + fine.error[k], (k, true[k], o.error[k])
-
-
-def test_the_estimate_study_replays_the_stopping_rule(monkeypatch):
-    """``python -m chatter_gym.orbits.estimate_study`` on the first eight loops of its first seed: the
-    guarded estimate, doubled, bounds every replayed error, at every rtol, within the levels run."""
-    from chatter_gym.orbits import estimate_study as study
-
-    monkeypatch.setattr(study, "SEEDS", (101,))
-    monkeypatch.setattr(study, "PER_SEED", 8)
-    tables = study.tables()
-    assert len(tables) >= 4
-    for rows in tables:
-        for rtol in study.RTOLS:
-            n, ratio = study.replay(rows, "guarded", SAFETY, rtol)
-            assert 4 <= n < study.LEVELS - 1 and ratio <= 1.0, (rtol, n, ratio)
-
-
-def test_level_study_few_levels_is_the_compiled_orbit_and_three_levels_do_not_bound_1e6():
-    """``level_study.few_levels`` (docs/orbits.md, "The kernel steps alone stay under 10x"): stopped at
-    128 steps per half period it is the compiled orbit at rtol 1e-6 (the same extrapolant, within its
-    estimate), in more than a tenth of the benchmark simulation's 10000 kernel steps on Table II (so the
-    steps alone are under 10x); stopped at 64 its estimate is above 1e-6."""
-    loop, ctrl = TABLE_II
-    o = orbit(loop, ctrl, method="compiled", rtol=1e-6)
-    N, steps, est, value = few_levels(loop, ctrl, 128)
-    assert N == o.steps == 128 and np.max(est) <= 1e-6
-    for k, v in zip(QTY, value):
-        assert abs(v / getattr(o, k) - 1) <= o.error[k]
-    assert 1000 < steps < 2000
-    N3, steps3, est3, _ = few_levels(loop, ctrl, 64)
-    assert N3 == 64 and np.max(est3) > 1e-6 and steps3 < steps
-
-
-def test_loops_without_a_balance_do_not_chatter():
-    """estimate_study's ``unbalanced_check`` on the first eleven loops of its first seed: three have no
-    describing-function balance, and the simulation decays on two (PFSM, sliding) and grows on one,
-    so the compiled path's NewtonFailed there misses no chattering orbit."""
-    from chatter_gym.orbits.estimate_study import unbalanced_check
-
-    assert unbalanced_check(101, n=11) == {"decays": 2, "grows": 1, "neither": 0}

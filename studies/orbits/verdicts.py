@@ -7,7 +7,7 @@ By the exact scaling symmetry of 000's loop (docs/reproduction.md) the three cel
 same :math:`\mu\Omega` are one dynamical system in the time :math:`t/\mu`: the exponent times
 :math:`\mu` must agree across them, which checks the whole computation.
 
-Run: ``python -m chatter_gym.orbits.verdicts`` (prints the markdown table of docs/reproduction.md;
+Run: ``python -m studies.orbits.verdicts`` (prints the markdown table of docs/reproduction.md;
 ~3 min on one core).
 """
 
@@ -16,8 +16,8 @@ from __future__ import annotations
 import math
 import sys
 
-from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
-from .forced import forced_dynamics
+from chatter_gym.params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
+from chatter_gym.orbits.forced import forced_dynamics
 
 __all__ = ["table_cells", "main"]
 

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import argparse
 
-from ..cli.options import (add_controller_args, add_loop_args, controller_from_args, disturbance_from_args,
+from .options import (add_controller_args, add_loop_args, controller_from_args, disturbance_from_args,
                            loop_from_args, print_json)
 
 __all__ = ["add_orbit_parser", "run_orbit"]
 
 
 def add_orbit_parser(subparsers) -> argparse.ArgumentParser:
-    from .family import PARAMETER_HELP
+    from ..orbits.family import PARAMETER_HELP
 
     p = subparsers.add_parser("orbit", help="exact periodic orbit, Floquet multipliers, continuation",
                               description="Periodic chattering orbit of the nominal loop by shooting on the "
@@ -78,7 +78,7 @@ def run_orbit(args: argparse.Namespace) -> int:
     if args.lyapunov:
         if dist.alpha <= 0:
             raise ValueError("--lyapunov needs the forced loop: give --alpha > 0")
-        from .forced import forced_dynamics
+        from ..orbits import forced_dynamics
 
         res = forced_dynamics(loop, ctrl, dist, iterations=args.iterations)
         text = (f"forced loop: {res.verdict}; largest Lyapunov exponent {res.exponent:.4g} +- {res.error:.2g} "
@@ -87,7 +87,7 @@ def run_orbit(args: argparse.Namespace) -> int:
     elif dist.alpha > 0:
         raise ValueError("orbits are for the nominal loop (--alpha 0); use --lyapunov for the forced loop")
     elif args.hb_floquet:
-        from .hb_check import harmonic_balance_floquet
+        from ..orbits import harmonic_balance_floquet
 
         res = harmonic_balance_floquet(loop, ctrl)
         text = "\n".join([f"{res.nonlinearity!r}: {len(res.solutions)} HB solution(s)" + ("" if res.exists else
@@ -96,8 +96,7 @@ def run_orbit(args: argparse.Namespace) -> int:
     elif args.continue_param is not None:
         if args.to is None:
             raise ValueError("--continue needs --to VALUE")
-        from .continuation import continuation
-        from .family import parameter_family
+        from ..orbits import continuation, parameter_family
 
         fam, p0 = parameter_family(loop, ctrl, args.continue_param)
         res = continuation(fam, p0, args.to, name=args.continue_param, guess=_guess(args, loop, ctrl),
@@ -106,7 +105,7 @@ def run_orbit(args: argparse.Namespace) -> int:
                 f"{res.parameter[-1]:.6g} ({res.reason}); special points: "
                 + (", ".join(f"{b.kind} at {b.parameter:.10g}" for b in res.bifurcations) or "none"))
     else:
-        from .orbit import orbit
+        from ..orbits import orbit
 
         res = orbit(loop, ctrl, guess=_guess(args, loop, ctrl), symmetric=False if args.asymmetric else None,
                     steps=args.steps, rtol=args.rtol, x0=args.x0, method=args.method)

@@ -1,4 +1,4 @@
-"""The figures of docs/orbits.md: ``python -m chatter_gym.orbits.figures [OUT_DIR]`` (default docs/figures).
+"""The figures of docs/orbits.md: ``python -m studies.orbits.figures [OUT_DIR]`` (default studies/orbits).
 
 * ``orbits_mu.png``: branches over mu of 000's loop 1/(s(mu s+1)^2) for FOSMC with hysteresis
   (M = 1, b = 0.01) and STA (k1 = 1.5 sqrt 10, k2 = 11), continued in log10(mu), beside HB's prediction
@@ -16,12 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..hb import RelayWithHysteresis, SuperTwistingDF, harmonic_balance, relay_orbits
-from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
-from .continuation import continuation
-from .family import parameter_family
-from .forced import forced_dynamics
-from .plot import _plt, plot_branch
+from chatter_gym.hb import RelayWithHysteresis, SuperTwistingDF, harmonic_balance, relay_orbits
+from chatter_gym.params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
+from chatter_gym.orbits.continuation import continuation
+from chatter_gym.orbits.family import parameter_family
+from chatter_gym.orbits.forced import forced_dynamics
+from chatter_gym.orbits.plot import _plt, plot_branch
 
 __all__ = ["mu_branches", "main"]
 
@@ -111,7 +111,7 @@ def figure_sections(path: Path, iterations: int = 400) -> None:
 
 
 def main(argv=None) -> int:
-    out = Path((argv or sys.argv[1:] or ["docs/figures"])[0])
+    out = Path((argv or sys.argv[1:] or ["studies/orbits"])[0])
     out.mkdir(parents=True, exist_ok=True)
     figure_mu(out / "orbits_mu.png")
     figure_fold(out / "orbits_fold.png")

@@ -1,5 +1,5 @@
 """The phase-locked levels' error series, measured (docs/orbits.md, "Phase-locked levels"):
-``python -m chatter_gym.orbits.level_study`` (~10 s).
+``python -m studies.orbits.level_study`` (~10 s).
 
 For the three STA cases of the orbit benchmark it solves the locked levels 16 ... 1024 steps per half
 period and prints, for each of T, amplitude, power and first harmonic, the relative distance of each
@@ -17,14 +17,14 @@ import math
 
 import numpy as np
 
-from ..params import Loop, SuperTwisting
-from .compiled import OK, STATUS_MESSAGES
-from .compiled_orbit import _Packed
-from .extrapolation import richardson_table
-from .locked_orbit import EXPONENTS, FIRST_LEVELS, LOCKED_STEPS, MAXITER, locked_solve, newton_tol
-from .orbit import orbit
-from .phase_lock import locked_levels
-from .shooting import NewtonFailed
+from chatter_gym.params import Loop, SuperTwisting
+from chatter_gym.orbits.compiled import OK, STATUS_MESSAGES
+from chatter_gym.orbits.compiled_orbit import _Packed
+from chatter_gym.orbits.extrapolation import richardson_table
+from chatter_gym.orbits.locked_orbit import EXPONENTS, FIRST_LEVELS, LOCKED_STEPS, MAXITER, locked_solve, newton_tol
+from chatter_gym.orbits.orbit import orbit
+from chatter_gym.orbits.phase_lock import locked_levels
+from chatter_gym.orbits.shooting import NewtonFailed
 
 CASES = [("000 Table II", Loop.second_order_actuator(0.01), SuperTwisting(1.5 * math.sqrt(10.0), 11.0)),
          ("000 Table V", Loop.second_order_actuator(0.1768), SuperTwisting(2.127 * math.sqrt(60.0), 66.0)),
