@@ -23,6 +23,7 @@ cache is read and written by the driver (:meth:`OraclePolicy.prefetch`, docs/sca
 
 from __future__ import annotations
 
+import ast
 import functools
 import hashlib
 import importlib.util
@@ -70,24 +71,66 @@ def installed_modules(packages=PROJECT_PACKAGES) -> dict[str, Path]:
     return out
 
 
+def _lazy_names(package: str, path: Path, modules) -> dict[str, str]:
+    """``"package.Name"`` -> the module defining ``Name``, for a package that loads its names on first
+    access (a module-level ``__getattr__``): read from the literal tables of its ``__init__`` (dict
+    displays, comprehensions over a literal tuple, ``dict.fromkeys``), values relative (``"vector"``,
+    ``".vector"``) or absolute (``"chatter_gym.params"``)."""
+    tree = ast.parse(path.read_text(), str(path))
+    if not any(isinstance(n, ast.FunctionDef) and n.name == "__getattr__" for n in tree.body):
+        return {}
+    pairs = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Dict):
+            pairs += [(k, v) for k, v in zip(node.keys, node.values) if k is not None]
+        elif isinstance(node, ast.DictComp):
+            pairs += [(e, node.value) for g in node.generators if isinstance(g.iter, (ast.Tuple, ast.List))
+                      for e in g.iter.elts]
+        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "fromkeys"
+              and len(node.args) == 2 and isinstance(node.args[0], (ast.Tuple, ast.List))):
+            pairs += [(e, node.args[1]) for e in node.args[0].elts]
+    out = {}
+    for k, v in pairs:
+        if not (isinstance(k, ast.Constant) and isinstance(k.value, str)
+                and isinstance(v, ast.Constant) and isinstance(v.value, str)):
+            continue
+        target = v.value
+        for cand in ([package + target] if target.startswith(".") else [target, f"{package}.{target}"]):
+            if cand in modules:
+                out[f"{package}.{k.value}"] = cand
+                break
+    return out
+
+
 def physics_closure(modules: Mapping[str, Path] | None = None, module: str = ORACLE_MODULE) -> dict[str, Path]:
     """Module name -> file of every module that importing ``module`` runs, sorted by name: its import
     closure (every import statement at any depth, as :func:`chatter_gym.numba_cache.import_graph` reads
-    them) with each module's parent packages, whose ``__init__`` Python runs first. Only the modules
-    reached are parsed. ``modules`` defaults to :func:`installed_modules`.
+    them) with each module's parent packages, whose ``__init__`` Python runs first. A name imported
+    from a package that loads its names on first use (a module-level ``__getattr__``) counts as its
+    defining module, read from the package's table. Only the modules reached are parsed (and the
+    packages' ``__init__``). ``modules`` defaults to :func:`installed_modules`.
 
     >>> closure = physics_closure()
-    >>> "chatter_gym.designs" in closure, "baselines" in closure, "chatter_gym.sweep" in closure
+    >>> "chatter_gym.designs" in closure, "chatter_gym.envs.vector" in closure, "chatter_gym.sweep" in closure
     (True, True, False)
     """
     modules = dict(installed_modules() if modules is None else modules)
     if module not in modules:
         raise ValueError(f"module {module!r} is not among the {len(modules)} modules given")
+    lazy: dict[str, str] = {}
+    for pkg, path in modules.items():
+        if Path(path).name == "__init__.py":
+            try:
+                lazy.update(_lazy_names(pkg, Path(path), modules))
+            except (OSError, SyntaxError, UnicodeDecodeError):
+                pass  # unreadable: if the closure reaches it, parsing it below says so
+    names = set(modules) | set(lazy)
     seen, todo = {module}, [module]
     while todo:
         name = todo.pop()
         deps = {name.rpartition(".")[0]}
-        for target, _, _ in imports_of(name, modules[name], modules):
+        for target, _, _ in imports_of(name, Path(modules[name]), names):
+            target = lazy.get(target, target)
             while target and target not in modules:
                 target = target.rpartition(".")[0]
             deps.add(target)

@@ -38,7 +38,7 @@ def test_the_closure_is_found_from_the_installed_files(closure):
     assert closure[ORACLE_MODULE].samefile(oracle.__file__)
     assert closure["chatter_gym"].samefile(chatter_gym.__file__) and closure["baselines"].samefile(baselines.__file__)
     # the designs set every reset's warm-up gains and the residual's base; parent packages run on import
-    for name in ("chatter_gym.designs", "chatter_gym.params", "chatter_gym.envs.chattering", "baselines.rollout",
+    for name in ("chatter_gym.designs", "chatter_gym.params", "chatter_gym.envs.vector", "baselines.rollout",
                  "chatter_gym", "baselines"):
         assert name in closure
     assert not any(m.startswith("agents") for m in closure)  # the oracle imports no training code
@@ -82,6 +82,43 @@ def test_a_new_import_brings_its_module_into_the_closure(tree, closure):
     after = physics_fingerprint(modules)
     new.write_text("GAIN = 2.0\n")
     assert len({before, after, physics_fingerprint(modules)}) == 3
+
+
+def test_a_name_of_a_lazy_package_counts_as_its_module(tree):
+    modules, root = tree
+    pkg = root / "chatter_gym" / "lazy_physics"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text(
+        "from importlib import import_module\n"
+        "_LAZY = {'GAIN': 'impl', **{n: '.other' for n in ('A', 'B')}, **dict.fromkeys(('C',), 'chatter_gym.params')}\n"
+        "def __getattr__(name):\n"
+        "    return getattr(import_module('.' + _LAZY[name].lstrip('.'), __name__), name)\n")
+    (pkg / "impl.py").write_text("GAIN = 1.0\n")
+    (pkg / "other.py").write_text("A = B = 2.0\n")
+    with open(root / "chatter_gym" / "designs.py", "a") as fh:
+        fh.write("\nfrom .lazy_physics import GAIN  # noqa\n")
+    modules = project_modules(root, PROJECT_PACKAGES)
+    closure = physics_closure(modules)
+    assert "chatter_gym.lazy_physics.impl" in closure and "chatter_gym.lazy_physics.other" not in closure
+    before = physics_fingerprint(modules)
+    (pkg / "impl.py").write_text("GAIN = 2.0\n")
+    assert physics_fingerprint(modules) != before
+
+
+def test_every_module_a_search_loads_is_in_the_closure(tmp_path):
+    """Run a small search in a fresh interpreter: each project module it has imported is hashed."""
+    import subprocess
+    import sys
+
+    script = (
+        "import sys\n"
+        "from baselines.oracle import OracleBudget, compute_oracle, oracle_request, physics_closure\n"
+        "b = OracleBudget(grid=2, fosmc_grid=2, maxfev=0, fosmc_maxfev=0, finalists=1)\n"
+        "compute_oracle(*oracle_request({'mu': 0.01, 'Omega': 10.0}, budget=b))\n"
+        "loaded = {m for m in sys.modules if m.split('.')[0] in ('chatter_gym', 'baselines', 'agents')}\n"
+        "print(sorted(loaded - set(physics_closure())))\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path, check=True)
+    assert out.stdout.strip() == "[]"
 
 
 def test_a_changed_design_coefficient_is_a_cache_miss(tree, tmp_path, monkeypatch):
