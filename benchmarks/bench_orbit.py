@@ -32,8 +32,8 @@ the ``sim`` column is that time. Beside the ratio of wall-clock times, the ratio
 CPU times (on a loaded machine the long simulation waits for a core more often than the short orbit
 runs, so best-of-N wall-clock times favour the orbit) and of kernel steps (the work without either
 side's fixed costs). Goal: ratio >= 10.
-Every kernel call runs on one thread (``--pool``: the dispatcher's measured choice of one thread or
-the pool, :mod:`chatter_gym.sim.threads`). The orbit's calls hold enough rows for the pool and the
+Every kernel call runs on one thread (``--pool``: on the thread pool where a call is big enough,
+:mod:`chatter_gym.sim.threads`). The orbit's calls hold enough rows for the pool and the
 one-loop simulation's do not, so on a machine with a free core the pool makes the orbit's wall time
 shorter and its CPU time longer (the pool's threads), and the CPU ratio would compare two cores'
 time with one's.
@@ -82,8 +82,8 @@ BLOCK = 0.01
 
 
 def one_thread(pin: bool = True) -> None:
-    """Every kernel call on one thread (``pin``), or the dispatcher's measured choice (see the docstring)."""
-    threads.FORCE = False if pin else None
+    """Every kernel call on one thread (``pin``), or on the thread pool where a call is big enough."""
+    threads.set_threads(1 if pin else threads.numba.get_num_threads())
 
 
 def best_of(f, n=None):

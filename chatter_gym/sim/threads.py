@@ -1,5 +1,22 @@
-r"""Which kernel runs a :class:`~chatter_gym.sim.LoopBatch` call: one thread, or the thread pool
-with the loops spread over the threads in parts of about equal cost.
+r"""Which kernel runs a :class:`~chatter_gym.sim.LoopBatch` call: one thread (the default), or the
+thread pool when the caller asks for it, with the loops spread over the threads in parts of about
+equal cost.
+
+The rule is static, so the same call always takes the same path:
+
+* **One thread unless asked.** A call may use more threads only if the caller asked for them:
+  :func:`set_threads` (or :func:`use_threads` for a block of code; ``threads=`` of
+  :func:`run_kernel` for one call), or ``NUMBA_NUM_THREADS`` set in the environment by the user.
+  Without either, every call runs on one thread.
+* **The pool only where it can run:** two loops or more, at least ``min_steps`` steps in the call,
+  and numba's thread count above one (``numba.set_num_threads(1)``, which every task of
+  :mod:`chatter_gym.execution` sets, keeps one thread). The threads used are the fewer of those
+  asked for and numba's count. A process forked from one that ran the pool keeps to one thread
+  (GNU OpenMP is not fork-safe).
+
+One thread is the default because the pool pays only on free cores: a pool thread that shares
+its core with another process makes the whole call wait for it, and only the caller knows how
+busy the machine is.
 
 The parts change only which thread runs a loop, never its arithmetic: both kernels give the same
 results, bit for bit. The loops of one call differ in cost by up to 100x (an env decision is 512
@@ -7,45 +24,73 @@ steps at small :math:`\mu\Omega` and tens of thousands at large, where the step 
 disturbance), so equal *counts* per thread (``prange``'s own split) would often leave one thread
 idle; :func:`balanced_parts` balances the estimated costs instead.
 
-The pool pays only if the other cores are free: a pool thread that shares its core with another
-process makes the whole call wait for it (measured: an env step twice *slower* on a loaded
-2-core machine, 1.5-2x faster on an idle one). So the choice is measured, per process: the
-dispatcher times the kernel in use (seconds per unit of estimated cost, median of its last
-:data:`SAMPLES` calls) and, every :data:`EXPLORE_EVERY` calls (less often while the other one keeps
-losing), the other one; it takes the pool only when the pool is faster by :data:`MARGIN`, so it
-follows the machine's load.
-``NUMBA_NUM_THREADS=1`` (or ``numba.set_num_threads(1)``, as every task of
-:mod:`chatter_gym.execution` does) keeps every call on one thread; :data:`FORCE` pins a kernel.
-A process forked from one that ran the pool keeps to one thread (GNU OpenMP is not fork-safe).
+>>> import numpy as np
+>>> from chatter_gym.sim import threads
+>>> with threads.use_threads(2):
+...     threads.requested_threads()
+2
+>>> threads.parallel_parts(np.array([9000, 9000]), np.array([True, True]), 4000, threads=1) is None
+True
+>>> threads.balanced_parts(np.array([5.0, 1.0, 4.0]), 2)
+(array([0, 2, 1]), array([0, 1, 3]))
 """
 
 from __future__ import annotations
 
 import heapq
 import os
-import statistics
-import time
-from collections import deque
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numba
 import numpy as np
 
-__all__ = ["run_kernel", "parallel_parts", "loop_costs", "balanced_parts", "FIXED_COST_POWER_TERM",
-           "FIXED_COST_RELAY", "EXPLORE_EVERY", "EXPLORE_MAX", "SAMPLES", "MARGIN", "FORCE"]
+from ..validation import check_int
+
+__all__ = ["run_kernel", "parallel_parts", "loop_costs", "balanced_parts", "requested_threads", "set_threads",
+           "use_threads", "FIXED_COST_POWER_TERM", "FIXED_COST_RELAY"]
 
 #: Fixed cost of one loop's call in plain-step equivalents, with and without the |sigma|^rho term:
 #: the switching events of one env decision (~32; an event of the super-twisting costs ~70 plain
 #: steps, one of the relay ~30: the PPO setting of ``benchmarks/bench_env.py``, timed per loop).
 FIXED_COST_POWER_TERM, FIXED_COST_RELAY = 2000.0, 800.0
-#: The kernel not in use is timed again after this many eligible calls, twice as many after each
-#: trial it lost, up to EXPLORE_MAX (a trial of the slower kernel costs a call at its speed).
-EXPLORE_EVERY, EXPLORE_MAX = 64, 1024
-#: None: measured choice; True: the pool whenever eligible; False: always one thread.
-FORCE: bool | None = None
-#: Calls timed per kernel (the median of the last ones decides) and the margin the pool must win by.
-SAMPLES, MARGIN = 8, 0.9
-_state = {"calls": 0, "rates": {False: deque(maxlen=SAMPLES), True: deque(maxlen=SAMPLES)}, "warm": set(),
-          "pool_pid": None, "every": EXPLORE_EVERY}
+#: ``threads``: the count asked for by :func:`set_threads` (None: the environment's rule);
+#: ``pool_pid``: the process that last ran the pool.
+_state: dict = {"threads": None, "pool_pid": None}
+
+
+def requested_threads() -> int:
+    """The threads a call may use: :func:`set_threads`'s count, else ``NUMBA_NUM_THREADS`` if the
+    user set it (an integer), else 1."""
+    if _state["threads"] is not None:
+        return _state["threads"]
+    try:
+        return max(1, int(os.environ.get("NUMBA_NUM_THREADS", "1")))
+    except ValueError:  # numba itself refuses such a value at import
+        return 1
+
+
+def set_threads(threads: int | None) -> None:
+    """Let every later call use up to ``threads`` threads (an integer >= 1; 1: one thread), or
+    return to the default rule with None (see the module docstring).
+
+    Raises
+    ------
+    ValueError
+        If ``threads`` is not None and not an integer >= 1.
+    """
+    _state["threads"] = None if threads is None else check_int("threads", threads, 1)
+
+
+@contextmanager
+def use_threads(threads: int | None) -> Iterator[None]:
+    """:func:`set_threads` for the calls inside a ``with`` block, then the previous setting again."""
+    old = _state["threads"]
+    set_threads(threads)
+    try:
+        yield
+    finally:
+        _state["threads"] = old
 
 
 def loop_costs(nsteps: np.ndarray, has_power_term: np.ndarray) -> np.ndarray:
@@ -74,69 +119,27 @@ def balanced_parts(cost: np.ndarray, parts: int) -> tuple[np.ndarray, np.ndarray
     return order, starts
 
 
-def parallel_parts(nsteps: np.ndarray, has_power_term: np.ndarray, min_steps: int):
-    """The parts ``(order, starts)`` of a call on the thread pool, one per numba thread, or
-    ``None`` where only one thread can run: one loop, one thread, or fewer than ``min_steps`` steps."""
-    if nsteps.size < 2 or int(nsteps.sum()) < min_steps:
+def parallel_parts(nsteps: np.ndarray, has_power_term: np.ndarray, min_steps: int, threads: int | None = None):
+    """The parts ``(order, starts)`` of a call on the thread pool, one per thread, or ``None`` where
+    the call runs on one thread (see the module docstring). ``threads``: asked for this call
+    (None: :func:`requested_threads`)."""
+    n = requested_threads() if threads is None else check_int("threads", threads, 1)
+    n = min(n, numba.get_num_threads())
+    if n < 2 or nsteps.size < 2 or int(nsteps.sum()) < min_steps:
         return None
     # GNU OpenMP (numba's pool here) is not fork-safe: a process forked from one that ran the pool
     # keeps to one thread (SB3's subprocess envs and chatter_gym.execution use spawn/forkserver)
     if _state["pool_pid"] not in (None, os.getpid()):
         return None
-    threads = numba.get_num_threads()
-    if threads < 2:
-        return None
-    return balanced_parts(loop_costs(nsteps, has_power_term), threads)
+    return balanced_parts(loop_costs(nsteps, has_power_term), n)
 
 
-def _pool_faster() -> bool:
-    return statistics.median(_state["rates"][True]) < MARGIN * statistics.median(_state["rates"][False])
-
-
-def _use_pool() -> tuple[bool, bool]:
-    """(use the pool, this call times the kernel not in use)."""
-    if FORCE is not None:
-        return FORCE, False
-    if not _state["rates"][False] or not _state["rates"][True]:
-        serial = bool(_state["rates"][False])
-        return serial, serial  # time the one-thread kernel first, then the pool
-    _state["calls"] += 1
-    faster = _pool_faster()
-    if _state["calls"] >= _state["every"]:
-        _state["calls"] = 0
-        return not faster, True
-    return faster, False
-
-
-def _after_exploring(was_faster: bool) -> None:
-    """Explore half as often after each lost trial (to :data:`EXPLORE_MAX`), as often as
-    :data:`EXPLORE_EVERY` again once the choice changes."""
-    if _pool_faster() == was_faster:
-        _state["every"] = min(2 * _state["every"], EXPLORE_MAX)
-    else:
-        _state["every"] = EXPLORE_EVERY
-
-
-def run_kernel(serial, pool, args: tuple, nsteps: np.ndarray, has_power_term: np.ndarray, min_steps: int) -> None:
-    """``serial(*args)`` or ``pool(*args, order, starts)`` (see the module docstring)."""
-    parts = parallel_parts(nsteps, has_power_term, min_steps)
+def run_kernel(serial, pool, args: tuple, nsteps: np.ndarray, has_power_term: np.ndarray, min_steps: int,
+               threads: int | None = None) -> None:
+    """``serial(*args)``, or ``pool(*args, order, starts)`` where :func:`parallel_parts` gives parts."""
+    parts = parallel_parts(nsteps, has_power_term, min_steps, threads)
     if parts is None:
         serial(*args)
         return
-    use, exploring = _use_pool()
-    t0 = time.perf_counter()
-    if use:
-        _state["pool_pid"] = os.getpid()
-        pool(*args, *parts)
-    else:
-        serial(*args)
-    if use not in _state["warm"]:  # a kernel's first call loads its compiled code: not a timing
-        _state["warm"].add(use)
-        return
-    rates = _state["rates"][use]
-    if exploring:  # the kernel not in use is judged by its latest time alone: older ones are stale
-        was_faster = not use if rates else None
-        rates.clear()
-    rates.append((time.perf_counter() - t0) / float(loop_costs(nsteps, has_power_term).sum()))
-    if exploring and was_faster is not None:
-        _after_exploring(was_faster)
+    _state["pool_pid"] = os.getpid()
+    pool(*args, *parts)
