@@ -41,7 +41,20 @@ def relay_frequency_constant() -> float:
 def estimate_mu(controller, frequency: float, amplitude: float) -> float | None:
     r""":math:`\hat\mu` from the measured ``frequency`` (else ``amplitude``) under ``controller``
     (a :class:`~chatter_gym.params.SuperTwisting` or :class:`~chatter_gym.params.FirstOrderSMC`);
-    None if neither is a positive finite number."""
+    None if neither is a positive finite number.
+
+    Examples
+    --------
+    The frequency of paper 000's Table II STA (70.711 at :math:`\mu = 0.01`, eq. 17) and that of the
+    exact relay orbit (:math:`\kappa/\mu`, :math:`\kappa = 0.978`) both give back :math:`\mu`:
+
+    >>> import math
+    >>> from chatter_gym import FirstOrderSMC, SuperTwisting
+    >>> print(f"{estimate_mu(SuperTwisting(2.127 * math.sqrt(10), 11.0), 70.711, math.nan):.5f}")
+    0.01000
+    >>> print(f"{relay_frequency_constant():.4f}", f"{estimate_mu(FirstOrderSMC(1.1), 97.80, math.nan):.5f}")
+    0.9780 0.01000
+    """
     sta = isinstance(controller, SuperTwisting)
     if sta:
         cf = sta_closed_form(controller.k1, controller.k2, 1.0)  # at mu = 1: omega mu = K_w, A / mu^2 = K_A

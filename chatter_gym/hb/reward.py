@@ -48,7 +48,16 @@ def sta_hb_reward_c1(w_amplitude: float = 1.0, w_power: float = 1.0, c2: float =
 
     Condition-independent on 000's loop (:math:`A\propto\mu^2\Delta`, :math:`P\propto\mu^2\Delta^2`
     at :math:`k_1 = c_1\sqrt\Delta`): solved at :math:`\mu = \Delta = 1` by a bounded scalar search
-    over :math:`\ln c_1` in ``c1_range`` (the action box)."""
+    over :math:`\ln c_1` in ``c1_range`` (the action box).
+
+    Examples
+    --------
+    Equal weights give ``sta_hb_reward``'s :math:`k_1 = 1.737\sqrt\Delta`; one objective alone gives
+    paper 000's amplitude- or power-optimal coefficient (Remarks 2-3 with the exact constant):
+
+    >>> print(f"{sta_hb_reward_c1():.3f} {sta_hb_reward_c1(1.0, 0.0):.3f} {sta_hb_reward_c1(0.0, 1.0):.3f}")
+    1.737 2.127 1.504
+    """
     lo, hi = (math.log(float(v)) for v in c1_range)
 
     def cost(u: float) -> float:

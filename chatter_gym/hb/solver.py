@@ -219,7 +219,7 @@ def harmonic_balance(loop_or_W, controller_or_df, method: str = "df", *, constan
     -------
     HarmonicBalanceResult
         ``solutions`` (every :class:`~chatter_gym.hb.results.PeriodicSolution`, by frequency),
-        ``predicted()`` (the stable one of least amplitude) and ``reason`` when there is none.
+        ``predicted()`` (the stable one of largest amplitude) and ``reason`` when there is none.
 
     See Also
     --------

@@ -1,7 +1,7 @@
 """Regression: a super-twisting decision of the drift path whose sigma grazes 0 (two zeros ~1e-4 s
 apart at |sigma| ~ 1e-9, between grid points) returned garbage (sup|sigma| 45 for 2.7e-5, 2.3e5 rad/s)
-when its grid steps were merged (record_every = 0, the env's call); see docs/simulation.md, "Near
-tangencies"."""
+when its grid steps were merged (record_every = 0, the env's call); see docs/simulation.md, "Real
+sliding and Zeno steps" (its known limit)."""
 
 import pytest
 
@@ -48,6 +48,6 @@ def test_the_grazing_decision_is_no_garbage(reference, record_every):
 
 @pytest.mark.xfail(strict=True, reason="known, open: the located first zero of the graze lies on the old mode's "
                    "side by a rounding, and the next sub-step takes that as an event at tau = 0 (zero-length "
-                   "events, each flip to +1 an up marker): 328.8 rad/s for 229.3 (docs/simulation.md)")
+                   "events, each flip to +1 an up marker): 328.8 rad/s for 229.3 (docs/simulation.md, known limit)")
 def test_the_grazing_decision_counts_no_zero_length_periods(reference):
     assert _decision(record_every=0)[1] == pytest.approx(reference[1], rel=0.03)
