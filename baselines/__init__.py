@@ -1,6 +1,6 @@
 """Reference policies for ``Chattering-v0`` (paper 000's designs and a simulation oracle) and the
-evaluation that scores any policy on pinned conditions (``chatter-gym evaluate`` or
-``python -m baselines``; docs/baselines.md)."""
+evaluation that scores any policy on pinned conditions (``chatter-gym evaluate``;
+docs/baselines.md)."""
 
 from .evaluate import RECORD_KEYS, default_conditions, evaluate_policies, quick_conditions
 from .oracle import OracleBudget, OraclePolicy, search_oracle

@@ -28,11 +28,13 @@ keep this process's settings (the kernel's loops are independent rows, so the th
 changes a result). Results are yielded as tasks finish
 (:meth:`Executor.imap_unordered`, via ``ray.wait``), which is what lets a sweep write each one
 down at once; :meth:`Executor.map` returns them in submission order.
+
+The command line's ``--backend``, ``--address`` and ``--n-jobs`` are defined in
+:mod:`chatter_gym.cli.options`, which calls :func:`make_executor`.
 """
 
 from __future__ import annotations
 
-import argparse
 import concurrent.futures as cf
 import multiprocessing as mp
 import os
@@ -42,8 +44,7 @@ from typing import Any
 
 from .validation import check_int
 
-__all__ = ["BACKENDS", "Executor", "LocalExecutor", "RayExecutor", "make_executor", "add_execution_args",
-           "executor_from_args", "check_execution_args", "run_single_threaded"]
+__all__ = ["BACKENDS", "Executor", "LocalExecutor", "RayExecutor", "make_executor", "run_single_threaded"]
 
 BACKENDS = ("local", "ray")
 #: Ray resubmits a task this many times when its worker process dies (system failures only:
@@ -239,29 +240,3 @@ def make_executor(backend: str = "local", *, n_jobs: int = 1, address: str | Non
     if backend == "ray":
         return RayExecutor(n_jobs, address, max_retries)
     raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-
-
-def add_execution_args(p: argparse.ArgumentParser, n_jobs_default: int = 2) -> None:
-    """``--backend``, ``--address`` and ``--n-jobs`` (one definition for every subcommand)."""
-    g = p.add_argument_group("execution (docs/scale-out.md)")
-    g.add_argument("--backend", choices=BACKENDS, default="local",
-                   help="local: this machine's processes; ray: Ray tasks (default local)")
-    g.add_argument("--address", default=None, metavar="ADDR",
-                   help="Ray cluster to join: 'auto' (a running cluster) or ray://host:port; default: a private "
-                        "local Ray with --n-jobs CPUs")
-    g.add_argument("--n-jobs", type=int, default=n_jobs_default,
-                   help=f"parallel tasks on this machine (default {n_jobs_default}; a joined cluster uses its size)")
-
-
-def check_execution_args(args: argparse.Namespace) -> None:
-    """``ValueError`` for inconsistent ``--backend/--address/--n-jobs``."""
-    if args.n_jobs < 1:
-        raise ValueError(f"--n-jobs must be >= 1, got {args.n_jobs}")
-    if args.address is not None and args.backend != "ray":
-        raise ValueError("--address needs --backend ray")
-
-
-def executor_from_args(args: argparse.Namespace) -> Executor:
-    """The executor of ``--backend/--address/--n-jobs`` (close it, or use it as a context manager)."""
-    check_execution_args(args)
-    return make_executor(args.backend, n_jobs=args.n_jobs, address=args.address)

@@ -1,19 +1,31 @@
-"""The ``chatter-gym`` command: one subcommand per task, each defined next to what it runs.
+"""The ``chatter-gym`` command: one subcommand per task, one module of :mod:`chatter_gym.cli` per group.
 
 The subcommands are a static table (:data:`SUBCOMMANDS`). Those that need an optional extra are
 listed whether or not it is installed: without it they say which extra to install instead of
-disappearing into argparse's "invalid choice".
+disappearing into argparse's "invalid choice". A misspelled subcommand, choice or option gets a
+"did you mean" (:class:`Parser`).
 """
 
 from __future__ import annotations
 
 import argparse
+import difflib
 import importlib
 import importlib.util
+import re
 import sys
 from dataclasses import dataclass
 
-__all__ = ["main", "build_parser", "SUBCOMMANDS", "EXTRAS", "Subcommand"]
+__all__ = ["main", "build_parser", "SUBCOMMANDS", "EXTRAS", "Subcommand", "Parser", "DESCRIPTION", "did_you_mean"]
+
+#: What ``chatter-gym --help`` says first (plain text: argparse prints it as it is).
+DESCRIPTION = """\
+chatter-gym: chattering in sliding-mode control. Predict it with harmonic balance (hb, design),
+measure it in simulation (simulate, orbit), regenerate the papers' tables (reproduce, sweep), and
+learn gain schedules against it (train, compare, demo; evaluate scores the baselines).
+
+The first command that simulates compiles the numba kernel once (a few minutes, silent); later
+runs load it from the cache. 'chatter-gym COMMAND --help' lists a command's options."""
 
 #: The import names each optional extra of pyproject.toml provides.
 EXTRAS = {"rl": ("stable_baselines3", "torch", "yaml"), "ray": ("yaml", "tqdm")}
@@ -32,19 +44,19 @@ class Subcommand:
 
 
 SUBCOMMANDS = (
-    Subcommand("simulate", "chatter_gym.sim.cli", "add_simulate_parser", "measure chattering in simulation"),
-    Subcommand("hb", "chatter_gym.hb.cli", "add_hb_parser", "harmonic-balance prediction"),
-    Subcommand("design", "chatter_gym.hb.cli", "add_design_parser", "HB-optimal STA gains"),
+    Subcommand("simulate", "chatter_gym.cli.simulate", "add_simulate_parser", "measure chattering in simulation"),
+    Subcommand("hb", "chatter_gym.cli.hb", "add_hb_parser", "harmonic-balance prediction"),
+    Subcommand("design", "chatter_gym.cli.hb", "add_design_parser", "HB-optimal STA gains"),
     Subcommand("orbit", "chatter_gym.cli.orbit", "add_orbit_parser",
                "exact periodic orbit, Floquet multipliers, continuation, Lyapunov exponent"),
-    Subcommand("reproduce", "chatter_gym.reproduce.cli", "add_reproduce_parser", "both papers' tables"),
-    Subcommand("sweep", "chatter_gym.sweep.cli", "add_sweep_parser", "grid of loops x controllers into a resumable table",
+    Subcommand("reproduce", "chatter_gym.cli.reproduce", "add_reproduce_parser", "both papers' tables"),
+    Subcommand("sweep", "chatter_gym.cli.sweep", "add_sweep_parser", "grid of loops x controllers into a resumable table",
                extra="ray"),
-    Subcommand("evaluate", "baselines.cli", "add_evaluate_parser", "score baselines and saved models"),
-    Subcommand("train", "agents.cli", "add_train_parser", "train PPO gain scheduling", extra="rl"),
-    Subcommand("compare", "agents.cli", "add_compare_parser", "compare a trained model with the baselines",
+    Subcommand("evaluate", "chatter_gym.cli.evaluate", "add_evaluate_parser", "score baselines and saved models"),
+    Subcommand("train", "chatter_gym.cli.rl", "add_train_parser", "train PPO gain scheduling", extra="rl"),
+    Subcommand("compare", "chatter_gym.cli.rl", "add_compare_parser", "compare a trained model with the baselines",
                extra="rl"),
-    Subcommand("demo", "agents.cli", "add_demo_parser", "train, then compare (the main job)", extra="rl"),
+    Subcommand("demo", "chatter_gym.cli.rl", "add_demo_parser", "train, then compare (the main job)", extra="rl"),
 )
 
 
@@ -53,10 +65,47 @@ def missing_extra(extra: str | None) -> list[str]:
     return [m for m in EXTRAS.get(extra, ()) if importlib.util.find_spec(m) is None] if extra else []
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="chatter-gym", description=sys.modules["chatter_gym"].__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = p.add_subparsers(dest="command", required=True)
+def did_you_mean(word: str, candidates) -> str | None:
+    """The candidate closest to ``word`` (:func:`difflib.get_close_matches`), or None."""
+    close = difflib.get_close_matches(word, [str(c) for c in candidates], n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
+_INVALID_CHOICE = re.compile(r"invalid choice: (?P<value>.+?) \(choose from (?P<choices>.*)\)$")
+_UNRECOGNIZED = "unrecognized arguments: "
+
+
+def _unquote(text: str) -> str:
+    text = text.strip()
+    return text[1:-1] if len(text) >= 2 and text[0] == text[-1] and text[0] in "'\"" else text
+
+
+class Parser(argparse.ArgumentParser):
+    """An :class:`argparse.ArgumentParser` whose errors add a "did you mean" for a misspelled
+    subcommand or choice (``invalid choice``) and a misspelled option (``unrecognized arguments``).
+    Subparsers are of this class too (argparse gives them the class of their parent)."""
+
+    def error(self, message: str):
+        super().error(message + self._hint(message))
+
+    def _hint(self, message: str) -> str:
+        m = _INVALID_CHOICE.search(message)
+        if m:
+            best = did_you_mean(_unquote(m["value"]), [_unquote(c) for c in m["choices"].split(", ")])
+            return f"; did you mean {best!r}?" if best else ""
+        if message.startswith(_UNRECOGNIZED):
+            options = [o for o in self._option_string_actions if o.startswith("--")]
+            pairs = [(w, did_you_mean(w.split("=", 1)[0], options))
+                     for w in message[len(_UNRECOGNIZED):].split() if w.startswith("--")]
+            hints = [f"{best} (for {w})" if len(pairs) > 1 else best for w, best in pairs if best]
+            return f"; did you mean {', '.join(hints)}?" if hints else ""
+        return ""
+
+
+def build_parser() -> Parser:
+    p = Parser(prog="chatter-gym", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    p.commands = sub.choices  # name -> the subcommand's parser (its options, for main's "did you mean")
     for cmd in SUBCOMMANDS:
         missing = missing_extra(cmd.extra)
         if missing:
@@ -82,8 +131,8 @@ def main(argv: list[str] | None = None) -> int:
     args, rest = parser.parse_known_args(argv)
     if getattr(args.func, "needs_extra", False):
         return args.func(args)
-    if rest:
-        parser.error(f"unrecognized arguments: {' '.join(rest)}")
+    if rest:  # the subcommand's parser: its usage, and its options for "did you mean"
+        parser.commands[args.command].error(f"{_UNRECOGNIZED}{' '.join(rest)}")
     try:
         return int(args.func(args) or 0)
     except ValueError as e:  # bad input: a clear message, not a traceback

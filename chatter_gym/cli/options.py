@@ -1,7 +1,9 @@
 """Command-line options shared by ``simulate``, ``hb`` and the other subcommands.
 
 One definition of the loop and controller options, so that ``chatter-gym hb`` takes exactly
-the options of ``chatter-gym simulate``.
+the options of ``chatter-gym simulate``, and one of the execution options (``--backend``,
+``--address``, ``--n-jobs``) for every command that hands work to
+:func:`chatter_gym.execution.make_executor`.
 """
 
 from __future__ import annotations
@@ -10,14 +12,17 @@ import argparse
 import json
 import math
 import sys
+from pathlib import Path
 from typing import Any
 
 from ..designs import K2_FACTOR, LEVANT_C1
-from ..validation import jsonable, non_finite_paths
+from ..execution import BACKENDS, Executor, make_executor
 from ..params import Disturbance, FirstOrderSMC, Loop, PowerFractional, SuperTwisting
+from ..validation import jsonable, non_finite_paths
 
 __all__ = ["add_loop_args", "add_controller_args", "loop_from_args", "controller_from_args",
-           "disturbance_from_args", "print_json"]
+           "disturbance_from_args", "print_json", "add_execution_args", "check_execution_args",
+           "executor_from_args", "check_writable_dir"]
 
 
 def _floats(text: str) -> list[float]:
@@ -102,3 +107,38 @@ def print_json(obj: Any) -> None:
         clean["non_finite"] = non_finite_paths(obj)
     text = json.dumps(clean, indent=2, allow_nan=False)
     sys.stdout.write(text + "\n")
+
+
+def add_execution_args(p: argparse.ArgumentParser, n_jobs_default: int = 2) -> None:
+    """``--backend``, ``--address`` and ``--n-jobs`` (one definition for every subcommand)."""
+    g = p.add_argument_group("execution (docs/scale-out.md)")
+    g.add_argument("--backend", choices=BACKENDS, default="local",
+                   help="local: this machine's processes; ray: Ray tasks (default local)")
+    g.add_argument("--address", default=None, metavar="ADDR",
+                   help="Ray cluster to join: 'auto' (a running cluster) or ray://host:port; default: a private "
+                        "local Ray with --n-jobs CPUs")
+    g.add_argument("--n-jobs", type=int, default=n_jobs_default,
+                   help=f"parallel tasks on this machine (default {n_jobs_default}; a joined cluster uses its size)")
+
+
+def check_execution_args(args: argparse.Namespace) -> None:
+    """``ValueError`` for inconsistent ``--backend/--address/--n-jobs``."""
+    if args.n_jobs < 1:
+        raise ValueError(f"--n-jobs must be >= 1, got {args.n_jobs}")
+    if args.address is not None and args.backend != "ray":
+        raise ValueError("--address needs --backend ray")
+
+
+def executor_from_args(args: argparse.Namespace) -> Executor:
+    """The executor of ``--backend/--address/--n-jobs`` (close it, or use it as a context manager)."""
+    check_execution_args(args)
+    return make_executor(args.backend, n_jobs=args.n_jobs, address=args.address)
+
+
+def check_writable_dir(flag: str, value) -> None:
+    """Refuse, before any work, a directory argument that is (or is under) an existing file."""
+    if value is None:
+        return
+    for p in (Path(value), *Path(value).parents):
+        if p.exists() and not p.is_dir():
+            raise ValueError(f"{flag}: {p} is a file, not a directory")

@@ -15,7 +15,7 @@ pytest.importorskip("stable_baselines3")
 
 from agents.compare import compare  # noqa: E402
 from agents.rundir import RunDirError, check_run, saved_timesteps  # noqa: E402
-from agents.train import main  # noqa: E402
+from chatter_gym.cli import main  # noqa: E402
 
 TIMESTEPS = 1024
 TRAIN = ["--preset", "tiny", "--timesteps", str(TIMESTEPS), "--n-envs", "2", "--no-progress", "--hyperparams",
@@ -25,13 +25,11 @@ COND = [{"mu": 0.01, "alpha": 1.0, "Omega": 10.0}]
 
 def _argv(out: Path) -> list[str]:
     resume = ["--resume", str(out)] if (out / "config.yml").exists() else []
-    return [*TRAIN, *resume, "--out", str(out)]
+    return ["train", *TRAIN, *resume, "--out", str(out)]
 
 
 def _child(argv):
-    import agents.train
-
-    os._exit(agents.train.main(argv))
+    os._exit(main(argv))
 
 
 def _start(out: Path):

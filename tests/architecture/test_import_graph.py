@@ -1,5 +1,6 @@
 """The house plan (docs/architecture.md): no import cycle among the project's modules, no star
-import, the numba kernel imported by the batch module only."""
+import, the numba kernel imported by the batch module only, and the command line on the top floor:
+no module outside ``chatter_gym.cli`` imports it."""
 
 from pathlib import Path
 
@@ -75,3 +76,20 @@ def test_only_the_batch_module_and_the_compiled_shooting_import_the_kernel():
     users = {m for m, deps in _graph().items() for d in deps
              if d.startswith("chatter_gym.sim._kernel") and not m.startswith("chatter_gym.sim._kernel")}
     assert users == KERNEL_IMPORTERS
+
+
+def test_no_library_module_imports_the_command_line():
+    """chatter_gym.cli is the top floor: it imports the library (chatter_gym, baselines, agents);
+    nothing there imports it back, so the maths never depends on argparse or a subcommand."""
+    users = sorted(f"{m} -> {d}" for m, deps in _graph().items() for d in deps
+                   if (d == "chatter_gym.cli" or d.startswith("chatter_gym.cli."))
+                   and not (m == "chatter_gym.cli" or m.startswith("chatter_gym.cli.")))
+    assert users == []
+
+
+def test_every_subcommand_module_lives_in_the_cli_package():
+    """No second home for a subcommand: no ``cli.py`` or ``__main__.py`` outside chatter_gym/cli."""
+    strays = sorted(m for m, p in MODULES.items() if p.name in ("cli.py", "__main__.py")
+                    and not m.startswith("chatter_gym.cli"))
+    assert strays == []
+    assert "agents.train" not in MODULES

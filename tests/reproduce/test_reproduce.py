@@ -6,7 +6,7 @@ import json
 import pytest
 
 from chatter_gym.reproduce import evaluate, paper_key, registry
-from chatter_gym.reproduce.cli import add_reproduce_parser
+from chatter_gym.cli.reproduce import add_reproduce_parser
 
 
 def _pick(cells, **match):

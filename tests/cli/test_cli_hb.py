@@ -1,9 +1,11 @@
+"""`chatter-gym hb` and `chatter-gym design`: JSON and text output, and their errors."""
+
 import argparse
 import json
 
 import pytest
 
-from chatter_gym.hb.cli import add_design_parser, add_hb_parser
+from chatter_gym.cli.hb import add_design_parser, add_hb_parser
 
 
 def run(argv, capsys):

@@ -1,4 +1,4 @@
-"""Subcommands ``train``, ``compare`` and ``demo`` of ``chatter-gym`` (found by name by chatter_gym.cli)."""
+"""``chatter-gym train``, ``compare`` and ``demo``: PPO gain scheduling (:mod:`agents`) against the baselines."""
 
 from __future__ import annotations
 
@@ -6,17 +6,34 @@ import argparse
 import json
 import shlex
 import sys
+from collections.abc import Mapping
 
-from chatter_gym.envs.registration import ENV_ID
-from chatter_gym.execution import add_execution_args
+from ..envs.registration import ENV_ID
+from .options import add_execution_args, check_writable_dir, executor_from_args
 
-__all__ = ["add_train_parser", "add_compare_parser", "add_demo_parser", "build_train_parser"]
+__all__ = ["add_train_parser", "add_compare_parser", "add_demo_parser", "preset_names"]
+
+
+def preset_names() -> list[str]:
+    """Every preset defined in ``agents/hyperparams/ppo.yml`` (in any block), sorted."""
+    import yaml
+
+    from agents.config import HYPERPARAMS_FILE
+
+    tree = yaml.safe_load(HYPERPARAMS_FILE.read_text())
+    return sorted({name for block in tree.values() if isinstance(block, Mapping)
+                   for name in (block.get("presets") or {})})
+
+
+def _add_preset(p: argparse.ArgumentParser, what: str) -> None:
+    names = preset_names()
+    p.add_argument("--preset", default="quick", choices=names, metavar="NAME",
+                   help=f"{what}, a preset of agents/hyperparams/ppo.yml: {', '.join(names)} (default: %(default)s)")
 
 
 def _train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--env", default=ENV_ID, help="Gymnasium env id (default: %(default)s)")
-    p.add_argument("--preset", default="quick", help="block of agents/hyperparams/ppo.yml: tiny, quick, full "
-                   "(default: %(default)s)")
+    _add_preset(p, "training configuration")
     p.add_argument("--timesteps", type=int, default=None, help="environment steps (default: the preset's)")
     p.add_argument("--seed", type=int, default=None, help="PPO and env seed (default: 0)")
     p.add_argument("--seeds", type=int, nargs="+", default=None, metavar="SEED",
@@ -41,7 +58,7 @@ def _train_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _train_kwargs(args) -> dict:
-    from .config import parse_overrides
+    from agents.config import parse_overrides
 
     return dict(env_id=args.env, preset=args.preset, timesteps=args.timesteps, seed=args.seed or 0, n_envs=args.n_envs,
                 out_dir=args.out, env_kwargs=parse_overrides(args.env_kwargs, "--env-kwargs"),
@@ -51,16 +68,14 @@ def _train_kwargs(args) -> dict:
 
 
 def _run_train(args) -> int:
-    from .training import train
+    from agents.training import train
 
     command = shlex.join(["chatter-gym", *sys.argv[1:]])
     if args.seeds is None:
         path = train(**_train_kwargs(args), command=command)
         print(f"saved {path}", file=sys.stderr)
         return 0
-    from chatter_gym.execution import executor_from_args
-
-    from .multiseed import train_seeds
+    from agents.multiseed import train_seeds
 
     if args.seed is not None or args.resume is not None:
         raise ValueError("--seeds trains several runs: do not combine it with --seed or --resume")
@@ -74,56 +89,48 @@ def _run_train(args) -> int:
     return 0
 
 
-def build_train_parser(p: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
-    """The ``train`` arguments on ``p`` (a new parser for ``agents/train.py`` if None)."""
-    p = p or argparse.ArgumentParser(prog="python -m agents.train", description=_TRAIN_HELP)
+def add_train_parser(subparsers) -> argparse.ArgumentParser:
+    """``chatter-gym train``."""
+    p = subparsers.add_parser("train", help="train a PPO gain schedule",
+                              description=f"Train PPO gain scheduling on an env id (default {ENV_ID}); saves "
+                                          "model.zip, config.yml, args.yml and command.txt in --out.")
     _train_arguments(p)
     p.set_defaults(func=_run_train)
     return p
 
 
-_TRAIN_HELP = f"Train PPO gain scheduling on {ENV_ID} (saves model.zip, config.yml, args.yml, command.txt)."
-
-
-def add_train_parser(subparsers) -> argparse.ArgumentParser:
-    """``chatter-gym train``."""
-    return build_train_parser(subparsers.add_parser("train", help="train a PPO gain schedule", description=_TRAIN_HELP))
-
-
-def _compare_arguments(p: argparse.ArgumentParser) -> None:
+def _compare_arguments(p: argparse.ArgumentParser, table: bool) -> None:
     add_execution_args(p, n_jobs_default=2)
     p.add_argument("--seed", type=int, default=0, help="episode seed of the evaluation (default: %(default)s)")
     p.add_argument("--n-episodes", type=int, default=1, help="episodes per condition (default: %(default)s)")
     p.add_argument("--no-oracle", action="store_true", help="leave the simulation oracle out (fast)")
     p.add_argument("--cache-dir", default=None, help="oracle cache (default: $CHATTER_GYM_ORACLE_CACHE or runs/oracle_cache)")
-    p.add_argument("--no-table", action="store_true", help="leave oracle_table out (16 oracle searches on "
-                   "training conditions, cached)")
+    p.add_argument("--table", action=argparse.BooleanOptionalAction, default=table,
+                   help="include oracle_table, the oracle's table over 16 training conditions (16 more oracle "
+                        "searches, cached; ignored with --no-oracle; default: %(default)s)")
     p.add_argument("--no-plot", action="store_true", help="no gains.png")
     p.add_argument("--protocol", choices=("hybrid", "family"), default="hybrid",
                    help="where a one-family design is scored: in the hybrid env after the same warm-up as the learned "
-                        "schedule (default) or in its family's env (issue 5)")
+                        "schedule (default) or in its family's env")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
 
 
 def _compare(args, model_dir, out, executor=None) -> dict:
-    from baselines.cli import check_writable_dir
-    from chatter_gym.execution import executor_from_args
-
-    from .compare import compare
+    from agents.compare import compare
 
     check_writable_dir("--out", out)
     ex = executor or executor_from_args(args)
     try:
         return compare(model_dir, seed=args.seed, out_dir=out, n_episodes=args.n_episodes, oracle=not args.no_oracle,
                        cache_dir=args.cache_dir, plot=not args.no_plot, progress=not args.json, executor=ex,
-                       table=not (args.no_table or args.no_oracle), protocol=args.protocol)
+                       table=args.table and not args.no_oracle, protocol=args.protocol)
     finally:
         if executor is None:
             ex.close()
 
 
 def _print_report(report: dict, as_json: bool) -> None:
-    from .report import summary_lines
+    from agents.report import summary_lines
 
     if as_json:
         print(json.dumps(report, indent=1, default=float))
@@ -140,9 +147,7 @@ def _run_compare(args) -> int:
     if len(args.model) == 1:
         _print_report(_compare(args, args.model[0], args.out), args.json)
         return 0
-    from chatter_gym.execution import executor_from_args
-
-    from .aggregate import aggregate_reports, write_aggregate
+    from agents.aggregate import aggregate_reports, write_aggregate
 
     with executor_from_args(args) as ex:  # one executor: workers and the oracle memo serve every model
         reports = [_compare(args, m, None, executor=ex) for m in args.model]
@@ -176,13 +181,13 @@ def add_compare_parser(subparsers) -> argparse.ArgumentParser:
                         "is compared, then mean and 95%% CI over them (stratified bootstrap, rliable)")
     p.add_argument("--out", default=None, help="report directory (default: MODEL/compare; several models: their "
                    "common parent/compare_seeds)")
-    _compare_arguments(p)
+    _compare_arguments(p, table=True)
     p.set_defaults(func=_run_compare)
     return p
 
 
 def _run_demo(args) -> int:
-    from .training import train
+    from agents.training import train
 
     out = args.out
     # progress notes on stderr, so that --json leaves stdout parseable
@@ -197,12 +202,11 @@ def _run_demo(args) -> int:
 def add_demo_parser(subparsers) -> argparse.ArgumentParser:
     """``chatter-gym demo``: quick training, then the comparison table and plot."""
     p = subparsers.add_parser("demo", help="the main job: quick PPO training + comparison with the baselines",
-                              description="Train PPO (preset quick), then compare it with every baseline on held-out "
-                              "conditions; prints the table and writes the report and gain plot.")
+                              description="Train PPO (--preset, default quick), then compare it with every baseline on "
+                              "held-out conditions; prints the table and writes the report and gain plot.")
     p.add_argument("--out", default="runs/demo", help="output directory (default: %(default)s)")
-    p.add_argument("--preset", default="quick", help="training preset (default: %(default)s)")
-    _compare_arguments(p)
-    # the demo stays under 5 minutes on a cold oracle cache: oracle_table (16 more searches) on request
-    p.add_argument("--table", dest="no_table", action="store_false", help="include oracle_table")
-    p.set_defaults(func=_run_demo, no_table=True)
+    _add_preset(p, "training configuration")
+    # the demo stays short on a cold oracle cache: oracle_table (16 more searches) on request
+    _compare_arguments(p, table=False)
+    p.set_defaults(func=_run_demo)
     return p

@@ -7,9 +7,9 @@ import sys
 import time
 import warnings
 
-from ..cli.options import (add_controller_args, add_loop_args, controller_from_args, disturbance_from_args,
-                           loop_from_args, print_json)
-from .steady import DEFAULT_X0, UnresolvedStepWarning, simulate
+from ..sim.steady import DEFAULT_X0, UnresolvedStepWarning, simulate
+from .options import (add_controller_args, add_loop_args, controller_from_args, disturbance_from_args,
+                      loop_from_args, print_json)
 
 __all__ = ["add_simulate_parser", "run_simulate"]
 

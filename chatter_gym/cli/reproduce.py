@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import difflib
 import sys
 import time
 
-from ..cli.options import print_json
-from ..execution import add_execution_args, executor_from_args
-from . import PAPERS, evaluate, registry
+from ..reproduce import PAPERS, evaluate, registry
+from .options import add_execution_args, executor_from_args, print_json
 
 __all__ = ["add_reproduce_parser", "run_reproduce"]
 
@@ -20,11 +20,38 @@ def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--paper", default=None, metavar="PAPER",
                    help=f"000 or 002 (or a full name: {', '.join(PAPERS.values())}); default both")
     p.add_argument("--table", action="append", default=None, metavar="TABLE",
-                   help="only this table (I, II, III, IV, V, text, 'Example 1'); repeatable")
+                   help=f"only this table, repeatable: {_table_list()}")
     p.add_argument("--json", action="store_true", help='print {"cells": [...]} as JSON')
     add_execution_args(p, n_jobs_default=1)
     p.set_defaults(func=run_reproduce)
     return p
+
+
+def _tables(paper: str | None) -> list[str]:
+    """The tables of ``paper`` (None: both papers), in the registry's order."""
+    return list(dict.fromkeys(c.table for c in registry(paper)))
+
+
+def _names(tables) -> str:
+    return ", ".join(repr(t) if " " in t else t for t in tables)
+
+
+def _table_list() -> str:
+    return "; ".join(f"paper {k}: {_names(_tables(k))}" for k in PAPERS)
+
+
+def _cells(paper: str | None, tables: list[str] | None):
+    """The registry's cells, or a ``ValueError`` that names the valid tables (and the closest one)."""
+    if tables:
+        valid = _tables(paper)
+        lower = {t.lower(): t for t in valid}
+        for t in tables:
+            if t.lower() not in lower:
+                close = difflib.get_close_matches(t.lower(), list(lower), n=1)
+                hint = f"; did you mean {lower[close[0]]!r}?" if close else ""
+                raise ValueError(f"--table: no table {t!r} in {'both papers' if paper is None else 'paper ' + paper}; "
+                                 f"valid tables: {_names(valid)}{hint}")
+    return registry(paper, tables)
 
 
 def _fmt(x) -> str:
@@ -35,7 +62,7 @@ def _fmt(x) -> str:
 
 def run_reproduce(args: argparse.Namespace) -> int:
     try:
-        cells = registry(args.paper, args.table)
+        cells = _cells(args.paper, args.table)
     except ValueError as e:
         print(f"chatter-gym reproduce: error: {e}", file=sys.stderr)
         return 2

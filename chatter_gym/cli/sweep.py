@@ -10,7 +10,7 @@ __all__ = ["add_sweep_parser", "run_sweep_command"]
 
 
 def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
-    from ..execution import add_execution_args
+    from .options import add_execution_args
 
     p = subparsers.add_parser("sweep", help="a grid of loops x controllers x simulate/hb/oracle into a resumable table",
                               description="Compute every point of SPEC.yml not yet in OUT/results.jsonl (rerun the "
@@ -35,11 +35,11 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
 def run_sweep_command(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ..execution import check_execution_args
-    from .heatmap import heatmap, heatmap_from_spec
-    from .runner import run_sweep
-    from .spec import load_spec
-    from .store import read_log, table_rows, write_table
+    from ..sweep.heatmap import heatmap, heatmap_from_spec
+    from ..sweep.runner import run_sweep
+    from ..sweep.spec import load_spec
+    from ..sweep.store import read_log, table_rows, write_table
+    from .options import check_execution_args
 
     spec = load_spec(args.spec)
     out = Path(args.out or Path("runs") / "sweep" / spec.name)

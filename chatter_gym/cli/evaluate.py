@@ -1,4 +1,4 @@
-"""``chatter-gym evaluate`` (also ``python -m baselines``): score baselines and saved models."""
+"""``chatter-gym evaluate``: score baselines and saved models (:mod:`baselines`) on pinned conditions."""
 
 from __future__ import annotations
 
@@ -7,15 +7,15 @@ import json
 import sys
 import time
 
-from chatter_gym.execution import add_execution_args, check_execution_args
-from chatter_gym.validation import jsonable
+from baselines.evaluate import default_conditions, evaluate_policies, quick_conditions
+from baselines.registry import BASELINE_NAMES, make_baselines
+from baselines.report import reward_table, write_report
+from baselines.saved import SavedModelPolicy
 
-from .evaluate import default_conditions, evaluate_policies, quick_conditions
-from .registry import BASELINE_NAMES, make_baselines
-from .report import reward_table, write_report
-from .saved import SavedModelPolicy
+from ..validation import jsonable
+from .options import add_execution_args, check_execution_args, check_writable_dir
 
-__all__ = ["add_evaluate_parser", "run_evaluate", "main"]
+__all__ = ["add_evaluate_parser", "run_evaluate"]
 
 CONDITION_SETS = ("default", "quick")
 
@@ -68,17 +68,6 @@ def _policies(args) -> dict:
     return pols
 
 
-def check_writable_dir(flag: str, value) -> None:
-    """Refuse, before any work, a directory argument that is (or is under) an existing file."""
-    if value is None:
-        return
-    from pathlib import Path
-
-    for p in (Path(value), *Path(value).parents):
-        if p.exists() and not p.is_dir():
-            raise ValueError(f"{flag}: {p} is a file, not a directory")
-
-
 def run_evaluate(args: argparse.Namespace) -> int:
     check_execution_args(args)
     for name in ("n_episodes", "n_jobs"):
@@ -105,15 +94,3 @@ def run_evaluate(args: argparse.Namespace) -> int:
           f"report: {', '.join(str(p) for p in paths.values())}")
     return 0
 
-
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``python -m baselines`` (the same options as ``chatter-gym evaluate``)."""
-    sub = argparse.ArgumentParser().add_subparsers()
-    p = add_evaluate_parser(sub)
-    p.prog = "python -m baselines"
-    args = p.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except ValueError as e:
-        print(f"evaluate: error: {e}", file=sys.stderr)
-        return 2

@@ -1,4 +1,4 @@
-"""``chatter-gym hb`` and ``chatter-gym design`` subcommands (wired into ``chatter_gym.cli``)."""
+"""``chatter-gym hb`` (the harmonic-balance prediction) and ``chatter-gym design`` (HB-optimal STA gains)."""
 
 from __future__ import annotations
 
@@ -6,13 +6,13 @@ import argparse
 import sys
 import warnings
 
-from ..cli.options import (add_controller_args, add_loop_args, controller_from_args, disturbance_from_args,
-                           loop_from_args, print_json)
 from ..designs import M_FACTOR
+from ..hb.describing_functions import CONSTANTS
+from ..hb.design import OBJECTIVES, design_sta
+from ..hb.solver import harmonic_balance
 from ..params import FirstOrderSMC
-from .describing_functions import CONSTANTS
-from .design import OBJECTIVES, design_sta
-from .solver import harmonic_balance
+from .options import (add_controller_args, add_loop_args, controller_from_args, disturbance_from_args,
+                      loop_from_args, print_json)
 
 __all__ = ["add_hb_parser", "add_design_parser", "run_hb", "run_design"]
 
@@ -58,9 +58,13 @@ def add_design_parser(subparsers) -> argparse.ArgumentParser:
                               description="k2 = k2-factor * Delta and k1 minimising the predicted amplitude or "
                                           "power; closed form for --mu, numerical for a general loop.")
     add_loop_args(p)
-    p.add_argument("--delta", type=float, default=None, help="disturbance bound |F| <= delta (default alpha or 1)")
-    p.add_argument("--Delta", type=float, default=None,
-                   help="derivative bound |dF/dt| <= Delta (default alpha*Omega or 1)")
+    b = p.add_argument_group("disturbance bounds (lower-case delta bounds F, upper-case Delta bounds dF/dt)")
+    b.add_argument("--delta", type=float, default=None, metavar="BOUND_F",
+                   help=f"bound on |F|: |F(t)| <= delta; sets the compared FOSMC's gain M = {M_FACTOR:g} delta "
+                        "and the critical mu* (default alpha, or 1)")
+    b.add_argument("--Delta", type=float, default=None, metavar="BOUND_DF",
+                   help="bound on |dF/dt|: |dF/dt| <= Delta; sets the STA gains, k2 = k2-factor Delta and "
+                        "k1 = c1 sqrt(Delta) (default alpha*Omega, or 1)")
     p.add_argument("--objective", choices=OBJECTIVES, default="amplitude", help="default amplitude")
     p.add_argument("--k2-factor", type=float, default=1.1, help="k2 = factor * Delta (default 1.1)")
     p.add_argument("--constant", choices=CONSTANTS, default="exact", help="Gamma-function constant (default exact)")
