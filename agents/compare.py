@@ -255,6 +255,10 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     out = Path(out_dir) if out_dir is not None else model_dir / "compare"
     out.mkdir(parents=True, exist_ok=True)
     cache = None if cache_dir is None else str(cache_dir)
+    if progress:
+        from .training import note_if_compiling
+
+        note_if_compiling("compare")  # a compare without a training before it compiles the simulator here
     policies = comparison_policies(str(model_dir / "model.zip"), eval_kwargs, oracle=oracle, table=table,
                                    cache_dir=cache, oracle_kwargs=oracle_kwargs, protocol=protocol, progress=progress)
     records = evaluate_policies(policies, conditions, env_kwargs=eval_kwargs, n_episodes=n_episodes, seed=seed,

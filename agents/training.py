@@ -37,13 +37,13 @@ from .rundir import (
 )
 
 __all__ = ["train", "resolve_config", "load_model", "load_config", "make_training_env", "env_kwargs_of",
-           "simulator_cache_is_cold", "COMPILE_NOTE"]
+           "simulator_cache_is_cold", "note_if_compiling", "COMPILE_NOTE", "MAYBE_COMPILE_NOTE"]
 
 #: Printed to stderr before the first env step when the simulator is not compiled yet (numba).
-COMPILE_NOTE = ("[train] compiling the simulator (numba), once for this installation: about 2-3 min on 2 idle cores, "
+COMPILE_NOTE = ("compiling the simulator (numba), once for this installation: about 2-3 min on 2 idle cores, "
                 "longer under load; later runs start in seconds")
 #: The same when the cache cannot be seen (``NUMBA_CACHE_DIR`` set, or an install numba cannot write to).
-MAYBE_COMPILE_NOTE = ("[train] the first env step compiles the simulator (numba) unless a compiled copy is cached "
+MAYBE_COMPILE_NOTE = ("the first env step compiles the simulator (numba) unless a compiled copy is cached "
                       "(a few minutes, once; then seconds)")
 
 
@@ -68,10 +68,14 @@ def simulator_cache_is_cold() -> bool | None:
     return not any(cache.glob(f"{source.stem}.run_batch*.nbc"))
 
 
-def _compile_note() -> None:
+def note_if_compiling(stage: str) -> bool | None:
+    """Print ``[stage]`` and :data:`COMPILE_NOTE` to stderr if the simulator's cache is cold (or
+    :data:`MAYBE_COMPILE_NOTE` where that cannot be seen): to be called before the first env step,
+    which would otherwise be minutes of silence. Returns :func:`simulator_cache_is_cold`."""
     cold = simulator_cache_is_cold()
     if cold is not False:
-        print(COMPILE_NOTE if cold else MAYBE_COMPILE_NOTE, file=sys.stderr, flush=True)
+        print(f"[{stage}] {COMPILE_NOTE if cold else MAYBE_COMPILE_NOTE}", file=sys.stderr, flush=True)
+    return cold
 
 
 def resolve_config(env_id: str = ENV_ID, *, preset: str | None = None, timesteps: int | None = None,
@@ -295,7 +299,7 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
         except ImportError:
             raise ValueError("tensorboard=True needs the tensorboard package (pip install tensorboard)") from None
     torch.set_num_threads(int(cfg.get("torch_threads", 1)))
-    _compile_note()  # before the first env step: minutes of silence otherwise
+    note_if_compiling("train")
     env = make_training_env(cfg)
     tb = str(out / "tb") if tensorboard else None
     try:

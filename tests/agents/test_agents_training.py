@@ -114,9 +114,9 @@ def test_a_cold_simulator_cache_is_announced_before_the_first_step(tmp_path, mon
 
     _kernel_source(tmp_path, monkeypatch, caches)
     assert training.simulator_cache_is_cold() is cold
-    training._compile_note()
+    assert training.note_if_compiling("train") is cold
     err = capsys.readouterr().err
-    assert (err == training.COMPILE_NOTE + "\n") if cold else err == ""
+    assert (err == f"[train] {training.COMPILE_NOTE}\n") if cold else err == ""
 
 
 def test_an_unseen_cache_is_announced_as_possible(tmp_path, monkeypatch, capsys):
@@ -125,8 +125,8 @@ def test_an_unseen_cache_is_announced_as_possible(tmp_path, monkeypatch, capsys)
     _kernel_source(tmp_path, monkeypatch)
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "elsewhere"))
     assert training.simulator_cache_is_cold() is None
-    training._compile_note()
-    assert capsys.readouterr().err == training.MAYBE_COMPILE_NOTE + "\n"
+    training.note_if_compiling("compare")
+    assert capsys.readouterr().err == f"[compare] {training.MAYBE_COMPILE_NOTE}\n"
 
 
 def test_train_time_counts_the_steps_run(run):
