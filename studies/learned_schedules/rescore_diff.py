@@ -10,8 +10,9 @@ compare.json`` under both roots (e.g. ``models/study`` and a copy of its models 
   flip, for each reference rule;
 * every summary metric's mean over the seeds (:func:`agents.aggregate.aggregate_files`), old and new.
 
-The two must be the same models on the same conditions (checked). README.md beside this module,
-"Across machines".
+The two must be the same models on the same conditions (checked). A policy scored in one of them only
+(a rescore with ``--no-oracle --no-table``, say) is left out, and so is every summary metric it
+enters. README.md beside this module, "On another machine".
 """
 
 from __future__ import annotations
@@ -48,6 +49,8 @@ def cell_differences(pairs) -> dict[str, tuple[float, str]]:
     for seed, a, b in pairs:
         for ca, cb in zip(a["conditions"], b["conditions"]):
             for pol, rec in ca["policies"].items():
+                if pol not in cb["policies"]:
+                    continue
                 d = abs(cb["policies"][pol]["reward"] - rec["reward"])
                 key = "learned" if pol == "learned" else "baselines"
                 if d > out[key][0]:
@@ -61,7 +64,7 @@ def verdict_flips(pairs) -> dict[str, int]:
     for _, a, b in pairs:
         for ca, cb in zip(a["conditions"], b["conditions"]):
             for r in REFERENCE_RULES:
-                if r not in ca["policies"]:
+                if r not in ca["policies"] or r not in cb["policies"]:
                     continue
                 at_least = [c["policies"]["learned"]["reward"] >= c["policies"][r]["reward"] - TOLERANCE
                             for c in (ca, cb)]
@@ -70,9 +73,10 @@ def verdict_flips(pairs) -> dict[str, int]:
 
 
 def summary_differences(old_paths, new_paths) -> dict[str, tuple[float, float]]:
-    """Each summary metric's mean over the seeds: ``{metric: (old, new)}``."""
+    """Each summary metric's mean over the seeds, where both scorings give it: ``{metric: (old, new)}``."""
     m_old, m_new = aggregate_files(old_paths)["metrics"], aggregate_files(new_paths)["metrics"]
-    return {k: (v["mean"], m_new[k]["mean"]) for k, v in m_old.items() if v["mean"] is not None}
+    return {k: (v["mean"], m_new[k]["mean"]) for k, v in m_old.items()
+            if v["mean"] is not None and k in m_new and m_new[k]["mean"] is not None}
 
 
 def main(argv=None) -> int:

@@ -94,3 +94,21 @@ def test_model_diff_counts_equal_tensors_and_the_largest_difference(tmp_path):
     assert compare_models(src, src) == (n, n, 0.0)
     total, equal, largest = compare_models(src, moved)
     assert (total, equal) == (n, n - 1) and largest == pytest.approx(0.25, rel=1e-6)
+
+
+def test_a_rescore_without_the_oracle_compares_the_policies_scored_in_both(tmp_path, capsys):
+    old, new = tmp_path / "old", tmp_path / "new"
+    paths_old = [_write(old, s, [1.0, 0.495], [0.5, 0.5]) for s in (0, 1)]
+    paths_new = [_write(new, s, [1.0, 0.495], [0.5, 0.52]) for s in (0, 1)]
+    for path in paths_new:  # scored with --no-oracle
+        rep = json.loads(path.read_text())
+        for c in rep["conditions"]:
+            del c["policies"]["oracle"]
+        path.write_text(json.dumps(rep))
+    pairs = [(f"seed_{s}", json.loads(a.read_text()), json.loads(b.read_text()))
+             for s, a, b in zip((0, 1), paths_old, paths_new)]
+    assert cell_differences(pairs)["baselines"][0] == pytest.approx(0.02)
+    summ = summary_differences(paths_old, paths_new)
+    assert "mean_reward" in summ and not any(k.startswith("oracle_share") for k in summ)
+    assert main([str(old), str(new), "--setting", "A"]) == 0
+    assert "oracle_share" not in capsys.readouterr().out
