@@ -2,7 +2,7 @@
 
 For each case, the reference is :func:`chatter_gym.orbits.orbit` at its default tolerance (step
 doubling to an error estimate < 1e-10; the STA orbits stop at ``max_steps`` with ~1e-9, their
-grid-phase part, docs/orbits.md). Timed side by side in this run, best of ``REPEAT`` runs (and
+grid-phase part, studies/orbits/README.md). Timed side by side in this run, best of ``REPEAT`` runs (and
 of at least 0.1 s of them), after a warm-up that compiles the kernel (compile time is excluded on
 both sides):
 
@@ -10,13 +10,13 @@ both sides):
 * ``orbit (HB guess)``: ``harmonic_balance`` (timed too) and ``orbit(rtol=1e-6)`` from its stable solution
   of largest amplitude: no simulation at all;
 * ``compiled``: ``orbit(rtol=1e-6, method="compiled")``, shooting in one numba call over the kernel
-  (:mod:`chatter_gym.orbits.compiled_orbit`; for STA phase-locked levels, extrapolated,
-  :mod:`chatter_gym.orbits.locked_orbit`) from the describing-function balance (for STA in numba,
+  (:mod:`chatter_gym.orbits._compiled`; for STA phase-locked levels, extrapolated,
+  :mod:`chatter_gym.orbits._compiled.phase_lock`) from the describing-function balance (for STA in numba,
   else ``harmonic_balance``, timed): no simulation;
 * ``exact()``, ``exact (sim guess)``, ``exact (HB guess)``, relays only (FOSMC without boundary layer):
-  ``orbit(method="exact")``, the closed form of :mod:`chatter_gym.orbits.relay_exact`, from its own
+  ``orbit(method="exact")``, the closed form of :mod:`chatter_gym.hb.relay_orbit`, from its own
   start (no guess, no ``x0``: the relay's describing-function frequencies, located in numba by
-  :mod:`chatter_gym.orbits.relay_start`) and from the same two guesses as above (HB's solve timed too);
+  :mod:`chatter_gym.orbits._start`) and from the same two guesses as above (HB's solve timed too);
 * ``simulation``: the cheapest :func:`chatter_gym.sim.simulate` setting (fewest kernel steps), over step
   divisors 1, 2, 4, transient tolerances 1e-7, 1e-8, 1e-9 and windows of 5, 10, 20 periods, whose
   amplitude, frequency, power and first harmonic all agree with the reference to 1e-6.
@@ -49,12 +49,13 @@ from contextlib import contextmanager
 import numpy as np
 
 from chatter_gym.hb import harmonic_balance
-from chatter_gym.orbits import NewtonFailed, compiled_orbit, locked_orbit, orbit
-from chatter_gym.orbits.relay_exact import is_relay
+from chatter_gym.orbits import NewtonFailed, orbit
+from chatter_gym.orbits._compiled import orbit as compiled_orbit
+from chatter_gym.orbits._relay import is_relay
 from chatter_gym.params import FirstOrderSMC, Loop, SuperTwisting
 from chatter_gym.sim import LoopBatch, simulate, step_size, threads
 
-#: (label, loop, controller, x0 of the simulations). The last case is near the fold of docs/orbits.md
+#: (label, loop, controller, x0 of the simulations). The last case is near the fold of studies/orbits/README.md
 #: (largest multiplier 0.976): the simulation's transient is long there; 002's loops have multipliers
 #: ~0.9 (0.908 STA, 0.938 relay).
 FOLD_LOOP = Loop.from_coefficients([1.0], [1.0, 2.4, 2.8, 2.4, 1.0])
@@ -73,8 +74,7 @@ QTY = ("amplitude", "frequency", "power", "first_harmonic")
 TOL = 1e-6
 REPEAT = 5
 #: the compiled paths' numba entry points, each returning the kernel steps it ran last
-NUMBA_CALLS = ((compiled_orbit, ("core_levels", "fd_jacobian", "phase_probe", "section_runs")),
-               (locked_orbit, ("locked_levels",)))
+NUMBA_CALLS = ((compiled_orbit, ("core_levels", "fd_jacobian", "phase_probe", "section_runs", "locked_levels")),)
 #: best_of runs a call at least REPEAT times and until this many seconds have passed (at most MAX_RUNS)
 MIN_TOTAL, MAX_RUNS = 0.1, 1000
 #: best_of_pair's blocks, in seconds of one side's runs

@@ -1,8 +1,8 @@
 """The orbit benchmark along one parameter path into a fold: the ratio against the largest multiplier.
 
-The loop is the fold case of :mod:`bench_orbit` (and of docs/orbits.md, ``tests/orbits/orbit_systems.py``):
+The loop is the fold case of :mod:`bench_orbit` (and of studies/orbits/README.md, ``tests/orbits/orbit_systems.py``):
 W = 1/(s^4 + 2.4 s^3 + 2.8 s^2 + 2.4 s + 1) under the relay (M = 1) with hysteresis b. The stable
-symmetric orbit meets the unstable one in a fold at b* = 1.4448164537 (docs/orbits.md, Validation), and
+symmetric orbit meets the unstable one in a fold at b* = 1.4448164537 (studies/orbits/README.md, Validation), and
 its largest Floquet multiplier goes from 0.46 at b = 1.40 to 1 there (1 - lambda ~ 5.8 sqrt(b* - b)
 close to it). Each row is timed exactly as :func:`bench_orbit.bench_case` times the cases of
 :mod:`bench_orbit` (orbit at rtol 1e-6 against the cheapest simulation within 1e-6 of a rtol-1e-10
@@ -24,7 +24,7 @@ from bench_orbit import CASES, FOLD_LOOP, FOOTER, HEADER, bench_case
 
 from chatter_gym.params import FirstOrderSMC
 
-#: The fold of the relay orbits of FOLD_LOOP in the hysteresis b (docs/orbits.md: dense scan of the
+#: The fold of the relay orbits of FOLD_LOOP in the hysteresis b (studies/orbits/README.md: dense scan of the
 #: closed-form condition; continuation agrees to 1.1e-9).
 B_FOLD = 1.4448164537
 #: Distances b* - b of the path: largest multipliers ~0.46, 0.71, 0.80, 0.90, 0.95, 0.976 (bench_orbit's

@@ -11,7 +11,7 @@ __all__ = ["add_orbit_parser", "run_orbit"]
 
 
 def add_orbit_parser(subparsers) -> argparse.ArgumentParser:
-    from ..orbits.family import PARAMETER_HELP
+    from ..orbits._continuation import PARAMETER_HELP
 
     p = subparsers.add_parser("orbit", help="exact periodic orbit, Floquet multipliers, continuation",
                               description="Periodic chattering orbit of the nominal loop by shooting on the "

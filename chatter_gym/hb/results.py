@@ -23,7 +23,7 @@ class PeriodicSolution:
     non-trivial Floquet multiplier modulus (stable if < 1) for ``"exact"``. ``residual`` is
     :math:`|N(A,\omega)W(j\omega)+1|` (``"df"``) or the periodicity residual (``"exact"``).
     ``loeb_stable``: Loeb's verdict, kept when ``stable`` has been replaced by the Floquet check of the
-    exact orbit (:func:`chatter_gym.orbits.hb_check.harmonic_balance_floquet`); else None.
+    exact orbit (:func:`chatter_gym.orbits.harmonic_balance_floquet`); else None.
     """
 
     amplitude: float

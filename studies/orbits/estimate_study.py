@@ -1,5 +1,5 @@
-"""The orbits' error estimates on random loops (docs/orbits.md, "Error estimates on random loops"):
-``python -m studies.orbits.estimate_study`` (~30 s).
+"""The orbits' error estimates on random loops (README.md, "Error estimates on random loops"):
+``python -m studies.orbits.estimate_study``.
 
 First the locked levels at rtol 1e-8 against rtol 1e-11 on every random loop; then the default
 ``orbit`` (shooting, its step-doubling estimate) at rtol 1e-8 on the random loops
@@ -22,17 +22,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from chatter_gym.orbits import NewtonFailed, orbit
+from chatter_gym.orbits._compiled.extrapolation import extrapolated, guarded
+from chatter_gym.orbits._compiled.orbit import LOCKED_STEPS, _Packed, newton_tol
+from chatter_gym.orbits._compiled.phase_lock import EXPONENTS, NEXT_ORDER, SAFETY, newton_term
+from chatter_gym.orbits._compiled.quantities import QUANTITIES
+from chatter_gym.orbits._compiled.shooting import resolved
 from chatter_gym.params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 from chatter_gym.sim import simulate
-from chatter_gym.orbits.compiled import resolved
-from chatter_gym.orbits.compiled_orbit import _Packed
-from chatter_gym.orbits.extrapolation import extrapolated, guarded
+
 from .level_study import levels
-from chatter_gym.orbits.locked_orbit import EXPONENTS, LOCKED_STEPS, NEXT_ORDER, newton_tol
-from chatter_gym.orbits.orbit import orbit
-from chatter_gym.orbits.phase_lock import SAFETY, newton_term
-from chatter_gym.orbits.quantities import QUANTITIES
-from chatter_gym.orbits.shooting import NewtonFailed
 
 SEEDS, PER_SEED, LEVELS, TOP = (101, 202, 303), 40, 9, 1 << 16
 #: unbalanced_check: the simulation's length, and the amplitudes below and above which it decayed or grew

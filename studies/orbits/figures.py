@@ -1,4 +1,4 @@
-"""The figures of docs/orbits.md: ``python -m studies.orbits.figures [OUT_DIR]`` (default studies/orbits).
+"""The figures of README.md: ``python -m studies.orbits.figures [OUT_DIR]`` (default studies/orbits).
 
 * ``orbits_mu.png``: branches over mu of 000's loop 1/(s(mu s+1)^2) for FOSMC with hysteresis
   (M = 1, b = 0.01) and STA (k1 = 1.5 sqrt 10, k2 = 11), continued in log10(mu), beside HB's prediction
@@ -17,11 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from chatter_gym.hb import RelayWithHysteresis, SuperTwistingDF, harmonic_balance, relay_orbits
+from chatter_gym.orbits import continuation, forced_dynamics, parameter_family
+from chatter_gym.orbits._results import _plt, plot_branch
 from chatter_gym.params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
-from chatter_gym.orbits.continuation import continuation
-from chatter_gym.orbits.family import parameter_family
-from chatter_gym.orbits.forced import forced_dynamics
-from chatter_gym.orbits.plot import _plt, plot_branch
 
 __all__ = ["mu_branches", "main"]
 

@@ -1,5 +1,5 @@
-"""The phase-locked levels' error series, measured (docs/orbits.md, "Phase-locked levels"):
-``python -m studies.orbits.level_study`` (~10 s).
+"""The phase-locked levels' error series, measured (README.md, "Phase-locked levels"):
+``python -m studies.orbits.level_study``.
 
 For the three STA cases of the orbit benchmark it solves the locked levels 16 ... 1024 steps per half
 period and prints, for each of T, amplitude, power and first harmonic, the relative distance of each
@@ -8,7 +8,7 @@ the last entry of the last column, with the ratios of successive differences; th
 at rtol 1e-6, 1e-8 and 1e-10: its finest level and its error estimate against that distance; then
 the locked levels at rtol 1e-6 stopped after three levels (16 ... 64) and after four (... 128):
 their kernel steps, error estimate and distance (the fewest steps an orbit to 1e-6 with a bounded
-error takes this way; docs/orbits.md, Benchmark).
+error takes this way; README.md, "Benchmark").
 """
 
 from __future__ import annotations
@@ -17,14 +17,12 @@ import math
 
 import numpy as np
 
+from chatter_gym.orbits import NewtonFailed, orbit
+from chatter_gym.orbits._compiled.extrapolation import richardson_table
+from chatter_gym.orbits._compiled.orbit import FIRST_LEVELS, LOCKED_STEPS, MAXITER, _Packed, locked_solve, newton_tol
+from chatter_gym.orbits._compiled.phase_lock import EXPONENTS, locked_levels
+from chatter_gym.orbits._compiled.shooting import OK, STATUS_MESSAGES
 from chatter_gym.params import Loop, SuperTwisting
-from chatter_gym.orbits.compiled import OK, STATUS_MESSAGES
-from chatter_gym.orbits.compiled_orbit import _Packed
-from chatter_gym.orbits.extrapolation import richardson_table
-from chatter_gym.orbits.locked_orbit import EXPONENTS, FIRST_LEVELS, LOCKED_STEPS, MAXITER, locked_solve, newton_tol
-from chatter_gym.orbits.orbit import orbit
-from chatter_gym.orbits.phase_lock import locked_levels
-from chatter_gym.orbits.shooting import NewtonFailed
 
 CASES = [("000 Table II", Loop.second_order_actuator(0.01), SuperTwisting(1.5 * math.sqrt(10.0), 11.0)),
          ("000 Table V", Loop.second_order_actuator(0.1768), SuperTwisting(2.127 * math.sqrt(60.0), 66.0)),

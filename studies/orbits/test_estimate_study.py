@@ -1,7 +1,7 @@
 """The orbits' error estimates on random loops (``python -m studies.orbits.estimate_study``): the
 stopping rule replayed, and the loops without a balance."""
 
-from chatter_gym.orbits.phase_lock import SAFETY
+from chatter_gym.orbits._compiled.phase_lock import SAFETY
 
 
 def test_the_estimate_study_replays_the_stopping_rule(monkeypatch):

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from chatter_gym.orbits import orbit
-from chatter_gym.orbits.extrapolation import richardson_table
-from chatter_gym.orbits.phase_lock import EXPONENTS
+from chatter_gym.orbits._compiled.extrapolation import richardson_table
+from chatter_gym.orbits._compiled.phase_lock import EXPONENTS
 from chatter_gym.params import Loop, SuperTwisting
 from studies.orbits.level_study import few_levels, levels
 

@@ -4,7 +4,7 @@ import re
 
 import pytest
 
-from chatter_gym.orbits.forced import forced_dynamics
+from chatter_gym.orbits import forced_dynamics
 from studies.orbits.verdicts import table_cells
 from chatter_gym.reproduce.notes import DYNAMICS
 

@@ -1,14 +1,14 @@
 r"""Verdicts on the disturbed cells of paper 000 whose motion a sensitivity test alone had called
 "quasi-periodic or chaotic": Table I at :math:`\mu\Omega = 0.1` (STA and FOSMC) and Table IV at
-:math:`\mu^* = 0.125/\Omega`. Each cell is one :func:`~chatter_gym.orbits.forced.forced_dynamics` run
+:math:`\mu^* = 0.125/\Omega`. Each cell is one :func:`~chatter_gym.orbits.forced_dynamics` run
 (largest Lyapunov exponent of the stroboscopic map on two lengths and two step sizes, lock period).
 
 By the exact scaling symmetry of 000's loop (docs/reproduction.md) the three cells of a row with the
 same :math:`\mu\Omega` are one dynamical system in the time :math:`t/\mu`: the exponent times
 :math:`\mu` must agree across them, which checks the whole computation.
 
-Run: ``python -m studies.orbits.verdicts`` (prints the markdown table of docs/reproduction.md;
-~3 min on one core).
+Run: ``python -m studies.orbits.verdicts`` (prints the markdown table of docs/reproduction.md, whose
+verdicts ``chatter_gym.reproduce.notes.DYNAMICS`` quotes).
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ from __future__ import annotations
 import math
 import sys
 
+from chatter_gym.orbits import forced_dynamics
 from chatter_gym.params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
-from chatter_gym.orbits.forced import forced_dynamics
 
 __all__ = ["table_cells", "main"]
 

@@ -69,7 +69,7 @@ def test_no_star_import():
 #: The kernel's importers: LoopBatch, the only packer and writer of batches, and the compiled shooting,
 #: which calls the kernel's single-loop runner from numba (a Python entry cannot be called there) on
 #: one loop's rows; it runs the kernel's physics and has none of its own (docs/architecture.md).
-KERNEL_IMPORTERS = {"chatter_gym.sim.batch", "chatter_gym.orbits.compiled"}
+KERNEL_IMPORTERS = {"chatter_gym.sim.batch", "chatter_gym.orbits._compiled.shooting"}
 
 
 def test_only_the_batch_module_and_the_compiled_shooting_import_the_kernel():

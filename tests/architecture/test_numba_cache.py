@@ -40,10 +40,10 @@ def test_a_callee_edited_after_the_cache_makes_its_importers_caches_stale(tmp_pa
 def test_the_orbits_caches_depend_on_the_kernel():
     """The case that motivated it: the compiled orbits call the kernel's _run_one from another file."""
     modules = project_modules(PACKAGE_DIR.parent, ["chatter_gym"])
-    closure = import_closure(import_graph(modules), "chatter_gym.orbits.phase_lock")
-    assert {"chatter_gym.sim._kernel.driver", "chatter_gym.sim._kernel.field", "chatter_gym.orbits.quasi_newton",
-            "chatter_gym.orbits.extrapolation"} <= closure
+    closure = import_closure(import_graph(modules), "chatter_gym.orbits._compiled.phase_lock")
+    assert {"chatter_gym.sim._kernel.driver", "chatter_gym.sim._kernel.field", "chatter_gym.orbits._compiled.shooting",
+            "chatter_gym.orbits._compiled.extrapolation"} <= closure
     # and only them: the Python shooting, the simulator's API and HB are no part of the numba call, so
     # editing them must not recompile it (quantity_values lives apart from levels for this)
-    assert not {"chatter_gym.orbits.shooting", "chatter_gym.orbits.levels", "chatter_gym.sim.batch",
-                "chatter_gym.hb"} & closure
+    assert not {"chatter_gym.orbits._shooting", "chatter_gym.orbits._levels", "chatter_gym.sim.batch",
+                "chatter_gym.hb", "chatter_gym.hb.solver"} & closure

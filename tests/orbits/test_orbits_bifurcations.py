@@ -14,8 +14,7 @@ from orbit_systems import unstable_resonance_loop
 
 from chatter_gym.hb import harmonic_balance
 from chatter_gym.orbits import LoopFlow, orbit
-from chatter_gym.orbits.continuation import continuation
-from chatter_gym.orbits.family import parameter_family
+from chatter_gym.orbits import continuation, parameter_family
 from chatter_gym.params import FirstOrderSMC, Loop, SuperTwisting
 
 RELAY, STA = FirstOrderSMC(1.0), SuperTwisting(9.0, 7.5)
@@ -103,7 +102,7 @@ def test_sta_neimark_sacker_located_against_scan_and_simulation():
     # the full-period pair leaves at +-64 degrees (+-148 for the half period): far from +1 and -1
     lam = min(br.multipliers[k], key=lambda x: abs(abs(x) - 1))
     assert 55 < abs(np.degrees(np.angle(lam))) < 75
-    # |multiplier| = 1 by a scan of orbit(): STA multipliers are accurate to ~1e-5 only (docs/orbits.md),
+    # |multiplier| = 1 by a scan of orbit(): STA multipliers are accurate to ~1e-5 only (studies/orbits/README.md),
     # and d|multiplier|/da ~ 0.5, so either location is good to ~1e-4 (they differ by 7e-5 here)
     a_scan = _scanned_crossing(STA, 0.20, 0.22, lambda o: abs(o.half_period_multipliers[0]) - 1)
     assert b.parameter == pytest.approx(a_scan, rel=5e-4)

@@ -12,10 +12,10 @@ from orbit_systems import table_cases
 
 from chatter_gym.hb import harmonic_balance, power_constant
 from chatter_gym.orbits import NewtonFailed, orbit
-from chatter_gym.orbits import compiled_orbit as co
-from chatter_gym.orbits.dense import eigvals_across
-from chatter_gym.orbits.levels import level_quantities
-from chatter_gym.orbits.sta_start import sta_balance
+from chatter_gym.orbits._compiled import orbit as co
+from chatter_gym.orbits._compiled.floquet import eigvals_across
+from chatter_gym.orbits._compiled.quantities import level_quantities
+from chatter_gym.orbits._start import sta_balance
 from chatter_gym.params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 from chatter_gym.sim import LoopBatch, simulate, step_size
 from chatter_gym.sim._kernel.layout import METRIC_COLUMNS
@@ -190,7 +190,7 @@ def test_compiled_from_a_guess_and_from_x0_reach_the_same_orbit():
 
 
 def test_error_divisor_follows_the_levels_order():
-    from chatter_gym.orbits.levels import error_divisor
+    from chatter_gym.orbits._levels import error_divisor
 
     assert error_divisor(FirstOrderSMC(1.0, hysteresis=0.1)) == 15.0  # h^4
     assert error_divisor(SuperTwisting(1.0, 1.0)) == 3.0  # order ~2.5
@@ -202,9 +202,9 @@ def test_error_divisor_follows_the_levels_order():
 def test_the_reported_error_bounds_the_true_one_grid_phase_included(loop, ctrl):
     """At rtol 1e-6 the grid-phase part dominates (a half-step shift of the grid moves the 128-step
     orbit by 1-3e-6): both methods go on until it is below rtol, and report a bound of the error."""
-    from chatter_gym.orbits.flow import LoopFlow
-    from chatter_gym.orbits.levels import close_level, phase_spread
-    from chatter_gym.orbits.shooting import newton_orbit
+    from chatter_gym.orbits import LoopFlow
+    from chatter_gym.orbits._levels import close_level, phase_spread
+    from chatter_gym.orbits._shooting import newton_orbit
 
     fine = orbit(loop, ctrl, method="compiled", rtol=1e-9)
     for method in ("shooting", "compiled"):

@@ -8,8 +8,7 @@ from orbit_systems import fold_loop
 from scipy.optimize import minimize_scalar
 
 from chatter_gym.hb.relay_orbit import _RelayLoop
-from chatter_gym.orbits.continuation import continuation
-from chatter_gym.orbits.family import parameter_family
+from chatter_gym.orbits import continuation, parameter_family
 from chatter_gym.params import FirstOrderSMC, Loop, SuperTwisting
 
 
@@ -70,7 +69,7 @@ def test_bad_parameter_name_is_a_clear_error():
     ([0.95, 0.1], [1.02, 0.1], "branch-point"),
 ])
 def test_stability_changes_are_classified_by_the_crossing_multiplier(old, new, kind):
-    from chatter_gym.orbits.continuation import _crossings
+    from chatter_gym.orbits._continuation import _crossings
 
     class _Fam:
         d = 2

@@ -10,11 +10,12 @@ from hypothesis import strategies as st
 from scipy.optimize import brentq
 
 from chatter_gym.orbits import NewtonFailed, orbit
-from chatter_gym.orbits.compiled_orbit import _Packed
-from chatter_gym.orbits.extrapolation import extrapolate, guarded, richardson_table
-from chatter_gym.orbits.locked_orbit import EXPONENTS, LOCKED_STEPS, locks_phase
-from chatter_gym.orbits.phase_lock import SAFETY
-from chatter_gym.orbits.sta_start import quasi_linear_state
+from chatter_gym.orbits._compiled.orbit import _Packed
+from chatter_gym.orbits._compiled.extrapolation import extrapolate, guarded, richardson_table
+from chatter_gym.orbits._compiled.orbit import LOCKED_STEPS, locks_phase
+from chatter_gym.orbits._compiled.phase_lock import EXPONENTS
+from chatter_gym.orbits._compiled.phase_lock import SAFETY
+from chatter_gym.orbits._start import quasi_linear_state
 from chatter_gym.params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 
 STA_002 = (Loop.from_coefficients((1.0, 1.0), (1.0, 1.0, 1.0), (1.0,), (0.01, 1.0)), SuperTwisting(0.6, 0.8))
@@ -131,7 +132,7 @@ def test_the_guarded_estimate_is_small_on_an_exact_series():
 
 
 def test_the_estimate_holds_where_the_remainder_changes_sign():
-    """A random STA loop (1/s, actuator mu = 0.045; seed 101 of docs/orbits.md's sweep), whose first level
+    """A random STA loop (1/s, actuator mu = 0.045; seed 101 of studies/orbits/README.md's sweep), whose first level
     is resolved to 64 steps per half period: at rtol 1e-8 its levels 64 ... 512 gave a table estimate
     of 7.9e-10 for a power 1.85e-9 off, the remainder changing sign between the levels. The guarded
     estimate bounds every quantity."""
@@ -150,7 +151,7 @@ def test_a_fast_actuator_gets_a_first_level_that_resolves_it():
     """mu = 0.01 under a slow plant: at 16 steps per half period (T ~ 1.4 s) a step is ~4 actuator time
     constants and RK4 diverged from the balance (NewtonFailed, as the unlocked path did at 32). The first
     level is doubled until a step resolves 1/max|eig A| twice; the orbit is then shooting's."""
-    from chatter_gym.orbits.compiled_orbit import resolved_steps
+    from chatter_gym.orbits._compiled.orbit import resolved_steps
 
     mu = 0.01
     loop = Loop.from_coefficients([1.0], [1.0, 0.98, 0.91], [1.0], [mu * mu, 2 * mu, 1.0])
@@ -166,7 +167,7 @@ def test_a_fast_actuator_gets_a_first_level_that_resolves_it():
 
 
 def test_compiled_agrees_with_shooting_on_random_sta_loops():
-    """Twelve random loops (plant 1/(s^2 + a1 s + a0), actuator 1/(mu s + 1)^2, seed 7; docs/orbits.md):
+    """Twelve random loops (plant 1/(s^2 + a1 s + a0), actuator 1/(mu s + 1)^2, seed 7; studies/orbits/README.md):
     the compiled orbit converges on every one, and agrees with shooting's within the two estimates
     wherever shooting's simulation guess oscillates (all but one)."""
     rng = np.random.default_rng(7)
@@ -192,9 +193,9 @@ def test_an_orbit_with_more_switches_than_the_lock_holds_is_solved_unlocked(monk
     are more, the other switches' places in their steps drift between levels and the series does not
     hold: the compiled path then solves the unlocked levels, with their grid-phase probe. (Forced here:
     no paper loop has such an orbit.)"""
-    from chatter_gym.orbits import compiled_orbit as co
-    from chatter_gym.orbits import locked_orbit as lo
-    from chatter_gym.orbits.compiled import SWITCHES
+    from chatter_gym.orbits._compiled import orbit as co
+    from chatter_gym.orbits._compiled import orbit as lo
+    from chatter_gym.orbits._compiled.shooting import SWITCHES
 
     def more_switches(*args):
         out = list(original(*args))

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from chatter_gym.orbits.forced import StroboscopicMap, forced_dynamics, settled_state
-from chatter_gym.orbits.lyapunov import LORENZ_EXPONENT, largest_lyapunov, lorenz_map
+from chatter_gym.orbits._forced import StroboscopicMap, forced_dynamics, settled_state
+from chatter_gym.orbits._forced import LORENZ_EXPONENT, largest_lyapunov, lorenz_map
 from chatter_gym.params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
 
 
@@ -50,7 +50,7 @@ def _logistic(r, n=1000, x=0.3):
 
 
 def test_zero_one_test_tells_chaos_from_periodicity():
-    from chatter_gym.orbits.chaos01 import zero_one_test
+    from chatter_gym.orbits._forced import zero_one_test
 
     assert zero_one_test(_logistic(4.0)) > 0.95       # chaotic
     assert abs(zero_one_test(_logistic(3.5))) < 0.1   # period 4

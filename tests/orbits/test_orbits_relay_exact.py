@@ -1,4 +1,4 @@
-"""The relay orbit in closed form (orbits/relay_exact.py): against scipy's expm, the HB module's exact
+"""The relay orbit in closed form (hb/relay_orbit.py, wrapped by orbits/_relay.py): against scipy's expm, the HB module's exact
 relay orbit, the shooting orbit and its stability."""
 
 import numpy as np
@@ -8,7 +8,8 @@ from orbit_systems import fold_loop, h_multiple
 
 from chatter_gym.hb import IdealRelay, harmonic_balance, relay_orbits
 from chatter_gym.orbits import LoopFlow, orbit
-from chatter_gym.orbits.relay_exact import exact_relay_orbit, expm_pade6
+from chatter_gym.hb.dense import expm_pade6
+from chatter_gym.orbits._relay import exact_relay_orbit
 from chatter_gym.params import FirstOrderSMC, Loop, SuperTwisting
 
 RELAY_002 = Loop.from_coefficients((1.0, 1.0), (1.0, 1.0, 1.0), (1.0,), (1e-4, 0.01, 1.0))
@@ -95,7 +96,7 @@ def test_exact_method_without_guess_finds_the_stable_orbit_beside_a_fold():
     ((1.0, 2.4724612122895033, 0.6522885484494907, 1.4960810021731878), (0.003724974438913337, 0.1220651373474562, 1.0),
      2.06879995260289)])
 def test_shootings_estimate_bounds_its_distance_to_the_closed_form(den, act, M):
-    """Two random relay loops (seed 101 of orbits.estimate_study, its 14th and 40th): at rtol 1e-8 the
+    """Two random relay loops (seed 101 of studies.orbits.estimate_study, its 14th and 40th): at rtol 1e-8 the
     first two levels (64 and 128 steps) agreed by chance in one quantity, whose estimate (their
     difference over 15) was then 25 and 19 times below its distance to the closed form. Guarded,
     doubled and from three levels on, the estimate bounds every quantity."""

@@ -1,4 +1,4 @@
-"""The closed form's own start (orbits/relay_start.py) and its dense algebra (orbits/dense.py):
+"""The closed form's own start (orbits/_start.py) and its dense algebra (hb/dense.py):
 the describing-function frequencies against harmonic_balance's, orbit(method="exact") without a
 guess against the simulation's guess, with no kernel step, and its fallback."""
 
@@ -11,9 +11,10 @@ from hypothesis import strategies as st
 from orbit_systems import fold_loop, h_multiple
 
 from chatter_gym.hb import harmonic_balance, relay_orbits
-from chatter_gym.orbits import orbit, relay_exact
-from chatter_gym.orbits.dense import matmul, matvec, solve
-from chatter_gym.orbits.relay_start import balance_frequencies
+from chatter_gym.orbits import _relay as relay_exact
+from chatter_gym.orbits import orbit
+from chatter_gym.hb.dense import matmul, matvec, solve
+from chatter_gym.orbits._start import balance_frequencies
 from chatter_gym.params import FirstOrderSMC, Loop
 from chatter_gym.sim import LoopBatch
 

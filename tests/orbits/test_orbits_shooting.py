@@ -10,7 +10,7 @@ from orbit_systems import table_cases
 
 from chatter_gym.hb import IdealRelay, Saturation, harmonic_balance, relay_orbits
 from chatter_gym.orbits import LoopFlow, NewtonFailed, orbit
-from chatter_gym.orbits.hb_check import harmonic_balance_floquet
+from chatter_gym.orbits import harmonic_balance_floquet
 from chatter_gym.params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 from chatter_gym.sim import simulate
 from chatter_gym.sim import step_size
@@ -97,7 +97,7 @@ def test_symmetric_and_full_period_shooting_agree(rho):
         assert a.error[k] + b.error[k] < 1e-8, k
     # STA multipliers are accurate to ~1e-5 only: over FD steps 1e-6 .. 1e-3 they spread by ~1e-5
     # (the stretched event steps make the kernel's flow map smooth to ~1e-10, not 1e-13 as for the
-    # relay, whose multipliers match the saltation-matrix ones to 1e-9; docs/orbits.md)
+    # relay, whose multipliers match the saltation-matrix ones to 1e-9; studies/orbits/README.md)
     np.testing.assert_allclose(np.sort(np.abs(b.multipliers)), np.sort(np.abs(a.multipliers)), atol=5e-5)
     assert a.stable and b.stable
 
@@ -146,7 +146,7 @@ def test_section_time_from_the_kernels_up_marker_agrees_with_the_recorded_period
     (recorded only when read) crosses the level there too (cubic through the recorded points)."""
     import sys
 
-    orbit_module = sys.modules["chatter_gym.orbits.orbit"]
+    orbit_module = sys.modules["chatter_gym.orbits._orbit"]
     loop, ctrl = Loop.second_order_actuator(0.1), FirstOrderSMC(1.0, hysteresis=0.01)
     o = orbit(loop, ctrl, rtol=1e-8)
     tr = o.trajectory

@@ -2,12 +2,12 @@ r"""Pseudo-arclength continuation of periodic orbits in one parameter, with fold
 and Neimark-Sacker points.
 
 Unknowns :math:`y = (z_0, T, p)` (scaled by their sizes at the start). A point of the branch solves
-the shooting equations :math:`G(z_0, T; p) = 0` (:mod:`chatter_gym.orbits.shooting`), the phase
+the shooting equations :math:`G(z_0, T; p) = 0` (:mod:`chatter_gym.orbits._shooting`), the phase
 condition :math:`f_k^\top(z_0 - z_k) = 0` through the previous point and the arclength condition
 :math:`t_k^\top(y - y_k) = \Delta s`; :math:`t` is the unit null vector of the Jacobian of the first
 two (SVD), oriented along the previous one. The parameter columns are finite differences on loops
 rebuilt at :math:`p \pm h`, in the same kernel call as the state columns: all loops of a family are
-written in the reference coordinates of the first (:mod:`chatter_gym.orbits.flow`).
+written in the reference coordinates of the first (:mod:`chatter_gym.orbits._shooting`).
 
 Special points: a *fold* where :math:`dp/ds` changes sign (located by the secant method on
 :math:`dp/ds` along the arclength, each trial point a corrected point of the branch); a change of
@@ -17,23 +17,57 @@ located on the branch where the crossing multiplier has modulus 1. A symmetric b
 on its half-period multipliers: a real one through :math:`-1` there is a symmetry-breaking pitchfork
 (the full-period multiplier goes through :math:`+1`); a full-period :math:`-1` would need a half-period
 pair at exactly :math:`\pm i`. Unstable orbits are followed like stable ones: no simulation can find them.
+
+One-parameter families of loops and controllers, for continuation.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import numpy as np
 
-from .flow import LoopFlow, advance_rows
-from .levels import orbit_metrics
-from .orbit import orbit
-from .results import Bifurcation, Branch
-from .dense import floquet
-from .shooting import DEFAULT_FD_STEP, NewtonFailed, _scales
+from ..params import Loop, TransferFunction
+from ._compiled.floquet import floquet
+from ._levels import orbit_metrics
+from ._orbit import orbit
+from ._results import Bifurcation, Branch
+from ._shooting import DEFAULT_FD_STEP, LoopFlow, NewtonFailed, advance_rows, scales
 
-__all__ = ["continuation"]
+
+PARAMETER_HELP = ("mu (paper-000 loop), a controller field (M, hysteresis, boundary_layer, k1, k2, rho, beta), "
+                  "or a coefficient plant_num[i], plant_den[i], actuator_num[i], actuator_den[i] "
+                  "(index i from the highest power)")
+_COEF = re.compile(r"^(plant|actuator)_(num|den)\[(\d+)\]$")
+
+
+def parameter_family(loop: Loop, controller, name: str):
+    """``(family, value)``: ``family(p)`` is ``(loop, controller)`` with parameter ``name`` set to ``p``,
+    ``value`` its value in the given loop and controller."""
+    if name == "mu":
+        if loop.mu is None:
+            raise ValueError("parameter 'mu' needs the paper-000 loop (Loop.second_order_actuator)")
+        return (lambda p: (Loop.second_order_actuator(p), controller)), loop.mu
+    fields = {f.name for f in dataclasses.fields(controller)}
+    if name in fields:
+        return (lambda p: (loop, dataclasses.replace(controller, **{name: p}))), float(getattr(controller, name))
+    m = _COEF.match(name)
+    if m:
+        part, which, i = m.group(1), m.group(2), int(m.group(3))
+        tf = getattr(loop, part)
+        coeffs = list(getattr(tf, which))
+        if i >= len(coeffs):
+            raise ValueError(f"{name}: the {part} {which} has {len(coeffs)} coefficients")
+
+        def fam(p, part=part, which=which, i=i, tf=tf):
+            c = list(getattr(tf, which))
+            c[i] = p
+            new = TransferFunction(tuple(c), tf.den) if which == "num" else TransferFunction(tf.num, tuple(c))
+            return (Loop(new, loop.actuator) if part == "plant" else Loop(loop.plant, new)), controller
+        return fam, float(coeffs[i])
+    raise ValueError(f"unknown continuation parameter {name!r}: use {PARAMETER_HELP}; the controller has {sorted(fields)}")
 
 
 class _Family:
@@ -45,13 +79,13 @@ class _Family:
         self.sym, self.mode = o.symmetric, o.mode
         self.flow0 = LoopFlow(loop0, ctrl0)
         self.d = self.flow0.d
-        self.S = np.append(_scales(self.flow0, np.array(o.state), o.period), p_scale)
+        self.S = np.append(scales(self.flow0, np.array(o.state), o.period), p_scale)
         self.y0 = np.append(np.append(o.state, o.period), p0)
 
     def rescale(self, y, t):
         """Scales from the current point (orbit sizes change by decades along a branch in mu); the
         tangent re-expressed in them."""
-        S_new = np.append(_scales(self.flow0, y[:self.d], y[self.d]), self.S[-1])
+        S_new = np.append(scales(self.flow0, y[:self.d], y[self.d]), self.S[-1])
         t = t * self.S / S_new
         self.S = S_new
         return t / np.linalg.norm(t)

@@ -1,6 +1,6 @@
 """Where an orbit crosses its section: the marker level (the switch into mode +1) and the crossing
-from three runs that end just before it (shared by shooting, :mod:`.orbit`, and the compiled
-shooting, :mod:`.compiled_orbit`)."""
+from three runs that end just before it (shared by the Python shooting, :mod:`chatter_gym.orbits._orbit`, and
+the compiled one, :mod:`.orbit`)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..params import FirstOrderSMC
-
-__all__ = ["marker_level", "section_crossing", "crossing", "time_from_base"]
+from ...params import FirstOrderSMC
 
 
 def marker_level(controller) -> float:

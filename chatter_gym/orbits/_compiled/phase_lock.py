@@ -9,8 +9,8 @@ the same and the error is
 
 .. math:: Q_h - Q = a\,h^{3/2} + b\,h^{5/2} + O(h^3)
 
-(measured: the differences after eliminating the two terms shrink 15-26 times per halving, order
-~4), so that Richardson's extrapolation (:mod:`.extrapolation`) removes them. The lock is a condition
+(after eliminating the two terms the differences shrink at order ~4: studies/orbits/README.md), so
+that Richardson's extrapolation (:mod:`.extrapolation`) removes them. The lock is a condition
 of the Newton in place of shooting's step orthogonal to the flow: the base point :math:`z` is the
 orbit's state whose mirror point :math:`-z` lies ``lock`` steps before an up marker,
 
@@ -21,7 +21,7 @@ quarter of the way into its step, as far as can be from the kernel's merge rule 
 closer than h/2 to the switch is merged into the stretched sub-step), which switches at 0 and 1/2
 and makes the map kinky there; K whole steps of about a quarter period, so the base point is mid-arc
 and stays (to a quarter of the first level's step) at one place of the orbit over all levels, where
-one Jacobian serves all their Newtons. The residual is shooting's (:mod:`.compiled`) seen from the
+one Jacobian serves all their Newtons. The residual is shooting's (:mod:`.shooting`) seen from the
 mirror point, which is the same by the symmetry :math:`\varphi_{T/2}(-z) = -\varphi_{T/2}(z)`.
 """
 
@@ -32,15 +32,14 @@ import math
 import numpy as np
 from numba import njit
 
-from .compiled import (DIVERGED, FAILED_NEWTON, FEW_MARKERS, M_DIVERGED, M_NEV, M_NUP, M_TLAST, N_METRICS, OK,
-                       SWITCHES, _advance, _work, locked_residual, resolved, scales, section_runs)
-from .dense import floquet
 from .extrapolation import extrapolated, guarded
+from .floquet import floquet
 from .quantities import QUANTITIES, quantity_values
-from .quasi_newton import LOCKED, fd_columns, quasi_newton
 from .section import crossing
+from .shooting import (DIVERGED, FAILED_NEWTON, FEW_MARKERS, LOCKED, M_DIVERGED, M_NEV, M_NUP, M_TLAST, N_METRICS,
+                       OK, SWITCHES, advance, fd_columns, locked_residual, quasi_newton, resolved, scales, section_runs,
+                       work_arrays)
 
-__all__ = ["PHASE", "EXPONENTS", "NEXT_ORDER", "SAFETY", "locked_levels", "lock_of", "newton_term", "series_error"]
 
 #: the up marker's place in its step
 PHASE = 0.25
@@ -53,12 +52,10 @@ EXPONENTS, NEXT_ORDER = (1.5, 2.5), 3.0
 JACOBIAN_TOL = 1e-5
 #: a relative error d of a level's orbit moves its power (quadratic in sigma) by ~2 d, the other
 #: quantities by ~d: the factor on the Newton tolerance in the error estimate (:func:`series_error`;
-#: on a fast actuator, mu = 0.004, first level 1024, whose table error is ~1e-13, the orbit at rtol 1e-8,
-#: tol 1e-10, is 1.5e-10 (power) and 1.1e-10 (amplitude) off: tests/orbits/test_orbits_locked.py)
+#: tests/orbits/test_orbits_locked.py holds it on a fast actuator)
 NEWTON_SENSITIVITY = 2.0
-#: the factor on the table's guarded estimate (:func:`.extrapolation.guarded`): with it none of the
-#: errors of 99 random STA loops at rtol 1e-6, 1e-8 and 1e-10 exceeded its estimate, with 1 instead 0, 1
-#: and 2 did, by up to 1.3x (the table's own estimate: 2, 3 and 19, by up to 5x; docs/orbits.md)
+#: the factor on the table's guarded estimate (:func:`.extrapolation.guarded`), chosen so that no error
+#: of the random STA loops of studies/orbits/README.md exceeds its estimate
 SAFETY = 2.0
 #: levels at most (N0 * 2^31 steps per half period: far past any max_steps)
 MAX_LEVELS = 32
@@ -73,7 +70,7 @@ def _shift(loop, bound, n, y, dt, N, work):
     if dt <= 0.0:
         return True
     steps = max(1, int(math.ceil(dt / (0.5 * y[d] / N))))
-    if not _advance(loop, bound, n, y[:d], 1, dt, steps, False, False, X, modes, marks, met, rec, count):
+    if not advance(loop, bound, n, y[:d], 1, dt, steps, False, False, X, modes, marks, met, rec, count):
         return False
     sign = 1.0 if modes[0] == 1 else -1.0
     for q in range(d):
@@ -156,7 +153,7 @@ def _measure(loop, bound, n, y, N, lock, met_out, sec, work):
     before the up marker: the kernel's metrics over one period and METRIC_EXTRA steps (two up markers,
     1.25 and 2N + 1.25 steps in, each in the merged step the orbit's run takes; the first harmonic's
     period given as T until the second measures it) into met_out, then the section runs before the
-    first marker (:func:`.compiled.section_runs`) and their crossing (:func:`.section.crossing`; the
+    first marker (:func:`.shooting.section_runs`) and their crossing (:func:`.section.crossing`; the
     marker level is 0): its time after the mirror point and state into sec (1 + d,). Returns a status:
     SWITCHES if the period holds other switches than the two the lock accounts for (their places in
     their steps would drift from level to level, and the series would not hold)."""
@@ -165,13 +162,13 @@ def _measure(loop, bound, n, y, N, lock, met_out, sec, work):
     T = y[d]
     h = 0.5 * T / N
     K = int(lock) - 1
-    if not _advance(loop, bound, n, -y[:d], -1, K * h, K, False, False, X, modes, marks, met, rec, count):
+    if not advance(loop, bound, n, -y[:d], -1, K * h, K, False, False, X, modes, marks, met, rec, count):
         return DIVERGED
     ys = y.copy()  # section_runs starts from the mirror point of its y: -ys[:d] = the state at K
     for q in range(d):
         ys[q] = -(X[q] if q < n else X[n])
     steps = 2 * N + METRIC_EXTRA
-    ok = _advance(loop, bound, n, -ys[:d], -1, steps * h, steps, True, True, X, modes, marks, met, rec, count, T)
+    ok = advance(loop, bound, n, -ys[:d], -1, steps * h, steps, True, True, X, modes, marks, met, rec, count, T)
     met_out[:] = met
     if not ok or met[M_NUP] < 2:
         return DIVERGED if met[M_DIVERGED] != 0.0 else FEW_MARKERS
@@ -225,15 +222,15 @@ def series_error(rows, tol):
 @njit(cache=True, error_model="numpy")
 def locked_levels(loop, bound, n, has_v, k2, y, N0, first, rtol, max_steps, tol, maxiter):
     """Locked levels of the series from N0 steps per half period (doubled until the loop is resolved,
-    :func:`.compiled.resolved`) from the guess y (the first by
+    :func:`.shooting.resolved`) from the guess y (the first by
     :func:`_start`, whose Jacobian J is the chord of the others, :func:`_level`), each measured, until
     the extrapolation's error estimate (:func:`series_error`) is below ``rtol`` for every quantity or
     the next level would pass ``max_steps``, after at least ``first`` levels (two where max_steps allows
     fewer). y in place (the finest
     level's orbit). Returns (status, the last level's N, iterations, the levels' rows (levels, 6 + d:
     :func:`_row`), their extrapolation, its error (4,), the multipliers and half-period multipliers
-    (:func:`~.dense.floquet`, from J), kernel steps)."""
-    work = _work(n)
+    (:func:`~.floquet.floquet`, from J), kernel steps)."""
+    work = work_arrays(n)
     d = y.shape[0] - 1
     N0 = resolved(loop[0], y[d], N0, max_steps)
     levels = 1

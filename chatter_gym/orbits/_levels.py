@@ -16,16 +16,11 @@ import numpy as np
 
 from ..params import FirstOrderSMC
 from ..sim.controllers import stretch_order
-from .extrapolation import guarded
-from .flow import LoopFlow
-from .quantities import QUANTITIES, level_quantities, quantity_values
-from .shooting import (NOISE_FLOOR, NewtonFailed, _newton_step, _scales, fd_jacobian, fd_points, newton_orbit,
-                       residual)
+from ._compiled.extrapolation import guarded
+from ._compiled.quantities import QUANTITIES
+from ._shooting import (NOISE_FLOOR, LoopFlow, NewtonFailed, fd_jacobian, fd_points, newton_orbit, newton_step,
+                        residual, scales)
 
-__all__ = ["QUANTITIES", "quantity_values", "level_quantities", "orbit_metrics", "relative_change", "step_doubling_error",
-           "SAFETY", "MIN_LEVELS", "doubling_safety", "converged",
-           "RELAY_DIVISOR", "POWER_DIVISOR", "FIRST_ORDER_DIVISOR", "error_divisor", "phase_spread", "depends_on_grid_phase",
-           "COARSE_RETRY", "LevelEnd", "close_level", "next_level", "converge", "level_metrics"]
 
 #: |q_2N - q_N| / divisor is the error estimate of q_2N, 2^p - 1 for the levels' order p: 15 for the
 #: relay (FOSMC), whose levels converge as h^4 (successive ratios 15-18); 3 for |sigma|^rho with a
@@ -59,11 +54,10 @@ def relative_change(q: dict, ref: dict) -> dict:
 
 
 #: the factor on the step-doubling estimate where the divisor's order is the levels' own (as
-#: :data:`.phase_lock.SAFETY`): |q_2N - q_N| / (2^p - 1) is the finer level's error exactly where that
-#: error is a pure h^p, and no bound: relays (p = 4, measured 4) against their closed form at rtol
-#: 1e-8 were off by 1.00-1.61 times it on 22 of 26 random loops, 3.6-25 times on three (docs/orbits.md,
-#: "Error estimates on random loops"). STA and PFSM with a stretch of order <= 4 take p = 2 for a
-#: measured ~2.5 (POWER_DIVISOR), a margin of its own (1.55): 1 there.
+#: :data:`._compiled.phase_lock.SAFETY`): |q_2N - q_N| / (2^p - 1) is the finer level's error exactly where that
+#: error is a pure h^p, and no bound: relays (p = 4) against their closed form exceed it by up to a few times on random
+#: loops (studies/orbits/README.md). STA and PFSM with a stretch of order <= 4 take p = 2 for an
+#: order of ~2.5 (POWER_DIVISOR), a margin of its own: 1 there.
 SAFETY = 2.0
 
 
@@ -87,7 +81,7 @@ def step_doubling_error(history: list, divisor: float) -> dict:
     """The error estimate of the last of the levels' quantities ``history`` (coarse to fine, at least
     two), relative: their last difference over ``divisor`` (:func:`error_divisor`, 2^p - 1 for order p),
     guarded by the difference before it where there is one, times :func:`doubling_safety`, as the
-    locked levels' table (:func:`.extrapolation.guarded` with no term eliminated): a difference that
+    locked levels' table (:func:`._compiled.extrapolation.guarded` with no term eliminated): a difference that
     shrank by much more than 2^p is taken for a near coincidence (a first harmonic 25 times further
     off than its difference over 15 said), one that shrank by less for a level not yet converging."""
     rows = np.array([[h[k] for k in QUANTITIES] for h in history])
@@ -150,8 +144,8 @@ def next_level(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, tol: f
     level moves the orbit ~1/(1 - lambda) times more, c ~ 100) Newton runs on single residuals first
     and closes the converged point, which costs fewer kernel steps than a close that is not kept."""
     G, ok = prev.next_start
-    sc = _scales(flow, z, T)
-    step = _newton_step(flow, prev.jacobian, G, z, T, sc)
+    sc = scales(flow, z, T)
+    step = newton_step(flow, prev.jacobian, G, z, T, sc)
     s1 = float(np.max(np.abs(step) / sc))
     z, T = z + step[:-1], T + step[-1]
     if not np.all(np.isfinite(z)):
@@ -160,8 +154,8 @@ def next_level(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, tol: f
         size, end = s1, None
         for trial in (1, 2):
             end = close_level(flow, z, T, mode, N, sym, fd_step)
-            (G, ok), sc = end.start, _scales(flow, z, T)
-            step = _newton_step(flow, end.jacobian, G, z, T, sc)
+            (G, ok), sc = end.start, scales(flow, z, T)
+            step = newton_step(flow, end.jacobian, G, z, T, sc)
             new = float(np.max(np.abs(step) / sc))
             if trial == 1:
                 curvature = new / max(s1 * s1, 1e-300)
@@ -171,8 +165,8 @@ def next_level(flow: LoopFlow, z, T: float, mode: int, N: int, sym: bool, tol: f
         start, J = None, end.jacobian
     else:
         start, J = residual(flow, z, T, mode, N, sym), prev.jacobian
-        sc = _scales(flow, z, T)
-        curvature = float(np.max(np.abs(_newton_step(flow, J, start[0], z, T, sc)) / sc)) / max(s1 * s1, 1e-300)
+        sc = scales(flow, z, T)
+        curvature = float(np.max(np.abs(newton_step(flow, J, start[0], z, T, sc)) / sc)) / max(s1 * s1, 1e-300)
     z, T, _, iters = newton_orbit(flow, z, T, mode, N, sym, tol=tol, eps=fd_step, jacobian=J, start=start)
     return z, T, iters + 1, close_level(flow, z, T, mode, N, sym, fd_step), curvature
 

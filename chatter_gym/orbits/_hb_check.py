@@ -17,11 +17,10 @@ from ..hb import IdealRelay, PowerFractionalDF, RelayWithHysteresis, Saturation,
 from ..hb.results import HarmonicBalanceResult
 from ..hb.solver import harmonic_balance
 from ..params import FirstOrderSMC, Loop, PowerFractional, SuperTwisting, TransferFunction
-from .orbit import orbit
-from .relay_exact import is_relay
-from .shooting import NewtonFailed
+from ._orbit import orbit
+from ._relay import is_relay
+from ._shooting import NewtonFailed
 
-__all__ = ["controller_of", "floquet_check", "harmonic_balance_floquet", "MATCH_RTOL"]
 
 #: An orbit belongs to an HB solution if its frequency is within this relative distance.
 MATCH_RTOL = 0.2

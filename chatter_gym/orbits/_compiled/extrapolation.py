@@ -15,8 +15,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["richardson_table", "extrapolate", "eliminate", "extrapolated", "guarded"]
-
 
 @njit(cache=True, error_model="numpy")
 def eliminate(prev, p):
@@ -71,8 +69,8 @@ def guarded(values, exponents, next_order, safety):
       best extrapolant less the second best of the finest levels, as Bulirsch-Stoer's estimate: the
       lower-order one's error, which bounds the higher-order one's where the series does not hold yet).
 
-    Differences below :data:`NOISE` relative count as shrinking. Measured on 99 random STA loops
-    (docs/orbits.md, "Phase-locked levels")."""
+    Differences below :data:`NOISE` relative count as shrinking (checked on random STA loops:
+    studies/orbits/README.md)."""
     col, second, k, f = _last_column(values, exponents, next_order)
     d2 = np.abs(col[-1] - col[-2])
     err = d2 / (f - 1.0)

@@ -1,10 +1,10 @@
 """Small dense linear algebra and the matrix exponential in numba, for the relay's closed form
-(:mod:`.relay_exact`).
+(:mod:`.relay_orbit`) and the compiled shooting of :mod:`chatter_gym.orbits`.
 
 The matrices there are (n + 1) x (n + 1) with n the loop's few states. At that size numpy's ``@``
-and ``np.linalg.solve`` inside a jitted function cost a BLAS / LAPACK call each (about a
-microsecond, mostly checks and copies); plain loops do the 4 x 4 product in ~50 ns, so one orbit
-is tens of microseconds instead of hundreds.
+and ``np.linalg.solve`` inside a jitted function cost a BLAS / LAPACK call each (mostly checks and
+copies); plain loops are several times faster for a 4 x 4 product, so one relay orbit is a few small
+exponentials in one call.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["dot", "eigvals_across", "floquet", "expm_apply", "expm_pade6", "matmul", "matvec", "norm1", "solve"]
+__all__ = ["dot", "expm_apply", "expm_pade6", "matmul", "matvec", "norm1", "solve"]
 
 
 @njit(cache=True, error_model="numpy")
@@ -147,41 +147,3 @@ def expm_apply(aug, z, t):
         if small <= 1e-17 * big:
             break
     return out
-
-
-@njit(cache=True, error_model="numpy")
-def eigvals_across(D, f):
-    r"""The eigenvalues of :math:`Q^\top D Q` with :math:`Q` an orthonormal basis of
-    :math:`f^\perp` (the columns after the first of the Householder reflection that maps
-    :math:`f/|f|` to a multiple of :math:`e_1`): the map :math:`D` induces on
-    :math:`\mathbb{R}^d/\mathrm{span}(f)` where :math:`Df = f`; any other orthonormal basis of
-    :math:`f^\perp` gives a similar matrix, so the same eigenvalues."""
-    d = f.shape[0]
-    w = f / math.sqrt(dot(f, f))
-    w[0] += 1.0 if w[0] >= 0.0 else -1.0
-    beta = 2.0 / dot(w, w)
-    Q = np.empty((d, d - 1))
-    for i in range(d):
-        for j in range(1, d):
-            Q[i, j - 1] = (1.0 if i == j else 0.0) - beta * w[i] * w[j]
-    M = matmul(Q.T.copy(), matmul(D, Q))
-    return np.linalg.eigvals(M.astype(np.complex128))
-
-
-@njit(cache=True, error_model="numpy")
-def floquet(J, symmetric):
-    r"""Non-trivial multipliers from the shooting Jacobian: ``(multipliers, half_period_multipliers)``,
-    largest first (a stable sort: a complex pair keeps its order).
-
-    Full period: eigenvalues of :math:`Q^\top D Q` (:mod:`.shooting`'s docstring); symmetric orbits: those of the
-    half-period map, whose squares are the full-period ones (``half`` is empty for ``symmetric=False``).
-    In numba, so that the compiled levels (:mod:`.phase_lock`) take them inside their call; beside
-    :func:`eigvals_across`, so that they do not import the Python shooting.
-    """
-    d = J.shape[0]
-    D = (np.eye(d) - J[:, :d]) if symmetric else (np.eye(d) + J[:, :d])
-    lam = eigvals_across(D, np.ascontiguousarray(J[:, -1]))
-    lam = lam[np.argsort(-np.abs(lam), kind="mergesort")]
-    if symmetric:
-        return lam * lam, lam
-    return lam, np.zeros(0, np.complex128)

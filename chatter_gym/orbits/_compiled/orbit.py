@@ -1,47 +1,57 @@
-r"""``orbit(method="compiled")``: the symmetric orbit by shooting in numba (:mod:`.compiled`), with its
+r"""``orbit(method="compiled")``: the symmetric orbit by shooting in numba (:mod:`.shooting`), with its
 levels, metrics, multipliers and section state, from the describing-function balance.
 
 For :math:`|\sigma|^{1/2}` (super-twisting and PFSM at rho = 1/2) the levels are phase-locked and
-extrapolated (:mod:`.locked_orbit`, first level :data:`~.locked_orbit.LOCKED_STEPS`). For the other
+extrapolated (:mod:`.orbit`, first level :data:`~.orbit.LOCKED_STEPS`). For the other
 controllers (the relay, other rho): Newton runs at N steps per half period (``steps``, default
 :data:`COMPILED_STEPS`), then 2N, ..., each level measured by the kernel over whole periods, until
-every quantity of :data:`~chatter_gym.orbits.levels.QUANTITIES` moves by less than ``divisor * rtol``
-between the last two levels, as for shooting (:func:`~chatter_gym.orbits.levels.error_divisor`: 3
+every quantity of :data:`~chatter_gym.orbits._levels.QUANTITIES` moves by less than ``divisor * rtol``
+between the last two levels, as for shooting (:func:`~chatter_gym.orbits._levels.error_divisor`: 3
 for STA and PFSM, whose levels converge at order ~2.5, not RK4's 4; 15 for the relay), and, for STA
 and PFSM, by less than ``rtol`` when the last level is solved again with the step grid shifted by
-half a step (:func:`.compiled_levels.phase_probe`, as :func:`~chatter_gym.orbits.levels.phase_spread`).
+half a step (:func:`.shooting.phase_probe`, as :func:`~chatter_gym.orbits._levels.phase_spread`).
 
 Without a guess, the starts are the describing-function balances (for super-twisting with
-:math:`\rho = 1/2` from :func:`.sta_start.sta_balance` in numba; else ``harmonic_balance``'s
+:math:`\rho = 1/2` from :func:`chatter_gym.orbits._start.sta_balance` in numba; else ``harmonic_balance``'s
 solutions), and the result is the stable orbit of largest amplitude among those Newton reaches.
+
+``orbit(method="compiled")`` for :math:`|\sigma|^{1/2}` (super-twisting and PFSM at rho = 1/2):
+phase-locked levels (:mod:`.phase_lock`) and Richardson's extrapolation of them (:mod:`.extrapolation`).
+
+Level N (steps per half period) is the discrete orbit whose up marker lies a quarter of the way into
+its step at every level, about a quarter period after the mirror point of its base point (``lock``
+steps, :mod:`.phase_lock`). Its error is then :math:`a h^{3/2} + b h^{5/2} + O(h^3)` (docs/orbits.md),
+and the levels N0, 2 N0, ... are extrapolated with the exponents 3/2 and 5/2 until the estimate of
+every quantity is below ``rtol``: the difference of the last two extrapolants over :math:`2^3 - 1`, a
+bound for a remainder of order 3 or more (studies/orbits/README.md). The period, amplitude, power, first harmonic,
+measured period and the section state are extrapolated; the base point ``state`` is the finest level's
+(it moves with the level by up to a quarter of the first level's step), and the multipliers come from
+the forward-difference Jacobian of the first level's orbit, where the lock keeps the map smooth.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..hb import PeriodicSolution, harmonic_balance, power_constant
-from ..params import Loop, SuperTwisting
-from ..sim.batch import DEFAULT_STATE_BOUND
-from ..sim.controllers import controller_row
-from ..sim.realization import realize
-from .compiled import OK, STATUS_MESSAGES, resolved, section_runs
-from .compiled_levels import core_levels, fd_jacobian, phase_probe
-from .flow import PeriodRecording
-from .levels import (QUANTITIES, converged, depends_on_grid_phase, error_divisor, level_quantities, relative_change,
-                     step_doubling_error)
-from .locked_orbit import LOCKED_STEPS, LockUnsuitable, locked_result, locked_solve, locks_phase
-from .results import OrbitResult
+from ...hb import PeriodicSolution, harmonic_balance, power_constant
+from ...params import Loop, PowerFractional, SuperTwisting
+from ...sim.batch import DEFAULT_STATE_BOUND
+from ...sim.controllers import controller_row
+from ...sim.realization import realize
+from .._levels import converged, depends_on_grid_phase, error_divisor, relative_change, step_doubling_error
+from .._results import OrbitResult
+from .._shooting import NewtonFailed, PeriodRecording, state_guess
+from .._start import quasi_linear_state, sta_balance
+from .floquet import floquet
+from .phase_lock import locked_levels
+from .quantities import QUANTITIES, level_quantities
 from .section import marker_level, section_crossing, time_from_base
-from .dense import floquet
-from .shooting import NewtonFailed, state_guess
-from .sta_start import quasi_linear_state, sta_balance
+from .shooting import OK, STATUS_MESSAGES, SWITCHES, core_levels, fd_jacobian, phase_probe, resolved, section_runs
 
-__all__ = ["compiled_orbit", "compiled_steps", "resolved_steps", "COMPILED_STEPS"]
 
 #: First level: steps per half period (the Newton before it runs at half of them).
 COMPILED_STEPS = 32
-#: c(1/2) of the super-twisting describing function (002 eq. 10), for :func:`.sta_start.sta_balance`
+#: c(1/2) of the super-twisting describing function (002 eq. 10), for :func:`chatter_gym.orbits._start.sta_balance`
 C_HALF = power_constant(0.5)
 #: The first Newton (at half the first level's steps) stops at this relative step: the level after it
 #: moves the orbit by its discretisation error (~1e-5) anyway.
@@ -128,7 +138,7 @@ def _result(loop, controller, p: _Packed, y, mode, N, q, err, J, tau, iters) -> 
 
 def compiled_orbit(loop: Loop, controller, *, guess=None, steps: int | None = None, rtol: float = 1e-10,
                    max_steps: int = 1 << 15) -> OrbitResult:
-    """The symmetric orbit by :mod:`.compiled` shooting (see the module docstring). ``guess``: a
+    """The symmetric orbit by :mod:`.shooting` shooting (see the module docstring). ``guess``: a
     :class:`~chatter_gym.hb.PeriodicSolution`, an :class:`OrbitResult` or ``(z, T, mode)`` (z in the
     loop's balanced coordinates, as ``OrbitResult.state``); None: the balances' stable orbit of
     largest amplitude (:class:`NewtonFailed` if Newton reaches none, or none is stable)."""
@@ -158,7 +168,7 @@ def compiled_orbit(loop: Loop, controller, *, guess=None, steps: int | None = No
 
 
 def resolved_steps(p: _Packed, T: float, steps: int, max_steps: int) -> int:
-    """:func:`.compiled.resolved` for the packed loop ``p``."""
+    """:func:`.shooting.resolved` for the packed loop ``p``."""
     return int(resolved(p.r.A, float(T), int(steps), int(max_steps)))
 
 
@@ -180,3 +190,63 @@ def _from_guess(p: _Packed, guess):
         return quasi_linear_state(p.r.A, p.r.Bu, p.r.C, guess.amplitude, guess.frequency, p.has_v), 1
     z, T, mode = state_guess(guess, p.n + int(p.has_v))
     return np.append(z, T), int(mode)
+
+
+#: First level, in steps per half period (the extrapolation is asymptotic from 16 on: studies/orbits/README.md).
+LOCKED_STEPS = 16
+#: Levels before the first estimate (16 ... 128 by default: the estimate after them is ~3e-7 on the table cases).
+FIRST_LEVELS = 4
+MAXITER = 30
+#: the levels' values (:func:`.phase_lock.locked_levels`' rows): Newton's T, the level quantities, then the
+#: section crossing's time after the mirror point (not extrapolated: the base point moves with the level)
+#: and its state
+_SECTION = 1 + len(QUANTITIES)
+
+
+class LockUnsuitable(NewtonFailed):
+    """The orbit is not one the lock makes a clean series of (more than two switches a period): the
+    caller solves it at unlocked levels instead (:func:`.orbit.compiled_orbit`)."""
+
+
+def locks_phase(controller) -> bool:
+    """Whether the compiled path solves ``controller`` at locked levels: |sigma|^(1/2) without boundary
+    layer, whose error series (exponents :data:`EXPONENTS`) is known (studies/orbits/README.md)."""
+    return isinstance(controller, (SuperTwisting, PowerFractional)) and controller.rho == 0.5
+
+
+def newton_tol(rtol: float) -> float:
+    """Each level's Newton tolerance (relative) for ``rtol``: each level's Newton error enters the
+    extrapolation ~3 times (:func:`.phase_lock.newton_term`)."""
+    return min(max(1e-2 * rtol, 1e-13), 1e-8)
+
+
+def locked_solve(p, controller, y, steps: int, rtol: float, max_steps: int):
+    """The locked levels from the guess y (z on the arc of mode +1, T) until the extrapolation's estimate
+    is below rtol for every quantity, or the next level would pass ``max_steps`` (at least two levels,
+    and :data:`FIRST_LEVELS` where max_steps allows): one numba call. Returns (the levels' rows, their
+    extrapolation, its error by quantity, the finest y, its N, the multipliers and half-period multipliers
+    (from the first level's Jacobian), iterations)."""
+    tol = newton_tol(rtol)
+    y = np.array(y, dtype=float)
+    status, N, iters, rows, value, err, lam, half, _ = locked_levels(p.rows, p.bound, p.n, p.has_v, p.k2, y, steps,
+                                                                     FIRST_LEVELS, rtol, max_steps, tol, MAXITER)
+    if status != OK:
+        kind = LockUnsuitable if status == SWITCHES else NewtonFailed
+        raise kind(f"compiled shooting at {N} steps per half period: {STATUS_MESSAGES[status]}")
+    return rows, value, dict(zip(QUANTITIES, err.tolist())), y, N, (lam, half), iters
+
+
+def locked_result(loop, controller, p, rows, value, err, y, N, multipliers, iters) -> OrbitResult:
+    """The :class:`OrbitResult` of :func:`locked_solve`'s levels."""
+    d = y.size - 1
+    T = float(value[0])
+    lam, half = multipliers
+    z = y[:d].copy()
+    t_sec = time_from_base(float(rows[-1][_SECTION]), float(y[d]))  # the crossing, after the mirror point
+    return OrbitResult(loop=loop, controller=controller, period=T, amplitude=float(value[2]),
+                       power=float(value[3]), first_harmonic=float(value[4]),
+                       multipliers=tuple(lam.tolist()), half_period_multipliers=tuple(half.tolist()),
+                       symmetric=True, state=tuple(z), mode=1, section_state=tuple(value[_SECTION + 1:].tolist()),
+                       section_time=t_sec, steps=N, error=err, newton_iterations=iters,
+                       measured_period=float(value[1]),
+                       recording=PeriodRecording((loop, controller), z, 1, float(y[d]), 2 * N))

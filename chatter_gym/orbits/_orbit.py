@@ -1,21 +1,21 @@
 r""":func:`orbit`: one periodic chattering orbit of the nominal loop, converged in the step size.
 
-The orbit is solved by shooting (:mod:`chatter_gym.orbits.shooting`) at ``steps`` RK4 steps per
+The orbit is solved by shooting (:mod:`chatter_gym.orbits._shooting`) at ``steps`` RK4 steps per
 shooting interval, then again with the steps doubled, until every reported quantity (period,
 amplitude :math:`\sup|\sigma|`, power :math:`\langle\dot\sigma^2\rangle`, first harmonic) moves by less than
 ``divisor * rtol`` relative, and the difference over the divisor is reported as ``error``: 15 for the
 relay, whose levels converge as RK4's :math:`h^4` (Richardson), 3 for super-twisting and PFSM, whose
-levels converge at order ~2.5 only (:func:`~chatter_gym.orbits.levels.error_divisor`). For those two the
+levels converge at order ~2.5 only (:func:`~chatter_gym.orbits._levels.error_divisor`). For those two the
 orbit is also solved again at the last level with the step grid shifted by half a step
-(:func:`~chatter_gym.orbits.levels.phase_spread`): the part of the error that depends on where the grid
+(:func:`~chatter_gym.orbits._levels.phase_spread`): the part of the error that depends on where the grid
 starts on the orbit, which the step doubling cannot see, counts too.
 
 Work per orbit (kernel calls cost more than their steps here, so they are few). The first level is
-a quasi-Newton (:func:`~chatter_gym.orbits.shooting.newton_orbit`: one finite-difference Jacobian at
+a quasi-Newton (:func:`~chatter_gym.orbits._shooting.newton_orbit`: one finite-difference Jacobian at
 the first guess, Broyden updates after it); it is coarse (64 steps per interval by default), and a
 first level where Newton fails is retried with twice the steps. Each level ends in one call at its
 orbit that gives the metrics, a fresh Jacobian and the next level's starting residual, and the next
-level usually needs just that one call (:mod:`chatter_gym.orbits.levels`). The multipliers are the
+level usually needs just that one call (:mod:`chatter_gym.orbits._levels`). The multipliers are the
 finest level's Jacobian's. One more call locates the section state from the kernel's up marker; the
 trajectory is recorded only when ``OrbitResult.trajectory`` is read.
 """
@@ -27,16 +27,14 @@ import math
 import numpy as np
 
 from ..params import FirstOrderSMC, Loop
-from .compiled_orbit import compiled_orbit, compiled_steps
-from .flow import LoopFlow, PeriodRecording
-from .results import OrbitResult
-from .section import marker_level, section_crossing
-from .levels import QUANTITIES, converge, orbit_metrics
-from .dense import floquet
-from .shooting import (DEFAULT_FD_STEP, NewtonFailed, default_symmetric, guess_from_hb, guess_from_simulation,
-                       state_guess)
+from ._compiled.floquet import floquet
+from ._compiled.orbit import compiled_orbit, compiled_steps
+from ._compiled.section import marker_level, section_crossing
+from ._levels import converge
+from ._results import OrbitResult
+from ._shooting import (DEFAULT_FD_STEP, LoopFlow, NewtonFailed, PeriodRecording, default_symmetric, guess_from_hb,
+                        guess_from_simulation, state_guess)
 
-__all__ = ["orbit", "orbit_metrics", "marker_level", "QUANTITIES", "NewtonFailed"]
 
 #: The simulation guess tried first: windows of 5 periods agreeing to 1e-3 (Newton needs no more
 #: where the orbit attracts; the default, 20 periods to 1e-4, is the fallback).
@@ -44,7 +42,7 @@ LOOSE_GUESS = {"periods": 5, "rtol": 1e-3}
 #: Its resolution for the relay (FOSMC): a quarter of the default, 50 steps per estimated period.
 #: RK4's error there (~1e-5) is far below what Newton needs, and the run is most of the orbit's work
 #: where the orbit attracts slowly. Not for STA or PFSM: their discrete orbit depends at 1e-7 to
-#: 1e-6 on where the step grid starts on it (docs/orbits.md, Limits), so a guess from a coarser run
+#: 1e-6 on where the step grid starts on it (docs/orbits.md, "Limits"), so a guess from a coarser run
 #: lands Newton on another phase of the orbit and moves the results by that much.
 RELAY_GUESS_STEPS_PER_PERIOD = 50
 #: Where the simulation guess starts when ``x0`` is not given: sigma = 1.
@@ -101,24 +99,23 @@ def orbit(loop: Loop, controller, *, guess=None, symmetric: bool | None = None, 
         three levels reach 1e-6 and five or six 1e-10; ``"compiled"``: 16 per half period for
         :math:`|\sigma|^{1/2}` (STA, PFSM at rho = 1/2: locked levels), else 32).
     method : ``"shooting"`` (any controller), or ``"exact"`` for a relay (FOSMC without boundary
-        layer; symmetric orbits): the closed form of :mod:`chatter_gym.orbits.relay_exact`, Newton on
+        layer; symmetric orbits): the closed form of :mod:`chatter_gym.orbits._relay`, Newton on
         the half period from the guess's frequency, exact to rounding, no time steps (``steps``,
         ``rtol``, ``max_steps`` and ``fd_step`` do not apply; ``error`` is Newton's last step). With
         neither ``guess`` nor ``x0`` it starts from the relay's describing-function frequencies
-        (:mod:`chatter_gym.orbits.relay_start`) and returns the stable orbit of largest amplitude
+        (:mod:`chatter_gym.orbits._start`) and returns the stable orbit of largest amplitude
         that Newton reaches from them, without a simulation; if none is stable, the simulation from
         ``x0 = 1`` decides, as for shooting. Give ``x0`` for the orbit the loop settles on from there.
         ``"compiled"``: shooting for symmetric orbits without boundary layer, the whole Newton and its
-        levels in one numba call over the kernel (:mod:`chatter_gym.orbits.compiled_orbit`), several
-        times faster than ``"shooting"``. For :math:`|\sigma|^{1/2}` its levels hold the switch at one
+        levels in one numba call over the kernel (:mod:`chatter_gym.orbits._compiled`), faster than
+        ``"shooting"`` (``benchmarks/bench_orbit.py``). For :math:`|\sigma|^{1/2}` its levels hold the switch at one
         place in its step and are extrapolated in :math:`h^{3/2}, h^{5/2}`
-        (:mod:`chatter_gym.orbits.locked_orbit`): the default rtol 1e-10 is reached at 1024-2048 steps
+        (:mod:`chatter_gym.orbits._compiled.phase_lock`): the default rtol 1e-10 is reached at 1024-2048 steps
         per half period, where shooting stops at ``max_steps`` with estimates of ~1e-9; for other controllers it
         has shooting's error estimate (levels and grid phase). Its multipliers come from a
         forward-difference Jacobian: for the locked levels the first level's (within ~2e-4 of
-        shooting's: within 1e-4 on the table loops, tested; up to 2.2e-4 on 32 random ones,
-        ``python -m chatter_gym.orbits.estimate_study``), else the
-        finest's (~1e-5, as shooting's). Without ``guess`` and ``x0`` it starts from the
+        shooting's: within 1e-4 on the table loops, tested; random loops in studies/orbits/README.md),
+        else the finest's (~1e-5, as shooting's). Without ``guess`` and ``x0`` it starts from the
         describing-function balances and returns the stable orbit of largest amplitude that Newton
         reaches from them (:class:`NewtonFailed` if none).
     """
@@ -186,7 +183,7 @@ def _exact(loop, controller, guess, symmetric, x0) -> OrbitResult:
     (a settled one's if that leads to an unstable orbit: as for shooting; near a fold the two orbits'
     half periods differ by less than the first's error)."""
     from ..hb.results import PeriodicSolution
-    from .relay_exact import exact_relay_orbit, is_relay, stable_relay_orbit
+    from ._relay import exact_relay_orbit, is_relay, stable_relay_orbit
 
     if symmetric is False:
         raise ValueError("method='exact' solves symmetric relay orbits only (symmetric must be None or True)")
