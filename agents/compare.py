@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -42,8 +41,7 @@ from chatter_gym.envs.registration import EPISODE_STEPS
 from .provenance import platform_record
 from .rules import rule_summary
 
-__all__ = ["HELDOUT_MU", "HELDOUT_OMEGA", "heldout_conditions", "summarize", "report_summary", "compare",
-           "POLICY_ORDER", "comparison_policies", "TrackingRule"]
+__all__ = ["compare", "heldout_conditions", "summarize", "TrackingRule"]
 
 HELDOUT_MU = (5e-4, 3e-3, 1.5e-2, 6e-2, 0.2)
 HELDOUT_OMEGA = (0.5, 4.0, 12.0, 30.0, 300.0)
@@ -170,10 +168,8 @@ def comparison_policies(model_path: str, env_kwargs: Mapping, *, oracle: bool = 
     elif table:
         from baselines.table import OracleTablePolicy
 
-        if progress:
-            print("[oracle_table] the oracle on the table's training conditions (each search not cached yet "
-                  "takes about as long as one oracle search)", file=sys.stderr, flush=True)
-        pols["oracle_table"] = OracleTablePolicy(kw, cache_dir=cache_dir, protocol=protocol, **ok)
+        # progress: a line and a bar while its searches not cached yet run (in the constructor)
+        pols["oracle_table"] = OracleTablePolicy(kw, cache_dir=cache_dir, protocol=protocol, progress=progress, **ok)
     if progress and "oracle" in pols:
         pols["oracle"].progress = True  # a line and a bar while it searches the conditions not cached
     return pols

@@ -47,15 +47,17 @@ from .oracle_cache import default_cache_dir, read_cached_oracle, write_cached_or
 from .policies import CONSTANT_BASELINES, ConstantActionPolicy, GainRulePolicy, constant_baselines
 from .rollout import check_protocol, episode_rewards, protocol_env, run_episodes, split_env_kwargs
 
-__all__ = ["OracleBudget", "OraclePolicy", "search_oracle", "oracle_request", "compute_oracle", "read_cached_oracle",
-           "write_cached_oracle", "default_cache_dir", "ORACLE_VERSION", "physics_fingerprint", "physics_closure",
-           "installed_modules"]
+__all__ = ["OracleBudget", "OraclePolicy", "search_oracle", "oracle_request", "compute_oracle", "physics_fingerprint",
+           "physics_closure"]
 
 ORACLE_VERSION = 3  # 2: sta_hb_reward among the constant baselines; 3: the scoring protocol in the key
 #: The project's top-level packages (as installed): the oracle's import closure is followed through them.
 PROJECT_PACKAGES = ("chatter_gym", "baselines", "agents")
 #: The module whose import closure is hashed into the cache key.
 ORACLE_MODULE = "baselines.oracle"
+#: Env arguments the search does not depend on, left out of the key: each candidate sets its own
+#: family and absolute actions, and observes nothing (so a residual id shares the absolute id's entries).
+_NOT_KEYED = ("controller", "actions", "observation", "render_mode")
 
 
 def installed_modules(packages=PROJECT_PACKAGES) -> dict[str, Path]:
@@ -268,7 +270,7 @@ def oracle_request(condition: Mapping, *, env_kwargs: Mapping | None = None, see
     budget = budget or OracleBudget()
     if "mu" not in condition or "Omega" not in condition:
         raise ValueError(f"condition must pin mu and Omega, got {dict(condition)!r}")
-    kw = {k: v for k, v in dict(env_kwargs or {}).items() if k not in ("controller", "observation", "render_mode")}
+    kw = {k: v for k, v in dict(env_kwargs or {}).items() if k not in _NOT_KEYED}
     split_env_kwargs(kw)  # validates max_episode_steps early
     pins = _pins(condition)
     payload = _jsonable({"version": ORACLE_VERSION, "physics": physics_fingerprint(),
@@ -306,6 +308,24 @@ def search_oracle(condition: Mapping, *, env_kwargs: Mapping | None = None, seed
     if cache_dir is not False:
         write_cached_oracle(data, cache_dir)
     return data
+
+
+def search_progress(desc: str, n_todo: int, n_conditions: int, budget: OracleBudget, cache_dir, *,
+                    conditions: str = "conditions"):
+    """A line saying how many oracle searches run and a tqdm bar over them, both on stderr, for
+    ``n_todo`` searches of ``n_conditions`` ``conditions``; None, and nothing said, if ``n_todo`` is 0."""
+    if not n_todo:
+        return None
+    import sys
+
+    from tqdm.auto import tqdm
+
+    where = "not cached" if cache_dir is False else f"cached in {cache_dir or default_cache_dir()}"
+    b = budget  # start points, then the local searches, then the finalists and baselines re-scored
+    most = b.grid ** 2 + b.fosmc_grid + b.maxfev + b.fosmc_maxfev + b.finalists + 2 * len(CONSTANT_BASELINES)
+    print(f"[{desc}] searching the best constant gains on {n_todo} of {n_conditions} {conditions} (up to {most} "
+          f"candidates simulated on each; {where} for later runs)", file=sys.stderr, flush=True)
+    return tqdm(total=n_todo, desc=desc, unit="cond", file=sys.stderr)
 
 
 class OraclePolicy(GainRulePolicy):
@@ -381,18 +401,9 @@ class OraclePolicy(GainRulePolicy):
         return len(todo)
 
     def _progress_bar(self, n_todo: int, n_conditions: int):
-        if not (self.progress and n_todo):
+        if not self.progress:
             return None
-        import sys
-
-        from tqdm.auto import tqdm
-
-        where = "not cached" if self.cache_dir is False else f"cached in {self.cache_dir or default_cache_dir()}"
-        b = self.budget  # start points, then the local searches, then the finalists and baselines re-scored
-        most = b.grid ** 2 + b.fosmc_grid + b.maxfev + b.fosmc_maxfev + b.finalists + 2 * len(CONSTANT_BASELINES)
-        print(f"[oracle] searching the best constant gains on {n_todo} of {n_conditions} conditions (up to {most} "
-              f"candidates simulated on each; {where} for later runs)", file=sys.stderr, flush=True)
-        return tqdm(total=n_todo, desc="oracle", unit="cond", file=sys.stderr)
+        return search_progress("oracle", n_todo, n_conditions, self.budget, self.cache_dir)
 
     def for_condition(self, condition: Mapping, **evaluation: Any) -> ConstantActionPolicy:
         r = self.result(condition, **evaluation)

@@ -20,10 +20,11 @@ from typing import Any
 
 import numpy as np
 
-from .oracle import OracleBudget, search_oracle
+from .oracle import OracleBudget, compute_oracle, oracle_request, search_progress
+from .oracle_cache import read_cached_oracle, write_cached_oracle
 from .policies import ConstantActionPolicy, GainRulePolicy, action_map_for
 
-__all__ = ["OracleTablePolicy", "table_conditions", "DEFAULT_TABLE_POINTS", "TABLE_SEED"]
+__all__ = ["OracleTablePolicy", "table_conditions"]
 
 DEFAULT_TABLE_POINTS = 16
 #: Episode seed of the table's searches: not the held-out evaluation's seed (0).
@@ -61,25 +62,47 @@ class OracleTablePolicy(GainRulePolicy):
     seed, n_episodes : int
         Episodes of each search (``seed + e``).
     budget, cache_dir, protocol :
-        Passed to :func:`~baselines.oracle.search_oracle` (cached like the oracle; ``protocol``: the
+        As for :func:`~baselines.oracle.search_oracle` (cached like the oracle; ``protocol``: the
         evaluation's, :data:`~baselines.rollout.PROTOCOLS`).
+    progress : bool
+        While the searches not cached yet run (in the constructor): a line and a tqdm bar on stderr.
     """
 
     needs_conditions = True
 
     def __init__(self, env_kwargs: Mapping | None = None, *, n_points: int = DEFAULT_TABLE_POINTS,
                  seed: int = TABLE_SEED, n_episodes: int = 1, budget: OracleBudget | None = None, cache_dir=None,
-                 name: str = "oracle_table", protocol: str = "family"):
+                 name: str = "oracle_table", protocol: str = "family", progress: bool = False):
         self._env_kwargs = {k: v for k, v in dict(env_kwargs or {}).items() if k not in ("controller", "observation")}
         super().__init__(name, "hybrid", self._env_kwargs)
         from chatter_gym.envs.conditions import DEFAULT_RANGES
 
         self.conditions = table_conditions(self._env_kwargs.get("mu_range", DEFAULT_RANGES["mu"]),
                                            self._env_kwargs.get("Omega_range", DEFAULT_RANGES["Omega"]), n_points)
-        self.entries = [search_oracle(c, env_kwargs=self._env_kwargs, seed=seed, n_episodes=n_episodes,
-                                      budget=budget, cache_dir=cache_dir, protocol=protocol) for c in self.conditions]
+        self.entries = self._search(seed, n_episodes, budget or OracleBudget(), cache_dir, protocol, progress)
         self.log_x = np.array([math.log(c["mu"] * c["Omega"]) for c in self.conditions])
         self._maps = {f: action_map_for(f, self._env_kwargs) for f in ("sta", "fosmc")}
+
+    def _search(self, seed, n_episodes, budget, cache_dir, protocol, progress) -> list[dict]:
+        """:func:`~baselines.oracle.search_oracle` of every grid condition, in order."""
+        requests = [oracle_request(c, env_kwargs=self._env_kwargs, seed=seed, n_episodes=n_episodes, budget=budget,
+                                   protocol=protocol) for c in self.conditions]
+        entries = [None if cache_dir is False else read_cached_oracle(key, cache_dir) for key, _ in requests]
+        n_todo = sum(e is None for e in entries)
+        bar = search_progress(self.name, n_todo, len(entries), budget, cache_dir,
+                              conditions="training conditions of the table") if progress else None
+        try:
+            for i, (key, payload) in enumerate(requests):
+                if entries[i] is None:
+                    entries[i] = compute_oracle(key, payload)
+                    if cache_dir is not False:
+                        write_cached_oracle(entries[i], cache_dir)
+                    if bar is not None:
+                        bar.update()
+        finally:
+            if bar is not None:
+                bar.close()
+        return entries
 
     def family_action(self, x: float) -> tuple[str, np.ndarray]:
         r"""``(family, action in that family)`` at :math:`x = \mu\Delta/\delta`."""

@@ -1,4 +1,4 @@
-"""Issue 10's model-based designs: sta_hb_reward, hb_reward_rule, hb_identify, oracle_table."""
+"""The designs for the env's own reward: sta_hb_reward, hb_reward_rule, hb_identify, oracle_table."""
 
 import math
 
@@ -8,11 +8,12 @@ import pytest
 
 import chatter_gym  # noqa: F401  (registers the env ids)
 from baselines import OracleBudget
-from baselines.identify import HbIdentifyPolicy, estimate_mu
-from baselines.hb_reward import hb_predicted_reward, sta_hb_reward_c1
+from baselines import table as table_mod
+from baselines.identify import HbIdentifyPolicy
 from baselines.model_based import HbRewardRulePolicy
 from baselines.table import OracleTablePolicy, table_conditions
-from chatter_gym.hb import design_sta
+from chatter_gym.hb import design_sta, hb_predicted_reward, sta_hb_reward_c1
+from chatter_gym.hb.identify import estimate_mu
 from chatter_gym.params import FirstOrderSMC, SuperTwisting
 
 CHEAP = OracleBudget(grid=2, fosmc_grid=2, maxfev=0, fosmc_maxfev=0, finalists=1)
@@ -21,7 +22,7 @@ SMALL = {"c2_range": [1.1, 8.0], "m_range": [1.1, 8.0], "mu_range": [1e-3, 1e-2]
 
 
 @pytest.mark.parametrize("w", [(1.0, 1.0), (1.0, 0.5), (0.3, 1.0)])
-def test_sta_hb_reward_is_the_minimiser_of_the_predicted_reward_on_a_dense_scan(w):
+def test_sta_hb_reward_is_the_maximiser_of_the_predicted_reward_on_a_dense_scan(w):
     c1 = sta_hb_reward_c1(*w)
     scan = np.exp(np.linspace(math.log(0.5), math.log(8.0), 20001))
     r = np.array([hb_predicted_reward(SuperTwisting(c, 1.1), 1.0, 1.0, *w) for c in scan])
@@ -36,7 +37,7 @@ def test_sta_hb_reward_is_the_minimiser_of_the_predicted_reward_on_a_dense_scan(
 def test_sta_hb_reward_reduces_to_the_paper_designs_for_one_objective():
     assert sta_hb_reward_c1(1.0, 0.0) == pytest.approx(design_sta(1.0, objective="amplitude").k1_coefficient, rel=1e-6)
     assert sta_hb_reward_c1(0.0, 1.0) == pytest.approx(design_sta(1.0, objective="power").k1_coefficient, rel=1e-6)
-    assert 1.70 < sta_hb_reward_c1(1.0, 1.0) < 1.80  # issue 10: about 1.75 for -ln A - ln P
+    assert 1.70 < sta_hb_reward_c1(1.0, 1.0) < 1.80  # between the two: 1.737 for -ln A - ln P
 
 
 def test_hb_reward_rule_switches_family_at_its_mu_star():
@@ -94,6 +95,22 @@ def test_oracle_table_is_exact_at_its_grid_points(tmp_path):
     with pytest.raises(ValueError, match="n_points"):
         table_conditions((1e-3, 1e-2), (1.0, 10.0), n_points=1)
 
+
+
+def test_oracle_table_says_what_it_searches(tmp_path, monkeypatch, capsys):
+    def fake(key, payload):
+        return {"key": key, **payload, "controller": "sta", "action": [0.0, 0.0], "reward": 0.0}
+
+    monkeypatch.setattr(table_mod, "compute_oracle", fake)
+    OracleTablePolicy(SMALL, n_points=2, budget=CHEAP, cache_dir=tmp_path)
+    assert capsys.readouterr().err == ""  # progress off by default
+    OracleTablePolicy(SMALL, n_points=3, budget=CHEAP, cache_dir=tmp_path, progress=True)
+    err = capsys.readouterr().err
+    # the 3-point grid shares its two end points with the 2-point one: one search left
+    assert "[oracle_table] searching the best constant gains on 1 of 3 training conditions of the table" in err
+    assert str(tmp_path) in err and "oracle_table: 100%" in err and "1/1" in err  # the bar, on stderr
+    OracleTablePolicy(SMALL, n_points=3, budget=CHEAP, cache_dir=tmp_path, progress=True)
+    assert capsys.readouterr().err == ""  # all cached: nothing said
 
 class _Pinned(gym.Wrapper):
     def reset(self, **kwargs):

@@ -6,7 +6,8 @@ import pytest
 
 import baselines.oracle as oracle
 from baselines.oracle import (ORACLE_MODULE, PROJECT_PACKAGES, installed_modules, oracle_request, physics_closure,
-                              physics_fingerprint, read_cached_oracle, write_cached_oracle)
+                              physics_fingerprint)
+from baselines.oracle_cache import read_cached_oracle, write_cached_oracle
 from chatter_gym.numba_cache import project_modules
 
 CONDITION = {"mu": 0.05, "Omega": 1.0}
@@ -159,3 +160,14 @@ def test_prefetch_says_what_it_searches(tmp_path, monkeypatch, capsys):
     assert "oracle: 100%" in err and "1/1" in err  # the bar, on stderr
     assert loud.prefetch(conditions, _Serial()) == 0
     assert capsys.readouterr().err == ""  # nothing to search: nothing said
+
+
+def test_the_action_parametrisation_is_not_in_the_key():
+    """Candidates act with absolute actions in their own family: a residual id's searches are the
+    absolute id's (one cache entry), while an argument the search depends on is keyed."""
+    box = {"c2_range": [1.1, 8.0], "m_range": [1.1, 8.0]}
+    absolute = oracle_request(CONDITION, env_kwargs=box)[0]
+    residual = oracle_request(CONDITION, env_kwargs={**box, "controller": "hybrid", "actions": "residual",
+                                                     "observation": "measured"})[0]
+    assert residual == absolute
+    assert oracle_request(CONDITION, env_kwargs={**box, "m_range": [1.1, 9.0]})[0] != absolute
