@@ -27,8 +27,8 @@ import numpy as np
 
 from .provenance import other_note, platform_status, recorded_status
 
-__all__ = ["SUMMARY_KEYS", "IMPROVEMENT_OVER", "aggregate_files", "aggregate_reports", "run_summary",
-           "stratified_bootstrap_ci", "write_aggregate", "physics_status", "physics_note"]
+__all__ = ["aggregate_files", "aggregate_reports", "write_aggregate", "SUMMARY_KEYS", "stratified_bootstrap_ci",
+           "physics_status", "physics_note"]
 
 _HB = ("sta_hb_amplitude", "sta_hb_power")
 

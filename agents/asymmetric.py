@@ -3,10 +3,10 @@ r"""Asymmetric actor-critic for SB3's PPO: the critic sees privileged state, the
 Pinto, Andrychowicz, Welinder, Zaremba, Abbeel 2018, "Asymmetric actor critic for image-based robot
 learning": a critic used only in training may see state the deployed actor cannot. Here that state
 is the disturbance's phase (the env's ``critic_phase``): at small :math:`\mu\Omega` the phase at
-which an interval starts sets most of its reward's spread between episodes (``python -m
-studies.learned_schedules.reward_noise``: std 1.3-1.4 per decision at :math:`\mu\Omega` = 6e-4 and 1.7e-3,
-against 0.01-0.025 between :math:`c_1` = 1.737 and 2.0; 0.000-0.004 with the phase pinned), which a critic
-blind to it leaves in the actor's advantages.
+which an interval starts sets most of its reward's spread between episodes, far more than a change
+of :math:`c_1` near its optimum does (``python -m studies.learned_schedules.reward_noise`` prints
+both; studies/learned_schedules/README.md), and a critic blind to it leaves that spread in the
+actor's advantages.
 
 :class:`AsymmetricActorCriticPolicy` is SB3's ``ActorCriticPolicy`` with separate feature
 extractors of :class:`agents.features.PrivilegedFeatures`: the actor's zeroes the privileged entries
@@ -21,7 +21,7 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from .config import POLICY_NAMES
 from .features import PrivilegedFeatures
 
-__all__ = ["AsymmetricActorCriticPolicy", "POLICIES", "policy_from_config"]
+__all__ = ["AsymmetricActorCriticPolicy", "POLICIES"]
 
 
 class AsymmetricActorCriticPolicy(ActorCriticPolicy):

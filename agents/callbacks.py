@@ -22,8 +22,7 @@ from chatter_gym.envs.registration import ENV_ID, EPISODE_STEPS
 
 from .rundir import atomic_save_model
 
-__all__ = ["PinnedConditions", "make_pinned_vec_env", "final_timesteps", "TqdmCallback", "AtomicCheckpointCallback",
-           "RunEvalCallback", "PhysicsLogger"]
+__all__ = ["PinnedConditions", "TqdmCallback", "AtomicCheckpointCallback", "RunEvalCallback", "PhysicsLogger"]
 
 
 class PinnedConditions(gym.Wrapper):

@@ -21,8 +21,7 @@ import yaml
 
 from chatter_gym.envs.registration import ENV_ID
 
-__all__ = ["HYPERPARAMS_FILE", "ACTIVATIONS", "MAX_N_ENVS", "deep_merge", "parse_value", "parse_overrides",
-           "validate_config", "load_hyperparams", "policy_kwargs_from_config", "PPO_KEYS"]
+__all__ = ["HYPERPARAMS_FILE", "load_hyperparams", "parse_overrides", "validate_config", "ACTIVATIONS", "LinearSchedule"]
 
 HYPERPARAMS_FILE = Path(__file__).with_name("hyperparams") / "ppo.yml"
 
@@ -166,7 +165,7 @@ def policy_kwargs_from_config(policy_kwargs: Mapping | None) -> dict:
 #: Names usable as ``policy`` in ``ppo.yml``: SB3's own, and :mod:`agents.asymmetric`'s.
 POLICY_NAMES = ("MlpPolicy", "AsymmetricMlpPolicy")
 
-#: Largest number of parallel sub-envs a run may ask for (memory grows with it; 2 cores gain nothing past ~64).
+#: Largest number of parallel sub-envs a run may ask for (memory grows with it).
 MAX_N_ENVS = 1024
 
 # name -> (test, valid range as text); checked on the resolved config before anything is written

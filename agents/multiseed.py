@@ -16,7 +16,7 @@ from pathlib import Path
 
 import yaml
 
-__all__ = ["train_seed_task", "train_seeds", "seed_dir"]
+__all__ = ["train_seeds", "train_seed_task"]
 
 
 def seed_dir(out_dir: str | Path, seed: int) -> Path:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import platform
 from collections.abc import Mapping, Sequence
 
-__all__ = ["platform_record", "platform_status", "platform_note", "recorded_status", "other_note"]
+__all__ = ["platform_record", "platform_status", "platform_note"]
 
 
 def _simd(func: str) -> str:

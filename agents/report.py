@@ -8,8 +8,7 @@ from pathlib import Path
 
 from chatter_gym.designs import HB_C1, K2_FACTOR
 
-__all__ = ["write_markdown", "plot_gains", "summary_lines", "coefficients", "fosmc_coefficient", "HB_C1", "HB_C2",
-           "REFERENCE_TEXT", "EXPLANATION", "HELDOUT_TEXT"]
+__all__ = ["write_markdown", "plot_gains", "summary_lines", "EXPLANATION"]
 
 #: HB-optimal constants of 000 (Remarks 2-3): k1 / sqrt(Delta) for amplitude and power, k2 / Delta.
 HB_C2 = K2_FACTOR

@@ -1,4 +1,4 @@
-r"""The learned schedule against the two reference rules and every model-based design (issue 10).
+r"""The learned schedule against the two reference rules and every model-based design.
 
 The reference designs are paper 000's :math:`\mu^*` rule (``mu_star_rule``) and the complete
 model-based design for the env's own reward (``hb_reward_rule``, :mod:`baselines.model_based`).
@@ -23,7 +23,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-__all__ = ["TOLERANCE", "REFERENCE_RULES", "MODEL_BASED", "AT_LEAST", "rule_summary", "RULE_KEYS"]
+__all__ = ["rule_summary", "RULE_KEYS", "TOLERANCE", "REFERENCE_RULES", "MODEL_BASED"]
 
 TOLERANCE = 0.01
 REFERENCE_RULES = ("mu_star_rule", "hb_reward_rule")

@@ -28,9 +28,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-__all__ = ["RUN_FILES", "atomic_write_text", "atomic_save_model", "saved_timesteps", "latest_checkpoint",
-           "prepare_out_dir", "clear_run", "remove_stale_temporaries", "load_run_config", "check_run", "eval_history",
-           "RunDirError"]
+__all__ = ["RunDirError", "check_run", "RUN_FILES", "latest_checkpoint", "saved_timesteps"]
 
 #: Files and folders a training run writes into its directory.
 RUN_FILES = ("model.zip", "config.yml", "args.yml", "command.txt", "train_time.txt", "checkpoints", "eval", "tb",

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from .report import coefficients, fosmc_coefficient
 
-__all__ = ["plot_schedule", "learned_label", "main"]
+__all__ = ["plot_schedule", "main"]
 
 _STYLE = {"learned": ("o", "C0"), "mu_star_rule": ("s", "C3"), "hb_reward_rule": ("D", "C2"),
           "oracle_table": ("^", "C1"), "oracle": ("x", "k"), "hb_identify": ("v", "C4")}

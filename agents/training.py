@@ -36,8 +36,7 @@ from .rundir import (
     saved_timesteps,
 )
 
-__all__ = ["train", "resolve_config", "load_model", "load_config", "make_training_env", "env_kwargs_of",
-           "simulator_cache_is_cold", "note_if_compiling", "COMPILE_NOTE", "MAYBE_COMPILE_NOTE"]
+__all__ = ["train", "resolve_config", "load_model", "load_config", "make_training_env", "env_kwargs_of"]
 
 #: Printed to stderr before the first env step when the simulator is not compiled yet (numba).
 COMPILE_NOTE = ("compiling the simulator (numba), once for this installation: about 2-3 min on 2 idle cores, "

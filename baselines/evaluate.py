@@ -37,11 +37,10 @@ import numpy as np
 from chatter_gym.hb import fosmc_closed_form, sta_closed_form
 from chatter_gym.validation import check_int
 
-from .report import write_report
 from .rollout import check_protocol, episode_rewards, protocol_env, run_episodes
 from .saved import SavedModelPolicy, infer_family
 
-__all__ = ["default_conditions", "quick_conditions", "evaluate_policies", "write_report", "RECORD_KEYS"]
+__all__ = ["default_conditions", "quick_conditions", "evaluate_policies", "RECORD_KEYS"]
 
 RECORD_KEYS = ("policy", "controller", "set", "mu", "alpha", "Omega", "delta", "Delta", "reward", "reward_std",
                "return", "amplitude", "frequency", "power", "k1", "k2", "M", "sta_fraction", "hb_amplitude",

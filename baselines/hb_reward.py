@@ -1,12 +1,12 @@
-r"""The env's reward as harmonic balance predicts it, and the STA gain that maximises it (issue 10).
+r"""The HB design for the env's own reward, read from env arguments.
 
-The env rewards :math:`r = -w_A\ln(A/A_{ref}) - w_P\ln(P/P_{ref})`. :func:`hb_predicted_reward`
-evaluates it on 000's closed forms (eqs. 12-14 for the relay, 16-18 for the STA) with the env's
-own references; :func:`sta_hb_reward_c1` maximises it over :math:`c_1 = k_1/\sqrt\Delta` at
-:math:`k_2 = 1.1\Delta`: ``sta_hb_reward`` of :func:`baselines.policies.constant_baselines`
-(condition-independent on this loop, 1.737 for :math:`w_A = w_P = 1`). Both are computed in
-:mod:`chatter_gym.hb.reward` (one copy, shared with the env's residual actions); this module
-reads the weights and the box from env arguments.
+The env rewards :math:`r = -w_A\ln(A/A_{ref}) - w_P\ln(P/P_{ref})`;
+:func:`chatter_gym.hb.hb_predicted_reward` evaluates it on 000's closed forms (eqs. 12-14 for the
+relay, 16-18 for the STA) and :func:`chatter_gym.hb.sta_hb_reward_c1` maximises it over
+:math:`c_1 = k_1/\sqrt\Delta` at :math:`k_2 = 1.1\Delta` (condition-independent on this loop,
+1.737 for :math:`w_A = w_P = 1`). This module reads the weights and the :math:`c_1` box from env
+arguments: ``sta_hb_reward`` of :func:`baselines.policies.constant_baselines` and
+:class:`baselines.model_based.HbRewardRulePolicy`.
 """
 
 from __future__ import annotations
@@ -15,11 +15,11 @@ from collections.abc import Mapping
 
 from chatter_gym.designs import K2_FACTOR
 from chatter_gym.envs import EnvConfig
-from chatter_gym.hb.reward import hb_predicted_reward, sta_hb_reward_c1
+from chatter_gym.hb.reward import sta_hb_reward_c1
 
 from .rollout import split_env_kwargs
 
-__all__ = ["reward_weights", "hb_predicted_reward", "sta_hb_reward_c1", "sta_hb_reward_coefficient"]
+__all__ = ["reward_weights", "sta_hb_reward_coefficient"]
 
 
 def reward_weights(env_kwargs: Mapping | None = None) -> tuple[float, float]:

@@ -21,12 +21,12 @@ import numpy as np
 
 from chatter_gym.envs import EnvConfig, unsquash_log
 from chatter_gym.envs.registration import MEASURED_ENV_KWARGS
-from chatter_gym.hb.identify import estimate_mu, relay_frequency_constant
+from chatter_gym.hb.identify import estimate_mu
 
 from .model_based import HbRewardRulePolicy
 from .rollout import split_env_kwargs
 
-__all__ = ["HbIdentifyPolicy", "relay_frequency_constant", "estimate_mu"]
+__all__ = ["HbIdentifyPolicy"]
 
 
 class HbIdentifyPolicy:

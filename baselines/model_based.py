@@ -1,4 +1,4 @@
-r"""Model-based designs for the env's own objective: the HB-predicted reward (issue 10).
+r"""Model-based designs for the env's own objective: the HB-predicted reward.
 
 The env rewards :math:`r = -w_A\ln(A/A_{ref}) - w_P\ln(P/P_{ref})`. Paper 000 designs the STA for
 *amplitude* (Remark 2) or for *power* (Remark 3), and its :math:`\mu^*` rule (Remark 5) picks the
@@ -25,10 +25,10 @@ from typing import Any
 from scipy.optimize import brentq
 
 from chatter_gym.designs import K2_FACTOR, M_FACTOR
-from chatter_gym.hb.reward import hb_reward_rule_picks_sta
+from chatter_gym.hb.reward import hb_predicted_reward, hb_reward_rule_picks_sta
 from chatter_gym.params import FirstOrderSMC, SuperTwisting
 
-from .hb_reward import hb_predicted_reward, reward_weights, sta_hb_reward_coefficient
+from .hb_reward import reward_weights, sta_hb_reward_coefficient
 from .policies import ConstantActionPolicy, GainRulePolicy, action_map_for
 
 __all__ = ["HbRewardRulePolicy"]

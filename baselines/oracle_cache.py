@@ -31,7 +31,7 @@ def read_cached_oracle(key: str, cache_dir=None) -> dict | None:
 
     The cache's own writes are atomic, so a bad entry has an outside cause (a partial copy, a full
     disk, a hand edit): it is reported by path (a ``RuntimeWarning``), ignored and recomputed by
-    the caller (then replaced), never fatal (reliability-findings.md F24)."""
+    the caller (then replaced), never fatal."""
     path = _cache_path(key, cache_dir)
     if not path.exists():
         return None

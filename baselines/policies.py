@@ -51,7 +51,7 @@ from .hb_reward import sta_hb_reward_coefficient
 from .rollout import split_env_kwargs
 
 __all__ = ["Predictor", "GainRulePolicy", "StaPolicy", "FosmcPolicy", "MuStarRulePolicy", "ConstantActionPolicy",
-           "CONSTANT_BASELINES", "constant_baselines", "rule_env_kwargs", "decode_conditions", "action_map_for"]
+           "CONSTANT_BASELINES", "constant_baselines"]
 
 #: The rules whose action does not depend on the condition (:func:`constant_baselines`).
 CONSTANT_BASELINES = ("sta_classical", "sta_hb_amplitude", "sta_hb_power", "fosmc", "sta_hb_reward")
@@ -251,7 +251,7 @@ def constant_baselines(env_kwargs: dict | None = None) -> dict[str, GainRulePoli
         "sta_hb_amplitude": StaPolicy("sta_hb_amplitude", HB_AMPLITUDE_C1, K2_FACTOR, kw),
         "sta_hb_power": StaPolicy("sta_hb_power", HB_POWER_C1, K2_FACTOR, kw),
         "fosmc": FosmcPolicy("fosmc", M_FACTOR, kw),
-        # the HB design for the env's own reward (issue 10)
+        # the HB design for the env's own reward (baselines/hb_reward.py)
         "sta_hb_reward": StaPolicy("sta_hb_reward", sta_hb_reward_coefficient(kw), K2_FACTOR, kw),
     }
 

@@ -22,7 +22,7 @@ def make_baselines(env_kwargs: dict | None = None, *, oracle: bool = True, cache
     out: dict[str, Predictor] = constant_baselines(env_kwargs)
     kw = rule_env_kwargs(env_kwargs)
     out["mu_star_rule"] = MuStarRulePolicy("mu_star_rule", "amplitude", kw)
-    out["hb_reward_rule"] = HbRewardRulePolicy("hb_reward_rule", kw)  # issue 10: the HB design for this reward
+    out["hb_reward_rule"] = HbRewardRulePolicy("hb_reward_rule", kw)  # the HB design for this reward
     if oracle:
         out["oracle"] = OraclePolicy(kw, cache_dir=cache_dir, **oracle_kwargs)
     return out

@@ -14,7 +14,7 @@ from chatter_gym.designs import HB_AMPLITUDE_C1, HB_C1, HB_POWER_C1, K2_FACTOR, 
 from chatter_gym.hb import critical_mu, fosmc_closed_form, sta_closed_form
 from chatter_gym.validation import jsonable
 
-__all__ = ["write_report", "reward_table", "records_table"]
+__all__ = ["write_report", "reward_table"]
 
 _TABLE_COLS = ("policy", "controller", "mu", "Omega", "reward", "amplitude", "hb_amplitude", "power", "hb_power",
                "frequency", "k1", "k2", "M", "sta_fraction", "diverged")

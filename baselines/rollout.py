@@ -11,11 +11,10 @@ from chatter_gym.envs import EPISODE_STEPS, ChatteringVectorEnv
 from chatter_gym.envs.conditions import RESET_OPTIONS
 from chatter_gym.validation import check_int
 
-__all__ = ["DEFAULT_MAX_EPISODE_STEPS", "STEP_KEYS", "PROTOCOLS", "run_episodes", "episode_rewards",
-           "split_env_kwargs", "check_protocol", "protocol_env"]
+__all__ = ["run_episodes", "episode_rewards", "STEP_KEYS", "PROTOCOLS", "protocol_env"]
 
-#: How a policy of family "sta" or "fosmc" is scored. ``"family"`` (issue 5): in its family's env,
-#: so a FOSMC design starts after a FOSMC warm-up. ``"hybrid"`` (issue 10): in the hybrid env, its
+#: How a policy of family "sta" or "fosmc" is scored. ``"family"``: in its family's env,
+#: so a FOSMC design starts after a FOSMC warm-up. ``"hybrid"``: in the hybrid env, its
 #: actions lifted exactly into the hybrid map ([1, a_c1, a_c2, 0], [-1, 0, 0, a_m]), so every
 #: policy, learned or not, starts from the same state after the same (STA) warm-up.
 PROTOCOLS = ("family", "hybrid")

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SavedModelPolicy", "infer_family"]
+__all__ = ["SavedModelPolicy"]
 
 _FAMILY_BY_DIM = {2: "sta", 1: "fosmc", 4: "hybrid"}
 

@@ -1,4 +1,4 @@
-"""Kernel speed, measured side by side in one run (issue 2).
+"""Kernel speed, measured side by side in one run.
 
 Problem: super-twisting (k1 = 1.5 sqrt(10), k2 = 11) on 1/(s (mu s + 1)^2), mu = 0.01, with
 F = sin(10 t). Prints

@@ -1,4 +1,5 @@
-"""Issue 10's comparison keys (tolerance 0.01) and their CI over seeds, on synthetic compare data."""
+"""The comparison's keys against the reference rules (tolerance 0.01) and their CI over seeds, on
+synthetic compare data."""
 
 import json
 

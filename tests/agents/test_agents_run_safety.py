@@ -1,5 +1,6 @@
-"""Run-directory safety of ``train``/``compare`` (reliability-findings.md F20-F23, F25, F26) and the
-physics scalars of ``train --tensorboard``. Each test runs the report's reproduction."""
+"""Run-directory safety of ``train``/``compare`` (a finished run is never overwritten or mixed, a
+checkpoint is complete or absent, a resume appends, user mistakes are clear errors) and the physics
+scalars of ``train --tensorboard``."""
 
 import hashlib
 import os
@@ -32,14 +33,14 @@ def run(tmp_path_factory):
     return out
 
 
-def test_f20_rerun_into_a_finished_run_is_refused_and_changes_nothing(run, capsys):
+def test_rerun_into_a_finished_run_is_refused_and_changes_nothing(run, capsys):
     before = _digest(run)
     rc = main(["train", *TINY_ARGS, "--env-kwargs", "controller:sta", "c2_range:[0.25,8]", "--out", str(run)])
     assert rc == 2 and "--out" in capsys.readouterr().err
     assert _digest(run) == before
 
 
-def test_f20_compare_refuses_a_mixed_directory(run, tmp_path):
+def test_compare_refuses_a_mixed_directory(run, tmp_path):
     mixed = tmp_path / "mixed"
     mixed.mkdir()
     (mixed / "model.zip").write_bytes((run / "model.zip").read_bytes())  # the old hybrid model ...
@@ -55,7 +56,7 @@ def test_f20_compare_refuses_a_mixed_directory(run, tmp_path):
         check_run(mixed)
 
 
-def test_f21_mistyped_resume_is_a_clear_error_before_anything_is_written(run, capsys):
+def test_mistyped_resume_is_a_clear_error_before_anything_is_written(run, capsys):
     before = _digest(run)
     rc = main(["train", "--preset", "quick", "--out", str(run), "--resume",
                str(run / "checkpoints" / "ppo_9999_steps.zip")])
@@ -67,7 +68,7 @@ def test_f21_mistyped_resume_is_a_clear_error_before_anything_is_written(run, ca
     assert _digest(run) == before
 
 
-def test_f22_a_checkpoint_is_complete_or_absent(run, tmp_path, monkeypatch):
+def test_a_checkpoint_is_complete_or_absent(run, tmp_path, monkeypatch):
     from stable_baselines3 import PPO
 
     model = PPO.load(run / "model.zip", device="cpu")
@@ -91,7 +92,7 @@ def test_f22_a_checkpoint_is_complete_or_absent(run, tmp_path, monkeypatch):
         train(out_dir=tmp_path / "r", resume_from=target, **TINY)
 
 
-def test_f23_resume_appends_to_the_evaluation_history(run, tmp_path):
+def test_resume_appends_to_the_evaluation_history(run, tmp_path):
     out = tmp_path / "r"
     train(seed=1, out_dir=out, **TINY)  # evaluations at 128, 256
     # continue from the 128-step checkpoint: the 256 entry is redone, the 128 one kept
@@ -127,7 +128,7 @@ def test_resume_from_a_run_directory_picks_its_newest_checkpoint(tmp_path):
     (["evaluate", "--oracle-cache", "TMP/afile", "--policies", "oracle"], "--oracle-cache"),
     (["evaluate", "--out", "TMP/afile/sub"], "--out"),
 ])
-def test_f25_user_mistakes_are_clear_errors(argv, flag, tmp_path, capsys):
+def test_user_mistakes_are_clear_errors(argv, flag, tmp_path, capsys):
     (tmp_path / "afile").write_text("x")
     argv = [a.replace("TMP", str(tmp_path)) for a in argv]
     if argv[0] == "train" and "--out" not in argv:
@@ -138,7 +139,7 @@ def test_f25_user_mistakes_are_clear_errors(argv, flag, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("text, match", [("- a\n- b\n", "mapping"), ("a: [1,\n", "not valid YAML")])
-def test_f25_compare_names_a_bad_config(tmp_path, text, match, capsys):
+def test_compare_names_a_bad_config(tmp_path, text, match, capsys):
     (tmp_path / "config.yml").write_text(text)
     assert main(["compare", "--model", str(tmp_path), "--no-oracle", "--no-plot"]) == 2
     assert match in capsys.readouterr().err
@@ -150,7 +151,7 @@ def test_f25_compare_names_a_bad_config(tmp_path, text, match, capsys):
     (["--hyperparams", "policy_kwargs.net_arch:[0]"], "net_arch"),
     (["--timesteps", "1000000000", "--n-envs", "1000000"], "n_envs"),
 ])
-def test_f26_training_arguments_out_of_range_are_refused(extra, name, tmp_path, capsys):
+def test_training_arguments_out_of_range_are_refused(extra, name, tmp_path, capsys):
     assert main(["train", "--preset", "tiny", "--out", str(tmp_path / "r"), *extra]) == 2
     err = capsys.readouterr().err
     assert name in err and "must be" in err

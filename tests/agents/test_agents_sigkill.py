@@ -1,4 +1,4 @@
-"""Fault test (issue 11): a training run SIGKILLed at random moments, 5 times, leaves a directory
+"""Fault test: a training run SIGKILLed at random moments, 5 times, leaves a directory
 that ``--resume`` continues and that ``compare`` refuses or scores correctly, never a mixed one."""
 
 import multiprocessing

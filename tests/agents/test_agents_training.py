@@ -48,7 +48,7 @@ def test_load_and_evaluate(run):
     assert model.action_space.shape == (4,)  # the hybrid family of the shipped config
     env = make_pinned_vec_env(COND, seed=0, max_episode_steps=cfg["max_episode_steps"], **cfg["env_kwargs"])
     rewards, lengths = evaluate_policy(model, env, n_eval_episodes=len(COND), return_episode_rewards=True)
-    n = cfg["max_episode_steps"]  # the shipped config's training episodes (10 since issue 10)
+    n = cfg["max_episode_steps"]  # the shipped config's training episodes
     assert lengths == [n, n] and np.all(np.isfinite(rewards))
     again, _ = evaluate_policy(model, env, n_eval_episodes=len(COND), return_episode_rewards=True)
     assert again == rewards  # pinned conditions and seeds: the evaluation is the same experiment

@@ -1,5 +1,5 @@
-"""F24 (reliability-findings.md): a corrupt oracle-cache entry is reported by path, ignored and
-recomputed (then replaced), so one bad file never breaks every later evaluation."""
+"""A corrupt oracle-cache entry is reported by path, ignored and recomputed (then replaced), so one
+bad file never breaks every later evaluation."""
 
 import json
 
@@ -29,7 +29,7 @@ def cached(tmp_path_factory):
 
 
 @pytest.mark.parametrize("how", sorted(CORRUPTIONS))
-def test_f24_corrupt_entry_is_named_ignored_and_recomputed(cached, how):
+def test_a_corrupt_entry_is_named_ignored_and_recomputed(cached, how):
     cache, path, first = cached
     CORRUPTIONS[how](path)
     with pytest.warns(RuntimeWarning, match=str(path.name)) as rec:
@@ -40,7 +40,7 @@ def test_f24_corrupt_entry_is_named_ignored_and_recomputed(cached, how):
     assert not list(cache.glob("*.tmp"))
 
 
-def test_f24_directory_in_place_of_an_entry_is_reported_not_fatal(cached):
+def test_a_directory_in_place_of_an_entry_is_reported_not_fatal(cached):
     cache, path, first = cached
     path.unlink()
     path.mkdir()
@@ -52,7 +52,7 @@ def test_f24_directory_in_place_of_an_entry_is_reported_not_fatal(cached):
         path.rmdir()
 
 
-def test_f24_evaluate_survives_a_corrupt_entry(cached):
+def test_evaluate_survives_a_corrupt_entry(cached):
     from baselines import evaluate_policies, make_baselines
 
     cache, path, first = cached
