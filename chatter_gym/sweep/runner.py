@@ -88,6 +88,6 @@ def run_sweep(spec, out_dir: str | Path, *, executor=None, backend: str = "local
 def _store_oracle(result: dict, cache_dir) -> None:
     data = result.get("oracle_record")
     if data is not None and cache_dir is not False:
-        from baselines.oracle import write_cached_oracle
+        from baselines.oracle_cache import write_cached_oracle
 
         write_cached_oracle(data, cache_dir)
