@@ -41,8 +41,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg as sl
-import scipy.signal as ss
 from numba import njit
 from scipy.optimize import brentq
 
@@ -242,6 +240,9 @@ class _RelayLoop:
         self.span = (float(mags.min()) / self.w0, float(mags.max()) / self.w0) if mags.size else (1.0, 1.0)
         num = np.asarray(W.num) * self.w0 ** np.arange(len(W.num))[::-1]  # W(w0 s~)
         den = np.asarray(W.den) * self.w0 ** np.arange(len(W.den))[::-1]
+        import scipy.linalg as sl  # here: scipy.signal costs ~1 s of import, and only this scan needs it
+        import scipy.signal as ss
+
         A, B, C, _ = ss.tf2ss(num, den)
         A, T = sl.matrix_balance(A, permute=False)  # A = T^-1 A_orig T, so x_orig = T x
         self.A = np.ascontiguousarray(A, dtype=float)

@@ -145,3 +145,20 @@ def test_no_orbit_and_bad_input():
         relay_orbits(((1.0,), (1.0, 1.0, 0.0)), 1.0, -0.1)
     with pytest.raises(ValueError, match="method='exact'"):
         harmonic_balance(Loop.second_order_actuator(0.1), FirstOrderSMC(1.0, boundary_layer=0.1), method="exact")
+
+
+#: The orbit of FOSMC M = 66 on 1/(s (0.1 s + 1)^2) to 20 digits, from the same closed form in 40-digit
+#: arithmetic (mpmath): z0 = M (I + e^{Ah})^{-1} (int_0^h e^{As} ds) B with C z0 = 0 solved for h, the
+#: amplitude at the root of d(sigma)/dt on the half period, the power by adaptive quadrature of
+#: (d sigma/dt)^2 over it (A: the controllable form of 1/(mu s + 1)^2 behind an integrator).
+MP_REFERENCE = {"frequency": 9.7800969081472652637, "amplitude": 4.3448684827994355071,
+                "power": 926.91439001137572892}
+
+
+@pytest.mark.parametrize("quantity", sorted(MP_REFERENCE))
+def test_closed_form_agrees_with_40_digit_arithmetic(quantity):
+    """The double-precision closed form is within 5e-14 (relative) of the 40-digit one: about 200 ulp,
+    the cost of the exponentials' squarings and the power's Van Loan pieces."""
+    (s,) = orbit(0.1).solutions
+    value = {"frequency": s.frequency, "amplitude": s.amplitude, "power": s.power}[quantity]
+    assert abs(value - MP_REFERENCE[quantity]) <= 5e-14 * MP_REFERENCE[quantity]
