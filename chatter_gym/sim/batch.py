@@ -250,7 +250,7 @@ class LoopBatch:
     def sigma(self) -> np.ndarray:
         return np.einsum("ij,ij->i", self.C, self.X[:, :self.n])
     def advance(self, duration, measure_from=0.0, record_every: int = 0, first_harmonic: bool = True,
-                metrics: bool = True):
+                metrics: bool = True, threads: int | None = None):
         """Advance every loop by ``duration`` (rounded to whole steps), measuring from
         ``measure_from`` after the current time. Returns a dict of metric arrays (see
         :func:`~chatter_gym.sim.metrics.chattering_metrics`) and, if ``record_every``, the record
@@ -258,7 +258,9 @@ class LoopBatch:
         ``first_harmonic=False`` skips its projection (``first_harmonic`` and
         ``power_first_harmonic`` are then 0), which saves two trigonometric calls per RK stage.
         ``metrics=False`` returns only ``"diverged"`` (and ``"record"``): for callers that read the
-        end state alone (shooting), the metrics' post-processing is most of a short call's cost."""
+        end state alone (shooting), the metrics' post-processing is most of a short call's cost.
+        ``threads`` asks for up to that many numba threads for this call (default: the rule of
+        :mod:`chatter_gym.sim.threads`, one thread unless asked); the bits are the same either way."""
         duration = _per_loop(duration, self.N)
         ratio = np.where(self.diverged, 0.0, np.maximum(np.rint(duration / self.dt), 0.0))
         if not np.all(ratio <= MAX_STEPS_PER_ADVANCE):  # also NaN: never cast garbage to int64
@@ -274,7 +276,8 @@ class LoopBatch:
                 self.dist, self.t.copy(), self.dt, nsteps, tmeas, self.state_bounds, rec, int(record_every), met,
                 self.nx, bool(first_harmonic))
         # one thread or the pool (:mod:`chatter_gym.sim.threads`; the same bits either way)
-        run_kernel(run_batch_serial, run_batch, args, nsteps, self.ctrl[:, C_K1] > 0, PARALLEL_MIN_STEPS)
+        run_kernel(run_batch_serial, run_batch, args, nsteps, self.ctrl[:, C_K1] > 0, PARALLEL_MIN_STEPS,
+                   threads=threads)
         div = met[:, layout.M_DIVERGED] != 0
         self.t = np.where(div, met[:, layout.M_TDIV], self.t + nsteps * self.dt)
         self.diverged |= div

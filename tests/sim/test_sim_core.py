@@ -13,7 +13,6 @@ from chatter_gym import (Disturbance, FirstOrderSMC, Loop, PowerFractional, Supe
                          simulate_batch)
 from chatter_gym.sim import LoopBatch, realize
 from chatter_gym.sim import batch as batch_mod
-from chatter_gym.sim import threads as threads_mod
 
 CASES = [
     (Loop.second_order_actuator(0.01), SuperTwisting(4.74, 11.0), Disturbance(1.0, 10.0)),
@@ -37,8 +36,7 @@ def test_batch_parallel_and_serial_kernels_agree():
     a = LoopBatch(loops, ctrls, dists)
     b = LoopBatch(loops, ctrls, dists)
     assert int(np.rint(4.0 / a.dt).sum()) >= batch_mod.PARALLEL_MIN_STEPS  # a takes the parallel path
-    with threads_mod.use_threads(2):  # the pool, asked for (one thread by default)
-        ma = a.advance(4.0)
+    ma = a.advance(4.0, threads=2)  # the pool, asked for (one thread by default)
     old = batch_mod.PARALLEL_MIN_STEPS
     batch_mod.PARALLEL_MIN_STEPS = 10 ** 18  # force the serial path
     try:
