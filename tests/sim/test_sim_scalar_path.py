@@ -56,7 +56,7 @@ def _cases(seed):
 
 
 def _run(seed, kernel, monkeypatch):
-    monkeypatch.setattr(batch_mod, "run_kernel", lambda serial, pool, args, *rest: kernel(args))
+    monkeypatch.setattr(batch_mod, "run_kernel", lambda serial, pool, args, *rest, **kw: kernel(args))
     cases, dt_factor = _cases(seed)
     loops, ctrls, dists = (list(c) for c in zip(*cases))
     b = LoopBatch(loops, ctrls, dists, x0=0.02)
