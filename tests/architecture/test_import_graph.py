@@ -93,3 +93,19 @@ def test_every_subcommand_module_lives_in_the_cli_package():
                     and not m.startswith("chatter_gym.cli"))
     assert strays == []
     assert "agents.train" not in MODULES
+
+
+def test_no_library_module_imports_a_study():
+    """studies/ is the laboratory above the library: a study imports the library, never the reverse
+    (import statements at any depth, and module names handed to importlib as strings)."""
+    users = sorted(f"{m}:{line} -> {target}" for m, p in MODULES.items() for target, line, _ in _imports(m, p)
+                   if target == "studies" or target.startswith("studies."))
+    users += sorted(f"{m} (string)" for m, p in MODULES.items() if '"studies.' in p.read_text()
+                    or "'studies." in p.read_text())
+    assert users == []
+
+
+def test_every_study_is_a_folder_with_its_readme():
+    studies = [d for d in (ROOT / "studies").iterdir() if d.is_dir() and (d / "__init__.py").exists()]
+    assert len(studies) >= 3
+    assert [d.name for d in studies if not (d / "README.md").exists()] == []
