@@ -8,23 +8,12 @@ import pytest
 pytest.importorskip("rliable")
 
 
-def _report(path, learned, rule, oracle):
-    conds = [{"mu": 0.01 * (i + 1), "alpha": 1.0, "Omega": 10.0, "set": "between",
-              "policies": {"learned": {"reward": learned[i]}, "mu_star_rule": {"reward": rule[i]},
-                           "hb_reward_rule": {"reward": rule[i]}, "oracle": {"reward": oracle[i]},
-                           "sta_hb_amplitude": {"reward": -5.0}, "sta_hb_power": {"reward": -5.0}}}
-             for i in range(len(rule))]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"model": str(path.parent), "conditions": conds}))
-    return path
-
-
-def test_study_summary_reads_the_seeds_found(tmp_path):
+def test_study_summary_reads_the_seeds_found(tmp_path, compare_report):
     from studies.learned_schedules.study import markdown_summary, summarize_setting
 
     rule, oracle = np.array([1.0, 0.0]), np.array([2.0, 1.0])
     for i, learned in enumerate((np.array([1.5, 0.5]), np.array([1.0, 1.0]), np.array([2.0, 0.0]))):
-        _report(tmp_path / "A" / f"seed_{i}" / "compare" / "compare.json", learned, rule, oracle)
+        compare_report(tmp_path / "A" / f"seed_{i}" / "compare" / "compare.json", learned, rule, oracle)
         (tmp_path / "A" / f"seed_{i}" / "train_time.txt").write_text("1.0 s for 8 steps\n")
     out = summarize_setting("A", tmp_path, reps=100)["compare"]
     assert out["n_runs"] == 3 and set(out["train_time"]) == {"seed_0", "seed_1", "seed_2"}

@@ -1,7 +1,6 @@
 """The comparison's keys against the reference rules (tolerance 0.01) and their CI over seeds, on
 synthetic compare data."""
 
-import json
 
 import numpy as np
 import pytest
@@ -45,23 +44,12 @@ def test_model_based_best_is_per_condition():
     assert rule_summary({"mu_star_rule": np.zeros(2)})["fraction_at_least_mu_star_rule"] is None
 
 
-def _report(path, learned, rule, oracle):
-    conds = [{"mu": 0.01 * (i + 1), "alpha": 1.0, "Omega": 10.0, "set": "between",
-              "policies": {"learned": {"reward": learned[i]}, "mu_star_rule": {"reward": rule[i]},
-                           "hb_reward_rule": {"reward": rule[i]}, "oracle": {"reward": oracle[i]},
-                           "sta_hb_amplitude": {"reward": -5.0}, "sta_hb_power": {"reward": -5.0}}}
-             for i in range(len(rule))]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"model": str(path.parent), "conditions": conds}))
-    return path
-
-
-def test_rule_metrics_over_synthetic_seeds_with_ci(tmp_path):
+def test_rule_metrics_over_synthetic_seeds_with_ci(tmp_path, compare_report):
     from agents.aggregate import aggregate_files
 
     rule, oracle = np.array([1.0, 1.0, 0.0, 2.0]), np.array([2.0, 1.0, 1.0, 2.0])
     seeds = [np.array([1.5, 1.0, 0.5, 2.0]), np.array([1.0, 0.5, 1.0, 2.0]), np.array([2.0, 1.0, 0.0, 1.0])]
-    paths = [_report(tmp_path / f"s{i}" / "compare.json", s, rule, oracle) for i, s in enumerate(seeds)]
+    paths = [compare_report(tmp_path / f"s{i}" / "compare.json", s, rule, oracle) for i, s in enumerate(seeds)]
     s = aggregate_files(paths, reps=300)
     m = s["metrics"]
     # by hand: per-seed fractions 4/4, 3/4, 3/4; shares (0.5+0.5)/2, (0+1)/2, (1+0)/2 (oracle > rule at 0, 2)
@@ -77,6 +65,6 @@ def test_rule_metrics_over_synthetic_seeds_with_ci(tmp_path):
     assert 0.0 <= s["probability_of_improvement"]["hb_reward_rule"] <= 1.0
     assert s["conditions"][0]["learned_min"] == 1.0 and s["conditions"][0]["learned_max"] == 2.0
     # baselines must not depend on the training seed
-    _report(tmp_path / "bad" / "compare.json", seeds[0], rule + 1.0, oracle)
+    compare_report(tmp_path / "bad" / "compare.json", seeds[0], rule + 1.0, oracle)
     with pytest.raises(ValueError, match="differ"):
         aggregate_files([paths[0], tmp_path / "bad" / "compare.json"])
