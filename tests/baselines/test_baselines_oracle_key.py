@@ -127,7 +127,9 @@ def test_a_changed_design_coefficient_is_a_cache_miss(tree, tmp_path, monkeypatc
     monkeypatch.setattr(oracle, "physics_fingerprint", lambda: physics_fingerprint(modules))
     key, payload = oracle_request(CONDITION)
     cache = tmp_path / "cache"
-    write_cached_oracle({"key": key, **payload, "reward": -1.0}, cache)
+    result = {"controller": "sta", "action": [0.0, 0.0], "reward": -1.0, "c1": 1.5, "c2": 1.1, "m": None,
+              "baseline_rewards": {}, "n_evaluations": 1, "seconds": 0.0}  # a complete entry (ORACLE_SCHEMA)
+    write_cached_oracle({"key": key, **payload, **result}, cache)
     assert read_cached_oracle(oracle_request(CONDITION)[0], cache)["reward"] == -1.0  # a hit
     designs = modules["chatter_gym.designs"]
     designs.write_text(designs.read_text() + "\nEXTRA_COEFFICIENT = 1.0001\n")
