@@ -24,16 +24,18 @@ from chatter_gym.validation import check_int
 
 from .config import PPO_KEYS, deep_merge, load_hyperparams, policy_kwargs_from_config, ppo_kwargs_from_config, validate_config
 from .rundir import (
+    RUN_DIRS,
     RunDirError,
     atomic_save_model,
     atomic_write_text,
+    checkpoint_problem,
     clear_run,
     eval_history,
     latest_checkpoint,
     load_run_config,
     prepare_out_dir,
     remove_stale_temporaries,
-    saved_timesteps,
+    write_manifest,
 )
 
 __all__ = ["train", "resolve_config", "load_model", "load_config", "make_training_env", "env_kwargs_of"]
@@ -179,8 +181,9 @@ def _resume_source(resume_from) -> tuple[Path | None, Path | None]:
         return latest_checkpoint(src), src
     if not src.is_file():
         raise RunDirError(f"--resume: no checkpoint at {src} (give a checkpoint .zip or a run directory)")
-    if saved_timesteps(src) is None:
-        raise RunDirError(f"--resume: {src} is not a complete SB3 checkpoint")
+    problem = checkpoint_problem(src)
+    if problem is not None:
+        raise RunDirError(f"--resume: {src} is not a complete SB3 checkpoint: {problem}")
     run = src.parent.parent if src.parent.name == "checkpoints" else None
     return src, run
 
@@ -224,12 +227,26 @@ def _run_config(out: Path | None, src_run: Path | None, *, env_id, preset, times
     return _checked(_resumed_config(saved, deep_merge(saved, over)))
 
 
+def _history(out: Path, src_run: Path | None, checkpoint: Path | None, steps: int) -> dict:
+    """The evaluations a resumed run continues: those of ``out`` (resumed in place), else those of
+    the checkpoint's run up to the checkpoint's step (a checkpoint resumed into a new ``--out``)."""
+    if (out / "eval" / "evaluations.npz").is_file() or (src_run is not None and src_run.resolve() == out.resolve()):
+        return eval_history(out, steps)
+    if src_run is not None:
+        return eval_history(src_run, steps)
+    if checkpoint is not None:
+        print(f"[train] {checkpoint} is not in a run's checkpoints/ folder: the evaluations before it are not "
+              f"known, so this run's evaluation history starts after step {steps}", file=sys.stderr, flush=True)
+    return eval_history(out, steps)
+
+
 def _write_run_files(out: Path, cfg: Mapping, args: Mapping, command: str | None, overwrite: bool) -> None:
-    """The run's own files, each written atomically (after a previous run's files are cleared)."""
-    if overwrite:
-        clear_run(out)
+    """The run's own files, each written atomically (after a previous run's own files are cleared),
+    the manifest first: from then on the directory is marked as a run."""
+    kept = clear_run(out) if overwrite else []
     out.mkdir(parents=True, exist_ok=True)
-    remove_stale_temporaries(out)  # left by a killed process
+    remove_stale_temporaries(out)  # left by a killed process: only the run's own .NAME.PID.tmp
+    write_manifest(out, created_dirs=[*kept, *(d for d in RUN_DIRS if not (out / d).exists())])
     atomic_write_text(out / "config.yml", yaml.safe_dump(dict(cfg), sort_keys=False))
     atomic_write_text(out / "args.yml", yaml.safe_dump(dict(args), sort_keys=False))
     atomic_write_text(out / "command.txt", (command or shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]])) + "\n")
@@ -268,11 +285,15 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
         Either way, a line on stderr says so before the first env step when the simulator is
         compiled then (:func:`simulator_cache_is_cold`).
     resume_from : path or None
-        A checkpoint ``.zip`` or a run directory (its newest complete checkpoint). The run's saved
-        ``config.yml`` is kept (its env id, preset and seed); ``timesteps`` may extend it, any other
-        change raises. Evaluations are appended to ``eval/evaluations.npz``.
+        A checkpoint ``.zip`` or a run directory (its newest checkpoint that loads; a broken one is
+        skipped with a warning naming it). The run's saved ``config.yml`` is kept (its env id,
+        preset and seed); ``timesteps`` may extend it, any other change raises. Evaluations are
+        appended to ``eval/evaluations.npz``; a checkpoint resumed into a new ``out_dir`` brings
+        its run's evaluations up to the checkpoint's step. ``out_dir`` must be that run's
+        directory, or empty or absent.
     overwrite : bool
-        Replace the run in a non-empty ``out_dir`` (its files are removed first).
+        Replace the run in ``out_dir``: its own files are removed first (:func:`agents.rundir.clear_run`;
+        anything else in the directory stays). A non-empty ``out_dir`` that holds no run is refused.
     command : str or None
         Text written to ``command.txt`` (default: this process's command line).
 
@@ -306,7 +327,7 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
     except (AssertionError, ValueError) as e:  # SB3's own checks (spaces of a checkpoint, sizes, ...)
         env.close()
         raise ValueError(f"cannot build the PPO model: {e}") from None
-    history = eval_history(out, model.num_timesteps) if resume_from is not None else None
+    history = _history(out, src_run, checkpoint, model.num_timesteps) if resume_from is not None else None
 
     _write_run_files(out, cfg, args, command, overwrite)  # everything is valid: from here on the run writes
     start = model.num_timesteps
@@ -321,6 +342,7 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
     path = atomic_save_model(model, out / "model.zip")
     # PPO runs whole rollouts (n_steps x n_envs steps), so it may run past the configured total
     atomic_write_text(out / "train_time.txt", f"{time.perf_counter() - t0:.1f} s for {model.num_timesteps - start} steps\n")
+    write_manifest(out)  # now with the checkpoints, evaluations and tensorboard logs written
     env.close()
     return path
 
