@@ -13,14 +13,20 @@ multi-seed ``train`` and ``sweep`` all hand their work to an :class:`Executor` a
 Backends
 --------
 ``"local"`` (default): ``n_jobs == 1`` runs the tasks in this process, in order; ``n_jobs > 1``
-runs them in a ``ProcessPoolExecutor`` of ``n_jobs`` spawned processes.
+runs them in a ``ProcessPoolExecutor`` of ``n_jobs`` spawned processes. A worker ends when its
+driver dies, however it dies (SIGKILL and SIGTERM included): on Linux the kernel kills it
+(``prctl(PR_SET_PDEATHSIG, SIGKILL)``); everywhere, a thread in the worker exits it when its pipe
+from the driver closes. With the workers gone, multiprocessing's resource tracker sees its own
+pipe close and exits too, so nothing holds the caller's stdout/stderr after the driver is killed.
 
 ``"ray"``: every task is a Ray remote function call (``num_cpus=1``, ``max_retries``: a task whose
 worker process dies is resubmitted by Ray). ``address=None`` starts a private local Ray instance
 with ``n_jobs`` CPUs (``ray.init(address="local")``, never someone else's cluster) and stops it at
 :meth:`Executor.close`; ``"auto"`` or ``"ray://host:port"`` joins a running cluster, whose size
 then sets the parallelism, and ships this code to it (Ray ``runtime_env`` ``py_modules``). An
-already initialised Ray (e.g. a test fixture) is used as it is and left running.
+already initialised Ray (e.g. a test fixture) is used as it is and left running. A Ray that does
+not start, or an address where nothing answers within :data:`CONNECT_TIMEOUT` seconds, raises
+:class:`BackendUnavailable`.
 
 Every task in a worker process runs single-threaded (numba and torch set to one thread), so
 ``n_jobs`` tasks share ``n_jobs`` cores without oversubscription; in-process tasks (``n_jobs == 1``)
@@ -38,13 +44,15 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing as mp
 import os
+import socket
 import sys
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from .validation import check_int
 
-__all__ = ["BACKENDS", "Executor", "LocalExecutor", "RayExecutor", "make_executor", "run_single_threaded"]
+__all__ = ["BACKENDS", "BackendUnavailable", "Executor", "LocalExecutor", "RayExecutor", "make_executor", "run_single_threaded"]
 
 BACKENDS = ("local", "ray")
 #: Ray resubmits a task this many times when its worker process dies (system failures only:
@@ -54,6 +62,20 @@ DEFAULT_MAX_RETRIES = 3
 _IN_FLIGHT_PER_WORKER = 4
 #: Object store of a private local Ray instance: results are small (tables, a model of ~1 MB).
 _LOCAL_OBJECT_STORE = 256 * 1024 ** 2
+#: Seconds to wait for a TCP connection to a Ray ``address`` before calling it unreachable (Ray
+#: itself retries a dead address for minutes).
+CONNECT_TIMEOUT = 5.0
+#: The port of a ``ray://host`` address given without one (Ray Client's default).
+_RAY_CLIENT_PORT = 10001
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+class BackendUnavailable(RuntimeError):
+    """The backend could not start (Ray did not come up, or nothing answers at its address).
+
+    Not bad input: the same command may work on a retry, or with ``backend="local"``; the message
+    says so.
+    """
 
 
 def _single_thread() -> None:
@@ -71,6 +93,58 @@ def run_single_threaded(fn: Callable, args: tuple) -> Any:
     """``fn(*args)`` with numba (and torch, if installed) on one thread: the body of every task."""
     _single_thread()
     return fn(*args)
+
+
+def _set_parent_death_signal() -> bool:
+    """Ask Linux to SIGKILL this process when its parent dies; ``False`` where that is unavailable."""
+    import ctypes
+    import signal
+
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):  # not glibc/musl Linux
+        return False
+    prctl.argtypes = [ctypes.c_int, ctypes.c_ulong, ctypes.c_ulong, ctypes.c_ulong, ctypes.c_ulong]
+    prctl.restype = ctypes.c_int
+    return prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+
+
+def _exit_when_closed(lifeline) -> None:
+    """Block on the driver's pipe; it reads EOF only when the driver is gone (it never writes)."""
+    try:
+        lifeline.recv_bytes()
+    except (EOFError, OSError):
+        pass
+    os._exit(1)
+
+
+class _SpawnedFromMainThread:
+    """Pickles as whether the process being spawned is spawned from the main thread.
+
+    The parent-death signal fires when the *thread* that created the worker ends, not the
+    process: a pool whose workers were started from a short-lived thread would lose them with
+    it. ``ProcessPoolExecutor`` pickles a worker's ``initargs`` in the thread that spawns it, so
+    this flag is evaluated there, for each worker.
+    """
+
+    def __reduce__(self):
+        return bool, (threading.current_thread() is threading.main_thread(),)
+
+
+def _init_worker(driver_pid: int, lifeline, kernel_watch: bool) -> None:
+    """Initializer of every local pool worker: end this process when its driver dies.
+
+    ``kernel_watch`` (Linux, spawned from the driver's main thread): the kernel SIGKILLs this
+    process when the driver dies, even while a task holds the GIL in compiled code. The parent
+    may have died before that request; then this process's parent is no longer the driver.
+    Everywhere, a daemon thread exits the process when ``lifeline`` (the read end of a pipe the
+    driver holds open) closes: portable, but it needs the GIL, so a long numba call delays it.
+    """
+    if kernel_watch and sys.platform.startswith("linux"):
+        _set_parent_death_signal()
+    if os.getppid() != driver_pid:  # the driver died before the request above (or before we ran)
+        os._exit(1)
+    threading.Thread(target=_exit_when_closed, args=(lifeline,), name="driver-lifeline", daemon=True).start()
 
 
 class Executor:
@@ -129,6 +203,7 @@ class LocalExecutor(Executor):
         if self.n_jobs > 1:
             _check_spawnable_main()
         self._pool: cf.ProcessPoolExecutor | None = None
+        self._lifeline = self._read_end = None  # the workers' pipe (write, read ends): open while the pool lives
 
     @property
     def n_workers(self) -> int:
@@ -141,7 +216,7 @@ class LocalExecutor(Executor):
                 yield i, fn(*a)
             return
         if self._pool is None:
-            self._pool = cf.ProcessPoolExecutor(self.n_jobs, mp_context=mp.get_context("spawn"))
+            self._pool = self._start_pool()
         futs = {self._pool.submit(run_single_threaded, fn, tuple(a)): i for i, a in enumerate(arg_list)}
         try:
             for f in cf.as_completed(futs):
@@ -150,10 +225,23 @@ class LocalExecutor(Executor):
             for f in futs:
                 f.cancel()  # Ctrl-C or an error: queued tasks never start
 
+    def _start_pool(self) -> cf.ProcessPoolExecutor:
+        ctx = mp.get_context("spawn")
+        read_end, self._lifeline = ctx.Pipe(duplex=False)
+        # each worker gets its own copy of read_end when it is spawned (which may happen at a later
+        # submit), so this process keeps it open as long as the pool, and never reads it
+        self._read_end = read_end
+        return cf.ProcessPoolExecutor(self.n_jobs, mp_context=ctx, initializer=_init_worker,
+                                      initargs=(os.getpid(), read_end, _SpawnedFromMainThread()))
+
     def close(self) -> None:
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+        if self._lifeline is not None:  # after the shutdown: the workers have exited normally
+            self._lifeline.close()
+            self._read_end.close()
+            self._lifeline = None
 
 
 class RayExecutor(Executor):
@@ -171,10 +259,13 @@ class RayExecutor(Executor):
         self._ray, self._owned = ray, False
         if not ray.is_initialized():
             if address is None:
-                ray.init(address="local", num_cpus=_check_jobs(n_jobs or 1), include_dashboard=False,
-                         object_store_memory=_LOCAL_OBJECT_STORE, log_to_driver=False)
+                kwargs = dict(address="local", num_cpus=_check_jobs(n_jobs or 1), include_dashboard=False,
+                              object_store_memory=_LOCAL_OBJECT_STORE)
             else:
-                ray.init(address=_check_address(address), runtime_env=_ship_code_env(), log_to_driver=False)
+                address = _check_address(address)
+                _check_reachable(address)
+                kwargs = dict(address=address, runtime_env=_ship_code_env())
+            _start_ray(ray, **kwargs)
             self._owned = True
         self._remote = ray.remote(num_cpus=1, max_retries=max_retries)(run_single_threaded)
         self._n = max(1, int(ray.cluster_resources().get("CPU", 1)))
@@ -214,6 +305,70 @@ def _check_address(address: str) -> str:
     if address == "auto" or address.startswith("ray://") or ":" in address:
         return address
     raise ValueError(f"address must be 'auto', 'ray://host:port' or 'host:port', got {address!r}")
+
+
+def _unavailable(reason: str) -> BackendUnavailable:
+    return BackendUnavailable(f"Ray did not start ({reason}): retry, or use --backend local")
+
+
+def _start_ray(ray, **kwargs) -> None:
+    """``ray.init(**kwargs)``, its failures as one :class:`BackendUnavailable`.
+
+    Ray reports a failed start with bare ``Exception`` s (e.g. "The current node timed out during
+    startup" on a loaded machine), ``ConnectionError`` or ``RuntimeError``: none is bad input of
+    ours, so every ``Exception`` is caught; Ctrl-C (``KeyboardInterrupt``) is not.
+    """
+    try:
+        ray.init(log_to_driver=False, **kwargs)
+    except Exception as e:
+        lines = [line.strip() for line in str(e).splitlines() if line.strip()]
+        reason = lines[0] if lines else type(e).__name__
+        if len(reason) > 200:
+            reason = reason[:197] + "..."
+        try:  # stop whatever part of a local instance did start
+            ray.shutdown()
+        except Exception:
+            pass
+        raise _unavailable(reason) from e
+
+
+def _host_port(address: str) -> tuple[str, int] | None:
+    """The TCP endpoint of a Ray ``address`` (``None`` for ``"auto"``, which Ray resolves itself)."""
+    if address == "auto":
+        return None
+    rest = address[len("ray://"):] if address.startswith("ray://") else address
+    rest = rest.split("/", 1)[0]
+    host, sep, port = rest.rpartition(":")
+    if not sep or "]" in port:  # "ray://host" or "ray://[::1]": no port given
+        host, port = rest, str(_RAY_CLIENT_PORT)
+    host = host.strip("[]")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(f"address must be 'auto', 'ray://host[:port]' or 'host:port' with a port in 1..65535, "
+                         f"got {address!r}")
+    return host, int(port)
+
+
+def _check_reachable(address: str, timeout: float | None = None) -> None:
+    """Raise :class:`BackendUnavailable` unless something accepts a TCP connection at ``address``
+    within ``timeout`` seconds (default :data:`CONNECT_TIMEOUT`). Ray's own connect retries a
+    dead address for minutes; this bounds the common case of a wrong or stopped cluster.
+
+    >>> _check_reachable("auto")  # resolved by Ray: not checked here
+    >>> _check_reachable("127.0.0.1:1", timeout=1)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    chatter_gym.execution.BackendUnavailable: Ray did not start (nothing answers at 127.0.0.1:1: ...
+    """
+    endpoint = _host_port(address)
+    if endpoint is None:
+        return
+    timeout = CONNECT_TIMEOUT if timeout is None else timeout
+    try:
+        with socket.create_connection(endpoint, timeout=timeout):
+            pass
+    except OSError as e:  # refused, timed out, unknown host, no route
+        why = f"no answer within {timeout:g} s" if isinstance(e, TimeoutError) else (e.strerror or str(e))
+        raise _unavailable(f"nothing answers at {endpoint[0]}:{endpoint[1]}: {why}") from e
 
 
 def _ship_code_env() -> dict:
