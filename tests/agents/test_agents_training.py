@@ -73,7 +73,9 @@ def test_resume_from_checkpoint(run, tmp_path):
     model, _ = load_model(path.parent)
     assert model.num_timesteps == 320  # 128 from the checkpoint + 3 rollouts of 2 envs x 32 steps
     ev = np.load(tmp_path / "resumed" / "eval" / "evaluations.npz")
-    assert list(ev["timesteps"]) == [256]  # the step count continued from 128, not from 0
+    # the source run's evaluation at 128 is carried into the new --out, then the step count continues from 128
+    assert list(ev["timesteps"]) == [128, 256]
+    np.testing.assert_array_equal(ev["results"][0], np.load(out / "eval" / "evaluations.npz")["results"][0])
 
 
 def test_cli_train(tmp_path, capsys):
