@@ -31,13 +31,14 @@ import json
 import os
 import pickle
 import re
-import warnings
 import zipfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 import numpy as np
 import yaml
+
+from chatter_gym.records import Field, Schema, read_json_record, read_record, warn_bad_entry
 
 __all__ = ["RunDirError", "check_run", "RUN_FILES", "MANIFEST", "latest_checkpoint", "saved_timesteps",
            "checkpoint_problem", "holds_run", "run_files", "run_temporaries", "read_manifest", "write_manifest"]
@@ -64,6 +65,9 @@ _OUTPUT = re.compile(r"model\.zip|config\.yml|args\.yml|command\.txt|train_time\
 _TEMPORARY = re.compile(r"(?P<dir>(?:checkpoints/|eval/)?)\.(?P<name>[^/]+)\.\d+\.tmp")
 _EVAL_TEMPORARY = re.compile(r"eval/\.evaluations\.\d+\.tmp\.npz")
 _CHECKPOINT = re.compile(r"^ppo_(\d+)_steps\.zip$")
+_MANIFEST_SCHEMA = Schema("run directory", {"chatter_gym_run": Field(int), "files": Field(list, items=Field(str)),
+                                            "dirs": Field(list, items=Field(str))},
+                          remedy="reading the directory by its file names; the next run rewrites it")
 
 
 class RunDirError(ValueError):
@@ -157,7 +161,7 @@ def latest_checkpoint(run_dir: str | Path) -> Path | None:
         problem = checkpoint_problem(p)
         if problem is None:
             return p
-        warnings.warn(f"{p}: {problem}; skipped, resuming from an older checkpoint", RuntimeWarning, stacklevel=2)
+        warn_bad_entry("checkpoint", p, problem, remedy="skipping it, trying an older checkpoint")
     return None
 
 
@@ -211,22 +215,13 @@ def read_manifest(out: str | Path) -> dict | None:
 
     Only entries a run can own are kept (a name in :data:`RUN_DIRS`, a file named by
     :data:`OUTPUT_GLOBS`), so a manifest edited by hand cannot make ``--overwrite`` remove anything
-    else. An unreadable manifest gets a warning naming it and is read as absent (the run rewrites it).
+    else. An unreadable or malformed manifest gets one warning naming it (:mod:`chatter_gym.records`)
+    and is read as absent (the run rewrites it).
     """
-    path = Path(out, MANIFEST)
-    if not path.is_file():
+    data = read_json_record(Path(out, MANIFEST), _MANIFEST_SCHEMA)
+    if data is None:
         return None
-    try:
-        data = json.loads(path.read_text())
-        if not isinstance(data, Mapping) or not isinstance(data.get("files"), list) \
-                or not isinstance(data.get("dirs"), list):
-            raise ValueError("expected a JSON object with lists 'files' and 'dirs'")
-    except (OSError, UnicodeDecodeError, ValueError) as e:
-        warnings.warn(f"{path}: unreadable manifest ({e.__class__.__name__}: {e}); ignored and rewritten by the "
-                      "next run", RuntimeWarning, stacklevel=2)
-        return None
-    return {"files": [f for f in data["files"] if isinstance(f, str) and _OUTPUT.fullmatch(f)],
-            "dirs": [d for d in data["dirs"] if d in RUN_DIRS]}
+    return {"files": [f for f in data["files"] if _OUTPUT.fullmatch(f)], "dirs": [d for d in data["dirs"] if d in RUN_DIRS]}
 
 
 def write_manifest(out: str | Path, created_dirs=()) -> Path:
@@ -371,19 +366,33 @@ def check_run(run_dir: str | Path) -> dict:
     return cfg
 
 
+def _evaluations(data: bytes) -> dict[str, np.ndarray]:
+    """The arrays of an ``evaluations.npz``, checked to belong together (else a ValueError saying why)."""
+    with np.load(io.BytesIO(data)) as ev:
+        arrays = {k: np.asarray(ev[k]) for k in ("timesteps", "results", "ep_lengths")}
+    n = arrays["timesteps"].shape
+    if arrays["timesteps"].size == 0:
+        return {k: np.zeros((0,) if k == "timesteps" else (0, 0), dtype=int) for k in arrays}
+    if len(n) != 1 or not np.issubdtype(arrays["timesteps"].dtype, np.integer):
+        raise ValueError(f"timesteps must be a 1-D integer array, got shape {n} of {arrays['timesteps'].dtype}")
+    for k in ("results", "ep_lengths"):
+        if arrays[k].ndim != 2 or arrays[k].shape[0] != n[0]:
+            raise ValueError(f"{k} must have one row per timestep ({n[0]}), got shape {arrays[k].shape}")
+    if not np.all(np.isfinite(arrays["results"])):
+        raise ValueError("results holds NaN or infinite rewards")
+    return arrays
+
+
 def eval_history(run_dir: str | Path, up_to: int) -> dict[str, list]:
-    """The saved evaluations of a run with timesteps <= ``up_to`` (what a resume continues from)."""
+    """The saved evaluations of a run with timesteps <= ``up_to`` (what a resume continues from).
+
+    An unreadable or inconsistent ``eval/evaluations.npz`` gets one warning naming it
+    (:mod:`chatter_gym.records`) and the history restarts empty (the run rewrites the file).
+    """
     path = Path(run_dir, "eval", "evaluations.npz")
-    out = {"timesteps": [], "results": [], "ep_lengths": []}
-    if not path.is_file():
-        return out
-    try:
-        with np.load(path) as ev:
-            keep = np.asarray(ev["timesteps"]) <= up_to
-            for k in out:
-                out[k] = [x.tolist() if hasattr(x, "tolist") else x for x in np.asarray(ev[k])[keep]]
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile) as e:
-        warnings.warn(f"{path}: unreadable ({e.__class__.__name__}: {e}); the evaluation history restarts here",
-                      RuntimeWarning, stacklevel=2)
+    arrays = read_record(path, _evaluations, store="run directory",
+                         remedy="the evaluation history restarts here", stacklevel=3)
+    if arrays is None:
         return {"timesteps": [], "results": [], "ep_lengths": []}
-    return out
+    keep = arrays["timesteps"] <= up_to
+    return {k: [x.tolist() for x in a[keep]] for k, a in arrays.items()}

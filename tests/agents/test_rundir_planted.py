@@ -17,6 +17,7 @@ from agents.rundir import (
     RunDirError,
     checkpoint_problem,
     clear_run,
+    eval_history,
     is_run_temporary,
     latest_checkpoint,
     prepare_out_dir,
@@ -78,7 +79,8 @@ def test_overwrite_removes_only_the_runs_own_files(tmp_path):
     out = tmp_path / "run"
     _plant(out, RUN_OUTPUT, b"run ")
     _plant(out, RUN_TEMPORARIES, b"partial ")
-    (out / MANIFEST).write_text(json.dumps({"files": ["model.zip"], "dirs": ["checkpoints", "eval", "tb", "compare"]}))
+    (out / MANIFEST).write_text(json.dumps({"chatter_gym_run": 1, "files": ["model.zip"],
+                                            "dirs": ["checkpoints", "eval", "tb", "compare"]}))
     _plant(out, USER_FILES)
     _plant(tmp_path, ["beside.txt", ".beside.tmp"])  # around the output, too
     assert prepare_out_dir(out, resume=False, overwrite=True) == out
@@ -97,7 +99,7 @@ def test_a_run_created_folder_goes_when_empty_and_a_users_empty_folder_stays(tmp
     out = tmp_path / "run"
     _plant(out, ("model.zip", "config.yml", "checkpoints/ppo_8_steps.zip", "eval/evaluations.npz"), b"run ")
     (out / "compare").mkdir()  # the user's empty folder, there before the run (not in the manifest)
-    (out / MANIFEST).write_text(json.dumps({"files": [], "dirs": ["checkpoints", "eval"]}))
+    (out / MANIFEST).write_text(json.dumps({"chatter_gym_run": 1, "files": [], "dirs": ["checkpoints", "eval"]}))
     assert clear_run(out) == []
     assert sorted(p.name for p in out.iterdir()) == ["compare"]
 
@@ -149,13 +151,14 @@ def test_only_the_projects_own_temporaries_are_temporaries(rel, ours, tmp_path):
 def test_a_hand_edited_manifest_cannot_widen_what_is_removed(tmp_path):
     out = tmp_path / "run"
     _plant(out, ("config.yml", "notes.txt"))
-    (out / MANIFEST).write_text(json.dumps({"files": ["notes.txt", "../x", "/etc/passwd", "config.yml"],
+    (out / MANIFEST).write_text(json.dumps({"chatter_gym_run": 1,
+                                            "files": ["notes.txt", "../x", "/etc/passwd", "config.yml"],
                                             "dirs": ["deep", "..", "eval"]}))
     assert read_manifest(out) == {"files": ["config.yml"], "dirs": ["eval"]}
     clear_run(out)
     assert (out / "notes.txt").is_file() and not (out / "config.yml").exists()
     (out / MANIFEST).write_text("{not json")
-    with pytest.warns(RuntimeWarning, match=r"run\.json: unreadable manifest"):
+    with pytest.warns(RuntimeWarning, match=r"run directory: ignoring the corrupt entry .*run\.json"):
         assert read_manifest(out) is None
 
 
@@ -184,7 +187,27 @@ def test_a_checkpoint_with_garbage_inside_a_valid_zip_is_skipped_like_a_torn_one
     messages = [str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)]
     assert len(messages) == 2
     assert str(torn) in messages[0] and "torn" in messages[0]
-    assert str(garbage) in messages[1] and "policy.pth" in messages[1] and "skipped" in messages[1]
+    assert str(garbage) in messages[1] and "policy.pth" in messages[1] and "skipping it" in messages[1]
+
+
+def test_a_bad_evaluation_history_is_named_and_restarts(tmp_path):
+    path = tmp_path / "eval" / "evaluations.npz"
+    path.parent.mkdir()
+    np.savez(path, timesteps=np.array([128, 256, 384]), results=np.arange(6.0).reshape(3, 2),
+             ep_lengths=np.full((3, 2), 50))
+    assert eval_history(tmp_path, 256) == {"timesteps": [128, 256], "results": [[0.0, 1.0], [2.0, 3.0]],
+                                           "ep_lengths": [[50, 50], [50, 50]]}
+    for bad, why in ((dict(timesteps=np.array([128, 256]), results=np.zeros((3, 2)), ep_lengths=np.zeros((2, 2))),
+                      "one row per timestep"),
+                     (dict(timesteps=np.array([128]), results=np.array([[np.nan]]), ep_lengths=np.ones((1, 1))),
+                      "NaN"),
+                     (None, "BadZipFile|ValueError|OSError")):
+        if bad is None:
+            path.write_bytes(b"PK\x03\x04 torn")
+        else:
+            np.savez(path, **bad)
+        with pytest.warns(RuntimeWarning, match=rf"run directory: ignoring the corrupt entry .*evaluations\.npz .*({why})"):
+            assert eval_history(tmp_path, 10**6) == {"timesteps": [], "results": [], "ep_lengths": []}
 
 
 # ---- one real training run, then resumes of it ---------------------------------------------------
@@ -229,7 +252,7 @@ def test_resume_in_place_keeps_planted_files_and_skips_a_garbage_checkpoint(run,
     _with_garbage_policy(out / "checkpoints" / "ppo_256_steps.zip")
     _plant(out, USER_FILES)
     _plant(out, RUN_TEMPORARIES, b"partial ")
-    with pytest.warns(RuntimeWarning, match=r"ppo_256_steps\.zip: its policy\.pth does not load"):
+    with pytest.warns(RuntimeWarning, match=r"ppo_256_steps\.zip \(its policy\.pth does not load"):
         train(out_dir=out, resume_from=out, timesteps=256)  # from 128, the garbage 256 is redone
     _assert_user_files_intact(out)
     assert not any((out / name).exists() for name in RUN_TEMPORARIES)
