@@ -204,9 +204,10 @@ class Schema:
 
 def warn_bad_entry(store: str, path: str | Path, why: str, *, line: int | None = None,
                    remedy: str = "recomputing it", stacklevel: int = 2) -> None:
-    """The one warning of a bad entry: ``STORE: ignoring the corrupt entry PATH[:LINE] (WHY); REMEDY``.
+    """The one warning of a bad entry: ``STORE: ignoring the corrupt entry PATH[, line N] (WHY); REMEDY``.
 
-    ``stacklevel`` counts from the caller of this function (2: the line that called it)."""
+    ``stacklevel`` is ``warnings.warn``'s, counted from the function calling this one (1: that
+    function's line, 2: its caller's)."""
     where = f"{path}" if line is None else f"{path}, line {line}"
     warnings.warn(f"{store}: ignoring the corrupt entry {where} ({why}); {remedy}", RuntimeWarning,
                   stacklevel=stacklevel + 1)
@@ -217,20 +218,21 @@ def _reason(e: BaseException) -> str:
 
 
 def read_record(path: str | Path, parse: Callable[[bytes], Any], schema: Schema | None = None, *,
-                store: str | None = None, key: Any = None, key_field: str = "key", stacklevel: int = 2) -> Any:
+                store: str | None = None, remedy: str | None = None, key: Any = None, key_field: str = "key",
+                stacklevel: int = 2) -> Any:
     """``parse(bytes of path)`` checked against ``schema``, or None: absent (silently) or bad (one warning).
 
     Bad: a directory (or anything but a regular file) at ``path``, unreadable, ``parse`` raising
     anything (a loader's error class is the reason shown: json, yaml, zip, torch all differ), the
-    schema refusing the value, or ``value[key_field] != key`` when ``key`` is given. ``store``
-    names the store in the warning (default ``schema.store``).
+    schema refusing the value, or ``value[key_field] != key`` when ``key`` is given. ``store`` and
+    ``remedy`` start and end the warning (default: the schema's, else "store" and "recomputing it").
 
     >>> read_record("/nonexistent/entry.json", json.loads) is None
     True
     """
     path = Path(path)
     store = store or (schema.store if schema is not None else "store")
-    remedy = schema.remedy if schema is not None else "recomputing it"
+    remedy = remedy or (schema.remedy if schema is not None else "recomputing it")
     if not os.path.lexists(path):
         return None
     try:
@@ -246,7 +248,7 @@ def read_record(path: str | Path, parse: Callable[[bytes], Any], schema: Schema 
             why = None if got == key else f"field {key_field!r} is {_show(got)}, expected {key!r}"
         if why is None:
             return value
-    warn_bad_entry(store, path, why, remedy=remedy, stacklevel=stacklevel + 1)
+    warn_bad_entry(store, path, why, remedy=remedy, stacklevel=stacklevel)
     return None
 
 
@@ -300,7 +302,7 @@ def scan_jsonl(path: str | Path, schema: Schema, *, stacklevel: int = 2) -> Json
             raise IsADirectoryError(f"{path} is a directory" if path.is_dir() else f"{path} is not a regular file")
         data = path.read_bytes()
     except OSError as e:
-        warn_bad_entry(schema.store, path, _reason(e), remedy=schema.remedy, stacklevel=stacklevel + 1)
+        warn_bad_entry(schema.store, path, _reason(e), remedy=schema.remedy, stacklevel=stacklevel)
         return scan
     # split on b"\n" only (as the writers end lines), so a stray b"\r" stays inside its line
     lines = [part + b"\n" for part in data.split(b"\n")]
@@ -309,7 +311,7 @@ def scan_jsonl(path: str | Path, schema: Schema, *, stacklevel: int = 2) -> Json
         if not line.endswith(b"\n"):
             scan.torn = True
             warn_bad_entry(schema.store, path, "the last line has no end: a write was cut short", line=number,
-                           remedy=schema.remedy, stacklevel=stacklevel + 1)
+                           remedy=schema.remedy, stacklevel=stacklevel)
             break
         try:
             rec = json.loads(line)
@@ -319,7 +321,7 @@ def scan_jsonl(path: str | Path, schema: Schema, *, stacklevel: int = 2) -> Json
             why = schema.problem(rec)
         if why:
             scan.n_bad += 1
-            warn_bad_entry(schema.store, path, why, line=number, remedy=schema.remedy, stacklevel=stacklevel + 1)
+            warn_bad_entry(schema.store, path, why, line=number, remedy=schema.remedy, stacklevel=stacklevel)
             continue
         scan.records.append(rec)
         scan.lines.append(line)

@@ -7,6 +7,13 @@ line leaves at most one truncated last line, which :func:`read_log` ignores (so 
 simply computed again); a key that occurs twice (two drivers on one directory) counts once, the
 first line winning. Nothing else is state: the table is a function of the spec and the log.
 
+Every line is read through :func:`chatter_gym.records.scan_jsonl` against :data:`LOG_SCHEMA`: a
+line that is not a record of a finished task (not JSON, ``"result": 5``, ``"key": [1]``, a torn
+last line) is one ``RuntimeWarning`` naming the file and line, and is skipped, so that task is
+computed again; :class:`ResultLog` rewrites the log without such lines (atomically) before it
+appends. A directory in place of the log or the table is a ``ValueError`` naming it, before any
+task runs (it is not ours to delete).
+
 ``OUT/results.csv`` and ``OUT/results.json`` (the table: one row per finished task of the spec,
 in the spec's order, columns = study, key, the point's parameters, then results) are rewritten
 atomically (temporary file + rename) from the log.
@@ -20,29 +27,29 @@ import os
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
+from ..records import Field, Schema, check_file_path, scan_jsonl
 from ..validation import jsonable
 
 __all__ = ["ResultLog", "read_log", "table_rows", "write_table"]
 
 LOG_NAME, CSV_NAME, JSON_NAME = "results.jsonl", "results.csv", "results.json"
 
+#: One line of the log: ``key`` and ``result`` are what the table needs; the rest, if present,
+#: must be what :func:`~chatter_gym.sweep.runner.run_sweep` writes. (Not in ``__all__``: a
+#: Schema instance, whose ``__module__`` is chatter_gym.records.)
+LOG_SCHEMA = Schema("sweep log", {
+    "key": Field(str), "result": Field(dict), "study": Field(str, required=False),
+    "index": Field(int, required=False), "params": Field(dict, required=False),
+    "seconds": Field(float, required=False),
+}, remedy="that task is computed again")
+
 
 def read_log(path: str | Path) -> dict[str, dict]:
-    """Finished tasks by key (first occurrence wins; unreadable or truncated lines skipped)."""
-    path = Path(path)
+    """Finished tasks by key (first occurrence wins; a bad or truncated line: a warning naming the
+    file and line, then skipped, so its task counts as not finished)."""
     out: dict[str, dict] = {}
-    if not path.exists():
-        return out
-    with path.open("rb") as f:
-        for line in f:
-            if not line.endswith(b"\n"):
-                break  # a truncated last line: the task did not finish being recorded
-            try:
-                rec = json.loads(line)
-            except ValueError:
-                continue
-            if isinstance(rec, dict) and "key" in rec and "result" in rec:
-                out.setdefault(rec["key"], rec)
+    for rec in scan_jsonl(path, LOG_SCHEMA, stacklevel=2).records:
+        out.setdefault(rec["key"], rec)
     return out
 
 
@@ -51,19 +58,27 @@ class ResultLog:
 
     def __init__(self, out_dir: str | Path):
         self.dir = Path(out_dir)
-        self.dir.mkdir(parents=True, exist_ok=True)
+        try:
+            self.dir.mkdir(parents=True, exist_ok=True)
+        except OSError as e:  # a file in its place or on its path, no permission
+            raise ValueError(f"sweep output directory {self.dir}: cannot create it ({e.__class__.__name__}: {e})") from e
         self.path = self.dir / LOG_NAME
+        for name, what in ((LOG_NAME, "the sweep's log"), (CSV_NAME, "the sweep's table"),
+                           (JSON_NAME, "the sweep's table")):
+            check_file_path(self.dir / name, what)
+        self._fd = None
         self._repair()
         self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
 
     def _repair(self) -> None:
-        """Cut a truncated last line (a driver killed mid-write) so that new lines start clean."""
-        if not self.path.exists() or self.path.stat().st_size == 0:
-            return
-        data = self.path.read_bytes()
-        if not data.endswith(b"\n"):
-            with self.path.open("r+b") as f:
-                f.truncate(data.rfind(b"\n") + 1)
+        """Rewrite the log without its bad lines (a torn last line of a driver killed mid-write, a
+        hand edit), so that new lines start clean and each bad line is reported once, not on every run.
+
+        Atomic (temporary file + rename). A second driver appending to the same log at that moment
+        would append to the replaced file: its lines are lost and its tasks simply computed again."""
+        scan = scan_jsonl(self.path, LOG_SCHEMA, stacklevel=4)
+        if not scan.clean:
+            _atomic_write_bytes(self.path, b"".join(scan.lines))
 
     def append(self, record: Mapping) -> None:
         line = (json.dumps(jsonable(record), allow_nan=False, sort_keys=True) + "\n").encode()
@@ -94,10 +109,18 @@ def table_rows(spec, done: Mapping[str, dict]) -> list[dict]:
     return rows
 
 
-def _atomic_write(path: Path, text: str) -> None:
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
+    try:
+        tmp.write_bytes(data)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    check_file_path(path, "the sweep's table")  # a directory there: an error naming it, not IsADirectoryError
+    _atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def _csv_text(rows: Iterable[Mapping], columns: list[str]) -> str:
