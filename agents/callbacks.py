@@ -162,36 +162,60 @@ class RunEvalCallback(EvalCallback):
 
 
 class PhysicsLogger(BaseCallback):
-    """Per rollout, the physics behind the reward, logged beside SB3's scalars (``physics/...``).
+    """Per rollout, the physics behind the reward and the gains applied, beside SB3's scalars.
 
-    Means over every env step of the rollout: ``amplitude_ratio`` (A/A_ref) and ``power_ratio``
-    (P/P_ref) over the steps that did not diverge, ``sta_fraction`` (share of steps that used the
-    STA), ``reward_amplitude`` and ``reward_power`` (the two reward terms) and ``divergence_rate``.
+    Means over every env step of the rollout. ``physics/``: ``amplitude_ratio`` (A/A_ref) and
+    ``power_ratio`` (P/P_ref) over the steps that did not diverge, ``sta_fraction`` (share of steps
+    that used the STA), ``reward_amplitude`` and ``reward_power`` (the two reward terms) and
+    ``divergence_rate``. ``gains/``: the gains applied (``info["k1"]``, ``["k2"]``, ``["M"]``), each
+    over the steps of the family it belongs to (``k1``, ``k2`` over the STA's steps, ``M`` over the
+    FOSMC's: the env reports 0 for the other family's gains), and the same gains scaled as the
+    action space scales them, ``c1 = k1 / sqrt(Delta)``, ``c2 = k2 / Delta``, ``m = M / delta``
+    (comparable across conditions, whose raw gains span decades). A tag with no step in a rollout
+    (``M`` when only the STA ran) is not written for it.
     """
 
     _KEYS = ("amplitude_ratio", "power_ratio", "sta_fraction", "reward_amplitude", "reward_power",
              "divergence_rate")
+    _GAINS = ("k1", "k2", "M", "c1", "c2", "m")
 
     def __init__(self):
         super().__init__()
-        self._acc: dict[str, list[float]] = {k: [] for k in self._KEYS}
+        self._reset()
+
+    def _reset(self) -> None:
+        self._acc: dict[str, list[float]] = {f"physics/{k}": [] for k in self._KEYS}
+        self._acc.update({f"gains/{k}": [] for k in self._GAINS})
 
     def _on_step(self) -> bool:
+        acc = self._acc
         for info in self.locals.get("infos", ()):
             if "A_ref" not in info:
                 continue
-            diverged = bool(info.get("diverged", False))
-            self._acc["divergence_rate"].append(float(diverged))
-            self._acc["sta_fraction"].append(float(bool(info.get("sta", False))))
-            self._acc["reward_amplitude"].append(float(info["reward_amplitude"]))
-            self._acc["reward_power"].append(float(info["reward_power"]))
+            diverged, sta = bool(info.get("diverged", False)), bool(info.get("sta", False))
+            acc["physics/divergence_rate"].append(float(diverged))
+            acc["physics/sta_fraction"].append(float(sta))
+            acc["physics/reward_amplitude"].append(float(info["reward_amplitude"]))
+            acc["physics/reward_power"].append(float(info["reward_power"]))
             if not diverged:
-                self._acc["amplitude_ratio"].append(float(info["amplitude"]) / float(info["A_ref"]))
-                self._acc["power_ratio"].append(float(info["power"]) / float(info["P_ref"]))
+                acc["physics/amplitude_ratio"].append(float(info["amplitude"]) / float(info["A_ref"]))
+                acc["physics/power_ratio"].append(float(info["power"]) / float(info["P_ref"]))
+            if "k1" not in info:  # an env without the gains in its info: physics only
+                continue
+            if sta:  # the gains were applied, diverged or not
+                k1, k2, Delta = float(info["k1"]), float(info["k2"]), float(info["Delta"])
+                acc["gains/k1"].append(k1)
+                acc["gains/k2"].append(k2)
+                acc["gains/c1"].append(k1 / np.sqrt(Delta))
+                acc["gains/c2"].append(k2 / Delta)
+            else:
+                M = float(info["M"])
+                acc["gains/M"].append(M)
+                acc["gains/m"].append(M / float(info["delta"]))
         return True
 
     def _on_rollout_end(self) -> None:
-        for k, values in self._acc.items():
+        for tag, values in self._acc.items():
             if values:
-                self.logger.record(f"physics/{k}", float(np.mean(values)))
-        self._acc = {k: [] for k in self._KEYS}
+                self.logger.record(tag, float(np.mean(values)))
+        self._reset()
