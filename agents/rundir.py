@@ -29,8 +29,8 @@ from __future__ import annotations
 import io
 import json
 import os
-import pickle
 import re
+import warnings
 import zipfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -137,13 +137,24 @@ def checkpoint_problem(path: str | Path) -> str | None:
 
     member = None
     try:
-        with zipfile.ZipFile(path) as z:
+        with zipfile.ZipFile(path) as z, warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # torch's notes on a pickle protocol: the outcome is what counts
             for member in (n for n in z.namelist() if n.endswith(".pth")):
                 torch.load(io.BytesIO(z.read(member)), map_location="cpu", weights_only=True)
-    except (RuntimeError, pickle.UnpicklingError, EOFError, ValueError, OSError, zipfile.BadZipFile) as e:
-        first = (str(e).strip().splitlines() or [""])[0][:160]
-        return f"its {member} does not load ({e.__class__.__name__}: {first})"
+    except Exception as e:  # noqa: BLE001 - garbage bytes fail torch's unpickler in many ways (struct.error, ...)
+        return f"its {member} does not load ({_torch_reason(e)})"
     return None
+
+
+def _torch_reason(e: BaseException) -> str:
+    """The gist of a torch.load error (its weights-only message buries it under advice about trust)."""
+    lines = [line.strip() for line in str(e).splitlines() if line.strip()]
+    if "WeightsUnpickler error:" in str(e):
+        after = str(e).split("WeightsUnpickler error:", 1)[1].strip().splitlines()
+        lines = [line.strip() for line in after if line.strip()] or lines
+    cls = e.__class__.__name__
+    cls = f"{e.__class__.__module__}.{cls}" if cls.islower() else cls  # struct.error, not just "error"
+    return f"{cls}: {lines[0][:160]}" if lines else cls
 
 
 def latest_checkpoint(run_dir: str | Path) -> Path | None:

@@ -323,8 +323,8 @@ def _start_ray(ray, **kwargs) -> None:
     except Exception as e:
         lines = [line.strip() for line in str(e).splitlines() if line.strip()]
         reason = lines[0] if lines else type(e).__name__
-        if len(reason) > 200:
-            reason = reason[:197] + "..."
+        if len(reason) > 600:  # Ray's token message (what to copy where) is ~450 characters: kept whole
+            reason = reason[:597] + "..."
         try:  # stop whatever part of a local instance did start
             ray.shutdown()
         except Exception:

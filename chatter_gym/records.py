@@ -124,19 +124,19 @@ class Field:
         return False
 
     def problem(self, value: Any, name: str) -> str | None:
-        """Why ``value`` (the field ``name``) is bad, or None if it is good."""
+        """Why ``value`` (the field ``name``: its path, ``a``, ``a.b``, ``a[0]``) is bad, or None."""
         if value is None:
-            return None if self.nullable else f"field {name} must be {self._expected()}, got None"
+            return None if self.nullable else f"field {name!r} must be {self._expected()}, got None"
         if not self._kind_ok(value):
-            return f"field {name} must be {self._expected()}, got {_show(value)}"
+            return f"field {name!r} must be {self._expected()}, got {_show(value)}"
         if self.choices and value not in self.choices:
-            return f"field {name} must be one of {list(self.choices)}, got {_show(value)}"
+            return f"field {name!r} must be one of {list(self.choices)}, got {_show(value)}"
         if self.length is not None and isinstance(value, list) and len(value) != self.length:
-            return f"field {name} must have {self.length} elements, got {len(value)}"
+            return f"field {name!r} must have {self.length} elements, got {len(value)}"
         if self.items is not None and isinstance(value, (list, dict)):
             pairs = enumerate(value) if isinstance(value, list) else value.items()
             for i, v in pairs:
-                why = self.items.problem(v, f"{name}[{i!r}]")
+                why = self.items.problem(v, f"{name}[{i}]")
                 if why:
                     return why
         if self.fields is not None and isinstance(value, dict):
@@ -163,7 +163,7 @@ class Schema:
 
     >>> s = Schema("s", {"a": Field(list, items=Field(float), length=2)})
     >>> s.problem({"a": [1.0, float("nan")]})
-    "field 'a'[1] must be a finite number, got nan"
+    "field 'a[1]' must be a finite number, got nan"
     >>> s.problem([1, 2])
     'expected a JSON object, got list'
     """
@@ -188,7 +188,7 @@ class Schema:
                 if f.required:
                     return f"field {prefix + name!r} is missing"
                 continue
-            why = f.problem(record[name], repr(prefix + name))
+            why = f.problem(record[name], prefix + name)
             if why:
                 return why
         return self.check(record) if self.check is not None else None
