@@ -5,6 +5,8 @@ One panel per (column, facet value): rows of panels are columns, columns of pane
 spanning decades) and annotated with the signed value; empty cells (no row, or NaN: e.g. HB
 predicts no oscillation) are grey. Each (x, y, facet) cell must hold exactly one row: select the
 others with ``where`` (``{"controller": "sta"}``) or ``study`` (a name or a list of names).
+A spec's ``heatmaps:`` entries are checked with the spec (:func:`check_heatmap_entry`) and drawn by
+:func:`heatmaps_from_spec`, which skips (and says so) an entry with no rows yet: a ``--limit`` run.
 """
 
 from __future__ import annotations
@@ -12,9 +14,16 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+import sys
+
 import numpy as np
 
-__all__ = ["heatmap", "heatmap_from_spec"]
+from .schema import SpecError, component_name, describe
+
+__all__ = ["ENTRY_KEYS", "check_heatmap_entry", "heatmap", "heatmap_from_spec", "heatmaps_from_spec"]
+
+#: The keys of a spec's heatmap entry: :func:`heatmap`'s arguments, ``file`` the PNG's name.
+ENTRY_KEYS = {"columns", "x", "y", "facet", "where", "study", "log", "title", "file", "annotate"}
 
 
 def _values(rows, axis: str) -> list:
@@ -119,13 +128,81 @@ def _short(v: float) -> str:
     return f"{100 * v:.1f}%"
 
 
+def _names(v, where: str, what: str) -> None:
+    if isinstance(v, str):
+        return
+    if not isinstance(v, list) or not v or not all(isinstance(c, str) for c in v):
+        raise SpecError(where, f"expected {what} (text) or a non-empty list of them, got {describe(v)}")
+
+
+def check_heatmap_entry(entry, where: str = "heatmaps[0]") -> None:
+    """Raise :class:`~chatter_gym.sweep.schema.SpecError` unless ``entry`` is a valid ``heatmaps:``
+    entry: ``columns`` (a name or list), ``x``, ``y`` (names); optional ``facet`` (a name), ``where``
+    (a mapping), ``study`` (a name or list), ``log``/``annotate`` (true/false), ``title`` (text),
+    ``file`` (one path component: the PNG is written in the output directory).
+
+    >>> check_heatmap_entry(3, "heatmaps[0]")
+    Traceback (most recent call last):
+    ...
+    chatter_gym.sweep.schema.SpecError: heatmaps[0]: expected a mapping with columns, x, y, got 3 (int)
+    """
+    if not isinstance(entry, Mapping):
+        raise SpecError(where, f"expected a mapping with columns, x, y, got {describe(entry)}")
+    bad = sorted(map(str, set(entry) - ENTRY_KEYS))
+    missing = sorted({"columns", "x", "y"} - set(entry))
+    if bad or missing:
+        raise SpecError(where, f"needs columns, x, y (optional {sorted(ENTRY_KEYS - {'columns', 'x', 'y'})}); "
+                               f"unknown {bad}, missing {missing}")
+    _names(entry["columns"], f"{where}.columns", "a column name")
+    for k in ("x", "y", "facet", "title"):
+        if entry.get(k) is not None and not isinstance(entry[k], str):
+            raise SpecError(f"{where}.{k}", f"expected text, got {describe(entry[k])}")
+    for k in ("log", "annotate"):
+        if k in entry and not isinstance(entry[k], bool):
+            raise SpecError(f"{where}.{k}", f"expected true or false, got {describe(entry[k])}")
+    if entry.get("study") is not None:
+        _names(entry["study"], f"{where}.study", "a study name")
+        for s in [entry["study"]] if isinstance(entry["study"], str) else entry["study"]:
+            component_name(s, f"{where}.study")  # the default file name is made of them
+    if entry.get("where") is not None and not (isinstance(entry["where"], Mapping)
+                                                and all(isinstance(k, str) for k in entry["where"])):
+        raise SpecError(f"{where}.where", f"expected a mapping column -> value, got {describe(entry['where'])}")
+    if entry.get("file") is not None:
+        component_name(entry["file"], f"{where}.file")
+
+
 def heatmap_from_spec(rows: Sequence[Mapping], entry: Mapping, out_dir: str | Path) -> Path:
     """A ``heatmaps:`` entry of a spec (keys of :func:`heatmap`; ``file`` names the PNG)."""
+    check_heatmap_entry(entry, "heatmaps entry")
     e = dict(entry)
-    allowed = {"columns", "x", "y", "facet", "where", "study", "log", "title", "file", "annotate"}
-    bad = sorted(set(e) - allowed)
-    if bad or not {"columns", "x", "y"} <= set(e):
-        raise ValueError(f"heatmaps: each needs columns, x, y (optional {sorted(allowed - {'columns', 'x', 'y'})}); "
-                         f"got {sorted(e)}")
-    name = e.pop("file", None) or f"heatmap_{e.get('study') or 'all'}.png"
+    name = e.pop("file", None) or f"heatmap_{_file_part(e.get('study'))}.png"
     return heatmap(rows, e.pop("columns"), e.pop("x"), e.pop("y"), Path(out_dir) / name, **e)
+
+
+def _file_part(study) -> str:
+    if study is None:
+        return "all"
+    return "_".join([study] if isinstance(study, str) else study)
+
+
+def _selected(rows: Sequence[Mapping], entry: Mapping) -> bool:
+    st = entry.get("study")
+    studies = None if st is None else ([st] if isinstance(st, str) else list(st))
+    where = dict(entry.get("where") or {})
+    return any((studies is None or r.get("study") in studies) and all(r.get(k) == v for k, v in where.items())
+               for r in rows)
+
+
+def heatmaps_from_spec(rows: Sequence[Mapping], entries: Sequence[Mapping], out_dir: str | Path, *,
+                       stream=None) -> list[Path]:
+    """Draw each of a spec's ``heatmaps:`` entries that has rows (:func:`heatmap_from_spec`); an entry
+    whose study has no rows yet (a ``--limit`` run, say) is skipped with a line on ``stream``
+    (default stderr) instead of failing. Returns the paths drawn."""
+    out = []
+    for k, entry in enumerate(entries):
+        if not _selected(rows, entry):
+            print(f"heatmaps[{k}] ({entry.get('file') or 'study ' + _file_part(entry.get('study'))}): skipped, no rows "
+                  "yet (rerun without --limit to complete the table)", file=stream or sys.stderr)
+            continue
+        out.append(heatmap_from_spec(rows, entry, out_dir))
+    return out

@@ -18,7 +18,18 @@ A spec names what to compute and one or more *studies*, each a grid and/or a lis
 
 Axis values are lists or ``{linspace: [a, b, n]}`` / ``{logspace: [a, b, n]}`` (numpy's). A value
 that is a mapping is merged into the point (e.g. ``controller: [{controller: sta, k1: 0.6, k2: 0.8},
-{controller: fosmc, M: 1}]``); the axis column then holds the mapping's value under the axis name.
+{controller: fosmc, M: 1}]``); it must set the axis's own parameter, which the axis column holds.
+
+Every value is checked against its key's type before anything expands (:mod:`.schema`: a boolean
+is not a number, ``'no'`` is not a boolean, ``compute: []`` is an error, not the default); the
+spec's ``name`` and its studies' names (and a heatmap's ``file``) are one path component each,
+since ``name`` names the default output directory. The points are counted from the axes' lengths
+first: a spec of more than :data:`~chatter_gym.sweep.schema.MAX_POINTS` points is refused unless
+it sets ``max_points: N`` (a deliberate, larger bound). Any refusal is a
+:class:`~chatter_gym.sweep.schema.SpecError` (a ``ValueError``) naming the file, the key path
+(``studies[0].grid.c1.linspace[2]``), the value and what is valid; so are unreadable files, YAML or
+JSON syntax errors (with line and column), duplicate keys and tags (``!!python/...``): a spec is
+plain data, read with a safe loader.
 
 Point parameters (:data:`PARAMETERS`; anything else is an error):
 
@@ -38,11 +49,13 @@ and the simulator's source fingerprint: a rerun of the same spec recognises fini
 changed simulator invalidates them.
 """
 
+
 from __future__ import annotations
 
 import hashlib
 import itertools
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,14 +63,22 @@ from typing import Any
 
 import numpy as np
 
+from .heatmap import check_heatmap_entry
+from .schema import MAX_POINTS, SpecError, check_param, check_params, component_name, describe, is_int, is_real
 from .tasks import PARAMETERS, build_point
 
-__all__ = ["COMPUTE", "PARAMETERS", "SWEEP_VERSION", "SweepSpec", "SweepTask", "load_spec", "parse_spec"]
+__all__ = ["COMPUTE", "MAX_POINTS", "PARAMETERS", "SWEEP_VERSION", "SpecError", "SweepSpec", "SweepTask", "count_points",
+           "load_spec", "parse_spec", "read_spec_data"]
 
 SWEEP_VERSION = 1
 COMPUTE = ("simulate", "hb", "oracle")
-_SPEC_KEYS = {"name", "compute", "defaults", "studies", "heatmaps", "description"}
+_SPEC_KEYS = {"name", "compute", "defaults", "studies", "heatmaps", "description", "max_points"}
 _STUDY_KEYS = {"name", "fixed", "grid", "points"}
+#: A spec file larger than this is refused unread (hb_trust.yml is 3 kB; a list of 10^5 explicit
+#: points is about 5 MB).
+MAX_SPEC_BYTES = 16 * 2**20
+#: ``logspace`` exponents: 10**309 is inf.
+_LOG_EXPONENT = 300.0
 
 
 @dataclass(frozen=True)
@@ -84,32 +105,118 @@ class SweepSpec:
     source: dict
 
 
-def _axis_values(name: str, values: Any) -> list:
+def _mapping(v: Any, where: str, what: str) -> Mapping:
+    if not isinstance(v, Mapping):
+        raise SpecError(where, f"expected {what}, got {describe(v)}")
+    for k in v:
+        if not isinstance(k, str):
+            raise SpecError(where, f"keys are text, got {describe(k)}")
+    return v
+
+
+def _keys(v: Mapping, where: str, valid: set) -> None:
+    bad = sorted(set(v) - valid)
+    if bad:
+        raise SpecError(where, f"unknown keys {bad}; valid: {sorted(valid)}")
+
+
+def _space(axis: str, values: Mapping, where: str) -> int:
+    """Check a ``{linspace|logspace: [a, b, n]}`` axis; its length ``n`` (nothing is allocated)."""
+    if len(values) != 1 or next(iter(values)) not in ("linspace", "logspace"):
+        raise SpecError(where, f"a mapping axis must be {{linspace: [a, b, n]}} or {{logspace: [a, b, n]}}, "
+                               f"got {describe(dict(values))}")
+    kind, args = next(iter(values.items()))
+    where = f"{where}.{kind}"
+    if not isinstance(args, list) or len(args) != 3:
+        raise SpecError(where, f"expected [start, stop, n], got {describe(args)}")
+    for k in (0, 1):
+        if not is_real(args[k]) or (kind == "logspace" and abs(args[k]) > _LOG_EXPONENT):
+            valid = f"an exponent in [-{_LOG_EXPONENT:g}, {_LOG_EXPONENT:g}]" if kind == "logspace" else "a finite real number"
+            raise SpecError(f"{where}[{k}]", f"expected {valid}, got {describe(args[k])}")
+        # the values are real numbers: the axis's parameter must take one (not windows, not disturbed)
+        check_param(axis, float(args[k]) if kind == "linspace" else 10.0 ** args[k], f"{where}[{k}]")
+    if not is_int(args[2]) or args[2] < 1:
+        raise SpecError(f"{where}[2]", f"expected an integer n >= 1 (the number of values), got {describe(args[2])}")
+    return int(args[2])
+
+
+def _axis_length(axis: Any, values: Any, where: str) -> int:
+    """Check one grid axis; its number of values."""
+    if not isinstance(axis, str) or axis not in PARAMETERS:
+        raise SpecError(where, f"unknown parameters [{axis!r}] (a grid axis is a parameter); valid: {sorted(PARAMETERS)}")
     if isinstance(values, Mapping):
-        if len(values) != 1 or next(iter(values)) not in ("linspace", "logspace"):
-            raise ValueError(f"grid.{name}: a mapping must be {{linspace: [a, b, n]}} or {{logspace: [a, b, n]}}, "
-                             f"got {values!r}")
-        kind, args = next(iter(values.items()))
-        if not (isinstance(args, list) and len(args) == 3 and isinstance(args[2], int) and args[2] >= 1):
-            raise ValueError(f"grid.{name}.{kind}: expected [start, stop, n] with integer n >= 1, got {args!r}")
-        return [float(f"{v:.12g}") for v in getattr(np, kind)(float(args[0]), float(args[1]), args[2])]
+        return _space(axis, values, where)
     if not isinstance(values, list) or not values:
-        raise ValueError(f"grid.{name}: expected a non-empty list or linspace/logspace, got {values!r}")
-    return values
+        raise SpecError(where, f"expected a non-empty list or {{linspace|logspace: [a, b, n]}}, got {describe(values)}")
+    for j, v in enumerate(values):
+        if isinstance(v, Mapping):
+            check_params(_mapping(v, f"{where}[{j}]", "a mapping of parameters"), f"{where}[{j}]")
+            if v.get(axis) is None:
+                raise SpecError(f"{where}[{j}]", f"a mapping value of axis {axis!r} must set {axis!r} (the axis column "
+                                                 f"holds it), got {describe(dict(v))}")
+        else:
+            check_param(axis, v, f"{where}[{j}]")
+    return len(values)
 
 
-def _assign(point: dict, axis: str, value: Any) -> None:
-    if isinstance(value, Mapping):
-        point.update(value)
-        point.setdefault(axis, value.get(axis, json.dumps(value, sort_keys=True)))
-    else:
-        point[axis] = value
+def _check_study(i: int, study: Any) -> tuple[str, int]:
+    """Check one study (every value); ``(name, number of points)``."""
+    where = f"studies[{i}]"
+    _keys(_mapping(study, where, "a mapping (a study)"), where, _STUDY_KEYS)
+    name = component_name(study["name"], f"{where}.name") if study.get("name") is not None else f"study{i}"
+    if study.get("fixed") is not None:
+        check_params(study["fixed"], f"{where}.fixed")
+    n = 0
+    grid = study.get("grid")
+    if grid is not None:
+        _mapping(grid, f"{where}.grid", "a mapping axis -> values")
+        n = math.prod(_axis_length(a, v, f"{where}.grid.{a}") for a, v in grid.items()) if grid else 0
+    points = study.get("points")
+    if points is not None:
+        if not isinstance(points, list):
+            raise SpecError(f"{where}.points", f"expected a list of mappings of parameters, got {describe(points)}")
+        for j, p in enumerate(points):
+            check_params(p, f"{where}.points[{j}]")
+        n += len(points)
+    if n == 0:
+        raise SpecError(where, f"study {name!r} needs a grid (with at least one axis) or points")
+    return name, n
 
 
-def _check_point(where: str, point: Mapping) -> None:
-    unknown = sorted(set(point) - set(PARAMETERS))
-    if unknown:
-        raise ValueError(f"{where}: unknown parameters {unknown}; valid: {sorted(PARAMETERS)}")
+def _check_top(data: Any) -> tuple[str, tuple, dict, list]:
+    _keys(_mapping(data, "", "a mapping (the spec) at the top level"), "spec", _SPEC_KEYS)
+    name = component_name(data["name"], "name") if data.get("name") is not None else "sweep"
+    if data.get("description") is not None and not isinstance(data["description"], str):
+        raise SpecError("description", f"expected text, got {describe(data['description'])}")
+    compute = data.get("compute", ("simulate", "hb"))
+    if (not isinstance(compute, (list, tuple)) or not compute or any(c not in COMPUTE for c in compute)
+            or len(set(compute)) != len(compute)):
+        raise SpecError("compute", f"expected a non-empty list of distinct values from {list(COMPUTE)} (omit it for "
+                                   f"[simulate, hb]), got {describe(compute)}")
+    defaults = data.get("defaults") or {}
+    check_params(defaults, "defaults")
+    studies = data.get("studies")
+    if not isinstance(studies, list) or not studies:
+        raise SpecError("studies", f"expected a non-empty list of studies, got {describe(studies)}")
+    return name, tuple(compute), dict(defaults), studies
+
+
+def count_points(data: Any) -> int:
+    """The number of points ``data`` expands to, from its axes' lengths (nothing is expanded); every
+    value is type-checked on the way (:class:`SpecError`).
+
+    >>> count_points({"studies": [{"grid": {"c1": {"linspace": [1, 2, 10**5]}, "mu": {"logspace": [-3, 0, 10**5]}}}]})
+    10000000000
+    """
+    studies = _check_top(data)[3]
+    return sum(_check_study(i, st)[1] for i, st in enumerate(studies))
+
+
+def _limit(data: Mapping) -> int:
+    lim = data.get("max_points", MAX_POINTS)
+    if not is_int(lim) or lim < 1:
+        raise SpecError("max_points", f"expected an integer >= 1, got {describe(lim)}")
+    return int(lim)
 
 
 def _fingerprint() -> str:
@@ -126,77 +233,164 @@ def task_key(study: str, point: Mapping, compute, physics: str | None = None) ->
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
-def _study_points(i: int, study: Mapping, defaults: Mapping) -> tuple[str, list[dict], list[str]]:
-    if not isinstance(study, Mapping):
-        raise ValueError(f"studies[{i}]: expected a mapping, got {study!r}")
-    bad = sorted(set(study) - _STUDY_KEYS)
-    if bad:
-        raise ValueError(f"studies[{i}]: unknown keys {bad}; valid: {sorted(_STUDY_KEYS)}")
-    name = str(study.get("name") or f"study{i}")
+def _axis_values(values: Any) -> list:
+    if isinstance(values, Mapping):
+        kind, (a, b, n) = next(iter(values.items()))
+        return [float(f"{v:.12g}") for v in getattr(np, kind)(float(a), float(b), int(n))]
+    return values
+
+
+def _study_points(study: Mapping, defaults: Mapping) -> tuple[list[dict], list[str]]:
     base = {**defaults, **dict(study.get("fixed") or {})}
     grid = dict(study.get("grid") or {})
     axes = list(grid)
-    values = [_axis_values(a, grid[a]) for a in axes]
     points = []
-    for combo in itertools.product(*values) if axes else []:
+    for combo in itertools.product(*[_axis_values(grid[a]) for a in axes]) if axes else []:
         p = dict(base)
         for a, v in zip(axes, combo):
-            _assign(p, a, v)
+            p.update(v) if isinstance(v, Mapping) else p.__setitem__(a, v)
         points.append(p)
-    for j, extra in enumerate(study.get("points") or []):
-        if not isinstance(extra, Mapping):
-            raise ValueError(f"studies[{i}].points[{j}]: expected a mapping, got {extra!r}")
-        points.append({**base, **extra})
-    if not points:
-        raise ValueError(f"studies[{i}] ({name}): needs a grid or points")
-    for j, p in enumerate(points):
-        _check_point(f"studies[{i}] ({name}) point {j}", p)
-    return name, points, axes
+    points += [{**base, **extra} for extra in study.get("points") or []]
+    return points, axes
 
 
-def parse_spec(data: Mapping) -> SweepSpec:
-    """A :class:`SweepSpec` from already-loaded YAML data (module docstring); every point is
-    validated here (loop, controller, gains), before any task runs."""
-    if not isinstance(data, Mapping):
-        raise ValueError(f"spec: expected a mapping, got {type(data).__name__}")
-    bad = sorted(set(data) - _SPEC_KEYS)
-    if bad:
-        raise ValueError(f"spec: unknown keys {bad}; valid: {sorted(_SPEC_KEYS)}")
-    compute = tuple(data.get("compute") or ("simulate", "hb"))
-    wrong = [c for c in compute if c not in COMPUTE]
-    if wrong or len(set(compute)) != len(compute):
-        raise ValueError(f"compute: expected distinct values from {list(COMPUTE)}, got {list(compute)}")
-    defaults = dict(data.get("defaults") or {})
-    _check_point("defaults", defaults)
-    studies = data.get("studies")
-    if not isinstance(studies, list) or not studies:
-        raise ValueError("studies: expected a non-empty list of studies")
-    tasks, axes, seen = [], {}, set()
+def parse_spec(data: Any, *, file: str | None = None) -> SweepSpec:
+    """A :class:`SweepSpec` from already-loaded data (module docstring). Every value is checked, the
+    points counted (refused beyond ``max_points``, default :data:`MAX_POINTS`), then every point
+    validated (loop, controller, gains), before any task runs; a refusal is a :class:`SpecError`
+    naming ``file`` (if given) and the key path.
+
+    >>> parse_spec({"studies": [{"name": "s", "grid": {"c1": {"linspace": [1, 2, True]}}}]})  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    chatter_gym.sweep.schema.SpecError: studies[0].grid.c1.linspace[2]: expected an integer n >= 1 (...), got True (bool)
+    """
+    try:
+        return _parse(data)
+    except SpecError as e:
+        raise (e.in_file(file) if file else e) from None
+
+
+def _parse(data: Any) -> SweepSpec:
+    name, compute, defaults, studies = _check_top(data)
+    heatmaps = data.get("heatmaps") or []
+    if not isinstance(heatmaps, list):
+        raise SpecError("heatmaps", f"expected a list of heatmap entries, got {describe(heatmaps)}")
+    for k, h in enumerate(heatmaps):
+        check_heatmap_entry(h, f"heatmaps[{k}]")
+    counted = [_check_study(i, st) for i, st in enumerate(studies)]
+    total, limit = sum(n for _, n in counted), _limit(data)
+    if total > limit:
+        per = ", ".join(f"{s!r}: {n}" for s, n in counted)
+        raise SpecError("studies", f"the spec expands to {total} points ({per}), more than max_points = {limit}; "
+                                   f"set max_points: {total} in the spec if that many are meant")
+    seen: dict[str, int] = {}
+    for i, (sname, _) in enumerate(counted):
+        if sname in seen:
+            raise SpecError(f"studies[{i}].name", f"duplicate study name {sname!r} (also studies[{seen[sname]}])")
+        seen[sname] = i
+    for k, h in enumerate(heatmaps):
+        st = h.get("study")
+        unknown = [s for s in ([st] if isinstance(st, str) else st or []) if s not in seen]
+        if unknown:
+            raise SpecError(f"heatmaps[{k}].study", f"no study named {unknown}; the studies: {list(seen)}")
+    tasks, axes = [], {}
     physics = _fingerprint()  # once: it reads every physics source
-    keys: dict[str, int] = {}
-    for i, st in enumerate(studies):
-        name, points, ax = _study_points(i, st, defaults)
-        if name in seen:
-            raise ValueError(f"studies[{i}]: duplicate study name {name!r}")
-        seen.add(name)
-        axes[name] = ax
+    for i, (st, (sname, _)) in enumerate(zip(studies, counted)):
+        points, axes[sname] = _study_points(st, defaults)
+        keys: dict[str, int] = {}
         for j, p in enumerate(points):
-            build_point(p, compute, where=f"study {name!r} point {j}")
-            key = task_key(name, p, compute, physics)
+            where = f"studies[{i}] ({sname}) point {j}"
+            try:
+                build_point(p, compute, where="")
+            except ValueError as e:
+                raise SpecError(where, f"{e}; the point: {json.dumps(p, sort_keys=True, default=str)}") from None
+            key = task_key(sname, p, compute, physics)
             if key in keys:
-                raise ValueError(f"study {name!r} point {j}: the same point as point {keys[key]} (a repeated axis value "
-                                 "or extra point): each task must be distinct")
+                raise SpecError(where, f"the same point as point {keys[key]} (a repeated axis value or extra point): "
+                                       "each task must be distinct")
             keys[key] = j
-            tasks.append(SweepTask(name, j, p, key))
-    heatmaps = tuple(dict(h) for h in data.get("heatmaps") or ())
-    return SweepSpec(str(data.get("name") or "sweep"), compute, tuple(tasks), axes, heatmaps, dict(data))
+            tasks.append(SweepTask(sname, j, p, key))
+    return SweepSpec(name, compute, tuple(tasks), axes, tuple(dict(h) for h in heatmaps), dict(data))
+
+
+def _strict_loader():
+    """``yaml.SafeLoader`` (plain data, no tags) that refuses a repeated key: PyYAML keeps the last
+    one silently, and ``{mu: 0.01, mu: 0.1}`` is a typo to report, not a value to choose."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    def mapping(loader, node, deep=False):
+        loader.flatten_mapping(node)
+        seen = set()
+        for key_node, _ in node.value:
+            key = loader.construct_object(key_node, deep=deep)
+            if isinstance(key, (str, int, float, bool)) and key in seen:
+                raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", key_node.start_mark)
+            seen.add(key) if isinstance(key, (str, int, float, bool)) else None
+        return yaml.SafeLoader.construct_mapping(loader, node, deep)
+
+    Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, mapping)
+    return Loader
+
+
+def _no_duplicates(pairs: list) -> dict:
+    keys = [k for k, _ in pairs]
+    dup = sorted({k for k in keys if keys.count(k) > 1})
+    if dup:
+        raise SpecError("", f"duplicate keys {dup}")
+    return dict(pairs)
+
+
+def read_spec_data(path: str | Path) -> Any:
+    """The data of a spec file: JSON if it ends in ``.json``, else YAML (a safe loader: plain data,
+    no tags, no repeated keys); every failure a :class:`SpecError` naming the file.
+
+    >>> read_spec_data("/no/such/spec.yml")
+    Traceback (most recent call last):
+    ...
+    chatter_gym.sweep.schema.SpecError: /no/such/spec.yml: no such file
+    """
+    import yaml
+
+    p, f = Path(path), str(path)
+    try:
+        if p.is_dir():
+            raise SpecError("", "is a directory, not a spec file", f)
+        if not p.exists():
+            raise SpecError("", "no such file", f)
+        if p.stat().st_size > MAX_SPEC_BYTES:
+            raise SpecError("", f"is {p.stat().st_size} bytes; a spec is at most {MAX_SPEC_BYTES} bytes", f)
+        raw = p.read_bytes()
+    except OSError as e:
+        raise SpecError("", f"cannot be read ({e.strerror or e})", f) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise SpecError("", f"is not UTF-8 text (byte 0x{raw[e.start]:02x} at offset {e.start}): a spec is YAML or "
+                            "JSON text", f) from None
+    if p.suffix.lower() == ".json":
+        try:
+            return json.loads(text, object_pairs_hook=_no_duplicates)
+        except json.JSONDecodeError as e:
+            raise SpecError("", f"invalid JSON at line {e.lineno}, column {e.colno}: {e.msg}", f) from None
+        except SpecError as e:
+            raise e.in_file(f) from None
+    try:
+        return yaml.load(text, Loader=_strict_loader())  # noqa: S506 (a SafeLoader subclass)
+    except yaml.MarkedYAMLError as e:
+        m = e.problem_mark
+        at = f" at line {m.line + 1}, column {m.column + 1}" if m is not None else ""
+        tag = " (a spec is plain data: no tags such as !!python/...)" if "constructor for the tag" in str(e.problem) else ""
+        ctx = f" ({e.context})" if e.context else ""
+        raise SpecError("", f"invalid YAML{at}: {e.problem}{ctx}{tag}", f) from None
+    except yaml.YAMLError as e:
+        raise SpecError("", f"invalid YAML: {e}", f) from None
 
 
 def load_spec(path: str | Path) -> SweepSpec:
-    """Read a YAML spec with ``yaml.safe_load`` (data only) and :func:`parse_spec` it."""
-    import yaml
-
-    path = Path(path)
-    if not path.exists():
-        raise ValueError(f"spec: no such file {str(path)!r}")
-    return parse_spec(yaml.safe_load(path.read_text()))
+    """Read a spec file (:func:`read_spec_data`) and :func:`parse_spec` it; a :class:`SpecError`
+    names the file."""
+    return parse_spec(read_spec_data(path), file=str(path))

@@ -25,7 +25,8 @@ import numpy as np
 from ..designs import K2_FACTOR, LEVANT_C1, M_FACTOR
 from ..envs.registration import EPISODE_STEPS
 from ..params import Disturbance, FirstOrderSMC, Loop, PowerFractional, SuperTwisting
-from ..validation import check_int
+from ..validation import check_int, check_positive
+from .schema import check_params
 
 __all__ = ["PARAMETERS", "RESULT_COLUMNS", "build_point", "compute_point", "oracle_request_of"]
 
@@ -73,18 +74,16 @@ def _loop(p: Mapping) -> Loop:
 
 def _bounds(p: Mapping) -> tuple[float, float, float]:
     """``(alpha, Omega, Delta)``; Omega from ``Omega`` or ``mu_Omega / mu`` (default 1)."""
-    alpha = float(_get(p, "alpha"))
-    if not alpha > 0:
-        raise ValueError(f"alpha must be > 0, got {alpha!r}")
+    alpha = check_positive("alpha", _get(p, "alpha"))
     if p.get("Omega") is not None and p.get("mu_Omega") is not None:
         raise ValueError("give Omega or mu_Omega, not both")
     if p.get("mu_Omega") is not None:
-        Omega = float(p["mu_Omega"]) / float(_get(p, "mu"))
+        mu = check_positive("mu (mu_Omega / mu is Omega)", _get(p, "mu"))
+        Omega = check_positive("Omega = mu_Omega / mu", float(p["mu_Omega"]) / mu)
     else:
-        Omega = float(_get(p, "Omega") or 1.0)
-    if not Omega > 0:
-        raise ValueError(f"Omega must be > 0, got {Omega!r}")
-    return alpha, Omega, alpha * Omega
+        Omega = check_positive("Omega", _get(p, "Omega") or 1.0)
+    # Delta scales the gains: an overflow here would be an infinite gain later
+    return alpha, Omega, check_positive("Delta = alpha * Omega", alpha * Omega)
 
 
 def _gain(p: Mapping, raw: str, scaled: str, scale: float, default: float | None) -> float:
@@ -115,8 +114,10 @@ def _controller(p: Mapping, alpha: float, Delta: float):
 
 def build_point(p: Mapping, compute=("simulate", "hb"), where: str = "point") -> dict:
     """Loop, controller, disturbance and derived columns of a point (``ValueError`` naming
-    ``where`` on bad parameters)."""
+    ``where`` on bad parameters; every value is first checked against its parameter's type and range,
+    :func:`~chatter_gym.sweep.schema.check_params`: ``disturbed: 'no'`` is an error, not ``True``)."""
     try:
+        check_params(p, where or "point")
         alpha, Omega, Delta = _bounds(p)
         loop, ctrl = _loop(p), _controller(p, alpha, Delta)
         dist = Disturbance(alpha, Omega) if bool(_get(p, "disturbed")) else None
@@ -126,7 +127,7 @@ def build_point(p: Mapping, compute=("simulate", "hb"), where: str = "point") ->
         if "oracle" in compute:
             oracle_request_of(p)  # validates the budget and the episode arguments
     except ValueError as e:
-        raise ValueError(f"{where}: {e}") from None
+        raise ValueError(f"{where}: {e}" if where else str(e)) from None
     derived = {"delta": alpha, "Omega_value": Omega, "Delta": Delta, "k1": getattr(ctrl, "k1", None),
                "k2": getattr(ctrl, "k2", None), "M": getattr(ctrl, "M", None)}
     return {"loop": loop, "controller": ctrl, "disturbance": dist, "derived": derived}
