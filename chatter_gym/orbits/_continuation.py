@@ -30,6 +30,7 @@ import re
 import numpy as np
 
 from ..params import Loop, TransferFunction
+from ..validation import check_finite, check_int, check_positive
 from ._compiled.floquet import floquet
 from ._levels import orbit_metrics
 from ._orbit import orbit
@@ -145,6 +146,69 @@ def _unit(v):
     return v / np.linalg.norm(v)
 
 
+#: The most the scale of the parameter may grow from a far target, relative to ``max(|p0|, 0.1)``.
+_TARGET_SCALE_CAP = 10.0
+#: The largest relative finite-difference step of the Jacobian's columns.
+_MAX_FD_STEP = 1e-2
+_END = "p1 (the end value of the parameter; orbit --to)"
+
+
+def parameter_scale(p0: float, p1: float) -> float:
+    """The scale of the continued parameter in the arclength: its size ``|p0|``, or a twentieth of the
+    interval when that is larger (``p0 = 0.01`` toward 0.8 would otherwise crawl in steps of
+    ``ds * 0.01``), but at most ``10 max(|p0|, 0.1)``: the first steps are ``ds`` times this scale, and a
+    far target (``p1 = 1e6`` from 1.2) must not make them leap over the fold at 1.44.
+
+    >>> parameter_scale(0.01, 0.8), parameter_scale(1.2, 3.0), parameter_scale(1.2, 1e6), parameter_scale(0.0, 1e6)
+    (0.0395, 1.2, 12.0, 1.0)
+    """
+    return max(abs(p0), min(abs(p1 - p0) / 20, _TARGET_SCALE_CAP * max(abs(p0), 0.1)), 1e-3)
+
+
+def check_continuation_options(family, p0, p1, *, name="p", ds=0.05, ds_max=0.2, ds_min=1e-4, max_points=200,
+                               steps=512, symmetric=None, fd_step=DEFAULT_FD_STEP) -> tuple:
+    """The options of :func:`continuation`, checked before any work: ``(p0, p1, ds, ds_max, ds_min,
+    max_points, steps, fd_step)`` as floats and ints, or a ``ValueError`` naming the option and its valid
+    range. ``p0`` and ``p1`` are finite, distinct, and ``family(p1)`` must build (a continuation toward
+    ``mu = 0``, say, has no end to reach: the loop is undefined there); ``0 < ds_min <= ds`` and
+    ``ds_min <= ds_max``; ``max_points >= 2`` (the start and one more point); ``steps >= 16``;
+    ``0 < fd_step <= 0.01``.
+
+    >>> check_continuation_options(None, 1.2, float("nan"))
+    Traceback (most recent call last):
+    ...
+    ValueError: p1 (the end value of the parameter; orbit --to) must be a finite real number, got nan
+    """
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"name must be a non-empty text (the parameter's name), got {name!r}")
+    p0 = check_finite(f"p0 (the start value of {name})", p0)
+    p1 = check_finite(_END, p1)
+    if p0 == p1:
+        raise ValueError(f"{_END} must differ from the start value {name} = {p0:g}")
+    if family is not None:
+        try:
+            family(p1)
+        except ValueError as e:
+            raise ValueError(f"{_END} = {p1:g} is outside the family of {name}: {e}") from None
+    ds_min = check_positive("ds_min", ds_min)
+    ds_max = check_positive("ds_max", ds_max)
+    ds = check_finite("ds (the first arclength step; orbit --ds)", ds)
+    if ds_min > ds_max:
+        raise ValueError(f"ds_min must be <= ds_max, got ds_min={ds_min:g}, ds_max={ds_max:g}")
+    if not ds >= ds_min:
+        raise ValueError(f"ds (the first arclength step; orbit --ds) must be >= ds_min = {ds_min:g} (and > 0), "
+                         f"got {ds!r}")
+    max_points = check_int("max_points (the most branch points; orbit --max-points)", max_points, 2)
+    steps = check_int("steps (RK4 steps per shooting interval)", steps, 16)
+    if symmetric is not None and not isinstance(symmetric, (bool, np.bool_)):
+        raise ValueError(f"symmetric must be None, True or False, got {symmetric!r}")
+    fd_step = check_positive("fd_step", fd_step)
+    if fd_step > _MAX_FD_STEP:
+        raise ValueError(f"fd_step must be in (0, {_MAX_FD_STEP:g}] (a relative finite-difference step), "
+                         f"got {fd_step!r}")
+    return p0, p1, ds, ds_max, ds_min, max_points, steps, fd_step
+
+
 def continuation(family, p0: float, p1: float, *, name: str = "p", guess=None, ds: float = 0.05,
                  ds_max: float = 0.2, ds_min: float = 1e-4, max_points: int = 200, steps: int = 512,
                  symmetric: bool | None = None, fd_step: float = DEFAULT_FD_STEP) -> Branch:
@@ -155,13 +219,14 @@ def continuation(family, p0: float, p1: float, *, name: str = "p", guess=None, d
     then solved at ``p1`` exactly if the branch reached it), after ``max_points`` points, or when the
     step falls below ``ds_min`` (``reason`` says which). ``guess`` seeds the first orbit as in
     :func:`~chatter_gym.orbits.orbit`; ``steps``: RK4 steps per shooting interval, fixed along the branch.
+    The options are checked first (:func:`check_continuation_options`: ``ValueError`` for a non-finite
+    ``p1``, one the family refuses such as ``mu <= 0``, ``ds <= 0``, ``max_points < 2``, ...); the
+    parameter's scale in the arclength is :func:`parameter_scale`, bounded whatever the target.
     """
-    if p0 == p1:
-        raise ValueError("p1 must differ from p0")
-    # the parameter's scale: its size, or a twentieth of the interval when that is larger (p0 = 0.01
-    # toward 0.8 would otherwise crawl in steps of ds * 0.01)
-    p_scale = max(abs(p0), abs(p1 - p0) / 20, 1e-3)
-    fam = _Family(family, float(p0), guess, int(steps), symmetric, fd_step, p_scale)
+    p0, p1, ds, ds_max, ds_min, max_points, steps, fd_step = check_continuation_options(
+        family, p0, p1, name=name, ds=ds, ds_max=ds_max, ds_min=ds_min, max_points=max_points, steps=steps,
+        symmetric=symmetric, fd_step=fd_step)
+    fam = _Family(family, p0, guess, steps, symmetric, fd_step, parameter_scale(p0, p1))
     d = fam.d
     lo, hi = min(p0, p1), max(p0, p1)
     y = fam.y0.copy()

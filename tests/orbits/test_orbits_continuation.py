@@ -49,11 +49,13 @@ def test_continuation_in_mu_reaches_the_end_value_and_scales():
 
 
 def test_branch_stops_where_the_parameter_leaves_its_valid_range():
-    """Continued toward a negative hysteresis, the branch ends at b ~ 0 with the family's reason
-    instead of raising out of the corrector."""
+    """Continued toward hysteresis 0, the trial steps overshoot below 0 (the family refuses them) and
+    the branch ends near b = 0 with the family's reason instead of raising out of the corrector. A
+    target the family refuses (b < 0) is refused before any work (test_continuation_options.py)."""
     fam, b0 = parameter_family(Loop.second_order_actuator(0.1), FirstOrderSMC(1.0, hysteresis=0.01), "hysteresis")
-    br = continuation(fam, b0, -0.05, name="hysteresis", ds=0.5, steps=128, ds_min=1e-3)
-    assert "hysteresis" in br.reason and br.parameter.min() >= 0
+    br = continuation(fam, b0, 0.0, name="hysteresis", ds=0.5, steps=128, ds_min=1e-3)
+    assert "hysteresis must be finite and >= 0" in br.reason and br.parameter.min() >= 0
+    assert br.parameter[-1] < 1e-4
 
 
 def test_bad_parameter_name_is_a_clear_error():
