@@ -27,6 +27,13 @@ def add_hb_parser(subparsers) -> argparse.ArgumentParser:
                    help="df: describing function; exact: exact relay orbit (fosmc only) (default df)")
     p.add_argument("--constant", choices=CONSTANTS, default="exact",
                    help="Gamma-function constant: exact, or the papers' rounded 1.1128 (default exact)")
+    p.add_argument("--floquet", action="store_true",
+                   help="decide 'stable' by the Floquet multipliers of the exact orbit found from each solution "
+                        "(chatter_gym.orbits.floquet_check; about a second, after the simulation kernel's one-time "
+                        "compile) instead of Loeb's criterion, which can call an unstable cycle stable; Loeb's "
+                        "verdict stays as loeb_stable, and decides where no orbit is found or its multipliers are "
+                        "within 1e-9 of the unit circle (--method exact: the relay orbits' stability is Floquet's "
+                        "already)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run_hb)
     return p
@@ -41,6 +48,10 @@ def run_hb(args: argparse.Namespace) -> int:
     except ValueError as e:
         print(f"chatter-gym hb: error: {e}", file=sys.stderr)
         return 2
+    if args.floquet and args.method == "df":
+        from ..orbits import floquet_check  # the CLI may import orbits; the library hb/ may not
+
+        res = floquet_check(res, loop)
     if args.json:
         print_json(res.to_dict())
         return 0
@@ -48,9 +59,32 @@ def run_hb(args: argparse.Namespace) -> int:
     if not res.exists:
         print(f"no periodic solution: {res.reason}")
     for s in res.solutions:
-        print(f"A = {s.amplitude:.6g}  w = {s.frequency:.6g} rad/s  P = {s.power:.6g}  "
-              f"{'stable' if s.stable else 'unstable'} (index {s.stability_index:.4g}, residual {s.residual:.1e})")
+        print(f"A = {s.amplitude:.6g}  w = {s.frequency:.6g} rad/s  P = {s.power:.6g}  {_verdict(s)}, "
+              f"residual {s.residual:.1e}")
     return 0
+
+
+def _verdict(s) -> str:
+    """The solution's stability and the test that decided it, with the other test's verdict beside it."""
+    word = "stable" if s.stable else "unstable"
+    if s.stability_test == "loeb":
+        f = s.extra.get("floquet")
+        if not f:
+            why = " (the exact orbit's Floquet multipliers: --floquet)"
+        else:
+            why = f" (Floquet undecided: {f['reason']})" if f.get("found") else f" (no orbit matched: {f['reason']})"
+        return f"{word} by Loeb (index {s.stability_index:.4g}){why}"
+    f = s.extra.get("floquet", {})
+    radius = f.get("spectral_radius", s.stability_index if s.method == "exact" else None)
+    text = f"{word} by Floquet" + ("" if radius is None else f" (spectral radius {_radius(radius)})")
+    if s.loeb_stable is not None:
+        text += f", {'stable' if s.loeb_stable else 'unstable'} by Loeb (index {s.stability_index:.4g})"
+    return text
+
+
+def _radius(r: float) -> str:
+    """A spectral radius to 4 digits, or as 1 +- its distance where 4 digits would show 1."""
+    return f"1 {'+' if r > 1 else '-'} {abs(r - 1):.2g}" if f"{r:.4g}" == "1" and r != 1 else f"{r:.4g}"
 
 
 def add_design_parser(subparsers) -> argparse.ArgumentParser:

@@ -41,6 +41,23 @@ def _objective(objective: str) -> str:
     return objective
 
 
+def _k1_bounds(k1_bounds) -> tuple[float, float]:
+    """``k1_bounds`` as ``(lo, hi)`` with ``0 < lo < hi`` (in scale), or a ValueError naming it."""
+    form = "a pair (lo, hi) of numbers with 0 < lo < hi, in units of sqrt(k2), e.g. (1e-3, 1e3)"
+    if isinstance(k1_bounds, (str, bytes)):
+        raise ValueError(f"k1_bounds must be {form}, got {k1_bounds!r}")
+    try:
+        pair = tuple(k1_bounds)
+    except TypeError:
+        raise ValueError(f"k1_bounds must be {form}, got {k1_bounds!r}") from None
+    if len(pair) != 2:
+        raise ValueError(f"k1_bounds must be {form}, got {k1_bounds!r}")
+    lo, hi = (check_positive("k1_bounds", v) for v in pair)
+    if not lo < hi:
+        raise ValueError(f"k1_bounds must be {form}, got {k1_bounds!r} (lo >= hi)")
+    return lo, hi
+
+
 def k1_min_amplitude(k2: float, constant: str = "exact") -> float:
     """eq. (20): the k1 minimising A/mu^2 (eq. 19) for given k2."""
     return math.sqrt(16 * check_positive("k2", k2) / (math.pi * power_constant(0.5, constant) ** 2))
@@ -112,7 +129,8 @@ def design_sta(Delta: float, mu: float | None = 0.01, objective: str = "amplitud
     (None: gains only). ``round_coefficient`` rounds :math:`k_1/\sqrt\Delta` as the paper does (3).
     With ``delta`` the FOSMC gain :math:`M = 1.1\delta` and the critical :math:`\mu^*` are reported.
     With ``loop`` (anything :func:`harmonic_balance` accepts): numerical minimisation of the stable
-    predicted amplitude/power over :math:`k_1 \in` ``k1_bounds`` times :math:`\sqrt{k_2}`.
+    predicted amplitude/power over :math:`k_1 \in` ``k1_bounds`` times :math:`\sqrt{k_2}`
+    (``(lo, hi)``, :math:`0 < lo < hi`; checked first, with or without ``loop``).
     A :class:`UserWarning` is issued when Remark 4's finite-time conditions fail.
 
     Examples
@@ -132,6 +150,7 @@ def design_sta(Delta: float, mu: float | None = 0.01, objective: str = "amplitud
     """
     Delta = check_positive("Delta", Delta)
     mu = None if mu is None else check_positive("mu", mu)
+    k1_lo, k1_hi = _k1_bounds(k1_bounds)  # before any work, also where no loop uses it
     k2 = check_positive("k2_factor", k2_factor) * Delta
     if not SCALE_RANGE[0] <= k2 <= SCALE_RANGE[1]:
         raise ValueError(f"Delta, k2_factor: k2 = k2_factor * Delta = {k2:.3g} is out of scale [{SCALE_RANGE[0]:g}, "
@@ -154,7 +173,7 @@ def design_sta(Delta: float, mu: float | None = 0.01, objective: str = "amplitud
             sol = harmonic_balance(loop, SuperTwisting(math.exp(u) * math.sqrt(k2), k2), constant=constant).predicted()
             return math.inf if sol is None else math.log(getattr(sol, objective))
 
-        lo, hi = (math.log(check_positive("k1_bounds", v)) for v in k1_bounds)
+        lo, hi = math.log(k1_lo), math.log(k1_hi)
         r = minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
         if not math.isfinite(r.fun):
             raise ValueError("loop: the HB solver predicts no periodic solution for any k1 in k1_bounds")

@@ -9,7 +9,11 @@ from typing import Any
 from ..validation import jsonable as _json
 from .plot import nyquist_plot
 
-__all__ = ["PeriodicSolution", "HarmonicBalanceResult"]
+__all__ = ["PeriodicSolution", "HarmonicBalanceResult", "STABILITY_TESTS"]
+
+#: The tests a ``stable`` flag can come from: Loeb's criterion on the describing function (the
+#: solver's, 002 eq. 15) or the Floquet multipliers of the exact orbit.
+STABILITY_TESTS = ("loeb", "floquet")
 
 
 @dataclass(frozen=True)
@@ -22,8 +26,17 @@ class PeriodicSolution:
     :math:`\mathrm{Re}\,d\Delta\sigma/d\Delta a` (stable if < 0) for ``"df"`` and the largest
     non-trivial Floquet multiplier modulus (stable if < 1) for ``"exact"``. ``residual`` is
     :math:`|N(A,\omega)W(j\omega)+1|` (``"df"``) or the periodicity residual (``"exact"``).
-    ``loeb_stable``: Loeb's verdict, kept when ``stable`` has been replaced by the Floquet check of the
-    exact orbit (:func:`chatter_gym.orbits.harmonic_balance_floquet`); else None.
+
+    ``stable`` is the verdict of the test named by ``stability_test``: ``"loeb"`` (Loeb's criterion,
+    the sign of ``stability_index``: every ``"df"`` solution of :func:`~chatter_gym.hb.harmonic_balance`)
+    or ``"floquet"`` (the exact orbit's multipliers: every ``"exact"`` relay orbit, and a ``"df"``
+    solution after :func:`chatter_gym.orbits.floquet_check`, ``chatter-gym hb --floquet``). Loeb's
+    criterion sees only the amplitude of the assumed harmonic and can call an unstable cycle stable
+    (python-control's ``H_multiple`` at :math:`\omega = 1.327`). ``loeb_stable`` is Loeb's verdict
+    for every ``"df"`` solution (None for ``"exact"``), and ``stability_index`` stays Loeb's index
+    after the Floquet check (the orbit's spectral radius is ``extra["floquet"]``). ``extra["boundary_distance"]``, on a solution
+    within ``solver.EDGE_RTOL`` of an end :math:`\omega_b` of the admissible region, is
+    :math:`|\omega/\omega_b - 1|`, which ``frequency`` cannot show below ~1e-16.
     """
 
     amplitude: float
@@ -35,6 +48,13 @@ class PeriodicSolution:
     method: str = "df"
     extra: dict = field(default_factory=dict)
     loeb_stable: bool | None = None
+    stability_test: str = ""
+
+    def __post_init__(self):
+        test = self.stability_test or ("floquet" if self.method == "exact" else "loeb")
+        if test not in STABILITY_TESTS:
+            raise ValueError(f"stability_test must be one of {STABILITY_TESTS}, got {self.stability_test!r}")
+        object.__setattr__(self, "stability_test", test)  # frozen: the default depends on method
 
     @property
     def period(self) -> float:
@@ -43,7 +63,8 @@ class PeriodicSolution:
     def to_dict(self) -> dict:
         d = {"amplitude": self.amplitude, "frequency": self.frequency, "power": self.power,
              "stable": bool(self.stable), "stability_index": self.stability_index,
-             "residual": self.residual, "period": self.period, "method": self.method}
+             "stability_test": self.stability_test, "residual": self.residual, "period": self.period,
+             "method": self.method}
         if self.loeb_stable is not None:
             d["loeb_stable"] = bool(self.loeb_stable)
         d.update(self.extra)
@@ -75,7 +96,8 @@ class HarmonicBalanceResult:
 
     def predicted(self) -> PeriodicSolution | None:
         """The chattering prediction: the stable solution of largest amplitude; if no solution is
-        stable, the unstable one of largest amplitude (check its ``stable``); None if none."""
+        stable, the unstable one of largest amplitude (check its ``stable``); None if none. Stable by
+        each solution's ``stability_test`` (Loeb's, unless the Floquet check has replaced it)."""
         cands = self.stable_solutions or self.solutions
         return max(cands, key=lambda s: s.amplitude) if cands else None
 

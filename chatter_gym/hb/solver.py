@@ -21,6 +21,14 @@ from :math:`\mu \le 0.001` on (at :math:`\mu = 0.01` it still finds it on some g
 :math:`10^{-4}` to :math:`7\cdot10^{-4}`; the result depends on the grid: ``benchmarks/bench_hb.py``),
 has no counterpart here.
 
+Roots next to an end :math:`\omega_b` of the admissible region are found in the distance
+:math:`\delta = |\omega/\omega_b - 1|` instead (``EDGE_RTOL``, :func:`_edge_solutions`): as the STA's
+:math:`k_1` grows or :math:`k_2` falls, its root tends to the phase crossover like
+:math:`\delta \propto k_2/k_1^2` (:math:`10^{-20}` at :math:`k_1 = 10^{10}` on paper 000's loop), far
+below what :math:`\omega` itself resolves, while :math:`A` grows like :math:`k_1^2`. Such a solution's
+``frequency`` is :math:`\omega_b` to double precision and ``extra["boundary_distance"]`` is
+:math:`\delta`.
+
 Stability (Loeb criterion, generalised to frequency-dependent DFs as in 002 Prop. 2): perturbing
 :math:`N(A+\Delta a, s)\,W(s) = -1` at :math:`s = j\Omega` gives
 
@@ -29,10 +37,15 @@ Stability (Loeb criterion, generalised to frequency-dependent DFs as in 002 Prop
 
 whose real part is ``stability_index`` (stable if < 0); this is 002 eq. (15) with
 :math:`h_1 = -\partial N/\partial A` and :math:`h_2 = \partial N/\partial s = -j\,\partial N/\partial\omega`.
+It is the only test this package runs (``stability_test = "loeb"``): it sees the amplitude of the
+assumed harmonic only, not the loop's other modes. The Floquet multipliers of the exact orbit are
+:func:`chatter_gym.orbits.floquet_check` (``chatter-gym hb --floquet``), outside this package
+because the shooting runs the simulator, which imports HB.
 """
 
 from __future__ import annotations
 
+import cmath
 import math
 
 import numpy as np
@@ -45,9 +58,15 @@ from .polynomials import jw_parts, padd, positive_roots
 from .relay_orbit import relay_orbits
 from .results import HarmonicBalanceResult, PeriodicSolution
 
-__all__ = ["harmonic_balance", "stability_index", "as_transfer_function", "BALANCE_TOL"]
+__all__ = ["harmonic_balance", "stability_index", "as_transfer_function", "BALANCE_TOL", "EDGE_RTOL"]
 
 BALANCE_TOL = 1e-9  # every returned solution satisfies |N W + 1| < BALANCE_TOL
+#: Solutions closer than this (relative) to an end of the admissible region are found by the edge
+#: search, in the distance to that end: the polynomial's roots and the w grid resolve w itself, and
+#: a root at w_b (1 - 1e-20) (the STA at k1 = 1e10, 002's Psi near arg W = -pi) is w_b in floating point.
+EDGE_RTOL = 1e-8
+#: The distances the edge search samples (one per half decade); below 1e-300 W's offsets are denormal.
+_EDGE_LOG_DELTAS = np.log(10.0) * np.arange(-300.0, math.log10(EDGE_RTOL) + 0.25, 0.5)
 
 
 def as_transfer_function(obj, name: str = "loop_or_W") -> TransferFunction:
@@ -77,7 +96,8 @@ class _Problem:
 
     def Wjw(self, w):
         s = 1j * np.asarray(w, dtype=float)
-        return np.polyval(self.num, s) / np.polyval(self.den, s)
+        with np.errstate(divide="ignore", invalid="ignore"):  # a pole on the jw axis: inf, refused by callers
+            return np.polyval(self.num, s) / np.polyval(self.den, s)
 
     def dlogW(self, w):
         s = 1j * w
@@ -85,10 +105,14 @@ class _Problem:
 
     def boundaries(self) -> list[float]:
         """Where the admissible region (Re W < 0; for STA also Im W < 0) can begin or end."""
-        xs = positive_roots(self.R)
+        return sorted(w for w, _ in self.boundary_parts())
+
+    def boundary_parts(self) -> list[tuple[float, str]]:
+        """Each boundary and the part of W(jw) that vanishes there ("real" or "imag")."""
+        out = [(self.w0 * x, "real") for x in positive_roots(self.R)]
         if self.df.imag_boundary:
-            xs += positive_roots(self.I)
-        return sorted(self.w0 * x for x in xs)
+            out += [(self.w0 * x, "imag") for x in positive_roots(self.I)]
+        return out
 
     def polynomial(self):
         """Polynomial in x = w/w0 whose positive roots contain every solution, or None."""
@@ -181,6 +205,49 @@ def _brackets(P: _Problem, refine: bool, known=()) -> list[float]:
     return roots
 
 
+def _edge_solutions(P: _Problem) -> list[tuple[float, float, float]]:
+    r"""``(A, w, delta)`` of the roots of F within ``EDGE_RTOL`` of a boundary :math:`w_b`, with
+    :math:`w = w_b(1 \pm \delta)`.
+
+    Near :math:`w_b`, :math:`W(j w_b e^t) \approx W_b + t\,dW/dt` with the part of :math:`W_b` that
+    vanishes at :math:`w_b` set to exactly 0: evaluated in floating point it is rounding noise
+    (~1e-16 of :math:`|W|`), larger than the offset a root at :math:`\delta = 10^{-20}` needs. In this
+    linear form F is resolved down to :math:`\delta = 10^{-300}`, and it is solved in
+    :math:`\ln\delta`. The error of the linear form is :math:`O(\delta)` relative, below
+    ``EDGE_RTOL``; the Newton polish and the residual check on the true :math:`W` follow as for
+    every candidate.
+    """
+    out = []
+    for wb, part in P.boundary_parts():
+        with np.errstate(all="ignore"):  # a boundary at a pole or zero on the jw axis: skipped below
+            Wb = complex(P.Wjw(wb))
+            dW = 1j * wb * Wb * complex(P.dlogW(wb))  # dW/d(ln w) at w_b
+        if not (cmath.isfinite(Wb) and cmath.isfinite(dW)):
+            continue
+        W0 = complex(0.0, Wb.imag) if part == "real" else complex(Wb.real, 0.0)
+
+        for side in (-1.0, 1.0):
+            def F(u, side=side):
+                d = np.exp(u)
+                with np.errstate(all="ignore"):
+                    return P.df.reduced(np.asarray(W0 + side * d * dW), wb * (1 + side * d))
+
+            f = F(_EDGE_LOG_DELTAS)
+            ok = np.isfinite(f)
+            for i in np.flatnonzero(ok[:-1] & ok[1:] & (np.sign(f[:-1]) * np.sign(f[1:]) <= 0)):
+                try:
+                    u = brentq(lambda x: float(F(x)), _EDGE_LOG_DELTAS[i], _EDGE_LOG_DELTAS[i + 1],
+                               xtol=1e-12, rtol=1e-15, maxiter=200)
+                except (ValueError, RuntimeError):
+                    continue
+                d = math.exp(u)
+                Wl, w = W0 + side * d * dW, wb * (1 + side * d)
+                A = P.df.amplitude_at(Wl, w) if Wl.real < 0 else None
+                if A is not None:
+                    out.append((A, w, d))
+    return out
+
+
 def _no_solution_reason(P: _Problem) -> str:
     r = P.W.relative_degree
     crossings = [w for w in (P.w0 * x for x in positive_roots(P.I)) if complex(P.Wjw(w)).real < 0]
@@ -220,6 +287,9 @@ def harmonic_balance(loop_or_W, controller_or_df, method: str = "df", *, constan
     HarmonicBalanceResult
         ``solutions`` (every :class:`~chatter_gym.hb.results.PeriodicSolution`, by frequency),
         ``predicted()`` (the stable one of largest amplitude) and ``reason`` when there is none.
+        ``stable`` is Loeb's criterion (``stability_test="loeb"``) for ``"df"`` and the Floquet
+        verdict for ``"exact"``; :func:`chatter_gym.orbits.floquet_check` gives ``"df"`` solutions
+        the Floquet verdict.
 
     See Also
     --------
@@ -264,9 +334,12 @@ def harmonic_balance(loop_or_W, controller_or_df, method: str = "df", *, constan
     cands = [P.w0 * x for x in positive_roots(poly)] if poly is not None else []
     if poly is None or scan:
         cands += _brackets(P, refine=poly is None, known=cands)
+    # the edge search's solutions first: where the grid's or the polynomial's copy of a root next to
+    # a boundary is also found, the edge search's (with its distance) is the one kept
+    starts = [(A, w, {"boundary_distance": d}) for A, w, d in _edge_solutions(P)]
+    starts += [(P.amplitude(w), w, {}) for w in sorted(cands)]
     sols: list[PeriodicSolution] = []
-    for w in sorted(cands):
-        A = P.amplitude(w)
+    for A, w, extra in starts:
         if A is None or not math.isfinite(A) or A <= df.min_amplitude:
             continue
         A, w, res = P.polish(A, w)
@@ -274,5 +347,7 @@ def harmonic_balance(loop_or_W, controller_or_df, method: str = "df", *, constan
                                      for s in sols):
             continue
         lam = P.stability(A, w)
-        sols.append(PeriodicSolution(A, w, A * A * w * w / 2, bool(lam < 0), lam, res, "df"))  # eq. (10)
+        sols.append(PeriodicSolution(A, w, A * A * w * w / 2, bool(lam < 0), lam, res, "df", extra,  # eq. (10)
+                                     loeb_stable=bool(lam < 0), stability_test="loeb"))
+    sols.sort(key=lambda s: s.frequency)
     return HarmonicBalanceResult(W, df, "df", tuple(sols), "" if sols else _no_solution_reason(P))
