@@ -46,13 +46,32 @@ def deep_merge(base: Mapping, update: Mapping) -> dict:
     return out
 
 
-def parse_value(text: str) -> Any:
+def parse_value(text: str, name: str = "value") -> Any:
     """A command-line value as YAML data; numbers such as ``1e-3`` become floats.
 
     PyYAML follows YAML 1.1, where ``1e-3`` (no dot) is a string; such a string that ``float``
     accepts is converted, so ``learning_rate:1e-3`` means what it says.
+
+    Raises
+    ------
+    ValueError
+        If ``text`` is not YAML: the message starts with ``name`` and gives the column.
+
+    >>> parse_value("[32, 32]"), parse_value("1e-3")
+    ([32, 32], 0.001)
+    >>> parse_value("[32,", "--hyperparams net_arch")
+    Traceback (most recent call last):
+    ...
+    ValueError: --hyperparams net_arch: not YAML: column 5: expected the node content, but found '<stream end>'
     """
-    value = yaml.safe_load(text)
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = "" if mark is None else f"column {mark.column + 1}: "
+        problem = getattr(e, "problem", None) or e
+        tag = " (plain data only: no tags such as !!python/...)" if "constructor for the tag" in str(problem) else ""
+        raise ValueError(f"{name}: not YAML: {where}{problem}{tag}") from None
     if isinstance(value, str):
         try:
             return float(value)
@@ -67,7 +86,11 @@ def parse_overrides(items: Iterable[str] | Mapping | None, name: str = "override
     Raises
     ------
     ValueError
-        If an item has no ``:`` or an empty key.
+        If an item has no ``:``, an empty key, a value that is not YAML, or a dotted key below a
+        key that holds a value (``a:1 a.b:2``); the message names ``name`` and the item.
+
+    >>> parse_overrides(["n_steps:64", "policy_kwargs.net_arch:[32,32]"], "--hyperparams")
+    {'n_steps': 64, 'policy_kwargs': {'net_arch': [32, 32]}}
     """
     if items is None:
         return {}
@@ -77,13 +100,16 @@ def parse_overrides(items: Iterable[str] | Mapping | None, name: str = "override
     for item in items:
         key, sep, text = str(item).partition(":")
         key = key.strip()
-        if not sep or not key:
-            raise ValueError(f"{name}: expected key:value, got {item!r}")
+        if not sep or not key or "" in key.split("."):
+            raise ValueError(f"{name}: expected key:value (a dotted key a.b:value for a nested entry), got {item!r}")
         node = out
         *parents, leaf = key.split(".")
-        for p in parents:
+        for i, p in enumerate(parents):
             node = node.setdefault(p, {})
-        node[leaf] = parse_value(text)
+            if not isinstance(node, dict):
+                raise ValueError(f"{name}: {item!r} sets a key below {'.'.join(parents[:i + 1])!r}, which an "
+                                 f"earlier item set to {node!r}")
+        node[leaf] = parse_value(text, f"{name} {item!r}")
     return out
 
 
@@ -254,6 +280,9 @@ def validate_config(cfg: Mapping) -> None:
         raise ValueError(f"batch_size must be an integer in [2, n_steps * n_envs = {n_steps * n_envs}], got {batch!r}")
     if "policy" in cfg and cfg["policy"] not in POLICY_NAMES:
         raise ValueError(f"policy must be one of {list(POLICY_NAMES)}, got {cfg['policy']!r}")
+    if not isinstance(cfg.get("policy_kwargs") or {}, Mapping):
+        raise ValueError(f"policy_kwargs must be a mapping (e.g. policy_kwargs.net_arch:[64,64]), "
+                         f"got {cfg['policy_kwargs']!r}")
     arch = (cfg.get("policy_kwargs") or {}).get("net_arch")
     layers = arch if isinstance(arch, list) else [*(arch or {}).get("pi", []), *(arch or {}).get("vf", [])] \
         if isinstance(arch, Mapping) else None

@@ -6,6 +6,8 @@ import argparse
 import json
 import sys
 import time
+import zipfile
+from pathlib import Path
 
 from baselines.evaluate import default_conditions, evaluate_policies, quick_conditions
 from baselines.registry import BASELINE_NAMES, make_baselines
@@ -13,9 +15,11 @@ from baselines.report import reward_table, write_report
 from baselines.saved import SavedModelPolicy
 
 from ..validation import jsonable
-from .options import add_execution_args, check_execution_args, check_writable_dir
+from .errors import InputError
+from .options import (add_execution_args, check_execution_args, check_matplotlib, check_seed,
+                      check_writable_dir)
 
-__all__ = ["add_evaluate_parser", "run_evaluate"]
+__all__ = ["add_evaluate_parser", "run_evaluate", "model_file"]
 
 CONDITION_SETS = ("default", "quick")
 
@@ -30,12 +34,14 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
                    help=f"baselines to score: {', '.join(BASELINE_NAMES)} or 'all' (default all, or none when "
                         f"--model is given)")
     p.add_argument("--model", action="append", default=[], metavar="PATH",
-                   help="a saved SB3 model (.zip; family and observation inferred from its spaces); repeatable")
+                   help="a saved SB3 model (.zip, or a training run directory: its model.zip; family and "
+                        "observation inferred from its spaces); repeatable")
     p.add_argument("--algo", default="PPO", help="SB3 algorithm class of --model (default PPO)")
     p.add_argument("--conditions", choices=CONDITION_SETS, default="default",
                    help="default: 000's 3x3 grid plus a mu sweep at Omega=10 (19); quick: 3 (default default)")
     p.add_argument("--n-episodes", type=int, default=1, help="episodes per policy and condition (default 1)")
-    p.add_argument("--seed", type=int, default=0, help="episode e uses seed SEED+e for every policy (default 0)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="episode e uses seed SEED+e for every policy (an integer >= 0; default 0)")
     p.add_argument("--observation", choices=("full", "measured"), default="full",
                    help="observation mode of the env (default full; saved models use their own)")
     p.add_argument("--oracle-cache", default=None, metavar="DIR", help="oracle cache directory")
@@ -45,6 +51,43 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
     add_execution_args(p, n_jobs_default=2)
     p.set_defaults(func=run_evaluate)
     return p
+
+
+def model_file(path) -> Path:
+    """The saved model of ``--model PATH``: the file itself, or a run directory's ``model.zip``.
+
+    Checked here, before any work: a missing path, a directory without ``model.zip`` and a file
+    that is not a zip archive (what SB3's ``model.save`` writes) are refused by name."""
+    p = Path(path)
+    if p.is_dir():
+        if not (p / "model.zip").is_file():
+            raise InputError(f"--model: {p} is a directory without model.zip (give a saved model's .zip or a "
+                             "training run directory)")
+        p = p / "model.zip"
+    elif not p.exists() and p.with_suffix(".zip").is_file():
+        p = p.with_suffix(".zip")  # SB3's own convention: save("m") writes m.zip
+    if not p.is_file():
+        raise InputError(f"--model: {p}: no such file")
+    if not zipfile.is_zipfile(p):
+        raise InputError(f"--model: {p} is not a saved model (not a zip archive, as SB3's model.save writes)")
+    return p
+
+
+def _load_saved(policy: SavedModelPolicy, path) -> None:
+    """Load ``--model PATH`` now (its family and observation are needed to plan the episodes): a
+    file that SB3 cannot load (a zip of something else, a torn or foreign ``policy.pth``) is the
+    user's input, refused by name before any work, with the loader's own reason."""
+    import stable_baselines3
+
+    if not isinstance(getattr(stable_baselines3, policy.algo, None), type):
+        raise InputError(f"--algo: stable_baselines3 has no algorithm {policy.algo!r}")
+    try:
+        policy.controller, policy.observation  # noqa: B018 (each loads the model once)
+    except Exception as e:  # the loader's errors on a foreign file: JSON, pickle, torch, zipfile, KeyError, ...
+        reason = (str(e).splitlines() or ["no message"])[0]
+        reason = reason if len(reason) <= 160 else reason[:157] + "..."
+        raise InputError(f"--model {path}: SB3 cannot load it as a saved {policy.algo} model "
+                         f"({type(e).__name__}: {reason})") from e
 
 
 def _policies(args) -> dict:
@@ -61,7 +104,8 @@ def _policies(args) -> dict:
     base = make_baselines(env_kwargs, oracle="oracle" in names, cache_dir=args.oracle_cache)
     pols: dict = {n: base[n] for n in names}
     for path in args.model:
-        m = SavedModelPolicy(path, algo=args.algo)
+        m = SavedModelPolicy(model_file(path), algo=args.algo)
+        _load_saved(m, path)
         pols[m.name if m.name not in pols else str(path)] = m
     if not pols:
         raise ValueError("--policies/--model: nothing to evaluate")
@@ -73,8 +117,13 @@ def run_evaluate(args: argparse.Namespace) -> int:
     for name in ("n_episodes", "n_jobs"):
         if getattr(args, name) < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    check_seed("--seed", args.seed)
+    for path in args.model:  # every input and output is checked before any work
+        model_file(path)
     for flag, value in (("--out", args.out), ("--oracle-cache", args.oracle_cache)):
         check_writable_dir(flag, value)
+    if not args.no_plot:
+        check_matplotlib("evaluation.png (--no-plot to skip it)")
     pols = _policies(args)
     conds = default_conditions() if args.conditions == "default" else quick_conditions()
     t0 = time.perf_counter()

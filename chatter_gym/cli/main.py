@@ -4,6 +4,11 @@ The subcommands are a static table (:data:`SUBCOMMANDS`). Those that need an opt
 listed whether or not it is installed: without it they say which extra to install instead of
 disappearing into argparse's "invalid choice". A misspelled subcommand, choice or option gets a
 "did you mean" (:class:`Parser`).
+
+:func:`main` is the one boundary for expected failures (:mod:`chatter_gym.cli.errors`): a bad value,
+file or output, a loop without an orbit, a Ray that does not start, each become one line
+``chatter-gym COMMAND: error: MESSAGE`` naming the flag or file, and exit status 2. Any other
+exception is a bug and stays a traceback.
 """
 
 from __future__ import annotations
@@ -15,6 +20,8 @@ import importlib.util
 import re
 import sys
 from dataclasses import dataclass
+
+from .errors import describe_error, expected_errors
 
 __all__ = ["main", "build_parser", "SUBCOMMANDS", "EXTRAS", "Subcommand", "Parser", "DESCRIPTION", "did_you_mean"]
 
@@ -135,8 +142,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.commands[args.command].error(f"{_UNRECOGNIZED}{' '.join(rest)}")
     try:
         return int(args.func(args) or 0)
-    except ValueError as e:  # bad input: a clear message, not a traceback
-        print(f"chatter-gym {args.command}: error: {e}", file=sys.stderr)
+    except Exception as e:  # the one boundary: a user's failure is one line and exit 2, a bug a traceback
+        if not isinstance(e, expected_errors()):
+            raise
+        print(f"chatter-gym {args.command}: error: {describe_error(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # Ctrl-C: long runs return to Python between kernel calls
         print(f"chatter-gym {args.command}: interrupted (Ctrl-C); nothing was printed on stdout", file=sys.stderr)

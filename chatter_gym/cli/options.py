@@ -11,7 +11,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
+import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -19,10 +22,13 @@ from ..designs import K2_FACTOR, LEVANT_C1
 from ..execution import BACKENDS, Executor, make_executor
 from ..params import Disturbance, FirstOrderSMC, Loop, PowerFractional, SuperTwisting
 from ..validation import jsonable, non_finite_paths
+from .errors import InputError, describe_error, expected_errors
 
 __all__ = ["add_loop_args", "add_controller_args", "loop_from_args", "controller_from_args",
            "disturbance_from_args", "print_json", "add_execution_args", "check_execution_args",
-           "executor_from_args", "check_writable_dir"]
+           "executor_from_args", "check_writable_dir", "check_writable_file", "check_plot_file", "check_seed",
+           "check_matplotlib",
+           "read_text", "parse_yaml", "load_yaml_file", "naming", "InputError"]
 
 
 def _floats(text: str) -> list[float]:
@@ -122,11 +128,20 @@ def add_execution_args(p: argparse.ArgumentParser, n_jobs_default: int = 2) -> N
 
 
 def check_execution_args(args: argparse.Namespace) -> None:
-    """``ValueError`` for inconsistent ``--backend/--address/--n-jobs``."""
+    """Before any work: ``ValueError`` for inconsistent ``--backend/--address/--n-jobs``, and a
+    :class:`~chatter_gym.execution.BackendUnavailable` if nothing answers at ``--address`` (a TCP
+    check bounded by ``chatter_gym.execution.CONNECT_TIMEOUT``; the command would otherwise find out
+    only when its first task is sent)."""
     if args.n_jobs < 1:
         raise ValueError(f"--n-jobs must be >= 1, got {args.n_jobs}")
     if args.address is not None and args.backend != "ray":
         raise ValueError("--address needs --backend ray")
+    if args.address is not None:
+        from .. import execution
+
+        with naming("--address"):
+            address = execution._check_address(args.address)
+        execution._check_reachable(address)
 
 
 def executor_from_args(args: argparse.Namespace) -> Executor:
@@ -135,10 +150,128 @@ def executor_from_args(args: argparse.Namespace) -> Executor:
     return make_executor(args.backend, n_jobs=args.n_jobs, address=args.address)
 
 
+def read_text(path, name: str | None = None) -> str:
+    """The UTF-8 text of the user's file ``path``; an :class:`InputError` naming ``name`` (default:
+    the path) if it is missing, a directory or not UTF-8."""
+    name = name or str(path)
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"{name}: no such file")
+    if p.is_dir():
+        raise InputError(f"{name}: is a directory, not a file")
+    with naming(name):
+        return p.read_text(encoding="utf-8")
+
+
+def parse_yaml(text: str, name: str) -> Any:
+    """``yaml.safe_load(text)`` (data, never code); a syntax error becomes an :class:`InputError`
+    that starts with ``name`` and gives the line and column (counted from 1).
+
+    >>> parse_yaml("[1, 2]", "--hyperparams")
+    [1, 2]
+    >>> try:
+    ...     parse_yaml("name: [1, 2", "s.yml")
+    ... except ValueError as e:
+    ...     print(e)
+    s.yml: line 1, column 12: expected ',' or ']', but got '<stream end>' (while parsing a flow sequence)
+    """
+    import yaml
+
+    with naming(name):
+        return yaml.safe_load(text)
+
+
+def load_yaml_file(path, name: str | None = None) -> Any:
+    """The YAML (or JSON) data of the user's file ``path`` (:func:`read_text`, :func:`parse_yaml`)."""
+    return parse_yaml(read_text(path, name), name or str(path))
+
+
+@contextmanager
+def naming(name: str):
+    """Re-raise an expected error (:func:`~chatter_gym.cli.errors.expected_errors`) raised inside as an
+    :class:`InputError` whose message starts with ``name`` (a file, or a flag and its value)."""
+    try:
+        yield
+    except InputError:
+        raise
+    except Exception as e:
+        if not isinstance(e, expected_errors()):
+            raise
+        text = describe_error(e)
+        raise InputError(text if text.startswith(name) else f"{name}: {text}") from e
+
+
 def check_writable_dir(flag: str, value) -> None:
-    """Refuse, before any work, a directory argument that is (or is under) an existing file."""
+    """Prove, before any work, that the directory ``value`` can be created and written.
+
+    A path that is (or is under) an existing file is refused by name. Otherwise the directory is
+    created, a probe file is created and removed in it, and the directories this created are removed
+    again (the work creates them when it writes), so the check leaves the tree as it was.
+
+    Raises
+    ------
+    InputError
+        Naming ``flag``, the path and the reason (a file on the way, read-only, no permission).
+    """
     if value is None:
         return
-    for p in (Path(value), *Path(value).parents):
+    path = Path(value)
+    for p in (path, *path.parents):
         if p.exists() and not p.is_dir():
-            raise ValueError(f"{flag}: {p} is a file, not a directory")
+            raise InputError(f"{flag}: {p} is a file, not a directory" + ("" if p == path else f" (in {path})"))
+    created = [p for p in (path, *path.parents) if not p.exists()]  # deepest first
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write-probe-", dir=path)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise InputError(f"{flag}: {path} is not writable ({e.strerror or e})") from None
+    finally:
+        for p in created:
+            try:
+                p.rmdir()
+            except OSError:
+                break
+
+
+def check_writable_file(flag: str, value) -> None:
+    """Prove, before any work, that the file ``value`` can be written: not a directory, its
+    directory writable (:func:`check_writable_dir`), the file itself writable if it exists."""
+    if value is None:
+        return
+    p = Path(value)
+    if p.is_dir():
+        raise InputError(f"{flag}: {p} is a directory; give a file name, e.g. {p / 'figure.png'}")
+    check_writable_dir(f"{flag} {p}", p.parent)
+    if p.exists() and not os.access(p, os.W_OK):
+        raise InputError(f"{flag}: {p} is not writable")
+
+
+def check_plot_file(flag: str, value) -> None:
+    """:func:`check_writable_file`, and a file type matplotlib can write (by the suffix)."""
+    if value is None:
+        return
+    check_writable_file(flag, value)
+    check_matplotlib(flag)
+    from matplotlib.figure import Figure
+
+    kinds = Figure().canvas.get_supported_filetypes()
+    suffix = Path(value).suffix.lower().lstrip(".")
+    if suffix and suffix not in kinds:
+        raise InputError(f"{flag}: {value}: matplotlib cannot write .{suffix} files; use one of "
+                         f"{', '.join('.' + k for k in sorted(kinds))}")
+
+
+def check_matplotlib(what: str) -> None:
+    """An :class:`InputError` before any work if the figure ``what`` asks for cannot be drawn."""
+    import importlib.util
+
+    if importlib.util.find_spec("matplotlib") is None:
+        raise InputError(f"{what} needs matplotlib: pip install 'chatter-gym[plot]' (or leave the figure out)")
+
+
+def check_seed(flag: str, value) -> None:
+    """A seed must be an integer >= 0 (numpy's and Gymnasium's seeding refuse a negative one)."""
+    if value is not None and value < 0:
+        raise InputError(f"{flag} must be an integer >= 0, got {value}")

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from .options import (add_controller_args, add_loop_args, controller_from_args, disturbance_from_args,
-                           loop_from_args, print_json)
+from .options import (add_controller_args, add_loop_args, check_plot_file, controller_from_args,
+                      disturbance_from_args, loop_from_args, print_json)
 
 __all__ = ["add_orbit_parser", "run_orbit"]
 
@@ -75,6 +75,7 @@ def _floquet_line(s) -> str:
 
 def run_orbit(args: argparse.Namespace) -> int:
     loop, ctrl, dist = loop_from_args(args), controller_from_args(args), disturbance_from_args(args)
+    check_plot_file("--plot", args.plot)  # before the search: an orbit can take a while
     if args.lyapunov:
         if dist.alpha <= 0:
             raise ValueError("--lyapunov needs the forced loop: give --alpha > 0")
@@ -116,8 +117,11 @@ def run_orbit(args: argparse.Namespace) -> int:
                           f"{'stable' if res.stable else 'unstable'} (spectral radius {res.spectral_radius:.6g}); "
                           f"relative error estimate {max(res.error.values()):.1e} at {res.steps} steps"])
     if args.plot:
+        from pathlib import Path
+
         import matplotlib.pyplot as plt
 
+        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
         res.plot()
         plt.savefig(args.plot, dpi=120, bbox_inches="tight")
     if args.json:

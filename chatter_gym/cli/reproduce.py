@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import difflib
-import sys
 import time
 
 from ..reproduce import PAPERS, evaluate, registry
@@ -61,11 +60,7 @@ def _fmt(x) -> str:
 
 
 def run_reproduce(args: argparse.Namespace) -> int:
-    try:
-        cells = _cells(args.paper, args.table)
-    except ValueError as e:
-        print(f"chatter-gym reproduce: error: {e}", file=sys.stderr)
-        return 2
+    cells = _cells(args.paper, args.table)  # a bad --paper/--table: main's one error line
     t0 = time.perf_counter()
     with executor_from_args(args) as ex:
         evaluate(cells, ex if args.backend == "ray" or args.n_jobs > 1 else None)

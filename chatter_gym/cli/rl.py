@@ -7,9 +7,12 @@ import json
 import shlex
 import sys
 from collections.abc import Mapping
+from pathlib import Path
 
 from ..envs.registration import ENV_ID
-from .options import add_execution_args, check_writable_dir, executor_from_args
+from .errors import InputError
+from .options import (add_execution_args, check_execution_args, check_matplotlib, check_seed, check_writable_dir,
+                      executor_from_args)
 
 __all__ = ["add_train_parser", "add_compare_parser", "add_demo_parser", "preset_names"]
 
@@ -67,19 +70,36 @@ def _train_kwargs(args) -> dict:
                 overwrite=args.overwrite, verbose=args.verbose)
 
 
+def _check_train_outputs(args) -> None:
+    """Before any work: the seeds, an existing ``--resume``, a writable ``--out`` (each seed's run goes below it)."""
+    check_seed("--seed", args.seed)
+    check_execution_args(args)
+    for s in args.seeds or ():
+        check_seed("--seeds", s)
+    if args.resume is not None and not Path(args.resume).exists():
+        raise InputError(f"--resume: {args.resume}: no such checkpoint or run directory")
+    check_writable_dir("--out", args.out)
+
+
 def _run_train(args) -> int:
-    from agents.training import train
+    kw = _train_kwargs(args)  # --hyperparams/--env-kwargs parsed, outputs checked, before the heavy imports
+    _check_train_outputs(args)
+    if args.seeds is not None and (args.seed is not None or args.resume is not None):
+        raise InputError("--seeds trains several runs: do not combine it with --seed or --resume")
+    from agents.training import resolve_config, train
+
+    if args.resume is None:  # the merged configuration checked now (a resumed run keeps its own config.yml)
+        resolve_config(kw["env_id"], preset=kw["preset"], timesteps=kw["timesteps"], seed=kw["seed"],
+                       n_envs=kw["n_envs"], env_kwargs=kw["env_kwargs"], hyperparams=kw["hyperparams"],
+                       eval_freq=kw["eval_freq"])
 
     command = shlex.join(["chatter-gym", *sys.argv[1:]])
     if args.seeds is None:
-        path = train(**_train_kwargs(args), command=command)
+        path = train(**kw, command=command)
         print(f"saved {path}", file=sys.stderr)
         return 0
     from agents.multiseed import train_seeds
 
-    if args.seed is not None or args.resume is not None:
-        raise ValueError("--seeds trains several runs: do not combine it with --seed or --resume")
-    kw = _train_kwargs(args)
     for key in ("seed", "out_dir", "progress_bar"):
         kw.pop(key)
     with executor_from_args(args) as ex:
@@ -115,10 +135,30 @@ def _compare_arguments(p: argparse.ArgumentParser, table: bool) -> None:
     p.add_argument("--json", action="store_true", help="print the report as JSON")
 
 
+def _check_compare_args(args, model_dirs, outs) -> None:
+    """Before any work: the seed, the execution options, each ``--model`` a run directory, every output writable."""
+    check_seed("--seed", args.seed)
+    check_execution_args(args)
+    if args.n_episodes < 1:
+        raise ValueError(f"--n-episodes must be >= 1, got {args.n_episodes}")
+    from agents.rundir import load_run_config
+
+    for d in model_dirs:
+        p = Path(d)
+        if not p.is_dir():
+            raise InputError(f"--model: {p} is not a directory" + ("" if p.exists() else " (no such directory)")
+                             + "; give a training run directory (with model.zip and config.yml)")
+        load_run_config(p)  # its config.yml: missing, not YAML, not a run's, each named
+    for out in outs:
+        check_writable_dir("--out", out)
+    check_writable_dir("--cache-dir", None if args.no_oracle else args.cache_dir)
+    if not args.no_plot:
+        check_matplotlib("gains.png (--no-plot to skip it)")
+
+
 def _compare(args, model_dir, out, executor=None) -> dict:
     from agents.compare import compare
 
-    check_writable_dir("--out", out)
     ex = executor or executor_from_args(args)
     try:
         return compare(model_dir, seed=args.seed, out_dir=out, n_episodes=args.n_episodes, oracle=not args.no_oracle,
@@ -144,7 +184,11 @@ def _print_report(report: dict, as_json: bool) -> None:
 
 
 def _run_compare(args) -> int:
-    if len(args.model) == 1:
+    single = len(args.model) == 1
+    outs = ([args.out or Path(args.model[0]) / "compare"] if single else
+            [Path(m) / "compare" for m in args.model] + [args.out or _common_parent(args.model) / "compare_seeds"])
+    _check_compare_args(args, args.model, outs)
+    if single:
         _print_report(_compare(args, args.model[0], args.out), args.json)
         return 0
     from agents.aggregate import aggregate_reports, write_aggregate
@@ -163,8 +207,6 @@ def _run_compare(args) -> int:
 
 
 def _common_parent(paths):
-    from pathlib import Path
-
     parts = [Path(p).resolve().parts for p in paths]
     common = [a for a, *rest in zip(*parts) if all(a == b for b in rest)]
     return Path(*common) if common else Path(".")
@@ -187,9 +229,10 @@ def add_compare_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _run_demo(args) -> int:
+    out = args.out
+    _check_compare_args(args, [], [out, Path(out) / "compare"])  # before the training: it takes minutes
     from agents.training import train
 
-    out = args.out
     # progress notes on stderr, so that --json leaves stdout parseable
     print(f"[demo] training PPO, preset {args.preset!r}, seed {args.seed} -> {out}", file=sys.stderr)
     train(preset=args.preset, seed=args.seed, out_dir=out, progress_bar=not args.json,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 __all__ = ["add_sweep_parser", "run_sweep_command"]
 
@@ -32,22 +33,61 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def run_sweep_command(args: argparse.Namespace) -> int:
-    from pathlib import Path
+def _default_out(name) -> Path:
+    """``runs/sweep/<name>``, the default ``--out``, for a spec ``name`` that is one plain path
+    component; any other name (``../x``, ``/abs``, ``a/b``) would let the spec decide where its
+    tables are written, so it needs an explicit ``--out``. (The spec's schema refuses such names
+    already; this keeps the CLI safe whatever the spec module accepts.)
 
+    >>> _default_out("hb-trust").as_posix()
+    'runs/sweep/hb-trust'
+    >>> _default_out("../../x")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    chatter_gym.cli.errors.InputError: the spec's name '../../x' is not one plain path component: ...
+    """
+    from .errors import InputError
+
+    text = str(name)
+    if (not text.strip() or text in (".", "..") or Path(text).is_absolute() or Path(text).name != text
+            or any(c in text for c in "/\\:") or any(ord(c) < 32 for c in text)):
+        raise InputError(f"the spec's name {text!r} is not one plain path component: it cannot name the default "
+                         "output directory runs/sweep/<name>; give --out DIR")
+    return Path("runs") / "sweep" / text
+
+
+def _check_sweep_args(args, spec) -> Path:
+    """Every option and output checked before any task (results are written as tasks finish);
+    the output directory."""
+    from .errors import InputError
+    from .options import check_execution_args, check_matplotlib, check_writable_dir
+
+    if not args.plot_only:
+        check_execution_args(args)
+    if args.limit is not None and args.limit < 0:
+        raise InputError(f"--limit must be an integer >= 0, got {args.limit}")
+    out = Path(args.out) if args.out is not None else _default_out(spec.name)
+    check_writable_dir("--out", out)
+    check_writable_dir("--oracle-cache", args.oracle_cache)
+    if args.plot_only and not (out / "results.jsonl").is_file():
+        raise InputError(f"--plot-only: {out} holds no results.jsonl yet; run the sweep first (without --plot-only)")
+    if spec.heatmaps or args.heatmap:
+        check_matplotlib("the heatmaps (the spec's heatmaps or --heatmap)")
+    return out
+
+
+def run_sweep_command(args: argparse.Namespace) -> int:
     from ..sweep.heatmap import heatmap, heatmap_from_spec
     from ..sweep.runner import run_sweep
     from ..sweep.spec import load_spec
     from ..sweep.store import read_log, table_rows, write_table
-    from .options import check_execution_args
 
-    spec = load_spec(args.spec)
-    out = Path(args.out or Path("runs") / "sweep" / spec.name)
+    spec = load_spec(args.spec)  # a SpecError (ValueError) names the file, the key path and the value
+    out = _check_sweep_args(args, spec)
     if args.plot_only:
         summary = {"n_tasks": len(spec.tasks), "paths": {k: str(v) for k, v in
                                                           write_table(spec, read_log(out / "results.jsonl"), out).items()}}
     else:
-        check_execution_args(args)
         summary = run_sweep(spec, out, backend=args.backend, n_jobs=args.n_jobs, address=args.address,
                             limit=args.limit, progress=not args.json, oracle_cache=args.oracle_cache)
     rows = table_rows(spec, read_log(out / "results.jsonl"))

@@ -1,5 +1,7 @@
 """Hyperparameter files and command-line overrides of agents/ (YAML is data, never evaluated)."""
 
+import re
+
 import pytest
 import torch.nn as nn
 import yaml
@@ -21,8 +23,18 @@ def test_parse_value_never_evaluates(tmp_path):
     text = f"__import__('pathlib').Path({str(marker)!r}).touch()"
     assert parse_value(text) == text  # a plain string, not executed
     assert not marker.exists()
-    with pytest.raises(yaml.YAMLError):  # python tags are refused by safe_load
-        parse_value("!!python/object/apply:os.system ['true']")
+    with pytest.raises(ValueError, match=r"--hyperparams x: not YAML: .*tag.*no tags"):  # safe_load refuses them
+        parse_value(f"!!python/object/apply:os.system ['touch {marker}']", "--hyperparams x")
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize("text, where", [("[32,", "column 5"), ("{net_arch: [1,", "column 15"),
+                                         ("\t[", "column 1")])
+def test_parse_value_a_yaml_error_names_the_option_and_column(text, where):
+    with pytest.raises(ValueError, match=rf"^--env-kwargs 'c2_range:{re.escape(text)}': not YAML: {where}: ") as e:
+        parse_value(text, f"--env-kwargs 'c2_range:{text}'")
+    assert not isinstance(e.value, yaml.YAMLError)  # the CLI's ValueError, not PyYAML's
+    assert "\n" not in str(e.value)  # one line
 
 
 def test_parse_overrides_nested_and_errors():
@@ -33,6 +45,18 @@ def test_parse_overrides_nested_and_errors():
         parse_overrides(["no_colon"])
     with pytest.raises(ValueError, match="key:value"):
         parse_overrides([":1"])
+    with pytest.raises(ValueError, match="key:value"):
+        parse_overrides(["a..b:1"])
+    with pytest.raises(ValueError, match=r"--hyperparams: 'n_steps.x:2' sets a key below 'n_steps', which an "
+                                         r"earlier item set to 1"):
+        parse_overrides(["n_steps:1", "n_steps.x:2"], "--hyperparams")
+    with pytest.raises(ValueError, match=r"^--hyperparams 'policy_kwargs.net_arch:\[32,': not YAML"):
+        parse_overrides(["policy_kwargs.net_arch:[32,"], "--hyperparams")
+
+
+def test_policy_kwargs_must_be_a_mapping():
+    with pytest.raises(ValueError, match=r"policy_kwargs must be a mapping .* got \[1\]"):
+        resolve_config(preset="tiny", hyperparams={"policy_kwargs": [1]})
 
 
 def test_deep_merge_does_not_mutate():

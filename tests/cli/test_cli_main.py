@@ -25,3 +25,27 @@ def test_unknown_options_of_an_installed_command_are_still_errors(capsys):
     with pytest.raises(SystemExit):
         cli_main(["simulate", "--no-such-option"])
     assert "unrecognized arguments: --no-such-option" in capsys.readouterr().err
+
+
+def test_the_error_boundary_one_line_for_an_expected_failure_a_traceback_for_a_bug(monkeypatch, capsys):
+    import errno
+
+    from chatter_gym.cli import reproduce
+
+    def fail_with(exc):
+        def run(*args, **kwargs):
+            raise exc
+        return run
+
+    expected = [(ValueError("--x: bad\nsecond line"), "--x: bad; second line"),
+                (FileNotFoundError(errno.ENOENT, "No such file or directory", "f.yml"), "f.yml: No such file or directory"),
+                (PermissionError(errno.EACCES, "Permission denied", "out/r.csv"), "out/r.csv: Permission denied")]
+    for exc, text in expected:
+        monkeypatch.setattr(reproduce, "evaluate", fail_with(exc))
+        assert cli_main(["reproduce", "--table", "I"]) == 2
+        err = capsys.readouterr().err
+        assert err.strip().splitlines() == [f"chatter-gym reproduce: error: {text}"]
+    for bug in (KeyError("k"), TypeError("t"), AttributeError("a"), RuntimeError("r")):
+        monkeypatch.setattr(reproduce, "evaluate", fail_with(bug))
+        with pytest.raises(type(bug)):
+            cli_main(["reproduce", "--table", "I"])
