@@ -77,7 +77,7 @@ def _check_sweep_args(args, spec) -> Path:
 
 
 def run_sweep_command(args: argparse.Namespace) -> int:
-    from ..sweep.heatmap import heatmap, heatmap_from_spec
+    from ..sweep.heatmap import heatmap, heatmaps_from_spec
     from ..sweep.runner import run_sweep
     from ..sweep.spec import load_spec
     from ..sweep.store import read_log, table_rows, write_table
@@ -91,7 +91,8 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         summary = run_sweep(spec, out, backend=args.backend, n_jobs=args.n_jobs, address=args.address,
                             limit=args.limit, progress=not args.json, oracle_cache=args.oracle_cache)
     rows = table_rows(spec, read_log(out / "results.jsonl"))
-    figs = [str(heatmap_from_spec(rows, h, out)) for h in spec.heatmaps] if rows else []
+    # a --limit run has rows for some studies only: their heatmaps are drawn, the others skipped with a line
+    figs = [str(p) for p in heatmaps_from_spec(rows, spec.heatmaps, out)] if rows else []
     for col, x, y in args.heatmap:
         figs.append(str(heatmap(rows, col, x, y, out / f"heatmap_{col}_{x}_{y}.png", facet=args.facet,
                                 study=args.study)))

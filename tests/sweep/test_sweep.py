@@ -173,3 +173,25 @@ def test_oracle_points_fill_the_driver_s_cache(tmp_path):
         assert (r["oracle_reward"], r["oracle_controller"]) == (direct["reward"], direct["controller"])
     with pytest.raises(ValueError, match="oracle_budget"):
         parse_spec({**SPEC, "compute": ["oracle"], "defaults": {"oracle_budget": {"grid": 1}}})
+
+
+def test_a_limited_run_draws_the_heatmaps_it_has_rows_for(tmp_path, capsys):
+    """``sweep --limit``: the studies not reached yet have no rows; their heatmaps are skipped with a
+    line on stderr (the run exits 0), the others are drawn."""
+    pytest.importorskip("matplotlib")
+    import yaml
+
+    from chatter_gym.cli.main import main
+
+    fixed = {"mu": 0.01, "controller": "sta", "c2": 1.1, "disturbed": False, "windows": 3}
+    spec = {"name": "lim", "compute": ["simulate", "hb"],
+            "studies": [{"name": "a", "fixed": fixed, "grid": {"c1": [1.5, 2.5], "mu_Omega": [0.05, 0.5]}},
+                        {"name": "b", "fixed": fixed, "grid": {"c1": [1.5, 2.5], "mu_Omega": [0.05, 0.5]}}],
+            "heatmaps": [{"study": "a", "columns": ["err_amplitude"], "x": "mu_Omega", "y": "c1", "file": "a.png"},
+                         {"study": "b", "columns": ["err_amplitude"], "x": "mu_Omega", "y": "c1", "file": "b.png"}]}
+    path = tmp_path / "spec.yml"
+    path.write_text(yaml.safe_dump(spec))
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--limit", "4", "--n-jobs", "1"]) == 0
+    assert (out / "a.png").is_file() and not (out / "b.png").exists()
+    assert "b.png): skipped, no rows yet" in capsys.readouterr().err
