@@ -52,7 +52,8 @@ from typing import Any
 
 from .validation import check_int
 
-__all__ = ["BACKENDS", "BackendUnavailable", "Executor", "LocalExecutor", "RayExecutor", "make_executor", "run_single_threaded"]
+__all__ = ["BACKENDS", "BackendUnavailable", "Executor", "check_ray_address", "LocalExecutor", "RayExecutor",
+           "make_executor", "run_single_threaded"]
 
 BACKENDS = ("local", "ray")
 #: Ray resubmits a task this many times when its worker process dies (system failures only:
@@ -305,6 +306,25 @@ def _check_address(address: str) -> str:
     if address == "auto" or address.startswith("ray://") or ":" in address:
         return address
     raise ValueError(f"address must be 'auto', 'ray://host:port' or 'host:port', got {address!r}")
+
+
+def check_ray_address(address: str, *, reachable: bool = True, timeout: float | None = None) -> str:
+    """``address`` if it is well formed and (``reachable``) something answers there.
+
+    Raises ``ValueError`` for a malformed address and :class:`BackendUnavailable` for one where
+    nothing listens, within ``timeout`` seconds (default :data:`CONNECT_TIMEOUT`).
+
+    >>> check_ray_address("auto")
+    'auto'
+    >>> check_ray_address("bogus")
+    Traceback (most recent call last):
+    ...
+    ValueError: address must be 'auto', 'ray://host:port' or 'host:port', got 'bogus'
+    """
+    address = _check_address(address)
+    if reachable:
+        _check_reachable(address, timeout)
+    return address
 
 
 def _unavailable(reason: str) -> BackendUnavailable:

@@ -139,9 +139,9 @@ def check_execution_args(args: argparse.Namespace) -> None:
     if args.address is not None:
         from .. import execution
 
-        with naming("--address"):
-            address = execution._check_address(args.address)
-        execution._check_reachable(address)
+        with naming("--address"):  # a malformed address: a ValueError named for the flag
+            execution.check_ray_address(args.address, reachable=False)
+        execution.check_ray_address(args.address)  # nothing listens: BackendUnavailable, within seconds
 
 
 def executor_from_args(args: argparse.Namespace) -> Executor:
