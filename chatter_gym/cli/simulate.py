@@ -7,11 +7,14 @@ import sys
 import time
 import warnings
 
-from ..sim.steady import DEFAULT_X0, UnresolvedStepWarning, simulate
+from ..sim.steady import DEFAULT_X0, UnresolvedStepWarning, UnsteadyWarning, simulate
 from .options import (add_controller_args, add_loop_args, controller_from_args, disturbance_from_args,
                       loop_from_args, print_json)
 
-__all__ = ["add_simulate_parser", "run_simulate"]
+__all__ = ["add_simulate_parser", "run_simulate", "UNSTEADY_EXIT"]
+
+#: Exit status of ``--require-steady`` for a result that is not steady (2 is a user error).
+UNSTEADY_EXIT = 3
 
 
 def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
@@ -29,6 +32,9 @@ def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
     g.add_argument("--dt", type=float, default=None, help="step (default: automatic, see docs/simulation.md)")
     g.add_argument("--force", action="store_true",
                    help="run beyond the step budget (chatter_gym.sim.budget; Ctrl-C still stops it)")
+    g.add_argument("--require-steady", action="store_true",
+                   help=f"exit with status {UNSTEADY_EXIT} (after the output) when the result is not steady; without "
+                        "it such a result exits 0, flagged steady=false with a warning on stderr")
     g.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run_simulate)
     return p
@@ -38,15 +44,17 @@ def run_simulate(args: argparse.Namespace) -> int:
     loop = loop_from_args(args)
     with _ProgressBar() as bar, warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", UnresolvedStepWarning)
+        warnings.simplefilter("always", UnsteadyWarning)  # a result that is not steady always says so
         r = simulate(loop, controller_from_args(args), disturbance_from_args(args), x0=args.x0,
                      dt=args.dt, t_final=args.t_final, force=args.force, progress=bar.update)
     for w in caught:
         print(f"chatter-gym simulate: warning: {w.message}", file=sys.stderr)
     d = r.to_dict()
     d["warnings"] = [str(w.message) for w in caught]
+    status = UNSTEADY_EXIT if args.require_steady and not r.steady else 0
     if args.json:
         print_json(d)
-        return 0
+        return status
     print(f"controller {args.controller}, W(s) = ({_poly(loop.W.num)}) / ({_poly(loop.W.den)})")
     print(f"  amplitude (sup|sigma|)   {r.amplitude:.6e}")
     print(f"  half peak-to-peak        {r.half_peak_to_peak:.6e}")
@@ -55,9 +63,11 @@ def run_simulate(args: argparse.Namespace) -> int:
     print(f"  power  <dsigma/dt ^2>    {r.power:.6e}")
     print(f"  power  A1^2 w^2 / 2      {r.power_first_harmonic:.6e}")
     print(f"  window {r.window:.4g} s ({r.n_periods} periods) ending at t = {r.t_final:.6g} s, dt = {r.dt:.3e}")
-    flags = [k for k in ("steady", "diverged", "oscillating", "resolved") if d[k]]
+    flags = [k for k in ("steady", "diverged", "growing", "oscillating", "resolved") if d[k]]
     print(f"  flags: {', '.join(flags) or 'none'}; zeno steps {r.zeno_steps}")
-    return 0
+    if not r.steady:
+        print("  NOT STEADY: these numbers are the last window's, not a steady chattering (see the warning)")
+    return status
 
 
 class _ProgressBar:

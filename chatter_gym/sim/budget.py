@@ -21,6 +21,15 @@ period to resolve: :func:`resolution`). With the automatic step a run below eith
 repeated with the step refined to :math:`T/` :data:`~chatter_gym.sim.stepsize.STEPS_PER_PERIOD`
 (at most :data:`MAX_REFINEMENTS` times); with a step the user fixed, the result carries
 ``resolved = False`` and a warning says which step would resolve it.
+
+A run that diverges within its first :data:`EARLY_DIVERGENCE_STEPS` steps grew by the divergence
+bound (``1e12`` times its initial scale) faster than any step that resolves the loop allows (at
+:data:`~chatter_gym.sim.stepsize.STEPS_PER_TIME_CONSTANT` steps per time scale, 1e12 takes more
+than 100 steps). Where the controller's own time scale from :math:`\sigma_0`
+(:func:`~chatter_gym.sim.stepsize.controller_time_scale`: the STA's integral part on a lag of
+1e49 s needs 3e24 s) is not resolved by the step, that divergence is the step's, not the loop's
+(:func:`early_divergence_dt`): the automatic step is refined to resolve it (and the run is then
+refused if the budget cannot hold it), a fixed one gives ``resolved = False`` and a warning.
 """
 
 from __future__ import annotations
@@ -29,11 +38,12 @@ import math
 import warnings
 from dataclasses import replace
 
-from .stepsize import STEPS_PER_PERIOD, STEPS_PER_TIME_CONSTANT, fastest_time_scale
+from .stepsize import STEPS_PER_PERIOD, STEPS_PER_TIME_CONSTANT, controller_time_scale, fastest_time_scale
 
 __all__ = ["MAX_STEPS", "MAX_STEPS_PER_CALL", "MIN_STEPS_PER_WINDOW", "MIN_STEPS_PER_PERIOD",
            "MIN_STEPS_PER_TIME_SCALE", "MAX_REFINEMENTS", "PROGRESS_MIN_STEPS", "StepBudgetError", "check_budget",
-           "steps_of", "resolution", "refined_dt", "flag_unresolved", "UnresolvedStepWarning"]
+           "steps_of", "resolution", "refined_dt", "flag_unresolved", "UnresolvedStepWarning",
+           "EARLY_DIVERGENCE_STEPS", "early_divergence_dt"]
 
 #: Steps one run may take without ``force`` (about half a minute).
 MAX_STEPS = 300_000_000
@@ -47,8 +57,15 @@ MIN_STEPS_PER_PERIOD = 32
 MIN_STEPS_PER_TIME_SCALE = 1.0
 #: Automatic refinements of the step after a run below a floor.
 MAX_REFINEMENTS = 2
+#: A divergence within this many steps of the start is the step's where the step does not resolve
+#: the controller's time scale (:func:`early_divergence_dt`).
+EARLY_DIVERGENCE_STEPS = 16
 #: Runs estimated above this many steps show a progress bar in the CLI (a few seconds).
 PROGRESS_MIN_STEPS = 20_000_000
+
+
+#: The advice of the too-long-window error (dropped where the step cannot be raised).
+WINDOW_HINT = "(raise dt, or give a faster disturbance / shorter t_final)"
 
 
 class StepBudgetError(ValueError):
@@ -73,7 +90,7 @@ def check_budget(*, window: float, dt: float, total: float, force: bool, what: s
     if not math.isfinite(per_window) or per_window > MAX_STEPS_PER_CALL:
         raise StepBudgetError(f"{what}: the measurement window of {window:.3g} s at dt = {dt:.3g} s needs "
                               f"{per_window:.3g} steps; one window may take at most {MAX_STEPS_PER_CALL:.0e} "
-                              "(raise dt, or give a faster disturbance / shorter t_final)")
+                              + WINDOW_HINT)
     if per_window < MIN_STEPS_PER_WINDOW:
         raise StepBudgetError(f"{what}: the measurement window of {window:.3g} s holds only {per_window:.3g} steps "
                               f"of dt = {dt:.3g} s; at least {MIN_STEPS_PER_WINDOW} are needed: use dt <= "
@@ -104,6 +121,17 @@ def refined_dt(r, loop) -> float | None:
         h = min(h, 2 * math.pi / r.frequency / STEPS_PER_PERIOD)
     if per_tau < MIN_STEPS_PER_TIME_SCALE:
         h = min(h, fastest_time_scale(loop) / STEPS_PER_TIME_CONSTANT)
+    return h if h < r.dt else None
+
+
+def early_divergence_dt(r, loop, controller, disturbance=None, sigma0: float = 1.0) -> float | None:
+    """The step that resolves the controller's time scale from ``sigma0``
+    (:func:`~chatter_gym.sim.stepsize.controller_time_scale` over
+    :data:`~chatter_gym.sim.stepsize.STEPS_PER_TIME_CONSTANT`) if ``r`` diverged within its first
+    :data:`EARLY_DIVERGENCE_STEPS` steps at a step longer than that, else None (module ``budget``)."""
+    if not r.diverged or not r.t_final <= EARLY_DIVERGENCE_STEPS * r.dt:
+        return None
+    h = controller_time_scale(loop, controller, sigma0 or 1.0, disturbance) / STEPS_PER_TIME_CONSTANT
     return h if h < r.dt else None
 
 
