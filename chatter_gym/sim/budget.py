@@ -23,7 +23,7 @@ repeated with the step refined to :math:`T/` :data:`~chatter_gym.sim.stepsize.ST
 ``resolved = False`` and a warning says which step would resolve it.
 
 A run that diverges within its first :data:`EARLY_DIVERGENCE_STEPS` steps grew by the divergence
-bound (``1e12`` times its initial scale) faster than any step that resolves the loop allows (at
+bound (``1e12`` times its own scale) faster than any step that resolves the loop allows (at
 :data:`~chatter_gym.sim.stepsize.STEPS_PER_TIME_CONSTANT` steps per time scale, 1e12 takes more
 than 100 steps). Where the controller's own time scale from :math:`\sigma_0`
 (:func:`~chatter_gym.sim.stepsize.controller_time_scale`: the STA's integral part on a lag of

@@ -401,7 +401,7 @@ def _reason(r: SimulationResult, ctx: dict, i: int, kind: str) -> str:
             "sets" if r.zeno_steps else "")
     if kind == "diverged":
         return (f"the run diverged at t = {r.t_final:.3g} s (a state component beyond {DEFAULT_STATE_BOUND:.0e} "
-                "times its initial scale): there is no chattering to measure")
+                "times its own scale: initial state or response to the control): there is no chattering to measure")
     if kind == "growing":
         return (f"the amplitude kept growing over the run's windows of {W:.3g} s (more than doubled over its "
                 f"second half), to {r.amplitude:.3g} at t = {r.t_final:.3g} s (sigma0 = {s0:.3g}): the loop is "
