@@ -104,9 +104,10 @@ class LoopBatch:
                 bounds[id(r)] = r.state_bounds(self.bound)
             self._write_realization(i, r, bounds[id(r)])
             if state0 is not None:
-                s = np.asarray(state0[i], dtype=float)
+                s = real_array(f"state0[{i}]", state0[i])  # text is refused by name, not by numpy's message
                 if s.shape != (r.n,) or not np.all(np.isfinite(s)):
-                    raise ValueError(f"state0[{i}] must be {r.n} finite numbers")
+                    raise ValueError(f"state0[{i}] must be {r.n} finite numbers (the loop's canonical state), "
+                                     f"got {state0[i]!r}")
                 self.X[i, :r.n] = np.linalg.solve(r.T, s)
             else:
                 key = (id(r), float(x0[i]))

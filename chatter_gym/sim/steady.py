@@ -505,6 +505,8 @@ def simulate(loop: Loop, controller, disturbance: Disturbance | None = None, *, 
                          f"{disturbance!r}")
     if isinstance(x0, (list, tuple, np.ndarray)) or isinstance(x0, (str, bytes)) or np.iscomplexobj(x0):
         raise ValueError(f"x0 must be one real number (the initial sigma; state0 sets a full state), got {x0!r}")
+    if state0 is not None:
+        state0 = real_array("state0", state0)  # named here: the batch would call it state0[0]
     return _simulate_batch([loop], [controller], [disturbance or Disturbance()], [x0], dt=dt,
                            t_final=t_final, periods=periods, rtol=rtol, max_windows=max_windows,
                            record_every=record_every, state0=None if state0 is None else [state0], force=force,

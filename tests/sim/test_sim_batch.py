@@ -98,3 +98,24 @@ def test_advance_without_metrics_moves_the_state_as_with_them():
     assert sorted(out) == ["diverged", "record"] and "amplitude" in m
     assert np.array_equal(full.X, bare.X) and np.array_equal(full.t, bare.t)
     assert np.array_equal(m["record"], out["record"], equal_nan=True)
+
+
+@pytest.mark.parametrize("state0, match", [
+    ("abc", r"^state0 must be a real number or an array of them, got 'abc'"),
+    ([1.0, "x", 3.0], r"^state0 must be a real number"),
+    ([1.0, 2.0], r"^state0\[0\] must be 3 finite numbers"),
+    ([1.0, float("nan"), 0.0], r"^state0\[0\] must be 3 finite numbers"),
+])
+def test_a_bad_initial_state_is_refused_by_name(state0, match):
+    from chatter_gym import Loop, SuperTwisting, simulate
+
+    with pytest.raises(ValueError, match=match):
+        simulate(Loop.second_order_actuator(0.01), SuperTwisting(1.5, 1.1), state0=state0)
+
+
+def test_a_bad_batch_initial_state_names_its_row():
+    from chatter_gym import Loop, SuperTwisting
+
+    loop = Loop.second_order_actuator(0.01)
+    with pytest.raises(ValueError, match=r"^state0\[1\] must be a real number"):
+        LoopBatch([loop, loop], [SuperTwisting(1.5, 1.1)] * 2, state0=[[0.0, 0.0, 1.0], "abc"])
