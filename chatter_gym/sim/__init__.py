@@ -13,10 +13,10 @@ from .batch import DEFAULT_STATE_BOUND, LoopBatch
 from .controllers import controller_row, initial_mode, stretch_order
 from .metrics import METRIC_KEYS, chattering_metrics
 from .realization import Realization, realize
-from .steady import DEFAULT_X0, SimulationResult, simulate, simulate_batch, window_length
+from .steady import DEFAULT_X0, SimulationResult, UnsteadyWarning, simulate, simulate_batch, window_length
 from .stepsize import chattering_period_estimate, fastest_time_constant, phase_crossover, step_size
 
 __all__ = ["LoopBatch", "DEFAULT_STATE_BOUND", "controller_row", "initial_mode", "stretch_order", "METRIC_KEYS",
-           "chattering_metrics", "Realization", "realize", "DEFAULT_X0", "SimulationResult", "simulate",
+           "chattering_metrics", "Realization", "realize", "DEFAULT_X0", "SimulationResult", "UnsteadyWarning", "simulate",
            "simulate_batch", "window_length", "chattering_period_estimate", "fastest_time_constant",
            "phase_crossover", "step_size"]
