@@ -9,17 +9,21 @@ import time
 import zipfile
 from pathlib import Path
 
-from baselines.evaluate import default_conditions, evaluate_policies, quick_conditions
-from baselines.registry import BASELINE_NAMES, make_baselines
-from baselines.report import reward_table, write_report
-from baselines.saved import SavedModelPolicy
-
 from ..validation import jsonable
+from ._lazy import lazy_attributes, this_module
+from .catalog import BASELINE_NAMES
 from .errors import InputError
 from .options import (add_execution_args, check_execution_args, check_matplotlib, check_seed,
                       check_writable_dir)
 
 __all__ = ["add_evaluate_parser", "run_evaluate", "model_file"]
+
+#: The :mod:`baselines` functions this command runs, imported on first use (numba and scipy: not for
+#: ``--help``); called as ``this_module(__name__).name``, so a monkeypatch of this module is seen.
+__getattr__ = lazy_attributes(__name__, {
+    **dict.fromkeys(("default_conditions", "evaluate_policies", "quick_conditions"), "baselines.evaluate"),
+    "make_baselines": "baselines.registry", "reward_table": "baselines.report", "write_report": "baselines.report",
+    "SavedModelPolicy": "baselines.saved"})
 
 CONDITION_SETS = ("default", "quick")
 
@@ -73,7 +77,7 @@ def model_file(path) -> Path:
     return p
 
 
-def _load_saved(policy: SavedModelPolicy, path) -> None:
+def _load_saved(policy, path) -> None:
     """Load ``--model PATH`` now (its family and observation are needed to plan the episodes): a
     file that SB3 cannot load (a zip of something else, a torn or foreign ``policy.pth``) is the
     user's input, refused by name before any work, with the loader's own reason."""
@@ -100,11 +104,12 @@ def _policies(args) -> dict:
     bad = [n for n in names if n not in BASELINE_NAMES]
     if bad:
         raise ValueError(f"--policies: unknown {bad}; choose from {list(BASELINE_NAMES)} or 'all'")
+    lib = this_module(__name__)
     env_kwargs = {"observation": args.observation}
-    base = make_baselines(env_kwargs, oracle="oracle" in names, cache_dir=args.oracle_cache)
+    base = lib.make_baselines(env_kwargs, oracle="oracle" in names, cache_dir=args.oracle_cache)
     pols: dict = {n: base[n] for n in names}
     for path in args.model:
-        m = SavedModelPolicy(model_file(path), algo=args.algo)
+        m = lib.SavedModelPolicy(model_file(path), algo=args.algo)
         _load_saved(m, path)
         pols[m.name if m.name not in pols else str(path)] = m
     if not pols:
@@ -124,21 +129,22 @@ def run_evaluate(args: argparse.Namespace) -> int:
         check_writable_dir(flag, value)
     if not args.no_plot:
         check_matplotlib("evaluation.png (--no-plot to skip it)")
+    lib = this_module(__name__)
     pols = _policies(args)
-    conds = default_conditions() if args.conditions == "default" else quick_conditions()
+    conds = lib.default_conditions() if args.conditions == "default" else lib.quick_conditions()
     t0 = time.perf_counter()
-    records = evaluate_policies(pols, conds, env_kwargs={"observation": args.observation}, n_episodes=args.n_episodes,
-                                seed=args.seed, n_jobs=args.n_jobs, progress=not args.json, backend=args.backend,
-                                address=args.address)
+    records = lib.evaluate_policies(pols, conds, env_kwargs={"observation": args.observation},
+                                    n_episodes=args.n_episodes, seed=args.seed, n_jobs=args.n_jobs,
+                                    progress=not args.json, backend=args.backend, address=args.address)
     seconds = time.perf_counter() - t0
-    paths = write_report(records, args.out, plot=not args.no_plot)
+    paths = lib.write_report(records, args.out, plot=not args.no_plot)
     report = {"paths": {k: str(v) for k, v in paths.items()}, "seconds": round(seconds, 2),
               "n_conditions": len(conds), "policies": list(pols), "seed": args.seed, "n_episodes": args.n_episodes}
     if args.json:
         json.dump(jsonable({"records": records, "report": report}), sys.stdout, indent=2, allow_nan=False)
         sys.stdout.write("\n")
         return 0
-    print(reward_table(records))
+    print(lib.reward_table(records))
     print(f"\n{len(records)} records ({len(pols)} policies x {len(conds)} conditions) in {seconds:.1f} s; "
           f"report: {', '.join(str(p) for p in paths.values())}")
     return 0

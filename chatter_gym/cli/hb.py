@@ -7,10 +7,9 @@ import sys
 import warnings
 
 from ..designs import M_FACTOR
-from ..hb.describing_functions import CONSTANTS
-from ..hb.design import OBJECTIVES, design_sta
-from ..hb.solver import harmonic_balance
 from ..params import FirstOrderSMC
+from .catalog import DESIGN_OBJECTIVES as OBJECTIVES
+from .catalog import HB_CONSTANTS as CONSTANTS
 from .options import (add_controller_args, add_loop_args, controller_from_args, disturbance_from_args,
                       loop_from_args, print_json)
 
@@ -40,6 +39,8 @@ def add_hb_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run_hb(args: argparse.Namespace) -> int:
+    from ..hb.solver import harmonic_balance  # scipy and numba: not for --help
+
     try:
         loop, ctrl = loop_from_args(args), controller_from_args(args)
         if args.method == "exact" and not (isinstance(ctrl, FirstOrderSMC) and ctrl.boundary_layer == 0):
@@ -110,6 +111,9 @@ def add_design_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run_design(args: argparse.Namespace) -> int:
+    from ..hb.design import design_sta  # scipy and numba: not for --help
+    from ..hb.solver import harmonic_balance
+
     try:
         loop = loop_from_args(args)
         disturbance_from_args(args)  # --alpha/--Omega are checked as simulate and hb check them

@@ -19,6 +19,7 @@ import importlib
 import importlib.util
 import re
 import sys
+from collections.abc import Collection
 from dataclasses import dataclass
 
 from .errors import describe_error, expected_errors
@@ -40,8 +41,9 @@ EXTRAS = {"rl": ("stable_baselines3", "torch", "yaml"), "ray": ("yaml", "tqdm")}
 
 @dataclass(frozen=True)
 class Subcommand:
-    """A subcommand: ``module.adder(subparsers)`` adds its parser; ``extra`` is the optional
-    dependency group it needs (None: core)."""
+    """A subcommand: ``module.adder(subparsers)`` adds its parser; ``help`` is what ``chatter-gym
+    --help`` lists (the adder's own ``help``, so the listing is the same whether or not the parser is
+    built; tests/cli check); ``extra`` is the optional dependency group it needs (None: core)."""
 
     name: str
     module: str
@@ -52,18 +54,23 @@ class Subcommand:
 
 SUBCOMMANDS = (
     Subcommand("simulate", "chatter_gym.cli.simulate", "add_simulate_parser", "measure chattering in simulation"),
-    Subcommand("hb", "chatter_gym.cli.hb", "add_hb_parser", "harmonic-balance prediction"),
-    Subcommand("design", "chatter_gym.cli.hb", "add_design_parser", "HB-optimal STA gains"),
+    Subcommand("hb", "chatter_gym.cli.hb", "add_hb_parser",
+               "harmonic-balance prediction of chattering (A, w, P, stability)"),
+    Subcommand("design", "chatter_gym.cli.hb", "add_design_parser",
+               "STA gains minimising the HB amplitude or power (paper 000 III.E-F)"),
     Subcommand("orbit", "chatter_gym.cli.orbit", "add_orbit_parser",
-               "exact periodic orbit, Floquet multipliers, continuation, Lyapunov exponent"),
-    Subcommand("reproduce", "chatter_gym.cli.reproduce", "add_reproduce_parser", "both papers' tables"),
-    Subcommand("sweep", "chatter_gym.cli.sweep", "add_sweep_parser", "grid of loops x controllers into a resumable table",
-               extra="ray"),
-    Subcommand("evaluate", "chatter_gym.cli.evaluate", "add_evaluate_parser", "score baselines and saved models"),
-    Subcommand("train", "chatter_gym.cli.rl", "add_train_parser", "train PPO gain scheduling", extra="rl"),
-    Subcommand("compare", "chatter_gym.cli.rl", "add_compare_parser", "compare a trained model with the baselines",
-               extra="rl"),
-    Subcommand("demo", "chatter_gym.cli.rl", "add_demo_parser", "train, then compare (the main job)", extra="rl"),
+               "exact periodic orbit, Floquet multipliers, continuation"),
+    Subcommand("reproduce", "chatter_gym.cli.reproduce", "add_reproduce_parser",
+               "regenerate the tables of papers 000 and 002 beside the printed values"),
+    Subcommand("sweep", "chatter_gym.cli.sweep", "add_sweep_parser",
+               "a grid of loops x controllers x simulate/hb/oracle into a resumable table", extra="ray"),
+    Subcommand("evaluate", "chatter_gym.cli.evaluate", "add_evaluate_parser",
+               "score baselines and saved SB3 models on pinned conditions"),
+    Subcommand("train", "chatter_gym.cli.rl", "add_train_parser", "train a PPO gain schedule", extra="rl"),
+    Subcommand("compare", "chatter_gym.cli.rl", "add_compare_parser",
+               "learned schedule vs every baseline on held-out conditions", extra="rl"),
+    Subcommand("demo", "chatter_gym.cli.rl", "add_demo_parser",
+               "the main job: quick PPO training + comparison with the baselines", extra="rl"),
 )
 
 
@@ -109,18 +116,33 @@ class Parser(argparse.ArgumentParser):
         return ""
 
 
-def build_parser() -> Parser:
+def build_parser(commands: Collection[str] | None = None) -> Parser:
+    """The ``chatter-gym`` parser. ``commands``: the subcommands whose parser is built, by importing
+    their module (None: all); the others are listed by name and help only, which is all that
+    ``chatter-gym --help`` and a misspelled subcommand need. :func:`main` builds the one it runs, so
+    a call imports its own subcommand's module and no other's."""
     p = Parser(prog="chatter-gym", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     p.commands = sub.choices  # name -> the subcommand's parser (its options, for main's "did you mean")
+    p.built = set()  # the names whose own parser is built (the others are listed only)
     for cmd in SUBCOMMANDS:
         missing = missing_extra(cmd.extra)
         if missing:
             q = sub.add_parser(cmd.name, help=f"{cmd.help} (needs the '{cmd.extra}' extra)", add_help=False)
             q.set_defaults(func=_needs_extra(cmd, missing))
-        else:
+            p.built.add(cmd.name)
+        elif commands is None or cmd.name in commands:
             getattr(importlib.import_module(cmd.module), cmd.adder)(sub)
+            p.built.add(cmd.name)
+        else:
+            sub.add_parser(cmd.name, help=cmd.help, add_help=False)
     return p
+
+
+def _command_word(argv: list[str]) -> set[str]:
+    """The subcommand ``argv`` names: its first word that is not an option (the top-level parser has
+    no option but ``--help``), as a set for :func:`build_parser` (empty: none named)."""
+    return {next((a for a in argv if not a.startswith("-")), "")} & {c.name for c in SUBCOMMANDS}
 
 
 def _needs_extra(cmd: Subcommand, missing: list[str]):
@@ -134,8 +156,12 @@ def _needs_extra(cmd: Subcommand, missing: list[str]):
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_command_word(argv))
     args, rest = parser.parse_known_args(argv)
+    if args.command not in parser.built:  # argparse chose another word than _command_word: build them all
+        parser = build_parser()
+        args, rest = parser.parse_known_args(argv)
     if getattr(args.func, "needs_extra", False):
         return args.func(args)
     if rest:  # the subcommand's parser: its usage, and its options for "did you mean"

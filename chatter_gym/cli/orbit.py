@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from .catalog import CONTINUATION_PARAMETERS
 from .options import (add_controller_args, add_loop_args, check_plot_file, controller_from_args,
                       disturbance_from_args, loop_from_args, print_json)
 
@@ -11,8 +12,6 @@ __all__ = ["add_orbit_parser", "run_orbit"]
 
 
 def add_orbit_parser(subparsers) -> argparse.ArgumentParser:
-    from ..orbits._continuation import PARAMETER_HELP
-
     p = subparsers.add_parser("orbit", help="exact periodic orbit, Floquet multipliers, continuation",
                               description="Periodic chattering orbit of the nominal loop by shooting on the "
                                           "simulator (period, amplitude, power, Floquet multipliers), its "
@@ -41,7 +40,7 @@ def add_orbit_parser(subparsers) -> argparse.ArgumentParser:
                    help="harmonic balance's solutions, each with 'stable' from the Floquet multipliers of the exact "
                         "orbit found from it (Loeb's test kept as loeb_stable)")
     c = p.add_argument_group("continuation")
-    c.add_argument("--continue", dest="continue_param", default=None, metavar="PARAM", help=PARAMETER_HELP)
+    c.add_argument("--continue", dest="continue_param", default=None, metavar="PARAM", help=CONTINUATION_PARAMETERS)
     c.add_argument("--to", type=float, default=None, help="end value of the continued parameter")
     c.add_argument("--max-points", type=int, default=200, help="at most this many branch points (default 200)")
     c.add_argument("--ds", type=float, default=0.05, help="first (scaled) arclength step (default 0.05)")

@@ -6,10 +6,15 @@ import argparse
 import difflib
 import time
 
-from ..reproduce import PAPERS, evaluate, registry
+from ._lazy import lazy_attributes, this_module
+from .catalog import PAPER_TABLES, PAPERS
 from .options import add_execution_args, executor_from_args, print_json
 
 __all__ = ["add_reproduce_parser", "run_reproduce"]
+
+#: ``evaluate`` and ``registry`` come from :mod:`chatter_gym.reproduce` on first use (numba and scipy:
+#: not for ``--help``).
+__getattr__ = lazy_attributes(__name__, dict.fromkeys(("evaluate", "registry"), "chatter_gym.reproduce"))
 
 
 def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
@@ -28,7 +33,7 @@ def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
 
 def _tables(paper: str | None) -> list[str]:
     """The tables of ``paper`` (None: both papers), in the registry's order."""
-    return list(dict.fromkeys(c.table for c in registry(paper)))
+    return list(dict.fromkeys(c.table for c in this_module(__name__).registry(paper)))
 
 
 def _names(tables) -> str:
@@ -36,7 +41,7 @@ def _names(tables) -> str:
 
 
 def _table_list() -> str:
-    return "; ".join(f"paper {k}: {_names(_tables(k))}" for k in PAPERS)
+    return "; ".join(f"paper {k}: {_names(PAPER_TABLES[k])}" for k in PAPERS)
 
 
 def _cells(paper: str | None, tables: list[str] | None):
@@ -50,7 +55,7 @@ def _cells(paper: str | None, tables: list[str] | None):
                 hint = f"; did you mean {lower[close[0]]!r}?" if close else ""
                 raise ValueError(f"--table: no table {t!r} in {'both papers' if paper is None else 'paper ' + paper}; "
                                  f"valid tables: {_names(valid)}{hint}")
-    return registry(paper, tables)
+    return this_module(__name__).registry(paper, tables)
 
 
 def _fmt(x) -> str:
@@ -63,7 +68,7 @@ def run_reproduce(args: argparse.Namespace) -> int:
     cells = _cells(args.paper, args.table)  # a bad --paper/--table: main's one error line
     t0 = time.perf_counter()
     with executor_from_args(args) as ex:
-        evaluate(cells, ex if args.backend == "ray" or args.n_jobs > 1 else None)
+        this_module(__name__).evaluate(cells, ex if args.backend == "ray" or args.n_jobs > 1 else None)
     if args.json:
         print_json({"cells": [c.to_dict() for c in cells]})
         return 0

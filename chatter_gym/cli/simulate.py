@@ -7,7 +7,7 @@ import sys
 import time
 import warnings
 
-from ..sim.steady import DEFAULT_X0, UnresolvedStepWarning, UnsteadyWarning, simulate
+from .catalog import DEFAULT_X0
 from .options import (add_controller_args, add_loop_args, controller_from_args, disturbance_from_args,
                       loop_from_args, print_json)
 
@@ -41,6 +41,8 @@ def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run_simulate(args: argparse.Namespace) -> int:
+    from ..sim.steady import UnresolvedStepWarning, UnsteadyWarning, simulate  # numba: not for --help
+
     loop = loop_from_args(args)
     with _ProgressBar() as bar, warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", UnresolvedStepWarning)
