@@ -14,6 +14,13 @@ interquartile mean (IQM, ``rliable.metrics.aggregate_iqm``) of all learned rewar
 recommended aggregate. With few runs (3-5) the interval is wide, which is the point of showing it;
 for a per-run median (``median_improvement_over_hb``) a resample mixes runs condition by
 condition, so its percentile interval need not contain the point estimate (seen with 3 tiny runs).
+
+Per-cell verdicts (:func:`verdict_stats`, :mod:`agents.verdicts`): for each reference and both
+rules at once, the fraction of cells the learned schedule is at least as good as, better than and
+worse than, and the fraction undecided (a verdict that flips under a one-ulp probe,
+:mod:`agents.ulp_probe`), each as the mean over runs with the same stratified-bootstrap CI over the
+runs x cells 0/1 matrix. Under the ``"legacy"`` scoring (one episode) "at least as good" is the
+summary's ``fraction_at_least_*``; under ``"paired"`` it rests on K episodes per cell.
 """
 
 from __future__ import annotations
@@ -28,7 +35,7 @@ import numpy as np
 from .provenance import other_note, platform_status, recorded_status
 
 __all__ = ["aggregate_files", "aggregate_reports", "write_aggregate", "SUMMARY_KEYS", "stratified_bootstrap_ci",
-           "physics_status", "physics_note"]
+           "physics_status", "physics_note", "verdict_stats", "scoring_of"]
 
 _HB = ("sta_hb_amplitude", "sta_hb_power")
 
@@ -114,8 +121,11 @@ def _matrices(reports: Sequence[Mapping]) -> tuple[np.ndarray, dict[str, np.ndar
 
 
 def aggregate_reports(reports: Sequence[Mapping], *, reps: int = 2000, confidence: float = 0.95,
-                      seed: int = 0) -> dict:
-    """Mean and CI over runs of every metric (module docstring), and each run's own values."""
+                      seed: int = 0, probes: Sequence[Sequence[Mapping]] | None = None) -> dict:
+    """Mean and CI over runs of every metric (module docstring), and each run's own values; the
+    scoring protocol the reports share (:func:`scoring_of`) and the per-cell verdicts over runs
+    (:func:`verdict_stats`; ``probes[i]``: run ``i``'s one-ulp rescorings, whose flips make cells
+    undecided; none: no cell is)."""
     if len(reports) < 2:
         raise ValueError(f"reports: need at least 2 runs to aggregate, got {len(reports)}")
     from rliable import metrics as rm
@@ -131,11 +141,14 @@ def aggregate_reports(reports: Sequence[Mapping], *, reps: int = 2000, confidenc
     point, lo, hi = stratified_bootstrap_ci(R, rm.aggregate_iqm, reps=reps, confidence=confidence, seed=seed)
     stats["iqm_reward"] = {"mean": _num(point[0]), "ci_low": _num(lo[0]), "ci_high": _num(hi[0]),
                            "per_run": [float(rm.aggregate_iqm(row[None])) for row in R]}
+    scoring = scoring_of(reports)
+    verdicts = verdict_stats(reports, probes, reps=reps, confidence=confidence, seed=seed)
     return {"models": [str(r["model"]) for r in reports], "n_runs": len(reports), "n_conditions": len(keys),
             "confidence": confidence, "reps": reps,
             "method": "stratified bootstrap over runs within each condition (rliable's), percentile interval",
             "metrics": stats, "baseline_mean_reward": {n: float(v.mean()) for n, v in base.items()},
-            "markdown": _markdown(reports, stats, base, confidence)}
+            "scoring": scoring, "verdicts": verdicts, "n_probes": [len(q) for q in (probes or [[]] * len(reports))],
+            "markdown": _markdown(reports, stats, base, confidence) + _verdict_markdown(verdicts, scoring)}
 
 
 def _num(x) -> float | None:
@@ -155,16 +168,83 @@ def _markdown(reports, stats, base, confidence) -> str:
     return "\n".join(lines) + "\n"
 
 
-def aggregate_files(paths: Sequence[str | Path], *, reps: int = 2000, seed: int = 0) -> dict:
-    """:func:`aggregate_reports` of ``compare.json`` files, with rliable's probability of improvement
-    of the learned schedule over each reference of :data:`IMPROVEMENT_OVER` (a deterministic rule's
-    runs are copies of its one score per condition) and the learned rewards per condition."""
+def scoring_of(reports: Sequence[Mapping]) -> str:
+    """The scoring protocol the reports share (``"legacy"`` for a report that records none), or a ``ValueError``."""
+    found = {r.get("scoring", "legacy") for r in reports}
+    if len(found) != 1:
+        raise ValueError(f"reports: scored under different protocols {sorted(found)}: not comparable")
+    return found.pop()
+
+
+def verdict_stats(reports: Sequence[Mapping], probes: Sequence[Sequence[Mapping]] | None = None, *,
+                  reps: int = 2000, confidence: float = 0.95, seed: int = 0) -> dict:
+    """Per reference (:func:`agents.compare.row_verdicts`, ``both_rules`` included) and class
+    (:data:`agents.verdicts.CLASSES` and ``undecided``): the mean over runs of the fraction of cells
+    in the class, its stratified-bootstrap CI over runs within each cell (:func:`stratified_bootstrap_ci`
+    of the runs x cells 0/1 matrix) and each run's fraction.
+
+    ``probes[i]``: the reports of run ``i`` rescored under one-ulp changes (same conditions); a cell
+    whose class differs in any of them is undecided and counts in no class
+    (:func:`agents.verdicts.undecided`). Without probes no cell is undecided."""
+    from .compare import row_verdicts
+    from .verdicts import CLASSES, undecided
+
+    if probes is not None and len(probes) != len(reports):
+        raise ValueError(f"probes: one list per report ({len(reports)}), got {len(probes)}")
+    cells = [_cells(r) for r in reports]
+    if any(c != cells[0] for c in cells):
+        raise ValueError("reports: the runs were scored on different conditions; verdicts pair cells by condition")
+    runs = []
+    for i, rep in enumerate(reports):
+        v = row_verdicts(rep["conditions"])
+        for p in (probes[i] if probes else ()):
+            if _cells(p) != cells[i]:
+                raise ValueError(f"probes[{i}]: a probe must rescore its report's conditions, in order "
+                                 f"({rep.get('model', i)})")
+        pv = [row_verdicts(p["conditions"]) for p in (probes[i] if probes else ())]
+        und = {ref: undecided(v[ref], [p[ref] for p in pv]) for ref in v}
+        runs.append((v, und))
+    refs = [ref for ref in runs[0][0] if all(ref in v for v, _ in runs)]
+    out: dict = {}
+    for ref in refs:
+        out[ref] = {}
+        for c in CLASSES + ("undecided",):
+            m = np.array([u[ref] if c == "undecided" else v[ref][c] & ~u[ref] for v, u in runs], dtype=float)
+            point, lo, hi = stratified_bootstrap_ci(m, np.mean, reps=reps, confidence=confidence, seed=seed)
+            out[ref][c] = {"mean": _num(point[0]), "ci_low": _num(lo[0]), "ci_high": _num(hi[0]),
+                           "per_run": [float(x) for x in m.mean(axis=1)], "cells": int(m.shape[1])}
+    return out
+
+
+def _cells(report: Mapping) -> list[tuple]:
+    return [(float(c["mu"]), float(c.get("alpha", 1.0)), float(c["Omega"])) for c in report["conditions"]]
+
+
+def _verdict_markdown(stats: Mapping, scoring: str) -> str:
+    lines = ["", f"Verdicts per cell (scoring {scoring!r}; fraction of cells, mean over runs [CI]; "
+             "undecided cells count in no class):", "",
+             "| reference | at least as good | better | worse | undecided |", "|---|---|---|---|---|"]
+    for ref, d in stats.items():
+        lines.append(f"| {ref} | " + " | ".join(f"{d[c]['mean']:.3f} [{d[c]['ci_low']:.3f}, {d[c]['ci_high']:.3f}]"
+                                                for c in ("at_least", "better", "worse", "undecided")) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def aggregate_files(paths: Sequence[str | Path], *, reps: int = 2000, seed: int = 0,
+                    probe_paths: Sequence[Sequence[str | Path]] | None = None) -> dict:
+    """:func:`aggregate_reports` of ``compare.json`` files (``probe_paths[i]``: run ``i``'s one-ulp
+    rescorings, :mod:`agents.ulp_probe`), with rliable's probability of improvement of the learned
+    schedule over each reference of :data:`IMPROVEMENT_OVER` (a deterministic rule's runs are copies
+    of its one score per condition) and the learned rewards per condition."""
     from rliable import metrics as rm
 
     reports = [json.loads(Path(p).read_text()) for p in paths]
     for rep, p in zip(reports, paths):
         rep.setdefault("model", str(p))
-    agg = aggregate_reports(reports, reps=reps, seed=seed)
+    if probe_paths is not None and len(probe_paths) != len(reports):
+        raise ValueError(f"probe_paths: one list per report ({len(reports)}), got {len(probe_paths)}")
+    probes = None if probe_paths is None else [[json.loads(Path(q).read_text()) for q in qs] for qs in probe_paths]
+    agg = aggregate_reports(reports, reps=reps, seed=seed, probes=probes)
     R, base, _ = _matrices(reports)
     agg["probability_of_improvement"] = {n: float(rm.probability_of_improvement(R, np.tile(base[n], (len(R), 1))))
                                          for n in IMPROVEMENT_OVER if n in base}

@@ -41,7 +41,8 @@ from chatter_gym.envs.registration import EPISODE_STEPS
 from .provenance import platform_record
 from .rules import rule_summary
 
-__all__ = ["compare", "heldout_conditions", "summarize", "TrackingRule"]
+__all__ = ["compare", "heldout_conditions", "summarize", "TrackingRule", "verdict_summary", "row_verdicts", "episode_matrix",
+           "VERDICT_REFERENCES", "verdict_markdown"]
 
 HELDOUT_MU = (5e-4, 3e-3, 1.5e-2, 6e-2, 0.2)
 HELDOUT_OMEGA = (0.5, 4.0, 12.0, 30.0, 300.0)
@@ -183,11 +184,11 @@ def _evaluation_kwargs(cfg: Mapping, env_kwargs: dict, drift: float | None) -> t
     return env_kwargs, {**env_kwargs, "max_episode_steps": cfg.get("compare_episode_steps", EPISODE_STEPS)}
 
 
-def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = None, n_jobs: int = 1, seed: int = 0,
-            out_dir: str | Path | None = None, n_episodes: int = 1, oracle: bool = True,
+def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = None, n_jobs: int = 1,
+            seed: int | None = None, out_dir: str | Path | None = None, n_episodes: int | None = None, oracle: bool = True,
             cache_dir: str | Path | None = None, oracle_kwargs: Mapping | None = None, plot: bool = True,
             progress: bool = False, backend: str = "local", address: str | None = None, executor=None,
-            table: bool = True, drift: float | None = None, protocol: str = "hybrid") -> dict:
+            table: bool = True, drift: float | None = None, protocol: str = "hybrid", scoring: str = "legacy") -> dict:
     """Evaluate ``model_dir/model.zip`` and every baseline on held-out conditions; write the report.
 
     Parameters
@@ -197,7 +198,14 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     conditions : sequence of mappings or None
         Default :func:`heldout_conditions` (from the training ranges in ``config.yml``).
     n_jobs, seed, n_episodes : int
-        Passed to :func:`baselines.evaluate_policies` (episode ``e`` uses seed ``seed + e``).
+        Passed to :func:`baselines.evaluate_policies` (episode ``e`` uses seed ``seed + e``);
+        ``seed`` and ``n_episodes`` default to the scoring protocol's (:func:`agents.verdicts.scoring_settings`).
+    scoring : "legacy" (default) or "paired" (:data:`agents.verdicts.SCORING`)
+        ``"legacy"``: one episode at seed 0, the oracle searched on it (the published reports).
+        ``"paired"``: :data:`agents.verdicts.PAIRED_EPISODES` episodes per cell, the same seeds for
+        every policy, the oracle searched on other seeds (:data:`agents.verdicts.SEARCH_SEED`); each
+        row gets ``verdicts`` (mean difference, its bootstrap CI, the classes) against every
+        reference, and the summary their fractions (:func:`verdict_summary`).
     backend, address, executor :
         Where the oracle searches (one task per condition) and the evaluation run
         (:mod:`chatter_gym.execution`; passed to :func:`baselines.evaluate_policies`).
@@ -238,8 +246,12 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
     from chatter_gym.envs.registration import env_kwargs_of
 
     from .rundir import check_run
+    from .verdicts import scoring_settings
 
     model_dir = Path(model_dir)
+    plan = scoring_settings(scoring, n_episodes, seed)  # bad or overlapping seeds: refused before any work
+    seed, n_episodes = plan["seed"], plan["n_episodes"]
+    search = {} if scoring == "legacy" else {"search_seed": plan["search_seed"], "search_episodes": plan["search_episodes"]}
     cfg = check_run(model_dir)  # a complete run, or a clear error (never an old model under new settings)
     # the learned policy, the baselines and the oracle act in the box it was trained in (c2 >= 1.1)
     env_kwargs = env_kwargs_of(cfg["env_id"], cfg.get("env_kwargs"))  # a variant id's arguments first
@@ -259,15 +271,80 @@ def compare(model_dir: str | Path, *, conditions: Sequence[Mapping] | None = Non
                                    cache_dir=cache, oracle_kwargs=oracle_kwargs, protocol=protocol, progress=progress)
     records = evaluate_policies(policies, conditions, env_kwargs=eval_kwargs, n_episodes=n_episodes, seed=seed,
                                 n_jobs=n_jobs, progress=progress, backend=backend, address=address, executor=executor,
-                                protocol=protocol)
+                                protocol=protocol, **search)
     rows = table_by_condition(records)
     summary = report_summary(rows)
+    if scoring == "paired":
+        summary["verdicts"] = verdict_summary(rows)
     # "physics": the code that scored it (the oracle cache's key), so agents.aggregate can flag a
     # report kept across a physics change instead of reading it as today's numbers
     report = {"model": str(model_dir), "env_kwargs": env_kwargs, "seed": seed, "n_episodes": n_episodes,
-              "protocol": protocol, "physics": _physics(), "platform": platform_record(), "summary": summary,
-              "conditions": rows, "files": {}}
+              "episode_steps": eval_kwargs["max_episode_steps"], "protocol": protocol, "scoring": scoring, **search,
+              "physics": _physics(), "platform": platform_record(), "summary": summary, "conditions": rows, "files": {}}
     return _write_report(report, out, plot)
+
+
+#: References of the per-cell verdicts (where present), then the two rules at once under ``both_rules``.
+VERDICT_REFERENCES = ("mu_star_rule", "hb_reward_rule", "hb_identify", "oracle_table", "oracle")
+
+
+def episode_matrix(rows: Sequence[Mapping], name: str) -> np.ndarray:
+    """Rewards (cells, episodes) of policy ``name`` in ``rows``: its ``episode_rewards``, or its one
+    ``reward`` in a report written before they were recorded (one episode: the legacy protocol)."""
+    out = [p.get("episode_rewards") or [p["reward"]] for p in (r["policies"][name] for r in rows)]
+    if len({len(e) for e in out}) > 1:
+        raise ValueError(f"rows: policy {name!r} has different numbers of episodes across conditions")
+    return np.array(out, dtype=float)
+
+
+def row_verdicts(rows: Sequence[Mapping], *, tol: float | None = None) -> dict[str, dict[str, np.ndarray]]:
+    """:func:`agents.verdicts.cell_verdicts` of the learned schedule against each reference of
+    :data:`VERDICT_REFERENCES` in ``rows``, and ``both_rules`` (:func:`agents.verdicts.both`)."""
+    from .verdicts import both, cell_verdicts
+
+    if not rows or "learned" not in rows[0]["policies"]:
+        return {}
+    learned = episode_matrix(rows, "learned")
+    out = {ref: cell_verdicts(learned, episode_matrix(rows, ref), tol=tol) for ref in VERDICT_REFERENCES
+           if all(ref in r["policies"] for r in rows)}
+    if "mu_star_rule" in out and "hb_reward_rule" in out:
+        out["both_rules"] = both(out["mu_star_rule"], out["hb_reward_rule"])
+    return out
+
+
+def verdict_summary(rows: list[dict], *, tol: float | None = None) -> dict:
+    """Per reference, the fraction of cells in each verdict class (:func:`agents.verdicts.class_fractions`);
+    each row gets ``verdicts``: reference -> its mean difference, CI and classes."""
+    from .verdicts import CLASSES, class_fractions
+
+    v = row_verdicts(rows, tol=tol)
+    for j, row in enumerate(rows):
+        row["verdicts"] = {ref: {k: (bool(a[j]) if k in CLASSES else float(a[j])) for k, a in d.items()}
+                           for ref, d in v.items()}
+    return {ref: class_fractions(d) for ref, d in v.items()}
+
+
+def verdict_markdown(report: Mapping) -> str:
+    """``compare.md``'s section of a paired report: per reference the fraction of cells in each
+    verdict class, then per cell the mean paired difference against each rule with its CI and class."""
+    rows, v = report["conditions"], report["summary"].get("verdicts") or {}
+    k = report["n_episodes"]
+    lines = ["", f"## Verdicts ({k} paired episodes per cell, seeds {report['seed']}..{report['seed'] + k - 1}; "
+             f"references searched on episodes {report.get('search_seed')}.. )", "",
+             "| reference | at least as good | better | worse |", "|---|---|---|---|"]
+    lines += [f"| {ref} | {d['at_least']:.2f} | {d['better']:.2f} | {d['worse']:.2f} |" for ref, d in v.items()]
+    rules = [r for r in ("mu_star_rule", "hb_reward_rule") if r in v]
+    if rules and rows and "verdicts" in rows[0]:
+        lines += ["", "| set | mu | Omega | " + " | ".join(f"learned - {r} [CI]" for r in rules) + " |",
+                  "|---|---|---|" + "---|" * len(rules)]
+        for row in rows:
+            cells = []
+            for r in rules:
+                d = row["verdicts"][r]
+                tag = "better" if d["better"] else "worse" if d["worse"] else "at least" if d["at_least"] else "-"
+                cells.append(f"{d['mean']:+.4f} [{d['ci_low']:+.4f}, {d['ci_high']:+.4f}] {tag}")
+            lines.append(f"| {row['set']} | {row['mu']:g} | {row['Omega']:g} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def _physics() -> str:
@@ -286,6 +363,9 @@ def _write_report(report: dict, out: Path, plot: bool) -> dict:
     if plot:
         report["files"]["plot"] = str(plot_gains(rows, out / "gains.png"))
     write_markdown(report, out / "compare.md")
+    if report.get("scoring") == "paired":
+        with open(out / "compare.md", "a") as f:
+            f.write(verdict_markdown(report))
     (out / "compare.json").write_text(json.dumps(report, indent=1, default=float))
     if plot and "hb_reward_rule" in rows[0]["policies"]:
         from .schedule_plot import plot_schedule

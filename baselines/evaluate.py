@@ -44,7 +44,7 @@ __all__ = ["default_conditions", "quick_conditions", "evaluate_policies", "RECOR
 
 RECORD_KEYS = ("policy", "controller", "set", "mu", "alpha", "Omega", "delta", "Delta", "reward", "reward_std",
                "return", "amplitude", "frequency", "power", "k1", "k2", "M", "sta_fraction", "hb_amplitude",
-               "hb_frequency", "hb_power", "diverged", "n_episodes", "seed")
+               "hb_frequency", "hb_power", "diverged", "n_episodes", "seed", "episode_rewards")
 
 
 def default_conditions() -> list[dict]:
@@ -107,19 +107,28 @@ def _record(name: str, family: str, cond: Mapping, steps: dict, n_episodes: int,
     for k, v in hb.items():
         rec[f"hb_{k}"] = _mean(np.asarray(v, dtype=float))
     rec.update(diverged=float(steps["diverged"].astype(bool).any(axis=0).mean()), n_episodes=n_episodes, seed=seed)
+    # per episode (seed + e), in order: the paired verdicts of agents.verdicts rest on these
+    rec["episode_rewards"] = [float(v) for v in rewards]
     return rec
 
 
+def _search(seed: int, n_episodes: int, search: tuple[int, int] | None) -> tuple[int, int]:
+    """``(seed, n_episodes)`` of a reference's search: the evaluation's own unless ``search`` is given."""
+    return (int(seed), int(n_episodes)) if search is None else (int(search[0]), int(search[1]))
+
+
 def evaluate_condition(policies: Mapping, condition: Mapping, env_kwargs: Mapping | None, n_episodes: int,
-                       seed: int, protocol: str = "family") -> list[dict]:
-    """Records of every policy on one condition (the per-process worker; picklable arguments)."""
+                       seed: int, protocol: str = "family", search: tuple[int, int] | None = None) -> list[dict]:
+    """Records of every policy on one condition (the per-process worker; picklable arguments).
+    ``search``: ``(seed, n_episodes)`` of the oracle's search, if not the evaluation's."""
     env_kwargs = dict(env_kwargs or {})
     seeds = [seed + e for e in range(n_episodes)]
+    s_seed, s_n = _search(seed, n_episodes, search)
     out = []
     for name, policy in policies.items():
         policy = _resolve(policy)
         if hasattr(policy, "for_condition"):
-            policy = policy.for_condition(condition, seed=seed, n_episodes=n_episodes, env_kwargs=env_kwargs,
+            policy = policy.for_condition(condition, seed=s_seed, n_episodes=s_n, env_kwargs=env_kwargs,
                                           protocol=protocol)
         if hasattr(policy, "set_conditions"):
             policy.set_conditions(condition)
@@ -135,7 +144,8 @@ def evaluate_condition(policies: Mapping, condition: Mapping, env_kwargs: Mappin
 def evaluate_policies(policies: Mapping[str, object], conditions: Sequence[Mapping] | None = None, *,
                       env_kwargs: dict | None = None, n_episodes: int = 1, seed: int = 0, n_jobs: int = 1,
                       progress: bool = False, backend: str = "local", address: str | None = None,
-                      executor=None, protocol: str = "family") -> list[dict]:
+                      executor=None, protocol: str = "family", search_seed: int | None = None,
+                      search_episodes: int | None = None) -> list[dict]:
     """One record (:data:`RECORD_KEYS`) per (policy, condition), in condition-major order.
 
     Parameters
@@ -152,6 +162,10 @@ def evaluate_policies(policies: Mapping[str, object], conditions: Sequence[Mappi
     executor : an open :class:`chatter_gym.execution.Executor` to use instead (left open).
     protocol : "family" or "hybrid" (:data:`baselines.rollout.PROTOCOLS`): where a policy of family
         "sta" or "fosmc" is scored, in its family's env or (lifted) in the hybrid env.
+    search_seed, search_episodes : the episodes ``search_seed + e`` (e < ``search_episodes``) the
+        oracle is searched on (``prefetch``/``for_condition``); default the evaluation's own
+        ``seed``/``n_episodes`` (the oracle is then fitted to the episodes it is scored on). Give
+        seeds disjoint from the evaluation's to score it out of sample (:mod:`agents.verdicts`).
     """
     from chatter_gym.execution import make_executor
 
@@ -160,6 +174,10 @@ def evaluate_policies(policies: Mapping[str, object], conditions: Sequence[Mappi
     check_int("n_episodes", n_episodes, 1)
     check_int("n_jobs", n_jobs, 1)
     check_protocol(protocol)
+    search = None
+    if search_seed is not None or search_episodes is not None:
+        search = (check_int("search_seed", seed if search_seed is None else search_seed, 0),
+                  check_int("search_episodes", n_episodes if search_episodes is None else search_episodes, 1))
     conds = [dict(c) for c in (default_conditions() if conditions is None else conditions)]
     for c in conds:
         if "mu" not in c or "Omega" not in c:
@@ -170,13 +188,13 @@ def evaluate_policies(policies: Mapping[str, object], conditions: Sequence[Mappi
     try:
         for p in pols.values():
             if hasattr(p, "prefetch"):  # the oracle: its searches are tasks of their own
-                p.prefetch(conds, ex, seed=int(seed), n_episodes=int(n_episodes), env_kwargs=dict(env_kwargs or {}),
-                           protocol=protocol)
+                s_seed, s_n = _search(seed, n_episodes, search)
+                p.prefetch(conds, ex, seed=s_seed, n_episodes=s_n, env_kwargs=dict(env_kwargs or {}), protocol=protocol)
         if progress:
             from tqdm.auto import tqdm
 
             bar = tqdm(total=len(conds), desc="evaluate", unit="cond")
-        args = [(pols, c, env_kwargs, int(n_episodes), int(seed), protocol) for c in conds]
+        args = [(pols, c, env_kwargs, int(n_episodes), int(seed), protocol, search) for c in conds]
         results = ex.map(evaluate_condition, args, on_result=lambda i, r: bar and bar.update())
     finally:
         if bar is not None:

@@ -29,6 +29,7 @@ comparison exist is skipped, so an interrupted study resumes where it stopped.
     python -m studies.learned_schedules.study run --setting A --seeds 0 1 2      # one seed after the other
     python -m studies.learned_schedules.study summary --setting A               # mean and 95 % CI over the seeds found
     python -m studies.learned_schedules.study headline   # the recipes of record in one table (writes nothing)
+    python -m studies.learned_schedules.study headline --scoring paired   # the same models, paired verdicts
 """
 
 from __future__ import annotations
@@ -177,9 +178,17 @@ def main(argv: list[str] | None = None) -> int:
     h = sub.add_parser("headline", help="the recipes of record in one markdown table (reads the reports, writes nothing)")
     h.add_argument("--root", default=str(DEFAULT_ROOT))
     h.add_argument("--reps", type=int, default=2000)
+    h.add_argument("--scoring", choices=["legacy", "paired"], default="legacy",
+                   help="legacy: the published one-episode reports (compare/); paired: the K-episode verdicts on both "
+                        "held-out sets with the ulp probes (paired_*/, studies/learned_schedules/protocol.py)")
     args = p.parse_args(argv)
     if args.cmd == "headline":
-        print(headline(args.root, reps=args.reps))
+        if args.scoring == "paired":
+            from .protocol import before_table
+
+            print(before_table(args.root, reps=args.reps))
+        else:
+            print(headline(args.root, reps=args.reps))
         return 0
     if args.cmd == "run":
         for seed in args.seeds:

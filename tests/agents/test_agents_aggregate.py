@@ -83,3 +83,50 @@ def test_reports_scored_on_another_machine_are_flagged():
     assert st == {"current": now, "other": ["b"], "unrecorded": ["c"]}
     assert "1 report(s)" in platform_note(st) and "(b)" in platform_note(st)
     assert platform_note(platform_status(reps[:1] + reps[2:])) is None
+
+
+def _paired(model, learned, rule):
+    """A paired report: rows with the per-episode rewards of the learned schedule and both rules."""
+    rows = []
+    for i, (le, ru) in enumerate(zip(learned, rule)):
+        pol = {n: {"reward": float(np.mean(e)), "episode_rewards": [float(x) for x in e]}
+               for n, e in (("learned", le), ("mu_star_rule", ru), ("hb_reward_rule", ru), ("sta_hb_amplitude", ru),
+                            ("sta_hb_power", [x - 1 for x in ru]))}
+        rows.append({"mu": 0.01 * (i + 1), "alpha": 1.0, "Omega": 10.0, "set": "between", "policies": pol})
+    return {"model": model, "scoring": "paired", "n_episodes": len(learned[0]), "conditions": rows}
+
+
+def test_aggregate_files_gives_the_verdict_fractions_over_runs_with_the_probes(tmp_path):
+    import json
+
+    from agents.aggregate import aggregate_files
+
+    rule = [[0.5, 0.6, 0.4], [1.0, 1.1, 0.9], [2.0, 2.0, 2.0]]
+    # run a: better, worse, at least as good (a tie); run b: better, better, worse
+    a = _paired("a", [[0.6, 0.7, 0.5], [0.9, 1.0, 0.8], [2.0, 2.0, 2.0]], rule)
+    b = _paired("b", [[0.6, 0.7, 0.5], [1.1, 1.2, 1.0], [1.9, 1.9, 1.9]], rule)
+    flip = _paired("a", [[0.6, 0.7, 0.5], [0.9, 1.0, 0.8], [1.98, 1.98, 1.98]], rule)  # cell 2 now worse
+    paths = {}
+    for name, rep in (("a", a), ("b", b), ("flip", flip)):
+        paths[name] = tmp_path / f"{name}.json"
+        paths[name].write_text(json.dumps(rep))
+    agg = aggregate_files([paths["a"], paths["b"]], probe_paths=[[paths["flip"]], [paths["b"]]], reps=200)
+    v = agg["verdicts"]["mu_star_rule"]
+    assert agg["scoring"] == "paired" and agg["n_probes"] == [1, 1]
+    assert v["better"]["per_run"] == pytest.approx([1 / 3, 2 / 3])
+    assert v["worse"]["per_run"] == pytest.approx([1 / 3, 1 / 3])
+    assert v["at_least"]["per_run"] == pytest.approx([1 / 3, 2 / 3])  # run a's tie is undecided under its probe
+    assert v["undecided"]["per_run"] == pytest.approx([1 / 3, 0.0]) and v["undecided"]["mean"] == pytest.approx(1 / 6)
+    assert v["better"]["mean"] == pytest.approx(0.5) and v["better"]["ci_low"] <= 0.5 <= v["better"]["ci_high"]
+    assert agg["verdicts"]["both_rules"]["at_least"]["per_run"] == v["at_least"]["per_run"]  # the two rules coincide
+    assert "| mu_star_rule | 0.500 [" in agg["markdown"]
+    with pytest.raises(ValueError, match="one list per report"):
+        aggregate_files([paths["a"], paths["b"]], probe_paths=[[paths["flip"]]])
+    legacy = tmp_path / "legacy.json"
+    legacy.write_text(json.dumps({k: v for k, v in a.items() if k != "scoring"}))
+    with pytest.raises(ValueError, match="different protocols"):
+        aggregate_files([paths["a"], legacy])
+    other = tmp_path / "other.json"
+    other.write_text(json.dumps({**flip, "conditions": flip["conditions"][::-1]}))
+    with pytest.raises(ValueError, match="rescore its report's conditions"):
+        aggregate_files([paths["a"], paths["b"]], probe_paths=[[other], [paths["b"]]])

@@ -154,3 +154,39 @@ def test_the_schedule_plot_legend_counts_seeds(tmp_path, monkeypatch):
         plot_schedule(paths, tmp_path / "schedule.png")
         texts = [t.get_text() for t in figures[-1].axes[0].get_legend().get_texts()]
         assert label in texts
+
+
+def test_compare_paired_scores_every_policy_on_the_same_episodes_and_the_oracle_on_others(tmp_path):
+    """scoring="paired" on a committed model (setting A, seed 0): K episodes a cell, CRN, verdicts."""
+    from agents.compare import compare, row_verdicts
+    from agents.verdicts import SEARCH_SEED, class_fractions
+    from baselines import OracleBudget
+
+    run = "models/study/A/seed_0"
+    conds = [{"set": "between", "mu": 3e-3, "alpha": 1.0, "Omega": 30.0},
+             {"set": "random", "mu": 0.0260734, "alpha": 1.40277, "Omega": 65.2533}]
+    budget = OracleBudget(grid=2, fosmc_grid=2, maxfev=0, fosmc_maxfev=0, finalists=1)
+    rep = compare(run, conditions=conds, out_dir=tmp_path / "cmp", cache_dir=tmp_path / "oc", scoring="paired",
+                  n_episodes=3, oracle_kwargs={"budget": budget}, table=False, plot=False)
+    assert (rep["scoring"], rep["n_episodes"], rep["seed"]) == ("paired", 3, 0)
+    assert (rep["search_seed"], rep["search_episodes"]) == (SEARCH_SEED, 3)
+    entries = [json.loads(p.read_text()) for p in (tmp_path / "oc").glob("oracle-*.json")]
+    assert len(entries) == 2 and {(e["seed"], e["n_episodes"]) for e in entries} == {(SEARCH_SEED, 3)}
+    for row in rep["conditions"]:
+        eps = {n: p["episode_rewards"] for n, p in row["policies"].items()}
+        assert {len(e) for e in eps.values()} == {3}
+        assert len(set(eps["mu_star_rule"])) == 3  # the episodes differ ...
+        # ... and are the same episodes for every policy: each rule is exactly one of the constant designs
+        twin = "fosmc" if row["policies"]["mu_star_rule"]["controller"] == "fosmc" else "sta_hb_amplitude"
+        assert eps["mu_star_rule"] == eps[twin]
+        assert set(row["verdicts"]) == {"mu_star_rule", "hb_reward_rule", "oracle", "both_rules"}
+    v = row_verdicts(rep["conditions"])
+    assert rep["summary"]["verdicts"]["both_rules"] == class_fractions(v["both_rules"])
+    on_disk = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    assert on_disk["summary"]["verdicts"] == rep["summary"]["verdicts"]
+    assert "## Verdicts (3 paired episodes per cell, seeds 0..2" in (tmp_path / "cmp" / "compare.md").read_text()
+    with pytest.raises(ValueError, match="must not meet"):  # refused before any work
+        compare(run, conditions=conds, out_dir=tmp_path / "bad", scoring="paired", n_episodes=3, seed=SEARCH_SEED - 1)
+    with pytest.raises(ValueError, match="scoring must be one of"):
+        compare(run, conditions=conds, out_dir=tmp_path / "bad", scoring="one")
+    assert not (tmp_path / "bad").exists()

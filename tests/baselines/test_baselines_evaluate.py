@@ -85,6 +85,31 @@ def test_parallel_workers_give_the_same_records_as_one_process():
     assert serial == parallel
 
 
+def test_each_episode_reward_is_recorded_in_seed_order():
+    pick = {"fosmc": make_baselines(oracle=False)["fosmc"]}
+    rec = evaluate_policies(pick, CONDS[:1], env_kwargs=SHORT, n_episodes=3, seed=4)[0]
+    alone = [evaluate_policies(pick, CONDS[:1], env_kwargs=SHORT, n_episodes=1, seed=4 + e)[0]["reward"] for e in range(3)]
+    assert rec["episode_rewards"] == pytest.approx(alone, rel=1e-12) and len(set(alone)) == 3
+    assert rec["reward"] == pytest.approx(np.mean(rec["episode_rewards"]), rel=1e-12)
+
+
+def test_the_oracle_searched_on_other_seeds_is_scored_out_of_sample(tmp_path):
+    budget = OracleBudget(grid=2, fosmc_grid=2, maxfev=0, fosmc_maxfev=0, finalists=1)
+    pols = make_baselines(SHORT, cache_dir=tmp_path, budget=budget)
+    pols = {k: pols[k] for k in ("oracle", "sta_classical")}
+    recs = evaluate_policies(pols, CONDS[:1], env_kwargs=SHORT, n_episodes=2, seed=0, search_seed=50,
+                             search_episodes=3)
+    (entry,) = [json.loads(p.read_text()) for p in tmp_path.glob("oracle-*.json")]
+    assert (entry["seed"], entry["n_episodes"]) == (50, 3)  # searched on episodes 50-52 only
+    o = next(r for r in recs if r["policy"] == "oracle")
+    # scored on episodes 0-1 with the action found on 50-52: exactly that constant action's score there
+    fixed = {"a": ConstantActionPolicy("a", entry["controller"], entry["action"])}
+    again = evaluate_policies(fixed, CONDS[:1], env_kwargs=SHORT, n_episodes=2, seed=0, protocol="family")[0]
+    assert o["episode_rewards"] == again["episode_rewards"] and o["reward"] != entry["reward"]
+    with pytest.raises(ValueError, match="search_episodes"):
+        evaluate_policies(pols, CONDS[:1], env_kwargs=SHORT, search_seed=5, search_episodes=0)
+
+
 def test_a_saved_sb3_model_is_evaluated_by_path(tmp_path):
     from stable_baselines3 import PPO
 
