@@ -6,6 +6,11 @@ of the same spaces, interleaved in one run. ``--accuracy`` also reports the rewa
 default resolution against a fine one.
 
     python benchmarks/bench_env.py [--steps 2000] [--ppo-steps 4096] [--ppo-repeats 2] [--env-id ID] [--preset P] [--accuracy]
+    python benchmarks/bench_env.py --python-layer   # only the Python layer: resets and SB3 infos, CPU us
+
+``--python-layer`` times the env's Python around the kernel: a reset of k of 16 sub-envs
+(:meth:`ChatteringCore.begin_reset`, no kernel call) and the SB3 adapter's infos of one step
+(``_split``) beside a copy of the same data.
 
 ``--preset`` takes a preset's environment arguments and policy too (setting A's recipe of record:
 ``--env-id ChatteringResidual-v0 --preset study_asymmetric``, the critic's phase entries and the
@@ -15,6 +20,7 @@ asymmetric policy on both envs).
 from __future__ import annotations
 
 import argparse
+import math
 import time
 
 import gymnasium as gym
@@ -104,6 +110,38 @@ def bench_ppo(cfg: dict, timesteps: int, trivial: bool, repeats: int = 1) -> flo
     return best, best_cpu
 
 
+def _cpu_us(f, n: int, repeats: int = 5) -> float:
+    """Best of ``repeats`` of the CPU time of ``n`` calls of ``f``, per call, in microseconds."""
+    best = math.inf
+    for _ in range(repeats):
+        c0 = time.process_time()
+        for _ in range(n):
+            f()
+        best = min(best, (time.process_time() - c0) / n * 1e6)
+    return best
+
+
+def python_layer() -> None:
+    """CPU microseconds of the Python layer: resets of k sub-envs, and the SB3 infos of one step."""
+    from chatter_gym.envs.sb3 import _split
+
+    venv = ChatteringVectorEnv(num_envs=16, autoreset_mode="same_step")
+    venv.reset(seed=0)
+    core = venv._core
+    print(f"{'reset of k of 16 sub-envs (begin_reset)':<44}{'us':>9}{'us/sub-env':>12}")
+    for k in (1, 4, 16):
+        idx = np.arange(k)
+        us = _cpu_us(lambda: core.begin_reset(idx), 60)
+        print(f"  k = {k:<38}{us:9.1f}{us / k:12.1f}")
+    venv.action_space.seed(0)
+    _, _, _, _, info = venv.step(venv.action_space.sample())
+    infos = _split(info, 16)
+    print(f"\nSB3 infos of one step, 16 sub-envs x {len(infos[0])} keys{'us':>13}")
+    print(f"  {'_split (dict of arrays -> list of dicts)':<42}{_cpu_us(lambda: _split(info, 16), 2000):9.1f}")
+    print(f"  {'copy of the arrays ({k: v.copy()})':<42}{_cpu_us(lambda: {k: v.copy() for k, v in info.items()}, 2000):9.1f}")
+    print(f"  {'copy of the list of dicts':<42}{_cpu_us(lambda: [dict(d) for d in infos], 2000):9.1f}")
+
+
 def accuracy(n_conditions: int = 12) -> tuple[float, float]:
     """Median and largest reward change, coarse default resolution vs 400 steps per period (random actions)."""
     diffs = []
@@ -128,7 +166,11 @@ def main() -> None:
     p.add_argument("--env-id", default=ENV_ID, help="whose training recipe (default %(default)s)")
     p.add_argument("--preset", default=None, help="a preset of that recipe (ppo.yml), e.g. study_asymmetric")
     p.add_argument("--accuracy", action="store_true")
+    p.add_argument("--python-layer", action="store_true", help="only the Python layer's figures (resets, SB3 infos)")
     a = p.parse_args()
+    if a.python_layer:
+        python_layer()
+        return
     bench_vector(4, 8)  # compile / load the kernel before timing
     rows = [("single env", 1, bench_single(a.steps))]
     for n in (1, 16, 64):

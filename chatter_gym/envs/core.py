@@ -18,7 +18,7 @@ from ..designs import K2_FACTOR, LEVANT_C1, M_FACTOR
 from ..hb import design_sta
 from ..hb.identify import estimate_mu
 from ..hb.reward import hb_reward_rule_picks_sta
-from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
+from ..params import SCALE_RANGE, Disturbance, FirstOrderSMC, Loop, SuperTwisting
 from ..sim import LoopBatch
 from .config import EnvConfig
 from .spaces import squash_log
@@ -30,9 +30,22 @@ WARN_STEPS_PER_DECISION = 10_000_000
 MAX_STEPS_PER_DECISION = 200_000_000
 #: A and P are floored at this fraction of A_ref, P_ref inside the log (reward stays finite).
 AMPLITUDE_FLOOR = 1e-9
+#: The controller a reset's batch is built with before :meth:`LoopBatch.set_gains` writes the warm-up
+#: gains (neither has a boundary layer, so the initial modes are the same).
+_PLACEHOLDER = SuperTwisting(1.0, 1.0)
 INFO_KEYS = ("amplitude", "frequency", "power", "sta", "k1", "k2", "M", "mu", "alpha", "Omega", "delta",
              "Delta", "A_ref", "P_ref", "reward_amplitude", "reward_power", "diverged", "oscillating",
              "robust", "t")
+
+
+def _check_gains(sta: np.ndarray, k1: np.ndarray, k2: np.ndarray, M: np.ndarray) -> None:
+    """The warm-up gains pass the controllers' own checks (:class:`SuperTwisting`,
+    :class:`FirstOrderSMC`): the first row that does not raises their ValueError."""
+    if (np.where(sta, np.minimum(k1, k2), M).min() >= SCALE_RANGE[0]
+            and np.where(sta, np.maximum(k1, k2), M).max() <= SCALE_RANGE[1]):
+        return
+    for j in range(len(sta)):
+        SuperTwisting(float(k1[j]), float(k2[j])) if sta[j] else FirstOrderSMC(float(M[j]))
 
 
 class ChatteringCore:
@@ -63,64 +76,83 @@ class ChatteringCore:
         self._warned_cost = False
 
     # ------------------------------------------------------------------ conditions
-    def _set_conditions(self, i: int, mu: float, alpha: float, Omega: float) -> float:
-        """Store the condition of sub-env i with its HB references; return its step size."""
+    def _set_conditions(self, idx: np.ndarray, mu: np.ndarray, alpha: np.ndarray, Omega: np.ndarray) -> np.ndarray:
+        """Store the conditions of sub-envs ``idx`` (arrays) with their HB references; return their steps.
+
+        The references are 000's closed forms (:func:`~chatter_gym.hb.design_sta` at the given mu,
+        no solver), one pair per sub-env; everything else is array arithmetic."""
+        cfg = self.cfg
         Delta = alpha * Omega
-        dA = design_sta(Delta, mu=mu, objective="amplitude")
-        dP = design_sta(Delta, mu=mu, objective="power")
-        self.mu[i], self.alpha[i], self.Omega[i] = mu, alpha, Omega
-        self.A_ref[i], self.P_ref[i] = dA.amplitude, dP.power
+        refs = np.array([(dA.amplitude, dP.power, dA.frequency) for dA, dP in (
+            (design_sta(D, mu=m, objective="amplitude"), design_sta(D, mu=m, objective="power"))
+            for D, m in zip(Delta.tolist(), mu.tolist()))]).reshape(-1, 3)
+        Tc = 2 * math.pi / refs[:, 2]  # HB period at the amplitude-optimal gains
+        T = cfg.periods * Tc
+        dt = np.minimum(Tc / cfg.steps_per_period, 2 * math.pi / Omega / cfg.steps_per_disturbance_period)
+        self._check_cost(T / dt, mu, alpha, Omega)
+        self.mu[idx], self.alpha[idx], self.Omega[idx] = mu, alpha, Omega
+        self.A_ref[idx], self.P_ref[idx], self.T[idx] = refs[:, 0], refs[:, 1], T
         if self.residual and not self.identifying:
-            self.rule_sta[i] = hb_reward_rule_picks_sta(mu, alpha, Delta, self.cfg.action_map.rule_c1,
-                                                        self.cfg.w_amplitude, self.cfg.w_power)
-        Tc = 2 * math.pi / dA.frequency  # HB period at the amplitude-optimal gains
-        self.T[i] = self.cfg.periods * Tc
-        dt = min(Tc / self.cfg.steps_per_period, 2 * math.pi / Omega / self.cfg.steps_per_disturbance_period)
-        self._check_cost(self.T[i] / dt, mu, alpha, Omega)
+            self.rule_sta[idx] = [hb_reward_rule_picks_sta(m, a, D, cfg.action_map.rule_c1, cfg.w_amplitude,
+                                                           cfg.w_power)
+                                  for m, a, D in zip(mu.tolist(), alpha.tolist(), Delta.tolist())]
         return dt
 
-    def _check_cost(self, steps: float, mu: float, alpha: float, Omega: float) -> None:
+    def _check_cost(self, steps: np.ndarray, mu: np.ndarray, alpha: np.ndarray, Omega: np.ndarray) -> None:
         """Refuse a decision beyond :data:`MAX_STEPS_PER_DECISION` kernel steps; warn once above
-        :data:`WARN_STEPS_PER_DECISION` (about a second per env step)."""
-        what = (f"condition mu={mu:g}, alpha={alpha:g}, Omega={Omega:g} with periods={self.cfg.periods}: one env "
-                f"step would take {steps:.3g} kernel steps")
-        if not steps <= MAX_STEPS_PER_DECISION:
-            raise ValueError(f"{what}, more than {MAX_STEPS_PER_DECISION:.0e}; pin a smaller Omega or fewer periods")
-        if steps > WARN_STEPS_PER_DECISION and not self._warned_cost:
+        :data:`WARN_STEPS_PER_DECISION` (about a second per env step). Arrays: the first sub-env
+        beyond a limit is named."""
+        def what(j):
+            return (f"condition mu={mu[j]:g}, alpha={alpha[j]:g}, Omega={Omega[j]:g} with periods={self.cfg.periods}: "
+                    f"one env step would take {steps[j]:.3g} kernel steps")
+
+        if not (steps <= MAX_STEPS_PER_DECISION).all():
+            raise ValueError(f"{what(np.flatnonzero(~(steps <= MAX_STEPS_PER_DECISION))[0])}, more than "
+                             f"{MAX_STEPS_PER_DECISION:.0e}; pin a smaller Omega or fewer periods")
+        if not self._warned_cost and (steps > WARN_STEPS_PER_DECISION).any():
             self._warned_cost = True
-            warnings.warn(f"{what} (over a second each); this warning is shown once", RuntimeWarning, stacklevel=4)
+            warnings.warn(f"{what(np.flatnonzero(steps > WARN_STEPS_PER_DECISION)[0])} (over a second each); this "
+                          "warning is shown once", RuntimeWarning, stacklevel=4)
 
     def begin_reset(self, idx, options=None) -> None:
         """Draw new conditions for ``idx`` and install fresh loops (rng of each sub-env must be set).
 
         The initial state: sigma0 = s A_ref (s uniform in +-[0.5, 2]), actuator at rest, and the STA
         integrator at v0 = -F(0) (sliding-mode equilibrium of v), so the warm-up interval that
-        follows starts close to chattering, not in a reaching phase."""
+        follows starts close to chattering, not in a reaching phase.
+
+        Each sub-env draws from its own stream (a Python loop over ``idx``); the rest is vectorised
+        over ``idx``: conditions, HB references, warm-up gains and their actions as arrays, and one
+        :meth:`LoopBatch.assign <chatter_gym.sim.LoopBatch.assign>` of a batch built with its gains
+        set by :meth:`LoopBatch.set_gains <chatter_gym.sim.LoopBatch.set_gains>` (no controller objects)."""
         idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))
-        loops, ctrls, dists, x0, dts, v0 = [], [], [], [], [], []
-        for i in idx:
-            c = self.cfg.sampler.sample(self.rngs[i], options)
-            dts.append(self._set_conditions(i, c["mu"], c["alpha"], c["Omega"]))
-            self.phase[i] = c["phase"]
-            a = self.cfg.disturbance_scale * c["alpha"]
-            x0.append(c.get("sigma0", c["sigma0_factor"] * self.A_ref[i]))
-            loops.append(Loop.second_order_actuator(c["mu"]))
-            dists.append(Disturbance(a, c["Omega"], c["phase"]))
-            Delta = c["alpha"] * c["Omega"]
-            if self.cfg.controller == "fosmc":
-                ctrl = FirstOrderSMC(M_FACTOR * c["alpha"])  # the classical designs (000 eqs. 3-4) warm up
-                v0.append(0.0)  # u = -M sign(sigma) + v in the kernel: v must be 0 for a relay
-            else:
-                ctrl = SuperTwisting(LEVANT_C1 * math.sqrt(Delta), K2_FACTOR * Delta)
-                v0.append(-a * math.sin(c["phase"]))
-            ctrls.append(ctrl)
-            self._store_gains(i, ctrl)
-            if self.identifying:  # nothing measured yet: the STA warm-up is encoded against an STA base
-                self.rule_sta[i] = True
-            self.prev_action[i] = self.cfg.action_map.gains_to_action(ctrl, c["alpha"], Delta, **self.rule_of(i))
-        sub = LoopBatch(loops, ctrls, dists, x0=np.array(x0), dt=np.array(dts), v0=np.array(v0))
+        cfg, n = self.cfg, len(idx)
+        conds = [cfg.sampler.sample(self.rngs[i], options) for i in idx.tolist()]
+        mu, alpha, Omega, phase = np.array([(c["mu"], c["alpha"], c["Omega"], c["phase"]) for c in conds]).reshape(-1, 4).T
+        dt = self._set_conditions(idx, mu, alpha, Omega)
+        self.phase[idx] = phase
+        a = cfg.disturbance_scale * alpha
+        x0 = np.array([c["sigma0"] if "sigma0" in c else c["sigma0_factor"] * A
+                       for c, A in zip(conds, self.A_ref[idx].tolist())])
+        Delta = alpha * Omega
+        zero = np.zeros(n)
+        if cfg.controller == "fosmc":  # the classical designs (000 eqs. 3-4) warm up
+            sta, k1, k2, M = np.zeros(n, bool), zero, zero, M_FACTOR * alpha
+            v0 = zero  # u = -M sign(sigma) + v in the kernel: v must be 0 for a relay
+        else:
+            sta, k1, k2, M = np.ones(n, bool), LEVANT_C1 * np.sqrt(Delta), K2_FACTOR * Delta, zero
+            v0 = -a * np.array([math.sin(p) for p in phase.tolist()])
+        _check_gains(sta, k1, k2, M)
+        self.sta[idx], self.k1[idx], self.k2[idx], self.M[idx] = sta, k1, k2, M
+        if self.identifying:  # nothing measured yet: the STA warm-up is encoded against an STA base
+            self.rule_sta[idx] = True
+        self.prev_action[idx] = cfg.action_map.gains_to_actions(sta, k1, k2, M, alpha, Delta, **self.rule_of(idx))
+        loops = [Loop.second_order_actuator(m) for m in mu.tolist()]
+        dists = [Disturbance(*d) for d in zip(a.tolist(), Omega.tolist(), phase.tolist())]
+        sub = LoopBatch(loops, _PLACEHOLDER, dists, x0=x0, dt=dt, v0=v0)
+        sub.set_gains(np.arange(n), sta, k1, k2, M)
         if self.batch is None:
-            if len(idx) != self.N or np.any(idx != np.arange(self.N)):
+            if n != self.N or np.any(idx != np.arange(self.N)):
                 raise RuntimeError("the first reset must reset every sub-env")
             self.batch = sub
         else:
@@ -130,12 +162,6 @@ class ChatteringCore:
         """Keyword arguments of the action map at sub-envs ``idx``: the rule's family for
         ``"residual"`` actions (which correct it), nothing for the absolute ones."""
         return {"rule_sta": self.rule_sta[idx]} if self.residual else {}
-
-    def _store_gains(self, i, ctrl) -> None:
-        sta = isinstance(ctrl, SuperTwisting)
-        self.sta[i] = sta
-        self.k1[i], self.k2[i] = (ctrl.k1, ctrl.k2) if sta else (0.0, 0.0)
-        self.M[i] = 0.0 if sta else ctrl.M
 
     def apply_actions(self, idx, actions) -> None:
         """Set the gains of sub-envs ``idx`` from ``actions`` (clipped into the box), vectorised."""
@@ -162,7 +188,7 @@ class ChatteringCore:
         for i in idx:
             old = {"mu": self.mu[i], "alpha": self.alpha[i], "Omega": self.Omega[i]}
             new = self.cfg.sampler.drifted(self.rngs[i], old)
-            dt = self._set_conditions(i, new["mu"], new["alpha"], new["Omega"])
+            dt = self._set_conditions(np.array([i]), *(np.array([new[k]]) for k in ("mu", "alpha", "Omega")))
             b.replace_loops(i, [Loop.second_order_actuator(new["mu"])], dt)
             self.phase[i] += (old["Omega"] - new["Omega"]) * b.t[i]
             b.set_disturbances(i, self.cfg.disturbance_scale * new["alpha"], new["Omega"], self.phase[i])

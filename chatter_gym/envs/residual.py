@@ -231,14 +231,31 @@ class ResidualActionMap:
         delta, Delta = check_positive("delta", delta), check_positive("Delta", Delta)
         if rule_sta is None:
             raise ValueError("rule_sta: residual actions need the rule's family at the condition")
-        a = np.zeros(self.dim)
         if isinstance(controller, SuperTwisting):
+            return self._action(True, controller.k1, controller.k2, 0.0, delta, Delta, rule_sta)
+        if isinstance(controller, FirstOrderSMC):
+            return self._action(False, 0.0, 0.0, controller.M, delta, Delta, rule_sta)
+        raise ValueError(f"controller must be SuperTwisting or FirstOrderSMC, got {controller!r}")
+
+    def gains_to_actions(self, sta, k1, k2, M, delta, Delta, rule_sta=None) -> np.ndarray:
+        """:meth:`gains_to_action` for N controllers at once (arrays broadcast to N, as
+        :meth:`ActionMap.gains_to_actions <chatter_gym.envs.ActionMap.gains_to_actions>`): ``(N, 4)``
+        float32, row by row the scalar map's."""
+        if rule_sta is None:
+            raise ValueError("rule_sta: residual actions need the rule's family at the condition")
+        cols = np.broadcast_arrays(np.asarray(sta, bool), *(np.asarray(x, dtype=float) for x in (k1, k2, M)),
+                                   *(np.asarray(x, dtype=float) for x in (delta, Delta)), np.asarray(rule_sta, bool))
+        rows = zip(*(np.atleast_1d(c).ravel().tolist() for c in cols))
+        return np.stack([self._action(s, a, b, m, check_positive("delta", d), check_positive("Delta", D), r)
+                         for s, a, b, m, d, D, r in rows]).reshape(-1, self.dim)
+
+    def _action(self, sta: bool, k1: float, k2: float, M: float, delta: float, Delta: float, rule_sta) -> np.ndarray:
+        a = np.zeros(self.dim)
+        if sta:
             a[0] = 0.0 if rule_sta else 1.0
-            a[1] = self._to_action(controller.k1 / math.sqrt(Delta), "c1", self.c1_range, "k1")
-            a[2] = self._to_action(controller.k2 / Delta, "c2", self.c2_range, "k2")
-        elif isinstance(controller, FirstOrderSMC):
-            a[0] = -1.0 if rule_sta else 0.0
-            a[3] = self._to_action(controller.M / delta, "m", self.m_range, "M")
+            a[1] = self._to_action(k1 / math.sqrt(Delta), "c1", self.c1_range, "k1")
+            a[2] = self._to_action(k2 / Delta, "c2", self.c2_range, "k2")
         else:
-            raise ValueError(f"controller must be SuperTwisting or FirstOrderSMC, got {controller!r}")
+            a[0] = -1.0 if rule_sta else 0.0
+            a[3] = self._to_action(M / delta, "m", self.m_range, "M")
         return a.astype(np.float32)

@@ -84,21 +84,28 @@ class SB3VecEnv(VecEnv):
 def _split(info: dict, n: int) -> list[dict]:
     """Gymnasium's dict of arrays (with ``_key`` masks) into SB3's list of per-env dicts.
 
-    One ``tolist()`` per key (Python scalars, as ``.item()`` gives) instead of one ``.item()`` per
-    entry: this runs every step for every sub-env."""
-    out: list[dict] = [{} for _ in range(n)]
+    One ``tolist()`` per key (Python scalars, as ``.item()`` gives) and one ``dict(zip(...))`` per
+    sub-env over the keys every sub-env has (this runs every step for every sub-env;
+    ``benchmarks/bench_env.py --python-layer`` times it beside a copy of the same data). A key that only
+    some sub-envs have (a partial ``_key`` mask) is added to theirs afterwards."""
+    keys: list[str] = []
+    columns: list[list] = []
+    partial: list[tuple[str, list, np.ndarray]] = []
     for k, v in info.items():
         if k.startswith("_") or k in ("final_obs", "final_info"):
             continue
         values = v.tolist() if isinstance(v, np.ndarray) and v.ndim == 1 else [
             x.item() if hasattr(x, "item") else x for x in v]
         mask = info.get("_" + k)
-        if mask is None or mask.all():
-            for d, x in zip(out, values):
-                d[k] = x
+        if mask is None or np.count_nonzero(mask) == len(mask):  # (a third of mask.all()'s cost)
+            keys.append(k)
+            columns.append(values)
         else:
-            for i in np.flatnonzero(mask).tolist():
-                out[i][k] = values[i]
+            partial.append((k, values, mask))
+    out = [dict(zip(keys, row)) for row in zip(*columns)] if columns else [{} for _ in range(n)]
+    for k, values, mask in partial:
+        for i in np.flatnonzero(mask).tolist():
+            out[i][k] = values[i]
     return out
 
 

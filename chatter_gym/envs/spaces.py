@@ -86,12 +86,20 @@ def _to_coef(a, rng):
     return np.exp(lo + 0.5 * (np.asarray(a, dtype=float) + 1.0) * (hi - lo))
 
 
+def _bounds(name: str, x: np.ndarray) -> np.ndarray:
+    """``x`` if every entry is finite and > 0, else a ValueError naming ``name``."""
+    if not (np.isfinite(x) & (x > 0)).all():
+        raise ValueError(f"{name} must be finite and > 0, got {x!r}")
+    return x
+
+
 def _to_action(c, rng, name):
     lo, hi = math.log(rng[0]), math.log(rng[1])
     c = np.asarray(c, dtype=float)
-    if np.any(~np.isfinite(c) | (c <= 0)):
+    if not (np.isfinite(c) & (c > 0)).all():
         raise ValueError(f"{name} must be finite and > 0, got {c!r}")
-    return np.clip(2.0 * (np.log(c) - lo) / (hi - lo) - 1.0, -1.0, 1.0) if hi > lo else np.zeros_like(c)
+    # np.clip's result, without its wrapper's cost (finite values: the same bits)
+    return np.minimum(np.maximum(2.0 * (np.log(c) - lo) / (hi - lo) - 1.0, -1.0), 1.0) if hi > lo else np.zeros_like(c)
 
 
 @dataclass(frozen=True)
@@ -164,6 +172,46 @@ class ActionMap:
             a[:] = [am] if self.controller == "fosmc" else [-1.0, 0.0, 0.0, am]
         else:
             raise ValueError(f"controller must be SuperTwisting or FirstOrderSMC, got {controller!r}")
+        return a.astype(np.float32)
+
+    def gains_to_actions(self, sta, k1, k2, M, delta, Delta) -> np.ndarray:
+        """:meth:`gains_to_action` for N controllers at once: the STA ``(k1, k2)`` where ``sta``, the
+        relay ``M`` elsewhere (the other family's gains are ignored), at bounds ``delta``, ``Delta``
+        (arrays broadcast to N); ``(N, dim)`` float32 actions, each bit for bit the scalar one's (the
+        same :func:`_to_action`; tests/envs/test_env_vector_reset.py checks the rows against it).
+
+        >>> amap = ActionMap("hybrid")
+        >>> amap.gains_to_actions([True, False], [2.0, 0.0], [1.1, 0.0], [0.0, 1.1], 1.0, 1.0).round(3)
+        array([[ 1.   ,  0.   , -0.145,  0.   ],
+               [-1.   ,  0.   ,  0.   , -0.145]], dtype=float32)
+        """
+        cols = [np.asarray(sta, bool), *(np.asarray(x, dtype=float) for x in (k1, k2, M, delta, Delta))]
+        if len({c.shape for c in cols}) > 1:
+            cols = np.broadcast_arrays(*cols)
+        if cols[0].ndim != 1:
+            cols = [np.atleast_1d(c).ravel() for c in cols]
+        sta, k1, k2, M, delta, Delta = cols
+        if self.controller == "fosmc" and sta.any():
+            raise ValueError("controller: an STA cannot be applied by the 'fosmc' family")
+        if self.controller == "sta" and not sta.all():
+            raise ValueError("controller: a FOSMC cannot be applied by the 'sta' family")
+        a = np.zeros((len(sta), self.dim))
+        # (rows, columns) of the STA's (a_c1, a_c2) and of the relay's a_m, or None where no row has them
+        if self.controller == "hybrid":
+            on, off = np.flatnonzero(sta), np.flatnonzero(~sta)
+            a[on, 0], a[off, 0] = 1.0, -1.0
+            sta_at, relay_at = (on, (1, 2)) if len(on) else None, (off, 3) if len(off) else None
+        else:
+            every = slice(None)
+            sta_at, relay_at = ((every, (0, 1)), None) if self.controller == "sta" else (None, (every, 0))
+        if sta_at is not None:
+            rows, (j1, j2) = sta_at
+            D = _bounds("Delta", Delta[rows])
+            a[rows, j1] = _to_action(k1[rows] / np.sqrt(D), self.c1_range, "k1")
+            a[rows, j2] = _to_action(np.maximum(k2[rows], 1e-300) / D, self.c2_range, "k2")
+        if relay_at is not None:
+            rows, jm = relay_at
+            a[rows, jm] = _to_action(M[rows] / _bounds("delta", delta[rows]), self.m_range, "M")
         return a.astype(np.float32)
 
 

@@ -23,10 +23,14 @@ _MODES = {AutoresetMode.NEXT_STEP: AutoresetMode.NEXT_STEP, AutoresetMode.SAME_S
 
 
 def _with_masks(info: dict) -> dict:
-    """Gymnasium's vector info convention: every key ``k`` has a boolean mask ``_k``."""
-    for k in [k for k in info if not k.startswith("_")]:
-        v = info[k]
-        info.setdefault("_" + k, np.ones(len(v) if not isinstance(v, dict) else 0, bool))
+    """Gymnasium's vector info convention: every key ``k`` has a boolean mask ``_k`` (all True
+    where none is given; the masks of equal length are rows of one array, each its own memory)."""
+    missing = [k for k in info if not k.startswith("_") and "_" + k not in info]
+    lengths = [0 if isinstance(info[k], dict) else len(info[k]) for k in missing]
+    for n in set(lengths):
+        group = [k for k, m in zip(missing, lengths) if m == n]
+        for k, mask in zip(group, np.ones((len(group), n), bool)):
+            info["_" + k] = mask
     return info
 
 
