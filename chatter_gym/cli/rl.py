@@ -12,7 +12,7 @@ from pathlib import Path
 from ..envs.registration import ENV_ID
 from .errors import InputError
 from .options import (add_execution_args, check_execution_args, check_matplotlib, check_seed, check_writable_dir,
-                      executor_from_args)
+                      executor_from_args, naming)
 
 __all__ = ["add_train_parser", "add_compare_parser", "add_demo_parser", "preset_names"]
 
@@ -121,8 +121,14 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
 
 def _compare_arguments(p: argparse.ArgumentParser, table: bool) -> None:
     add_execution_args(p, n_jobs_default=2)
-    p.add_argument("--seed", type=int, default=0, help="episode seed of the evaluation (default: %(default)s)")
-    p.add_argument("--n-episodes", type=int, default=1, help="episodes per condition (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="first episode seed of the evaluation (default: the scoring's, 0 under legacy)")
+    p.add_argument("--n-episodes", type=int, default=None,
+                   help="episodes per condition (default: the scoring's, 1 under legacy, 32 under paired)")
+    p.add_argument("--scoring", choices=("legacy", "paired"), default="legacy",
+                   help="legacy: one episode, the oracle searched on it (the published reports); paired: K "
+                        "episodes a cell on the same seeds for every policy, per-cell verdicts with bootstrap "
+                        "CIs, the oracle searched on other seeds (agents.verdicts; default: %(default)s)")
     p.add_argument("--no-oracle", action="store_true", help="leave the simulation oracle out (fast)")
     p.add_argument("--cache-dir", default=None, help="oracle cache (default: $CHATTER_GYM_ORACLE_CACHE or runs/oracle_cache)")
     p.add_argument("--table", action=argparse.BooleanOptionalAction, default=table,
@@ -137,10 +143,15 @@ def _compare_arguments(p: argparse.ArgumentParser, table: bool) -> None:
 
 def _check_compare_args(args, model_dirs, outs) -> None:
     """Before any work: the seed, the execution options, each ``--model`` a run directory, every output writable."""
-    check_seed("--seed", args.seed)
+    if args.seed is not None:
+        check_seed("--seed", args.seed)
     check_execution_args(args)
-    if args.n_episodes < 1:
+    if args.n_episodes is not None and args.n_episodes < 1:
         raise ValueError(f"--n-episodes must be >= 1, got {args.n_episodes}")
+    from agents.verdicts import scoring_settings
+
+    with naming("--scoring " + args.scoring):  # its episodes must not meet a reference's search episodes
+        scoring_settings(args.scoring, args.n_episodes, args.seed)
     from agents.rundir import load_run_config
 
     for d in model_dirs:
@@ -163,7 +174,7 @@ def _compare(args, model_dir, out, executor=None) -> dict:
     try:
         return compare(model_dir, seed=args.seed, out_dir=out, n_episodes=args.n_episodes, oracle=not args.no_oracle,
                        cache_dir=args.cache_dir, plot=not args.no_plot, progress=not args.json, executor=ex,
-                       table=args.table and not args.no_oracle, protocol=args.protocol)
+                       table=args.table and not args.no_oracle, protocol=args.protocol, scoring=args.scoring)
     finally:
         if executor is None:
             ex.close()
@@ -234,8 +245,9 @@ def _run_demo(args) -> int:
     from agents.training import train
 
     # progress notes on stderr, so that --json leaves stdout parseable
-    print(f"[demo] training PPO, preset {args.preset!r}, seed {args.seed} -> {out}", file=sys.stderr)
-    train(preset=args.preset, seed=args.seed, out_dir=out, progress_bar=not args.json,
+    seed = 0 if args.seed is None else args.seed  # training's seed; the comparison's is the scoring's (0: legacy)
+    print(f"[demo] training PPO, preset {args.preset!r}, seed {seed} -> {out}", file=sys.stderr)
+    train(preset=args.preset, seed=seed, out_dir=out, progress_bar=not args.json,
           command=shlex.join(["chatter-gym", *sys.argv[1:]]))
     print("[demo] comparing with the baselines on held-out conditions", file=sys.stderr)
     _print_report(_compare(args, out, None), args.json)

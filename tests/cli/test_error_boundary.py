@@ -146,6 +146,11 @@ ROWS = [
     ("compare", ["compare", "--model", "run_ok", "--out", "afile/sub"], "--out"),
     ("compare", ["compare", "--model", "run_ok", "run_ok", "--out", "afile/sub"], "--out"),
     ("compare", ["compare", "--model", "run_ok", "--cache-dir", "afile/c"], "--cache-dir"),
+    # the paired scoring: a bootstrap needs two episodes; its episodes must not meet the oracle's search's
+    ("compare", ["compare", "--no-oracle", "--no-plot", "--model", "run_ok", "--scoring", "paired",
+                 "--n-episodes", "1"], "--scoring paired"),
+    ("compare", ["compare", "--no-oracle", "--no-plot", "--model", "run_ok", "--scoring", "paired",
+                 "--seed", "100000"], "--scoring paired"),
     # demo: its outputs, before the training
     ("demo", ["demo", "--preset", "tiny", "--out", "afile/sub"], "--out"),
     ("demo", ["demo", "--preset", "tiny", "--out", "dm", "--cache-dir", "afile/c"], "--cache-dir"),
@@ -283,3 +288,19 @@ def test_a_real_saved_model_passes_the_checks_by_file_or_run_directory(tmp_path)
     args = argparse.Namespace(policies=None, model=[str(run)], algo="PPO", observation="full", oracle_cache=None)
     (pol,) = _policies(args).values()
     assert (pol.controller, pol.observation) == ("fosmc", "full")  # loaded, and its family inferred
+
+
+@pytest.mark.parametrize("extra, scoring", [([], "legacy"), (["--scoring", "paired"], "paired")])
+def test_compare_passes_its_scoring_and_leaves_seed_and_episodes_to_it(extra, scoring, files, monkeypatch, capsys):
+    import agents.compare
+
+    seen = {}
+
+    def record(model_dir, **kwargs):
+        seen.update(kwargs)
+        raise ValueError("stop here")  # an expected failure: one error line, after the checks passed
+
+    monkeypatch.setattr(agents.compare, "compare", record)
+    assert main(["compare", "--no-oracle", "--no-plot", "--model", "run_ok", *extra]) == 2
+    assert "stop here" in _one_error_line(capsys, "stop here")
+    assert (seen["scoring"], seen["seed"], seen["n_episodes"]) == (scoring, None, None)
