@@ -99,7 +99,8 @@ def test_oracle_table_is_exact_at_its_grid_points(tmp_path):
 
 def test_oracle_table_says_what_it_searches(tmp_path, monkeypatch, capsys):
     def fake(key, payload):
-        return {"key": key, **payload, "controller": "sta", "action": [0.0, 0.0], "reward": 0.0}
+        return {"key": key, **payload, "controller": "sta", "action": [0.0, 0.0], "reward": 0.0, "c1": 1.5,
+                "c2": 1.1, "m": None, "baseline_rewards": {}, "n_evaluations": 1, "seconds": 0.0}  # ORACLE_SCHEMA
 
     monkeypatch.setattr(table_mod, "compute_oracle", fake)
     OracleTablePolicy(SMALL, n_points=2, budget=CHEAP, cache_dir=tmp_path)

@@ -150,7 +150,9 @@ class _Serial:
 
 
 def test_prefetch_says_what_it_searches(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(oracle, "compute_oracle", lambda key, payload: {"key": key, **payload, "reward": 0.0})
+    result = {"controller": "sta", "action": [0.0, 0.0], "reward": 0.0, "c1": 1.5, "c2": 1.1, "m": None,
+              "baseline_rewards": {}, "n_evaluations": 1, "seconds": 0.0}  # a complete entry (ORACLE_SCHEMA)
+    monkeypatch.setattr(oracle, "compute_oracle", lambda key, payload: {"key": key, **payload, **result})
     conditions = [{"mu": 0.01, "Omega": 10.0}, {"mu": 0.05, "Omega": 1.0}]
     quiet = oracle.OraclePolicy(cache_dir=tmp_path)
     assert quiet.prefetch(conditions[:1], _Serial()) == 1
