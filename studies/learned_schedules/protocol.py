@@ -5,13 +5,20 @@ For each seed of a setting (``A``, ``B_residual``) and each held-out set of :mod
 K episodes per cell on the same seeds for every policy, the oracle searched on other seeds) into
 ``seed_<n>/paired_<set>/compare.json``; then the learned schedule and the references of the verdicts
 rescored with the coefficients of every action map moved by one ulp up and down
-(:func:`shifted_maps`: each ``c1, c2, m`` the env applies, so every gain the kernel receives moves by
-about one ulp too) into ``seed_<n>/paired_<set>_<probe>/compare.json``. A cell whose verdict class
+(:func:`agents.ulp_probe.shifted_maps`: each ``c1, c2, m`` the env applies, so every gain the kernel
+receives moves by one ulp too) into ``seed_<n>/paired_<set>_<probe>/compare.json``. A cell whose verdict class
 differs under a probe is undecided (:func:`agents.verdicts.undecided`). Every file is written once
 and skipped when present, so an interrupted run resumes::
 
-    python -m studies.learned_schedules.protocol run --setting A --seeds 0 1 2 [--sets grid random]
-    python -m studies.learned_schedules.protocol summary     # the "before" table (reads, writes nothing)
+    python -m studies.learned_schedules.protocol run --setting A --seeds 0 1 2 [--sets grid random] [--out OUT]
+    python -m studies.learned_schedules.protocol summary [--root OUT]   # the "before" table (reads, writes nothing)
+    python -m studies.learned_schedules.protocol oracle [--root OUT]    # the oracle in and out of sample
+    python -m studies.learned_schedules.protocol spread --setting A --seeds 0 1 2   # the spread that chose K
+
+Run a seed's reports and probes in one call: the oracle's cache key holds the physics fingerprint,
+and a probe of a report scored by other code is refused (:func:`agents.ulp_probe.probe_report`).
+Figures and the K choice: README.md beside this module, "The published models under the paired
+protocol".
 """
 
 from __future__ import annotations
@@ -87,11 +94,13 @@ def _ci(d, scale=100.0, fmt="{:.0f}") -> str:
 
 def before_table(root=DEFAULT_ROOT, *, reps: int = 2000) -> str:
     """One markdown table: per setting and held-out set, the learned mean reward [CI], the references',
-    and the verdict fractions (%) against each reference and both rules at once, with the undecided cells."""
+    and the verdict fractions (%) against each reference and both rules at once, with the undecided
+    cells; then the oracle share over each rule [CI] and the platform the reports record."""
     refs = {"A": ("hb_reward_rule", "mu_star_rule", "both_rules", "oracle_table", "oracle"),
             "B_residual": ("hb_reward_rule", "mu_star_rule", "both_rules", "hb_identify", "oracle")}
-    lines = ["| setting, set (seeds x cells) | reference | learned mean [CI] | reference mean | at least as good % "
+    lines = ["| setting, set (seeds x cells) | learned mean [CI] | reference | reference mean | at least as good % "
              "| better % | worse % | undecided % |", "|---|---|---|---|---|---|---|---|"]
+    notes, elsewhere = [], set()
     for setting, names in refs.items():
         for name in ("grid", "random"):
             try:
@@ -99,22 +108,31 @@ def before_table(root=DEFAULT_ROOT, *, reps: int = 2000) -> str:
             except ValueError:
                 continue
             m = s["metrics"]["mean_reward"]
-            head = f"{setting}, {name} ({s['n_runs']} x {s['n_conditions']})"
+            head = f"{setting}, {name} ({s['n_runs']} x {s['n_conditions']}) | {m['mean']:.3f} [{m['ci_low']:.3f}, " \
+                   f"{m['ci_high']:.3f}]"
             for ref in names:
                 if ref not in s["verdicts"]:
                     continue
                 v = s["verdicts"][ref]
                 refmean = "" if ref == "both_rules" else f"{s['baseline_mean_reward'][ref]:.3f}"
-                lines.append(f"| {head} | {ref} | {m['mean']:.3f} [{m['ci_low']:.3f}, {m['ci_high']:.3f}] | {refmean} | "
+                lines.append(f"| {head} | {ref} | {refmean} | "
                              + " | ".join(_ci(v[c]) for c in ("at_least", "better", "worse", "undecided")) + " |")
-                head = ""
-    lines += ["", f"Platform of this summary: {platform.machine()}, {platform.system()}, Python "
-              f"{platform.python_version()}, numpy {np.__version__} (each report records its own)."]
+                head = " | "
+            shares = [f"{r} {d['mean']:.3f} [{d['ci_low']:.3f}, {d['ci_high']:.3f}]" for r in ("hb_reward_rule", "mu_star_rule")
+                      if (d := s["metrics"].get(f"oracle_share_over_{r}")) is not None]
+            if shares:
+                notes.append(f"- {setting}, {name}: oracle share over " + "; over ".join(shares))
+            elsewhere |= set(s["platform"]["other"]) | set(s["platform"]["unrecorded"])
+    from agents.provenance import platform_record
+
+    here = platform_record()
+    lines += [""] + notes + ["", f"Platform: {platform.machine()}, " + ", ".join(f"{k} {here[k]}" for k in sorted(here))
+                             + (f"; reports scored elsewhere or unrecorded: {sorted(elsewhere)}" if elsewhere
+                                else "; every report was scored on it")]
     return "\n".join(lines)
 
 
-#: K of the spread measurement (``spread``): twice the chosen K, so that the sd it measures is
-#: not the chosen K's own estimate.
+#: K of the spread measurement (``spread``): enough for an sd to about 13 % (1 / sqrt(2 (K - 1))).
 SPREAD_EPISODES = 32
 #: References whose paired differences choose K (the verdicts' rules and the table).
 SPREAD_REFERENCES = ("mu_star_rule", "hb_reward_rule", "oracle_table")

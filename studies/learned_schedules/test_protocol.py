@@ -53,7 +53,10 @@ def test_the_before_table_counts_a_flip_under_a_probe_as_undecided(tmp_path):
     assert v["mu_star_rule"]["at_least"]["mean"] == 0.5 and v["mu_star_rule"]["better"]["mean"] == 0.5
     assert s["scoring"] == "paired" and s["n_probes"] == [2, 2]
     table = protocol.before_table(tmp_path, reps=50)
-    assert "| A, grid (2 x 2) | hb_reward_rule |" in table and "| 50 [50, 50] |" in table
+    # learned mean: (0.49 + 0.71) / 2 = 0.6; the rules' 0.5; both rules: half the cells undecided
+    assert "| A, grid (2 x 2) | 0.600 [0.600, 0.600] | hb_reward_rule | 0.500 | 50 [50, 50] |" in table
+    assert "|  |  | both_rules |  | 50 [50, 50] | 50 [50, 50] | 0 [0, 0] | 50 [50, 50] |" in table
+    assert "reports scored elsewhere or unrecorded" in table  # these record no platform
     assert "B_residual" not in table  # a setting without reports is left out
     (tmp_path / "A" / "seed_1" / "paired_grid_ulp_down" / "compare.json").unlink()
     with pytest.raises(ValueError, match="at least 2"):  # a seed without all its probes is left out: one remains
