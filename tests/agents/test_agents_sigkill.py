@@ -17,7 +17,7 @@ from agents.compare import compare  # noqa: E402
 from agents.rundir import RunDirError, check_run, saved_timesteps  # noqa: E402
 from chatter_gym.cli import main  # noqa: E402
 
-TIMESTEPS = 1024
+TIMESTEPS = 2048
 TRAIN = ["--preset", "tiny", "--timesteps", str(TIMESTEPS), "--n-envs", "2", "--no-progress", "--hyperparams",
          "n_steps:32", "batch_size:32", "n_epochs:1", "checkpoint_freq:64", "eval_freq:128"]
 COND = [{"mu": 0.01, "alpha": 1.0, "Omega": 10.0}]
@@ -70,9 +70,13 @@ def test_sigkill_at_random_moments_then_resume_and_compare(tmp_path):
         before = _checkpoints(out)
         proc = _start(out)
         deadline = time.monotonic() + 120
-        while proc.is_alive() and _checkpoints(out) == before and time.monotonic() < deadline:
-            time.sleep(0.01)  # until training is under way (its first new checkpoint)
-        time.sleep(rng.uniform(0.0, 0.6))  # then a random moment: in a rollout, an update or a write
+        # a random moment, by progress rather than by the clock (a warm env runs ~30 checkpoints a
+        # second, so a delay in seconds let most attempts finish): after 1-3 new checkpoints, then
+        # within a checkpoint's time, in a rollout, an update or a write
+        target = before + rng.randint(1, 3)
+        while proc.is_alive() and _checkpoints(out) < target and time.monotonic() < deadline:
+            time.sleep(0.002)
+        time.sleep(rng.uniform(0.0, 0.03))
         if proc.is_alive():
             proc.kill()  # SIGKILL: no handler, no cleanup
             kills += 1
