@@ -13,6 +13,8 @@ imports, directly or through other modules of the package (any import statement,
 the file), so that numba compiles it afresh; numba tolerates the missing files. It runs when
 ``chatter_gym`` is imported, and costs one ``stat`` per source file when nothing changed since the
 last check (a stamp in the package's ``__pycache__``). ``CHATTER_GYM_NUMBA_CHECK=0`` turns it off.
+:func:`announce_compiles` prints one line to stderr when a process first compiles a function of the
+package (not when it loads one from the cache): a first run waits minutes, and says so.
 Only the caches beside the sources (numba's default) are searched: a ``NUMBA_CACHE_DIR``, or the
 user-wide directory numba falls back to for an unwritable install, is left alone.
 """
@@ -21,10 +23,12 @@ from __future__ import annotations
 
 import ast
 import os
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["project_modules", "imports_of", "import_graph", "import_closure", "stale_caches", "clear_stale"]
+__all__ = ["project_modules", "imports_of", "import_graph", "import_closure", "stale_caches", "clear_stale",
+           "announce_compiles", "COMPILE_SECONDS"]
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 STAMP = "numba-sources.stamp"
@@ -136,3 +140,42 @@ def clear_stale(package_dir: Path = PACKAGE_DIR) -> int:
         return removed
     except (OSError, ValueError, SyntaxError):
         return 0
+
+
+#: CPU seconds of the first compile of each compiled part, measured from an empty cache on an idle core
+#: (``benchmarks/bench_cold_start.py``): the simulator (env steps, ``simulate``) and the orbits' own code.
+COMPILE_SECONDS = {"chatter_gym.orbits": 60, "chatter_gym": 30}
+_announced: set = set()
+
+
+def _compile_notice(module: str) -> str | None:
+    """The line to print when ``module`` compiles first in this process (None: not the package's, or said)."""
+    if not module.startswith("chatter_gym."):
+        return None
+    part = next(p for p in COMPILE_SECONDS if module.startswith(p))
+    if part in _announced:
+        return None
+    _announced.add(part)
+    what = "the orbit code" if part == "chatter_gym.orbits" else "the simulator"
+    return (f"chatter-gym: compiling {what}, once, about {COMPILE_SECONDS[part]} s of CPU "
+            "(cached for every later run)")
+
+
+def announce_compiles() -> None:
+    """Install (once per process) the numba listener behind the first-compile line on stderr."""
+    if getattr(announce_compiles, "_installed", False):
+        return
+    from numba.core import event
+
+    class _Notice(event.Listener):
+        def on_start(self, ev):
+            disp = (ev.data or {}).get("dispatcher")
+            line = _compile_notice(getattr(getattr(disp, "py_func", None), "__module__", "") or "")
+            if line:
+                print(line, file=sys.stderr, flush=True)
+
+        def on_end(self, ev):
+            pass
+
+    event.register("numba:compile", _Notice())
+    announce_compiles._installed = True

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import numpy as np
 
+from ..numba_cache import announce_compiles
 from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
 from ..validation import real_array
 from ._kernel import layout
@@ -21,6 +22,8 @@ from .metrics import chattering_metrics
 from .realization import observability, realize
 from .stepsize import phase_crossover, step_size
 from .threads import run_kernel
+
+announce_compiles()  # one line on stderr when this process compiles the kernel (a first run)
 
 __all__ = ["LoopBatch", "DEFAULT_STATE_BOUND"]
 

@@ -1,6 +1,7 @@
-"""The scalar careful step of 3-state loops (kernel/careful3.py) gives the generic careful step's
-numbers bit for bit: switches, double crossings, Zeno freezes (real sliding), divergence flags,
-records and every metric, on seeded random loops of every controller family."""
+"""The scalar path of 3-state loops (the fast path ``fast._fast_steps3`` and the careful step of
+kernel/careful3.py) gives the generic fast path's and careful step's numbers bit for bit: switches,
+double crossings, Zeno freezes (real sliding), divergence flags, records and every metric, on seeded
+random loops of every controller family."""
 
 import numpy as np
 import pytest
@@ -67,7 +68,7 @@ def _run(seed, kernel, monkeypatch):
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_scalar_careful_step_equals_the_generic_one_bit_for_bit(seed, monkeypatch):
+def test_scalar_path_equals_the_generic_one_bit_for_bit(seed, monkeypatch):
     ref = _run(seed, lambda args: run_batch_serial(*args, False), monkeypatch)
     new = _run(seed, lambda args: run_batch_serial(*args, True), monkeypatch)
     assert len(ref) == len(new)

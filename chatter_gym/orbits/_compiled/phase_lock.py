@@ -36,9 +36,9 @@ from .extrapolation import extrapolated, guarded
 from .floquet import floquet
 from .quantities import QUANTITIES, quantity_values
 from .section import crossing
-from .shooting import (DIVERGED, FAILED_NEWTON, FEW_MARKERS, LOCKED, M_DIVERGED, M_NEV, M_NUP, M_TLAST, N_METRICS,
-                       OK, SWITCHES, advance, fd_columns, locked_residual, quasi_newton, resolved, scales, section_runs,
-                       work_arrays)
+from .shooting import (DIVERGED, FAILED_NEWTON, FALSE, FEW_MARKERS, LOCKED, M_DIVERGED, M_NEV, M_NUP, M_TLAST,
+                       N_METRICS, OK, ONE, SWITCHES, TRUE, advance, fd_columns, locked_residual, quasi_newton, resolved,
+                       scales, section_runs, work_arrays)
 
 
 #: the up marker's place in its step
@@ -70,7 +70,7 @@ def _shift(loop, bound, n, y, dt, N, work):
     if dt <= 0.0:
         return True
     steps = max(1, int(math.ceil(dt / (0.5 * y[d] / N))))
-    if not advance(loop, bound, n, y[:d], 1, dt, steps, False, False, X, modes, marks, met, rec, count):
+    if not advance(loop, bound, n, y[:d], ONE, dt, steps, FALSE, FALSE, X, modes, marks, met, rec, count, 0.0):
         return False
     sign = 1.0 if modes[0] == 1 else -1.0
     for q in range(d):
@@ -162,13 +162,13 @@ def _measure(loop, bound, n, y, N, lock, met_out, sec, work):
     T = y[d]
     h = 0.5 * T / N
     K = int(lock) - 1
-    if not advance(loop, bound, n, -y[:d], -1, K * h, K, False, False, X, modes, marks, met, rec, count):
+    if not advance(loop, bound, n, -y[:d], -ONE, K * h, K, FALSE, FALSE, X, modes, marks, met, rec, count, 0.0):
         return DIVERGED
     ys = y.copy()  # section_runs starts from the mirror point of its y: -ys[:d] = the state at K
     for q in range(d):
         ys[q] = -(X[q] if q < n else X[n])
     steps = 2 * N + METRIC_EXTRA
-    ok = advance(loop, bound, n, -ys[:d], -1, steps * h, steps, True, True, X, modes, marks, met, rec, count, T)
+    ok = advance(loop, bound, n, -ys[:d], -ONE, steps * h, steps, TRUE, TRUE, X, modes, marks, met, rec, count, T)
     met_out[:] = met
     if not ok or met[M_NUP] < 2:
         return DIVERGED if met[M_DIVERGED] != 0.0 else FEW_MARKERS

@@ -41,7 +41,8 @@ from numba import njit
 
 from ...hb.dense import solve
 from ...sim._kernel.driver import _run_one
-from ...sim._kernel.layout import K_TMARK, K_TPREV, M_DIVERGED, M_NEV, M_NUP, M_TLAST, N_METRICS, NO_MARK  # noqa: F401
+from ...sim._kernel.layout import (K_TMARK, K_TPREV, M_DIVERGED, M_NEV, M_NUP, M_TLAST, N_METRICS, NO_MARK,  # noqa: F401
+                                   FALSE, ONE, TRUE, ZERO)
 
 #: status codes of the compiled shootings
 OK, FAILED_NEWTON, DIVERGED, WRONG_MODE, FEW_MARKERS = 0, 1, 2, 3, 4
@@ -75,8 +76,8 @@ def advance(loop, bound, n, z, mode, dur, N, measure, harmonic, X, modes, marks,
     count[0] += N
     modes[0] = mode
     marks[K_TMARK], marks[K_TPREV] = NO_MARK, period
-    _run_one(X, modes, marks, loop, 0.0, dur / N, N, 0.0 if measure else np.inf, bound, rec, 0, met, n,
-             harmonic, True)
+    _run_one(X, modes, marks, loop, 0.0, dur / N, N, 0.0 if measure else np.inf, bound, rec, ZERO, met, n,
+             harmonic, TRUE)  # ZERO, TRUE: the kernel's own overload of _run_one (not one for literals)
     return met[M_DIVERGED] == 0.0
 
 
@@ -125,7 +126,7 @@ def _residual(loop, bound, n, y, mode, N, G, work):
     """G(y) = phi_{T/2}(z) + z into G; returns (finite, end mode is -mode)."""
     X, modes, marks, met, rec, count = work
     d = G.shape[0]
-    if not advance(loop, bound, n, y[:d], mode, 0.5 * y[d], N, False, False, X, modes, marks, met, rec, count):
+    if not advance(loop, bound, n, y[:d], mode, 0.5 * y[d], N, FALSE, FALSE, X, modes, marks, met, rec, count, 0.0):
         return False, False
     for q in range(d):
         G[q] = (X[q] if q < n else X[n]) + y[q]
@@ -159,7 +160,7 @@ def locked_residual(loop, bound, n, y, lock, N, F, work):
     X, modes, marks, met, rec, count = work
     d = y.shape[0] - 1
     T = y[d]
-    if not advance(loop, bound, n, -y[:d], -1, 0.5 * T, N, False, False, X, modes, marks, met, rec, count):
+    if not advance(loop, bound, n, -y[:d], -ONE, 0.5 * T, N, FALSE, FALSE, X, modes, marks, met, rec, count, 0.0):
         return False, False
     for q in range(d):
         F[q] = (X[q] if q < n else X[n]) - y[q]
@@ -196,8 +197,8 @@ def _metrics(loop, bound, n, y, mode, N, met_out, work):
     X, modes, marks, met, rec, count = work
     d = y.shape[0] - 1
     T = y[d]
-    if not advance(loop, bound, n, -y[:d], -mode, METRIC_PERIODS * T, int(2 * METRIC_PERIODS * N), True, True,
-                    X, modes, marks, met, rec, count):
+    if not advance(loop, bound, n, -y[:d], -mode, METRIC_PERIODS * T, int(2 * METRIC_PERIODS * N), TRUE, TRUE,
+                    X, modes, marks, met, rec, count, 0.0):
         return DIVERGED, math.nan
     met_out[:] = met
     if met[M_NUP] < 3:
@@ -223,7 +224,7 @@ def section_runs(loop, bound, n, y, mode, N, tau):
     for k in (2, 1, 0):
         dur = times[2] if k == 2 else delta
         steps = max(16, int(round(2 * N * times[2] / T))) if k == 2 else 1
-        if not advance(loop, bound, n, z, m, dur, steps, False, False, X, modes, marks, met, rec, count):
+        if not advance(loop, bound, n, z, m, dur, steps, FALSE, FALSE, X, modes, marks, met, rec, count, 0.0):
             return times, states, work[5][0]
         for q in range(d):
             states[k, q] = X[q] if q < n else X[n]
@@ -383,7 +384,7 @@ def phase_probe(loop, bound, n, has_v, k2, y, mode, N, J, tol, maxiter):
     d = y.shape[0] - 1
     ys = y.copy()
     met_out = np.full(N_METRICS, np.nan)
-    if not advance(loop, bound, n, y[:d], mode, 0.25 * y[d] / N, 1, False, False, X, modes, marks, met, rec, count):
+    if not advance(loop, bound, n, y[:d], mode, 0.25 * y[d] / N, ONE, FALSE, FALSE, X, modes, marks, met, rec, count, 0.0):
         return DIVERGED, met_out, count[0]
     for q in range(d):
         ys[q] = X[q] if q < n else X[n]

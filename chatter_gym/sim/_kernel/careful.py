@@ -19,7 +19,7 @@ from .events import _cubic_root, _dip_below, _event_fn, _hermite, _next_mode, _t
 from .field import _disturbance, _rhs
 from .layout import (_MAX_EVENTS_PER_STEP, _MAX_NEWTON, ACC_H, ACC_Q, ACC_R, DIP_RTOL, E_C, E_Q, E_S, LONG_STEP,
                      M_DIVERGED, M_HCNT, M_HSUM, M_NEV, M_Q, M_TDIV, M_TFIRST, M_TLAST, M_ZENO, MERGE_FRACTION,
-                     NEWTON_ATOL, NEWTON_RTOL, NO_MARK_BELOW, R_FA, R_FB, R_FC, R_Z, R_ZB, R_ZC)
+                     NEWTON_ATOL, NEWTON_RTOL, NO_MARK_BELOW, R_FA, R_FB, R_FC, R_Z, R_ZB, R_ZC, ZERO, FALSE)
 from .steps import _copy_row, _diverged
 from .stretch import _advance
 
@@ -176,7 +176,7 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
             continue
         ms = msub_sing if sing_start else 0
         nth = 2 * ms if H > LONG_STEP * h else ms
-        sb, db, crossed = _advance(W, R_Z, R_FA, R_ZB, R_FB, ta, H, ms, nth, sing_start, False, P, n, mode,
+        sb, db, crossed = _advance(W, R_Z, R_FA, R_ZB, R_FB, ta, H, ms, nth, sing_start, FALSE, P, n, mode,
                                    acc, tmark, tprev)
         cg, dg = _event_fn(mode, sb, P, n)
         ga = cg * sig + dg
@@ -194,7 +194,7 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
             met[M_ZENO] += 1.0  # Zeno-like switching (a real sliding mode): freeze the mode
             event = False
             if ms > 0:  # the stretched trial ran through the zero (garbage past it): the frozen mode's own step
-                sb, db, _ = _advance(W, R_Z, R_FA, R_ZB, R_FB, ta, H, 0, 0, False, False, P, n, mode, acc,
+                sb, db, _ = _advance(W, R_Z, R_FA, R_ZB, R_FB, ta, H, ZERO, ZERO, FALSE, FALSE, P, n, mode, acc,
                                      tmark, tprev)
         if not event:
             sig, dsig, dv = _accept(W, met, ar, sig, dsig, sb, db, H, ta, n, bound)

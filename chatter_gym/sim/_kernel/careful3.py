@@ -15,32 +15,13 @@ from numba import njit
 
 from .careful import _flag_diverged, _reachable
 from .events import _cubic_root, _dip_below, _hermite, _track_extrema
-from .fast import _coefficients3
 from .layout import (_MAX_EVENTS_PER_STEP, _MAX_NEWTON, ACC_H, ACC_Q, ACC_R, C_B, C_EPS, DIP_RTOL, LONG_STEP, M_HCNT,
                      M_HSUM, M_NEV, M_Q, M_TFIRST, M_TLAST, M_ZENO, MERGE_FRACTION, NEWTON_ATOL, NEWTON_RTOL,
-                     N_CTRL, NO_MARK_BELOW, R_FA, R_Z)
-from .field import _ok
+                     NO_MARK_BELOW, R_FA, R_Z, ZERO, FALSE)
+from .field import _coefficients3, _o_ctrl, _o_dist
+from .law import event_fn, next_mode
 from .steps import _diverged3
 from .stretch3 import _advance3, _dist3, _rhs3
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _event_fn3(mode, sig, eps, b):
-    """:func:`~chatter_gym.sim._kernel.events._event_fn` (eps, b: the layer and the hysteresis)."""
-    if eps > 0.0:
-        if mode == 0:
-            return (-1.0 if sig >= 0.0 else 1.0), eps
-        return float(mode), -eps
-    return float(mode), b
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _next_mode3(mode, sig, eps):
-    if eps > 0.0:
-        if mode != 0:
-            return 0
-        return 1 if sig >= 0.0 else -1
-    return -mode
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -62,9 +43,9 @@ def _accept3(met, ar, z, f, sig, dsig, zb, fb, sb, db, H, ta, bound):
 @njit(cache=True, error_model="numpy", inline="always")
 def _leave_frozen_mode3(z, f, mode, sig, dsig, t, acc, tmark, tprev, cf, dist, eps, b):
     """:func:`~chatter_gym.sim._kernel.careful._leave_frozen_mode`: (mode, f, sigma, dsigma)."""
-    g2c, g2d = _event_fn3(mode, sig, eps, b)
+    g2c, g2d = event_fn(mode, sig, eps, b)
     if g2c * sig + g2d <= 0.0:
-        mode = _next_mode3(mode, sig, eps)
+        mode = next_mode(mode, sig, eps)
         f, sig, dsig = _rhs3(z, t, _dist3(dist, t), mode, acc, tmark, tprev, -1.0, cf)
     return mode, f, sig, dsig
 
@@ -148,9 +129,9 @@ def _careful_step3(W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, 
                    sing_start, msub_sing, zero_event, tmeas, bound, harmonic):
     """:func:`~chatter_gym.sim._kernel.careful._careful_step` for n = 3 (same arguments but n, same returns)."""
     cf = _coefficients3(P)
-    ok = _ok(3)
+    ok, od = _o_ctrl(3), _o_dist(3)
     eps, b = P[ok + C_EPS], P[ok + C_B]
-    dist = (P[ok + N_CTRL], P[ok + N_CTRL + 1], P[ok + N_CTRL + 2])
+    dist = (P[od], P[od + 1], P[od + 2])
     z = (W[R_Z, 0], W[R_Z, 1], W[R_Z, 2], W[R_Z, 3], W[R_Z, 4], W[R_Z, 5], W[R_Z, 6], W[R_Z, 7])
     f = (W[R_FA, 0], W[R_FA, 1], W[R_FA, 2], W[R_FA, 3], W[R_FA, 4], W[R_FA, 5], W[R_FA, 6], W[R_FA, 7])
     kt = k + 1
@@ -169,8 +150,8 @@ def _careful_step3(W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, 
             continue
         ms = msub_sing if sing_start else 0
         nth = 2 * ms if H > LONG_STEP * h else ms
-        zb, fb, sb, db, crossed = _advance3(z, f, ta, H, ms, nth, sing_start, False, mode, acc, tmark, tprev, cf, dist)
-        cg, dg = _event_fn3(mode, sb, eps, b)
+        zb, fb, sb, db, crossed = _advance3(z, f, ta, H, ms, nth, sing_start, FALSE, mode, acc, tmark, tprev, cf, dist)
+        cg, dg = event_fn(mode, sb, eps, b)
         ga = cg * sig + dg
         gb = cg * sb + dg
         xhi = 1.0
@@ -186,7 +167,7 @@ def _careful_step3(W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, 
             met[M_ZENO] += 1.0  # Zeno-like switching: freeze the mode (see _careful_step)
             event = False
             if ms > 0:
-                zb, fb, sb, db, _ = _advance3(z, f, ta, H, 0, 0, False, False, mode, acc, tmark, tprev, cf, dist)
+                zb, fb, sb, db, _ = _advance3(z, f, ta, H, ZERO, ZERO, FALSE, FALSE, mode, acc, tmark, tprev, cf, dist)
         if not event:
             z, f, sig, dsig, dv = _accept3(met, ar, z, f, sig, dsig, zb, fb, sb, db, H, ta, bound)
             if dv:
@@ -210,7 +191,7 @@ def _careful_step3(W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, 
         if ar:
             _track_extrema(met, sig, dsig, sc, dc, tau)
         z = zc
-        new_mode = _next_mode3(mode, sc, eps)
+        new_mode = next_mode(mode, sc, eps)
         if new_mode == 1:  # the period marker
             z, tmark, tprev, nup, aq, ah, acc = _on_up_marker3(z, met, te, tmeas, tmark, tprev, nup, aq, ar, ah,
                                                                harmonic)

@@ -51,10 +51,10 @@ from numba import njit, prange
 from .careful import _careful_step
 from .careful3 import _careful_step3
 from .fast import _fast_steps, _fast_steps3
-from .field import _control, _disturbance, _o_cu, _o_du, _ok, _rhs, pack_parameters
+from .field import _control, _disturbance, _o_ctrl, _o_cu, _o_du, _o_dist, _rhs, pack_parameters
 from .layout import (ACC_R, C_B, C_EPS, C_K1, C_MSUB, E_R, E_V, GRID_SNAP, K_TMARK, K_TPREV, M_DIVERGED, M_MAX, M_MIN,
-                     M_NUP, M_R, M_SUP, M_TDIV, M_TEND, M_TFIRST, M_TLAST, M_TR0, N_CTRL, N_EXTRA, N_METRICS, N_ROWS,
-                     R_FA, R_Z, STATUS_DIVERGED, STATUS_REACHED)
+                     M_NUP, M_R, M_SUP, M_TDIV, M_TEND, M_TFIRST, M_TLAST, M_TR0, N_EXTRA, N_METRICS, N_ROWS,
+                     R_FA, R_Z, STATUS_DIVERGED, STATUS_REACHED, TRUE, ZERO, FALSE)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -117,8 +117,8 @@ def _next_stop(k, nsteps, kmeas, rec_every):
 
 @njit(cache=True, error_model="numpy")
 def scalar_path(n):
-    """Whether a loop of state dimension n takes the scalar fast path and careful step (same
-    numbers as the generic ones, bit for bit)."""
+    """Whether a loop of state dimension n takes the scalar fast path and careful step (the same
+    numbers as the generic ones, bit for bit: tests/sim/test_sim_scalar_path.py)."""
     return n == 3
 
 
@@ -126,33 +126,36 @@ def scalar_path(n):
 def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every, met, n, harmonic, scalar):
     """Advance one loop (``loop`` = its rows of A, Bu, Bf, C, Cu, Du, ctrl, dist; state dimension
     n; ``bound`` its divergence bounds, laid out as a state row) by nsteps grid steps in place.
-    ``scalar``: the careful step of 3-state loops on scalars (False: the generic one, for tests)."""
+    ``scalar``: the fast path and careful step of 3-state loops on scalars (False: the generic ones,
+    the reference they are tested against bit for bit)."""
     # n: this loop's own state dimension, so that its arithmetic does not depend on the padding
     # to the batch's largest loop (a loop gives the same bits alone or in any batch)
     npad = X.shape[0] - 1
     # P and W are allocated here, not passed in: the compiler then knows that they do not alias,
     # and keeps parameters in registers across stores to W (passing P in cost ~15% of the time)
     A, Bu, Bf, C, Cu, Du, ctrl, dist = loop
-    P = np.zeros(_ok(n) + N_CTRL + 3)
+    P = np.zeros(_o_dist(n) + 3)
     pack_parameters(A, Bu, Bf, C, Cu, Du, ctrl, dist, P, n)
     W = np.zeros((N_ROWS, n + N_EXTRA))
     for q in range(n):
         W[R_Z, q] = X[q]
     W[R_Z, n + E_V] = X[npad]
-    ok = _ok(n)
+    ok = _o_ctrl(n)
     mode = modes[0]
     tmark, tprev = marks[K_TMARK], marks[K_TPREV]
     msub_sing = int(P[ok + C_MSUB]) if P[ok + C_K1] > 0.0 else 0
     zero_event = P[ok + C_EPS] == 0.0 and P[ok + C_B] == 0.0
     _reset_metrics(met)
     kmeas = _first_measured_step(t0, h, nsteps, tmeas)
-    aq, ar, ah = False, False, False  # accumulating Q (whole periods), R (window), the harmonic
-    acc = 0  # their bit mask
-    nup = 0
-    sing_start = False
+    # (the constants as layout.ZERO, FALSE: a literal 0 or False would compile the callees once more,
+    # for the literal type of the first pass of type inference)
+    aq, ar, ah = FALSE, FALSE, FALSE  # accumulating Q (whole periods), R (window), the harmonic
+    acc = ZERO  # their bit mask
+    nup = ZERO
+    sing_start = FALSE
     t = t0
     sig, dsig = _rhs(W, R_Z, R_FA, P, n, t, _disturbance(P, n, t), mode, acc, tmark, tprev, -1.0)
-    k = 0
+    k = ZERO
     while True:
         t = t0 + k * h
         if k == kmeas:
@@ -166,7 +169,7 @@ def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every,
         # fast path: plain RK4 steps up to the next bookkeeping point or the first step that needs
         # care (an event, a possible double crossing, an event due just after the grid point)
         k_stop = _next_stop(k, nsteps, kmeas, rec_every)
-        if scalar_path(n):
+        if scalar and scalar_path(n):
             k, sig, dsig, status = _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar,
                                                 bound, msub_sing > 0)
         else:
@@ -225,7 +228,7 @@ def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, 
         for j in range(starts[p], starts[p + 1]):
             i = order[j]
             _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]),
-                     t0[i], h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, True)
+                     t0[i], h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, TRUE)
 
 
 @njit(cache=True, error_model="numpy")
@@ -233,7 +236,7 @@ def run_batch_serial(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, n
                      rec, rec_every, met, nx, harmonic, scalar=True):
     """:func:`run_batch` on one thread: same per-loop code, so bit-identical results, without the
     thread-pool launch (which costs more than a small batch's work). ``scalar=False``: the generic
-    careful step for every loop (the reference the scalar one is tested against)."""
+    fast path and careful step for every loop (the reference the scalar ones are tested against)."""
     for i in range(X.shape[0]):
         _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]), t0[i],
-                 h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, scalar)
+                 h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, bool(scalar))

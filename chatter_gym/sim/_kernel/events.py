@@ -4,29 +4,22 @@ from __future__ import annotations
 
 from numba import njit
 
-from .field import _ok
+from .field import _o_ctrl
+from .law import event_fn, next_mode
 from .layout import _MAX_BISECTIONS, _MAX_CUBIC_NEWTON, C_B, C_EPS, CUBIC_ROOT_XTOL, CUBIC_XTOL, M_MAX, M_MIN, M_SUP
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _event_fn(mode, sig, P, n):
-    """Event function g = cg*sigma + dg of the current mode (the mode holds while g > 0)."""
-    ok = _ok(n)
-    eps = P[ok + C_EPS]
-    if eps > 0.0:
-        if mode == 0:
-            return (-1.0 if sig >= 0.0 else 1.0), eps
-        return float(mode), -eps
-    return float(mode), P[ok + C_B]
+    """:func:`~chatter_gym.sim._kernel.law.event_fn` of the loop with parameter vector P."""
+    ok = _o_ctrl(n)
+    return event_fn(mode, sig, P[ok + C_EPS], P[ok + C_B])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _next_mode(mode, sig, P, n):
-    if P[_ok(n) + C_EPS] > 0.0:
-        if mode != 0:
-            return 0
-        return 1 if sig >= 0.0 else -1
-    return -mode
+    """:func:`~chatter_gym.sim._kernel.law.next_mode` of the loop with parameter vector P."""
+    return next_mode(mode, sig, P[_o_ctrl(n) + C_EPS])
 
 
 @njit(cache=True, error_model="numpy")

@@ -1,4 +1,5 @@
-"""The hot loop: plain RK4 grid steps while nothing needs care, generic and for 3-state loops."""
+"""The hot loop: plain RK4 grid steps while nothing needs care, generic and for 3-state loops (the
+same floating-point operations on scalars, :func:`~chatter_gym.sim._kernel.field._field3`)."""
 
 from __future__ import annotations
 
@@ -7,9 +8,8 @@ import math
 from numba import njit
 
 from .events import _dip_below, _track_extrema
-from .field import _o_c, _ok, _rhs, _rpow
-from .layout import (_RESYNC, _TWO_PI, ACC_H, ACC_Q, ACC_R, C_B, C_EPS, C_K1, C_K2, C_M, C_RHO, N_CTRL, R_FA, R_FB, R_Z,
-                     R_ZB, STATUS_CAREFUL, STATUS_DIVERGED, STATUS_REACHED)
+from .field import _acc_rates, _coefficients3, _field3, _o_ctrl, _o_dist, _rhs, _sigma, _sigma3
+from .layout import (_RESYNC, C_B, C_EPS, R_FA, R_FB, R_Z, R_ZB, STATUS_CAREFUL, STATUS_DIVERGED, STATUS_REACHED)
 from .steps import _diverged, _diverged3, _rk4
 
 
@@ -17,8 +17,8 @@ from .steps import _diverged, _diverged3, _rk4
 def _step_constants(P, n, h):
     """What both fast paths read once per call: the layer eps, the hysteresis b, the disturbance
     (alpha, Omega, phase) and (sin, cos) of Omega h/2 for its rotation."""
-    ok = _ok(n)
-    od = ok + N_CTRL
+    ok = _o_ctrl(n)
+    od = _o_dist(n)
     Om = P[od + 1]
     return P[ok + C_EPS], P[ok + C_B], P[od], Om, P[od + 2], math.sin(0.5 * Om * h), math.cos(0.5 * Om * h)
 
@@ -77,12 +77,8 @@ def _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bou
     nz = W.shape[1]
     m = nz if acc != 0 else n + 1
     eps, bh, alpha, Om, ph, sh, ch = _step_constants(P, n, h)
-    oc = _o_c(n)
-    sig = 0.0
-    dsig = 0.0
-    for c in range(n):
-        sig += P[oc + c] * W[R_Z, c]
-        dsig += P[oc + c] * W[R_FA, c]
+    sig = _sigma(W, R_Z, P, n)
+    dsig = _sigma(W, R_FA, P, n)
     s = 0.0
     co = 1.0
     sync = 0
@@ -105,51 +101,6 @@ def _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bou
     return k_stop, sig, dsig, STATUS_REACHED
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _f3(x0, x1, x2, v, F, mode, cf):
-    """The right-hand side of :func:`_rhs` for n = 3 on scalars (cf: see :func:`_coefficients3`)."""
-    sig = cf[18] * x0 + cf[19] * x1 + cf[20] * x2
-    u = v
-    M = cf[21]
-    if M > 0.0:
-        u -= M * sig / cf[22] if mode == 0 else M * mode
-    k1 = cf[23]
-    if k1 > 0.0 and mode != 0:
-        a = mode * sig
-        if a > 0.0:
-            u -= k1 * mode * _rpow(a, cf[24])
-    d0 = cf[0] * x0 + cf[1] * x1 + cf[2] * x2 + cf[9] * u + cf[12] * F
-    d1 = cf[3] * x0 + cf[4] * x1 + cf[5] * x2 + cf[10] * u + cf[13] * F
-    d2 = cf[6] * x0 + cf[7] * x1 + cf[8] * x2 + cf[11] * u + cf[14] * F
-    return d0, d1, d2, -cf[25] * mode, sig, cf[18] * d0 + cf[19] * d1 + cf[20] * d2
-
-
-@njit(cache=True, error_model="numpy")
-def _coefficients3(P):
-    """A (9), Bu (3), Bf (3), unused (3), C (3), M, eps, k1, rho, k2 of a 3-state loop as a tuple:
-    scalars the compiler keeps in registers, where array reads must be reloaded after every store
-    (it cannot prove that the work and parameter arrays do not alias)."""
-    ok = _ok(3)
-    return (P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13],
-            P[14], 0.0, 0.0, 0.0, P[15], P[16], P[17], P[ok + C_M], P[ok + C_EPS], P[ok + C_K1],
-            P[ok + C_RHO], P[ok + C_K2])
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _acc_rates(sig, dsig, t, acc, tmark, tprev):
-    """Rates of the accumulators [Q, R, S, Cc] (see :func:`_rhs`)."""
-    d2 = dsig * dsig
-    q = d2 if (acc & ACC_Q) else 0.0
-    r = d2 if (acc & ACC_R) else 0.0
-    s = 0.0
-    c = 0.0
-    if acc & ACC_H:
-        phi = _TWO_PI * (t - tmark) / tprev
-        s = sig * math.sin(phi)
-        c = sig * math.cos(phi)
-    return q, r, s, c
-
-
 @njit(cache=True, error_model="numpy")
 def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound, look):
     """:func:`_fast_steps` for 3-state loops (the paper-000 loop, 002's first-order actuator),
@@ -161,8 +112,8 @@ def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound
     aQ, aR, aS, aC = W[R_Z, 4], W[R_Z, 5], W[R_Z, 6], W[R_Z, 7]
     d0, d1, d2, dv = W[R_FA, 0], W[R_FA, 1], W[R_FA, 2], W[R_FA, 3]
     rq, rr, rs, rc = W[R_FA, 4], W[R_FA, 5], W[R_FA, 6], W[R_FA, 7]
-    sig = cf[18] * x0 + cf[19] * x1 + cf[20] * x2
-    dsig = cf[18] * d0 + cf[19] * d1 + cf[20] * d2
+    sig = _sigma3(x0, x1, x2, cf)
+    dsig = _sigma3(d0, d1, d2, cf)
     s = 0.0
     co = 1.0
     sync = 0
@@ -175,14 +126,14 @@ def _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound
         # (sin, cos) advance before the step is accepted: a rejected step returns, and the next
         # call recomputes the phase directly
         Fh, F1, s, co, sync = _disturbance_stages(s, co, sync, ta, alpha, Om, ph, sh, ch)
-        e0, e1, e2, ev, sg2, ds2 = _f3(x0 + h2 * d0, x1 + h2 * d1, x2 + h2 * d2, v + h2 * dv, Fh, mode, cf)
-        g0, g1, g2, gv, sg3, ds3 = _f3(x0 + h2 * e0, x1 + h2 * e1, x2 + h2 * e2, v + h2 * ev, Fh, mode, cf)
-        p0, p1, p2, pv, sg4, ds4 = _f3(x0 + h * g0, x1 + h * g1, x2 + h * g2, v + h * gv, F1, mode, cf)
+        e0, e1, e2, ev, sg2, ds2 = _field3(x0 + h2 * d0, x1 + h2 * d1, x2 + h2 * d2, v + h2 * dv, Fh, mode, -1.0, cf)
+        g0, g1, g2, gv, sg3, ds3 = _field3(x0 + h2 * e0, x1 + h2 * e1, x2 + h2 * e2, v + h2 * ev, Fh, mode, -1.0, cf)
+        p0, p1, p2, pv, sg4, ds4 = _field3(x0 + h * g0, x1 + h * g1, x2 + h * g2, v + h * gv, F1, mode, -1.0, cf)
         y0 = x0 + h6 * (d0 + 2.0 * e0 + 2.0 * g0 + p0)
         y1 = x1 + h6 * (d1 + 2.0 * e1 + 2.0 * g1 + p1)
         y2 = x2 + h6 * (d2 + 2.0 * e2 + 2.0 * g2 + p2)
         yv = v + h6 * (dv + 2.0 * ev + 2.0 * gv + pv)
-        b0, b1, b2, bv, sb, db = _f3(y0, y1, y2, yv, F1, mode, cf)
+        b0, b1, b2, bv, sb, db = _field3(y0, y1, y2, yv, F1, mode, -1.0, cf)
         if _needs_care(mode, sig, dsig, sb, db, eps, bh, h, look):
             status = STATUS_CAREFUL
             break

@@ -1,4 +1,5 @@
-"""The vector field of one loop on packed arrays: parameter vector P and work rows W.
+"""The vector field of one loop on packed arrays (parameter vector P and work rows W), and of a
+3-state loop on scalars; both call the one control law, :mod:`~chatter_gym.sim._kernel.law`.
 
 P = [A (n*n, row-major), Bu (n), Bf (n), C (n), Cu (n), Du, ctrl (7), dist (3)]; a state row of W
 is [X (n), v, Q, R, S, Cc] (see :mod:`chatter_gym.sim._kernel.driver`).
@@ -10,7 +11,9 @@ import math
 
 from numba import njit
 
-from .layout import _TWO_PI, ACC_H, ACC_Q, ACC_R, C_EPS, C_K1, C_K2, C_M, C_RHO, E_C, E_Q, E_R, E_S, E_V, N_CTRL
+from .law import control, integrator_rate
+from .layout import (_TWO_PI, ACC_H, ACC_Q, ACC_R, C_EPS, C_K1, C_K2, C_M, C_RHO, E_C, E_Q, E_R, E_S, E_V, N_CTRL,
+                     T_A, T_BF, T_BU, T_C, T_EPS, T_K1, T_K2, T_M, T_RHO)
 
 
 # Offsets in the packed parameter vector P = [A (n*n), Bu, Bf, C, Cu (n each), Du, ctrl, dist]
@@ -39,16 +42,16 @@ def _o_du(n):
     return n * n + 4 * n
 
 
-@njit(cache=True, error_model="numpy")
-def _ok(n):
-    """Offset of ctrl in P."""
+@njit(cache=True, error_model="numpy", inline="always")
+def _o_ctrl(n):
+    """Offset of the controller row (ctrl, N_CTRL columns) in P."""
     return n * n + 4 * n + 1
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _o_dist(n):
     """Offset of the disturbance [alpha, Omega, phase] in P."""
-    return _ok(n) + N_CTRL
+    return _o_ctrl(n) + N_CTRL
 
 
 @njit(cache=True, error_model="numpy")
@@ -63,7 +66,7 @@ def pack_parameters(A, Bu, Bf, C, Cu, Du, ctrl, dist, P, n):
         P[_o_c(n) + r] = C[r]
         P[_o_cu(n) + r] = Cu[r]
     P[_o_du(n)] = Du
-    ok = _ok(n)
+    ok = _o_ctrl(n)
     for j in range(N_CTRL):
         P[ok + j] = ctrl[j]
     for j in range(3):
@@ -79,9 +82,10 @@ def _disturbance(P, n, t):
 
 @njit(cache=True, error_model="numpy")
 def _sigma(W, zr, P, n):
+    """sigma = C x of row ``zr``, summed from the first term as every path sums it (n >= 1)."""
     oc = _o_c(n)
-    s = 0.0
-    for c in range(n):
+    s = P[oc] * W[zr, 0]
+    for c in range(1, n):
         s += P[oc + c] * W[zr, c]
     return s
 
@@ -96,9 +100,20 @@ def _ipow(x, m):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _rpow(x, rho):
-    """|sigma|^rho: sqrt for the super-twisting exponent, pow otherwise."""
-    return math.sqrt(x) if rho == 0.5 else x ** rho
+def _acc_rates(sig, dsig, t, acc, tmark, tprev):
+    """Rates of the accumulators [Q, R, S, Cc]: (dsigma)^2 for Q and R, the first-harmonic
+    projections of sigma on the previous period for S and Cc (``acc``: the bit mask of the active
+    ones: 1 Q, 2 R, 4 harmonic; an inactive one has rate 0)."""
+    d2 = dsig * dsig
+    q = d2 if (acc & ACC_Q) else 0.0
+    r = d2 if (acc & ACC_R) else 0.0
+    s = 0.0
+    c = 0.0
+    if acc & ACC_H:
+        phi = _TWO_PI * (t - tmark) / tprev
+        s = sig * math.sin(phi)
+        c = sig * math.cos(phi)
+    return q, r, s, c
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -106,63 +121,67 @@ def _rhs(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv):
     """Right-hand side of row ``zr`` into row ``dr`` in mode ``mode`` with disturbance value ``F``;
     returns (sigma, dsigma/dt). A state row is [X (n), v, Q, R, S, Cc].
 
-    ``qv >= 0`` is the value of :math:`|\\sigma|^\\rho` to use (carried as its own variable in stretched
-    sub-steps, where computing it from the stage state would be ill-conditioned); ``qv < 0``: from
-    the state. ``acc`` is the bit mask of active accumulators: 1 Q, 2 R, 4 harmonic.
+    ``qv``: see :func:`~chatter_gym.sim._kernel.law.control`. ``acc`` is the bit mask of active
+    accumulators (:func:`_acc_rates`); with ``acc == 0`` their rates are not written.
     """
     ob = _o_bu(n)
     of = _o_bf(n)
     oc = _o_c(n)
-    ok = _ok(n)
-    sig = 0.0
-    for c in range(n):
+    ok = _o_ctrl(n)
+    # every sum from its first term, A x before B_u u + B_f F (u waits for sigma and the law: the
+    # products of A x do not), the order of _field3
+    sig = P[oc] * W[zr, 0]
+    for c in range(1, n):
         sig += P[oc + c] * W[zr, c]
-    M = P[ok + C_M]
-    k1 = P[ok + C_K1]
-    u = W[zr, n + E_V]
-    if M > 0.0:
-        if mode == 0:
-            u -= M * sig / P[ok + C_EPS]
-        else:
-            u -= M * mode
-    if k1 > 0.0 and mode != 0:
-        if qv >= 0.0:
-            u -= k1 * mode * qv
-        else:
-            a = mode * sig
-            if a > 0.0:  # beyond the switching point the frozen-mode term is continued by 0
-                rho = P[ok + C_RHO]
-                u -= k1 * mode * _rpow(a, rho)
+    u = control(sig, W[zr, n + E_V], mode, qv, P[ok + C_M], P[ok + C_EPS], P[ok + C_K1], P[ok + C_RHO])
     dsig = 0.0
     for r in range(n):
-        xd = P[ob + r] * u + P[of + r] * F
-        for c in range(n):
+        xd = P[r * n] * W[zr, 0]
+        for c in range(1, n):
             xd += P[r * n + c] * W[zr, c]
+        xd += P[ob + r] * u
+        xd += P[of + r] * F
         W[dr, r] = xd
-        dsig += P[oc + r] * xd
-    W[dr, n + E_V] = -P[ok + C_K2] * mode
+        dsig = P[oc] * xd if r == 0 else dsig + P[oc + r] * xd
+    W[dr, n + E_V] = integrator_rate(mode, P[ok + C_K2])
     if acc != 0:
-        d2 = dsig * dsig
-        W[dr, n + E_Q] = d2 if (acc & ACC_Q) else 0.0
-        W[dr, n + E_R] = d2 if (acc & ACC_R) else 0.0
-        if acc & ACC_H:
-            phi = _TWO_PI * (t - tmark) / tprev
-            W[dr, n + E_S] = sig * math.sin(phi)
-            W[dr, n + E_C] = sig * math.cos(phi)
-        else:
-            W[dr, n + E_S] = 0.0
-            W[dr, n + E_C] = 0.0
+        W[dr, n + E_Q], W[dr, n + E_R], W[dr, n + E_S], W[dr, n + E_C] = _acc_rates(sig, dsig, t, acc, tmark, tprev)
     return sig, dsig
 
 
 @njit(cache=True, error_model="numpy")
 def _control(W, zr, sig, P, n, mode):
-    """Control u(t) (for the record only; the dynamics compute it inline in _rhs)."""
-    ok = _ok(n)
-    u = W[zr, n + E_V]
-    M = P[ok + C_M]
-    if M > 0.0:
-        u -= M * sig / P[ok + C_EPS] if mode == 0 else M * mode
-    if P[ok + C_K1] > 0.0 and mode != 0 and mode * sig > 0.0:
-        u -= P[ok + C_K1] * mode * _rpow(mode * sig, P[ok + C_RHO])
-    return u
+    """Control u(t) of row ``zr`` (for the record)."""
+    ok = _o_ctrl(n)
+    return control(sig, W[zr, n + E_V], mode, -1.0, P[ok + C_M], P[ok + C_EPS], P[ok + C_K1], P[ok + C_RHO])
+
+
+@njit(cache=True, error_model="numpy")
+def _coefficients3(P):
+    """A (9), Bu (3), Bf (3), C (3), M, eps, k1, rho, k2 of a 3-state loop as a tuple (indices
+    ``layout.T_*``): scalars the compiler keeps in registers, where array reads must be reloaded after
+    every store (it cannot prove that the work and parameter arrays do not alias)."""
+    ok = _o_ctrl(3)
+    ob, of, oc = _o_bu(3), _o_bf(3), _o_c(3)
+    return (P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[ob], P[ob + 1], P[ob + 2],
+            P[of], P[of + 1], P[of + 2], P[oc], P[oc + 1], P[oc + 2], P[ok + C_M], P[ok + C_EPS], P[ok + C_K1],
+            P[ok + C_RHO], P[ok + C_K2])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _sigma3(x0, x1, x2, cf):
+    """sigma of a 3-state loop, summed as :func:`_rhs` sums it."""
+    return cf[T_C] * x0 + cf[T_C + 1] * x1 + cf[T_C + 2] * x2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _field3(x0, x1, x2, v, F, mode, qv, cf):
+    """:func:`_rhs` of a 3-state loop on scalars (cf: :func:`_coefficients3`), the same
+    floating-point operations in the same order: (dx0, dx1, dx2, dv, sigma, dsigma)."""
+    sig = _sigma3(x0, x1, x2, cf)
+    u = control(sig, v, mode, qv, cf[T_M], cf[T_EPS], cf[T_K1], cf[T_RHO])
+    d0 = cf[T_A] * x0 + cf[T_A + 1] * x1 + cf[T_A + 2] * x2 + cf[T_BU] * u + cf[T_BF] * F
+    d1 = cf[T_A + 3] * x0 + cf[T_A + 4] * x1 + cf[T_A + 5] * x2 + cf[T_BU + 1] * u + cf[T_BF + 1] * F
+    d2 = cf[T_A + 6] * x0 + cf[T_A + 7] * x1 + cf[T_A + 8] * x2 + cf[T_BU + 2] * u + cf[T_BF + 2] * F
+    dsig = cf[T_C] * d0 + cf[T_C + 1] * d1 + cf[T_C + 2] * d2
+    return d0, d1, d2, integrator_rate(mode, cf[T_K2]), sig, dsig

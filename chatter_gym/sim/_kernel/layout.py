@@ -5,8 +5,17 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 # columns of the controller parameter array: the controller encoding defines them
 from ..controllers import C_B, C_EPS, C_K1, C_K2, C_M, C_MSUB, C_RHO, INTEGRAL_TOL, N_CTRL  # noqa: F401
+
+# The coefficients of a 3-state loop as one tuple of scalars (fast._coefficients3), read by the
+# scalar paths: A (9, row-major) from T_A, Bu, Bf and C (3 each) from T_BU, T_BF, T_C, then the
+# controller's M, eps, k1, rho, k2.
+T_A, T_BU, T_BF, T_C = 0, 9, 12, 15
+T_M, T_EPS, T_K1, T_RHO, T_K2 = 18, 19, 20, 21, 22
+N_T3 = 23
 
 # columns of the metrics array
 (M_NUP, M_TFIRST, M_TLAST, M_Q, M_SUP, M_MAX, M_MIN, M_HSUM, M_HCNT, M_R, M_TR0, M_NEV,
@@ -20,8 +29,13 @@ K_TMARK, K_TPREV = 0, 1
 
 # Rows of the per-loop work array W (one 2-D array instead of many 1-D ones: every array passed
 # to or bound in a jitted function costs reference counting, which dominated the step time).
-R_Z, R_FA, R_ZB, R_FB, R_K2, R_K3, R_K4, R_TMP, R_K1, R_Y, R_ZC, R_FC = range(12)
+# The rows are numpy integers, not Python ints: numba compiles a function called from compiled code
+# once per distinct *literal* argument (a Python int or bool constant), so a row constant passed to a
+# non-inlined function (_advance, _copy_row, ...) would compile it again for every row it is given.
+R_Z, R_FA, R_ZB, R_FB, R_K2, R_K3, R_K4, R_TMP, R_K1, R_Y, R_ZC, R_FC = (np.int64(r) for r in range(12))
 N_ROWS = 12
+#: constant arguments of non-inlined kernel functions, typed as their variables are (see the rows)
+ZERO, ONE, FALSE, TRUE = np.int64(0), np.int64(1), np.bool_(False), np.bool_(True)
 # Components of a state row after the linear state X (n of them), at column n + E_*: the STA
 # integrator v, then the accumulators Q (whole periods), R (window), S and Cc (first harmonic).
 E_V, E_Q, E_R, E_S, E_C = range(5)

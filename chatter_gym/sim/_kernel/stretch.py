@@ -10,7 +10,8 @@ import math
 
 from numba import njit
 
-from .field import _disturbance, _ipow, _ok, _rhs, _rpow, _sigma
+from .field import _disturbance, _ipow, _o_ctrl, _rhs, _sigma
+from .law import rpow as _rpow
 from .layout import C_RHO, INTEGRAL_TOL, R_K1, R_K2, R_K3, R_K4, R_TMP, R_Y
 from .steps import _rk4
 
@@ -111,7 +112,7 @@ def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, 
     crossed = False
     for q in range(nz):
         W[R_Y, q] = W[za, q]
-    lin, inv_m, kpow, kint, integral, cm = _w_exponents(P[_ok(n) + C_RHO], msub, s0, s1)
+    lin, inv_m, kpow, kint, integral, cm = _w_exponents(P[_o_ctrl(n) + C_RHO], msub, s0, s1)
     # at a start that is an event w = 0 exactly: sigma there is rounding-size, and its 1/m-th power
     # (4e-4 of 1e-17 for m = 5, 1e-2 for m = 9) is not, while the stages of dw/dtheta amplify the
     # error in w (d/dw of w^(1 - m) is (1 - m)/theta there). m rho = 1 keeps its original arithmetic.

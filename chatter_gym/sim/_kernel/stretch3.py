@@ -9,7 +9,7 @@ order (sums started from 0.0, the same association), so the numbers are the same
 the generic code leaves the accumulator columns of W untouched; within one kernel call they are
 then all 0 (W starts at 0 and ``acc`` only grows), which is what the rates 0.0 here reproduce.
 
-``cf`` is :func:`~chatter_gym.sim._kernel.fast._coefficients3` of the loop; ``dist`` = (alpha,
+``cf`` is :func:`~chatter_gym.sim._kernel.field._coefficients3` of the loop; ``dist`` = (alpha,
 Omega, phase) of its disturbance.
 """
 
@@ -19,8 +19,9 @@ import math
 
 from numba import njit
 
-from .field import _ipow, _rpow
-from .layout import _TWO_PI, ACC_H, ACC_Q, ACC_R, C_RHO  # noqa: F401
+from .field import _acc_rates, _field3, _ipow, _sigma3
+from .law import rpow as _rpow
+from .layout import T_RHO
 from .stretch import _dw_dtheta, _stretch, _w_exponents, _w_left_range
 
 INF = math.inf
@@ -33,58 +34,13 @@ def _dist3(dist, t):
     return a * math.sin(dist[1] * t + dist[2]) if a != 0.0 else 0.0
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _sigma3(z, cf):
-    s = 0.0 + cf[18] * z[0]
-    s += cf[19] * z[1]
-    return s + cf[20] * z[2]
-
-
 @njit(cache=True, error_model="numpy")
 def _rhs3(z, t, F, mode, acc, tmark, tprev, qv, cf):
     """:func:`~chatter_gym.sim._kernel.field._rhs` of row z: returns (f, sigma, dsigma)."""
-    x0, x1, x2 = z[0], z[1], z[2]
-    sig = _sigma3(z, cf)
-    u = z[3]
-    M = cf[21]
-    if M > 0.0:
-        if mode == 0:
-            u -= M * sig / cf[22]
-        else:
-            u -= M * mode
-    k1 = cf[23]
-    if k1 > 0.0 and mode != 0:
-        if qv >= 0.0:
-            u -= k1 * mode * qv
-        else:
-            a = mode * sig
-            if a > 0.0:
-                u -= k1 * mode * _rpow(a, cf[24])
-    d0 = cf[9] * u + cf[12] * F
-    d0 += cf[0] * x0
-    d0 += cf[1] * x1
-    d0 += cf[2] * x2
-    d1 = cf[10] * u + cf[13] * F
-    d1 += cf[3] * x0
-    d1 += cf[4] * x1
-    d1 += cf[5] * x2
-    d2 = cf[11] * u + cf[14] * F
-    d2 += cf[6] * x0
-    d2 += cf[7] * x1
-    d2 += cf[8] * x2
-    dsig = 0.0 + cf[18] * d0
-    dsig += cf[19] * d1
-    dsig += cf[20] * d2
-    dv = -cf[25] * mode
+    d0, d1, d2, dv, sig, dsig = _field3(z[0], z[1], z[2], z[3], F, mode, qv, cf)
     rq, rr, rs, rc = 0.0, 0.0, 0.0, 0.0
     if acc != 0:
-        sq = dsig * dsig
-        rq = sq if (acc & ACC_Q) else 0.0
-        rr = sq if (acc & ACC_R) else 0.0
-        if acc & ACC_H:
-            phi = _TWO_PI * (t - tmark) / tprev
-            rs = sig * math.sin(phi)
-            rc = sig * math.cos(phi)
+        rq, rr, rs, rc = _acc_rates(sig, dsig, t, acc, tmark, tprev)
     return (d0, d1, d2, dv, rq, rr, rs, rc), sig, dsig
 
 
@@ -147,10 +103,10 @@ def _stretched_stage(tmp, ths, qs, ta, H, msub, s0, s1, ex, mode, acc, tmark, tp
 def _rk4_stretched3(z, ta, H, msub, nth, s0, s1, mode, acc, tmark, tprev, cf, dist):
     """:func:`~chatter_gym.sim._kernel.stretch._rk4_stretched` from row z: (end row, crossed)."""
     crossed = False
-    ex = _w_exponents(cf[24], msub, s0, s1)
+    ex = _w_exponents(cf[T_RHO], msub, s0, s1)
     lin, inv_m = ex[0], ex[1]
     y = z
-    qq = 0.0 if (s0 and not lin) else _rpow(max(mode * _sigma3(z, cf), 0.0), inv_m)
+    qq = 0.0 if (s0 and not lin) else _rpow(max(mode * _sigma3(z[0], z[1], z[2], cf), 0.0), inv_m)
     dth = 1.0 / nth
     for j in range(nth):
         th = j * dth
