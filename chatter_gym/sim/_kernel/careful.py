@@ -16,7 +16,7 @@ import math
 from numba import njit
 
 from .events import _cubic_root, _dip_below, _event_fn, _hermite, _next_mode, _track_extrema
-from .field import _disturbance, _rhs
+from .field import _disturbance, _rhs_at
 from .layout import (_MAX_EVENTS_PER_STEP, _MAX_NEWTON, ACC_H, ACC_Q, ACC_R, DIP_RTOL, E_C, E_Q, E_S, LONG_STEP,
                      M_DIVERGED, M_HCNT, M_HSUM, M_NEV, M_Q, M_TDIV, M_TFIRST, M_TLAST, M_ZENO, MERGE_FRACTION,
                      NEWTON_ATOL, NEWTON_RTOL, NO_MARK_BELOW, R_FA, R_FB, R_FC, R_Z, R_ZB, R_ZC, ZERO, FALSE)
@@ -47,7 +47,7 @@ def _accept(W, met, ar, sig, dsig, sb, db, H, ta, n, bound):
     return sb, db, False
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start, zero_event,
                   mode, acc, tmark, tprev):
     """The event time ta + tau in (0, xhi H]: Hermite-cubic guess, then Newton on g of the
@@ -147,11 +147,11 @@ def _leave_frozen_mode(W, P, n, mode, sig, dsig, t, acc, tmark, tprev):
     g2c, g2d = _event_fn(mode, sig, P, n)
     if g2c * sig + g2d <= 0.0:
         mode = _next_mode(mode, sig, P, n)
-        sig, dsig = _rhs(W, R_Z, R_FA, P, n, t, _disturbance(P, n, t), mode, acc, tmark, tprev, -1.0)
+        sig, dsig = _rhs_at(W, R_Z, R_FA, P, n, t, _disturbance(P, n, t), mode, acc, tmark, tprev, -1.0)
     return mode, sig, dsig
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah,
                   sing_start, msub_sing, zero_event, tmeas, bound, harmonic):
     """Grid step k -> k + 1 (k + 2 when merged) cut at every event. Returns (k_end, sigma, dsigma,
@@ -226,6 +226,6 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
         met[M_NEV] += 1.0
         nev += 1
         ta = te
-        sig, dsig = _rhs(W, R_Z, R_FA, P, n, ta, _disturbance(P, n, ta), mode, acc, tmark, tprev, -1.0)
+        sig, dsig = _rhs_at(W, R_Z, R_FA, P, n, ta, _disturbance(P, n, ta), mode, acc, tmark, tprev, -1.0)
         sing_start = zero_event
     return kt, sig, dsig, mode, acc, tmark, tprev, nup, aq, ah, sing_start

@@ -51,7 +51,7 @@ from numba import njit, prange
 from .careful import _careful_step
 from .careful3 import _careful_step3
 from .fast import _fast_steps, _fast_steps3
-from .field import _control, _disturbance, _o_ctrl, _o_cu, _o_du, _o_dist, _rhs, pack_parameters
+from .field import _control, _disturbance, _o_ctrl, _o_cu, _o_du, _o_dist, _rhs_at, pack_parameters
 from .layout import (ACC_R, C_B, C_EPS, C_K1, C_MSUB, E_R, E_V, GRID_SNAP, K_TMARK, K_TPREV, M_DIVERGED, M_MAX, M_MIN,
                      M_NUP, M_R, M_SUP, M_TDIV, M_TEND, M_TFIRST, M_TLAST, M_TR0, N_EXTRA, N_METRICS, N_ROWS,
                      R_FA, R_Z, STATUS_DIVERGED, STATUS_REACHED, TRUE, ZERO, FALSE)
@@ -87,7 +87,7 @@ def _open_window(W, P, n, met, t, sig, mode, acc, tmark, tprev):
     met[M_SUP] = max(met[M_SUP], abs(sig))
     met[M_MAX] = max(met[M_MAX], sig)
     met[M_MIN] = min(met[M_MIN], sig)
-    return _rhs(W, R_Z, R_FA, P, n, t, _disturbance(P, n, t), mode, acc, tmark, tprev, -1.0)
+    return _rhs_at(W, R_Z, R_FA, P, n, t, _disturbance(P, n, t), mode, acc, tmark, tprev, -1.0)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -154,7 +154,7 @@ def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every,
     nup = ZERO
     sing_start = FALSE
     t = t0
-    sig, dsig = _rhs(W, R_Z, R_FA, P, n, t, _disturbance(P, n, t), mode, acc, tmark, tprev, -1.0)
+    sig, dsig = _rhs_at(W, R_Z, R_FA, P, n, t, _disturbance(P, n, t), mode, acc, tmark, tprev, -1.0)
     k = ZERO
     while True:
         t = t0 + k * h

@@ -150,6 +150,14 @@ def _rhs(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv):
 
 
 @njit(cache=True, error_model="numpy")
+def _rhs_at(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv):
+    """:func:`_rhs` as a call: compiled once, for every site outside the plain RK4 steps (each
+    inlined copy of _rhs is typed and compiled again; the plain steps keep theirs, they are the
+    hot loop)."""
+    return _rhs(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv)
+
+
+@njit(cache=True, error_model="numpy")
 def _control(W, zr, sig, P, n, mode):
     """Control u(t) of row ``zr`` (for the record)."""
     ok = _o_ctrl(n)

@@ -10,7 +10,7 @@ import math
 
 from numba import njit
 
-from .field import _disturbance, _ipow, _o_ctrl, _rhs, _sigma
+from .field import _disturbance, _ipow, _o_ctrl, _rhs, _rhs_at, _sigma
 from .law import rpow as _rpow
 from .layout import C_RHO, INTEGRAL_TOL, R_K1, R_K2, R_K3, R_K4, R_TMP, R_Y
 from .steps import _rk4
@@ -155,7 +155,7 @@ def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, 
             ws = max(qs, 0.0)
             if not lin:
                 ws = _ipow(ws, kint) if integral else ws ** kpow
-            _, dsg = _rhs(W, R_TMP, dst, P, n, ts, _disturbance(P, n, ts), mode, acc, tmark, tprev, ws)
+            _, dsg = _rhs_at(W, R_TMP, dst, P, n, ts, _disturbance(P, n, ts), mode, acc, tmark, tprev, ws)
             sc = H * dphi
             for q in range(nz):
                 W[dst, q] *= sc
