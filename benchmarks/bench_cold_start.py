@@ -9,7 +9,8 @@ seconds.
 * ``import chatter_gym``;
 * the first ``gym.make("Chattering-v0")`` + ``reset`` + ``step``;
 * the first ``chatter-gym simulate`` (the README's first example);
-* the first super-twisting ``chatter-gym orbit`` (docs/orbits.md's first example).
+* the first super-twisting ``chatter-gym orbit`` (docs/orbits.md's first example), and the same with
+  ``--method compiled`` (the whole shooting in one numba call over the kernel).
 
     python benchmarks/bench_cold_start.py [TREE] [--only NAME,...] [--json FILE]
 
@@ -39,6 +40,8 @@ CALLS = {
                  "main(['simulate', '--controller', 'fosmc', '--M', '66', '--mu', '0.2', '--json'])"),
     "orbit (STA)": ("from chatter_gym.cli import main\n"
                     "main(['orbit', '--mu', '0.01', '--k1', '6.726', '--k2', '11', '--json'])"),
+    "orbit compiled": ("from chatter_gym.cli import main\n"
+                       "main(['orbit', '--mu', '0.01', '--k1', '6.726', '--k2', '11', '--method', 'compiled', '--json'])"),
 }
 
 

@@ -31,7 +31,7 @@ chatter-gym: chattering in sliding-mode control. Predict it with harmonic balanc
 measure it in simulation (simulate, orbit), regenerate the papers' tables (reproduce, sweep), and
 learn gain schedules against it (train, compare, demo; evaluate scores the baselines).
 
-The first command that simulates compiles the numba kernel once (a few minutes, silent); later
+The first command that simulates compiles the numba kernel once (about 15 s of CPU, said on stderr); later
 runs load it from the cache. 'chatter-gym COMMAND --help' lists a command's options."""
 
 #: The import names each optional extra of pyproject.toml provides.

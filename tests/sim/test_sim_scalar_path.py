@@ -10,7 +10,7 @@ from chatter_gym import Disturbance, FirstOrderSMC, Loop, PowerFractional, Super
 from chatter_gym.sim import LoopBatch
 from chatter_gym.sim import batch as batch_mod
 from chatter_gym.sim._kernel import layout
-from chatter_gym.sim._kernel.driver import run_batch_serial, scalar_path
+from chatter_gym.sim._kernel.driver import run_batch_serial, run_batch_serial3, scalar_path
 
 
 def _random_case(rng):
@@ -56,9 +56,11 @@ def _cases(seed):
     return cases, np.where(rng.random(len(cases)) < 0.3, 30.0, 1.0)
 
 
-def _run(seed, kernel, monkeypatch):
+def _run(seed, kernel, monkeypatch, three_states_only=False):
     monkeypatch.setattr(batch_mod, "run_kernel", lambda serial, pool, args, *rest, **kw: kernel(args))
     cases, dt_factor = _cases(seed)
+    if three_states_only:
+        cases, dt_factor = cases[:-1], dt_factor[:-1]  # the last case is the 4-state one
     loops, ctrls, dists = (list(c) for c in zip(*cases))
     b = LoopBatch(loops, ctrls, dists, x0=0.02)
     b = LoopBatch(loops, ctrls, dists, x0=0.02, dt=b.dt * dt_factor)
@@ -74,6 +76,24 @@ def test_scalar_path_equals_the_generic_one_bit_for_bit(seed, monkeypatch):
     assert len(ref) == len(new)
     for a, b in zip(ref, new):
         assert np.array_equal(a, b, equal_nan=np.asarray(a).dtype.kind == "f")
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_the_3_state_kernel_without_the_generic_paths_gives_the_generic_bits(seed, monkeypatch):
+    """run_batch_serial3 (what a batch of 3-state loops runs: the generic paths pruned at compile time)."""
+    ref = _run(seed, lambda args: run_batch_serial(*args, False), monkeypatch, three_states_only=True)
+    new = _run(seed, lambda args: run_batch_serial3(*args), monkeypatch, three_states_only=True)
+    for a, b in zip(ref, new):
+        assert np.array_equal(a, b, equal_nan=np.asarray(a).dtype.kind == "f")
+
+
+def test_a_batch_of_3_state_loops_runs_the_3_state_kernel(monkeypatch):
+    used = []
+    monkeypatch.setattr(batch_mod, "run_kernel", lambda serial, pool, *a, **kw: used.append(serial.__name__))
+    loop4 = Loop.from_coefficients([1.0], [1.0, 1.0, 0.0], [1.0], [1e-4, 2e-2, 1.0])
+    LoopBatch([Loop.second_order_actuator(0.01)] * 2, SuperTwisting(3.0, 2.0)).advance(0.01)
+    LoopBatch([Loop.second_order_actuator(0.01), loop4], SuperTwisting(3.0, 2.0)).advance(0.01)
+    assert used == ["run_batch_serial3", "run_batch_serial"]
 
 
 def test_the_cases_switch_freeze_and_diverge(monkeypatch):

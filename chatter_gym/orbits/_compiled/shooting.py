@@ -77,7 +77,7 @@ def advance(loop, bound, n, z, mode, dur, N, measure, harmonic, X, modes, marks,
     modes[0] = mode
     marks[K_TMARK], marks[K_TPREV] = NO_MARK, period
     _run_one(X, modes, marks, loop, 0.0, dur / N, N, 0.0 if measure else np.inf, bound, rec, ZERO, met, n,
-             harmonic, TRUE)  # ZERO, TRUE: the kernel's own overload of _run_one (not one for literals)
+             harmonic, TRUE, TRUE)  # ZERO, TRUE: the kernel's own overload of _run_one (not one for literals)
     return met[M_DIVERGED] == 0.0
 
 

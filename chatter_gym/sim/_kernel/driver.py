@@ -123,11 +123,13 @@ def scalar_path(n):
 
 
 @njit(cache=True, error_model="numpy")
-def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every, met, n, harmonic, scalar):
+def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every, met, n, harmonic, scalar, generic):
     """Advance one loop (``loop`` = its rows of A, Bu, Bf, C, Cu, Du, ctrl, dist; state dimension
     n; ``bound`` its divergence bounds, laid out as a state row) by nsteps grid steps in place.
     ``scalar``: the fast path and careful step of 3-state loops on scalars (False: the generic ones,
-    the reference they are tested against bit for bit)."""
+    the reference they are tested against bit for bit). ``generic``: None for a 3-state loop on the
+    scalar path only; numba then prunes the generic paths (``generic is None`` is decided at compile
+    time), so a call on 3-state loops alone does not compile them (TRUE: any loop)."""
     # n: this loop's own state dimension, so that its arithmetic does not depend on the padding
     # to the batch's largest loop (a loop gives the same bits alone or in any batch)
     npad = X.shape[0] - 1
@@ -169,7 +171,10 @@ def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every,
         # fast path: plain RK4 steps up to the next bookkeeping point or the first step that needs
         # care (an event, a possible double crossing, an event due just after the grid point)
         k_stop = _next_stop(k, nsteps, kmeas, rec_every)
-        if scalar and scalar_path(n):
+        if generic is None:
+            k, sig, dsig, status = _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar,
+                                                bound, msub_sing > 0)
+        elif scalar and scalar_path(n):
             k, sig, dsig, status = _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar,
                                                 bound, msub_sing > 0)
         else:
@@ -184,7 +189,11 @@ def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every,
         t = t0 + k * h
         kt = k + 1  # merging two grid steps only where no bookkeeping falls on the skipped point
         can_merge = msub_sing > 0 and kt < nsteps and kt != kmeas and not (rec_every > 0 and kt % rec_every == 0)
-        if scalar and scalar_path(n):
+        if generic is None:
+            kt, sig, dsig, mode, acc, tmark, tprev, nup, aq, ah, sing_start = _careful_step3(
+                W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah, sing_start,
+                msub_sing, zero_event, tmeas, bound, harmonic)
+        elif scalar and scalar_path(n):
             kt, sig, dsig, mode, acc, tmark, tprev, nup, aq, ah, sing_start = _careful_step3(
                 W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah, sing_start,
                 msub_sing, zero_event, tmeas, bound, harmonic)
@@ -228,7 +237,8 @@ def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, 
         for j in range(starts[p], starts[p + 1]):
             i = order[j]
             _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]),
-                     t0[i], h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, TRUE)
+                     t0[i], h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, TRUE,
+                     TRUE)
 
 
 @njit(cache=True, error_model="numpy")
@@ -239,4 +249,26 @@ def run_batch_serial(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, n
     fast path and careful step for every loop (the reference the scalar ones are tested against)."""
     for i in range(X.shape[0]):
         _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]), t0[i],
-                 h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, bool(scalar))
+                 h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, bool(scalar), TRUE)
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def run_batch3(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bounds,
+               rec, rec_every, met, nx, harmonic, order, starts):
+    """:func:`run_batch` for a batch of 3-state loops only (every ``nx`` is 3): the same per-loop
+    code on the scalar path, so the same bits, without the generic paths compiled."""
+    for p in prange(starts.shape[0] - 1):
+        for j in range(starts[p], starts[p + 1]):
+            i = order[j]
+            _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]),
+                     t0[i], h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, TRUE,
+                     None)
+
+
+@njit(cache=True, error_model="numpy")
+def run_batch_serial3(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bounds,
+                      rec, rec_every, met, nx, harmonic):
+    """:func:`run_batch_serial` for a batch of 3-state loops only (see :func:`run_batch3`)."""
+    for i in range(X.shape[0]):
+        _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]), t0[i],
+                 h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, TRUE, None)
