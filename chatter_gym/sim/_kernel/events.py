@@ -81,7 +81,7 @@ def _dip_below(ga, da, gb, db, H):
     return c0 + xm * (c1 + xm * (c2 + xm * c3)) <= 0.0, xm
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _record_extremum(met, x):
     if abs(x) > met[M_SUP]:
         met[M_SUP] = abs(x)
@@ -91,7 +91,7 @@ def _record_extremum(met, x):
         met[M_MIN] = x
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _track_extrema(met, sa, da, sb, db, H):
     """sup |sigma|, max and min over a step: its end point, and the extremum of its Hermite cubic
     when dsigma changes sign inside it."""

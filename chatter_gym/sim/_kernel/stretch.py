@@ -57,7 +57,7 @@ def _stretch(x, m, s0, s1):
     return 1.0 - p * (1.0 - x), m * p
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _w_exponents(rho, msub, s0, s1):
     """Exponents of the carried w = (s sigma)^(1/m) for :func:`_rk4_stretched`:
     ``(lin, inv_m, kpow, kint, integral, cm)``; |sigma|^rho = w^kpow, integral when m rho is."""
@@ -71,7 +71,7 @@ def _w_exponents(rho, msub, s0, s1):
     return lin, inv_m, kpow, kint, integral, cm
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _dw_dtheta(ths, qs, dsg, sc, H, cm, inv_m, msub, mode, s0, s1):
     """dw/dtheta at a stage: its limit at an end that is an event, else sc w^(1 - m) s dsigma / m."""
     if ths == 0.0 and s0:
@@ -84,7 +84,7 @@ def _dw_dtheta(ths, qs, dsg, sc, H, cm, inv_m, msub, mode, s0, s1):
     return 0.0
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _w_left_range(ths, qs, s0, s1):
     """w at a stage of :func:`_rk4_stretched` is outside (0, inf) other than at an end that is an
     event: the sub-step ran through the next zero of sigma, where dw/dtheta ~ w^(1 - m) is singular.

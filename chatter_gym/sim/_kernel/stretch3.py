@@ -27,7 +27,7 @@ from .stretch import _dw_dtheta, _stretch, _w_exponents, _w_left_range
 INF = math.inf
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _dist3(dist, t):
     """:func:`~chatter_gym.sim._kernel.field._disturbance` of the loop at t."""
     a = dist[0]
