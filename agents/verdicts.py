@@ -39,6 +39,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from chatter_gym.validation import check_int
+
 __all__ = ["SCORING", "PAIRED_EPISODES", "SCORING_SEED", "SEARCH_SEED", "CLASSES", "check_scoring",
            "scoring_settings", "paired_bootstrap_ci", "cell_verdicts", "both", "undecided", "class_fractions",
            "episodes_needed"]
@@ -84,27 +86,21 @@ def scoring_settings(scoring: str, n_episodes: int | None = None, seed: int | No
     True
     """
     if check_scoring(scoring) == "legacy":
-        k = 1 if n_episodes is None else _count("n_episodes", n_episodes, 1)
-        s = 0 if seed is None else _count("seed", seed, 0)
+        k = 1 if n_episodes is None else check_int("n_episodes", n_episodes, 1)
+        s = 0 if seed is None else check_int("seed", seed, 0)
         return {"n_episodes": k, "seed": s, "search_seed": s, "search_episodes": k}
-    k = PAIRED_EPISODES if n_episodes is None else _count("n_episodes", n_episodes, 1)
+    k = PAIRED_EPISODES if n_episodes is None else check_int("n_episodes", n_episodes, 1)
     if k < 2:
         raise ValueError(f"n_episodes must be >= 2 under the paired scoring (a bootstrap needs spread), got {k}")
-    s = SCORING_SEED if seed is None else _count("seed", seed, 0)
-    from baselines import table
+    s = SCORING_SEED if seed is None else check_int("seed", seed, 0)
+    from baselines.table import TABLE_EPISODES as tn
+    from baselines.table import TABLE_SEED as t0
 
-    t0, tn = table.TABLE_SEED, int(getattr(table, "TABLE_EPISODES", 1))
     if s < SEARCH_SEED + k and SEARCH_SEED < s + k or s < t0 + tn and t0 < s + k:
         raise ValueError(f"seed: the paired scoring's episodes {s}..{s + k - 1} must not meet the oracle's search "
                          f"episodes {SEARCH_SEED}..{SEARCH_SEED + k - 1} nor oracle_table's {t0}..{t0 + tn - 1}; "
                          f"give a seed in 0..{t0 - k}")
     return {"n_episodes": k, "seed": s, "search_seed": SEARCH_SEED, "search_episodes": k}
-
-
-def _count(name: str, value, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
-        raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
-    return int(value)
 
 
 def _paired(learned, reference) -> tuple[np.ndarray, np.ndarray]:

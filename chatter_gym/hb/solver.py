@@ -348,6 +348,6 @@ def harmonic_balance(loop_or_W, controller_or_df, method: str = "df", *, constan
             continue
         lam = P.stability(A, w)
         sols.append(PeriodicSolution(A, w, A * A * w * w / 2, bool(lam < 0), lam, res, "df", extra,  # eq. (10)
-                                     loeb_stable=bool(lam < 0), stability_test="loeb"))
+                                     loeb_stable=bool(lam < 0)))
     sols.sort(key=lambda s: s.frequency)
     return HarmonicBalanceResult(W, df, "df", tuple(sols), "" if sols else _no_solution_reason(P))

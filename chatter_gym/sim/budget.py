@@ -69,7 +69,12 @@ WINDOW_HINT = "(raise dt, or give a faster disturbance / shorter t_final)"
 
 
 class StepBudgetError(ValueError):
-    """A run that would exceed the step budget (the message says what would bring it in)."""
+    """A run that would exceed the step budget (the message says what would bring it in; ``reason``
+    is the message without that advice, for a caller whose own advice replaces it)."""
+
+    def __init__(self, message: str, reason: str | None = None):
+        super().__init__(message)
+        self.reason = message if reason is None else reason
 
 
 def steps_of(duration: float, dt: float) -> float:
@@ -88,9 +93,9 @@ def check_budget(*, window: float, dt: float, total: float, force: bool, what: s
     """
     per_window = steps_of(window, dt)
     if not math.isfinite(per_window) or per_window > MAX_STEPS_PER_CALL:
-        raise StepBudgetError(f"{what}: the measurement window of {window:.3g} s at dt = {dt:.3g} s needs "
-                              f"{per_window:.3g} steps; one window may take at most {MAX_STEPS_PER_CALL:.0e} "
-                              + WINDOW_HINT)
+        reason = (f"{what}: the measurement window of {window:.3g} s at dt = {dt:.3g} s needs {per_window:.3g} "
+                  f"steps; one window may take at most {MAX_STEPS_PER_CALL:.0e}")
+        raise StepBudgetError(f"{reason} {WINDOW_HINT}", reason=reason)
     if per_window < MIN_STEPS_PER_WINDOW:
         raise StepBudgetError(f"{what}: the measurement window of {window:.3g} s holds only {per_window:.3g} steps "
                               f"of dt = {dt:.3g} s; at least {MIN_STEPS_PER_WINDOW} are needed: use dt <= "

@@ -219,7 +219,7 @@ def _simulate_batch(loops, controllers, disturbances, x0, *, dt, t_final, period
                 f"controller's time scale ({new_dt[i] * STEPS_PER_TIME_CONSTANT:.3g} s from sigma0 = "
                 f"{sigma0[i]:.3g}; the loop's own is {fastest_time_scale(batch.loops[i]):.3g} s); at the step "
                 f"that does, dt = {new_dt[i]:.3g} s, the run cannot be held: its time scales are too far apart "
-                f"({str(e).replace(' ' + budget.WINDOW_HINT, '')})") from None
+                f"({e.reason})") from None
         for i, r, w in zip(redo, *redone):
             res[i], why[i] = r, w
     _warn_unsteady(why, stacklevel)

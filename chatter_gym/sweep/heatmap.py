@@ -69,9 +69,7 @@ def heatmap(rows: Sequence[Mapping], columns: Sequence[str] | str, x: str, y: st
     from matplotlib.colors import LogNorm, Normalize
 
     columns = [columns] if isinstance(columns, str) else list(columns)
-    studies = None if study is None else ([study] if isinstance(study, str) else list(study))
-    sel = [r for r in rows if (studies is None or r.get("study") in studies)
-           and all(r.get(k) == v for k, v in dict(where or {}).items())]
+    sel = _rows_of(rows, study, where)
     if not sel:
         raise ValueError(f"heatmap: no rows for study={study!r} where={dict(where or {})!r}")
     for a in (x, y) + ((facet,) if facet else ()):
@@ -185,12 +183,16 @@ def _file_part(study) -> str:
     return "_".join([study] if isinstance(study, str) else study)
 
 
+def _rows_of(rows: Sequence[Mapping], study, where) -> list[Mapping]:
+    """The rows of ``study`` (a name, a list of names or None: all) that match every ``where`` item."""
+    studies = None if study is None else ([study] if isinstance(study, str) else list(study))
+    where = dict(where or {})
+    return [r for r in rows if (studies is None or r.get("study") in studies)
+            and all(r.get(k) == v for k, v in where.items())]
+
+
 def _selected(rows: Sequence[Mapping], entry: Mapping) -> bool:
-    st = entry.get("study")
-    studies = None if st is None else ([st] if isinstance(st, str) else list(st))
-    where = dict(entry.get("where") or {})
-    return any((studies is None or r.get("study") in studies) and all(r.get(k) == v for k, v in where.items())
-               for r in rows)
+    return bool(_rows_of(rows, entry.get("study"), entry.get("where")))
 
 
 def heatmaps_from_spec(rows: Sequence[Mapping], entries: Sequence[Mapping], out_dir: str | Path, *,

@@ -43,8 +43,10 @@ SETTINGS = ("A", "B_residual")
 
 def _sets(report_env: dict) -> dict:
     from agents.heldout import heldout_sets
+    from chatter_gym.envs.conditions import DEFAULT_RANGES  # the env's own, for a report that names none
 
-    return heldout_sets(tuple(report_env.get("mu_range", (1e-3, 1e-1))), tuple(report_env.get("Omega_range", (1.0, 100.0))))
+    return heldout_sets(tuple(report_env.get("mu_range", DEFAULT_RANGES["mu"])),
+                        tuple(report_env.get("Omega_range", DEFAULT_RANGES["Omega"])))
 
 
 def score_seed(setting: str, seed: int, root=DEFAULT_ROOT, *, out=None, sets=("grid", "random"),

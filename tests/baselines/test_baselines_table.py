@@ -73,7 +73,8 @@ def test_at_a_knot_the_table_returns_the_knots_action(tables):
         assert family == k["controller"]
         np.testing.assert_allclose(action, k["action"], atol=1e-9)
     checks = table.refinement
-    assert checks and all(c["loss"] >= 0 for c in checks)
+    # only a check that lost by more than the tolerance is refined (a knot) or left unresolved
+    assert checks and all(c["loss"] > table.tol for c in checks if c["knot"] or c["unresolved"])
     assert any(c["knot"] for c in checks)  # the knots came from failed checks
 
 

@@ -10,7 +10,7 @@ import numpy as np
 # columns of the controller parameter array: the controller encoding defines them
 from ..controllers import C_B, C_EPS, C_K1, C_K2, C_M, C_MSUB, C_RHO, INTEGRAL_TOL, N_CTRL  # noqa: F401
 
-# The coefficients of a 3-state loop as one tuple of scalars (fast._coefficients3), read by the
+# The coefficients of a 3-state loop as one tuple of scalars (field._coefficients3), read by the
 # scalar paths: A (9, row-major) from T_A, Bu, Bf and C (3 each) from T_BU, T_BF, T_C, then the
 # controller's M, eps, k1, rho, k2.
 T_A, T_BU, T_BF, T_C = 0, 9, 12, 15
