@@ -245,6 +245,22 @@ def oracle_optimism(paths, cache_dir=None) -> dict:
             "below_best_constant_out_of_sample": int((ho < 0).sum()), "cells": rows}
 
 
+def losses(setting: str, name: str, reference: str, root=DEFAULT_ROOT) -> list[dict]:
+    """The cells of held-out set ``name`` where the learned schedule is *worse* than ``reference``
+    (a policy or ``both_rules``) on some seed, sorted by mu*Omega: mu, Omega, x and the (seed, mean
+    difference) pairs (the mean is None against ``both_rules``: it is a verdict on two differences)."""
+    cells: dict = {}
+    for path in sorted((Path(root) / setting).glob(f"seed_*/paired_{name}/compare.json")):
+        seed = int(path.parent.parent.name.split("_")[1])
+        for c in json.loads(path.read_text())["conditions"]:
+            v = c["verdicts"].get(reference)
+            if v and v["worse"]:
+                cell = cells.setdefault((c["mu"], c["Omega"]), {"mu": c["mu"], "Omega": c["Omega"],
+                                                                 "x": c["mu"] * c["Omega"], "seeds": []})
+                cell["seeds"].append((seed, v.get("mean")))
+    return sorted(cells.values(), key=lambda c: c["x"])
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m studies.learned_schedules.protocol", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -272,7 +288,17 @@ def main(argv=None) -> int:
     o.add_argument("--root", default=str(DEFAULT_ROOT), help="the reports of 'run' (its --out)")
     o.add_argument("--setting", default="A", choices=SETTINGS)
     o.add_argument("--cache-dir", default=None, help="the oracle cache 'run' wrote (default baselines')")
+    w = sub.add_parser("losses", help="the cells where the learned schedule is worse than a reference, per seed")
+    w.add_argument("--root", default=str(DEFAULT_ROOT), help="the reports of 'run' (its --out)")
+    w.add_argument("--setting", default="A", choices=SETTINGS)
+    w.add_argument("--reference", default="both_rules")
     args = p.parse_args(argv)
+    if args.cmd == "losses":
+        for name in ("grid", "random"):
+            for c in losses(args.setting, name, args.reference, args.root):
+                seeds = ", ".join(f"seed {s}" + ("" if m is None else f" {m:+.3f}") for s, m in c["seeds"])
+                print(f"{args.setting}, {name}: mu = {c['mu']:.3g}, Omega = {c['Omega']:.3g} (x = {c['x']:.3g}): {seeds}")
+        return 0
     if args.cmd == "oracle":
         for name in ("grid", "random"):
             paths = sorted((Path(args.root) / args.setting).glob(f"seed_*/paired_{name}/compare.json"))

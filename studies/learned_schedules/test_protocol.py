@@ -88,3 +88,20 @@ def test_the_oracle_optimism_reads_the_search_from_the_cache_and_the_score_from_
     assert st["below_best_constant_out_of_sample"] == 1
     with pytest.raises(ValueError, match="no paired report"):
         protocol.oracle_optimism([path], tmp_path / "empty")
+
+
+def test_losses_lists_each_worse_cell_with_its_seeds_sorted_by_x(tmp_path):
+    def verdict(mean, worse):
+        return {"mean": mean, "ci_low": mean - 0.01, "ci_high": mean + 0.01, "at_least": not worse, "better": False,
+                "worse": worse}
+
+    for seed, (m_far, m_near) in enumerate([(-0.05, 0.0), (-0.04, -0.03)]):
+        conds = [{"mu": 0.1, "Omega": 10.0, "verdicts": {"mu_star_rule": verdict(m_far, True)}},
+                 {"mu": 0.01, "Omega": 1.0, "verdicts": {"mu_star_rule": verdict(m_near, m_near < -0.01)}}]
+        path = tmp_path / "A" / f"seed_{seed}" / "paired_grid" / "compare.json"
+        path.parent.mkdir(parents=True)
+        path.write_text(json.dumps({"conditions": conds}))
+    cells = protocol.losses("A", "grid", "mu_star_rule", tmp_path)
+    assert [(c["x"], c["seeds"]) for c in cells] == [(pytest.approx(0.01), [(1, -0.03)]),
+                                                      (pytest.approx(1.0), [(0, -0.05), (1, -0.04)])]
+    assert protocol.losses("A", "random", "mu_star_rule", tmp_path) == []
