@@ -1,0 +1,13 @@
+env_id: ChatteringMeasuredResidual-v0
+timesteps: null
+seed: 0
+n_envs: null
+preset: study_myopic
+env_kwargs: {}
+hyperparams: {}
+out_dir: models/study_v2/B_residual/seed_0
+tensorboard: false
+eval_freq: null
+progress_bar: false
+resume_from: null
+overwrite: false
