@@ -210,6 +210,7 @@ _RANGES = {
     "checkpoint_freq": (lambda v: _int(v) and v >= 0, "an integer >= 0 (0: no checkpoints)"),
     "eval_seed": (lambda v: _int(v) and v >= 0, "an integer >= 0"),
     "torch_threads": (lambda v: _int(v) and v >= 1, "an integer >= 1"),
+    "sim_threads": (lambda v: _int(v) and v >= 1, "an integer >= 1"),
     "n_envs": (lambda v: _int(v) and 1 <= v <= MAX_N_ENVS, f"an integer in [1, {MAX_N_ENVS}]"),
 }
 

@@ -104,7 +104,7 @@ def _checked(cfg: dict) -> dict:
     for key in ("timesteps", "n_envs", "max_episode_steps"):
         check_int(key, cfg.get(key), 1)
     unknown = set(cfg) - set(PPO_KEYS) - {"policy", "policy_kwargs", "timesteps", "n_envs", "max_episode_steps",
-                                          "torch_threads", "eval_freq", "checkpoint_freq", "eval_seed",
+                                          "torch_threads", "sim_threads", "eval_freq", "checkpoint_freq", "eval_seed",
                                           "env_kwargs", "eval_conditions", "env_id", "preset", "seed",
                                           "compare_episode_steps"}
     if unknown:
@@ -304,6 +304,8 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
     """
     import torch
 
+    from chatter_gym.sim.threads import use_threads
+
     args = dict(env_id=env_id, timesteps=timesteps, seed=seed, n_envs=n_envs, preset=preset,
                 env_kwargs=dict(env_kwargs or {}), hyperparams=dict(hyperparams or {}), out_dir=str(out_dir),
                 tensorboard=tensorboard, eval_freq=eval_freq, progress_bar=progress_bar,
@@ -337,8 +339,11 @@ def train(env_id: str = ENV_ID, *, timesteps: int | None = None, seed: int = 0, 
         # the eval env is a DummyVecEnv of pinned single envs, the training env the native vector
         # env: different types on purpose, so SB3's "not of the same type" warning is noise here
         warnings.filterwarnings("ignore", message="Training and eval env are not of the same type")
-        model.learn(remaining, callback=_callbacks(cfg, out, progress_bar, history),
-                    reset_num_timesteps=checkpoint is None, tb_log_name="ppo")
+        # sim_threads > 1: the kernel's calls take numba's pool while torch waits for the env (PPO
+        # steps the env and the policy in turn); the same bits either way (chatter_gym.sim.threads)
+        with use_threads(int(cfg.get("sim_threads", 1))):
+            model.learn(remaining, callback=_callbacks(cfg, out, progress_bar, history),
+                        reset_num_timesteps=checkpoint is None, tb_log_name="ppo")
     path = atomic_save_model(model, out / "model.zip")
     # PPO runs whole rollouts (n_steps x n_envs steps), so it may run past the configured total
     atomic_write_text(out / "train_time.txt", f"{time.perf_counter() - t0:.1f} s for {model.num_timesteps - start} steps\n")

@@ -7,10 +7,18 @@ default resolution against a fine one.
 
     python benchmarks/bench_env.py [--steps 2000] [--ppo-steps 4096] [--ppo-repeats 2] [--env-id ID] [--preset P] [--accuracy]
     python benchmarks/bench_env.py --python-layer   # only the Python layer: resets and SB3 infos, CPU us
+    python benchmarks/bench_env.py --breakdown      # where one env step of the PPO recipe goes, us
 
 ``--python-layer`` times the env's Python around the kernel: a reset of k of 16 sub-envs
 (:meth:`ChatteringCore.begin_reset`, no kernel call) and the SB3 adapter's infos of one step
 (``_split``) beside a copy of the same data.
+
+``--breakdown`` runs the recipe's training env (SB3 adapter and ``VecMonitor`` included) under
+random actions with a timer around each part (the kernel call, the metrics' post-processing, the
+resets, the actions, ``observe``, ``outcome``, the vector env's and the adapters' own code, the
+``PhysicsLogger`` callback on the step's infos), and prints each part's exclusive wall time per
+timestep (one sub-env step) beside PPO's own time per timestep on the constant-cost env: the
+arithmetic of the PPO ratio, part by part.
 
 ``--preset`` takes a preset's environment arguments and policy too (setting A's recipe of record:
 ``--env-id ChatteringResidual-v0 --preset study_asymmetric``, the critic's phase entries and the
@@ -20,6 +28,7 @@ asymmetric policy on both envs).
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import time
 
@@ -28,6 +37,7 @@ import numpy as np
 
 import chatter_gym  # noqa: F401
 from chatter_gym.envs import ENV_ID, ChatteringEnv, ChatteringVectorEnv
+from chatter_gym.sim.threads import use_threads
 
 
 class ConstantCostVecEnv(ChatteringVectorEnv):
@@ -100,13 +110,14 @@ def bench_ppo(cfg: dict, timesteps: int, trivial: bool, repeats: int = 1) -> flo
         env = make_training_env(cfg)
     model = _build_model(cfg, env, None, None, 0)
     rollout = cfg["n_steps"] * cfg["n_envs"]
-    model.learn(rollout, callback=PhysicsLogger())  # warm up torch and the kernel
     best, best_cpu = 0.0, 0.0
-    for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
-        model.learn(timesteps, callback=PhysicsLogger(), reset_num_timesteps=False)
-        best = max(best, timesteps / (time.perf_counter() - t0))
-        best_cpu = max(best_cpu, timesteps / (time.process_time() - c0))
+    with use_threads(int(cfg.get("sim_threads", 1))):  # as chatter-gym train runs it
+        model.learn(rollout, callback=PhysicsLogger())  # warm up torch and the kernel
+        for _ in range(repeats):
+            t0, c0 = time.perf_counter(), time.process_time()
+            model.learn(timesteps, callback=PhysicsLogger(), reset_num_timesteps=False)
+            best = max(best, timesteps / (time.perf_counter() - t0))
+            best_cpu = max(best_cpu, timesteps / (time.process_time() - c0))
     return best, best_cpu
 
 
@@ -141,6 +152,96 @@ def python_layer() -> None:
     print(f"  {'copy of the arrays ({k: v.copy()})':<42}{_cpu_us(lambda: {k: v.copy() for k, v in info.items()}, 2000):9.1f}")
     print(f"  {'copy of the list of dicts':<42}{_cpu_us(lambda: [dict(d) for d in infos], 2000):9.1f}")
 
+class _PartTimer:
+    """Exclusive wall time of wrapped callables: a call's time less that of the wrapped calls inside it."""
+
+    def __init__(self):
+        self.exclusive: dict[str, float] = {}
+        self._inner: list[float] = []
+
+    def wrap(self, owner, name: str, label: str) -> None:
+        f = getattr(owner, name)
+        timer = self
+        self.exclusive.setdefault(label, 0.0)
+
+        @functools.wraps(f)
+        def timed(*args, **kwargs):
+            t0 = time.perf_counter()
+            timer._inner.append(0.0)
+            try:
+                return f(*args, **kwargs)
+            finally:
+                inner = timer._inner.pop()
+                dt = time.perf_counter() - t0
+                timer.exclusive[label] += dt - inner
+                if timer._inner:
+                    timer._inner[-1] += dt
+
+        setattr(owner, name, timed)
+
+
+def breakdown(cfg: dict, vector_steps: int, ppo_steps: int) -> None:
+    """Where one timestep of PPO on the recipe's env goes: each part's exclusive wall time per sub-env
+    step under random actions, beside PPO's own time per timestep on the constant-cost env."""
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from agents.callbacks import PhysicsLogger
+    from agents.training import make_training_env
+    from chatter_gym.envs import core, sb3
+    from chatter_gym.sim import batch
+
+    ppo_us = 1e6 / bench_ppo(cfg, ppo_steps, trivial=True, repeats=2)[0]  # before any wrapper exists
+    timer = _PartTimer()
+    for owner, name, label in (
+            (batch, "run_kernel", "kernel (the numba call)"),
+            (batch, "chattering_metrics", "metrics from the kernel's sums"),
+            (batch.LoopBatch, "advance", "LoopBatch.advance, the rest"),
+            (core.ChatteringCore, "_set_conditions", "resets: conditions, HB references"),
+            (core.ChatteringCore, "begin_reset", "resets: the rest (new loops, gains)"),
+            (core.ChatteringCore, "apply_actions", "actions -> gains"),
+            (core.ChatteringCore, "advance", "ChatteringCore.advance, the rest"),
+            (core.ChatteringCore, "outcome", "outcome (reward, info arrays)"),
+            (core.ChatteringCore, "observe", "observe"),
+            (ChatteringVectorEnv, "step", "vector env step, the rest (masks, autoreset)"),
+            (sb3, "_split", "SB3 adapter: infos (_split)"),
+            (sb3.SB3VecEnv, "step_wait", "SB3 adapter, the rest"),
+            (VecMonitor, "step_wait", "VecMonitor")):
+        timer.wrap(owner, name, label)
+    env = make_training_env(cfg)
+    env.reset()
+    rng = np.random.default_rng(0)
+    lo, hi = env.action_space.low, env.action_space.high
+    logger = PhysicsLogger()
+    threads = use_threads(int(cfg.get("sim_threads", 1)))
+    threads.__enter__()
+    for _ in range(20):  # warm up (the kernel compiled or loaded, the first resets)
+        env.step(rng.uniform(lo, hi, (env.num_envs, *lo.shape)))
+    for k in timer.exclusive:
+        timer.exclusive[k] = 0.0
+    callback = 0.0
+    t0 = time.perf_counter()
+    for _ in range(vector_steps):
+        _, _, _, infos = env.step(rng.uniform(lo, hi, (env.num_envs, *lo.shape)))
+        c0 = time.perf_counter()
+        logger.locals = {"infos": infos}
+        logger._on_step()
+        callback += time.perf_counter() - c0
+    total = time.perf_counter() - t0
+    threads.__exit__(None, None, None)
+    per = 1e6 / (vector_steps * env.num_envs)  # s -> us per timestep (one sub-env step)
+    parts = dict(timer.exclusive, **{"PhysicsLogger on the infos": callback})
+    parts["the loop around env.step"] = total - sum(parts.values())
+    env_us = total * per
+    print(f"One timestep of {cfg['env_id']} (PPO recipe, {env.num_envs} sub-envs, sim_threads "
+          f"{cfg.get('sim_threads', 1)}, random actions, {vector_steps} vector steps), exclusive wall time, "
+          f"us per timestep:")
+    for label, s in sorted(parts.items(), key=lambda kv: -kv[1]):
+        print(f"  {label:<48}{s * per:9.1f}{100 * s / total:7.1f} %")
+    print(f"  {'env, all of it':<48}{env_us:9.1f}")
+    print(f"  {'PPO itself (the constant-cost env, best of 2)':<48}{ppo_us:9.1f}")
+    print(f"ratio PPO / (PPO + env) = {ppo_us / (ppo_us + env_us):.2f}; 0.7 needs the env within "
+          f"{ppo_us * (1 / 0.7 - 1):.1f} us per timestep ({env_us / (ppo_us * (1 / 0.7 - 1)):.1f}x less)")
+
 
 def accuracy(n_conditions: int = 12) -> tuple[float, float]:
     """Median and largest reward change, coarse default resolution vs 400 steps per period (random actions)."""
@@ -165,11 +266,20 @@ def main() -> None:
     p.add_argument("--ppo-repeats", type=int, default=2)
     p.add_argument("--env-id", default=ENV_ID, help="whose training recipe (default %(default)s)")
     p.add_argument("--preset", default=None, help="a preset of that recipe (ppo.yml), e.g. study_asymmetric")
+    p.add_argument("--sim-threads", type=int, default=None,
+                   help="the recipe's sim_threads (the kernel's threads while PPO steps the env; default the recipe's, 1)")
     p.add_argument("--accuracy", action="store_true")
     p.add_argument("--python-layer", action="store_true", help="only the Python layer's figures (resets, SB3 infos)")
+    p.add_argument("--breakdown", action="store_true", help="only where one env step of the recipe goes")
     a = p.parse_args()
     if a.python_layer:
         python_layer()
+        return
+    cfg = ppo_config(a.env_id, a.ppo_envs, a.preset)
+    if a.sim_threads is not None:
+        cfg["sim_threads"] = a.sim_threads
+    if a.breakdown:
+        breakdown(cfg, max(50, a.steps // 10), a.ppo_steps)
         return
     bench_vector(4, 8)  # compile / load the kernel before timing
     rows = [("single env", 1, bench_single(a.steps))]
@@ -178,7 +288,6 @@ def main() -> None:
     print(f"{'env':<28}{'num_envs':>9}{'env-steps/s':>14}{'ms/env-step':>13}")
     for name, n, sps in rows:
         print(f"{name:<28}{n:>9}{sps:>14.0f}{1e3 / sps:>13.3f}")
-    cfg = ppo_config(a.env_id, a.ppo_envs, a.preset)
     chat, triv = [], []
     for r in range(a.ppo_repeats):  # interleaved, side by side: the machine is shared
         for trivial in ((False, True) if r % 2 == 0 else (True, False)):
@@ -186,7 +295,8 @@ def main() -> None:
     recipe = a.env_id + (f", preset {a.preset}" if a.preset else "")
     print(f"\nPPO, the training recipe of {recipe} (agents/hyperparams/ppo.yml): {cfg['n_envs']} envs, "
           f"n_steps={cfg['n_steps']}, batch_size={cfg['batch_size']}, n_epochs={cfg['n_epochs']}, "
-          f"torch_threads={cfg['torch_threads']}; timesteps/s, best of {a.ppo_repeats} (wall, CPU):")
+          f"torch_threads={cfg['torch_threads']}, sim_threads={cfg.get('sim_threads', 1)}; "
+          f"timesteps/s, best of {a.ppo_repeats} (wall, CPU):")
     for name, rows in ((a.env_id, chat), ("constant-cost env", triv)):
         print(f"  {name:<22}{max(r[0] for r in rows):10.0f}{max(r[1] for r in rows):10.0f}")
     for j, what in ((0, "wall"), (1, "CPU")):

@@ -9,6 +9,9 @@ default:
   n_envs: 16
   max_episode_steps: 20
   torch_threads: 1          # one thread: reproducible, and leaves the second core to the simulation
+  # sim_threads (default 1): the kernel's threads while PPO steps the env. 2 on an idle machine of
+  # two cores or more (--hyperparams sim_threads:2): the same model bit for bit, less wall time
+  # (benchmarks/bench_env.py --sim-threads 2); 1 when trainings run side by side.
   eval_freq: 20000          # environment steps between evaluations on the pinned conditions
   checkpoint_freq: 50000    # environment steps between checkpoints (0: none)
   eval_seed: 12345

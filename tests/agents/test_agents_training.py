@@ -134,3 +134,28 @@ def test_an_unseen_cache_is_announced_as_possible(tmp_path, monkeypatch, capsys)
 def test_train_time_counts_the_steps_run(run):
     out, _ = run  # 256 steps asked, rollouts of 2 x 32: 256 run
     assert (out / "train_time.txt").read_text().endswith(" s for 256 steps\n")
+
+
+def test_sim_threads_take_the_pool_and_train_the_same_model(run, tmp_path, monkeypatch):
+    """``sim_threads: 2`` runs the kernel's calls on numba's pool while PPO steps the env, and the
+    model is the one trained on one thread, bit for bit (the kernel's parts change only which thread
+    runs a loop). The pool's use is seen, not assumed: the test fails if no call took it."""
+    import numba
+
+    from chatter_gym.sim import threads
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba has one thread here")
+    took = []
+    parallel_parts = threads.parallel_parts
+    monkeypatch.setattr(threads, "parallel_parts", lambda *a, **k: took.append(parallel_parts(*a, **k)) or took[-1])
+    monkeypatch.setattr(threads, "_state", {"threads": None, "pool_pid": None})
+    out, _ = run
+    pooled = train(seed=3, out_dir=tmp_path / "pooled", **{**TINY, "hyperparams": {**TINY["hyperparams"],
+                                                                                    "sim_threads": 2}})
+    assert any(p is not None for p in took)
+    assert all(torch.equal(x, y) for x, y in zip(_params(load_model(out)[0]), _params(load_model(pooled.parent)[0])))
+    assert load_config(pooled.parent)["sim_threads"] == 2
+    assert threads.requested_threads() == 1  # the setting ends with the training
+    with pytest.raises(ValueError, match="sim_threads must be an integer >= 1"):
+        train(seed=3, out_dir=tmp_path / "bad", **{**TINY, "hyperparams": {**TINY["hyperparams"], "sim_threads": 0}})
