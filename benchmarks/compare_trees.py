@@ -1,7 +1,11 @@
-"""Speed of two checkouts side by side (not a test): kernel ns/step (1 and 64 loops) and env time
-per step (single, vector of 16), each tree in fresh processes, repetitions interleaved (order
-alternating), best of each; the machine is shared, so the best and the median of per-repetition
-ratios are both printed.
+"""Speed of two checkouts side by side (not a test): kernel ns/step (1 and 64 loops), env time
+per step (single, vector of 16), and on the paper loop (mu = 0.01, F = sin(10 t)) at the env's 32
+steps per chattering period: the kernel's time per chattering period under STA (HB
+amplitude-optimal gains) and the ideal relay (M = 1.2), a switch's cost in plain steps (ns per step
+at 32 steps per period less that at 8192, per switch, over the latter) and the amplitude's relative
+error against 2048 steps per period (F = 0: the disturbed STA is chaotic). Each tree runs in fresh
+processes, repetitions interleaved (order alternating), best of each; the machine is shared, so the
+best and the median of per-repetition ratios are both printed.
 
     python benchmarks/compare_trees.py OLD_TREE NEW_TREE [REPETITIONS]
 
@@ -15,7 +19,7 @@ import statistics
 import subprocess
 import sys
 SNIP = r'''
-import json, time, runpy
+import json, math, time, runpy
 import numpy as np
 import chatter_gym
 from chatter_gym.envs import ChatteringVectorEnv, ChatteringEnv
@@ -32,11 +36,36 @@ def single_time(steps=40):
     t = time.perf_counter()
     for a in acts: e.step(a)
     return (time.perf_counter() - t) / steps * 1e3
+from chatter_gym import Disturbance, FirstOrderSMC, Loop, SuperTwisting
+from chatter_gym.hb import design_sta
+from chatter_gym.sim import LoopBatch
+def paper_run(ctrl, period, spp, alpha, periods):
+    """(best seconds of `periods` chattering periods after 20 of settling, the amplitude measured)"""
+    best = 1e9
+    for _ in range(3):
+        b = LoopBatch(Loop.second_order_actuator(0.01), ctrl, Disturbance(alpha, 10.0), dt=period / spp)
+        b.advance(20 * period)
+        t = time.perf_counter()
+        m = b.advance(periods * period, measure_from=0.0)
+        best = min(best, time.perf_counter() - t)
+    return best, float(m["amplitude"][0])
+def paper_loop(name, ctrl, period):
+    t32, _ = paper_run(ctrl, period, 32, 1.0, 400)
+    t_plain, _ = paper_run(ctrl, period, 8192, 1.0, 20)
+    plain_ns = t_plain / (20 * 8192) * 1e9
+    _, a32 = paper_run(ctrl, period, 32, 0.0, 60)
+    _, ref = paper_run(ctrl, period, 2048, 0.0, 60)
+    return {f"{name} period (32 steps), us": t32 / 400 * 1e6,
+            f"{name} switch, plain steps": (t32 / (400 * 32) * 1e9 - plain_ns) * 32 / 2 / plain_ns,
+            f"{name} amplitude error (32 steps)": abs(a32 / ref - 1)}
 venv_time(4, 3); k["kernel_ns_per_step"](1, 0.3)
 out = {"kernel 1 loop, ns/step": min(k["kernel_ns_per_step"](1, 0.6) for _ in range(5)),
        "kernel 64 loops, ns/loop-step": min(k["kernel_ns_per_step"](64, 0.2) for _ in range(3)),
        "single env, ms/step": min(single_time() for _ in range(5)),
        "vector env 16, ms/step": min(venv_time(16) for _ in range(5))}
+d = design_sta(10.0, mu=0.01, objective="amplitude")
+out.update(paper_loop("STA", SuperTwisting(d.k1, d.k2), 2 * math.pi / d.frequency))
+out.update(paper_loop("relay", FirstOrderSMC(1.2), 2 * math.pi * 0.01))  # HB: w = 1/mu
 print(json.dumps(out))
 '''
 if len(sys.argv) < 3:
@@ -52,9 +81,9 @@ for r in range(reps):
             sys.exit(p.stderr[-3000:])
         res[t].append(json.loads(p.stdout.strip().splitlines()[-1]))
         print(r, t, {k: round(v, 3) for k, v in res[t][-1].items()}, flush=True)
-print(f"\n{'time (lower is better)':32s} {'old best':>9s} {'new best':>9s} {'new/old':>8s} {'median ratio':>13s}")
+print(f"\n{'(lower is better)':38s} {'old best':>9s} {'new best':>9s} {'new/old':>8s} {'median ratio':>13s}")
 for key in res["old"][0]:
     o = [x[key] for x in res["old"]]
     n = [x[key] for x in res["new"]]
     med = statistics.median([b / a for a, b in zip(o, n)])
-    print(f"{key:32s} {min(o):9.3f} {min(n):9.3f} {min(n) / min(o):8.3f} {med:13.3f}")
+    print(f"{key:38s} {min(o):9.3g} {min(n):9.3g} {min(n) / min(o):8.3f} {med:13.3f}")
