@@ -152,6 +152,7 @@ def python_layer() -> None:
     print(f"  {'copy of the arrays ({k: v.copy()})':<42}{_cpu_us(lambda: {k: v.copy() for k, v in info.items()}, 2000):9.1f}")
     print(f"  {'copy of the list of dicts':<42}{_cpu_us(lambda: [dict(d) for d in infos], 2000):9.1f}")
 
+
 class _PartTimer:
     """Exclusive wall time of wrapped callables: a call's time less that of the wrapped calls inside it."""
 
@@ -212,22 +213,20 @@ def breakdown(cfg: dict, vector_steps: int, ppo_steps: int) -> None:
     rng = np.random.default_rng(0)
     lo, hi = env.action_space.low, env.action_space.high
     logger = PhysicsLogger()
-    threads = use_threads(int(cfg.get("sim_threads", 1)))
-    threads.__enter__()
-    for _ in range(20):  # warm up (the kernel compiled or loaded, the first resets)
-        env.step(rng.uniform(lo, hi, (env.num_envs, *lo.shape)))
-    for k in timer.exclusive:
-        timer.exclusive[k] = 0.0
-    callback = 0.0
-    t0 = time.perf_counter()
-    for _ in range(vector_steps):
-        _, _, _, infos = env.step(rng.uniform(lo, hi, (env.num_envs, *lo.shape)))
-        c0 = time.perf_counter()
-        logger.locals = {"infos": infos}
-        logger._on_step()
-        callback += time.perf_counter() - c0
-    total = time.perf_counter() - t0
-    threads.__exit__(None, None, None)
+    with use_threads(int(cfg.get("sim_threads", 1))):
+        for _ in range(20):  # warm up (the kernel compiled or loaded, the first resets)
+            env.step(rng.uniform(lo, hi, (env.num_envs, *lo.shape)))
+        for k in timer.exclusive:
+            timer.exclusive[k] = 0.0
+        callback = 0.0
+        t0 = time.perf_counter()
+        for _ in range(vector_steps):
+            _, _, _, infos = env.step(rng.uniform(lo, hi, (env.num_envs, *lo.shape)))
+            c0 = time.perf_counter()
+            logger.locals = {"infos": infos}
+            logger._on_step()
+            callback += time.perf_counter() - c0
+        total = time.perf_counter() - t0
     per = 1e6 / (vector_steps * env.num_envs)  # s -> us per timestep (one sub-env step)
     parts = dict(timer.exclusive, **{"PhysicsLogger on the infos": callback})
     parts["the loop around env.step"] = total - sum(parts.values())
