@@ -19,7 +19,7 @@ def test_relay_rows_are_fourth_order(alpha):
     assert all(3.8 < p < 5.0 for p in order(errors)), errors  # 4.7, 4.5 undisturbed; 4.1, 4.1
 
 
-def test_sta_at_the_env_step_is_accurate_to_1e4():
+def test_sta_at_the_env_step_is_accurate_to_1e3():
     ctrl = CONTROLLERS["STA (k1 = 6.7, k2 = 11), rho = 1/2"]
     ref = run_case(ctrl, 0.0, REFERENCE_STEPS)[1]
     assert abs(run_case(ctrl, 0.0, 32)[1] - ref) / ref < 1e-3
