@@ -3,8 +3,9 @@ r"""dt-halving tables of the kernel, one per controller family: the error and th
 Each case is the paper-000 loop (plant 1/s, actuator 1/(mu s + 1)^2, mu = 0.01) under one
 controller, without and with the disturbance sin(10 t), run for 30 chattering periods from sigma = 1
 and measured over the last 20. For 16, 32, ..., 1024 steps per period the table gives the error of
-sigma at the end and of the measured amplitude against the run at 8192 steps per period, and the
-order log2(e(h) / e(h/2)) between neighbouring columns. The env's default is 32 steps per period.
+sigma at the end and the relative errors of the measured amplitude, frequency and averaged power
+against the run at 8192 steps per period, and the order log2(e(h) / e(h/2)) between neighbouring
+columns. The env's default is 32 steps per period.
 
 Run from the repository root: ``python -m studies.kernel_convergence.convergence`` (a few seconds
 once compiled). The same file runs against another checkout of the library, e.g. the kernel
@@ -27,6 +28,8 @@ PERIOD = 2 * math.pi / 50.0
 PERIODS, MEASURED_FROM = 30, 10
 STEPS_PER_PERIOD = (16, 32, 64, 128, 256, 512, 1024)
 REFERENCE_STEPS = 8192
+#: the measured quantities of the table beside sigma(T): (index in run_case's tuple, name)
+QUANTITIES = ((1, "amplitude"), (2, "frequency"), (3, "power"))
 CONTROLLERS = {
     "FOSMC, ideal relay (M = 1.2)": FirstOrderSMC(1.2),
     "FOSMC, hysteresis b = 1e-3": FirstOrderSMC(1.2, hysteresis=1e-3),
@@ -35,12 +38,12 @@ CONTROLLERS = {
 }
 
 
-def run_case(controller, alpha: float, steps_per_period: int) -> tuple[float, float]:
-    """(sigma at the end, measured amplitude) of one run."""
+def run_case(controller, alpha: float, steps_per_period: int) -> tuple[float, float, float, float]:
+    """(sigma at the end, measured amplitude, frequency, averaged power) of one run."""
     batch = LoopBatch(Loop.second_order_actuator(MU), controller, Disturbance(alpha, 10.0),
                       dt=PERIOD / steps_per_period)
     m = batch.advance(PERIODS * PERIOD, measure_from=MEASURED_FROM * PERIOD)
-    return float(batch.sigma[0]), float(m["amplitude"][0])
+    return float(batch.sigma[0]), float(m["amplitude"][0]), float(m["frequency"][0]), float(m["power"][0])
 
 
 def order(errors: list[float]) -> list[float]:
@@ -52,11 +55,12 @@ def table() -> dict:
     rows = {}
     for name, ctrl in CONTROLLERS.items():
         for alpha in (0.0, 1.0):
-            ref_sig, ref_amp = run_case(ctrl, alpha, REFERENCE_STEPS)
+            ref = run_case(ctrl, alpha, REFERENCE_STEPS)
             runs = [run_case(ctrl, alpha, s) for s in STEPS_PER_PERIOD]
             rows[f"{name}, alpha = {alpha:g}"] = {
-                "sigma_error": [abs(r[0] - ref_sig) for r in runs],
-                "amplitude_rel_error": [abs(r[1] - ref_amp) / ref_amp for r in runs],
+                "sigma_error": [abs(r[0] - ref[0]) for r in runs],
+                **{f"{q}_rel_error": [abs(r[i] - ref[i]) / abs(ref[i]) for r in runs]
+                   for i, q in QUANTITIES},
             }
     return rows
 
@@ -65,7 +69,8 @@ def markdown(rows: dict) -> str:
     head = "| case | quantity | " + " | ".join(str(s) for s in STEPS_PER_PERIOD) + " |"
     lines = [head, "|" + "---|" * (len(STEPS_PER_PERIOD) + 2)]
     for case, r in rows.items():
-        for key, label in (("sigma_error", "sigma(T) error"), ("amplitude_rel_error", "amplitude, rel. error")):
+        for key, label in (("sigma_error", "sigma(T) error"),
+                           *((f"{q}_rel_error", f"{q}, rel. error") for _, q in QUANTITIES)):
             e = r[key]
             lines.append(f"| {case} | {label} | " + " | ".join(f"{x:.1e}" for x in e) + " |")
             lines.append("| | order | " + " | ".join(f"{x:.1f}" for x in order(e)) + " | |")

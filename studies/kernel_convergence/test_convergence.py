@@ -1,4 +1,5 @@
-"""The study's table, on a few of its columns: the relay is 4th order, the STA stays accurate."""
+"""The study's table, on a few of its columns: the relay is 4th order, the STA stays accurate, every
+case measures its frequency at the env's step."""
 
 import math
 
@@ -23,3 +24,13 @@ def test_sta_at_the_env_step_is_accurate_to_1e3():
     ctrl = CONTROLLERS["STA (k1 = 6.7, k2 = 11), rho = 1/2"]
     ref = run_case(ctrl, 0.0, REFERENCE_STEPS)[1]
     assert abs(run_case(ctrl, 0.0, 32)[1] - ref) / ref < 1e-3
+
+
+@pytest.mark.parametrize("alpha", [0.0, 1.0])
+@pytest.mark.parametrize("name", list(CONTROLLERS))
+def test_frequency_at_the_env_step_is_accurate_to_1e3(name, alpha):
+    """At 32 steps per period the frequency is within 1e-3 of the 8192-step run's (the table: 3.2e-6 to
+    2.8e-4). At 16 the disturbed PFSM's is 37 % off (spurious events in merged steps: the README)."""
+    ctrl = CONTROLLERS[name]
+    ref = run_case(ctrl, alpha, REFERENCE_STEPS)[2]
+    assert abs(run_case(ctrl, alpha, 32)[2] - ref) / ref < 1e-3
