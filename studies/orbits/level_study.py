@@ -47,7 +47,8 @@ def few_levels(loop, ctrl, top: int, rtol: float = 1e-6):
     p = _Packed(loop, ctrl)
     status, N, _, _, value, err, _, _, steps = locked_levels(p.rows, p.bound, p.n, p.has_v, p.k2,
                                                              np.append(o.state, o.period), LOCKED_STEPS,
-                                                             FIRST_LEVELS, rtol, top, newton_tol(rtol), MAXITER)
+                                                             FIRST_LEVELS, rtol, top, newton_tol(rtol), MAXITER,
+                                                             p.generic)
     if status != OK:
         raise NewtonFailed(f"locked levels to {top} steps per half period: {STATUS_MESSAGES[status]}")
     return int(N), int(steps), err, value[list(COLUMNS)]

@@ -46,7 +46,8 @@ from .floquet import floquet
 from .phase_lock import locked_levels
 from .quantities import QUANTITIES, level_quantities
 from .section import marker_level, section_crossing, time_from_base
-from .shooting import OK, STATUS_MESSAGES, SWITCHES, core_levels, fd_jacobian, phase_probe, resolved, section_runs
+from .shooting import (OK, STATUS_MESSAGES, SWITCHES, core_levels, fd_jacobian, kernel_paths, phase_probe, resolved,
+                       section_runs)
 
 
 #: First level: steps per half period (the Newton before it runs at half of them).
@@ -74,6 +75,7 @@ class _Packed:
         self.bound = r.state_bounds(DEFAULT_STATE_BOUND)
         self.has_v = isinstance(controller, SuperTwisting) and controller.k2 > 0
         self.k2 = controller.k2 if self.has_v else 0.0
+        self.generic = kernel_paths(self.n)  # the kernel paths the numba calls compile
 
 
 def _starts(loop: Loop, controller, p: _Packed):
@@ -93,7 +95,7 @@ def _solve(p: _Packed, controller, y, mode, steps, rtol, max_steps):
     d = y.size - 1
     divisor = error_divisor(controller)
     status, done, iters, mets, marks, J, _ = core_levels(p.rows, p.bound, p.n, p.has_v, p.k2, y, mode, steps, 2,
-                                                     np.zeros((d, d + 1)), tol, PRE_TOL, MAXITER, True)
+                                                     np.zeros((d, d + 1)), tol, PRE_TOL, MAXITER, True, p.generic)
     N = steps << 1
     history = [level_quantities(m) for m in mets] if status == OK else []
     while status == OK:
@@ -102,7 +104,8 @@ def _solve(p: _Packed, controller, y, mode, steps, rtol, max_steps):
         last = 2 * N > max_steps
         if (converged(err, history, rtol) or last) and depends_on_grid_phase(controller):
             # as levels.converge: the grid-phase part of the error, where the step doubling is done
-            status, met, _ = phase_probe(p.rows, p.bound, p.n, p.has_v, p.k2, y, mode, N, J, tol, MAXITER)
+            status, met, _ = phase_probe(p.rows, p.bound, p.n, p.has_v, p.k2, y, mode, N, J, tol, MAXITER,
+                                         p.generic)
             if status != OK:
                 break
             spread = relative_change(level_quantities(met), q)
@@ -111,7 +114,7 @@ def _solve(p: _Packed, controller, y, mode, steps, rtol, max_steps):
             return y, mode, N, q, err, J, float(marks[-1]), iters
         N *= 2
         status, done, it, mets, marks, J, _ = core_levels(p.rows, p.bound, p.n, p.has_v, p.k2, y, mode, N, 1, J, tol,
-                                                      PRE_TOL, MAXITER, False)
+                                                      PRE_TOL, MAXITER, False, p.generic)
         if status == OK:
             history.append(level_quantities(mets[-1]))
         iters += it
@@ -122,11 +125,11 @@ def _result(loop, controller, p: _Packed, y, mode, N, q, err, J, tau, iters) -> 
     d = y.size - 1
     z, T = y[:d].copy(), float(y[d])
     t_sec = time_from_base(tau, T)  # tau: the first up marker after the mirror point (-z, -mode)
-    times, states, _ = section_runs(p.rows, p.bound, p.n, y, mode, N, tau)
+    times, states, _ = section_runs(p.rows, p.bound, p.n, y, mode, N, tau, p.generic)
     sec, _ = section_crossing(states[:, :p.n] @ p.r.C - marker_level(controller), times, states)
     # the multipliers: a fresh forward-difference Jacobian at the orbit of the finest level (the
     # Newton's own, from the first Newton's orbit and updated, is no Jacobian at the orbit)
-    J, _ = fd_jacobian(p.rows, p.bound, p.n, p.has_v, p.k2, y, mode, N)
+    J, _ = fd_jacobian(p.rows, p.bound, p.n, p.has_v, p.k2, y, mode, N, p.generic)
     lam, half = floquet(J, True)
     return OrbitResult(loop=loop, controller=controller, period=T, amplitude=q["amplitude"], power=q["power"],
                        first_harmonic=q["first_harmonic"], multipliers=tuple(complex(x) for x in lam),
@@ -229,7 +232,8 @@ def locked_solve(p, controller, y, steps: int, rtol: float, max_steps: int):
     tol = newton_tol(rtol)
     y = np.array(y, dtype=float)
     status, N, iters, rows, value, err, lam, half, _ = locked_levels(p.rows, p.bound, p.n, p.has_v, p.k2, y, steps,
-                                                                     FIRST_LEVELS, rtol, max_steps, tol, MAXITER)
+                                                                     FIRST_LEVELS, rtol, max_steps, tol, MAXITER,
+                                                                     p.generic)
     if status != OK:
         kind = LockUnsuitable if status == SWITCHES else NewtonFailed
         raise kind(f"compiled shooting at {N} steps per half period: {STATUS_MESSAGES[status]}")

@@ -65,12 +65,12 @@ MAX_LEVELS = 32
 def _shift(loop, bound, n, y, dt, N, work):
     """y with z moved dt >= 0 along the flow (a run from (z, +1) at steps of at most T/(2N)); past the
     switch z's mirror image, by the symmetry, so that z stays on the arc of mode +1. False if it diverged."""
-    X, modes, marks, met, rec, count = work
+    X, modes, marks, met, rec, count, _ = work
     d = y.shape[0] - 1
     if dt <= 0.0:
         return True
     steps = max(1, int(math.ceil(dt / (0.5 * y[d] / N))))
-    if not advance(loop, bound, n, y[:d], ONE, dt, steps, FALSE, FALSE, X, modes, marks, met, rec, count, 0.0):
+    if not advance(loop, bound, n, y[:d], ONE, dt, steps, FALSE, FALSE, work, 0.0):
         return False
     sign = 1.0 if modes[0] == 1 else -1.0
     for q in range(d):
@@ -105,7 +105,8 @@ def _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work):
     # Broyden's steps from the guess's Jacobian converge slowly (a digit a step): Newton goes to
     # JACOBIAN_TOL with them, the Jacobian is then taken afresh there (if Newton moved), the chord of
     # the rest of the way and of every level after; its base is within JACOBIAN_TOL of the orbit
-    status, it = quasi_newton(LOCKED, loop, bound, n, has_v, k2, y, lock, N, J, F, ok, JACOBIAN_TOL, maxiter, work, True)
+    status, it = quasi_newton(LOCKED, loop, bound, n, has_v, k2, y, lock, N, J, F, FALSE, ok, JACOBIAN_TOL, maxiter, work,
+                              TRUE)
     if status != OK:
         return status, it, J
     if it > 1:
@@ -113,7 +114,8 @@ def _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work):
         if not np.all(np.isfinite(J)):
             return DIVERGED, it, J
     chord = J.copy()
-    status, more = quasi_newton(LOCKED, loop, bound, n, has_v, k2, y, lock, N, chord, F, True, tol, maxiter, work, False)
+    status, more = quasi_newton(LOCKED, loop, bound, n, has_v, k2, y, lock, N, chord, F, FALSE, TRUE, tol, maxiter, work,
+                                FALSE)
     return status, it + more, J
 
 
@@ -140,8 +142,8 @@ def _level(loop, bound, n, has_v, k2, y, N, chord, N0, delta, tol, maxiter, work
     y += delta * 2.0 ** -1.5
     J = chord.copy()
     J[m - 1, m - 1] += 0.5 * lock_of(N0, N0) / N0 - 0.5 * lock / N  # d/dT of -lock T / (2N)
-    status, it = quasi_newton(LOCKED, loop, bound, n, has_v, k2, y, lock, N, J, np.empty(m), None, tol, maxiter,
-                              work, False)
+    status, it = quasi_newton(LOCKED, loop, bound, n, has_v, k2, y, lock, N, J, np.empty(m), TRUE, FALSE, tol, maxiter,
+                              work, FALSE)
     delta[:] = y - shifted
     return status, it
 
@@ -157,25 +159,25 @@ def _measure(loop, bound, n, y, N, lock, met_out, sec, work):
     marker level is 0): its time after the mirror point and state into sec (1 + d,). Returns a status:
     SWITCHES if the period holds other switches than the two the lock accounts for (their places in
     their steps would drift from level to level, and the series would not hold)."""
-    X, modes, marks, met, rec, count = work
+    X, modes, marks, met, rec, count, _ = work
     d = y.shape[0] - 1
     T = y[d]
     h = 0.5 * T / N
     K = int(lock) - 1
-    if not advance(loop, bound, n, -y[:d], -ONE, K * h, K, FALSE, FALSE, X, modes, marks, met, rec, count, 0.0):
+    if not advance(loop, bound, n, -y[:d], -ONE, K * h, K, FALSE, FALSE, work, 0.0):
         return DIVERGED
     ys = y.copy()  # section_runs starts from the mirror point of its y: -ys[:d] = the state at K
     for q in range(d):
         ys[q] = -(X[q] if q < n else X[n])
     steps = 2 * N + METRIC_EXTRA
-    ok = advance(loop, bound, n, -ys[:d], -ONE, steps * h, steps, TRUE, TRUE, X, modes, marks, met, rec, count, T)
+    ok = advance(loop, bound, n, -ys[:d], -ONE, steps * h, steps, TRUE, TRUE, work, T)
     met_out[:] = met
     if not ok or met[M_NUP] < 2:
         return DIVERGED if met[M_DIVERGED] != 0.0 else FEW_MARKERS
     if met[M_NEV] != 3:  # up at 1.25 steps, down half a period on, up at 2N + 1.25: nothing else
         return SWITCHES
     # the first marker: the last one less the periods between (compiled._metrics)
-    tt, ss, c = section_runs(loop, bound, n, ys, 1, N, met[M_TLAST] - (met[M_NUP] - 1) * T)
+    tt, ss, c = section_runs(loop, bound, n, ys, ONE, N, met[M_TLAST] - (met[M_NUP] - 1) * T, work[6])
     count[0] += c
     tt += K * h
     g = np.zeros(3)
@@ -220,17 +222,17 @@ def series_error(rows, tol):
 
 
 @njit(cache=True, error_model="numpy")
-def locked_levels(loop, bound, n, has_v, k2, y, N0, first, rtol, max_steps, tol, maxiter):
+def locked_levels(loop, bound, n, has_v, k2, y, N0, first, rtol, max_steps, tol, maxiter, generic):
     """Locked levels of the series from N0 steps per half period (doubled until the loop is resolved,
     :func:`.shooting.resolved`) from the guess y (the first by
     :func:`_start`, whose Jacobian J is the chord of the others, :func:`_level`), each measured, until
     the extrapolation's error estimate (:func:`series_error`) is below ``rtol`` for every quantity or
     the next level would pass ``max_steps``, after at least ``first`` levels (two where max_steps allows
-    fewer). y in place (the finest
+    fewer); ``generic``: :func:`.shooting.kernel_paths`. y in place (the finest
     level's orbit). Returns (status, the last level's N, iterations, the levels' rows (levels, 6 + d:
     :func:`_row`), their extrapolation, its error (4,), the multipliers and half-period multipliers
     (:func:`~.floquet.floquet`, from J), kernel steps)."""
-    work = work_arrays(n)
+    work = work_arrays(n, generic)
     d = y.shape[0] - 1
     N0 = resolved(loop[0], y[d], N0, max_steps)
     levels = 1
@@ -261,6 +263,6 @@ def locked_levels(loop, bound, n, has_v, k2, y, N0, first, rtol, max_steps, tol,
             value, err = series_error(rows[:lev + 1], tol)
             if np.max(err) <= rtol or 2 * N > max_steps:
                 # the Jacobian of shooting's G = phi_{T/2}(z) + z is minus the locked residual's first d rows
-                lam, half = floquet(-J[:d, :], True)
+                lam, half = floquet(-J[:d, :], TRUE)
                 return status, N, iters, rows[:lev + 1], value, err, lam, half, work[5][0]
     return FAILED_NEWTON, N, iters, rows, value, err, none, none, work[5][0]

@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 
 from ...hb.dense import solve
-from ...sim._kernel.driver import _run_one
+from ...sim._kernel.driver import _run_one, scalar_path
 from ...sim._kernel.layout import (K_TMARK, K_TPREV, M_DIVERGED, M_NEV, M_NUP, M_TLAST, N_METRICS, NO_MARK,  # noqa: F401
                                    FALSE, ONE, TRUE, ZERO)
 
@@ -66,18 +66,21 @@ STEPS_PER_TIME_CONSTANT = 2
 
 
 @njit(cache=True, error_model="numpy")
-def advance(loop, bound, n, z, mode, dur, N, measure, harmonic, X, modes, marks, met, rec, count, period=0.0):
-    """One run of N steps of dur / N from (z, mode) at t = 0, in place in the work arrays (X: the
-    end state [x, v]; ``count[0]``: steps so far; ``period`` > 0: the first harmonic's period until a
-    second up marker measures it); returns whether it did not diverge."""
+def advance(loop, bound, n, z, mode, dur, N, measure, harmonic, work, period=0.0):
+    """One run of N steps of dur / N from (z, mode) at t = 0, in place in the work arrays
+    (:func:`work_arrays`; X: the end state [x, v]; ``count[0]``: steps so far; ``period`` > 0: the
+    first harmonic's period until a second up marker measures it); returns whether it did not diverge."""
+    X, modes, marks, met, rec, count, generic = work
     d = z.shape[0]
     for q in range(n + 1):
         X[q] = z[q] if q < d else 0.0
     count[0] += N
     modes[0] = mode
     marks[K_TMARK], marks[K_TPREV] = NO_MARK, period
+    # ZERO, TRUE: the kernel's own overload of _run_one (not one for literals); generic: None for a
+    # 3-state loop, which compiles the kernel's scalar path alone (as run_batch_serial3)
     _run_one(X, modes, marks, loop, 0.0, dur / N, N, 0.0 if measure else np.inf, bound, rec, ZERO, met, n,
-             harmonic, TRUE, TRUE)  # ZERO, TRUE: the kernel's own overload of _run_one (not one for literals)
+             harmonic, TRUE, generic)
     return met[M_DIVERGED] == 0.0
 
 
@@ -99,10 +102,18 @@ def resolved(A, T, steps, max_steps):
 
 
 @njit(cache=True, error_model="numpy")
-def work_arrays(n):
-    """The work arrays of :func:`advance`: X, modes, marks, met, rec, count."""
+def work_arrays(n, generic):
+    """The work of :func:`advance`: the arrays X, modes, marks, met, rec, count and the kernel's paths
+    (``generic``, :func:`kernel_paths`: None or TRUE; numba compiles a caller once for each)."""
     return (np.zeros(n + 1), np.zeros(1, dtype=np.int64), np.zeros(2), np.zeros(N_METRICS), np.zeros((1, 4)),
-            np.zeros(1, dtype=np.int64))
+            np.zeros(1, dtype=np.int64), generic)
+
+
+def kernel_paths(n: int):
+    """The ``generic`` argument of the numba entry points for a loop of state dimension n: None where the
+    kernel runs its scalar 3-state path (numba then compiles that path alone, not the generic one too:
+    ~10 s of a first compile), else TRUE."""
+    return None if scalar_path(n) else TRUE
 
 
 @njit(cache=True, error_model="numpy")
@@ -124,9 +135,9 @@ def scales(y, n, has_v, k2):
 @njit(cache=True, error_model="numpy")
 def _residual(loop, bound, n, y, mode, N, G, work):
     """G(y) = phi_{T/2}(z) + z into G; returns (finite, end mode is -mode)."""
-    X, modes, marks, met, rec, count = work
+    X, modes, marks, met, rec, count, _ = work
     d = G.shape[0]
-    if not advance(loop, bound, n, y[:d], mode, 0.5 * y[d], N, FALSE, FALSE, X, modes, marks, met, rec, count, 0.0):
+    if not advance(loop, bound, n, y[:d], mode, 0.5 * y[d], N, FALSE, FALSE, work, 0.0):
         return False, False
     for q in range(d):
         G[q] = (X[q] if q < n else X[n]) + y[q]
@@ -157,10 +168,10 @@ def _newton_step(J, G, y, sc):
 def locked_residual(loop, bound, n, y, lock, N, F, work):
     """The phase-locked residual (:mod:`.phase_lock`): F(y) = (phi_{T/2}(-z) - z, tau - lock T / (2N)) into F;
     returns (finite, end mode +1 after a marker)."""
-    X, modes, marks, met, rec, count = work
+    X, modes, marks, met, rec, count, _ = work
     d = y.shape[0] - 1
     T = y[d]
-    if not advance(loop, bound, n, -y[:d], -ONE, 0.5 * T, N, FALSE, FALSE, X, modes, marks, met, rec, count, 0.0):
+    if not advance(loop, bound, n, -y[:d], -ONE, 0.5 * T, N, FALSE, FALSE, work, 0.0):
         return False, False
     for q in range(d):
         F[q] = (X[q] if q < n else X[n]) - y[q]
@@ -194,11 +205,11 @@ def locked_step(J, F, y, sc):
 def _metrics(loop, bound, n, y, mode, N, met_out, work):
     """The kernel's metrics over METRIC_PERIODS periods from the mirror point (-z, -mode) at N steps per
     half period, into met_out; returns (status, time of the first up marker after the mirror point)."""
-    X, modes, marks, met, rec, count = work
+    X, modes, marks, met, rec, count, _ = work
     d = y.shape[0] - 1
     T = y[d]
     if not advance(loop, bound, n, -y[:d], -mode, METRIC_PERIODS * T, int(2 * METRIC_PERIODS * N), TRUE, TRUE,
-                    X, modes, marks, met, rec, count, 0.0):
+                    work, 0.0):
         return DIVERGED, math.nan
     met_out[:] = met
     if met[M_NUP] < 3:
@@ -208,14 +219,15 @@ def _metrics(loop, bound, n, y, mode, N, met_out, work):
 
 
 @njit(cache=True, error_model="numpy")
-def section_runs(loop, bound, n, y, mode, N, tau):
+def section_runs(loop, bound, n, y, mode, N, tau, generic):
     """The states 1, 2 and 3 thousandths of a step before the up marker ``tau`` after the mirror point
     (-z, -mode), at N steps per half period (the three runs of ``orbit._section_runs``: one run to the
-    earliest, then one step to each of the others). Returns (times (3,), states (3, d), kernel steps)."""
+    earliest, then one step to each of the others; ``generic``: :func:`kernel_paths`). Returns (times (3,),
+    states (3, d), kernel steps)."""
     d = y.shape[0] - 1
     T = y[d]
-    work = work_arrays(n)
-    X, modes, marks, met, rec, count = work
+    work = work_arrays(n, generic)
+    X, modes, marks, met, rec, count, _ = work
     delta = 1e-3 * T / (2 * N)
     times = tau - delta * np.arange(1.0, 4.0)
     states = np.full((3, d), np.nan)
@@ -224,7 +236,7 @@ def section_runs(loop, bound, n, y, mode, N, tau):
     for k in (2, 1, 0):
         dur = times[2] if k == 2 else delta
         steps = max(16, int(round(2 * N * times[2] / T))) if k == 2 else 1
-        if not advance(loop, bound, n, z, m, dur, steps, FALSE, FALSE, X, modes, marks, met, rec, count, 0.0):
+        if not advance(loop, bound, n, z, m, dur, steps, FALSE, FALSE, work, 0.0):
             return times, states, work[5][0]
         for q in range(d):
             states[k, q] = X[q] if q < n else X[n]
@@ -270,10 +282,12 @@ def fd_columns(kind, loop, bound, n, y, arg, N, G, sc, work):
 
 
 @njit(cache=True, error_model="numpy")
-def quasi_newton(kind, loop, bound, n, has_v, k2, y, arg, N, J, G, ok, tol, maxiter, work, update):
+def quasi_newton(kind, loop, bound, n, has_v, k2, y, arg, N, J, G, evaluate, ok, tol, maxiter, work, update):
     """Quasi-Newton at N steps per half period from y with the Jacobian J (updated by Broyden's
     formula if ``update``, evaluated afresh where a step does not halve the residual); y, J and G in
-    place. ``ok``: None to evaluate G at y first, else whether G (given) ends in the right mode.
+    place. ``evaluate``: G is evaluated at y first; else G is given and ``ok`` says whether it ends in
+    the right mode. (The flags are layout's TRUE/FALSE or bool variables, never literals, so that numba
+    compiles one overload per ``kind``: docs/simulation.md, "Compilation".)
 
     It stops at the first point whose Newton step is below ``tol`` relative (or below the noise
     floor and no longer shrinking), without taking that step or evaluating a residual after it: y
@@ -281,7 +295,7 @@ def quasi_newton(kind, loop, bound, n, has_v, k2, y, arg, N, J, G, ok, tol, maxi
     (status, iterations)."""
     rows, cols = J.shape[0], y.shape[0]
     Gn = np.empty(rows)
-    if ok is None:
+    if evaluate:
         fin, ok = _resid(kind, loop, bound, n, y, arg, N, G, work)
         if not fin:
             return DIVERGED, 0
@@ -322,16 +336,17 @@ def quasi_newton(kind, loop, bound, n, has_v, k2, y, arg, N, J, G, ok, tol, maxi
 
 
 @njit(cache=True, error_model="numpy")
-def core_levels(loop, bound, n, has_v, k2, y, mode, N, levels, J, tol, pre_tol, maxiter, pre):
+def core_levels(loop, bound, n, has_v, k2, y, mode, N, levels, J, tol, pre_tol, maxiter, pre, generic):
     """Newton and metrics at ``levels`` levels of N, 2N, ... steps per half period from y, in place.
 
     ``pre``: first a Newton to ``pre_tol`` at N/2 from a forward-difference Jacobian at y (a first
     guess), then a fresh one J at its orbit, from which every level's Newton starts (chord and
-    Broyden steps, on a copy); else J is that one (from a call before). Returns (status, levels
+    Broyden steps, on a copy); else J is that one (from a call before). ``generic``: :func:`kernel_paths`
+    (as in every numba entry point of the compiled shooting). Returns (status, levels
     done, iterations, met (levels, N_METRICS), the first up marker after each level's mirror point
     (levels,), J, kernel steps run)."""
     d = y.shape[0] - 1
-    work = work_arrays(n)
+    work = work_arrays(n, generic)
     mets = np.full((levels, N_METRICS), np.nan)
     marks = np.full(levels, np.nan)
     iters = 0
@@ -342,8 +357,8 @@ def core_levels(loop, bound, n, has_v, k2, y, mode, N, levels, J, tol, pre_tol, 
         if not fin:
             return DIVERGED, 0, iters, mets, marks, J, work[5][0]
         J = fd_columns(UNLOCKED, loop, bound, n, y, mode, h, G, scales(y, n, has_v, k2), work)
-        status, it = quasi_newton(UNLOCKED, loop, bound, n, has_v, k2, y, mode, h, J, G, ok, pre_tol,
-                                  maxiter, work, True)
+        status, it = quasi_newton(UNLOCKED, loop, bound, n, has_v, k2, y, mode, h, J, G, FALSE, ok, pre_tol,
+                                  maxiter, work, TRUE)
         iters += it
         if status != OK:
             return status, 0, iters, mets, marks, J, work[5][0]
@@ -351,8 +366,8 @@ def core_levels(loop, bound, n, has_v, k2, y, mode, N, levels, J, tol, pre_tol, 
     chord = J.copy()  # Newton updates its Jacobian in place; J stays the difference quotient
     for lev in range(levels):
         M = N << lev
-        status, it = quasi_newton(UNLOCKED, loop, bound, n, has_v, k2, y, mode, M, chord, G, None, tol,
-                                  maxiter, work, True)
+        status, it = quasi_newton(UNLOCKED, loop, bound, n, has_v, k2, y, mode, M, chord, G, TRUE, FALSE, tol,
+                                  maxiter, work, TRUE)
         iters += it
         if status != OK:
             return status, lev, iters, mets, marks, J, work[5][0]
@@ -364,10 +379,10 @@ def core_levels(loop, bound, n, has_v, k2, y, mode, N, levels, J, tol, pre_tol, 
 
 
 @njit(cache=True, error_model="numpy")
-def fd_jacobian(loop, bound, n, has_v, k2, y, mode, N):
+def fd_jacobian(loop, bound, n, has_v, k2, y, mode, N, generic):
     """The forward-difference Jacobian of the half-period residual at y, N steps per half period,
     and the kernel steps run (NaN entries if a run diverged)."""
-    work = work_arrays(n)
+    work = work_arrays(n, generic)
     G = np.empty(y.shape[0] - 1)
     _residual(loop, bound, n, y, mode, N, G, work)
     return fd_columns(UNLOCKED, loop, bound, n, y, mode, N, G, scales(y, n, has_v, k2), work), work[5][0]
@@ -375,22 +390,22 @@ def fd_jacobian(loop, bound, n, has_v, k2, y, mode, N):
 
 
 @njit(cache=True, error_model="numpy")
-def phase_probe(loop, bound, n, has_v, k2, y, mode, N, J, tol, maxiter):
+def phase_probe(loop, bound, n, has_v, k2, y, mode, N, J, tol, maxiter, generic):
     """The orbit solved again at N steps per half period with the step grid shifted by half a step
     along it (from the point half a step after y, J as chord), and its metrics: the grid-phase part of
     the error (``levels.phase_spread``). Returns (status, met, kernel steps)."""
-    work = work_arrays(n)
-    X, modes, marks, met, rec, count = work
+    work = work_arrays(n, generic)
+    X, modes, marks, met, rec, count, _ = work
     d = y.shape[0] - 1
     ys = y.copy()
     met_out = np.full(N_METRICS, np.nan)
-    if not advance(loop, bound, n, y[:d], mode, 0.25 * y[d] / N, ONE, FALSE, FALSE, X, modes, marks, met, rec, count, 0.0):
+    if not advance(loop, bound, n, y[:d], mode, 0.25 * y[d] / N, ONE, FALSE, FALSE, work, 0.0):
         return DIVERGED, met_out, count[0]
     for q in range(d):
         ys[q] = X[q] if q < n else X[n]
     G = np.empty(d)
-    status, _ = quasi_newton(UNLOCKED, loop, bound, n, has_v, k2, ys, mode, N, J.copy(), G, None, tol,
-                             maxiter, work, True)
+    status, _ = quasi_newton(UNLOCKED, loop, bound, n, has_v, k2, ys, mode, N, J.copy(), G, TRUE, FALSE, tol,
+                             maxiter, work, TRUE)
     if status == OK:
         status, _ = _metrics(loop, bound, n, ys, mode, N, met_out, work)
     return status, met_out, count[0]
