@@ -57,7 +57,7 @@ def run(setting: tuple[int, int, int, int], conditions: int, decisions: int, kwa
     periods, settle, spp, sppd = setting
     env = ChatteringEnv(**kwargs, periods=periods, settle_periods=settle, steps_per_period=spp,
                         steps_per_disturbance_period=sppd)
-    out = {k: np.zeros((conditions, decisions)) for k in ("reward", "diverged", "steps", "seconds")}
+    out = {k: np.zeros((conditions, decisions)) for k in ("reward", "diverged", "steps", "seconds", "sta", "spp")}
     spent = [0.0]
     advance = env._core.advance
 
@@ -78,9 +78,15 @@ def run(setting: tuple[int, int, int, int], conditions: int, decisions: int, kwa
             out["reward"][k, j] = r
             out["diverged"][k, j] = info["diverged"]
             out["steps"][k, j] = core.T[0] / core.batch.dt[0]
+            out["sta"][k, j] = info["sta"]
+            # the steps per *measured* chattering period (the step is set by the HB period at the
+            # amplitude-optimal STA gains, which the applied gains need not chatter at)
+            out["spp"][k, j] = (2 * np.pi / info["frequency"] / core.batch.dt[0]
+                                if info["oscillating"] and info["frequency"] > 0 else np.nan)
             if term:  # a diverged loop ends the episode: the rest of its row is that decision's
+                for key in out:
+                    out[key][k, j:] = out[key][k, j]
                 out["reward"][k, j:], out["diverged"][k, j:] = r, info["diverged"]
-                out["steps"][k, j:], out["seconds"][k, j:] = out["steps"][k, j], out["seconds"][k, j]
                 break
     return out
 
@@ -118,7 +124,34 @@ def study(conditions: int = 48, decisions: int = 4) -> dict:
             "divergence_differs": int(np.sum(r["diverged"] != ref["diverged"])),
             "decisions": int(r["reward"].size),
         }
-    return {"conditions": conditions, "decisions": decisions, "fine": list(FINE), "rows": rows}
+    return {"conditions": conditions, "decisions": decisions, "fine": list(FINE), "rows": rows,
+            "resolution": resolution(base, refs[default[:2]])}
+
+
+#: bins of the steps per measured chattering period in :func:`resolution`
+SPP_BINS = ((0.0, 20.0), (20.0, 28.0), (28.0, 64.0), (64.0, np.inf))
+
+
+def resolution(r: dict, ref: dict) -> dict:
+    """The default setting's steps per measured chattering period, by family: (share, numerical
+    |dr| median and largest) of the oscillating decisions in each of :data:`SPP_BINS`, and the
+    quantiles 1, 5, 50, 95 %."""
+    out = {}
+    ok = (r["diverged"] == 0) & (ref["diverged"] == 0) & np.isfinite(r["spp"])
+    for family, mask in (("STA", r["sta"] == 1), ("FOSMC", r["sta"] == 0)):
+        m = ok & mask
+        spp, dr = r["spp"][m], np.abs(r["reward"] - ref["reward"])[m]
+        bins = []
+        for lo, hi in SPP_BINS:
+            b = (spp >= lo) & (spp < hi)
+            bins.append({"range": [lo, hi], "share": float(b.mean()) if spp.size else 0.0,
+                         "median": float(np.median(dr[b])) if b.any() else None,
+                         "max": float(dr[b].max()) if b.any() else None})
+        out[family] = {"decisions": int(m.sum()), "bins": bins,
+                       "quantiles": dict(zip(("1", "5", "50", "95"),
+                                             np.quantile(spp, [0.01, 0.05, 0.5, 0.95]).tolist() if spp.size
+                                             else [None] * 4))}
+    return out
 
 
 def markdown(res: dict) -> str:
@@ -132,6 +165,14 @@ def markdown(res: dict) -> str:
                      f"{r['cost_vs_default']:.2f} | {n['median']:.1e} / {n['p95']:.1e} / {n['max']:.1e} | "
                      f"{d['median']:.1e} / {d['p95']:.1e} / {d['max']:.1e} | {r['divergence_differs']} of "
                      f"{r['decisions']} |")
+    lines += ["", "| default setting, family | decisions | steps per measured period, 1 / 5 / 50 / 95 % | "
+              + " | ".join(f"{lo:g}-{hi:g}: share, numerical \\|dr\\| median / max" for lo, hi in SPP_BINS) + " |",
+              "|---|---|---|" + "---|" * len(SPP_BINS)]
+    for family, f in res["resolution"].items():
+        q = " / ".join("-" if v is None else f"{v:.1f}" for v in f["quantiles"].values())
+        cells = ["-" if b["median"] is None else f"{b['share']:.0%}, {b['median']:.1e} / {b['max']:.1e}"
+                 for b in f["bins"]]
+        lines.append(f"| {family} | {f['decisions']} | {q} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
