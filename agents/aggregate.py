@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from .provenance import other_note, platform_status, recorded_status
+from .verdicts import check_resampling
 
 __all__ = ["aggregate_files", "aggregate_reports", "write_aggregate", "SUMMARY_KEYS", "stratified_bootstrap_ci",
            "physics_status", "physics_note", "verdict_stats", "scoring_of"]
@@ -56,10 +57,7 @@ def stratified_bootstrap_ci(scores: np.ndarray, statistic: Callable[[np.ndarray]
     m = np.asarray(scores, dtype=float)
     if m.ndim != 2 or m.shape[0] < 1 or m.shape[1] < 1:
         raise ValueError(f"scores must be a (runs, tasks) matrix, got shape {m.shape}")
-    if isinstance(reps, bool) or not isinstance(reps, int) or reps < 1:
-        raise ValueError(f"reps must be an integer >= 1, got {reps!r}")
-    if not 0 < confidence < 1:
-        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+    check_resampling(reps, confidence)
     rng = np.random.default_rng(seed)
     n, t = m.shape
     cols = np.arange(t)

@@ -42,7 +42,7 @@ import numpy as np
 from chatter_gym.validation import check_int
 
 __all__ = ["SCORING", "PAIRED_EPISODES", "SCORING_SEED", "SEARCH_SEED", "CLASSES", "check_scoring",
-           "scoring_settings", "paired_bootstrap_ci", "cell_verdicts", "both", "undecided", "class_fractions",
+           "scoring_settings", "check_resampling", "paired_bootstrap_ci", "cell_verdicts", "both", "undecided", "class_fractions",
            "episodes_needed"]
 
 #: The scoring protocols: ``"paired"`` (K episodes per cell, CRN, references searched on other
@@ -115,6 +115,22 @@ def _paired(learned, reference) -> tuple[np.ndarray, np.ndarray]:
     return a, b
 
 
+def check_resampling(reps, confidence) -> None:
+    """The bootstrap's arguments (this module's and :func:`agents.aggregate.stratified_bootstrap_ci`'s):
+    ``reps`` an integer >= 1, ``confidence`` in (0, 1); else a ValueError naming the argument.
+
+    >>> check_resampling(2000, 0.95)
+    >>> check_resampling(2000, 1.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: confidence must be in (0, 1), got 1.0
+    """
+    if isinstance(reps, bool) or not isinstance(reps, int) or reps < 1:
+        raise ValueError(f"reps must be an integer >= 1, got {reps!r}")
+    if not 0 < confidence < 1:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+
+
 def paired_bootstrap_ci(diff, *, reps: int = 2000, confidence: float = 0.95,
                         seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(mean, low, high)`` per cell of the paired differences ``diff`` (cells, episodes).
@@ -130,10 +146,7 @@ def paired_bootstrap_ci(diff, *, reps: int = 2000, confidence: float = 0.95,
     d = np.asarray(diff, float)
     if d.ndim != 2 or d.shape[1] < 1:
         raise ValueError(f"diff must be a (cells, episodes) array, got shape {d.shape}")
-    if isinstance(reps, bool) or not isinstance(reps, int) or reps < 1:
-        raise ValueError(f"reps must be an integer >= 1, got {reps!r}")
-    if not 0 < confidence < 1:
-        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+    check_resampling(reps, confidence)
     mean = d.mean(axis=1)
     k = d.shape[1]
     if k == 1:
