@@ -258,9 +258,11 @@ def test_valid_specs_expand_to_their_count(data):
     try:
         spec = parse_spec(json.loads(json.dumps(data)))
     except SpecError as e:
-        # allowed refusals of well-typed specs: a repeated point, or a loop/controller the point's
-        # own checks refuse (c1 with FOSMC, say); never a type error of a value the strategy typed
-        assert "the same point" in e.detail or "point" in e.where, str(e)
+        # the one refusal of a well-typed spec: a repeated point (a linspace or an extra point that meets
+        # another; 13 % of 300 examples, all of this kind); never a type or range error of a value
+        # the strategy typed
+        assert e.detail.startswith("the same point as point "), str(e)
+        assert e.where.startswith("studies[") and " point " in e.where, str(e)
         return
     assert len(spec.tasks) == count_points(data)
     for t in spec.tasks:
