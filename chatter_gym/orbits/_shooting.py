@@ -232,6 +232,9 @@ DEFAULT_FD_STEP = 1e-5
 NOISE_FLOOR = 1e-9
 #: Newton fails after this many converged steps in a row at a point whose end mode is wrong.
 WRONG_MODE_FAILS = 2
+#: A guess's run whose measured period holds fewer steps than this, two windows in a row, switches at
+#: the step's own scale (a sliding mode, or the step's chattering): no orbit the run can hand Newton.
+MIN_GUESS_STEPS_PER_PERIOD = 2.0
 
 
 class NewtonFailed(RuntimeError):
@@ -397,6 +400,12 @@ def guess_from_hb(flow: LoopFlow, amplitude: float, frequency: float):
     return z, 2 * math.pi / w, mode
 
 
+def _at_the_step(window: dict, dt: float) -> bool:
+    """Whether a window oscillates with fewer than MIN_GUESS_STEPS_PER_PERIOD steps per measured period."""
+    f = float(window["frequency"][0])
+    return bool(window["oscillating"][0]) and f > 0 and 2 * math.pi / f < MIN_GUESS_STEPS_PER_PERIOD * dt
+
+
 def guess_from_simulation(loop: Loop, controller, flow: LoopFlow, *, x0: float = 1.0, periods: int = 20,
                           max_windows: int = 200, rtol: float = 1e-4, steps_per_period: int = STEPS_PER_PERIOD):
     """First guess from a run of the loop from ``x0`` until two windows agree to ``rtol``: the period
@@ -417,6 +426,11 @@ def guess_from_simulation(loop: Loop, controller, flow: LoopFlow, *, x0: float =
             break
         if not cur["oscillating"][0] and abs(cur["amplitude"][0] - prev["amplitude"][0]) <= 1e-9 * prev["amplitude"][0]:
             raise NewtonFailed("the simulation from x0 does not oscillate: no stable orbit to start from")
+        if _at_the_step(cur, b.dt[0]) and _at_the_step(prev, b.dt[0]):
+            spp = 2 * math.pi / float(cur["frequency"][0]) / float(b.dt[0])
+            raise NewtonFailed(f"the simulation from x0 switches at the step's own scale ({spp:.2g} steps per measured "
+                               "period, two windows in a row): a sliding mode or the step's own chattering, no orbit "
+                               "to start from; give a guess, e.g. an HB solution")
         prev = cur
     else:
         raise NewtonFailed(f"the simulation from x0 did not settle in {max_windows} windows (a sliding mode, "

@@ -169,3 +169,16 @@ def test_the_simulation_guess_survives_a_window_of_under_two_periods():
     assert ref.period == pytest.approx(2.7535, rel=1e-4)
     for k in ("period", "amplitude", "power", "first_harmonic"):
         assert abs(getattr(o, k) / getattr(ref, k) - 1) <= o.error[k] + ref.error[k], k
+
+
+def test_a_guess_run_that_switches_at_the_step_stops_at_once():
+    """PFSM (rho = 1/3) under 002's plant and 1/(0.5 s + 1): no describing-function balance, and the
+    guess's run switches ~7 times a step (0.28 steps per measured period): shooting says so after two
+    windows instead of running its 200 twice (32 s; 0.5 s now), and the compiled path's balances
+    agree that there is no orbit."""
+    loop = Loop.from_coefficients((1.0, 1.0), (1.0, 1.0, 1.0), (1.0,), (0.5, 1.0))
+    ctrl = PowerFractional(5.0, 1.0 / 3.0)
+    with pytest.raises(NewtonFailed, match="switches at the step's own scale"):
+        orbit(loop, ctrl)
+    with pytest.raises(NewtonFailed, match="no stable orbit from the describing-function balances"):
+        orbit(loop, ctrl, method="compiled")
