@@ -420,17 +420,17 @@ def guess_from_simulation(loop: Loop, controller, flow: LoopFlow, *, x0: float =
         cur = b.advance(W)
         if cur["diverged"][0]:
             raise NewtonFailed("the simulation from x0 diverged: no stable orbit to start from")
+        if _at_the_step(cur, b.dt[0]) and _at_the_step(prev, b.dt[0]):  # settled or not: nothing to hand Newton
+            spp = 2 * math.pi / float(cur["frequency"][0]) / float(b.dt[0])
+            raise NewtonFailed(f"the simulation from x0 switches at the step's own scale ({spp:.2g} steps per measured "
+                               "period, two windows in a row): a sliding mode or the step's own chattering, no orbit "
+                               "to start from; give a guess, e.g. an HB solution")
         if cur["oscillating"][0] and prev["oscillating"][0] and \
                 abs(cur["frequency"][0] / prev["frequency"][0] - 1) < rtol and \
                 abs(cur["amplitude"][0] / prev["amplitude"][0] - 1) < rtol:
             break
         if not cur["oscillating"][0] and abs(cur["amplitude"][0] - prev["amplitude"][0]) <= 1e-9 * prev["amplitude"][0]:
             raise NewtonFailed("the simulation from x0 does not oscillate: no stable orbit to start from")
-        if _at_the_step(cur, b.dt[0]) and _at_the_step(prev, b.dt[0]):
-            spp = 2 * math.pi / float(cur["frequency"][0]) / float(b.dt[0])
-            raise NewtonFailed(f"the simulation from x0 switches at the step's own scale ({spp:.2g} steps per measured "
-                               "period, two windows in a row): a sliding mode or the step's own chattering, no orbit "
-                               "to start from; give a guess, e.g. an HB solution")
         prev = cur
     else:
         raise NewtonFailed(f"the simulation from x0 did not settle in {max_windows} windows (a sliding mode, "
