@@ -172,7 +172,8 @@ def check_continuation_options(family, p0, p1, *, name="p", ds=0.05, ds_max=0.2,
     range. ``p0`` and ``p1`` are finite, distinct, and ``family(p1)`` must build (a continuation toward
     ``mu = 0``, say, has no end to reach: the loop is undefined there); ``0 < ds_min <= ds`` and
     ``ds_min <= ds_max``; ``max_points >= 2`` (the start and one more point); ``steps >= 16``;
-    ``0 < fd_step <= 0.01``.
+    ``0 < fd_step <= 0.01``. A ``family`` that is not a function (the pair :func:`parameter_family`
+    returns, say) is a ``TypeError``.
 
     >>> check_continuation_options(None, 1.2, float("nan"))
     Traceback (most recent call last):
@@ -185,6 +186,9 @@ def check_continuation_options(family, p0, p1, *, name="p", ds=0.05, ds_max=0.2,
     p1 = check_finite(_END, p1)
     if p0 == p1:
         raise ValueError(f"{_END} must differ from the start value {name} = {p0:g}")
+    if family is not None and not callable(family):
+        raise TypeError(f"family must be a function p -> (loop, controller), e.g. the first item of "
+                        f"parameter_family(loop, controller, name), got {type(family).__name__}")
     if family is not None:
         try:
             family(p1)

@@ -210,10 +210,20 @@ def settled_state(loop: Loop, controller, disturbance: Disturbance, steps: int, 
 
 
 def lock_period(section: np.ndarray, max_q: int = 64, tail: int = 128) -> int | None:
-    """Smallest q with the last ``tail`` section points repeating after q to ``LOCK_RTOL``, else None."""
+    """Smallest q with the last ``tail`` section points repeating after q to ``LOCK_RTOL``, else None.
+
+    A short section (fewer than ``tail + max_q`` points) tries periods up to half its length, each on
+    at least as many points as the period.
+
+    >>> lock_period(np.array([[1.0, 0], [2.0, 0]] * 10))
+    2
+    """
     S = np.asarray(section)[:, :-1]
-    if S.shape[0] < tail + max_q:
-        tail = max(S.shape[0] - max_q, 8)
+    n = S.shape[0]
+    max_q = min(max_q, n // 2)
+    if max_q < 1:
+        return None
+    tail = min(tail, n - max_q)
     S = S[-(tail + max_q):]
     scale = max(float(np.max(np.abs(S))), 1e-300)
     for q in range(1, max_q + 1):

@@ -171,3 +171,11 @@ def test_valid_options_come_back_as_numbers():
                                      steps=np.int32(64))
     assert got == (1.2, 3.0, 1.0, 0.2, 1e-4, 5, 64, 1e-5)
     assert [type(x) for x in got] == [float, float, float, float, float, int, int, float]
+
+
+def test_a_family_that_is_not_a_function_is_named():
+    """parameter_family returns (family, value): passing the pair gave "'tuple' object is not callable"
+    from inside the continuation."""
+    pair = parameter_family(Loop.second_order_actuator(0.1), FirstOrderSMC(1.0, hysteresis=0.01), "hysteresis")
+    with pytest.raises(TypeError, match="family must be a function p -> \\(loop, controller\\)"):
+        continuation(pair, 0.01, 0.02)

@@ -56,3 +56,18 @@ def test_zero_one_test_tells_chaos_from_periodicity():
     assert abs(zero_one_test(_logistic(3.5))) < 0.1   # period 4
     assert abs(zero_one_test(_logistic(3.83))) < 0.1  # period 3 window
     assert zero_one_test(np.full(200, 0.7)) == 0.0
+
+
+def test_a_short_section_gets_a_lock_period_or_none():
+    """A section shorter than the default search (tail 128 + 64 periods): periods up to half its
+    length, each tried on at least as many points (a run of 40 iterations ended in numpy's zero-size
+    reduction error here)."""
+    from chatter_gym.orbits._forced import lock_period
+
+    assert lock_period(np.array([[1.0, 0.0], [2.0, 0.0], [3.0, 0.0]] * 10)) == 3
+    assert lock_period(np.random.default_rng(0).random((40, 3))) is None
+    assert lock_period(np.zeros((1, 3))) is None and lock_period(np.zeros((0, 3))) is None
+    r = forced_dynamics(Loop.second_order_actuator(0.01), SuperTwisting(5.0, 5.0), Disturbance(0.5, 5.0),
+                        iterations=40, transient_periods=20, blocks=4)
+    assert r.verdict in ("periodic (locked; period not resolved yet)", "quasi-periodic", "chaotic", "undecided") \
+        or r.verdict.startswith("periodic (locked, period")
