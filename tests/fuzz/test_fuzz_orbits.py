@@ -5,6 +5,7 @@ another exception or a hang (the guess from a simulation that switched at the st
 
 import math
 
+import pytest
 from fuzz_strategies import FUZZ
 from hypothesis import given
 from hypothesis import strategies as st
@@ -25,6 +26,21 @@ def _controller(kind, a, b):
 def _loop(a1, a0, mu, actuator_order):
     actuator = (mu, 1.0) if actuator_order == 1 else (mu * mu, 2.0 * mu, 1.0)
     return Loop.from_coefficients((1.0,), (1.0, a1, a0), (1.0,), actuator)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def compiled():
+    """Every path the examples take, compiled once before the 30 s guard times them (from an empty
+    cache the compiled orbits alone take ~48 s: docs/simulation.md, "Compilation")."""
+    for order in (1, 2):  # 3- and 4-state loops: the kernel's scalar and generic paths
+        for ctrl in (SuperTwisting(1.0, 1.0), PowerFractional(1.0, 1.0 / 3.0), FirstOrderSMC(1.0)):
+            for method in ("compiled", "shooting", "exact"):
+                try:
+                    orbit(_loop(1.0, 1.0, 0.05, order), ctrl, method=method, rtol=1e-4)
+                except (NewtonFailed, ValueError):
+                    pass
+    forced_dynamics(Loop.second_order_actuator(0.05), SuperTwisting(5.0, 5.0), Disturbance(0.5, 5.0), iterations=4,
+                    transient_periods=1, blocks=2)
 
 
 @FUZZ
