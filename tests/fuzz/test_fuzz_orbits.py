@@ -23,22 +23,25 @@ def _controller(kind, a, b):
             "hysteresis": lambda: FirstOrderSMC(a, hysteresis=1e-2 * min(a, b))}[kind]()
 
 
-def _loop(a1, a0, mu, actuator_order):
-    actuator = (mu, 1.0) if actuator_order == 1 else (mu * mu, 2.0 * mu, 1.0)
-    return Loop.from_coefficients((1.0,), (1.0, a1, a0), (1.0,), actuator)
+def _loop(a1, a0, mu):
+    """1/(s^2 + a1 s + a0) under 1/(mu s + 1): a 3-state loop, whose kernel path the rest of the suite
+    compiles too (4-state orbits: tests/orbits)."""
+    return Loop.from_coefficients((1.0,), (1.0, a1, a0), (1.0,), (mu, 1.0))
 
 
 @pytest.fixture(scope="module", autouse=True)
 def compiled():
     """Every path the examples take, compiled once before the 30 s guard times them (from an empty
-    cache the compiled orbits alone take ~48 s: docs/simulation.md, "Compilation")."""
-    for order in (1, 2):  # 3- and 4-state loops: the kernel's scalar and generic paths
-        for ctrl in (SuperTwisting(1.0, 1.0), PowerFractional(1.0, 1.0 / 3.0), FirstOrderSMC(1.0)):
-            for method in ("compiled", "shooting", "exact"):
-                try:
-                    orbit(_loop(1.0, 1.0, 0.05, order), ctrl, method=method, rtol=1e-4)
-                except (NewtonFailed, ValueError):
-                    pass
+    cache the compiled orbits alone take ~48 s: docs/simulation.md, "Compilation"; the suite's orbit
+    tests reuse what this compiles)."""
+    for ctrl, methods in ((SuperTwisting(1.0, 1.0), ("compiled", "shooting")),
+                          (PowerFractional(1.0, 1.0 / 3.0), ("compiled", "shooting")),
+                          (FirstOrderSMC(1.0), ("compiled", "shooting", "exact"))):
+        for method in methods:
+            try:
+                orbit(_loop(1.0, 1.0, 0.05), ctrl, method=method, rtol=1e-4)
+            except (NewtonFailed, ValueError):
+                pass
     forced_dynamics(Loop.second_order_actuator(0.05), SuperTwisting(5.0, 5.0), Disturbance(0.5, 5.0), iterations=4,
                     transient_periods=1, blocks=2)
 
@@ -46,11 +49,11 @@ def compiled():
 @FUZZ
 @given(kind=st.sampled_from(["sta", "fosmc", "pfsm", "hysteresis"]), a=GAIN, b=GAIN,
        method=st.sampled_from(["compiled", "shooting", "exact"]), a1=st.floats(0.05, 5.0), a0=st.floats(0.05, 5.0),
-       mu=st.floats(1e-3, 1.0), actuator_order=st.sampled_from([1, 2]), rtol=st.sampled_from([1e-4, 1e-6]))
-def test_orbit_answers_or_refuses(kind, a, b, method, a1, a0, mu, actuator_order, rtol, no_hang):
+       mu=st.floats(1e-3, 1.0), rtol=st.sampled_from([1e-4, 1e-6]))
+def test_orbit_answers_or_refuses(kind, a, b, method, a1, a0, mu, rtol, no_hang):
     no_hang()
     try:
-        o = orbit(_loop(a1, a0, mu, actuator_order), _controller(kind, a, b), method=method, rtol=rtol)
+        o = orbit(_loop(a1, a0, mu), _controller(kind, a, b), method=method, rtol=rtol)
     except (NewtonFailed, ValueError) as e:
         assert str(e)
         return
