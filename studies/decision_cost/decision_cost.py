@@ -86,7 +86,6 @@ def run(setting: tuple[int, int, int, int], conditions: int, decisions: int, kwa
             if term:  # a diverged loop ends the episode: the rest of its row is that decision's
                 for key in out:
                     out[key][k, j:] = out[key][k, j]
-                out["reward"][k, j:], out["diverged"][k, j:] = r, info["diverged"]
                 break
     return out
 

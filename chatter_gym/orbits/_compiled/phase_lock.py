@@ -159,7 +159,7 @@ def _measure(loop, bound, n, y, N, lock, met_out, sec, work):
     marker level is 0): its time after the mirror point and state into sec (1 + d,). Returns a status:
     SWITCHES if the period holds other switches than the two the lock accounts for (their places in
     their steps would drift from level to level, and the series would not hold)."""
-    X, modes, marks, met, rec, count, _ = work
+    X, modes, marks, met, rec, count, generic = work
     d = y.shape[0] - 1
     T = y[d]
     h = 0.5 * T / N
@@ -177,7 +177,8 @@ def _measure(loop, bound, n, y, N, lock, met_out, sec, work):
     if met[M_NEV] != 3:  # up at 1.25 steps, down half a period on, up at 2N + 1.25: nothing else
         return SWITCHES
     # the first marker: the last one less the periods between (compiled._metrics)
-    tt, ss, c = section_runs(loop, bound, n, ys, ONE, N, met[M_TLAST] - (met[M_NUP] - 1) * T, work[6])
+    tt, ss, c = section_runs(loop, bound, n, ys, ONE, N, met[M_TLAST] - (met[M_NUP] - 1) * T,
+                             generic)
     count[0] += c
     tt += K * h
     g = np.zeros(3)
