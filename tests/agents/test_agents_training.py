@@ -1,5 +1,7 @@
 """PPO training end to end with a tiny network: save, load, evaluate, reproduce, resume, CLI."""
 
+import shlex
+
 import numpy as np
 import pytest
 import torch
@@ -82,14 +84,16 @@ def test_cli_train(tmp_path, capsys):
     from chatter_gym.cli import main
 
     out = tmp_path / "cli"
-    rc = main(["train", "--preset", "tiny", "--timesteps", "64", "--n-envs", "2", "--seed", "1", "--out", str(out),
-               "--no-progress", "--eval-freq", "0", "--hyperparams", "n_steps:32", "batch_size:32",
-               "learning_rate:1e-3", "checkpoint_freq:0", "--env-kwargs", "w_power:0.5"])
+    argv = ["train", "--preset", "tiny", "--timesteps", "64", "--n-envs", "2", "--seed", "1", "--out", str(out),
+            "--no-progress", "--eval-freq", "0", "--hyperparams", "n_steps:32", "batch_size:32",
+            "learning_rate:1e-3", "checkpoint_freq:0", "--env-kwargs", "w_power:0.5"]
+    rc = main(argv)
     assert rc == 0 and (out / "model.zip").exists()
     cfg = load_config(out)
     assert cfg["learning_rate"] == pytest.approx(1e-3) and cfg["env_kwargs"]["w_power"] == 0.5
     assert cfg["env_kwargs"]["controller"] == "hybrid"  # the file's env kwargs survive the override
-    assert (out / "command.txt").read_text().startswith("chatter-gym ")
+    # main()'s own arguments, not the process's (pytest's, or an xdist worker's): was sys.argv[1:]
+    assert (out / "command.txt").read_text() == shlex.join(["chatter-gym", *argv]) + "\n"
     assert main(["train", "--preset", "tiny", "--out", str(out), "--hyperparams", "bad"]) == 2
     assert "key:value" in capsys.readouterr().err
 
