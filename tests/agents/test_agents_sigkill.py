@@ -62,7 +62,22 @@ def _assert_not_mixed(out: Path) -> None:
         assert saved_timesteps(out / "model.zip") >= cfg["timesteps"]
 
 
+def _compile_first(tmp_path: Path) -> None:
+    """One short run of the same recipe, checkpoints and evaluation included, to its end: it leaves
+    every kernel path the children take in numba's disk cache. From an empty cache a child otherwise
+    compiles the evaluation's path after its first checkpoints, and the kill lands inside that
+    compile, again in every attempt (234 s for this test in a cold run, 19 s warm). Forked like the
+    children: this process must not run the training itself, since a fork after torch's threads
+    started can deadlock the child."""
+    warm = ["train", *TRAIN, "--timesteps", "256", "--out", str(tmp_path / "warm")]
+    proc = multiprocessing.get_context("fork").Process(target=_child, args=(warm,))
+    proc.start()
+    proc.join(timeout=600)
+    assert proc.exitcode == 0
+
+
 def test_sigkill_at_random_moments_then_resume_and_compare(tmp_path):
+    _compile_first(tmp_path)
     out = tmp_path / "run"
     rng = random.Random(20261215)
     kills = 0
