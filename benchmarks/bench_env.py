@@ -11,7 +11,8 @@ default resolution against a fine one.
 
 ``--python-layer`` times the env's Python around the kernel: a reset of k of 16 sub-envs
 (:meth:`ChatteringCore.begin_reset`, no kernel call) and the SB3 adapter's infos of one step
-(``_split``) beside a copy of the same data.
+(``_split``) beside a copy of the same data and beside the same dicts built from Python rows (the
+floor of any eager ``_split``).
 
 ``--breakdown`` runs the recipe's training env (SB3 adapter and ``VecMonitor`` included) under
 random actions with a timer around each part (the kernel call, the metrics' post-processing, the
@@ -151,6 +152,9 @@ def python_layer() -> None:
     print(f"  {'_split (dict of arrays -> list of dicts)':<42}{_cpu_us(lambda: _split(info, 16), 2000):9.1f}")
     print(f"  {'copy of the arrays ({k: v.copy()})':<42}{_cpu_us(lambda: {k: v.copy() for k, v in info.items()}, 2000):9.1f}")
     print(f"  {'copy of the list of dicts':<42}{_cpu_us(lambda: [dict(d) for d in infos], 2000):9.1f}")
+    # the floor of any eager _split: the same dicts built from rows already in Python (no numpy at all)
+    keys, rows = list(infos[0]), [list(d.values()) for d in infos]
+    print(f"  {'the same dicts from Python rows (zip)':<42}{_cpu_us(lambda: [dict(zip(keys, r)) for r in rows], 2000):9.1f}")
 
 
 class _PartTimer:
