@@ -144,7 +144,7 @@ def clear_stale(package_dir: Path = PACKAGE_DIR) -> int:
 
 #: CPU seconds of the first compile of each compiled part, measured from an empty cache on an idle core
 #: (``benchmarks/bench_cold_start.py``): the simulator (env steps, ``simulate``) and the orbits' own code.
-COMPILE_SECONDS = {"chatter_gym.orbits": 75, "chatter_gym": 15}
+COMPILE_SECONDS = {"chatter_gym.orbits": 48, "chatter_gym": 15}
 _announced: set = set()
 
 

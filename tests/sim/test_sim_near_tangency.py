@@ -46,8 +46,8 @@ def test_the_grazing_decision_is_no_garbage(reference, record_every):
     assert amp == pytest.approx(reference[0], rel=0.03)  # 0: +0.4 %, 1: +2.1 % (dt's own error here)
 
 
-@pytest.mark.xfail(strict=True, reason="known, open: the located first zero of the graze lies on the old mode's "
-                   "side by a rounding, and the next sub-step takes that as an event at tau = 0 (zero-length "
-                   "events, each flip to +1 an up marker): 328.8 rad/s for 229.3 (docs/simulation.md, known limit)")
 def test_the_grazing_decision_counts_no_zero_length_periods(reference):
+    # the located first zero of the graze lies on the old mode's side (Newton's last residual), and the next
+    # sub-step takes that as an event at tau = 0: with each flip to +1 an up marker that was 328.8 rad/s for
+    # 229.3; a zero-length event now cancels the event before it, markers included (228.6)
     assert _decision(record_every=0)[1] == pytest.approx(reference[1], rel=0.03)

@@ -163,6 +163,12 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
     t_target = t0 + kt * h
     ta = t0 + k * h
     nev = 0
+    # whether the last event stands (counted) and entered +1 (marked), and what its marker changed: undone if
+    # the next event is zero-length (see below)
+    counted, marked = False, False
+    mk_tmark, mk_tprev, mk_nup, mk_aq, mk_ah, mk_acc = tmark, tprev, nup, aq, ah, acc
+    mk_met = (0.0, 0.0, 0.0, 0.0, 0.0)
+    mk_acc_rows = (0.0, 0.0, 0.0)
     while True:
         H = t_target - ta
         if H <= 0.0:
@@ -219,11 +225,27 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
             _track_extrema(met, sig, dsig, sc, dc, tau)
         _copy_row(W, R_ZC, R_Z)
         new_mode = _next_mode(mode, sc, P, n)
-        if new_mode == 1:  # the period marker
-            tmark, tprev, nup, aq, ah, acc = _on_up_marker(W, met, n, te, tmeas, tmark, tprev, nup, aq, ar, ah,
-                                                           harmonic)
+        # a zero at the start of a sub-step that starts on the old side of the event function, just after an
+        # event that stands: the mode before that event returns with no time in between, so neither was a
+        # crossing (after a cancelled pair, at sigma = 0.0 exactly, the next zero-length event stands again)
+        if zero_event and counted and tau == 0.0 and ga <= 0.0:
+            met[M_NEV] -= 1.0
+            if marked:  # the cancelled event's period marker is undone
+                tmark, tprev, nup, aq, ah, acc = mk_tmark, mk_tprev, mk_nup, mk_aq, mk_ah, mk_acc
+                met[M_HSUM], met[M_HCNT], met[M_TFIRST], met[M_TLAST], met[M_Q] = mk_met
+                W[R_Z, n + E_S], W[R_Z, n + E_C], W[R_Z, n + E_Q] = mk_acc_rows
+            counted, marked = False, False
+        else:
+            marked = new_mode == 1
+            if marked:  # the period marker (what it changes kept, for a zero-length event next)
+                mk_tmark, mk_tprev, mk_nup, mk_aq, mk_ah, mk_acc = tmark, tprev, nup, aq, ah, acc
+                mk_met = (met[M_HSUM], met[M_HCNT], met[M_TFIRST], met[M_TLAST], met[M_Q])
+                mk_acc_rows = (W[R_Z, n + E_S], W[R_Z, n + E_C], W[R_Z, n + E_Q])
+                tmark, tprev, nup, aq, ah, acc = _on_up_marker(W, met, n, te, tmeas, tmark, tprev, nup, aq, ar, ah,
+                                                               harmonic)
+            met[M_NEV] += 1.0
+            counted = True
         mode = new_mode
-        met[M_NEV] += 1.0
         nev += 1
         ta = te
         sig, dsig = _rhs_at(W, R_Z, R_FA, P, n, ta, _disturbance(P, n, ta), mode, acc, tmark, tprev, -1.0)

@@ -138,6 +138,10 @@ def _careful_step3(W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, 
     t_target = t0 + kt * h
     ta = t0 + k * h
     nev = 0
+    counted, marked = False, False  # see _careful_step
+    mk_tmark, mk_tprev, mk_nup, mk_aq, mk_ah, mk_acc = tmark, tprev, nup, aq, ah, acc
+    mk_met = (0.0, 0.0, 0.0, 0.0, 0.0)
+    mk_acc_rows = (0.0, 0.0, 0.0)
     while True:
         H = t_target - ta
         if H <= 0.0:
@@ -192,11 +196,24 @@ def _careful_step3(W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, 
             _track_extrema(met, sig, dsig, sc, dc, tau)
         z = zc
         new_mode = next_mode(mode, sc, eps)
-        if new_mode == 1:  # the period marker
-            z, tmark, tprev, nup, aq, ah, acc = _on_up_marker3(z, met, te, tmeas, tmark, tprev, nup, aq, ar, ah,
-                                                               harmonic)
+        if zero_event and counted and tau == 0.0 and ga <= 0.0:  # a zero-length event: see _careful_step
+            met[M_NEV] -= 1.0
+            if marked:
+                tmark, tprev, nup, aq, ah, acc = mk_tmark, mk_tprev, mk_nup, mk_aq, mk_ah, mk_acc
+                met[M_HSUM], met[M_HCNT], met[M_TFIRST], met[M_TLAST], met[M_Q] = mk_met
+                z = (z[0], z[1], z[2], z[3], mk_acc_rows[2], z[5], mk_acc_rows[0], mk_acc_rows[1])
+            counted, marked = False, False
+        else:
+            marked = new_mode == 1
+            if marked:  # the period marker
+                mk_tmark, mk_tprev, mk_nup, mk_aq, mk_ah, mk_acc = tmark, tprev, nup, aq, ah, acc
+                mk_met = (met[M_HSUM], met[M_HCNT], met[M_TFIRST], met[M_TLAST], met[M_Q])
+                mk_acc_rows = (z[6], z[7], z[4])
+                z, tmark, tprev, nup, aq, ah, acc = _on_up_marker3(z, met, te, tmeas, tmark, tprev, nup, aq, ar, ah,
+                                                                   harmonic)
+            met[M_NEV] += 1.0
+            counted = True
         mode = new_mode
-        met[M_NEV] += 1.0
         nev += 1
         ta = te
         f, sig, dsig = _rhs3(z, ta, _dist3(dist, ta), mode, acc, tmark, tprev, -1.0, cf)
