@@ -1,7 +1,8 @@
 """Regression: a super-twisting decision of the drift path whose sigma grazes 0 (two zeros ~1e-4 s
 apart at |sigma| ~ 1e-9, between grid points) returned garbage (sup|sigma| 45 for 2.7e-5, 2.3e5 rad/s)
-when its grid steps were merged (record_every = 0, the env's call); see docs/simulation.md, "Real
-sliding and Zeno steps" (its known limit)."""
+when its grid steps were merged (record_every = 0, the env's call); and its located first zero, left on
+the old mode's side, made zero-length events that counted as periods; see docs/simulation.md, "Real
+sliding and Zeno steps"."""
 
 import pytest
 
