@@ -30,7 +30,9 @@ def test_sta_at_the_env_step_is_accurate_to_1e3():
 @pytest.mark.parametrize("name", list(CONTROLLERS))
 def test_frequency_at_the_env_step_is_accurate_to_1e3(name, alpha):
     """At 32 steps per period the frequency is within 1e-3 of the 8192-step run's (the table: 3.2e-6 to
-    2.8e-4). At 16 the disturbed PFSM's is 37 % off (spurious events in merged steps: the README)."""
+    2.8e-4); at 16 within 2e-2 (the table: 1.2e-5 to 1.6e-2; the disturbed PFSM's was 37 % off, zero-length
+    events counted as switches: the README)."""
     ctrl = CONTROLLERS[name]
     ref = run_case(ctrl, alpha, REFERENCE_STEPS)[2]
     assert abs(run_case(ctrl, alpha, 32)[2] - ref) / ref < 1e-3
+    assert abs(run_case(ctrl, alpha, 16)[2] - ref) / ref < 2e-2
