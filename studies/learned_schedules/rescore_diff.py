@@ -96,7 +96,12 @@ def main(argv=None) -> int:
             print(f"  largest cell difference, {who}: {d:.4f} ({where})")
         print(f"  verdicts flipped (learned >= rule - {TOLERANCE:g}): "
               + ", ".join(f"{r} {n}" for r, n in verdict_flips(pairs).items()))
-        for k, (a, b) in summary_differences([q for q, _ in old], [q for q, _ in new]).items():
+        try:
+            summary = summary_differences([q for q, _ in old], [q for q, _ in new])
+        except ValueError as e:  # a probe's reports hold only the verdicts' references, not the HB designs
+            print(f"  no summary: {e}")
+            continue
+        for k, (a, b) in summary.items():
             print(f"  {k:34s} {a:+.3f} -> {b:+.3f} ({b - a:+.3f})")
     return 0
 

@@ -38,6 +38,21 @@ def test_a_rescore_is_compared_cell_by_cell_and_by_summary(tmp_path, capsys):
     assert "verdicts flipped" in capsys.readouterr().out
 
 
+def test_reports_without_the_hb_designs_are_compared_by_cell_alone(tmp_path, capsys):
+    # a ulp probe's reports (paired_*_ulp_*) hold the learned schedule and the verdicts' references only
+    old, new = tmp_path / "old", tmp_path / "new"
+    for root, r in ((old, 0.5), (new, 0.52)):
+        for seed in (0, 1):
+            p = _write(root, seed, [1.0], [r])
+            d = json.loads(p.read_text())
+            for c in d["conditions"]:
+                del c["policies"]["sta_hb_amplitude"], c["policies"]["sta_hb_power"]
+            p.write_text(json.dumps(d))
+    assert main([str(old), str(new), "--setting", "A"]) == 0
+    out = capsys.readouterr().out
+    assert "largest cell difference, baselines: 0.0200" in out and "no summary: " in out and "sta_hb_amplitude" in out
+
+
 def test_other_seeds_are_refused(tmp_path):
     old, new = tmp_path / "old", tmp_path / "new"
     _write(old, 0, [1.0], [0.5])
