@@ -18,6 +18,7 @@ import difflib
 import importlib
 import importlib.util
 import re
+import shlex
 import sys
 from collections.abc import Collection
 from dataclasses import dataclass
@@ -162,7 +163,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.command not in parser.built:  # argparse chose another word than _command_word: build them all
         parser = build_parser()
         args, rest = parser.parse_known_args(argv)
-    args.argv = argv  # the command line a run records (command.txt): main()'s own, not the process's
+    # the command line a run records (command.txt): main()'s own arguments, not the process's
+    args.command_line = shlex.join(["chatter-gym", *argv])
     if getattr(args.func, "needs_extra", False):
         return args.func(args)
     if rest:  # the subcommand's parser: its usage, and its options for "did you mean"

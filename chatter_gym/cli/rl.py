@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shlex
 import sys
 from collections.abc import Mapping
 from pathlib import Path
@@ -93,7 +92,7 @@ def _run_train(args) -> int:
                        n_envs=kw["n_envs"], env_kwargs=kw["env_kwargs"], hyperparams=kw["hyperparams"],
                        eval_freq=kw["eval_freq"])
 
-    command = shlex.join(["chatter-gym", *args.argv])
+    command = args.command_line
     if args.seeds is None:
         path = train(**kw, command=command)
         print(f"saved {path}", file=sys.stderr)
@@ -248,7 +247,7 @@ def _run_demo(args) -> int:
     seed = 0 if args.seed is None else args.seed  # training's seed; the comparison's is the scoring's (0: legacy)
     print(f"[demo] training PPO, preset {args.preset!r}, seed {seed} -> {out}", file=sys.stderr)
     train(preset=args.preset, seed=seed, out_dir=out, progress_bar=not args.json,
-          command=shlex.join(["chatter-gym", *args.argv]))
+          command=args.command_line)
     print("[demo] comparing with the baselines on held-out conditions", file=sys.stderr)
     _print_report(_compare(args, out, None), args.json)
     return 0

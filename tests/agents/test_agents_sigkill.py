@@ -66,7 +66,7 @@ def _compile_first(tmp_path: Path) -> None:
     """One short run of the same recipe, checkpoints and evaluation included, to its end: it leaves
     every kernel path the children take in numba's disk cache. From an empty cache a child otherwise
     compiles the evaluation's path after its first checkpoints, and the kill lands inside that
-    compile, again in every attempt (234 s for this test in a cold run, 19 s warm). Forked like the
+    compile, again in every attempt (223 s for this test from an empty cache, 19 s warm). Forked like the
     children: this process must not run the training itself, since a fork after torch's threads
     started can deadlock the child."""
     warm = ["train", *TRAIN, "--timesteps", "256", "--out", str(tmp_path / "warm")]
