@@ -14,6 +14,7 @@ canonical form (``scipy.signal.tf2ss``) and the whole balanced by a diagonal sim
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,9 +67,14 @@ class Realization:
 
 
 def _ss(tf):
-    fast = _canonical(tf.num, tf.den)
-    if fast is not None:
-        return fast
+    """(A, B, C, D) of ``tf`` in controllable canonical form, as :func:`_canonical` (arrays)."""
+    rows = _canonical_rows(tf.num, tf.den)
+    if rows is not None:
+        a0, B, C, D = rows
+        A = np.zeros((len(B), len(B)))
+        A[0] = a0
+        A[np.arange(1, len(B)), np.arange(len(B) - 1)] = 1.0
+        return A, np.array(B), np.array(C), D
     from scipy import signal  # only here, for the rare loop _canonical does not cover: a costly import
 
     A, B, C, D = signal.tf2ss(np.asarray(tf.num), np.asarray(tf.den))
@@ -80,22 +86,34 @@ def _canonical(num, den):
     """``scipy.signal.tf2ss`` of a SISO function of order >= 1, the same operations on the same
     numbers (so the same bits; tested), without its generic checks: every env reset realises a
     loop. ``None`` where scipy would trim a tiny leading numerator coefficient (with a warning)."""
-    num = np.asarray(num, dtype=float)
-    den = np.asarray(den, dtype=float)
-    K, M = den.size, num.size
-    if K < 2 or M > K or den[0] == 0.0:
+    rows = _canonical_rows(num, den)
+    if rows is None:
         return None
-    num, den = num / den[0], den / den[0]  # scipy.signal.normalize
+    a0, B, C, D = rows
+    n = len(B)
+    A = np.zeros((n, n))
+    A[0] = a0
+    A[np.arange(1, n), np.arange(n - 1)] = 1.0
+    return A, np.array(B), np.array(C), D
+
+
+def _canonical_rows(num, den):
+    """:func:`_canonical` on Python floats (each operation the one numpy does element by element, so
+    the same bits): (the first row of A, B, C, D), or None. The companion form's other rows are the
+    shift (ones below the diagonal). On tiny arrays numpy's per-call cost, not the arithmetic, is the
+    time of a realisation, which every env reset and every orbit pays."""
+    K, M = len(den), len(num)
+    if K < 2 or M > K or float(den[0]) == 0.0:
+        return None
+    d0 = float(den[0])
+    num = [float(c) / d0 for c in num]  # scipy.signal.normalize
+    den = [float(c) / d0 for c in den]
     if abs(num[0]) <= 1e-14:
         return None
-    padded = np.zeros(K)
-    padded[K - M:] = num
-    A = np.zeros((K - 1, K - 1))
-    A[0] = -den[1:]
-    A[np.arange(1, K - 1), np.arange(K - 2)] = 1.0
-    B = np.zeros(K - 1)
-    B[0] = 1.0
-    return A, B, padded[1:] - padded[0] * den[1:], float(padded[0])
+    padded = [0.0] * (K - M) + num
+    p0 = padded[0]
+    B = [1.0] + [0.0] * (K - 2)
+    return [-c for c in den[1:]], B, [padded[k] - p0 * den[k] for k in range(1, K)], p0
 
 
 _GEBAL = linalg.get_lapack_funcs("gebal", (np.zeros((1, 1)),))
@@ -104,17 +122,63 @@ _GEBAL = linalg.get_lapack_funcs("gebal", (np.zeros((1, 1)),))
 def _balancing(A: np.ndarray) -> np.ndarray:
     """The scaling of ``linalg.matrix_balance(A, permute=False, separate=True)``: its LAPACK call
     (xGEBAL, powers of 2) without the wrapper."""
-    if not np.all(np.isfinite(A)):
+    scale = _gebal_scale(A) if np.all(np.isfinite(A)) else None
+    if scale is None:
         return linalg.matrix_balance(A, permute=False, separate=True)[1][0]  # raises its message
+    return np.array(scale)
+
+
+def _gebal_scale(A: np.ndarray):
+    """xGEBAL's scaling of a finite ``A`` as a list (ones outside its lo..hi), or None if LAPACK refused it."""
     _, lo, hi, ps, info = _GEBAL(A, scale=1, permute=0, overwrite_a=0)
     if info < 0:
-        return linalg.matrix_balance(A, permute=False, separate=True)[1][0]
-    scale = np.ones_like(ps, dtype=float)
-    scale[lo:hi + 1] = ps[lo:hi + 1]
-    return scale
+        return None
+    ps = ps.tolist()
+    return [float(ps[i]) if lo <= i <= hi else 1.0 for i in range(len(ps))]
 
 
 def realize(loop: Loop) -> Realization:
+    """The balanced realisation of ``loop`` (see the module docstring)."""
+    act, plant = _canonical_rows(loop.actuator.num, loop.actuator.den), _canonical_rows(loop.plant.num, loop.plant.den)
+    if act is None or plant is None:  # a static actuator, or a leading coefficient scipy trims
+        return _realize_arrays(loop)
+    aa, Ba, Ca, Da = act
+    ap, Bp, Cp, _ = plant
+    na, np_ = len(Ba), len(Bp)
+    n = na + np_
+    # the rows of A, Bu, Bf, C, Cu as _realize_arrays assembles them (np.outer's products, zeros elsewhere)
+    A = [[0.0] * n for _ in range(n)]
+    A[0][:na] = aa
+    for i in range(1, na):
+        A[i][i - 1] = 1.0
+    for i in range(np_):
+        A[na + i][:na] = [Bp[i] * c for c in Ca]
+    A[na][na:] = ap
+    for i in range(1, np_):
+        A[na + i][na + i - 1] = 1.0
+    Bu = Ba + [b * Da for b in Bp]
+    Bf = [0.0] * na + Bp
+    C = [0.0] * na + Cp
+    Cu = Ca + [0.0] * np_
+    if not all(math.isfinite(x) for row in A for x in row):
+        return _realize_arrays(loop)  # matrix_balance's own error
+    scale = _gebal_scale(np.array(A))
+    if scale is None:
+        return _realize_arrays(loop)
+    inv = [1.0 / s for s in scale]
+    # Ti @ A @ T etc. with T = diag(scale): each entry's one nonzero product, in matmul's order; a zero
+    # entry is +0.0, as matmul's sum of zeros gives (x + 0.0 maps -0.0 to +0.0 and nothing else)
+    Ab = np.array([[inv[i] * A[i][j] * scale[j] + 0.0 for j in range(n)] for i in range(n)])
+    return Realization(Ab, np.array([inv[i] * Bu[i] + 0.0 for i in range(n)]),
+                       np.array([inv[i] * Bf[i] + 0.0 for i in range(n)]),
+                       np.array([C[j] * scale[j] + 0.0 for j in range(n)]),
+                       np.array([Cu[j] * scale[j] + 0.0 for j in range(n)]), Da, na, np_,
+                       np.array([[scale[i] if i == j else 0.0 for j in range(n)] for i in range(n)]))
+
+
+def _realize_arrays(loop: Loop) -> Realization:
+    """:func:`realize` with numpy arrays throughout, for any loop (also a static actuator, or a
+    function whose tiny leading coefficient scipy trims): the reference the fast path is tested against."""
     Aa, Ba, Ca, Da = _ss(loop.actuator)
     Ap, Bp, Cp, Dp = _ss(loop.plant)
     na = Ba.size if loop.actuator.order > 0 else 0

@@ -74,3 +74,32 @@ def test_realize_of_the_paper_loop_is_unchanged():
     assert r.Bu.tolist() == [0.125, 0.0, 0.0] and r.Bf.tolist() == [0.0, 0.0, 1.0] and r.C.tolist() == [0.0, 0.0, 1.0]
     assert r.Cu.tolist() == [0.0, 206.55694361821668, 0.0] and r.Du == 0.0
     assert np.diag(r.T).tolist() == [8.0, 0.03125, 1.0] and not np.signbit(r.Bu).any()
+
+
+def test_realize_is_the_array_route_bit_for_bit():
+    """realize's Python-float route (every env reset and orbit pays a realisation) against the numpy
+    route it replaced (_realize_arrays: np.outer, matmuls by the diagonal scaling), signed zeros
+    included, on random loops of the functions above; a static actuator takes the array route."""
+    rng = np.random.default_rng(5)
+    tfs = list(_random_tfs(seed=0))
+    tested = 0
+    for _ in range(1500):
+        pn, pd = tfs[rng.integers(len(tfs))]
+        an, ad = tfs[rng.integers(len(tfs))]
+        pn = pn[len(pn) - len(pd) + 1:] if len(pn) >= len(pd) else pn  # a strictly proper plant
+        if not pn:
+            continue
+        try:
+            loop = Loop.from_coefficients(pn, pd, an, ad)
+        except ValueError:  # e.g. a plant whose numerator is all zeros after the cut
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            got, ref = realization.realize(loop), realization._realize_arrays(loop)
+        for field in ("A", "Bu", "Bf", "C", "Cu", "T"):
+            assert _same(getattr(got, field), getattr(ref, field)), (field, pn, pd, an, ad)
+        assert (got.Du, got.n_actuator, got.n_plant) == (ref.Du, ref.n_actuator, ref.n_plant)
+        tested += 1
+    assert tested > 1000
+    static = Loop.from_coefficients((1.0,), (1.0, 2.0), (3.0,), (1.0,))
+    assert realization.realize(static).n_actuator == 0 and _same(realization.realize(static).A, [[-2.0]])
