@@ -10,7 +10,7 @@ from chatter_gym import Disturbance, FirstOrderSMC, Loop, PowerFractional, Super
 from chatter_gym.sim import LoopBatch
 from chatter_gym.sim import batch as batch_mod
 from chatter_gym.sim._kernel import layout
-from chatter_gym.sim._kernel.driver import run_batch_serial, run_batch_serial3, scalar_path
+from chatter_gym.sim._kernel.driver import run_batch_serial, scalar_path
 
 
 def _random_case(rng):
@@ -80,20 +80,23 @@ def test_scalar_path_equals_the_generic_one_bit_for_bit(seed, monkeypatch):
 
 @pytest.mark.parametrize("seed", range(2))
 def test_the_3_state_kernel_without_the_generic_paths_gives_the_generic_bits(seed, monkeypatch):
-    """run_batch_serial3 (what a batch of 3-state loops runs: the generic paths pruned at compile time)."""
-    ref = _run(seed, lambda args: run_batch_serial(*args, False), monkeypatch, three_states_only=True)
-    new = _run(seed, lambda args: run_batch_serial3(*args), monkeypatch, three_states_only=True)
+    """generic=None (what a batch of 3-state loops runs: the generic paths pruned at compile time)."""
+    ref = _run(seed, lambda args: run_batch_serial(*args[:-1], layout.TRUE, False), monkeypatch, three_states_only=True)
+    new = _run(seed, lambda args: run_batch_serial(*args), monkeypatch, three_states_only=True)
+    seen = []
+    _run(seed, lambda args: seen.append(args[-1]), monkeypatch, three_states_only=True)
+    assert seen == [None, None]  # the batch ran the pruned specialisation
     for a, b in zip(ref, new):
         assert np.array_equal(a, b, equal_nan=np.asarray(a).dtype.kind == "f")
 
 
 def test_a_batch_of_3_state_loops_runs_the_3_state_kernel(monkeypatch):
     used = []
-    monkeypatch.setattr(batch_mod, "run_kernel", lambda serial, pool, *a, **kw: used.append(serial.__name__))
+    monkeypatch.setattr(batch_mod, "run_kernel", lambda serial, pool, args, *a, **kw: used.append(args[-1]))
     loop4 = Loop.from_coefficients([1.0], [1.0, 1.0, 0.0], [1.0], [1e-4, 2e-2, 1.0])
     LoopBatch([Loop.second_order_actuator(0.01)] * 2, SuperTwisting(3.0, 2.0)).advance(0.01)
     LoopBatch([Loop.second_order_actuator(0.01), loop4], SuperTwisting(3.0, 2.0)).advance(0.01)
-    assert used == ["run_batch_serial3", "run_batch_serial"]
+    assert used == [None, layout.TRUE]  # generic: pruned for 3-state loops only
 
 
 def test_the_cases_switch_freeze_and_diverge(monkeypatch):

@@ -78,7 +78,7 @@ def advance(loop, bound, n, z, mode, dur, N, measure, harmonic, work, period=0.0
     modes[0] = mode
     marks[K_TMARK], marks[K_TPREV] = NO_MARK, period
     # ZERO, TRUE: the kernel's own overload of _run_one (not one for literals); generic: None for a
-    # 3-state loop, which compiles the kernel's scalar path alone (as run_batch_serial3)
+    # 3-state loop, which compiles the kernel's scalar path alone (as a batch of 3-state loops does)
     _run_one(X, modes, marks, loop, 0.0, dur / N, N, 0.0 if measure else np.inf, bound, rec, ZERO, met, n,
              harmonic, TRUE, generic)
     return met[M_DIVERGED] == 0.0

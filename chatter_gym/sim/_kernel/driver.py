@@ -217,7 +217,7 @@ def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every,
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bounds,
-              rec, rec_every, met, nx, harmonic, order, starts):
+              rec, rec_every, met, nx, harmonic, generic, order, starts):
     """Advance every loop of the batch in place, loops spread over the cores (see the module
     docstring): part ``p`` (one per thread) runs loops ``order[starts[p]:starts[p + 1]]`` one
     after the other, so the caller balances the parts (the loops' costs differ by 100x).
@@ -231,6 +231,9 @@ def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, 
     ``bounds (N, n+1)`` the divergence bound of each state component of each loop, laid out as a
     state row (loop i: its ``nx[i]`` states, then ``v``);
     ``harmonic``: accumulate the first harmonic (two trigonometric calls per stage) or not;
+    ``generic``: layout's TRUE, or None for a batch of 3-state loops only (every ``nx`` 3), which
+    numba compiles as a separate specialisation without the generic paths (the same per-loop code on
+    the scalar path, so the same bits; a shorter first compile);
     ``order (N,)`` int64 a permutation of the loops, ``starts (P+1,)`` int64 the parts' bounds in it.
     """
     for p in prange(starts.shape[0] - 1):
@@ -238,37 +241,17 @@ def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, 
             i = order[j]
             _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]),
                      t0[i], h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, TRUE,
-                     TRUE)
+                     generic)
 
 
 @njit(cache=True, error_model="numpy")
 def run_batch_serial(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bounds,
-                     rec, rec_every, met, nx, harmonic, scalar=True):
+                     rec, rec_every, met, nx, harmonic, generic, scalar=True):
     """:func:`run_batch` on one thread: same per-loop code, so bit-identical results, without the
-    thread-pool launch (which costs more than a small batch's work). ``scalar=False``: the generic
-    fast path and careful step for every loop (the reference the scalar ones are tested against)."""
+    thread-pool launch (which costs more than a small batch's work). ``scalar=False`` (with
+    ``generic`` TRUE): the generic fast path and careful step for every loop (the reference the
+    scalar ones are tested against)."""
     for i in range(X.shape[0]):
         _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]), t0[i],
-                 h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, bool(scalar), TRUE)
-
-
-@njit(cache=True, error_model="numpy", parallel=True)
-def run_batch3(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bounds,
-               rec, rec_every, met, nx, harmonic, order, starts):
-    """:func:`run_batch` for a batch of 3-state loops only (every ``nx`` is 3): the same per-loop
-    code on the scalar path, so the same bits, without the generic paths compiled."""
-    for p in prange(starts.shape[0] - 1):
-        for j in range(starts[p], starts[p + 1]):
-            i = order[j]
-            _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]),
-                     t0[i], h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, TRUE,
-                     None)
-
-
-@njit(cache=True, error_model="numpy")
-def run_batch_serial3(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bounds,
-                      rec, rec_every, met, nx, harmonic):
-    """:func:`run_batch_serial` for a batch of 3-state loops only (see :func:`run_batch3`)."""
-    for i in range(X.shape[0]):
-        _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]), t0[i],
-                 h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, TRUE, None)
+                 h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, bool(scalar),
+                 generic)
