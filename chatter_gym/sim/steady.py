@@ -329,7 +329,7 @@ def _run_converge(batch, ctx, force, clock):
     final: list[SimulationResult | None] = [None] * N
     why: list[str | None] = [None] * N
     spent = 2 * W / batch.dt  # steps so far (warm-up, first window)
-    count = np.zeros(N)
+    count = np.zeros(N, dtype=np.int64)  # windows taken, per loop
 
     def give_up(i: int, kind: str) -> None:
         grew = _grew(samples[i], float(prev["amplitude"][i]), max(abs(ctx["sigma0"][i]), first[i]))
@@ -351,7 +351,7 @@ def _run_converge(batch, ctx, force, clock):
         count += active
         cur = batch.advance(np.where(active, W, 0.0), record_every=rec)
         clock(float(W[active].sum()))
-        for i in np.flatnonzero(active & (count.astype(np.int64) & (count.astype(np.int64) - 1) == 0)):
+        for i in np.flatnonzero(active & ((count & (count - 1)) == 0)):  # windows 1, 2, 4, 8, ...
             samples[i].append(float(cur["amplitude"][i]))
         for i in np.flatnonzero(active):
             ok = _agree(prev, cur, i, ctx["tol"][i])

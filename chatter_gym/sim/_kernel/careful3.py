@@ -1,9 +1,9 @@
 r""":func:`~chatter_gym.sim._kernel.careful._careful_step` for 3-state loops (the paper-000 loop,
 002's first-order actuator) on scalars (:mod:`~chatter_gym.sim._kernel.stretch3`): the same
-control flow and floating-point operations, so the same numbers bit for bit, with the state rows in
-registers instead of the work rows of W (a super-twisting switch of the RL recipe: ~3.5 -> 2.6 us;
-what remains is the arithmetic of ~55 right-hand sides, see docs/env.md, "Throughput"). Only rows
-R_Z and R_FA of W are read and written, as the scalar fast path
+control flow and floating-point operations, so the same numbers bit for bit
+(``tests/sim/test_sim_scalar_path.py``), with the state rows in registers instead of the work rows
+of W (the cost of a switch: ``studies/kernel_convergence/switch_cost.py``). Only rows R_Z and R_FA
+of W are read and written, as the scalar fast path
 :func:`~chatter_gym.sim._kernel.fast._fast_steps3` does.
 """
 

@@ -38,9 +38,7 @@ def _dist3(dist, t):
 def _rhs3(z, t, F, mode, acc, tmark, tprev, qv, cf):
     """:func:`~chatter_gym.sim._kernel.field._rhs` of row z: returns (f, sigma, dsigma)."""
     d0, d1, d2, dv, sig, dsig = _field3(z[0], z[1], z[2], z[3], F, mode, qv, cf)
-    rq, rr, rs, rc = 0.0, 0.0, 0.0, 0.0
-    if acc != 0:
-        rq, rr, rs, rc = _acc_rates(sig, dsig, t, acc, tmark, tprev)
+    rq, rr, rs, rc = _acc_rates(sig, dsig, t, acc, tmark, tprev)  # all 0.0 for acc == 0
     return (d0, d1, d2, dv, rq, rr, rs, rc), sig, dsig
 
 
