@@ -45,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from chatter_gym.records import Field, Schema, read_json_record
 from chatter_gym.validation import check_finite, check_int, jsonable
 
 from .oracle import OracleBudget, compute_oracle, oracle_request, search_progress
@@ -114,35 +115,44 @@ def _refinement_path(key: str, cache_dir) -> Path:
     return Path(cache_dir or default_cache_dir()) / f"table-{key}.json"
 
 
+def _knots_in_order(record: dict) -> str | None:
+    """A complete refinement: knots, each of one family with its action's length, sorted in ln x."""
+    knots = record["knots"]
+    if not knots:
+        return "field 'knots' is empty"
+    for i, k in enumerate(knots):
+        n = 2 if k["controller"] == "sta" else 1
+        if len(k["action"]) != n:
+            return f"field 'knots[{i}].action' must have {n} elements for controller {k['controller']!r}"
+    lx = [k["lx"] for k in knots]
+    return None if lx == sorted(lx) else "field 'knots' is out of order in lx"
+
+
+_KNOT = Schema("refinement knot", {"controller": Field(str, choices=("sta", "fosmc")), "lx": Field(float),
+                                   "x": Field(float), "action": Field(list, items=Field(float))})
+#: One cached refinement of the table (``table-<key>.json``): its knots and the checks that made them.
+REFINEMENT_SCHEMA = Schema("oracle_table refinement", {
+    "key": Field(str), "knots": Field(list, items=Field(dict, fields=_KNOT)), "refinement": Field(list),
+}, check=_knots_in_order)
+
+
 def _read_refinement(key: str, cache_dir) -> dict | None:
     """The cached refinement of ``key`` (knots and checks), or None if absent or not a complete one
-    (a bad file is a ``RuntimeWarning`` naming it, then recomputed and replaced)."""
-    path = _refinement_path(key, cache_dir)
-    if not path.is_file():
-        return None
-    try:
-        data = json.loads(path.read_text())
-        knots, checks = data["knots"], data["refinement"]
-        if data["key"] != key or not knots or not all(
-                k["controller"] in ("sta", "fosmc") and len(k["action"]) == (2 if k["controller"] == "sta" else 1)
-                and all(math.isfinite(float(v)) for v in (k["lx"], k["x"], *k["action"])) for k in knots):
-            raise ValueError("not a complete refinement")
-        if [k["lx"] for k in knots] != sorted(k["lx"] for k in knots) or not isinstance(checks, list):
-            raise ValueError("knots out of order")
-    except (OSError, ValueError, KeyError, TypeError) as e:
-        warnings.warn(f"oracle_table: ignoring the cached refinement {path} ({e}); recomputing it",
-                      RuntimeWarning, stacklevel=3)
-        return None
-    return {"knots": knots, "refinement": checks}
+    (a bad file is a ``RuntimeWarning`` naming it, then recomputed and replaced: :data:`REFINEMENT_SCHEMA`)."""
+    data = read_json_record(_refinement_path(key, cache_dir), REFINEMENT_SCHEMA, key=key, stacklevel=3)
+    return None if data is None else {"knots": data["knots"], "refinement": data["refinement"]}
 
 
 def _write_refinement(key: str, data: Mapping, cache_dir) -> None:
-    """Store a refinement atomically beside the oracle's entries (a failure is a warning, not fatal)."""
+    """Store a refinement atomically beside the oracle's entries (a failure to write is a warning, not
+    fatal; one :data:`REFINEMENT_SCHEMA` refuses is a ``RecordError``: the cache never stores what its
+    reader would throw away)."""
+    record = REFINEMENT_SCHEMA.validate(jsonable({"key": key, **data}), "refinement to write")
     path = _refinement_path(key, cache_dir)
     tmp = path.with_suffix(f".{os.getpid()}.tmp")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp.write_text(json.dumps(jsonable({"key": key, **data}), allow_nan=False))
+        tmp.write_text(json.dumps(record, allow_nan=False))
         tmp.replace(path)
     except (OSError, ValueError) as e:
         warnings.warn(f"oracle_table: cannot write {path} ({e}); the refinement is not cached", RuntimeWarning,

@@ -43,7 +43,7 @@ from types import MappingProxyType
 from typing import Any
 
 __all__ = ["Field", "Schema", "RecordError", "JsonlScan", "warn_bad_entry", "read_record", "read_json_record",
-           "scan_jsonl", "read_jsonl_records", "check_file_path"]
+           "scan_jsonl", "check_file_path"]
 
 #: The kinds a field may have, as their names appear in messages.
 _KIND_NAMES = {str: "a string", int: "an integer", float: "a finite number", bool: "a boolean", dict: "an object",
@@ -326,11 +326,6 @@ def scan_jsonl(path: str | Path, schema: Schema, *, stacklevel: int = 2) -> Json
         scan.records.append(rec)
         scan.lines.append(line)
     return scan
-
-
-def read_jsonl_records(path: str | Path, schema: Schema, *, stacklevel: int = 2) -> list[dict]:
-    """The good records of a JSON-lines log, in order (see :func:`scan_jsonl`)."""
-    return scan_jsonl(path, schema, stacklevel=stacklevel + 1).records
 
 
 def check_file_path(path: str | Path, what: str) -> Path:

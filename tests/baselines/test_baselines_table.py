@@ -93,7 +93,8 @@ def test_the_refinement_is_cached_and_a_bad_file_is_recomputed(tmp_path, monkeyp
     with pytest.raises(AssertionError, match="recomputed"), warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
         OracleTablePolicy(WINDOW, n_points=2, budget=CHEAP, cache_dir=tmp_path, protocol="hybrid")
-    assert any("ignoring the cached refinement" in str(m.message) and str(files[0]) in str(m.message) for m in w)
+    assert any("oracle_table refinement: ignoring the corrupt entry" in str(m.message) and str(files[0]) in str(m.message)
+               for m in w)
 
 
 @pytest.mark.parametrize("kw, name", [({"check_step": 0.0}, "check_step"), ({"min_step": -1.0}, "min_step"),

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from chatter_gym.records import (Field, RecordError, Schema, check_file_path, read_json_record, read_jsonl_records,
+from chatter_gym.records import (Field, RecordError, Schema, check_file_path, read_json_record,
                                  read_record, scan_jsonl, warn_bad_entry)
 
 SCHEMA = Schema("test store", {
@@ -163,14 +163,15 @@ def test_a_jsonl_log_skips_each_bad_line_with_its_number(tmp_path):
 
 def test_a_clean_log_is_clean_and_a_missing_or_directory_log_is_empty(tmp_path):
     path = tmp_path / "log.jsonl"
-    assert _caught(read_jsonl_records, path, LOG) == ([], [])
+    scan, caught = _caught(scan_jsonl, path, LOG)
+    assert (scan.records, scan.clean, caught) == ([], True, [])
     path.write_text('{"key": "a", "v": 1}\n{"key": "b", "v": 2}\n')
     scan, caught = _caught(scan_jsonl, path, LOG)
     assert scan.clean and len(scan.records) == 2 and caught == []
     path.unlink()
     path.mkdir()
-    records, caught = _caught(read_jsonl_records, path, LOG)
-    assert records == [] and len(caught) == 1 and "is a directory" in str(caught[0].message)
+    scan, caught = _caught(scan_jsonl, path, LOG)
+    assert scan.records == [] and len(caught) == 1 and "is a directory" in str(caught[0].message)
 
 
 def test_check_file_path_refuses_a_directory_and_accepts_a_file_or_nothing(tmp_path):
