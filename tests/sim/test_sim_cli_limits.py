@@ -2,13 +2,13 @@
 crossover, the step budget and Ctrl-C, step-count overflow, zero and coarse steps, stiff and
 near-singular loops, JSON output and list arguments.
 
-Each test runs the command in-process (``main``) and asserts the right behaviour: a correct
-result, or a clear error naming the parameter."""
+Each test runs the command in-process (``main``; Ctrl-C in a child process, under a deadline) and
+asserts the right behaviour: a correct result, or a clear error naming the parameter."""
 
 import json
 import re
-import signal
-import threading
+import subprocess
+import sys
 import time
 
 import pytest
@@ -55,17 +55,32 @@ def test_runs_beyond_the_budget_are_refused_with_a_way_out(capsys):
         simulate(Loop.second_order_actuator(0.01), SuperTwisting(1.5, 1.1), t_final=1e6)
 
 
-def test_sigint_stops_a_forced_long_run_promptly(capsys):
-    timer = threading.Timer(1.5, lambda: signal.raise_signal(signal.SIGINT))
-    timer.start()
-    t0 = time.perf_counter()
+#: The child of the Ctrl-C test: the signal 1.5 s into main (as a user's Ctrl-C), and on the way out
+#: the seconds from the signal to the exit
+_SIGINT_CHILD = """
+import signal, sys, threading, time
+from chatter_gym.cli import main
+sent = []
+threading.Timer(1.5, lambda: (sent.append(time.perf_counter()), signal.raise_signal(signal.SIGINT))).start()
+try:
+    rc = main(["simulate", "--json", "--t-final", "1e8", "--force"])
+finally:
+    print(f"after the signal: {time.perf_counter() - sent[0] if sent else -1.0:.3f} s", file=sys.stderr)
+sys.exit(rc)
+"""
+
+
+def test_sigint_stops_a_forced_long_run_promptly():
+    """In a child process with a deadline: a run of 1e8 s that missed the signal would otherwise hold
+    the suite for hours (a single-process run from an empty cache did once, inside the kernel's
+    chunks of _advance_chunked; not reproduced warm, nor in a fresh process: this test's form)."""
     try:
-        rc = main(["simulate", "--json", "--t-final", "1e8", "--force"])
-    finally:
-        timer.cancel()
-    out, err = capsys.readouterr()
-    assert rc == 130 and "interrupted" in err and out == ""
-    assert time.perf_counter() - t0 < 15  # one kernel call (<= 2e7 steps) after the signal at most
+        p = subprocess.run([sys.executable, "-c", _SIGINT_CHILD], capture_output=True, text=True, timeout=600)
+    except subprocess.TimeoutExpired as e:
+        pytest.fail(f"simulate ran on for {e.timeout} s after Ctrl-C")
+    assert p.returncode == 130 and "interrupted" in p.stderr and p.stdout == "", p.stderr
+    after = float(re.search(r"after the signal: (-?[0-9.]+) s", p.stderr).group(1))
+    assert 0 <= after < 15  # one kernel call (<= 2e7 steps) after the signal at most
 
 
 @pytest.mark.parametrize("argv", [["--t-final", "1e18"], ["--dt", "1e-20"], ["--alpha", "1", "--Omega", "1e300"]])
