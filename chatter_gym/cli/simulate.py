@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 import time
 import warnings
 
@@ -44,11 +46,16 @@ def run_simulate(args: argparse.Namespace) -> int:
     from ..sim.steady import UnresolvedStepWarning, UnsteadyWarning, simulate  # numba: not for --help
 
     loop = loop_from_args(args)
-    with _ProgressBar() as bar, warnings.catch_warnings(record=True) as caught:
+    with _ProgressBar() as bar, _CtrlC() as ctrl_c, warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", UnresolvedStepWarning)
         warnings.simplefilter("always", UnsteadyWarning)  # a result that is not steady always says so
+
+        def progress(done: float, total: float) -> None:  # between kernel calls
+            ctrl_c.check()
+            bar.update(done, total)
+
         r = simulate(loop, controller_from_args(args), disturbance_from_args(args), x0=args.x0,
-                     dt=args.dt, t_final=args.t_final, force=args.force, progress=bar.update)
+                     dt=args.dt, t_final=args.t_final, force=args.force, progress=progress)
     for w in caught:
         print(f"chatter-gym simulate: warning: {w.message}", file=sys.stderr)
     d = r.to_dict()
@@ -70,6 +77,37 @@ def run_simulate(args: argparse.Namespace) -> int:
     if not r.steady:
         print("  NOT STEADY: these numbers are the last window's, not a steady chattering (see the warning)")
     return status
+
+
+class _CtrlC:
+    """Ctrl-C during a run: Python's KeyboardInterrupt, raised again between kernel calls
+    (:meth:`check`) if it was lost. CPython prints and drops an exception raised in a finalizer
+    (``__del__``, a weakref callback) or a ctypes callback, and a pending signal's handler can run in
+    any of them (a cold process has many, numba's); the forced run (``--force --t-final 1e8``) would
+    then go on for hours. The handler is installed in the main thread only (where signals are
+    handled) and restored on exit."""
+
+    def __init__(self):
+        self.hit, self._old = False, None
+
+    def _handler(self, signum, frame):
+        self.hit = True
+        raise KeyboardInterrupt
+
+    def check(self) -> None:
+        if self.hit:
+            raise KeyboardInterrupt
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is \
+                signal.default_int_handler:
+            self._old = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def __exit__(self, *exc):
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+        return False
 
 
 class _ProgressBar:

@@ -7,6 +7,7 @@ asserts the right behaviour: a correct result, or a clear error naming the param
 
 import json
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -81,6 +82,32 @@ def test_sigint_stops_a_forced_long_run_promptly():
     assert p.returncode == 130 and "interrupted" in p.stderr and p.stdout == "", p.stderr
     after = float(re.search(r"after the signal: (-?[0-9.]+) s", p.stderr).group(1))
     assert 0 <= after < 15  # one kernel call (<= 2e7 steps) after the signal at most
+
+
+def test_a_ctrl_c_that_a_finalizer_drops_still_stops_the_run(capsys, monkeypatch):
+    """The signal handled inside code that drops exceptions (a ``__del__``, a weakref or ctypes
+    callback: CPython prints and ignores what they raise) is raised again between kernel calls."""
+    import chatter_gym.sim.budget as budget
+    from chatter_gym.sim.batch import LoopBatch
+
+    monkeypatch.setattr(budget, "MAX_STEPS_PER_CALL", 20_000)  # many short kernel calls
+    calls, advance = [], LoopBatch.advance
+
+    def dropping(self, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            try:
+                signal.raise_signal(signal.SIGINT)  # handled at once, here
+            except KeyboardInterrupt:
+                pass  # as a finalizer's exception is dropped
+        assert len(calls) < 50, "the run went on after Ctrl-C"
+        return advance(self, *args, **kwargs)
+
+    monkeypatch.setattr(LoopBatch, "advance", dropping)
+    rc = main(["simulate", "--json", "--t-final", "1e8", "--force"])
+    out, err = capsys.readouterr()
+    assert rc == 130 and "interrupted" in err and out == "" and len(calls) == 3
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
 
 
 @pytest.mark.parametrize("argv", [["--t-final", "1e18"], ["--dt", "1e-20"], ["--alpha", "1", "--Omega", "1e300"]])
