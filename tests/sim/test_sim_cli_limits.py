@@ -2,8 +2,9 @@
 crossover, the step budget and Ctrl-C, step-count overflow, zero and coarse steps, stiff and
 near-singular loops, JSON output and list arguments.
 
-Each test runs the command in-process (``main``; Ctrl-C in a child process, under a deadline) and
-asserts the right behaviour: a correct result, or a clear error naming the parameter."""
+Each test runs the command in-process (``main``; the Ctrl-C of a forced run also in a child process,
+under a deadline) and asserts the right behaviour: a correct result, or a clear error naming the
+parameter."""
 
 import json
 import re
