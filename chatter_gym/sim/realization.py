@@ -67,14 +67,10 @@ class Realization:
 
 
 def _ss(tf):
-    """(A, B, C, D) of ``tf`` in controllable canonical form, as :func:`_canonical` (arrays)."""
-    rows = _canonical_rows(tf.num, tf.den)
-    if rows is not None:
-        a0, B, C, D = rows
-        A = np.zeros((len(B), len(B)))
-        A[0] = a0
-        A[np.arange(1, len(B)), np.arange(len(B) - 1)] = 1.0
-        return A, np.array(B), np.array(C), D
+    """(A, B, C, D) of ``tf`` in controllable canonical form: :func:`_canonical`, else scipy's."""
+    ss = _canonical(tf.num, tf.den)
+    if ss is not None:
+        return ss
     from scipy import signal  # only here, for the rare loop _canonical does not cover: a costly import
 
     A, B, C, D = signal.tf2ss(np.asarray(tf.num), np.asarray(tf.den))

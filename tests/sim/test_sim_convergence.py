@@ -73,14 +73,15 @@ def test_super_twisting_converges_faster_than_first_order():
 
 
 def test_disturbed_sta_is_chaotic():
-    """Why the disturbed cases are compared over a short span: at a *fixed* step, a 1e-15 change of
+    """Why the disturbed cases are compared over a short span: at a *fixed* step, a 1e-13 change of
     the plant state grows to an O(1) difference in sigma within one disturbance period (while the
-    step comparison over 8 chattering periods agrees to < 1e-4)."""
+    step comparison over 8 chattering periods agrees to < 1e-4). (A 1e-15 change, a few ulps, can
+    be rounded away where the motion contracts: from this state it was, for one kernel's last digits.)"""
     lp, d, c = Loop.second_order_actuator(0.001), Disturbance(1.0, 1.0), SuperTwisting(1.5, 1.1)
     batch = LoopBatch(lp, c, d)
     batch.advance(3 * window_length(lp, d), measure_from=np.inf)
     other = copy.deepcopy(batch)
-    other.X[0, :-1] *= 1.0 + 1e-15
+    other.X[0, :-1] *= 1.0 + 1e-13
     a = batch.advance(window_length(lp, d), record_every=8)["record"][0]
     b = other.advance(window_length(lp, d), record_every=8)["record"][0]
     ok = np.isfinite(a[:, 1])

@@ -7,6 +7,11 @@ guess, then safeguarded Newton iterations on the re-integrated sub-step (:func:`
 A trial sub-step through an event is no state of the loop: only accepted states and located
 events are tested for divergence, and a Zeno freeze never accepts a stretched trial (F7; see
 docs/simulation.md, "Real sliding").
+
+Every sub-step of the step starts at ta (its start, then each located event), and all of them
+take the disturbance and the first harmonic's phase at their stages by rotating their phasors at
+ta (:func:`~chatter_gym.sim._kernel.field._anchors`, anchored again after each event): the
+re-integrations of Newton cost no trigonometric call of their own.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ import math
 from numba import njit
 
 from .events import _cubic_root, _dip_below, _event_fn, _hermite, _next_mode, _track_extrema
-from .field import _disturbance, _rhs_at
+from .field import _anchors, _disturbance, _o_dist, _rhs_at
 from .layout import (_MAX_EVENTS_PER_STEP, _MAX_NEWTON, ACC_H, ACC_Q, ACC_R, DIP_RTOL, E_C, E_Q, E_S, LONG_STEP,
                      M_DIVERGED, M_HCNT, M_HSUM, M_NEV, M_Q, M_TDIV, M_TFIRST, M_TLAST, M_ZENO, MERGE_FRACTION,
                      NEWTON_ATOL, NEWTON_RTOL, NO_MARK_BELOW, R_FA, R_FB, R_FC, R_Z, R_ZB, R_ZC, ZERO, FALSE)
@@ -49,7 +54,7 @@ def _accept(W, met, ar, sig, dsig, sb, db, H, ta, n, bound):
 
 @njit(cache=True, error_model="numpy")
 def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start, zero_event,
-                  mode, acc, tmark, tprev):
+                  mode, acc, tmark, tprev, anc):
     """The event time ta + tau in (0, xhi H]: Hermite-cubic guess, then Newton on g of the
     re-integrated sub-step, kept in the bracket. Leaves the state at the event in rows R_ZC, R_FC;
     returns (tau, sigma, dsigma, g) there.
@@ -68,7 +73,7 @@ def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sin
     converged = False
     glo = ga  # g at lo
     for _it in range(_MAX_NEWTON):
-        sc, dc, xc = _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev)
+        sc, dc, xc = _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev, anc)
         gc = cg * sc + dg
         valid = _reachable(sig, dsig, sc, dc, tau)
         if gc > 0.0 and valid:
@@ -88,7 +93,7 @@ def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sin
     # end of the bracket: that state is garbage (docs/simulation.md, "Near tangencies"), take lo
     if not valid or (xc and not converged and abs(gc) > glo):
         tau = lo
-        sc, dc, _ = _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev)
+        sc, dc, _ = _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev, anc)
         gc = cg * sc + dg
     return tau, sc, dc, gc
 
@@ -101,7 +106,7 @@ def _reachable(sa, da, sb, db, tau):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev):
+def _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev, anc):
     """The sub-step of length tau from the step's start (rows R_Z, R_FA) to a trial event time,
     into rows R_ZC, R_FC; returns (sigma, dsigma) there and whether it ran through a zero of sigma."""
     if tau <= 0.0:
@@ -110,7 +115,7 @@ def _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, m
         return sig, dsig, False
     nthe = 2 * me if tau > LONG_STEP * h else me
     sc, dc, xc = _advance(W, R_Z, R_FA, R_ZC, R_FC, ta, tau, me, nthe, sing_start, zero_event, P, n, mode, acc,
-                         tmark, tprev)
+                         tmark, tprev, anc)
     return sc, dc, xc
 
 
@@ -162,6 +167,8 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
     kt = k + 1
     t_target = t0 + kt * h
     ta = t0 + k * h
+    od = _o_dist(n)
+    anc = _anchors(P[od], P[od + 1], P[od + 2], ta, acc, tmark, tprev)
     nev = 0
     # whether the last event stands (counted) and entered +1 (marked), and what its marker changed: undone if
     # the next event is zero-length (see below)
@@ -183,7 +190,7 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
         ms = msub_sing if sing_start else 0
         nth = 2 * ms if H > LONG_STEP * h else ms
         sb, db, crossed = _advance(W, R_Z, R_FA, R_ZB, R_FB, ta, H, ms, nth, sing_start, FALSE, P, n, mode,
-                                   acc, tmark, tprev)
+                                   acc, tmark, tprev, anc)
         cg, dg = _event_fn(mode, sb, P, n)
         ga = cg * sig + dg
         gb = cg * sb + dg
@@ -201,7 +208,7 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
             event = False
             if ms > 0:  # the stretched trial ran through the zero (garbage past it): the frozen mode's own step
                 sb, db, _ = _advance(W, R_Z, R_FA, R_ZB, R_FB, ta, H, ZERO, ZERO, FALSE, FALSE, P, n, mode, acc,
-                                     tmark, tprev)
+                                     tmark, tprev, anc)
         if not event:
             sig, dsig, dv = _accept(W, met, ar, sig, dsig, sb, db, H, ta, n, bound)
             if dv:
@@ -212,7 +219,7 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
             break
         me = msub_sing if (sing_start or zero_event) else 0
         tau, sc, dc, gc = _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start,
-                                        zero_event, mode, acc, tmark, tprev)
+                                        zero_event, mode, acc, tmark, tprev, anc)
         if gb > 0.0 and not crossed and gc > DIP_RTOL * max(ga, gb):  # the cubic's dip was no real double crossing
             sig, dsig, _ = _accept(W, met, ar, sig, dsig, sb, db, H, ta, n, bound)
             sing_start = False
@@ -248,6 +255,7 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
         mode = new_mode
         nev += 1
         ta = te
-        sig, dsig = _rhs_at(W, R_Z, R_FA, P, n, ta, _disturbance(P, n, ta), mode, acc, tmark, tprev, -1.0)
+        anc = _anchors(P[od], P[od + 1], P[od + 2], ta, acc, tmark, tprev)
+        sig, dsig = _rhs_at(W, R_Z, R_FA, P, n, ta, anc[0][0], mode, acc, tmark, tprev, -1.0)
         sing_start = zero_event
     return kt, sig, dsig, mode, acc, tmark, tprev, nup, aq, ah, sing_start

@@ -18,7 +18,7 @@ from .events import _cubic_root, _dip_below, _hermite, _track_extrema
 from .layout import (_MAX_EVENTS_PER_STEP, _MAX_NEWTON, ACC_H, ACC_Q, ACC_R, C_B, C_EPS, DIP_RTOL, LONG_STEP, M_HCNT,
                      M_HSUM, M_NEV, M_Q, M_TFIRST, M_TLAST, M_ZENO, MERGE_FRACTION, NEWTON_ATOL, NEWTON_RTOL,
                      NO_MARK_BELOW, R_FA, R_Z, ZERO, FALSE)
-from .field import _coefficients3, _o_ctrl, _o_dist
+from .field import _anchors, _coefficients3, _o_ctrl, _o_dist
 from .law import event_fn, next_mode
 from .steps import _diverged3
 from .stretch3 import _advance3, _dist3, _rhs3
@@ -51,18 +51,18 @@ def _leave_frozen_mode3(z, f, mode, sig, dsig, t, acc, tmark, tprev, cf, dist, e
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _event_substep3(z, f, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev, cf, dist):
+def _event_substep3(z, f, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev, cf, anc):
     """:func:`~chatter_gym.sim._kernel.careful._event_substep`: (zc, sigma, dsigma, crossed)."""
     if tau <= 0.0:
         return z, sig, dsig, False
     nthe = 2 * me if tau > LONG_STEP * h else me
-    zc, _, sc, dc, xc = _advance3(z, f, ta, tau, me, nthe, sing_start, zero_event, mode, acc, tmark, tprev, cf, dist)
+    zc, _, sc, dc, xc = _advance3(z, f, ta, tau, me, nthe, sing_start, zero_event, mode, acc, tmark, tprev, cf, anc)
     return zc, sc, dc, xc
 
 
 @njit(cache=True, error_model="numpy")
 def _locate_event3(z, f, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start, zero_event, mode, acc,
-                   tmark, tprev, cf, dist):
+                   tmark, tprev, cf, anc):
     """:func:`~chatter_gym.sim._kernel.careful._locate_event`: (tau, zc, sigma, dsigma, g) at the event."""
     c0, c1, c2, c3 = _hermite(ga, cg * dsig, gb, cg * db, H)
     x = 0.0 if ga <= 0.0 else _cubic_root(c0, c1, c2, c3, 0.0, xhi)
@@ -73,7 +73,7 @@ def _locate_event3(z, f, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_
     glo = ga  # g at lo
     for _it in range(_MAX_NEWTON):
         zc, sc, dc, xc = _event_substep3(z, f, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark,
-                                         tprev, cf, dist)
+                                         tprev, cf, anc)
         gc = cg * sc + dg
         valid = _reachable(sig, dsig, sc, dc, tau)
         if gc > 0.0 and valid:
@@ -94,7 +94,7 @@ def _locate_event3(z, f, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_
     if not valid or (xc and not converged and abs(gc) > glo):
         tau = lo
         zc, sc, dc, _ = _event_substep3(z, f, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev,
-                                     cf, dist)
+                                     cf, anc)
         gc = cg * sc + dg
     return tau, zc, sc, dc, gc
 
@@ -132,6 +132,7 @@ def _careful_step3(W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, 
     ok, od = _o_ctrl(3), _o_dist(3)
     eps, b = P[ok + C_EPS], P[ok + C_B]
     dist = (P[od], P[od + 1], P[od + 2])
+    anc = _anchors(dist[0], dist[1], dist[2], t0 + k * h, acc, tmark, tprev)
     z = (W[R_Z, 0], W[R_Z, 1], W[R_Z, 2], W[R_Z, 3], W[R_Z, 4], W[R_Z, 5], W[R_Z, 6], W[R_Z, 7])
     f = (W[R_FA, 0], W[R_FA, 1], W[R_FA, 2], W[R_FA, 3], W[R_FA, 4], W[R_FA, 5], W[R_FA, 6], W[R_FA, 7])
     kt = k + 1
@@ -154,7 +155,7 @@ def _careful_step3(W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, 
             continue
         ms = msub_sing if sing_start else 0
         nth = 2 * ms if H > LONG_STEP * h else ms
-        zb, fb, sb, db, crossed = _advance3(z, f, ta, H, ms, nth, sing_start, FALSE, mode, acc, tmark, tprev, cf, dist)
+        zb, fb, sb, db, crossed = _advance3(z, f, ta, H, ms, nth, sing_start, FALSE, mode, acc, tmark, tprev, cf, anc)
         cg, dg = event_fn(mode, sb, eps, b)
         ga = cg * sig + dg
         gb = cg * sb + dg
@@ -171,7 +172,7 @@ def _careful_step3(W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, 
             met[M_ZENO] += 1.0  # Zeno-like switching: freeze the mode (see _careful_step)
             event = False
             if ms > 0:
-                zb, fb, sb, db, _ = _advance3(z, f, ta, H, ZERO, ZERO, FALSE, FALSE, mode, acc, tmark, tprev, cf, dist)
+                zb, fb, sb, db, _ = _advance3(z, f, ta, H, ZERO, ZERO, FALSE, FALSE, mode, acc, tmark, tprev, cf, anc)
         if not event:
             z, f, sig, dsig, dv = _accept3(met, ar, z, f, sig, dsig, zb, fb, sb, db, H, ta, bound)
             if dv:
@@ -183,7 +184,7 @@ def _careful_step3(W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, 
             break
         me = msub_sing if (sing_start or zero_event) else 0
         tau, zc, sc, dc, gc = _locate_event3(z, f, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start,
-                                             zero_event, mode, acc, tmark, tprev, cf, dist)
+                                             zero_event, mode, acc, tmark, tprev, cf, anc)
         if gb > 0.0 and not crossed and gc > DIP_RTOL * max(ga, gb):  # the cubic's dip was no double crossing
             z, f, sig, dsig, _ = _accept3(met, ar, z, f, sig, dsig, zb, fb, sb, db, H, ta, bound)
             sing_start = False
@@ -216,7 +217,8 @@ def _careful_step3(W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, 
         mode = new_mode
         nev += 1
         ta = te
-        f, sig, dsig = _rhs3(z, ta, _dist3(dist, ta), mode, acc, tmark, tprev, -1.0, cf)
+        anc = _anchors(dist[0], dist[1], dist[2], ta, acc, tmark, tprev)
+        f, sig, dsig = _rhs3(z, ta, anc[0][0], mode, acc, tmark, tprev, -1.0, cf)
         sing_start = zero_event
     for q in range(8):
         W[R_Z, q] = z[q]

@@ -80,6 +80,77 @@ def _disturbance(P, n, t):
     return a * math.sin(P[od + 1] * t + P[od + 2]) if a != 0.0 else 0.0
 
 
+#: the rotation of the disturbance by x = Omega delta takes the Taylor series of sin and cos up to
+#: |x| = ROTATION_TAYLOR, and math.sin / math.cos beyond. Their length follows |x| (most rotations
+#: are of a fraction of a step, |x| << 1): up to |x| = ROTATION_TIERS[i] the terms up to x^(2K + 1)
+#: (sin) and x^(2K) (cos), K = ROTATION_TERMS[i], leave a first omitted term below 2^-60 of the sum
+ROTATION_TAYLOR = 1.0
+ROTATION_TIERS = (0.03125, 0.25, ROTATION_TAYLOR)
+ROTATION_TERMS = (4, 6, 9)
+_SIN_TAYLOR = tuple((-1.0) ** k / math.factorial(2 * k + 1) for k in range(1, 10))
+_COS_TAYLOR = tuple((-1.0) ** k / math.factorial(2 * k) for k in range(1, 10))
+
+
+@njit(cache=True, error_model="numpy")
+def _rotation(x):
+    """(sin x, cos x): their Taylor series (as long as |x| needs, see ROTATION_TIERS) up to
+    ROTATION_TAYLOR, math.sin / math.cos beyond."""
+    ax = abs(x)
+    if ax > ROTATION_TAYLOR:
+        return math.sin(x), math.cos(x)
+    top = ROTATION_TERMS[0] if ax <= ROTATION_TIERS[0] else (
+        ROTATION_TERMS[1] if ax <= ROTATION_TIERS[1] else ROTATION_TERMS[2])
+    x2 = x * x
+    s = _SIN_TAYLOR
+    c = _COS_TAYLOR
+    ps = s[top - 1]
+    pc = c[top - 1]
+    for k in range(top - 2, -1, -1):
+        ps = s[k] + x2 * ps
+        pc = c[k] + x2 * pc
+    return x + x * (x2 * ps), 1.0 + x2 * pc
+
+
+@njit(cache=True, error_model="numpy")
+def _anchors(alpha, Om, ph, t, acc, tmark, tprev):
+    r"""The phasors a careful step's sub-steps from t rotate (:func:`_rotated`,
+    :func:`_harmonic_at`): ((alpha sin, alpha cos of the disturbance's phase at t, Omega), (sin,
+    cos of the first harmonic's phase :math:`2\pi (t - t_{mark}) / T_{prev}` at t,
+    :math:`2\pi / T_{prev}`)); each (0, 0, 0) or (0, 1, 0) when there is none."""
+    dist = (0.0, 0.0, 0.0)
+    if alpha != 0.0:
+        x = Om * t + ph
+        dist = (alpha * math.sin(x), alpha * math.cos(x), Om)
+    harm = (0.0, 1.0, 0.0)
+    if acc & ACC_H:
+        phi = _TWO_PI * (t - tmark) / tprev
+        harm = (math.sin(phi), math.cos(phi), _TWO_PI / tprev)
+    return dist, harm
+
+
+@njit(cache=True, error_model="numpy")
+def _rotated(anc, delta):
+    r"""F at :math:`t_a + \delta` from the anchor at :math:`t_a` (``anc`` = :func:`_anchors`'
+    first): :math:`\alpha \sin(\Omega t_a + \varphi + \Omega\delta)` by the angle sum, so that
+    the stages of a sub-step cost no trigonometric call (the anchor's two serve all of them)."""
+    aS, aC, Om = anc
+    if Om == 0.0:
+        return aS
+    sx, cx = _rotation(Om * delta)
+    return aS * cx + aC * sx
+
+
+@njit(cache=True, error_model="numpy")
+def _harmonic_at(han, delta):
+    """(sin, cos) of the first harmonic's phase at t_a + delta from the anchor at t_a (``han`` =
+    :func:`_anchors`' second), as :func:`_rotated` does the disturbance."""
+    hs, hc, w = han
+    if w == 0.0:
+        return hs, hc
+    sx, cx = _rotation(w * delta)
+    return hs * cx + hc * sx, hc * cx - hs * sx
+
+
 @njit(cache=True, error_model="numpy")
 def _sigma(W, zr, P, n):
     """sigma = C x of row ``zr``, summed from the first term as every path sums it (n >= 1)."""
@@ -100,24 +171,29 @@ def _ipow(x, m):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _acc_rates(sig, dsig, t, acc, tmark, tprev):
+def _acc_rates(sig, dsig, t, acc, tmark, tprev, hp=None):
     """Rates of the accumulators [Q, R, S, Cc]: (dsigma)^2 for Q and R, the first-harmonic
     projections of sigma on the previous period for S and Cc (``acc``: the bit mask of the active
-    ones: 1 Q, 2 R, 4 harmonic; an inactive one has rate 0)."""
+    ones: 1 Q, 2 R, 4 harmonic; an inactive one has rate 0). ``hp``: (sin, cos) of the harmonic's
+    phase at t where the caller has them (the fast paths rotate them step by step), else None."""
     d2 = dsig * dsig
     q = d2 if (acc & ACC_Q) else 0.0
     r = d2 if (acc & ACC_R) else 0.0
     s = 0.0
     c = 0.0
     if acc & ACC_H:
-        phi = _TWO_PI * (t - tmark) / tprev
-        s = sig * math.sin(phi)
-        c = sig * math.cos(phi)
+        if hp is None:
+            phi = _TWO_PI * (t - tmark) / tprev
+            s = sig * math.sin(phi)
+            c = sig * math.cos(phi)
+        else:
+            s = sig * hp[0]
+            c = sig * hp[1]
     return q, r, s, c
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _rhs(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv):
+def _rhs(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv, hp=None):
     """Right-hand side of row ``zr`` into row ``dr`` in mode ``mode`` with disturbance value ``F``;
     returns (sigma, dsigma/dt). A state row is [X (n), v, Q, R, S, Cc].
 
@@ -145,16 +221,17 @@ def _rhs(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv):
         dsig = P[oc] * xd if r == 0 else dsig + P[oc + r] * xd
     W[dr, n + E_V] = integrator_rate(mode, P[ok + C_K2])
     if acc != 0:
-        W[dr, n + E_Q], W[dr, n + E_R], W[dr, n + E_S], W[dr, n + E_C] = _acc_rates(sig, dsig, t, acc, tmark, tprev)
+        rates = _acc_rates(sig, dsig, t, acc, tmark, tprev, hp)
+        W[dr, n + E_Q], W[dr, n + E_R], W[dr, n + E_S], W[dr, n + E_C] = rates
     return sig, dsig
 
 
 @njit(cache=True, error_model="numpy")
-def _rhs_at(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv):
+def _rhs_at(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv, hp=None):
     """:func:`_rhs` as a call: compiled once, for every site outside the plain RK4 steps (each
     inlined copy of _rhs is typed and compiled again; the plain steps keep theirs, they are the
     hot loop)."""
-    return _rhs(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv)
+    return _rhs(W, zr, dr, P, n, t, F, mode, acc, tmark, tprev, qv, hp)
 
 
 @njit(cache=True, error_model="numpy")

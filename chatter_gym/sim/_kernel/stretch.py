@@ -10,7 +10,7 @@ import math
 
 from numba import njit
 
-from .field import _disturbance, _ipow, _o_ctrl, _rhs, _rhs_at, _sigma
+from .field import _harmonic_at, _ipow, _o_ctrl, _rhs, _rhs_at, _rotated, _sigma
 from .law import rpow as _rpow
 from .layout import C_RHO, INTEGRAL_TOL, R_K1, R_K2, R_K3, R_K4, R_TMP, R_Y
 from .steps import _rk4
@@ -96,7 +96,7 @@ def _w_left_range(ths, qs, s0, s1):
 
 
 @njit(cache=True, error_model="numpy")
-def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, tprev):
+def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, tprev, anc):
     """RK4 in the stretched variable theta, t = ta + H phi(theta) (see :func:`_stretch`).
 
     w = (s sigma)^(1/m) is carried as a variable of its own: ~ theta near an event, smooth in theta,
@@ -155,7 +155,8 @@ def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, 
             ws = max(qs, 0.0)
             if not lin:
                 ws = _ipow(ws, kint) if integral else ws ** kpow
-            _, dsg = _rhs_at(W, R_TMP, dst, P, n, ts, _disturbance(P, n, ts), mode, acc, tmark, tprev, ws)
+            _, dsg = _rhs_at(W, R_TMP, dst, P, n, ts, _rotated(anc[0], H * phi), mode, acc, tmark, tprev, ws,
+                             _harmonic_at(anc[1], H * phi))
             sc = H * dphi
             for q in range(nz):
                 W[dst, q] *= sc
@@ -177,16 +178,18 @@ def _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, 
 
 
 @njit(cache=True, error_model="numpy")
-def _advance(W, za, fa, zb, fb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, tprev):
+def _advance(W, za, fa, zb, fb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, tprev, anc):
     """One (sub-)step of length H from row za into row zb, f(zb) into row fb; returns
     (sigma_b, dsigma_b, crossed). ``msub > 0``: stretched variable, singular start ``s0`` / end
     ``s1``; ``crossed``: the stretched sub-step ran through a zero of sigma (its state is not valid,
     see :func:`_rk4_stretched`); a plain RK4 step is valid everywhere (False)."""
     crossed = False
+    F1 = _rotated(anc[0], H)
+    hp1 = _harmonic_at(anc[1], H)
     if msub == 0:
-        _rk4(W, za, fa, zb, ta, H, _disturbance(P, n, ta + 0.5 * H), _disturbance(P, n, ta + H), P, n,
-             mode, acc, tmark, tprev)
+        _rk4(W, za, fa, zb, ta, H, _rotated(anc[0], 0.5 * H), F1, P, n, mode, acc, tmark, tprev,
+             _harmonic_at(anc[1], 0.5 * H), hp1)
     else:
-        crossed = _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, tprev)
-    sb, db = _rhs(W, zb, fb, P, n, ta + H, _disturbance(P, n, ta + H), mode, acc, tmark, tprev, -1.0)
+        crossed = _rk4_stretched(W, za, zb, ta, H, msub, nth, s0, s1, P, n, mode, acc, tmark, tprev, anc)
+    sb, db = _rhs(W, zb, fb, P, n, ta + H, F1, mode, acc, tmark, tprev, -1.0, hp1)
     return sb, db, crossed

@@ -9,8 +9,10 @@ order (sums started from 0.0, the same association), so the numbers are the same
 the generic code leaves the accumulator columns of W untouched; within one kernel call they are
 then all 0 (W starts at 0 and ``acc`` only grows), which is what the rates 0.0 here reproduce.
 
-``cf`` is :func:`~chatter_gym.sim._kernel.field._coefficients3` of the loop; ``dist`` = (alpha,
-Omega, phase) of its disturbance.
+``cf`` is :func:`~chatter_gym.sim._kernel.field._coefficients3` of the loop; ``anc`` the anchors
+at the sub-step's start (:func:`~chatter_gym.sim._kernel.field._anchors`), from which the stages
+take F and the first harmonic's phase by rotation; ``dist`` = (alpha, Omega, phase) where F is
+evaluated directly.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import math
 
 from numba import njit
 
-from .field import _acc_rates, _field3, _ipow, _sigma3
+from .field import _acc_rates, _field3, _harmonic_at, _ipow, _rotated, _sigma3
 from .law import rpow as _rpow
 from .layout import T_RHO
 from .stretch import _dw_dtheta, _stretch, _w_exponents, _w_left_range
@@ -35,10 +37,10 @@ def _dist3(dist, t):
 
 
 @njit(cache=True, error_model="numpy")
-def _rhs3(z, t, F, mode, acc, tmark, tprev, qv, cf):
+def _rhs3(z, t, F, mode, acc, tmark, tprev, qv, cf, hp=None):
     """:func:`~chatter_gym.sim._kernel.field._rhs` of row z: returns (f, sigma, dsigma)."""
     d0, d1, d2, dv, sig, dsig = _field3(z[0], z[1], z[2], z[3], F, mode, qv, cf)
-    rq, rr, rs, rc = _acc_rates(sig, dsig, t, acc, tmark, tprev)  # all 0.0 for acc == 0
+    rq, rr, rs, rc = _acc_rates(sig, dsig, t, acc, tmark, tprev, hp)  # all 0.0 for acc == 0
     return (d0, d1, d2, dv, rq, rr, rs, rc), sig, dsig
 
 
@@ -68,13 +70,13 @@ def _rk4_sum(z, c, k1, k2, k3, k4):
 
 
 @njit(cache=True, error_model="numpy")
-def _rk4_3(z, f, ta, H, Fh, F1, mode, acc, tmark, tprev, cf):
+def _rk4_3(z, f, ta, H, Fh, F1, mode, acc, tmark, tprev, cf, hph=None, hp1=None):
     """:func:`~chatter_gym.sim._kernel.steps._rk4` from (z, f(z)); returns the end row. With
     ``acc == 0`` the accumulators (all 0, see the module docstring) are left as they are."""
     h2 = 0.5 * H
-    k2, _, _ = _rhs3(_axpy(z, h2, f), ta + h2, Fh, mode, acc, tmark, tprev, -1.0, cf)
-    k3, _, _ = _rhs3(_axpy(z, h2, k2), ta + h2, Fh, mode, acc, tmark, tprev, -1.0, cf)
-    k4, _, _ = _rhs3(_axpy(z, H, k3), ta + H, F1, mode, acc, tmark, tprev, -1.0, cf)
+    k2, _, _ = _rhs3(_axpy(z, h2, f), ta + h2, Fh, mode, acc, tmark, tprev, -1.0, cf, hph)
+    k3, _, _ = _rhs3(_axpy(z, h2, k2), ta + h2, Fh, mode, acc, tmark, tprev, -1.0, cf, hph)
+    k4, _, _ = _rhs3(_axpy(z, H, k3), ta + H, F1, mode, acc, tmark, tprev, -1.0, cf, hp1)
     zb = _rk4_sum(z, H / 6.0, f, k2, k3, k4)
     if acc == 0:
         return (zb[0], zb[1], zb[2], zb[3], z[4], z[5], z[6], z[7])
@@ -82,7 +84,7 @@ def _rk4_3(z, f, ta, H, Fh, F1, mode, acc, tmark, tprev, cf):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _stretched_stage(tmp, ths, qs, ta, H, msub, s0, s1, ex, mode, acc, tmark, tprev, cf, dist):
+def _stretched_stage(tmp, ths, qs, ta, H, msub, s0, s1, ex, mode, acc, tmark, tprev, cf, anc):
     """One stage of :func:`_rk4_stretched3` at the stage row ``tmp``: (H phi' f, dw/dtheta, crossed)."""
     lin, inv_m, kpow, kint, integral, cm = ex
     crossed = _w_left_range(ths, qs, s0, s1)
@@ -91,14 +93,15 @@ def _stretched_stage(tmp, ths, qs, ta, H, msub, s0, s1, ex, mode, acc, tmark, tp
     ws = max(qs, 0.0)
     if not lin:
         ws = _ipow(ws, kint) if integral else ws ** kpow
-    k, _, dsg = _rhs3(tmp, ts, _dist3(dist, ts), mode, acc, tmark, tprev, ws, cf)
+    k, _, dsg = _rhs3(tmp, ts, _rotated(anc[0], H * phi), mode, acc, tmark, tprev, ws, cf,
+                      _harmonic_at(anc[1], H * phi))
     sc = H * dphi
     kq = _dw_dtheta(ths, qs, dsg, sc, H, cm, inv_m, msub, mode, s0, s1)
     return _scale(k, sc), kq, crossed
 
 
 @njit(cache=True, error_model="numpy")
-def _rk4_stretched3(z, ta, H, msub, nth, s0, s1, mode, acc, tmark, tprev, cf, dist):
+def _rk4_stretched3(z, ta, H, msub, nth, s0, s1, mode, acc, tmark, tprev, cf, anc):
     """:func:`~chatter_gym.sim._kernel.stretch._rk4_stretched` from row z: (end row, crossed)."""
     crossed = False
     ex = _w_exponents(cf[T_RHO], msub, s0, s1)
@@ -108,14 +111,14 @@ def _rk4_stretched3(z, ta, H, msub, nth, s0, s1, mode, acc, tmark, tprev, cf, di
     dth = 1.0 / nth
     for j in range(nth):
         th = j * dth
-        k1, kq1, c1 = _stretched_stage(y, th, qq, ta, H, msub, s0, s1, ex, mode, acc, tmark, tprev, cf, dist)
+        k1, kq1, c1 = _stretched_stage(y, th, qq, ta, H, msub, s0, s1, ex, mode, acc, tmark, tprev, cf, anc)
         k2, kq2, c2 = _stretched_stage(_axpy(y, 0.5 * dth, k1), th + 0.5 * dth, qq + 0.5 * dth * kq1, ta, H, msub,
-                                       s0, s1, ex, mode, acc, tmark, tprev, cf, dist)
+                                       s0, s1, ex, mode, acc, tmark, tprev, cf, anc)
         k3, kq3, c3 = _stretched_stage(_axpy(y, 0.5 * dth, k2), th + 0.5 * dth, qq + 0.5 * dth * kq2, ta, H, msub,
-                                       s0, s1, ex, mode, acc, tmark, tprev, cf, dist)
+                                       s0, s1, ex, mode, acc, tmark, tprev, cf, anc)
         th4 = 1.0 if j == nth - 1 else th + dth
         k4, kq4, c4 = _stretched_stage(_axpy(y, dth, k3), th4, qq + dth * kq3, ta, H, msub, s0, s1, ex, mode, acc,
-                                       tmark, tprev, cf, dist)
+                                       tmark, tprev, cf, anc)
         crossed = crossed or c1 or c2 or c3 or c4
         y = _rk4_sum(y, dth / 6.0, k1, k2, k3, k4)
         qq += dth / 6.0 * (kq1 + 2.0 * kq2 + 2.0 * kq3 + kq4)
@@ -123,13 +126,16 @@ def _rk4_stretched3(z, ta, H, msub, nth, s0, s1, mode, acc, tmark, tprev, cf, di
 
 
 @njit(cache=True, error_model="numpy")
-def _advance3(z, f, ta, H, msub, nth, s0, s1, mode, acc, tmark, tprev, cf, dist):
+def _advance3(z, f, ta, H, msub, nth, s0, s1, mode, acc, tmark, tprev, cf, anc):
     """:func:`~chatter_gym.sim._kernel.stretch._advance` from (z, f(z)): returns
     (zb, f(zb), sigma_b, dsigma_b, crossed)."""
     crossed = False
+    F1 = _rotated(anc[0], H)
+    hp1 = _harmonic_at(anc[1], H)
     if msub == 0:
-        zb = _rk4_3(z, f, ta, H, _dist3(dist, ta + 0.5 * H), _dist3(dist, ta + H), mode, acc, tmark, tprev, cf)
+        zb = _rk4_3(z, f, ta, H, _rotated(anc[0], 0.5 * H), F1, mode, acc, tmark, tprev, cf,
+                    _harmonic_at(anc[1], 0.5 * H), hp1)
     else:
-        zb, crossed = _rk4_stretched3(z, ta, H, msub, nth, s0, s1, mode, acc, tmark, tprev, cf, dist)
-    fb, sb, db = _rhs3(zb, ta + H, _dist3(dist, ta + H), mode, acc, tmark, tprev, -1.0, cf)
+        zb, crossed = _rk4_stretched3(z, ta, H, msub, nth, s0, s1, mode, acc, tmark, tprev, cf, anc)
+    fb, sb, db = _rhs3(zb, ta + H, F1, mode, acc, tmark, tprev, -1.0, cf, hp1)
     return zb, fb, sb, db, crossed
