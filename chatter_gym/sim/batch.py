@@ -260,7 +260,7 @@ class LoopBatch:
         :func:`~chatter_gym.sim.metrics.chattering_metrics`) and, if ``record_every``, the record
         ``(N, R, 4)`` = [t, sigma, u, ubar] as ``"record"``. Diverged loops stay frozen.
         ``first_harmonic=False`` skips its projection (``first_harmonic`` and
-        ``power_first_harmonic`` are then 0), which saves two trigonometric calls per RK stage.
+        ``power_first_harmonic`` are then 0), which saves its two accumulators at every RK stage.
         ``metrics=False`` returns only ``"diverged"`` (and ``"record"``): for callers that read the
         end state alone (shooting), the metrics' post-processing is most of a short call's cost.
         ``threads`` asks for up to that many numba threads for this call (default: the rule of

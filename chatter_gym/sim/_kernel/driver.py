@@ -230,7 +230,7 @@ def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, 
     ``met (N, 16)`` output metrics; ``nx (N,)`` int64 each loop's own state dimension;
     ``bounds (N, n+1)`` the divergence bound of each state component of each loop, laid out as a
     state row (loop i: its ``nx[i]`` states, then ``v``);
-    ``harmonic``: accumulate the first harmonic (two trigonometric calls per stage) or not;
+    ``harmonic``: accumulate the first harmonic (two accumulators, their phase rotated) or not;
     ``generic``: layout's TRUE, or None for a batch of 3-state loops only (every ``nx`` 3), which
     numba compiles as a separate specialisation without the generic paths (the same per-loop code on
     the scalar path, so the same bits; a shorter first compile);

@@ -104,8 +104,8 @@ def _needs_care(mode, sig, dsig, sb, db, eps, bh, h, look):
 def _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar, bound, look):
     """Plain RK4 grid steps from k while nothing needs care: the hot loop, kept free of calls.
 
-    The disturbance at the stage times comes from a rotation of (sin, cos) of its phase,
-    recomputed directly every _RESYNC steps. Returns (k, sigma, dsigma, status): STATUS_REACHED
+    The disturbance and the first harmonic's phase at the stage times come from rotations of
+    (sin, cos) of their phases, recomputed directly every _RESYNC steps. Returns (k, sigma, dsigma, status): STATUS_REACHED
     k_stop; STATUS_CAREFUL: the step from k needs the careful handler (state left at step k);
     STATUS_DIVERGED: the step from k diverged."""
     nz = W.shape[1]

@@ -48,7 +48,7 @@ STATUS_REACHED, STATUS_CAREFUL, STATUS_DIVERGED = 0, 1, 2
 
 _MAX_EVENTS_PER_STEP = 24  # more events in one grid step: Zeno-like switching, the mode is frozen
 _MAX_NEWTON = 12
-_RESYNC = 64  # fast path: recompute the disturbance phase directly every _RESYNC steps
+_RESYNC = 64  # fast paths: the disturbance's and the harmonic's phases directly every _RESYNC steps
 _TWO_PI = 2.0 * math.pi
 #: ``tmark`` before the first up marker (any test against it uses NO_MARK_BELOW)
 NO_MARK, NO_MARK_BELOW = -1e300, -1e299
