@@ -1,5 +1,6 @@
 """A run to profile the kernel on: the paper-000 loop (mu = 0.01) under STA at the HB
-amplitude-optimal gains, F = sin(10 t), 32 steps per chattering period, 20 periods of settling,
+amplitude-optimal gains, F = sin(10 t), 32 steps per chattering period, 20 periods of settling (the
+constants of :mod:`switch_cost`),
 then ``--periods`` more in one ``LoopBatch.advance`` (the first harmonic on with ``--harmonic``);
 prints the time per period. Under a sampling profiler the settling and the import are a fixed
 cost, so give it many periods:
@@ -21,6 +22,8 @@ from chatter_gym import Disturbance, Loop, SuperTwisting
 from chatter_gym.hb import design_sta
 from chatter_gym.sim import LoopBatch
 
+from .switch_cost import ALPHA, MU, OMEGA, SETTLE
+
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -29,11 +32,11 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     if args.periods < 1:
         ap.error("--periods must be >= 1")
-    d = design_sta(10.0, mu=0.01, objective="amplitude")
+    d = design_sta(ALPHA * OMEGA, mu=MU, objective="amplitude")
     period = 2 * math.pi / d.frequency
-    b = LoopBatch(Loop.second_order_actuator(0.01), SuperTwisting(d.k1, d.k2), Disturbance(1.0, 10.0),
+    b = LoopBatch(Loop.second_order_actuator(MU), SuperTwisting(d.k1, d.k2), Disturbance(ALPHA, OMEGA),
                   dt=period / 32)
-    b.advance(20 * period)
+    b.advance(SETTLE * period)
     t0 = time.perf_counter()
     b.advance(args.periods * period, measure_from=float(b.t[0]), first_harmonic=args.harmonic)
     print(f"{(time.perf_counter() - t0) / args.periods * 1e6:.3f} us per chattering period")
