@@ -3,7 +3,10 @@ per step (single, vector of 16), and on the paper loop (mu = 0.01, F = sin(10 t)
 steps per chattering period: the kernel's time per chattering period under STA (HB
 amplitude-optimal gains) and the ideal relay (M = 1.2), a switch's cost in plain steps (ns per step
 at 32 steps per period less that at 8192, per switch, over the latter) and the amplitude's relative
-error against 2048 steps per period (F = 0: the disturbed STA is chaotic). Each tree runs in fresh
+error against 2048 steps per period (F = 0: the disturbed STA is chaotic); these paper runs once with
+``LoopBatch.advance``'s defaults (the first harmonic on, events to 1e-13) and once in the env's
+setting (the first harmonic off, events to ``chatter_gym.envs.core.EVENT_RTOL`` in a tree that has
+it, else the tree's default), the error always against the default at 2048. Each tree runs in fresh
 processes, repetitions interleaved (order alternating), best of each; the machine is shared, so the
 best and the median of per-repetition ratios are both printed.
 
@@ -39,14 +42,22 @@ def single_time(steps=40):
 from chatter_gym import Disturbance, FirstOrderSMC, Loop, SuperTwisting
 from chatter_gym.hb import design_sta
 from chatter_gym.sim import LoopBatch
-def paper_run(ctrl, period, spp, alpha, periods):
+import importlib, inspect
+try:
+    env_core = importlib.import_module("chatter_gym.envs.core")
+except ImportError:
+    env_core = None
+ENV_KW = {"first_harmonic": False}
+if hasattr(env_core, "EVENT_RTOL") and "event_rtol" in inspect.signature(LoopBatch.advance).parameters:
+    ENV_KW["event_rtol"] = env_core.EVENT_RTOL
+def paper_run(ctrl, period, spp, alpha, periods, **kw):
     """(best seconds of `periods` chattering periods after 20 of settling, the amplitude measured)"""
     best = 1e9
     for _ in range(3):
         b = LoopBatch(Loop.second_order_actuator(0.01), ctrl, Disturbance(alpha, 10.0), dt=period / spp)
-        b.advance(20 * period)
+        b.advance(20 * period, **kw)
         t = time.perf_counter()
-        m = b.advance(periods * period, measure_from=0.0)
+        m = b.advance(periods * period, measure_from=0.0, **kw)
         best = min(best, time.perf_counter() - t)
     return best, float(m["amplitude"][0])
 def paper_loop(name, ctrl, period):
@@ -55,9 +66,13 @@ def paper_loop(name, ctrl, period):
     plain_ns = t_plain / (20 * 8192) * 1e9
     _, a32 = paper_run(ctrl, period, 32, 0.0, 60)
     _, ref = paper_run(ctrl, period, 2048, 0.0, 60)
+    t_env, _ = paper_run(ctrl, period, 32, 1.0, 400, **ENV_KW)
+    _, a_env = paper_run(ctrl, period, 32, 0.0, 60, **ENV_KW)
     return {f"{name} period (32 steps), us": t32 / 400 * 1e6,
             f"{name} switch, plain steps": (t32 / (400 * 32) * 1e9 - plain_ns) * 32 / 2 / plain_ns,
-            f"{name} amplitude error (32 steps)": abs(a32 / ref - 1)}
+            f"{name} amplitude error (32 steps)": abs(a32 / ref - 1),
+            f"{name} period, env's setting, us": t_env / 400 * 1e6,
+            f"{name} amplitude error, env's setting": abs(a_env / ref - 1)}
 venv_time(4, 3); k["kernel_ns_per_step"](1, 0.3)
 out = {"kernel 1 loop, ns/step": min(k["kernel_ns_per_step"](1, 0.6) for _ in range(5)),
        "kernel 64 loops, ns/loop-step": min(k["kernel_ns_per_step"](64, 0.2) for _ in range(3)),

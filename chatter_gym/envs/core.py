@@ -30,6 +30,11 @@ WARN_STEPS_PER_DECISION = 10_000_000
 MAX_STEPS_PER_DECISION = 200_000_000
 #: A and P are floored at this fraction of A_ref, P_ref inside the log (reward stays finite).
 AMPLITUDE_FLOOR = 1e-9
+#: Newton on a switch's time stops at an update below this fraction of its sub-step (the library's
+#: default, 1e-13, locates it to rounding): at the env's resolution the last re-integrations of a
+#: switch only confirm digits far below RK4's own error (docs/simulation.md, "The env's event
+#: tolerance", has the convergence table)
+EVENT_RTOL = 1e-9
 #: The controller a reset's batch is built with before :meth:`LoopBatch.set_gains` writes the warm-up
 #: gains (neither has a boundary layer, so the initial modes are the same).
 _PLACEHOLDER = SuperTwisting(1.0, 1.0)
@@ -206,7 +211,8 @@ class ChatteringCore:
             rec_every = max(1, int(np.max(np.rint(T / self.batch.dt))) // 600)
         # LoopBatch picks the one-thread kernel for small calls and balances the threads' parts for big ones
         # the env uses neither the first harmonic nor its power: skip their projection
-        m = self.batch.advance(T, measure_from=meas, record_every=rec_every, first_harmonic=False)
+        m = self.batch.advance(T, measure_from=meas, record_every=rec_every, first_harmonic=False,
+                               event_rtol=EVENT_RTOL)
         m["sigma_end"] = self.batch.sigma
         if active.all():  # the arrays of m are new ones, none shared: keep them (no copy)
             self.metrics = {k: v for k, v in m.items() if k != "record"}

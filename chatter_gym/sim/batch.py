@@ -36,6 +36,9 @@ MAX_STEPS_PER_ADVANCE = 1e12
 #: Below this many loop-steps in one call, one thread beats the thread pool (its launch costs a
 #: few microseconds, ~100 plain steps, when its threads are awake; tens when they sleep).
 PARALLEL_MIN_STEPS = 4_000
+#: the loosest ``event_rtol`` :meth:`LoopBatch.advance` accepts: an event located to 1e-3 of its
+#: sub-step moves sigma's zero by ~1e-3 h sigma', already above RK4's error at 32 steps per period
+MAX_EVENT_RTOL = 1e-3
 #: Rows of the two families :meth:`LoopBatch.controller_rows` writes (STA with rho = 1/2, ideal relay).
 _STA_ROW = controller_row(SuperTwisting(1.0, 1.0))
 _FOSMC_ROW = controller_row(FirstOrderSMC(1.0))
@@ -254,7 +257,7 @@ class LoopBatch:
     def sigma(self) -> np.ndarray:
         return np.einsum("ij,ij->i", self.C, self.X[:, :self.n])
     def advance(self, duration, measure_from=0.0, record_every: int = 0, first_harmonic: bool = True,
-                metrics: bool = True, threads: int | None = None):
+                metrics: bool = True, threads: int | None = None, event_rtol: float = layout.NEWTON_RTOL):
         """Advance every loop by ``duration`` (rounded to whole steps), measuring from
         ``measure_from`` after the current time. Returns a dict of metric arrays (see
         :func:`~chatter_gym.sim.metrics.chattering_metrics`) and, if ``record_every``, the record
@@ -264,7 +267,13 @@ class LoopBatch:
         ``metrics=False`` returns only ``"diverged"`` (and ``"record"``): for callers that read the
         end state alone (shooting), the metrics' post-processing is most of a short call's cost.
         ``threads`` asks for up to that many numba threads for this call (default: the rule of
-        :mod:`chatter_gym.sim.threads`, one thread unless asked); the bits are the same either way."""
+        :mod:`chatter_gym.sim.threads`, one thread unless asked); the bits are the same either way.
+        ``event_rtol``: Newton on each event's time stops at an update below this fraction of its
+        sub-step (default 1e-13: the event to rounding; at most :data:`MAX_EVENT_RTOL`). A looser one
+        saves Newton's last, confirming re-integrations of a switch; the env takes 1e-9
+        (docs/simulation.md, "The env's event tolerance")."""
+        if not (isinstance(event_rtol, (int, float)) and 0.0 < event_rtol <= MAX_EVENT_RTOL):
+            raise ValueError(f"event_rtol must be a number in (0, {MAX_EVENT_RTOL:g}], got {event_rtol!r}")
         duration = _per_loop(duration, self.N)
         ratio = np.where(self.diverged, 0.0, np.maximum(np.rint(duration / self.dt), 0.0))
         if not np.all(ratio <= MAX_STEPS_PER_ADVANCE):  # also NaN: never cast garbage to int64
@@ -278,7 +287,7 @@ class LoopBatch:
         met = np.zeros((self.N, layout.N_METRICS))
         args = (self.X, self.modes, self.marks, self.A, self.Bu, self.Bf, self.C, self.Cu, self.Du, self.ctrl,
                 self.dist, self.t.copy(), self.dt, nsteps, tmeas, self.state_bounds, rec, int(record_every), met,
-                self.nx, bool(first_harmonic), None if bool((self.nx == 3).all()) else layout.TRUE)
+                self.nx, bool(first_harmonic), float(event_rtol), None if bool((self.nx == 3).all()) else layout.TRUE)
         # one thread or the pool (:mod:`chatter_gym.sim.threads`; the same bits either way); 3-state loops
         # alone (generic None, the last argument): the kernel compiled without its generic paths (the same
         # bits, a shorter first compile)

@@ -9,7 +9,7 @@ Definitions (all over the measurement window, after the transient has been disca
 ``frequency``
     :math:`2\pi n / (t_n - t_0)` from the first and last of :math:`n+1` up markers (upward zero
     crossings of :math:`\sigma`; for a relay with hysteresis or a boundary layer, the switching into
-    the mode :math:`+1`), located to machine precision, so whole periods only.
+    the mode :math:`+1`), located as every event is (``event_rtol``), so whole periods only.
 ``power``
     :math:`\frac{1}{t_n - t_0}\int_{t_0}^{t_n}\dot\sigma^2\,dt`, the time average over whole periods.
 ``power_window``

@@ -38,11 +38,14 @@ CONTROLLERS = {
 }
 
 
-def run_case(controller, alpha: float, steps_per_period: int) -> tuple[float, float, float, float]:
-    """(sigma at the end, measured amplitude, frequency, averaged power) of one run."""
+def run_case(controller, alpha: float, steps_per_period: int,
+             event_rtol: float | None = None) -> tuple[float, float, float, float]:
+    """(sigma at the end, measured amplitude, frequency, averaged power) of one run; ``event_rtol``:
+    ``LoopBatch.advance``'s (None: its default, and a checkout that predates it runs too)."""
     batch = LoopBatch(Loop.second_order_actuator(MU), controller, Disturbance(alpha, 10.0),
                       dt=PERIOD / steps_per_period)
-    m = batch.advance(PERIODS * PERIOD, measure_from=MEASURED_FROM * PERIOD)
+    kw = {} if event_rtol is None else {"event_rtol": event_rtol}
+    m = batch.advance(PERIODS * PERIOD, measure_from=MEASURED_FROM * PERIOD, **kw)
     return float(batch.sigma[0]), float(m["amplitude"][0]), float(m["frequency"][0]), float(m["power"][0])
 
 

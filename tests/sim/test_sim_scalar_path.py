@@ -56,7 +56,7 @@ def _cases(seed):
     return cases, np.where(rng.random(len(cases)) < 0.3, 30.0, 1.0)
 
 
-def _run(seed, kernel, monkeypatch, three_states_only=False):
+def _run(seed, kernel, monkeypatch, three_states_only=False, event_rtol=layout.NEWTON_RTOL):
     monkeypatch.setattr(batch_mod, "run_kernel", lambda serial, pool, args, *rest, **kw: kernel(args))
     cases, dt_factor = _cases(seed)
     if three_states_only:
@@ -64,8 +64,8 @@ def _run(seed, kernel, monkeypatch, three_states_only=False):
     loops, ctrls, dists = (list(c) for c in zip(*cases))
     b = LoopBatch(loops, ctrls, dists, x0=0.02)
     b = LoopBatch(loops, ctrls, dists, x0=0.02, dt=b.dt * dt_factor)
-    m1 = b.advance(0.8, measure_from=0.2)
-    m2 = b.advance(0.4, record_every=5)
+    m1 = b.advance(0.8, measure_from=0.2, event_rtol=event_rtol)
+    m2 = b.advance(0.4, record_every=5, event_rtol=event_rtol)
     return [b.X, b.modes, b.marks, b.t, b.diverged] + [m[k] for m in (m1, m2) for k in sorted(m)]
 
 
@@ -73,6 +73,20 @@ def _run(seed, kernel, monkeypatch, three_states_only=False):
 def test_scalar_path_equals_the_generic_one_bit_for_bit(seed, monkeypatch):
     ref = _run(seed, lambda args: run_batch_serial(*args, False), monkeypatch)
     new = _run(seed, lambda args: run_batch_serial(*args, True), monkeypatch)
+    assert len(ref) == len(new)
+    for a, b in zip(ref, new):
+        assert np.array_equal(a, b, equal_nan=np.asarray(a).dtype.kind == "f")
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_scalar_path_equals_the_generic_one_at_the_envs_event_tolerance(seed, monkeypatch):
+    """The Newton on an event stops earlier (chatter_gym.envs.core.EVENT_RTOL): both paths at the same iterate."""
+    from chatter_gym.envs.core import EVENT_RTOL
+
+    ref = _run(seed, lambda args: run_batch_serial(*args, False), monkeypatch, event_rtol=EVENT_RTOL)
+    new = _run(seed, lambda args: run_batch_serial(*args, True), monkeypatch, event_rtol=EVENT_RTOL)
+    strict = _run(seed, lambda args: run_batch_serial(*args, True), monkeypatch)
+    assert not np.array_equal(strict[0], new[0])  # the tolerance reached the careful steps
     assert len(ref) == len(new)
     for a, b in zip(ref, new):
         assert np.array_equal(a, b, equal_nan=np.asarray(a).dtype.kind == "f")

@@ -41,8 +41,8 @@ from numba import njit
 
 from ...hb.dense import solve
 from ...sim._kernel.driver import _run_one, scalar_path
-from ...sim._kernel.layout import (K_TMARK, K_TPREV, M_DIVERGED, M_NEV, M_NUP, M_TLAST, N_METRICS, NO_MARK,  # noqa: F401
-                                   FALSE, ONE, TRUE, ZERO)
+from ...sim._kernel.layout import (K_TMARK, K_TPREV, M_DIVERGED, M_NEV, M_NUP, M_TLAST, N_METRICS, NEWTON_RTOL,  # noqa: F401
+                                   NO_MARK, FALSE, ONE, TRUE, ZERO)
 
 #: status codes of the compiled shootings
 OK, FAILED_NEWTON, DIVERGED, WRONG_MODE, FEW_MARKERS = 0, 1, 2, 3, 4
@@ -80,7 +80,7 @@ def advance(loop, bound, n, z, mode, dur, N, measure, harmonic, work, period=0.0
     # ZERO, TRUE: the kernel's own overload of _run_one (not one for literals); generic: None for a
     # 3-state loop, which compiles the kernel's scalar path alone (as a batch of 3-state loops does)
     _run_one(X, modes, marks, loop, 0.0, dur / N, N, 0.0 if measure else np.inf, bound, rec, ZERO, met, n,
-             harmonic, TRUE, generic)
+             harmonic, NEWTON_RTOL, TRUE, generic)
     return met[M_DIVERGED] == 0.0
 
 

@@ -24,7 +24,7 @@ from .events import _cubic_root, _dip_below, _event_fn, _hermite, _next_mode, _t
 from .field import _anchors, _disturbance, _o_dist, _rhs_at
 from .layout import (_MAX_EVENTS_PER_STEP, _MAX_NEWTON, ACC_H, ACC_Q, ACC_R, DIP_RTOL, E_C, E_Q, E_S, LONG_STEP,
                      M_DIVERGED, M_HCNT, M_HSUM, M_NEV, M_Q, M_TDIV, M_TFIRST, M_TLAST, M_ZENO, MERGE_FRACTION,
-                     NEWTON_ATOL, NEWTON_RTOL, NO_MARK_BELOW, R_FA, R_FB, R_FC, R_Z, R_ZB, R_ZC, ZERO, FALSE)
+                     NEWTON_ATOL, NO_MARK_BELOW, R_FA, R_FB, R_FC, R_Z, R_ZB, R_ZC, ZERO, FALSE)
 from .steps import _copy_row, _diverged
 from .stretch import _advance
 
@@ -54,7 +54,7 @@ def _accept(W, met, ar, sig, dsig, sb, db, H, ta, n, bound):
 
 @njit(cache=True, error_model="numpy")
 def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start, zero_event,
-                  mode, acc, tmark, tprev, anc):
+                  mode, acc, tmark, tprev, anc, rtol):
     """The event time ta + tau in (0, xhi H]: Hermite-cubic guess, then Newton on g of the
     re-integrated sub-step, kept in the bracket. Leaves the state at the event in rows R_ZC, R_FC;
     returns (tau, sigma, dsigma, g) there.
@@ -85,7 +85,7 @@ def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sin
         tn = tau - gc / slope if slope != 0.0 else 0.5 * (lo + hi)
         if not (lo <= tn <= hi):
             tn = 0.5 * (lo + hi)
-        if abs(tn - tau) <= NEWTON_RTOL * H + NEWTON_ATOL * abs(ta):
+        if abs(tn - tau) <= rtol * H + NEWTON_ATOL * abs(ta):
             converged = True
             break
         tau = tn
@@ -158,7 +158,7 @@ def _leave_frozen_mode(W, P, n, mode, sig, dsig, t, acc, tmark, tprev):
 
 @njit(cache=True, error_model="numpy")
 def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah,
-                  sing_start, msub_sing, zero_event, tmeas, bound, harmonic):
+                  sing_start, msub_sing, zero_event, tmeas, bound, harmonic, event_rtol):
     """Grid step k -> k + 1 (k + 2 when merged) cut at every event. Returns (k_end, sigma, dsigma,
     mode, acc, tmark, tprev, nup, aq, ah, sing_start); a divergence is flagged in ``met``.
 
@@ -219,7 +219,7 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
             break
         me = msub_sing if (sing_start or zero_event) else 0
         tau, sc, dc, gc = _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start,
-                                        zero_event, mode, acc, tmark, tprev, anc)
+                                        zero_event, mode, acc, tmark, tprev, anc, event_rtol)
         if gb > 0.0 and not crossed and gc > DIP_RTOL * max(ga, gb):  # the cubic's dip was no real double crossing
             sig, dsig, _ = _accept(W, met, ar, sig, dsig, sb, db, H, ta, n, bound)
             sing_start = False
@@ -256,6 +256,6 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
         nev += 1
         ta = te
         anc = _anchors(P[od], P[od + 1], P[od + 2], ta, acc, tmark, tprev)
-        sig, dsig = _rhs_at(W, R_Z, R_FA, P, n, ta, anc[0][0], mode, acc, tmark, tprev, -1.0)
+        sig, dsig = _rhs_at(W, R_Z, R_FA, P, n, ta, anc[0][0], mode, acc, tmark, tprev, -1.0, (anc[1][0], anc[1][1]))
         sing_start = zero_event
     return kt, sig, dsig, mode, acc, tmark, tprev, nup, aq, ah, sing_start

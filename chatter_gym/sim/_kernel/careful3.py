@@ -16,7 +16,7 @@ from numba import njit
 from .careful import _flag_diverged, _reachable
 from .events import _cubic_root, _dip_below, _hermite, _track_extrema
 from .layout import (_MAX_EVENTS_PER_STEP, _MAX_NEWTON, ACC_H, ACC_Q, ACC_R, C_B, C_EPS, DIP_RTOL, LONG_STEP, M_HCNT,
-                     M_HSUM, M_NEV, M_Q, M_TFIRST, M_TLAST, M_ZENO, MERGE_FRACTION, NEWTON_ATOL, NEWTON_RTOL,
+                     M_HSUM, M_NEV, M_Q, M_TFIRST, M_TLAST, M_ZENO, MERGE_FRACTION, NEWTON_ATOL,
                      NO_MARK_BELOW, R_FA, R_Z, ZERO, FALSE)
 from .field import _anchors, _coefficients3, _o_ctrl, _o_dist
 from .law import event_fn, next_mode
@@ -62,7 +62,7 @@ def _event_substep3(z, f, ta, tau, h, sig, dsig, me, sing_start, zero_event, mod
 
 @njit(cache=True, error_model="numpy")
 def _locate_event3(z, f, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start, zero_event, mode, acc,
-                   tmark, tprev, cf, anc):
+                   tmark, tprev, cf, anc, rtol):
     """:func:`~chatter_gym.sim._kernel.careful._locate_event`: (tau, zc, sigma, dsigma, g) at the event."""
     c0, c1, c2, c3 = _hermite(ga, cg * dsig, gb, cg * db, H)
     x = 0.0 if ga <= 0.0 else _cubic_root(c0, c1, c2, c3, 0.0, xhi)
@@ -85,7 +85,7 @@ def _locate_event3(z, f, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_
         tn = tau - gc / slope if slope != 0.0 else 0.5 * (lo + hi)
         if not (lo <= tn <= hi):
             tn = 0.5 * (lo + hi)
-        if abs(tn - tau) <= NEWTON_RTOL * H + NEWTON_ATOL * abs(ta):
+        if abs(tn - tau) <= rtol * H + NEWTON_ATOL * abs(ta):
             converged = True
             break
         tau = tn
@@ -126,7 +126,7 @@ def _on_up_marker3(z, met, te, tmeas, tmark, tprev, nup, aq, ar, ah, harmonic):
 
 @njit(cache=True, error_model="numpy")
 def _careful_step3(W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah,
-                   sing_start, msub_sing, zero_event, tmeas, bound, harmonic):
+                   sing_start, msub_sing, zero_event, tmeas, bound, harmonic, event_rtol):
     """:func:`~chatter_gym.sim._kernel.careful._careful_step` for n = 3 (same arguments but n, same returns)."""
     cf = _coefficients3(P)
     ok, od = _o_ctrl(3), _o_dist(3)
@@ -184,7 +184,7 @@ def _careful_step3(W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, 
             break
         me = msub_sing if (sing_start or zero_event) else 0
         tau, zc, sc, dc, gc = _locate_event3(z, f, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start,
-                                             zero_event, mode, acc, tmark, tprev, cf, anc)
+                                             zero_event, mode, acc, tmark, tprev, cf, anc, event_rtol)
         if gb > 0.0 and not crossed and gc > DIP_RTOL * max(ga, gb):  # the cubic's dip was no double crossing
             z, f, sig, dsig, _ = _accept3(met, ar, z, f, sig, dsig, zb, fb, sb, db, H, ta, bound)
             sing_start = False
@@ -218,7 +218,7 @@ def _careful_step3(W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, 
         nev += 1
         ta = te
         anc = _anchors(dist[0], dist[1], dist[2], ta, acc, tmark, tprev)
-        f, sig, dsig = _rhs3(z, ta, anc[0][0], mode, acc, tmark, tprev, -1.0, cf)
+        f, sig, dsig = _rhs3(z, ta, anc[0][0], mode, acc, tmark, tprev, -1.0, cf, (anc[1][0], anc[1][1]))
         sing_start = zero_event
     for q in range(8):
         W[R_Z, q] = z[q]

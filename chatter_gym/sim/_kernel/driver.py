@@ -23,9 +23,10 @@ Accuracy
 --------
 Within a mode the vector field is smooth, so a classical RK4 step is 4th order.  The mode only
 changes at *events* (the zero of an affine event function :math:`g(\sigma)` of the mode), which
-are located inside the step to machine precision: a Hermite-cubic first guess, then safeguarded
-Newton iterations on the re-integrated sub-step.  A double crossing inside one step is caught
-from the Hermite cubic of :math:`g`.  The term :math:`|\sigma|^{\rho}` is not smooth in time at an
+are located inside the step: a Hermite-cubic first guess, then safeguarded Newton iterations on
+the re-integrated sub-step, to ``event_rtol`` of it (1e-13, machine precision, unless a caller asks
+for less, as the env does).  A double crossing inside one step is caught from the Hermite cubic of
+:math:`g`.  The term :math:`|\sigma|^{\rho}` is not smooth in time at an
 event (:math:`\sim |t-t_e|^{\rho}`), which would cap RK4 at order :math:`1+\rho`; sub-steps that
 start or end at such an event are therefore integrated in a stretched variable
 :math:`t = t_a + H\,I_\theta(m, m)` (regularised incomplete beta, :math:`I_\theta \sim \theta^m` at both
@@ -123,9 +124,12 @@ def scalar_path(n):
 
 
 @njit(cache=True, error_model="numpy")
-def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every, met, n, harmonic, scalar, generic):
+def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every, met, n, harmonic, event_rtol, scalar,
+             generic):
     """Advance one loop (``loop`` = its rows of A, Bu, Bf, C, Cu, Du, ctrl, dist; state dimension
     n; ``bound`` its divergence bounds, laid out as a state row) by nsteps grid steps in place.
+    ``event_rtol``: Newton on an event's time stops at an update below event_rtol times the sub-step
+    (layout's NEWTON_RTOL, 1e-13, for an event located to rounding; see ``LoopBatch.advance``).
     ``scalar``: the fast path and careful step of 3-state loops on scalars (False: the generic ones,
     the reference they are tested against bit for bit). ``generic``: None for a 3-state loop on the
     scalar path only; numba then prunes the generic paths (``generic is None`` is decided at compile
@@ -192,15 +196,15 @@ def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every,
         if generic is None:
             kt, sig, dsig, mode, acc, tmark, tprev, nup, aq, ah, sing_start = _careful_step3(
                 W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah, sing_start,
-                msub_sing, zero_event, tmeas, bound, harmonic)
+                msub_sing, zero_event, tmeas, bound, harmonic, event_rtol)
         elif scalar and scalar_path(n):
             kt, sig, dsig, mode, acc, tmark, tprev, nup, aq, ah, sing_start = _careful_step3(
                 W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah, sing_start,
-                msub_sing, zero_event, tmeas, bound, harmonic)
+                msub_sing, zero_event, tmeas, bound, harmonic, event_rtol)
         else:
             kt, sig, dsig, mode, acc, tmark, tprev, nup, aq, ah, sing_start = _careful_step(
                 W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah, sing_start,
-                msub_sing, zero_event, tmeas, bound, harmonic)
+                msub_sing, zero_event, tmeas, bound, harmonic, event_rtol)
         if met[M_DIVERGED] != 0.0:
             break
         k = kt
@@ -217,7 +221,7 @@ def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every,
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bounds,
-              rec, rec_every, met, nx, harmonic, generic, order, starts):
+              rec, rec_every, met, nx, harmonic, event_rtol, generic, order, starts):
     """Advance every loop of the batch in place, loops spread over the cores (see the module
     docstring): part ``p`` (one per thread) runs loops ``order[starts[p]:starts[p + 1]]`` one
     after the other, so the caller balances the parts (the loops' costs differ by 100x).
@@ -231,6 +235,7 @@ def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, 
     ``bounds (N, n+1)`` the divergence bound of each state component of each loop, laid out as a
     state row (loop i: its ``nx[i]`` states, then ``v``);
     ``harmonic``: accumulate the first harmonic (two accumulators, their phase rotated) or not;
+    ``event_rtol``: the events' Newton tolerance relative to the sub-step (:func:`_run_one`);
     ``generic``: layout's TRUE, or None for a batch of 3-state loops only (every ``nx`` 3), which
     numba compiles as a separate specialisation without the generic paths (the same per-loop code on
     the scalar path, so the same bits; a shorter first compile);
@@ -240,18 +245,18 @@ def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, 
         for j in range(starts[p], starts[p + 1]):
             i = order[j]
             _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]),
-                     t0[i], h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, TRUE,
-                     generic)
+                     t0[i], h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, event_rtol,
+                     TRUE, generic)
 
 
 @njit(cache=True, error_model="numpy")
 def run_batch_serial(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bounds,
-                     rec, rec_every, met, nx, harmonic, generic, scalar=True):
+                     rec, rec_every, met, nx, harmonic, event_rtol, generic, scalar=True):
     """:func:`run_batch` on one thread: same per-loop code, so bit-identical results, without the
     thread-pool launch (which costs more than a small batch's work). ``scalar=False`` (with
     ``generic`` TRUE): the generic fast path and careful step for every loop (the reference the
     scalar ones are tested against)."""
     for i in range(X.shape[0]):
         _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]), t0[i],
-                 h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, bool(scalar),
-                 generic)
+                 h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, event_rtol,
+                 bool(scalar), generic)
