@@ -18,6 +18,7 @@ Run from the repository root: ``python -m studies.kernel_convergence.event_toler
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import time
 
@@ -25,15 +26,25 @@ from chatter_gym import Disturbance, FirstOrderSMC, Loop, SuperTwisting
 from chatter_gym.envs.core import EVENT_RTOL
 from chatter_gym.hb import design_sta
 from chatter_gym.sim import LoopBatch
+from chatter_gym.sim._kernel.layout import NEWTON_RTOL
 
 from .convergence import CONTROLLERS, QUANTITIES, REFERENCE_STEPS, run_case
 from .switch_cost import ALPHA, MU, OMEGA, SETTLE
 
-STRICT = 1e-13
+#: the library's default, the event to rounding
+STRICT = NEWTON_RTOL
 STEPS = (16, 32, 64)
 TIMED_PERIODS = 400
 #: the tolerances the choice was made among
 SCAN = (1e-7, 1e-8, 1e-9, 1e-10, 1e-11)
+
+#: each run once: the accuracy table and the scan share their references and strict runs (the
+#: controllers are frozen dataclasses, so the arguments hash)
+_run = functools.lru_cache(maxsize=None)(run_case)
+
+
+def _rel(a: float, b: float) -> float:
+    return abs(a - b) / abs(b)
 
 
 def accuracy_rows() -> list[str]:
@@ -41,13 +52,12 @@ def accuracy_rows() -> list[str]:
              "| EVENT_RTOL's error |", "|---|---|---|---|---|---|"]
     for name, ctrl in CONTROLLERS.items():
         for alpha in (0.0, 1.0):
-            ref = run_case(ctrl, alpha, REFERENCE_STEPS, STRICT)
+            ref = _run(ctrl, alpha, REFERENCE_STEPS, STRICT)
             for spp in STEPS:
-                strict, loose = run_case(ctrl, alpha, spp, STRICT), run_case(ctrl, alpha, spp, EVENT_RTOL)
+                strict, loose = _run(ctrl, alpha, spp, STRICT), _run(ctrl, alpha, spp, EVENT_RTOL)
                 for i, q in QUANTITIES:
-                    rel = (lambda a, b: abs(a - b) / abs(b))  # noqa: E731
-                    lines.append(f"| {name}, alpha = {alpha:g} | {spp} | {q} | {rel(strict[i], ref[i]):.1e} | "
-                                 f"{rel(loose[i], strict[i]):.1e} | {rel(loose[i], ref[i]):.1e} |")
+                    lines.append(f"| {name}, alpha = {alpha:g} | {spp} | {q} | {_rel(strict[i], ref[i]):.1e} | "
+                                 f"{_rel(loose[i], strict[i]):.1e} | {_rel(loose[i], ref[i]):.1e} |")
     return lines
 
 
@@ -55,12 +65,12 @@ def scan_rows() -> list[str]:
     lines = ["| case (32 steps per period, F = 0) | RK4's error | " + " | ".join(f"{t:g}" for t in SCAN) + " |",
              "|---|---|" + "---|" * len(SCAN)]
     for name, ctrl in CONTROLLERS.items():
-        ref, strict = run_case(ctrl, 0.0, REFERENCE_STEPS, STRICT), run_case(ctrl, 0.0, 32, STRICT)
+        ref, strict = _run(ctrl, 0.0, REFERENCE_STEPS, STRICT), _run(ctrl, 0.0, 32, STRICT)
 
         def worst(a, b):
-            return max(abs(a[i] - b[i]) / abs(b[i]) for i, _ in QUANTITIES)
+            return max(_rel(a[i], b[i]) for i, _ in QUANTITIES)
 
-        moves = [worst(run_case(ctrl, 0.0, 32, t), strict) for t in SCAN]
+        moves = [worst(_run(ctrl, 0.0, 32, t), strict) for t in SCAN]
         lines.append(f"| {name} | {worst(strict, ref):.1e} | " + " | ".join(f"{m:.1e}" for m in moves) + " |")
     return lines
 
