@@ -15,8 +15,8 @@ import warnings
 import numpy as np
 
 from ..designs import K2_FACTOR, LEVANT_C1, M_FACTOR
-from ..hb import design_sta
-from ..hb.identify import estimate_mu
+from ..hb import design_sta_predictions
+from ..hb.identify import estimate_mu_rows
 from ..hb.reward import hb_reward_rule_picks_sta
 from ..params import SCALE_RANGE, Disturbance, FirstOrderSMC, Loop, SuperTwisting
 from ..sim import LoopBatch
@@ -84,23 +84,22 @@ class ChatteringCore:
     def _set_conditions(self, idx: np.ndarray, mu: np.ndarray, alpha: np.ndarray, Omega: np.ndarray) -> np.ndarray:
         """Store the conditions of sub-envs ``idx`` (arrays) with their HB references; return their steps.
 
-        The references are 000's closed forms (:func:`~chatter_gym.hb.design_sta` at the given mu,
-        no solver), one pair per sub-env; everything else is array arithmetic."""
+        The references are 000's closed forms (:func:`~chatter_gym.hb.design_sta_predictions`, the
+        predictions of :func:`~chatter_gym.hb.design_sta`'s two designs at the given mu) for all
+        of ``idx`` at once; everything else is array arithmetic too."""
         cfg = self.cfg
         Delta = alpha * Omega
-        refs = np.array([(dA.amplitude, dP.power, dA.frequency) for dA, dP in (
-            (design_sta(D, mu=m, objective="amplitude"), design_sta(D, mu=m, objective="power"))
-            for D, m in zip(Delta.tolist(), mu.tolist()))]).reshape(-1, 3)
-        Tc = 2 * math.pi / refs[:, 2]  # HB period at the amplitude-optimal gains
+        dA = design_sta_predictions(Delta, mu, "amplitude")
+        P_ref = design_sta_predictions(Delta, mu, "power").power
+        Tc = 2 * math.pi / dA.frequency  # HB period at the amplitude-optimal gains
         T = cfg.periods * Tc
         dt = np.minimum(Tc / cfg.steps_per_period, 2 * math.pi / Omega / cfg.steps_per_disturbance_period)
         self._check_cost(T / dt, mu, alpha, Omega)
         self.mu[idx], self.alpha[idx], self.Omega[idx] = mu, alpha, Omega
-        self.A_ref[idx], self.P_ref[idx], self.T[idx] = refs[:, 0], refs[:, 1], T
+        self.A_ref[idx], self.P_ref[idx], self.T[idx] = dA.amplitude, P_ref, T
         if self.residual and not self.identifying:
-            self.rule_sta[idx] = [hb_reward_rule_picks_sta(m, a, D, cfg.action_map.rule_c1, cfg.w_amplitude,
-                                                           cfg.w_power)
-                                  for m, a, D in zip(mu.tolist(), alpha.tolist(), Delta.tolist())]
+            self.rule_sta[idx] = hb_reward_rule_picks_sta(mu, alpha, Delta, cfg.action_map.rule_c1, cfg.w_amplitude,
+                                                          cfg.w_power)
         return dt
 
     def _check_cost(self, steps: np.ndarray, mu: np.ndarray, alpha: np.ndarray, Omega: np.ndarray) -> None:
@@ -231,13 +230,13 @@ class ChatteringCore:
         just measured under the gains it applied, then hb_reward_rule's family at mu_hat and the current
         bounds, the base of the next residual action. Without a measurement, the centre of ``mu_range``."""
         m, cfg = self.metrics, self.cfg
-        for i in idx:
-            ctrl = SuperTwisting(self.k1[i], self.k2[i]) if self.sta[i] else FirstOrderSMC(self.M[i])
-            f = float(m["frequency"][i])
-            mu = estimate_mu(ctrl, f if math.isfinite(f) else 0.0, float(m["amplitude"][i])) or self._mu_fallback
-            self.mu_hat[i] = mu
-            self.rule_sta[i] = hb_reward_rule_picks_sta(mu, self.alpha[i], self.alpha[i] * self.Omega[i],
-                                                        cfg.action_map.rule_c1, cfg.w_amplitude, cfg.w_power)
+        mu = estimate_mu_rows(self.sta[idx], self.k1[idx], self.k2[idx], self.M[idx], m["frequency"][idx],
+                              m["amplitude"][idx])
+        mu = np.where(np.isnan(mu) | (mu == 0.0), self._mu_fallback, mu)  # nothing to invert (or mu_hat 0)
+        self.mu_hat[idx] = mu
+        alpha = self.alpha[idx]
+        self.rule_sta[idx] = hb_reward_rule_picks_sta(mu, alpha, alpha * self.Omega[idx], cfg.action_map.rule_c1,
+                                                      cfg.w_amplitude, cfg.w_power)
 
     def observe(self, idx) -> np.ndarray:
         idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))

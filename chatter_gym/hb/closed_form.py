@@ -17,10 +17,12 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
+import numpy as np
+
 from ..params import check_positive
 from .describing_functions import power_constant
 
-__all__ = ["ClosedForm", "fosmc_closed_form", "sta_closed_form"]
+__all__ = ["ClosedForm", "fosmc_closed_form", "fosmc_closed_form_arrays", "sta_closed_form", "sta_closed_form_arrays"]
 
 
 @dataclass(frozen=True)
@@ -48,9 +50,15 @@ def fosmc_closed_form(M: float, mu: float) -> ClosedForm:
     0.007003 100 0.2452
     """
     M, mu = check_positive("M", M), check_positive("mu", mu)
-    return ClosedForm(amplitude=2 * M * mu / math.pi,   # eq. (12)
-                      frequency=1 / mu,                 # eq. (13)
-                      power=2 * M * M / math.pi ** 2)   # eq. (14)
+    return ClosedForm(*fosmc_closed_form_arrays(M, mu))
+
+
+def fosmc_closed_form_arrays(M, mu) -> tuple:
+    """:func:`fosmc_closed_form`'s formulas, elementwise on numbers or arrays (unchecked: the
+    callers check): ``(amplitude, frequency, power)``."""
+    return (2 * M * mu / math.pi,   # eq. (12)
+            1 / mu,                 # eq. (13)
+            2 * M * M / math.pi ** 2)   # eq. (14)
 
 
 def sta_closed_form(k1: float, k2: float, mu: float, constant: str = "exact") -> ClosedForm:
@@ -67,10 +75,25 @@ def sta_closed_form(k1: float, k2: float, mu: float, constant: str = "exact") ->
     5.6023 0.7071 7.8464
     """
     k1, k2, mu = check_positive("k1", k1), check_positive("k2", k2), check_positive("mu", mu)
-    a = (power_constant(0.5, constant) * k1) ** 2
+    return ClosedForm(*(float(x) for x in sta_closed_form_arrays(k1, k2, mu, power_constant(0.5, constant))))
+
+
+def sta_closed_form_arrays(k1, k2, mu, c: float) -> tuple:
+    """:func:`sta_closed_form`'s formulas, elementwise on numbers or arrays (unchecked: the callers
+    check), with :math:`c = c(1/2)` given: ``(amplitude, frequency, power, K_A, K_omega)``.
+
+    Products and ``sqrt`` only (no ``**``, which numpy and Python round differently), so a number
+    and an array element give the same bits; :func:`~chatter_gym.hb.design_sta_predictions` (the
+    env's references, one call per reset) relies on it.
+
+    >>> import numpy as np
+    >>> A, w, P, K_A, K_w = sta_closed_form_arrays(np.array([2.127, 1.504]), 1.1, 1.0, 1.1128)
+    >>> print(np.round(K_A, 4), np.round(P, 4))
+    [5.6023 6.3025] [7.8464 6.6203]
+    """
+    a = (c * k1) * (c * k1)
     S = a + 16 * k2 / math.pi
-    K_A = (0.5 * S / math.sqrt(a)) ** 2                 # eq. (16)
-    K_w = math.sqrt(a / S)                               # eq. (17)
-    return ClosedForm(amplitude=mu * mu * K_A, frequency=K_w / mu,
-                      power=mu * mu / 32 * S ** 3 / a,  # eq. (18)
-                      K_A=K_A, K_omega=K_w)
+    h = 0.5 * S / np.sqrt(a)
+    K_A = h * h                                  # eq. (16)
+    K_w = np.sqrt(a / S)                         # eq. (17)
+    return mu * mu * K_A, K_w / mu, mu * mu / 32 * (S * S * S) / a, K_A, K_w  # eq. (18): P

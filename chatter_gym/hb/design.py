@@ -25,11 +25,12 @@ from scipy.optimize import minimize_scalar
 
 from ..designs import M_FACTOR
 from ..params import SCALE_RANGE, SuperTwisting, check_positive
-from .closed_form import fosmc_closed_form, sta_closed_form
+from ..validation import real_array
+from .closed_form import ClosedForm, fosmc_closed_form, sta_closed_form, sta_closed_form_arrays
 from .describing_functions import power_constant
 from .solver import harmonic_balance
 
-__all__ = ["StaDesign", "k1_min_amplitude", "k1_min_power", "design_sta", "critical_mu",
+__all__ = ["StaDesign", "k1_min_amplitude", "k1_min_power", "design_sta", "design_sta_predictions", "critical_mu",
            "finite_time_conditions", "fosmc_prediction", "OBJECTIVES"]
 
 OBJECTIVES = ("amplitude", "power")
@@ -58,14 +59,19 @@ def _k1_bounds(k1_bounds) -> tuple[float, float]:
     return lo, hi
 
 
+def _k1_optimal(k2, objective: str, c: float):
+    """eqs. (20) and (23), elementwise on a number or an array (unchecked), with :math:`c = c(1/2)`."""
+    return np.sqrt((16 if objective == "amplitude" else 8) * k2 / (math.pi * c ** 2))
+
+
 def k1_min_amplitude(k2: float, constant: str = "exact") -> float:
     """eq. (20): the k1 minimising A/mu^2 (eq. 19) for given k2."""
-    return math.sqrt(16 * check_positive("k2", k2) / (math.pi * power_constant(0.5, constant) ** 2))
+    return float(_k1_optimal(check_positive("k2", k2), "amplitude", power_constant(0.5, constant)))
 
 
 def k1_min_power(k2: float, constant: str = "exact") -> float:
     """eq. (23): the k1 minimising P/mu^2 (eq. 22) for given k2."""
-    return math.sqrt(8 * check_positive("k2", k2) / (math.pi * power_constant(0.5, constant) ** 2))
+    return float(_k1_optimal(check_positive("k2", k2), "power", power_constant(0.5, constant)))
 
 
 def finite_time_conditions(k1: float, k2: float, Delta: float) -> dict:
@@ -120,6 +126,16 @@ class StaDesign:
         return asdict(self)
 
 
+def _k2_in_scale(k2):
+    """``k2`` (a number or an array) if every value is in scale, else the ValueError naming the first."""
+    ok = np.ravel(np.logical_and(SCALE_RANGE[0] <= k2, k2 <= SCALE_RANGE[1]))
+    if not ok.all():
+        k = float(np.ravel(k2)[np.flatnonzero(~ok)[0]])
+        raise ValueError(f"Delta, k2_factor: k2 = k2_factor * Delta = {k:.3g} is out of scale [{SCALE_RANGE[0]:g}, "
+                         f"{SCALE_RANGE[1]:g}]; lower Delta (alpha * Omega) or k2_factor")
+    return k2
+
+
 def design_sta(Delta: float, mu: float | None = 0.01, objective: str = "amplitude", *, delta: float | None = None,
                k2_factor: float = 1.1, constant: str = "exact", round_coefficient: int | None = None,
                loop=None, k1_bounds: tuple[float, float] = (1e-3, 1e3)) -> StaDesign:
@@ -151,10 +167,7 @@ def design_sta(Delta: float, mu: float | None = 0.01, objective: str = "amplitud
     Delta = check_positive("Delta", Delta)
     mu = None if mu is None else check_positive("mu", mu)
     k1_lo, k1_hi = _k1_bounds(k1_bounds)  # before any work, also where no loop uses it
-    k2 = check_positive("k2_factor", k2_factor) * Delta
-    if not SCALE_RANGE[0] <= k2 <= SCALE_RANGE[1]:
-        raise ValueError(f"Delta, k2_factor: k2 = k2_factor * Delta = {k2:.3g} is out of scale [{SCALE_RANGE[0]:g}, "
-                         f"{SCALE_RANGE[1]:g}]; lower Delta (alpha * Omega) or k2_factor")
+    k2 = _k2_in_scale(check_positive("k2_factor", k2_factor) * Delta)
     objective = _objective(objective)
     if loop is None:
         k1 = (k1_min_amplitude if objective == "amplitude" else k1_min_power)(k2, constant)
@@ -196,6 +209,38 @@ def design_sta(Delta: float, mu: float | None = 0.01, objective: str = "amplitud
     return StaDesign(objective, k1, k2, k1 / math.sqrt(Delta), Delta, mu,
                      pred.amplitude if pred else None, pred.frequency if pred else None,
                      pred.power if pred else None, ft, mus_a, mus_p, M)
+
+
+def design_sta_predictions(Delta, mu, objective: str = "amplitude", *, k2_factor: float = 1.1,
+                           constant: str = "exact") -> ClosedForm:
+    r"""The HB prediction of :func:`design_sta` ``(Delta, mu, objective)`` on paper 000's loop, for
+    arrays of conditions at once: :math:`k_2 = k_{2,f}\Delta`, :math:`k_1` of eq. (20) or (23),
+    then eqs. (16)-(18). A :class:`ClosedForm` of arrays (``Delta`` and ``mu`` broadcast), the same
+    bits as :func:`design_sta` element by element (tested); the env computes its references with
+    it, one call per reset of any number of sub-envs. Out-of-scale gains raise :func:`design_sta`'s
+    ValueError for the first offending element.
+
+    Examples
+    --------
+    Table II's prediction at :math:`\Delta = 10`, :math:`\mu = 0.01` (as :func:`design_sta`'s
+    example) beside :math:`\mu = 0.02`: the amplitude scales as :math:`\mu^2`, the frequency as
+    :math:`1/\mu`.
+
+    >>> p = design_sta_predictions([10.0, 10.0], [0.01, 0.02])
+    >>> print(p.amplitude, p.frequency)
+    [0.00560225 0.02240902] [70.71067812 35.35533906]
+    """
+    Delta, mu = _positive_values("Delta", Delta), _positive_values("mu", mu)
+    c = power_constant(0.5, constant)
+    k2 = _k2_in_scale(check_positive("k2_factor", k2_factor) * Delta)
+    return ClosedForm(*sta_closed_form_arrays(_k1_optimal(k2, _objective(objective), c), k2, mu, c))
+
+
+def _positive_values(name: str, x) -> np.ndarray:
+    x = real_array(name, x)
+    if not np.all(np.isfinite(x) & (x > 0)):
+        raise ValueError(f"{name} must be finite and > 0 everywhere, got {x!r}")
+    return x
 
 
 def fosmc_prediction(delta: float, mu: float):

@@ -24,11 +24,14 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 
+import numpy as np
+
 from ..params import Loop, SuperTwisting
-from .closed_form import sta_closed_form
+from .closed_form import sta_closed_form_arrays
+from .describing_functions import power_constant
 from .relay_orbit import relay_orbits
 
-__all__ = ["relay_frequency_constant", "estimate_mu"]
+__all__ = ["relay_frequency_constant", "estimate_mu", "estimate_mu_rows"]
 
 
 @lru_cache(maxsize=1)
@@ -56,13 +59,30 @@ def estimate_mu(controller, frequency: float, amplitude: float) -> float | None:
     0.9780 0.01000
     """
     sta = isinstance(controller, SuperTwisting)
-    if sta:
-        cf = sta_closed_form(controller.k1, controller.k2, 1.0)  # at mu = 1: omega mu = K_w, A / mu^2 = K_A
-        k_w, k_a = cf.frequency, cf.amplitude
-    else:
-        k_w, k_a = relay_frequency_constant(), 2.0 * controller.M / math.pi
-    if math.isfinite(frequency) and frequency > 0:
-        return k_w / frequency  # eq. (17) (STA), the exact relay orbit (FOSMC)
-    if math.isfinite(amplitude) and amplitude > 0:
-        return math.sqrt(amplitude / k_a) if sta else amplitude / k_a  # eq. (16), eq. (12)
-    return None
+    gains = (controller.k1, controller.k2, 1.0) if sta else (1.0, 1.0, controller.M)
+    mu = float(estimate_mu_rows(sta, *gains, frequency, amplitude))
+    return None if math.isnan(mu) else mu
+
+
+def estimate_mu_rows(sta, k1, k2, M, frequency, amplitude) -> np.ndarray:
+    r""":func:`estimate_mu` for arrays (broadcast): the STA :math:`(k_1, k_2)` where ``sta``, the relay of
+    gain :math:`M` elsewhere (the other family's gains are not read); NaN where :func:`estimate_mu`
+    gives None. The same bits element by element; the env's ``"measured"`` residual actions identify
+    all sub-envs at once with it.
+
+    >>> mu = estimate_mu_rows([True, False], 2.127 * math.sqrt(10), 11.0, 1.1, [70.711, 97.80], math.nan)
+    >>> print(f"{mu[0]:.5f} {mu[1]:.5f}")
+    0.01000 0.01000
+    """
+    sta = np.asarray(sta, dtype=bool)
+    k1, k2, M = np.where(sta, k1, 1.0), np.where(sta, k2, 1.0), np.where(sta, 1.0, M)
+    # at mu = 1: omega mu = K_w, A / mu^2 = K_A
+    _, k_w, _, k_a, _ = sta_closed_form_arrays(k1, k2, 1.0, power_constant(0.5))
+    k_w = np.where(sta, k_w, relay_frequency_constant())
+    k_a = np.where(sta, k_a, 2.0 * M / math.pi)
+    f, A = np.asarray(frequency, dtype=float), np.asarray(amplitude, dtype=float)
+    by_f = np.isfinite(f) & (f > 0)
+    by_A = np.isfinite(A) & (A > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        from_A = np.where(sta, np.sqrt(A / k_a), A / k_a)  # eq. (16), eq. (12)
+        return np.where(by_f, k_w / f, np.where(by_A, from_A, np.nan))  # eq. (17) (STA), the exact relay orbit

@@ -13,16 +13,16 @@ actions (:class:`~chatter_gym.envs.residual.ResidualActionMap`), so both make th
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 
-from scipy.optimize import minimize_scalar
+import numpy as np
 
 from ..designs import K2_FACTOR, M_FACTOR
-from ..params import FirstOrderSMC, SuperTwisting
-from .closed_form import fosmc_closed_form, sta_closed_form
-from .design import design_sta
+from ..params import FirstOrderSMC, SuperTwisting, check_positive
+from .closed_form import fosmc_closed_form_arrays, sta_closed_form_arrays
+from .describing_functions import power_constant
+from .design import design_sta_predictions
 
-__all__ = ["hb_predicted_reward", "sta_hb_reward_c1", "hb_reward_rule_picks_sta"]
+__all__ = ["hb_predicted_reward", "hb_predicted_rewards", "sta_hb_reward_c1", "hb_reward_rule_picks_sta"]
 
 
 def hb_predicted_reward(controller: SuperTwisting | FirstOrderSMC, mu: float, Delta: float,
@@ -31,24 +31,56 @@ def hb_predicted_reward(controller: SuperTwisting | FirstOrderSMC, mu: float, De
 
     :math:`A`, :math:`P` from 000 eqs. (12)-(14) (relay) or (16)-(18) (STA); the references as in
     the env (HB amplitude at the amplitude-optimal, HB power at the power-optimal STA, :math:`k_2 = 1.1\Delta`).
+    One element of :func:`hb_predicted_rewards`.
     """
-    A_ref = design_sta(Delta, mu=mu, objective="amplitude").amplitude
-    P_ref = design_sta(Delta, mu=mu, objective="power").power
-    if isinstance(controller, SuperTwisting):
-        p = sta_closed_form(controller.k1, controller.k2, mu)
-    else:
-        p = fosmc_closed_form(controller.M, mu)
-    return -w_amplitude * math.log(p.amplitude / A_ref) - w_power * math.log(p.power / P_ref)
+    sta = isinstance(controller, SuperTwisting)
+    gains = (controller.k1, controller.k2, 1.0) if sta else (1.0, 1.0, controller.M)
+    return float(hb_predicted_rewards(sta, *gains, check_positive("mu", mu), check_positive("Delta", Delta),
+                                      w_amplitude, w_power))
 
 
-@lru_cache(maxsize=64)
+def hb_predicted_rewards(sta, k1, k2, M, mu, Delta, w_amplitude: float = 1.0, w_power: float = 1.0) -> np.ndarray:
+    r""":func:`hb_predicted_reward` for arrays (broadcast): the STA :math:`(k_1, k_2)` where ``sta``,
+    the relay of gain :math:`M` elsewhere (the other family's gains are not read), at
+    :math:`\mu`, :math:`\Delta`. The same bits element by element as one call per element
+    (:func:`~chatter_gym.hb.design_sta_predictions` for the references, the closed forms' array
+    formulas, numpy's logarithm in both); the env's ``"measured"`` residual actions evaluate
+    :func:`hb_reward_rule_picks_sta` for all sub-envs at once with it.
+
+    >>> import numpy as np
+    >>> r = hb_predicted_rewards([True, False], 1.737 * np.sqrt(10.0), 11.0, 1.1, 0.01, 10.0)
+    >>> print(np.round(r, 4))
+    [-0.0692 -1.5325]
+    """
+    sta = np.asarray(sta, dtype=bool)
+    ref_A = design_sta_predictions(Delta, mu, "amplitude").amplitude
+    ref_P = design_sta_predictions(Delta, mu, "power").power
+    k1, k2, M = (np.where(sta, k1, 1.0), np.where(sta, k2, 1.0), np.where(sta, 1.0, M))
+    if not all(((g > 0) & (g < math.inf)).all() for g in (k1, k2, M)):
+        raise ValueError("k1, k2 (where sta) and M (elsewhere) must be finite and > 0, got "
+                         f"k1={k1!r}, k2={k2!r}, M={M!r}")
+    mu = np.asarray(mu, dtype=float)
+    sA, _, sP, _, _ = sta_closed_form_arrays(k1, k2, mu, power_constant(0.5))
+    fA, _, fP = fosmc_closed_form_arrays(M, mu)
+    A, P = np.where(sta, sA, fA), np.where(sta, sP, fP)
+    return -w_amplitude * np.log(A / ref_A) - w_power * np.log(P / ref_P)
+
+
 def sta_hb_reward_c1(w_amplitude: float = 1.0, w_power: float = 1.0, c2: float = K2_FACTOR,
                      c1_range: tuple[float, float] = (0.5, 8.0)) -> float:
     r""":math:`c_1 = k_1/\sqrt\Delta` maximising the HB-predicted reward at :math:`k_2 = c_2\Delta`.
 
     Condition-independent on 000's loop (:math:`A\propto\mu^2\Delta`, :math:`P\propto\mu^2\Delta^2`
-    at :math:`k_1 = c_1\sqrt\Delta`): solved at :math:`\mu = \Delta = 1` by a bounded scalar search
-    over :math:`\ln c_1` in ``c1_range`` (the action box).
+    at :math:`k_1 = c_1\sqrt\Delta`), and in closed form: with :math:`a = (c k_1)^2`,
+    :math:`b = 16k_2/\pi`, :math:`S = a + b`, eqs. (16) and (18) give :math:`A\propto S^2/a`,
+    :math:`P\propto S^3/a`, so the reward :math:`-w_A\ln A - w_P\ln P` + const has
+
+    .. math:: \frac{dr}{da} = \frac{w_A + w_P}{a} - \frac{2w_A + 3w_P}{S} = 0
+              \iff a = b\,\frac{w_A + w_P}{w_A + 2w_P},
+
+    its one maximum (:math:`dr/da` falls from :math:`+\infty` to negative values), which gives eq. (20)
+    for :math:`w_P = 0` and eq. (23) for :math:`w_A = 0`. Clipped into ``c1_range`` (the action box),
+    where the reward is largest at the nearer bound.
 
     Examples
     --------
@@ -58,19 +90,30 @@ def sta_hb_reward_c1(w_amplitude: float = 1.0, w_power: float = 1.0, c2: float =
     >>> print(f"{sta_hb_reward_c1():.3f} {sta_hb_reward_c1(1.0, 0.0):.3f} {sta_hb_reward_c1(0.0, 1.0):.3f}")
     1.737 2.127 1.504
     """
-    lo, hi = (math.log(float(v)) for v in c1_range)
+    wa = check_positive("w_amplitude", w_amplitude, allow_zero=True)
+    wp = check_positive("w_power", w_power, allow_zero=True)
+    if wa == 0 and wp == 0:
+        raise ValueError("w_amplitude and w_power must not both be 0 (the reward would not depend on c1)")
+    lo, hi = (check_positive("c1_range", v) for v in c1_range)
+    if not lo < hi:
+        raise ValueError(f"c1_range must be (lo, hi) with 0 < lo < hi, got {c1_range!r}")
+    b = 16 * check_positive("c2", c2) / math.pi
+    c1 = math.sqrt(b * (wa + wp) / (wa + 2 * wp)) / power_constant(0.5)
+    return min(max(c1, lo), hi)
 
-    def cost(u: float) -> float:
-        return -hb_predicted_reward(SuperTwisting(math.exp(u), c2), 1.0, 1.0, w_amplitude, w_power)
 
-    r = minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
-    return float(math.exp(r.x))
-
-
-def hb_reward_rule_picks_sta(mu: float, delta: float, Delta: float, c1: float, w_amplitude: float = 1.0,
-                             w_power: float = 1.0) -> bool:
+def hb_reward_rule_picks_sta(mu, delta, Delta, c1: float, w_amplitude: float = 1.0, w_power: float = 1.0):
     r"""Whether ``hb_reward_rule`` applies the STA :math:`(c_1\sqrt\Delta, 1.1\Delta)` at the condition:
-    its HB-predicted reward is at least that of FOSMC :math:`M = 1.1\delta` (eq. 3)."""
-    sta = hb_predicted_reward(SuperTwisting(c1 * math.sqrt(Delta), K2_FACTOR * Delta), mu, Delta, w_amplitude, w_power)
-    fosmc = hb_predicted_reward(FirstOrderSMC(M_FACTOR * delta), mu, Delta, w_amplitude, w_power)
-    return not fosmc > sta
+    its HB-predicted reward is at least that of FOSMC :math:`M = 1.1\delta` (eq. 3).
+
+    Numbers give a ``bool``; arrays (broadcast) a bool array, the same choice element by element.
+
+    >>> print(hb_reward_rule_picks_sta(0.01, 1.0, 10.0, 1.737), hb_reward_rule_picks_sta([0.01, 1.0], 1.0, 10.0, 1.737))
+    True [ True False]
+    """
+    Delta = np.asarray(Delta, dtype=float)
+    sta = hb_predicted_rewards(True, c1 * np.sqrt(Delta), K2_FACTOR * Delta, 1.0, mu, Delta, w_amplitude, w_power)
+    fosmc = hb_predicted_rewards(False, 1.0, 1.0, M_FACTOR * np.asarray(delta, dtype=float), mu, Delta,
+                                 w_amplitude, w_power)
+    picks = ~(fosmc > sta)
+    return bool(picks) if picks.ndim == 0 else picks

@@ -42,10 +42,20 @@ class Realization:
         return self.A.shape[0]
 
     def state_from_sigma(self, sigma0: float) -> np.ndarray:
-        """Actuator at rest, plant state of least norm with output ``sigma0``."""
-        Cp = self.C_canonical[self.n_actuator:]
+        """Actuator at rest, plant state of least norm with output ``sigma0``.
+
+        ``T`` is diagonal (powers of 2), so for a one-state plant (paper 000's, every env reset's)
+        ``T^{-1}`` is one division: the bits of ``np.linalg.solve(T, x)`` (tested) without LAPACK's
+        per-call cost."""
+        na = self.n_actuator
+        if self.n_plant == 1 and sigma0 != 0.0 and math.isfinite(sigma0) and self.C.item(na) != 0.0:
+            s = self.T.item(na, na)
+            c = self.C.item(na) * (1.0 / s) + 0.0
+            return np.array([0.0] * na + [c * sigma0 / (c * c) / s])
+        # elsewhere LAPACK's own solve: its signs of zero follow its order of operations
+        Cp = self.C_canonical[na:]
         x = np.zeros(self.n)
-        x[self.n_actuator:] = Cp * sigma0 / float(Cp @ Cp)
+        x[na:] = Cp * sigma0 / float(Cp @ Cp)
         return np.linalg.solve(self.T, x)
 
     def state_bounds(self, bound: float) -> np.ndarray:
@@ -58,12 +68,16 @@ class Realization:
         other entry than a tiny diagonal against that diagonal, by 2^-66 for 1/(s^2 + 1e-20 s),
         where the velocity is carried as 7e19 times itself; a bound of 1e12 on the balanced state
         ended that run at t = 0, while 1/s^2 (no entry, no scaling) ran."""
-        with np.errstate(over="ignore"):  # a bound of inf (no test) for a bound near the largest float
-            return np.append(bound / np.diag(self.T), bound)
+        # Python's float division overflows to inf (no test) for a bound near the largest float, as
+        # numpy's does without a warning; a list, not np.append, for the cost of every env reset
+        bound = float(bound)
+        return np.array([bound / t for t in self.T.diagonal().tolist()] + [bound])
 
     @property
     def C_canonical(self) -> np.ndarray:
-        return self.C @ np.linalg.inv(self.T)
+        """``C T^{-1}``: ``T`` is diagonal, so each entry is one product (the bits of ``C @ inv(T)``,
+        whose sum of zeros turns -0.0 into +0.0, as ``+ 0.0`` does here)."""
+        return self.C * (1.0 / np.diag(self.T)) + 0.0
 
 
 def _ss(tf):

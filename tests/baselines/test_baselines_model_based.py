@@ -35,9 +35,21 @@ def test_sta_hb_reward_is_the_maximiser_of_the_predicted_reward_on_a_dense_scan(
 
 
 def test_sta_hb_reward_reduces_to_the_paper_designs_for_one_objective():
-    assert sta_hb_reward_c1(1.0, 0.0) == pytest.approx(design_sta(1.0, objective="amplitude").k1_coefficient, rel=1e-6)
-    assert sta_hb_reward_c1(0.0, 1.0) == pytest.approx(design_sta(1.0, objective="power").k1_coefficient, rel=1e-6)
+    # two closed forms (eqs. 20, 23 against the reward's stationary point): rounding apart
+    assert sta_hb_reward_c1(1.0, 0.0) == pytest.approx(design_sta(1.0, objective="amplitude").k1_coefficient, rel=1e-14)
+    assert sta_hb_reward_c1(0.0, 1.0) == pytest.approx(design_sta(1.0, objective="power").k1_coefficient, rel=1e-14)
     assert 1.70 < sta_hb_reward_c1(1.0, 1.0) < 1.80  # between the two: 1.737 for -ln A - ln P
+
+
+def test_sta_hb_reward_c1_is_clipped_into_the_box_and_refuses_bad_weights():
+    assert sta_hb_reward_c1(1.0, 1.0, c1_range=(0.5, 1.5)) == 1.5
+    assert sta_hb_reward_c1(1.0, 1.0, c1_range=(2.0, 8.0)) == 2.0
+    with pytest.raises(ValueError, match="must not both be 0"):
+        sta_hb_reward_c1(0.0, 0.0)
+    with pytest.raises(ValueError, match="w_power"):
+        sta_hb_reward_c1(1.0, -1.0)
+    with pytest.raises(ValueError, match="c1_range"):
+        sta_hb_reward_c1(1.0, 1.0, c1_range=(2.0, 1.0))
 
 
 def test_hb_reward_rule_switches_family_at_its_mu_star():

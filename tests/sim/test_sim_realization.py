@@ -103,3 +103,37 @@ def test_realize_is_the_array_route_bit_for_bit():
     assert tested > 1000
     static = Loop.from_coefficients((1.0,), (1.0, 2.0), (3.0,), (1.0,))
     assert realization.realize(static).n_actuator == 0 and _same(realization.realize(static).A, [[-2.0]])
+
+
+def test_state_from_sigma_is_the_linalg_route_bit_for_bit():
+    """state_from_sigma and C_canonical divide by the diagonal balancing instead of calling LAPACK
+    (np.linalg.inv, np.linalg.solve: every env reset paid both); the same bits, signed zeros
+    included, on random loops (one- and many-state plants) and initial outputs of both signs and 0."""
+    rng = np.random.default_rng(11)
+    tfs = list(_random_tfs(seed=1))
+    tested = 0
+    for _ in range(1500):
+        pn, pd = tfs[rng.integers(len(tfs))]
+        an, ad = tfs[rng.integers(len(tfs))]
+        pn = pn[len(pn) - len(pd) + 1:] if len(pn) >= len(pd) else pn
+        if not pn:
+            continue
+        try:
+            loop = Loop.from_coefficients(pn, pd, an, ad)
+        except ValueError:
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            r = realization.realize(loop)
+        Cc = r.C @ np.linalg.inv(r.T)
+        assert _same(r.C_canonical, Cc), (pn, pd, an, ad)
+        for sigma0 in (0.0, -0.0, 1.0, -3.7e-4, float(10.0 ** rng.uniform(-8, 8))):
+            Cp = Cc[r.n_actuator:]
+            x = np.zeros(r.n)
+            x[r.n_actuator:] = Cp * sigma0 / float(Cp @ Cp)
+            with np.errstate(all="ignore"):  # an all-zero output row divides 0 by 0 on both routes
+                ref = np.linalg.solve(r.T, x)
+                got = r.state_from_sigma(sigma0)
+            assert _same(got, ref) or (np.isnan(ref).all() and np.isnan(got).all()), (sigma0, pn, pd, an, ad)
+        tested += r.n_plant == 1
+    assert tested > 100  # loops with the one-division route (the others run LAPACK's solve)
