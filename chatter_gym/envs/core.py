@@ -188,14 +188,16 @@ class ChatteringCore:
         """Random-walk the conditions; a new mu gets a new loop with sigma and its derivatives
         continuous (:meth:`LoopBatch.replace_loops`), a new Omega keeps the disturbance phase
         Omega t + phi continuous."""
-        b = self.batch
-        for i in idx:
-            old = {"mu": self.mu[i], "alpha": self.alpha[i], "Omega": self.Omega[i]}
-            new = self.cfg.sampler.drifted(self.rngs[i], old)
-            dt = self._set_conditions(np.array([i]), *(np.array([new[k]]) for k in ("mu", "alpha", "Omega")))
-            b.replace_loops(i, [Loop.second_order_actuator(new["mu"])], dt)
-            self.phase[i] += (old["Omega"] - new["Omega"]) * b.t[i]
-            b.set_disturbances(i, self.cfg.disturbance_scale * new["alpha"], new["Omega"], self.phase[i])
+        b, cfg = self.batch, self.cfg
+        new = np.array([[d[k] for k in ("mu", "alpha", "Omega")] for d in (
+            cfg.sampler.drifted(self.rngs[i], {"mu": self.mu[i], "alpha": self.alpha[i], "Omega": self.Omega[i]})
+            for i in idx.tolist())]).reshape(-1, 3)  # each sub-env's own stream
+        mu, alpha, Omega = new.T
+        old_Omega = self.Omega[idx]
+        dt = self._set_conditions(idx, mu, alpha, Omega)
+        b.replace_loops(idx, [Loop.second_order_actuator(m) for m in mu.tolist()], dt)
+        self.phase[idx] += (old_Omega - Omega) * b.t[idx]
+        b.set_disturbances(idx, cfg.disturbance_scale * alpha, Omega, self.phase[idx])
 
     # ------------------------------------------------------------------ simulation and outputs
     def advance(self, active) -> None:

@@ -218,16 +218,22 @@ class LoopBatch:
         idx = np.atleast_1d(np.asarray(index, dtype=np.int64))
         loops = _broadcast(loops, len(idx), "loops")
         dt = _positive_array(dt, len(idx), "dt")
-        for j, i in enumerate(idx):
-            r = realize(loops[j])
-            k = int(self.nx[i])
-            if r.n != k:
-                raise ValueError(f"loops[{j}] has {r.n} states; the loop it replaces has {k}")
-            O_old = observability(self.C[i, :k], self.A[i, :k, :k])
-            O_new = observability(r.C, r.A)
-            self.X[i, :k] = np.linalg.solve(O_new, O_old @ self.X[i, :k])
-            self._write_realization(i, r)
-            self.loops[i], self.realizations[i], self.dt[i] = loops[j], r, dt[j]
+        unique = {lp: None for lp in loops}  # frozen: equal loops share a realisation
+        unique = {lp: realize(lp) for lp in unique}
+        rs = [unique[lp] for lp in loops]
+        for j, (i, r) in enumerate(zip(idx.tolist(), rs)):
+            if r.n != int(self.nx[i]):
+                raise ValueError(f"loops[{j}] has {r.n} states; the loop it replaces has {int(self.nx[i])}")
+        for k in sorted({r.n for r in rs}):  # the rows of one state dimension in one stacked solve
+            J = [j for j, r in enumerate(rs) if r.n == k]
+            rows = idx[J]
+            O_old = observability(self.C[rows, :k], self.A[rows, :k, :k])
+            O_new = observability(np.stack([rs[j].C for j in J]), np.stack([rs[j].A for j in J]))
+            self.X[rows, :k] = np.linalg.solve(O_new, np.matmul(O_old, self.X[rows, :k, None]))[..., 0]
+        for j, i in enumerate(idx.tolist()):
+            self._write_realization(i, rs[j])
+            self.loops[i], self.realizations[i] = loops[j], rs[j]
+        self.dt[idx] = dt
 
     def assign(self, rows, sub: LoopBatch) -> None:
         """Rows ``rows`` of this batch become the loops of ``sub`` (``len(rows) == sub.N``, states

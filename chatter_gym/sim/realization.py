@@ -215,8 +215,12 @@ def _realize_arrays(loop: Loop) -> Realization:
 
 
 def observability(C: np.ndarray, A: np.ndarray) -> np.ndarray:
-    """[C; CA; ...; CA^{n-1}] (each row from the previous one: C A A, not C A^2)."""
+    """[C; CA; ...; CA^{n-1}] (each row from the previous one: C A A, not C A^2).
+
+    ``C`` of shape ``(..., n)`` and ``A`` of shape ``(..., n, n)``: a stack of loops gives the stack
+    of their matrices, each the numbers of its own call (one matmul per row and loop; tested)."""
+    C, A = np.asarray(C, dtype=float), np.asarray(A, dtype=float)
     rows = [C]
-    for _ in range(C.size - 1):
-        rows.append(rows[-1] @ A)
-    return np.stack(rows)
+    for _ in range(C.shape[-1] - 1):
+        rows.append(np.matmul(rows[-1][..., None, :], A)[..., 0, :])
+    return np.stack(rows, axis=-2)

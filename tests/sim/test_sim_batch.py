@@ -56,6 +56,39 @@ def test_replace_loops_keeps_sigma_and_its_derivatives_continuous(make):
     np.testing.assert_array_equal(b.A[1, :n, :n], b.realizations[1].A)
 
 
+def test_replace_loops_of_many_rows_is_row_by_row_bit_for_bit():
+    """One call for many rows (stacked observability matrices and solves, loops of mixed state
+    dimensions) writes the numbers one call per row writes: a vector env drifting 16 sub-envs and a
+    single env drifting one run the same arithmetic."""
+    three = lambda mu: Loop.second_order_actuator(mu)  # noqa: E731
+    four = lambda mu: Loop.from_coefficients([1.0, 1.0], [1.0, 1.0, 1.0], [1.0], [mu * mu, 2 * mu, 1.0])  # noqa: E731
+    makes = [three, four, three, three, four, three]
+    rng = np.random.default_rng(4)
+    mus = rng.uniform(0.005, 0.05, (2, len(makes)))
+    mk = lambda: _batch([m(mu) for m, mu in zip(makes, mus[0])])  # noqa: E731
+    whole, single = mk(), mk()
+    whole.advance(0.2)
+    single.advance(0.2)
+    rows, new = [5, 0, 1, 3, 4], [makes[i](mus[1, i]) for i in (5, 0, 1, 3, 4)]
+    whole.replace_loops(rows, new, np.linspace(1e-4, 2e-4, 5))
+    for j, i in enumerate(rows):
+        single.replace_loops(i, [new[j]], np.linspace(1e-4, 2e-4, 5)[j])
+    for name in ("X", "A", "Bu", "Bf", "C", "Cu", "dt", "state_bounds"):
+        assert getattr(whole, name).tobytes() == getattr(single, name).tobytes(), name
+    assert whole.loops == single.loops and not np.array_equal(whole.X[2], 0)
+
+
+def test_observability_of_a_stack_is_each_loops_own():
+    from chatter_gym.sim.realization import observability, realize
+    rs = [realize(Loop.from_coefficients([1.0, 0.5], [1.0, 0.3, 2.0], [1.0], [mu * mu, 2 * mu, 1.0]))
+          for mu in (0.01, 0.02, 0.3)]
+    stacked = observability(np.stack([r.C for r in rs]), np.stack([r.A for r in rs]))
+    for j, r in enumerate(rs):
+        one = observability(r.C, r.A)
+        assert one.shape == (4, 4) and stacked[j].tobytes() == one.tobytes()
+        assert np.allclose(one[2], r.C @ r.A @ r.A, rtol=1e-12, atol=0)
+
+
 def test_replace_loops_refuses_another_state_dimension():
     b = _batch([Loop.second_order_actuator(0.01)])
     with pytest.raises(ValueError, match="states"):
