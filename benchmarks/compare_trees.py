@@ -1,6 +1,8 @@
 """Speed of two checkouts side by side (not a test): kernel ns/step (1 and 64 loops), env time
-per step (single, vector of 16), and on the paper loop (mu = 0.01, F = sin(10 t)) at the env's 32
-steps per chattering period: the kernel's time per chattering period under STA (HB
+per step (single, vector of 16), a reset of the vector env's 16 loops (conditions, references,
+loops: the core's ``begin_reset``), a step of the unknown-actuator setting's vector env of 16
+(``ChatteringMeasuredResidual-v0``: drift and hb_identify's base every step), and on the paper
+loop (mu = 0.01, F = sin(10 t)) at the env's 32 steps per chattering period: the kernel's time per chattering period under STA (HB
 amplitude-optimal gains) and the ideal relay (M = 1.2), a switch's cost in plain steps (ns per step
 at 32 steps per period less that at 8192, per switch, over the latter) and the amplitude's relative
 error against 2048 steps per period (F = 0: the disturbed STA is chaotic); these paper runs once with
@@ -38,6 +40,22 @@ def single_time(steps=40):
     acts = [e.action_space.sample() for _ in range(steps)]
     t = time.perf_counter()
     for a in acts: e.step(a)
+    return (time.perf_counter() - t) / steps * 1e3
+def reset_time(n=16, reps=30):
+    """one reset of all n sub-envs' loops, conditions and references (the core's begin_reset), ms"""
+    v = ChatteringVectorEnv(n); v.reset(seed=0)
+    core, idx = v._core, np.arange(n)
+    core.begin_reset(idx)
+    t = time.perf_counter()
+    for _ in range(reps): core.begin_reset(idx)
+    return (time.perf_counter() - t) / reps * 1e3
+def measured_time(n=16, steps=20):
+    """a step of the vector env of the unknown-actuator setting (drift, hb_identify's base), ms"""
+    from chatter_gym.envs.registration import MEASURED_RESIDUAL_ENV_ID, env_kwargs_of
+    v = ChatteringVectorEnv(n, **env_kwargs_of(MEASURED_RESIDUAL_ENV_ID)); v.action_space.seed(0); v.reset(seed=0)
+    acts = [v.action_space.sample() for _ in range(steps)]
+    t = time.perf_counter()
+    for a in acts: v.step(a)
     return (time.perf_counter() - t) / steps * 1e3
 from chatter_gym import Disturbance, FirstOrderSMC, Loop, SuperTwisting
 from chatter_gym.hb import design_sta
@@ -77,7 +95,9 @@ venv_time(4, 3); k["kernel_ns_per_step"](1, 0.3)
 out = {"kernel 1 loop, ns/step": min(k["kernel_ns_per_step"](1, 0.6) for _ in range(5)),
        "kernel 64 loops, ns/loop-step": min(k["kernel_ns_per_step"](64, 0.2) for _ in range(3)),
        "single env, ms/step": min(single_time() for _ in range(5)),
-       "vector env 16, ms/step": min(venv_time(16) for _ in range(5))}
+       "vector env 16, ms/step": min(venv_time(16) for _ in range(5)),
+       "vector env 16, reset of all, ms": min(reset_time() for _ in range(5)),
+       "measured residual env 16, ms/step": min(measured_time() for _ in range(3))}
 d = design_sta(10.0, mu=0.01, objective="amplitude")
 out.update(paper_loop("STA", SuperTwisting(d.k1, d.k2), 2 * math.pi / d.frequency))
 out.update(paper_loop("relay", FirstOrderSMC(1.2), 2 * math.pi * 0.01))  # HB: w = 1/mu

@@ -39,6 +39,21 @@ def _random_tfs(n=400, seed=0):
     yield (2.0, 0.0), (1.0, 3.0)  # biproper, zero coefficients (signed zeros in C)
 
 
+def _random_loops(n, rng, tf_seed):
+    """Loops of random plants (strictly proper) and actuators drawn from :func:`_random_tfs`."""
+    tfs = list(_random_tfs(seed=tf_seed))
+    for _ in range(n):
+        pn, pd = tfs[rng.integers(len(tfs))]
+        an, ad = tfs[rng.integers(len(tfs))]
+        pn = pn[len(pn) - len(pd) + 1:] if len(pn) >= len(pd) else pn  # a strictly proper plant
+        if not pn:
+            continue
+        try:
+            yield Loop.from_coefficients(pn, pd, an, ad), (pn, pd, an, ad)
+        except ValueError:  # e.g. a plant whose numerator is all zeros after the cut
+            continue
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_canonical_form_is_scipys_tf2ss_bit_for_bit(seed):
     for num, den in _random_tfs(seed=seed):
@@ -81,18 +96,8 @@ def test_realize_is_the_array_route_bit_for_bit():
     route it replaced (_realize_arrays: np.outer, matmuls by the diagonal scaling), signed zeros
     included, on random loops of the functions above; a static actuator takes the array route."""
     rng = np.random.default_rng(5)
-    tfs = list(_random_tfs(seed=0))
     tested = 0
-    for _ in range(1500):
-        pn, pd = tfs[rng.integers(len(tfs))]
-        an, ad = tfs[rng.integers(len(tfs))]
-        pn = pn[len(pn) - len(pd) + 1:] if len(pn) >= len(pd) else pn  # a strictly proper plant
-        if not pn:
-            continue
-        try:
-            loop = Loop.from_coefficients(pn, pd, an, ad)
-        except ValueError:  # e.g. a plant whose numerator is all zeros after the cut
-            continue
+    for loop, (pn, pd, an, ad) in _random_loops(1500, rng, 0):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             got, ref = realization.realize(loop), realization._realize_arrays(loop)
@@ -110,18 +115,8 @@ def test_state_from_sigma_is_the_linalg_route_bit_for_bit():
     (np.linalg.inv, np.linalg.solve: every env reset paid both); the same bits, signed zeros
     included, on random loops (one- and many-state plants) and initial outputs of both signs and 0."""
     rng = np.random.default_rng(11)
-    tfs = list(_random_tfs(seed=1))
     tested = 0
-    for _ in range(1500):
-        pn, pd = tfs[rng.integers(len(tfs))]
-        an, ad = tfs[rng.integers(len(tfs))]
-        pn = pn[len(pn) - len(pd) + 1:] if len(pn) >= len(pd) else pn
-        if not pn:
-            continue
-        try:
-            loop = Loop.from_coefficients(pn, pd, an, ad)
-        except ValueError:
-            continue
+    for loop, (pn, pd, an, ad) in _random_loops(1500, rng, 1):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             r = realization.realize(loop)
