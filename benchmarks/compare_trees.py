@@ -2,10 +2,11 @@
 per step (single, vector of 16), a reset of the vector env's 16 loops (conditions, references,
 loops: the core's ``begin_reset``), a step of the unknown-actuator setting's vector env of 16
 (``ChatteringMeasuredResidual-v0``: drift and hb_identify's base every step), and on the paper
-loop (mu = 0.01, F = sin(10 t)) at the env's 32 steps per chattering period: the kernel's time per chattering period under STA (HB
-amplitude-optimal gains) and the ideal relay (M = 1.2), a switch's cost in plain steps (ns per step
-at 32 steps per period less that at 8192, per switch, over the latter) and the amplitude's relative
-error against 2048 steps per period (F = 0: the disturbed STA is chaotic); these paper runs once with
+loop (mu = 0.01, F = sin(10 t)) at the env's 32 steps per chattering period: the kernel's time per
+chattering period under STA (HB amplitude-optimal gains) and the ideal relay (M = 1.2), a switch's
+cost in plain steps (ns per step at 32 steps per period less that at 8192, per switch, over the
+latter) and the amplitude's relative error against 2048 steps per period (F = 0: the disturbed STA
+is chaotic); these paper runs once with
 ``LoopBatch.advance``'s defaults (the first harmonic on, events to 1e-13) and once in the env's
 setting (the first harmonic off, events to ``chatter_gym.envs.core.EVENT_RTOL`` in a tree that has
 it, else the tree's default), the error always against the default at 2048. Each tree runs in fresh
