@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["check_finite", "check_positive", "check_int", "check_coefficients", "coefficient_tuple", "jsonable",
-           "non_finite_paths", "SCALE_RANGE", "COEFFICIENT_RANGE"]
+           "non_finite_paths", "positive_array", "real_array", "SCALE_RANGE", "COEFFICIENT_RANGE"]
 
 
 #: Magnitudes a physical parameter may take (gains, time constants, amplitudes, frequencies):
@@ -127,6 +127,15 @@ def real_array(name: str, value: Any) -> np.ndarray:
         return np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a real number or an array of them, got {value!r}") from None
+
+
+def positive_array(name: str, value: Any) -> np.ndarray:
+    """``value`` as a float array (:func:`real_array`), or a ``ValueError`` naming ``name`` unless every
+    element is finite and > 0."""
+    x = real_array(name, value)
+    if not np.all(np.isfinite(x) & (x > 0)):
+        raise ValueError(f"{name} must be finite and > 0 everywhere, got {value!r}")
+    return x
 
 
 def check_int(name: str, value: Any, lo: int, *, allow_none: bool = False) -> int | None:

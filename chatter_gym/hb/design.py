@@ -25,7 +25,7 @@ from scipy.optimize import minimize_scalar
 
 from ..designs import M_FACTOR
 from ..params import SCALE_RANGE, SuperTwisting, check_positive
-from ..validation import real_array
+from ..validation import positive_array
 from .closed_form import ClosedForm, fosmc_closed_form, sta_closed_form, sta_closed_form_arrays
 from .describing_functions import power_constant
 from .solver import harmonic_balance
@@ -230,17 +230,10 @@ def design_sta_predictions(Delta, mu, objective: str = "amplitude", *, k2_factor
     >>> print(p.amplitude, p.frequency)
     [0.00560225 0.02240902] [70.71067812 35.35533906]
     """
-    Delta, mu = _positive_values("Delta", Delta), _positive_values("mu", mu)
+    Delta, mu = positive_array("Delta", Delta), positive_array("mu", mu)
     c = power_constant(0.5, constant)
     k2 = _k2_in_scale(check_positive("k2_factor", k2_factor) * Delta)
     return ClosedForm(*sta_closed_form_arrays(_k1_optimal(k2, _objective(objective), c), k2, mu, c))
-
-
-def _positive_values(name: str, x) -> np.ndarray:
-    x = real_array(name, x)
-    if not np.all(np.isfinite(x) & (x > 0)):
-        raise ValueError(f"{name} must be finite and > 0 everywhere, got {x!r}")
-    return x
 
 
 def fosmc_prediction(delta: float, mu: float):

@@ -52,9 +52,19 @@ def hb_predicted_rewards(sta, k1, k2, M, mu, Delta, w_amplitude: float = 1.0, w_
     >>> print(np.round(r, 4))
     [-0.0692 -1.5325]
     """
+    return _rewards(sta, k1, k2, M, mu, *_references(mu, Delta), w_amplitude, w_power)
+
+
+def _references(mu, Delta):
+    """The env's reference amplitude and power at (mu, Delta): the HB amplitude at the amplitude-optimal
+    STA, the HB power at the power-optimal one."""
+    return (design_sta_predictions(Delta, mu, "amplitude").amplitude,
+            design_sta_predictions(Delta, mu, "power").power)
+
+
+def _rewards(sta, k1, k2, M, mu, ref_A, ref_P, w_amplitude, w_power):
+    """:func:`hb_predicted_rewards` against the references ``ref_A``, ``ref_P`` (:func:`_references`)."""
     sta = np.asarray(sta, dtype=bool)
-    ref_A = design_sta_predictions(Delta, mu, "amplitude").amplitude
-    ref_P = design_sta_predictions(Delta, mu, "power").power
     k1, k2, M = (np.where(sta, k1, 1.0), np.where(sta, k2, 1.0), np.where(sta, 1.0, M))
     if not all(((g > 0) & (g < math.inf)).all() for g in (k1, k2, M)):
         raise ValueError("k1, k2 (where sta) and M (elsewhere) must be finite and > 0, got "
@@ -112,8 +122,8 @@ def hb_reward_rule_picks_sta(mu, delta, Delta, c1: float, w_amplitude: float = 1
     True [ True False]
     """
     Delta = np.asarray(Delta, dtype=float)
-    sta = hb_predicted_rewards(True, c1 * np.sqrt(Delta), K2_FACTOR * Delta, 1.0, mu, Delta, w_amplitude, w_power)
-    fosmc = hb_predicted_rewards(False, 1.0, 1.0, M_FACTOR * np.asarray(delta, dtype=float), mu, Delta,
-                                 w_amplitude, w_power)
+    refs = _references(mu, Delta)  # the same for both families: computed once
+    sta = _rewards(True, c1 * np.sqrt(Delta), K2_FACTOR * Delta, 1.0, mu, *refs, w_amplitude, w_power)
+    fosmc = _rewards(False, 1.0, 1.0, M_FACTOR * np.asarray(delta, dtype=float), mu, *refs, w_amplitude, w_power)
     picks = ~(fosmc > sta)
     return bool(picks) if picks.ndim == 0 else picks

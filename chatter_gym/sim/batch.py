@@ -47,6 +47,14 @@ _PER_LOOP_LISTS = ("loops", "disturbances", "realizations")
 _PER_LOOP_ARRAYS = ("nx", "Du", "ctrl", "dist", "dt", "modes", "marks", "t", "diverged")
 
 
+def _realize_each(loops) -> list:
+    """The realisation of each loop, one :func:`~chatter_gym.sim.realization.realize` per distinct loop
+    (loops are frozen, so equal loops share it: batches of copies are common)."""
+    unique = {lp: None for lp in loops}
+    unique = {lp: realize(lp) for lp in unique}
+    return [unique[lp] for lp in loops]
+
+
 class LoopBatch:
     r"""N loops (loop, controller, disturbance, initial sigma) with their own time and step.
 
@@ -94,10 +102,7 @@ class LoopBatch:
         self.N = N
         # the controllers live only in the kernel rows self.ctrl (set_controllers), so they cannot go stale
         self.loops, self.disturbances = loops, disturbances
-        # one realisation per distinct loop (frozen, so equal loops share it: batches of copies are common)
-        unique = {lp: None for lp in loops}
-        unique = {lp: realize(lp) for lp in unique}
-        self.realizations = [unique[lp] for lp in loops]
+        self.realizations = _realize_each(loops)
         self.nx = np.array([r.n for r in self.realizations], dtype=np.int64)
         self.n = n = int(self.nx.max())
         self.A, self.Bu, self.Bf = np.zeros((N, n, n)), np.zeros((N, n)), np.zeros((N, n))
@@ -218,9 +223,7 @@ class LoopBatch:
         idx = np.atleast_1d(np.asarray(index, dtype=np.int64))
         loops = _broadcast(loops, len(idx), "loops")
         dt = _positive_array(dt, len(idx), "dt")
-        unique = {lp: None for lp in loops}  # frozen: equal loops share a realisation
-        unique = {lp: realize(lp) for lp in unique}
-        rs = [unique[lp] for lp in loops]
+        rs = _realize_each(loops)
         for j, (i, r) in enumerate(zip(idx.tolist(), rs)):
             if r.n != int(self.nx[i]):
                 raise ValueError(f"loops[{j}] has {r.n} states; the loop it replaces has {int(self.nx[i])}")

@@ -7,6 +7,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..validation import positive_array
+
 
 def _per_loop(x, N: int) -> np.ndarray:
     """``x`` as N floats (read only): one number broadcast, or an array of N kept as it is."""
@@ -48,7 +50,5 @@ def _finite_array(x, N: int, name: str) -> np.ndarray:
 
 
 def _positive_array(x, N: int, name: str) -> np.ndarray:
-    a = _finite_array(x, N, name)
-    if not np.all((a > 0) & np.isfinite(a)):
-        raise ValueError(f"{name} must be finite and > 0, got {x!r}")
-    return a
+    """:func:`~chatter_gym.validation.positive_array`, broadcast to N (a copy)."""
+    return _finite_array(positive_array(name, x), N, name)
