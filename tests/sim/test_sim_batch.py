@@ -152,3 +152,20 @@ def test_a_bad_batch_initial_state_names_its_row():
     loop = Loop.second_order_actuator(0.01)
     with pytest.raises(ValueError, match=r"^state0\[1\] must be a real number"):
         LoopBatch([loop, loop], [SuperTwisting(1.5, 1.1)] * 2, state0=[[0.0, 0.0, 1.0], "abc"])
+
+
+@pytest.mark.parametrize("dt, match", [
+    (0.0, r"^dt must be finite and > 0 everywhere, got 0.0"),
+    ([1e-4, -1e-4], r"^dt must be finite and > 0 everywhere"),
+    (float("inf"), r"^dt must be finite and > 0 everywhere"),
+    ("1e-4", r"^dt must be a real number or an array of them, got '1e-4'"),
+    ([1e-4, 1e-4, 1e-4], r"^dt must be one real number or 2 of them"),
+])
+def test_a_bad_step_is_refused_by_name_at_construction_and_replacement(dt, match):
+    loop = Loop.second_order_actuator(0.01)
+    with pytest.raises(ValueError, match=match):
+        LoopBatch([loop, loop], [SuperTwisting(1.5, 1.1)] * 2, dt=dt)
+    b = LoopBatch([loop, loop], [SuperTwisting(1.5, 1.1)] * 2, dt=1e-4)
+    with pytest.raises(ValueError, match=match):
+        b.replace_loops([0, 1], [loop, loop], dt)
+    assert np.array_equal(b.dt, [1e-4, 1e-4])  # a refused replacement leaves the batch as it was
