@@ -14,6 +14,7 @@ and skipped when present, so an interrupted run resumes::
     python -m studies.learned_schedules.protocol summary [--root OUT]   # the "before" table (reads, writes nothing)
     python -m studies.learned_schedules.protocol oracle [--root OUT]    # the oracle in and out of sample
     python -m studies.learned_schedules.protocol spread --setting A --seeds 0 1 2   # the spread that chose K
+    python -m studies.learned_schedules.protocol table --setting A [--root OUT]  # refresh OUT/A/oracle_table/
 
 Run a seed's reports and probes in one call: the oracle's cache key holds the physics fingerprint,
 and a probe of a report scored by other code is refused (:func:`agents.ulp_probe.probe_report`).
@@ -34,7 +35,8 @@ import numpy as np
 from agents.ulp_probe import PROBES, probe_report, shifted_maps
 
 __all__ = ["PROBES", "shifted_maps", "score_seed", "probe_report", "set_summary", "before_table", "spread",
-           "spread_stats", "spread_table", "oracle_optimism", "main"]
+           "spread_stats", "spread_table", "oracle_optimism", "setting_scoring", "setting_table", "refresh_table",
+           "TABLE_DIR", "TABLE_SETTINGS", "main"]
 
 DEFAULT_ROOT = Path("models") / "study"
 #: The settings of record (the README's headline).
@@ -75,6 +77,50 @@ def score_seed(setting: str, seed: int, root=DEFAULT_ROOT, *, out=None, sets=("g
                 path.write_text(json.dumps(probe_report(run, base, PROBES[probe], cache_dir=cache_dir), indent=1, default=float))
             written.append(path)
     return written
+
+
+#: A setting's oracle table kept beside its reports (``<root>/<setting>/oracle_table/``): the
+#: searches and the refinement of ``oracle_table`` at the physics the reports were scored with, one
+#: oracle-cache file each (their keys hold the physics fingerprint: other code never reads them).
+TABLE_DIR = "oracle_table"
+#: The settings whose reports score ``oracle_table`` (B's measured env scores ``hb_identify`` instead).
+TABLE_SETTINGS = ("A",)
+
+
+def setting_scoring(setting: str, root=DEFAULT_ROOT) -> tuple[dict, str]:
+    """The env arguments (with the evaluation's episode length) and the protocol that a setting's
+    paired reports are scored with, from seed 0's grid report."""
+    report = json.loads((Path(root) / setting / "seed_0" / "paired_grid" / "compare.json").read_text())
+    return {**report["env_kwargs"], "max_episode_steps": report["episode_steps"]}, report["protocol"]
+
+
+def setting_table(setting: str, root=DEFAULT_ROOT, *, cache_dir=None, **table_kwargs):
+    """The ``oracle_table`` that a setting's paired reports score, built as :func:`agents.compare.compare`
+    builds it, on :func:`setting_scoring`'s env arguments and protocol.
+
+    ``cache_dir``: the oracle cache to read and fill (default baselines'); ``table_kwargs`` go to
+    :class:`baselines.table.OracleTablePolicy` (its default grid, budget and seeds are the study's)."""
+    from baselines.table import OracleTablePolicy
+
+    if setting not in TABLE_SETTINGS:
+        raise ValueError(f"setting must be one of {TABLE_SETTINGS} (the settings whose reports score oracle_table), "
+                         f"got {setting!r}")
+    kw, scoring_protocol = setting_scoring(setting, root)
+    return OracleTablePolicy(kw, protocol=scoring_protocol, cache_dir=cache_dir, **table_kwargs)
+
+
+def refresh_table(setting: str, root=DEFAULT_ROOT, **table_kwargs) -> Path:
+    """Rebuild ``<root>/<setting>/oracle_table/`` for the code as it is: the table's files alone, from
+    an empty cache (a file of other physics is dropped, none is reused); returns the directory."""
+    import shutil
+    import tempfile
+
+    dest = Path(root) / setting / TABLE_DIR
+    with tempfile.TemporaryDirectory() as tmp:
+        setting_table(setting, root, cache_dir=tmp, progress=True, **table_kwargs)
+        shutil.rmtree(dest, ignore_errors=True)
+        shutil.copytree(tmp, dest)
+    return dest
 
 
 def set_summary(setting: str, name: str, root=DEFAULT_ROOT, *, probes=tuple(PROBES), reps: int = 2000) -> dict:
@@ -288,6 +334,9 @@ def main(argv=None) -> int:
     o.add_argument("--root", default=str(DEFAULT_ROOT), help="the reports of 'run' (its --out)")
     o.add_argument("--setting", default="A", choices=SETTINGS)
     o.add_argument("--cache-dir", default=None, help="the oracle cache 'run' wrote (default baselines')")
+    t = sub.add_parser("table", help=f"rebuild <root>/<setting>/{TABLE_DIR}/: the setting's oracle table for this code")
+    t.add_argument("--setting", default="A", choices=TABLE_SETTINGS)
+    t.add_argument("--root", default=str(DEFAULT_ROOT), help="the reports of 'run' (its --out)")
     w = sub.add_parser("losses", help="the cells where the learned schedule is worse than a reference, per seed")
     w.add_argument("--root", default=str(DEFAULT_ROOT), help="the reports of 'run' (its --out)")
     w.add_argument("--setting", default="A", choices=SETTINGS)
@@ -298,6 +347,10 @@ def main(argv=None) -> int:
             for c in losses(args.setting, name, args.reference, args.root):
                 seeds = ", ".join(f"seed {s}" + ("" if m is None else f" {m:+.3f}") for s, m in c["seeds"])
                 print(f"{args.setting}, {name}: mu = {c['mu']:.3g}, Omega = {c['Omega']:.3g} (x = {c['x']:.3g}): {seeds}")
+        return 0
+    if args.cmd == "table":
+        dest = refresh_table(args.setting, args.root)
+        print(f"{args.setting}: {len(list(dest.glob('*.json')))} files in {dest}")
         return 0
     if args.cmd == "oracle":
         for name in ("grid", "random"):

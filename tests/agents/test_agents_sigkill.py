@@ -106,7 +106,7 @@ def test_sigkill_at_random_moments_then_resume_and_compare(tmp_path):
     assert not list(out.rglob("*.tmp"))
     # without the oracle and its table: their searches (~3 of this test's ~4.5 min from the empty
     # oracle cache of a fresh clone) are not what it is about; tests/baselines/test_baselines_table.py
-    # tests the table
+    # tests the table, studies/learned_schedules/test_oracle_table.py the study's
     report = compare(out, conditions=COND, oracle=False, table=False, plot=False, out_dir=tmp_path / "cmp")
     (row,) = report["conditions"]
     assert np.isfinite(row["policies"]["learned"]["reward"]) and report["env_kwargs"] == cfg["env_kwargs"]

@@ -103,21 +103,3 @@ def test_the_refinement_is_cached_and_a_bad_file_is_recomputed(tmp_path, monkeyp
 def test_bad_arguments_are_refused_by_name(kw, name):
     with pytest.raises(ValueError, match=name):
         OracleTablePolicy(WINDOW, n_points=2, budget=CHEAP, cache_dir=False, **kw)
-
-
-@pytest.mark.slow
-def test_the_studys_table_is_at_least_the_rules_on_the_issues_cells():
-    """Setting A's table (its env arguments, the default grid and searches) against both rules at
-    x = 0.26-0.33, on 8 evaluation episodes (issue 29: -0.10 to 0.37 against 1.06-1.48)."""
-    from chatter_gym.envs.registration import env_kwargs_of
-
-    kw = {**env_kwargs_of("ChatteringResidual-v0", {"mu_range": [4e-4, 0.25], "Omega_range": [0.4, 400.0],
-                                                    "critic_phase": True}), "max_episode_steps": 20}
-    rules = make_baselines(kw, oracle=False)
-    pols = {"mu_star_rule": rules["mu_star_rule"], "hb_reward_rule": rules["hb_reward_rule"],
-            "oracle_table": OracleTablePolicy(kw, protocol="hybrid")}
-    recs = evaluate_policies(pols, [{"mu": 0.01, "Omega": x / 0.01} for x in XS], env_kwargs=kw, n_episodes=8,
-                             seed=0, protocol="hybrid")
-    r = {(q["policy"], round(q["mu"] * q["Omega"], 4)): q["reward"] for q in recs}
-    for x in XS:
-        assert r["oracle_table", x] >= max(r["mu_star_rule", x], r["hb_reward_rule", x]) - 0.01, x
