@@ -1,8 +1,26 @@
-"""Fixtures shared by the library's tests (tests/) and the studies' (studies/)."""
+"""Fixtures shared by the library's tests (tests/) and the studies' (studies/), and the orbits'
+tests kept on one pytest-xdist worker."""
 
 import json
+from pathlib import Path
 
 import pytest
+
+_ROOT = Path(__file__).resolve().parent
+#: Where the tests and doctests of the periodic orbits live. From an empty numba cache, compiling
+#: the orbits' paths costs ~2 min of one core (the orbit fuzz's fixture), and two workers running
+#: orbit tests at once each compile them: one group, so one worker compiles and the rest load.
+ORBIT_TESTS = tuple(_ROOT / d for d in ("chatter_gym/orbits", "tests/orbits", "tests/fuzz/test_fuzz_orbits.py",
+                                        "studies/orbits"))
+
+
+def pytest_collection_modifyitems(config, items):
+    """The orbits' tests in one ``xdist_group`` (``--dist loadgroup`` in pyproject.toml's addopts;
+    without ``-n`` the mark does nothing)."""
+    for item in items:
+        path = Path(str(item.fspath)).resolve()
+        if any(path == d or d in path.parents for d in ORBIT_TESTS):
+            item.add_marker(pytest.mark.xdist_group("orbits"))
 
 
 def _write_compare_report(path, learned, rule, oracle):
