@@ -1,13 +1,13 @@
 """Where a cold start's compile goes: numba's compile events of one call, function by function.
 
-The call (the env's first step by default, as ``benchmarks/bench_cold_start.py`` times it) runs in a
+A call of ``benchmarks/bench_cold_start.py`` (the env's first step by default) runs in a
 new process on the tree ``--tree`` (default the repository root) with ``NUMBA_CACHE_DIR`` an empty
 directory, so every function it needs compiles; numba's ``"numba:compile"`` events
 (``numba.core.event``) give each compile's wall time, nested as the compiles are (a caller's
 compile types its callees). Printed: the process's CPU seconds, the events' total, and the
 functions by *exclusive* time (a compile less the compiles nested in it), each with its count::
 
-    python -m studies.compile_cost.compile_cost [--tree PATH] [--call "env step"] [--top 15] [--json FILE]
+    python -m studies.compile_cost.compile_cost [--tree PATH] [--call "env step"|simulate|...] [--top 15] [--json FILE]
 """
 
 from __future__ import annotations
@@ -15,20 +15,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import runpy
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-#: The calls of benchmarks/bench_cold_start.py that this study measures.
-CALLS = {
-    "env step": ("import gymnasium as gym, chatter_gym\n"
-                 "env = gym.make('Chattering-v0'); env.reset(seed=0); env.action_space.seed(0)\n"
-                 "env.step(env.action_space.sample())"),
-    "simulate": ("from chatter_gym.cli import main\n"
-                 "main(['simulate', '--controller', 'fosmc', '--M', '66', '--mu', '0.2', '--json'])"),
-}
+#: The calls of benchmarks/bench_cold_start.py (one definition: its ``CALLS``), by name.
+CALLS = runpy.run_path(str(ROOT / "benchmarks" / "bench_cold_start.py"))["CALLS"]
 #: Run in the child: the call inside a recorder of numba's compile events, then the events as JSON
 #: lines ``[start, time, function name]`` on the last line of stdout.
 _CHILD = r'''

@@ -35,7 +35,7 @@ import numpy as np
 from agents.ulp_probe import PROBES, probe_report, shifted_maps
 
 __all__ = ["PROBES", "shifted_maps", "score_seed", "probe_report", "set_summary", "before_table", "spread",
-           "spread_stats", "spread_table", "oracle_optimism", "setting_scoring", "setting_table", "refresh_table",
+           "spread_stats", "spread_table", "oracle_optimism", "seed0_report", "setting_scoring", "setting_table", "refresh_table",
            "TABLE_DIR", "TABLE_SETTINGS", "main"]
 
 DEFAULT_ROOT = Path("models") / "study"
@@ -87,10 +87,15 @@ TABLE_DIR = "oracle_table"
 TABLE_SETTINGS = ("A",)
 
 
+def seed0_report(setting: str, root=DEFAULT_ROOT) -> dict:
+    """Seed 0's paired report on the grid (``<root>/<setting>/seed_0/paired_grid/compare.json``)."""
+    return json.loads((Path(root) / setting / "seed_0" / "paired_grid" / "compare.json").read_text())
+
+
 def setting_scoring(setting: str, root=DEFAULT_ROOT) -> tuple[dict, str]:
     """The env arguments (with the evaluation's episode length) and the protocol that a setting's
-    paired reports are scored with, from seed 0's grid report."""
-    report = json.loads((Path(root) / setting / "seed_0" / "paired_grid" / "compare.json").read_text())
+    paired reports are scored with, from :func:`seed0_report`."""
+    report = seed0_report(setting, root)
     return {**report["env_kwargs"], "max_episode_steps": report["episode_steps"]}, report["protocol"]
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from baselines import OracleBudget, evaluate_policies, make_baselines
+import baselines.table as table_mod
 from baselines.table import table_conditions
 from studies.learned_schedules import protocol
 
@@ -48,7 +49,7 @@ def test_the_kept_table_is_the_reports_table():
     files = sorted((ROOT / "A" / protocol.TABLE_DIR).glob("*.json"))
     tables = [json.loads(p.read_text()) for p in files if p.name.startswith("table-")]
     searches = [json.loads(p.read_text()) for p in files if p.name.startswith("oracle-")]
-    report = json.loads((ROOT / "A" / "seed_0" / "paired_grid" / "compare.json").read_text())
+    report = protocol.seed0_report("A", ROOT)
     assert len(tables) == 1 and len(searches) >= 16
     assert {e["physics"] for e in searches} == {report["physics"]}
     assert {e["protocol"] for e in searches} == {report["protocol"]}
@@ -76,8 +77,6 @@ def test_refresh_rebuilds_the_kept_table_for_this_code(tmp_path):
     dest = protocol.refresh_table("A", tmp_path, **cheap)
     names = sorted(p.name for p in dest.iterdir())
     assert not stale.exists() and len(names) == 2 and all(n.startswith("oracle-") for n in names)
-    import baselines.table as table_mod
-
     def no_search(*a, **k):
         raise AssertionError("searched again")
 
