@@ -123,7 +123,7 @@ def scalar_path(n):
     return n == 3
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every, met, n, harmonic, event_rtol, scalar,
              generic):
     """Advance one loop (``loop`` = its rows of A, Bu, Bf, C, Cu, Du, ctrl, dist; state dimension

@@ -259,7 +259,7 @@ def _sigma3(x0, x1, x2, cf):
     return cf[T_C] * x0 + cf[T_C + 1] * x1 + cf[T_C + 2] * x2
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _field3(x0, x1, x2, v, F, mode, qv, cf):
     """:func:`_rhs` of a 3-state loop on scalars (cf: :func:`_coefficients3`), the same
     floating-point operations in the same order: (dx0, dx1, dx2, dv, sigma, dsigma)."""
