@@ -66,6 +66,16 @@ STEPS_PER_TIME_CONSTANT = 2
 
 
 @njit(cache=True, error_model="numpy")
+def _run(X, modes, marks, loop, h, N, tmeas, bound, rec, met, n, harmonic, generic):
+    """The kernel's ``_run_one`` from t = 0 as a call: numba inlines ``_run_one`` into each caller,
+    and every overload of :func:`advance` calls it with the same types, so one compile of this
+    serves them all (inlined into each, it would be compiled once per overload)."""
+    # ZERO, TRUE: the kernel's own overload of _run_one (not one for literals); generic: None for a
+    # 3-state loop, which compiles the kernel's scalar path alone (as a batch of 3-state loops does)
+    _run_one(X, modes, marks, loop, 0.0, h, N, tmeas, bound, rec, ZERO, met, n, harmonic, NEWTON_RTOL, TRUE, generic)
+
+
+@njit(cache=True, error_model="numpy")
 def advance(loop, bound, n, z, mode, dur, N, measure, harmonic, work, period=0.0):
     """One run of N steps of dur / N from (z, mode) at t = 0, in place in the work arrays
     (:func:`work_arrays`; X: the end state [x, v]; ``count[0]``: steps so far; ``period`` > 0: the
@@ -77,10 +87,7 @@ def advance(loop, bound, n, z, mode, dur, N, measure, harmonic, work, period=0.0
     count[0] += N
     modes[0] = mode
     marks[K_TMARK], marks[K_TPREV] = NO_MARK, period
-    # ZERO, TRUE: the kernel's own overload of _run_one (not one for literals); generic: None for a
-    # 3-state loop, which compiles the kernel's scalar path alone (as a batch of 3-state loops does)
-    _run_one(X, modes, marks, loop, 0.0, dur / N, N, 0.0 if measure else np.inf, bound, rec, ZERO, met, n,
-             harmonic, NEWTON_RTOL, TRUE, generic)
+    _run(X, modes, marks, loop, dur / N, N, 0.0 if measure else np.inf, bound, rec, met, n, harmonic, generic)
     return met[M_DIVERGED] == 0.0
 
 
