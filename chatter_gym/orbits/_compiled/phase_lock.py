@@ -61,7 +61,7 @@ SAFETY = 2.0
 MAX_LEVELS = 32
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _shift(loop, bound, n, y, dt, N, work):
     """y with z moved dt >= 0 along the flow (a run from (z, +1) at steps of at most T/(2N)); past the
     switch z's mirror image, by the symmetry, so that z stays on the arc of mode +1. False if it diverged."""
@@ -78,7 +78,7 @@ def _shift(loop, bound, n, y, dt, N, work):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _start(loop, bound, n, has_v, k2, y, N, tol, maxiter, work):
     """The locked orbit at N steps per half period from a guess y = (z, T) with z on the arc of mode +1:
     z moved along the flow until the marker lies ``lock`` = K + PHASE steps after its mirror point, K
@@ -127,7 +127,7 @@ def lock_of(N, N0):
     return (N // N0) * (N0 // 2) + PHASE
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _level(loop, bound, n, has_v, k2, y, N, chord, N0, delta, tol, maxiter, work):
     """The locked orbit at N steps per half period of the series from N0, from that at N / 2 (y, in
     place): z moved PHASE of a new step along the flow, plus the level before's correction ``delta``
@@ -148,7 +148,7 @@ def _level(loop, bound, n, has_v, k2, y, N, chord, N0, delta, tol, maxiter, work
     return status, it
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _measure(loop, bound, n, y, N, lock, met_out, sec, work):
     """The level's metrics and section state, from the orbit's grid point K = int(lock) - 1 steps after
     the mirror point (one run there; the split changes the orbit at rounding level only), 1.25 steps

@@ -67,15 +67,18 @@ STEPS_PER_TIME_CONSTANT = 2
 
 @njit(cache=True, error_model="numpy")
 def _run(X, modes, marks, loop, h, N, tmeas, bound, rec, met, n, harmonic, generic):
-    """The kernel's ``_run_one`` from t = 0 as a call: numba inlines ``_run_one`` into each caller,
-    and every overload of :func:`advance` calls it with the same types, so one compile of this
-    serves them all (inlined into each, it would be compiled once per overload)."""
+    """The kernel's ``_run_one`` from t = 0 as a call, the one library of this package's orbits that
+    holds the kernel's code. Numba inlines ``_run_one`` into its callers and generates each compiled
+    function's machine code with all it calls, so the small functions between the levels and this
+    (:func:`advance`, the residuals, the metrics runs) are inlined into theirs: each would be the
+    kernel's code once more (docs/simulation.md, "Compilation"). ``generic`` is an argument here, so
+    numba prunes the generic paths of a 3-state loop away (out of the work tuple it could not)."""
     # ZERO, TRUE: the kernel's own overload of _run_one (not one for literals); generic: None for a
     # 3-state loop, which compiles the kernel's scalar path alone (as a batch of 3-state loops does)
     _run_one(X, modes, marks, loop, 0.0, h, N, tmeas, bound, rec, ZERO, met, n, harmonic, NEWTON_RTOL, TRUE, generic)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def advance(loop, bound, n, z, mode, dur, N, measure, harmonic, work, period=0.0):
     """One run of N steps of dur / N from (z, mode) at t = 0, in place in the work arrays
     (:func:`work_arrays`; X: the end state [x, v]; ``count[0]``: steps so far; ``period`` > 0: the
@@ -139,7 +142,7 @@ def scales(y, n, has_v, k2):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _residual(loop, bound, n, y, mode, N, G, work):
     """G(y) = phi_{T/2}(z) + z into G; returns (finite, end mode is -mode)."""
     X, modes, marks, met, rec, count, _ = work
@@ -171,7 +174,7 @@ def _newton_step(J, G, y, sc):
     return lam * delta
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def locked_residual(loop, bound, n, y, lock, N, F, work):
     """The phase-locked residual (:mod:`.phase_lock`): F(y) = (phi_{T/2}(-z) - z, tau - lock T / (2N)) into F;
     returns (finite, end mode +1 after a marker)."""
@@ -208,7 +211,7 @@ def locked_step(J, F, y, sc):
 
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _metrics(loop, bound, n, y, mode, N, met_out, work):
     """The kernel's metrics over METRIC_PERIODS periods from the mirror point (-z, -mode) at N steps per
     half period, into met_out; returns (status, time of the first up marker after the mirror point)."""
@@ -225,7 +228,7 @@ def _metrics(loop, bound, n, y, mode, N, met_out, work):
     return OK, met[M_TLAST] - (met[M_NUP] - 1) * T
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def section_runs(loop, bound, n, y, mode, N, tau, generic):
     """The states 1, 2 and 3 thousandths of a step before the up marker ``tau`` after the mirror point
     (-z, -mode), at N steps per half period (the three runs of ``orbit._section_runs``: one run to the
