@@ -67,11 +67,11 @@ STEPS_PER_TIME_CONSTANT = 2
 
 @njit(cache=True, error_model="numpy")
 def _run(X, modes, marks, loop, h, N, tmeas, bound, rec, met, n, harmonic, generic):
-    """The kernel's ``_run_one`` from t = 0 as a call, the one library of this package's orbits that
-    holds the kernel's code. Numba inlines ``_run_one`` into its callers and generates each compiled
-    function's machine code with all it calls, so the small functions between the levels and this
-    (:func:`advance`, the residuals, the metrics runs) are inlined into theirs: each would be the
-    kernel's code once more (docs/simulation.md, "Compilation"). ``generic`` is an argument here, so
+    """The kernel's ``_run_one`` from t = 0 as a call: the compiled orbits' one entry into the kernel,
+    compiled once for all of them. Numba inlines ``_run_one`` into its callers and generates each
+    compiled function's machine code with all it links in, so the small functions between the levels
+    and this (:func:`advance`, the residuals, the metrics runs) are inlined into theirs: as calls,
+    each would generate the kernel's code once more (docs/simulation.md, "Compilation"). ``generic`` is an argument here, so
     numba prunes the generic paths of a 3-state loop away (out of the work tuple it could not)."""
     # ZERO, TRUE: the kernel's own overload of _run_one (not one for literals); generic: None for a
     # 3-state loop, which compiles the kernel's scalar path alone (as a batch of 3-state loops does)
