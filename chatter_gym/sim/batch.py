@@ -15,7 +15,7 @@ from ..numba_cache import announce_compiles
 from ..params import Disturbance, FirstOrderSMC, Loop, SuperTwisting
 from ..validation import real_array
 from ._kernel import layout
-from ._kernel.driver import run_batch, run_batch_serial
+from ._kernel.driver import kernels
 from .controllers import C_EPS, C_K1, C_K2, C_M, controller_row, initial_mode
 from .batch_args import _as_list, _broadcast, _finite_array, _per_loop, _positive_array
 from .metrics import chattering_metrics
@@ -296,11 +296,11 @@ class LoopBatch:
         met = np.zeros((self.N, layout.N_METRICS))
         args = (self.X, self.modes, self.marks, self.A, self.Bu, self.Bf, self.C, self.Cu, self.Du, self.ctrl,
                 self.dist, self.t.copy(), self.dt, nsteps, tmeas, self.state_bounds, rec, int(record_every), met,
-                self.nx, bool(first_harmonic), float(event_rtol), None if bool((self.nx == 3).all()) else layout.TRUE)
-        # one thread or the pool (:mod:`chatter_gym.sim.threads`; the same bits either way); 3-state loops
-        # alone (generic None, the last argument): the kernel compiled without its generic paths (the same
-        # bits, a shorter first compile)
-        run_kernel(run_batch_serial, run_batch, args, nsteps, self.ctrl[:, C_K1] > 0, PARALLEL_MIN_STEPS,
+                self.nx, bool(first_harmonic), float(event_rtol))
+        # the kernel compiled with the paths these loops take alone (the same bits, a shorter first
+        # compile), on one thread or the pool (:mod:`chatter_gym.sim.threads`; the same bits either way)
+        serial, pool, paths = kernels(self.nx)
+        run_kernel(serial, pool, args + paths, nsteps, self.ctrl[:, C_K1] > 0, PARALLEL_MIN_STEPS,
                    threads=threads)
         div = met[:, layout.M_DIVERGED] != 0
         self.t = np.where(div, met[:, layout.M_TDIV], self.t + nsteps * self.dt)

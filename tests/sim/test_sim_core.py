@@ -13,6 +13,7 @@ from chatter_gym import (Disturbance, FirstOrderSMC, Loop, PowerFractional, Supe
                          simulate_batch)
 from chatter_gym.sim import LoopBatch, realize
 from chatter_gym.sim import batch as batch_mod
+from chatter_gym.sim._kernel.driver import kernels, run_batch_generic
 
 CASES = [
     (Loop.second_order_actuator(0.01), SuperTwisting(4.74, 11.0), Disturbance(1.0, 10.0)),
@@ -30,11 +31,15 @@ def test_batch_equals_single_runs_bit_for_bit():
         assert rs.to_dict() == rb.to_dict()
 
 
-def test_batch_parallel_and_serial_kernels_agree():
-    """The thread-parallel kernel and the one-thread kernel run the same per-loop code."""
-    loops, ctrls, dists = zip(*(CASES * 8))
+@pytest.mark.parametrize("no_3_state_loop", [False, True])
+def test_batch_parallel_and_serial_kernels_agree(no_3_state_loop):
+    """The thread-parallel kernel and the one-thread kernel run the same per-loop code (both entry
+    points of the generic path alone too: driver.kernels)."""
+    cases = [c for c in CASES if LoopBatch(*c).nx[0] != 3] if no_3_state_loop else CASES
+    loops, ctrls, dists = zip(*(cases * 8))
     a = LoopBatch(loops, ctrls, dists)
     b = LoopBatch(loops, ctrls, dists)
+    assert (kernels(a.nx)[1] is run_batch_generic) == no_3_state_loop
     assert int(np.rint(4.0 / a.dt).sum()) >= batch_mod.PARALLEL_MIN_STEPS  # a takes the parallel path
     ma = a.advance(4.0, threads=2)  # the pool, asked for (one thread by default)
     old = batch_mod.PARALLEL_MIN_STEPS

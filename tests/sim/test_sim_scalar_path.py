@@ -10,7 +10,8 @@ from chatter_gym import Disturbance, FirstOrderSMC, Loop, PowerFractional, Super
 from chatter_gym.sim import LoopBatch
 from chatter_gym.sim import batch as batch_mod
 from chatter_gym.sim._kernel import layout
-from chatter_gym.sim._kernel.driver import run_batch_serial, scalar_path
+from chatter_gym.sim._kernel.driver import (kernels, run_batch, run_batch_generic, run_batch_serial,
+                                            run_batch_serial_generic, scalar_path)
 
 
 def _random_case(rng):
@@ -71,8 +72,8 @@ def _run(seed, kernel, monkeypatch, three_states_only=False, event_rtol=layout.N
 
 @pytest.mark.parametrize("seed", range(4))
 def test_scalar_path_equals_the_generic_one_bit_for_bit(seed, monkeypatch):
-    ref = _run(seed, lambda args: run_batch_serial(*args, False), monkeypatch)
-    new = _run(seed, lambda args: run_batch_serial(*args, True), monkeypatch)
+    ref = _run(seed, lambda args: run_batch_serial_generic(*args[:-1]), monkeypatch)
+    new = _run(seed, lambda args: run_batch_serial(*args), monkeypatch)
     assert len(ref) == len(new)
     for a, b in zip(ref, new):
         assert np.array_equal(a, b, equal_nan=np.asarray(a).dtype.kind == "f")
@@ -83,9 +84,9 @@ def test_scalar_path_equals_the_generic_one_at_the_envs_event_tolerance(seed, mo
     """The Newton on an event stops earlier (chatter_gym.envs.core.EVENT_RTOL): both paths at the same iterate."""
     from chatter_gym.envs.core import EVENT_RTOL
 
-    ref = _run(seed, lambda args: run_batch_serial(*args, False), monkeypatch, event_rtol=EVENT_RTOL)
-    new = _run(seed, lambda args: run_batch_serial(*args, True), monkeypatch, event_rtol=EVENT_RTOL)
-    strict = _run(seed, lambda args: run_batch_serial(*args, True), monkeypatch)
+    ref = _run(seed, lambda args: run_batch_serial_generic(*args[:-1]), monkeypatch, event_rtol=EVENT_RTOL)
+    new = _run(seed, lambda args: run_batch_serial(*args), monkeypatch, event_rtol=EVENT_RTOL)
+    strict = _run(seed, lambda args: run_batch_serial(*args), monkeypatch)
     assert not np.array_equal(strict[0], new[0])  # the tolerance reached the careful steps
     assert len(ref) == len(new)
     for a, b in zip(ref, new):
@@ -95,7 +96,7 @@ def test_scalar_path_equals_the_generic_one_at_the_envs_event_tolerance(seed, mo
 @pytest.mark.parametrize("seed", range(2))
 def test_the_3_state_kernel_without_the_generic_paths_gives_the_generic_bits(seed, monkeypatch):
     """generic=None (what a batch of 3-state loops runs: the generic paths pruned at compile time)."""
-    ref = _run(seed, lambda args: run_batch_serial(*args[:-1], layout.TRUE, False), monkeypatch, three_states_only=True)
+    ref = _run(seed, lambda args: run_batch_serial_generic(*args[:-1]), monkeypatch, three_states_only=True)
     new = _run(seed, lambda args: run_batch_serial(*args), monkeypatch, three_states_only=True)
     seen = []
     _run(seed, lambda args: seen.append(args[-1]), monkeypatch, three_states_only=True)
@@ -104,13 +105,38 @@ def test_the_3_state_kernel_without_the_generic_paths_gives_the_generic_bits(see
         assert np.array_equal(a, b, equal_nan=np.asarray(a).dtype.kind == "f")
 
 
-def test_a_batch_of_3_state_loops_runs_the_3_state_kernel(monkeypatch):
+def test_a_batch_without_3_state_loops_runs_the_generic_kernel_alone(monkeypatch):
+    """run_batch_serial_generic (the scalar path not compiled) gives the bits of the kernel with both paths."""
+    loops = [Loop.from_coefficients([1.0], [1.0, a, 0.0], [1.0], [1e-4, 2e-2, 1.0]) for a in (0.5, 1.0)]
+    loops.append(Loop.from_coefficients([1.0], [1.0, 2.0, 1.0, 0.0], [1.0], [1e-4, 2e-2, 1.0]))  # 5 states, 4 above
+    ctrls = [SuperTwisting(3.0, 2.0), FirstOrderSMC(1.5, hysteresis=1e-4), PowerFractional(2.0, rho=1 / 3)]
+    out, used = {}, []
+    for both in (False, True):
+        def kernel(serial, args):
+            used.append(serial)
+            run_batch_serial(*args, layout.TRUE) if both else serial(*args)
+
+        monkeypatch.setattr(batch_mod, "run_kernel", lambda serial, pool, args, *a, **kw: kernel(serial, args))
+        b = LoopBatch(loops, ctrls, Disturbance(1.0, 3.0), x0=0.02)
+        m = b.advance(0.5, measure_from=0.1)
+        out[both] = [b.X, b.modes, b.marks] + [m[k] for k in sorted(m)]
+    assert used == [run_batch_serial_generic] * 2 and out[False][0].shape[1] == 6  # 5 states padded, and v
+    assert np.abs(out[False][0]).max() > 0.0
+    for a, b in zip(out[False], out[True]):
+        assert np.array_equal(a, b, equal_nan=np.asarray(a).dtype.kind == "f")
+
+
+def test_a_batch_runs_the_kernel_of_the_paths_its_loops_take(monkeypatch):
     used = []
-    monkeypatch.setattr(batch_mod, "run_kernel", lambda serial, pool, args, *a, **kw: used.append(args[-1]))
+    monkeypatch.setattr(batch_mod, "run_kernel",
+                        lambda serial, pool, args, *a, **kw: used.append((serial, pool, args[22:])))
     loop4 = Loop.from_coefficients([1.0], [1.0, 1.0, 0.0], [1.0], [1e-4, 2e-2, 1.0])
     LoopBatch([Loop.second_order_actuator(0.01)] * 2, SuperTwisting(3.0, 2.0)).advance(0.01)
     LoopBatch([Loop.second_order_actuator(0.01), loop4], SuperTwisting(3.0, 2.0)).advance(0.01)
-    assert used == [None, layout.TRUE]  # generic: pruned for 3-state loops only
+    LoopBatch([loop4], SuperTwisting(3.0, 2.0)).advance(0.01)
+    # generic None: pruned for 3-state loops only; no 3-state loop: the kernel without the scalar path
+    assert used == [(run_batch_serial, run_batch, (None,)), (run_batch_serial, run_batch, (layout.TRUE,)),
+                    (run_batch_serial_generic, run_batch_generic, ())]
 
 
 def test_the_cases_switch_freeze_and_diverge(monkeypatch):
@@ -123,7 +149,7 @@ def test_the_cases_switch_freeze_and_diverge(monkeypatch):
 
 
 def _spy(args, seen):
-    run_batch_serial(*args, True)
+    run_batch_serial(*args)
     met = args[18]
     seen["events"] += int(met[:, layout.M_NEV].sum())
     seen["zeno"] += int((met[:, layout.M_ZENO] > 0).sum())
@@ -133,3 +159,6 @@ def _spy(args, seen):
 def test_dispatch_takes_the_scalar_path_for_3_state_loops_only():
     assert scalar_path(3)
     assert not any(scalar_path(n) for n in (1, 2, 4, 5, 8))
+    # kernels() decides on the batch at once in numpy: the same rule as scalar_path's
+    for n in (1, 2, 3, 4, 5, 8):
+        assert (kernels(np.array([n, n]))[0] is run_batch_serial) == bool(scalar_path(n))

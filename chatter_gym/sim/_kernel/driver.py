@@ -116,11 +116,15 @@ def _next_stop(k, nsteps, kmeas, rec_every):
     return k_stop
 
 
+#: The state dimension of the loops that take the scalar path (the paper's loop and its kin).
+SCALAR_STATES = 3
+
+
 @njit(cache=True, error_model="numpy")
 def scalar_path(n):
     """Whether a loop of state dimension n takes the scalar fast path and careful step (the same
     numbers as the generic ones, bit for bit: tests/sim/test_sim_scalar_path.py)."""
-    return n == 3
+    return n == SCALAR_STATES
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -130,10 +134,13 @@ def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every,
     n; ``bound`` its divergence bounds, laid out as a state row) by nsteps grid steps in place.
     ``event_rtol``: Newton on an event's time stops at an update below event_rtol times the sub-step
     (layout's NEWTON_RTOL, 1e-13, for an event located to rounding; see ``LoopBatch.advance``).
-    ``scalar``: the fast path and careful step of 3-state loops on scalars (False: the generic ones,
-    the reference they are tested against bit for bit). ``generic``: None for a 3-state loop on the
-    scalar path only; numba then prunes the generic paths (``generic is None`` is decided at compile
-    time), so a call on 3-state loops alone does not compile them (TRUE: any loop)."""
+    ``scalar`` and ``generic``: the paths compiled, each layout's TRUE or None. ``scalar`` TRUE:
+    3-state loops take the fast path and careful step on scalars; None: every loop takes the
+    generic ones (the reference the scalar ones are tested against bit for bit). ``generic`` None:
+    the loop is a 3-state one on the scalar path; TRUE: any loop. Numba prunes the branches that a
+    None argument or a constant decides, so a call compiles only the paths its loops take; it does
+    not prune on an argument that is TRUE (its value is not known when it compiles), hence the
+    entry points' constants (:func:`kernels`)."""
     # n: this loop's own state dimension, so that its arithmetic does not depend on the padding
     # to the batch's largest loop (a loop gives the same bits alone or in any batch)
     npad = X.shape[0] - 1
@@ -178,7 +185,10 @@ def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every,
         if generic is None:
             k, sig, dsig, status = _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar,
                                                 bound, msub_sing > 0)
-        elif scalar and scalar_path(n):
+        elif scalar is None:
+            k, sig, dsig, status = _fast_steps(W, P, n, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar,
+                                               bound, msub_sing > 0)
+        elif scalar_path(n):
             k, sig, dsig, status = _fast_steps3(W, P, k, k_stop, t0, h, mode, acc, tmark, tprev, met, ar,
                                                 bound, msub_sing > 0)
         else:
@@ -197,7 +207,11 @@ def _run_one(X, modes, marks, loop, t0, h, nsteps, tmeas, bound, rec, rec_every,
             kt, sig, dsig, mode, acc, tmark, tprev, nup, aq, ah, sing_start = _careful_step3(
                 W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah, sing_start,
                 msub_sing, zero_event, tmeas, bound, harmonic, event_rtol)
-        elif scalar and scalar_path(n):
+        elif scalar is None:
+            kt, sig, dsig, mode, acc, tmark, tprev, nup, aq, ah, sing_start = _careful_step(
+                W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah, sing_start,
+                msub_sing, zero_event, tmeas, bound, harmonic, event_rtol)
+        elif scalar_path(n):
             kt, sig, dsig, mode, acc, tmark, tprev, nup, aq, ah, sing_start = _careful_step3(
                 W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, tprev, nup, aq, ar, ah, sing_start,
                 msub_sing, zero_event, tmeas, bound, harmonic, event_rtol)
@@ -238,7 +252,8 @@ def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, 
     ``event_rtol``: the events' Newton tolerance relative to the sub-step (:func:`_run_one`);
     ``generic``: layout's TRUE, or None for a batch of 3-state loops only (every ``nx`` 3), which
     numba compiles as a separate specialisation without the generic paths (the same per-loop code on
-    the scalar path, so the same bits; a shorter first compile);
+    the scalar path, so the same bits; a shorter first compile; a batch with no 3-state loop calls
+    :func:`run_batch_generic`);
     ``order (N,)`` int64 a permutation of the loops, ``starts (P+1,)`` int64 the parts' bounds in it.
     """
     for p in prange(starts.shape[0] - 1):
@@ -249,14 +264,47 @@ def run_batch(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, 
                      TRUE, generic)
 
 
+@njit(cache=True, error_model="numpy", parallel=True)
+def run_batch_generic(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bounds,
+                      rec, rec_every, met, nx, harmonic, event_rtol, order, starts):
+    """:func:`run_batch` on the generic path alone, for a batch with no 3-state loop: the scalar
+    path is not compiled. Its own function because numba prunes a path only on a constant or a None
+    argument (``_run_one``'s ``scalar`` is None here), not on an argument that is TRUE."""
+    for p in prange(starts.shape[0] - 1):
+        for j in range(starts[p], starts[p + 1]):
+            i = order[j]
+            _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]),
+                     t0[i], h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, event_rtol,
+                     None, TRUE)
+
+
 @njit(cache=True, error_model="numpy")
 def run_batch_serial(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bounds,
-                     rec, rec_every, met, nx, harmonic, event_rtol, generic, scalar=True):
+                     rec, rec_every, met, nx, harmonic, event_rtol, generic):
     """:func:`run_batch` on one thread: same per-loop code, so bit-identical results, without the
-    thread-pool launch (which costs more than a small batch's work). ``scalar=False`` (with
-    ``generic`` TRUE): the generic fast path and careful step for every loop (the reference the
-    scalar ones are tested against)."""
+    thread-pool launch (which costs more than a small batch's work)."""
     for i in range(X.shape[0]):
         _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]), t0[i],
                  h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, event_rtol,
-                 bool(scalar), generic)
+                 TRUE, generic)
+
+
+@njit(cache=True, error_model="numpy")
+def run_batch_serial_generic(X, modes, marks, A, Bu, Bf, C, Cu, Du, ctrl, dist, t0, h, nsteps, tmeas, bounds,
+                             rec, rec_every, met, nx, harmonic, event_rtol):
+    """:func:`run_batch_generic` on one thread: the generic fast path and careful step for every
+    loop (a batch with no 3-state loop, and the reference the scalar ones are tested against)."""
+    for i in range(X.shape[0]):
+        _run_one(X[i], modes[i:i + 1], marks[i], (A[i], Bu[i], Bf[i], C[i], Cu[i], Du[i], ctrl[i], dist[i]), t0[i],
+                 h[i], nsteps[i], tmeas[i], bounds[i], rec[i], rec_every, met[i], nx[i], harmonic, event_rtol,
+                 None, TRUE)
+
+
+def kernels(nx) -> tuple:
+    """``(serial, pool, paths)`` for a batch of loops of state dimensions ``nx``: the entry points
+    and the arguments after ``event_rtol`` that compile only the paths the loops take (the generic
+    variants where no loop takes the scalar path; ``generic`` None where every loop does)."""
+    scalar = np.asarray(nx) == SCALAR_STATES  # scalar_path, on the batch at once (this runs every advance)
+    if not scalar.any():
+        return run_batch_serial_generic, run_batch_generic, ()
+    return run_batch_serial, run_batch, (None if scalar.all() else TRUE,)
