@@ -142,9 +142,11 @@ def clear_stale(package_dir: Path = PACKAGE_DIR) -> int:
         return 0
 
 
-#: CPU seconds of the first compile of each compiled part, measured from an empty cache on an idle core
-#: (``benchmarks/bench_cold_start.py``): the simulator (env steps, ``simulate``) and the orbits' own code.
-COMPILE_SECONDS = {"chatter_gym.orbits": 48, "chatter_gym": 15}
+#: CPU seconds of the first compile of each compiled part from an empty cache, rounded
+#: (``benchmarks/bench_cold_start.py`` on a 2-core machine; docs/simulation.md, "Compilation"): the
+#: simulator (an env's first step, ``simulate``) and the orbits' own code (at most: the compiled
+#: shooting's; the Python shooting compiles a part of it).
+COMPILE_SECONDS = {"chatter_gym.orbits": 70, "chatter_gym": 20}
 _announced: set = set()
 
 
@@ -156,9 +158,8 @@ def _compile_notice(module: str) -> str | None:
     if part in _announced:
         return None
     _announced.add(part)
-    what = "the orbit code" if part == "chatter_gym.orbits" else "the simulator"
-    return (f"chatter-gym: compiling {what}, once, about {COMPILE_SECONDS[part]} s of CPU "
-            "(cached for every later run)")
+    what = "the orbit code, once, up to" if part == "chatter_gym.orbits" else "the simulator, once,"
+    return f"chatter-gym: compiling {what} about {COMPILE_SECONDS[part]} s of CPU (cached for every later run)"
 
 
 def announce_compiles() -> None:

@@ -23,18 +23,19 @@ import sys
 from collections.abc import Collection
 from dataclasses import dataclass
 
+from ..numba_cache import COMPILE_SECONDS
 from .errors import describe_error, expected_errors
 
 __all__ = ["main", "build_parser", "SUBCOMMANDS", "EXTRAS", "Subcommand", "Parser", "DESCRIPTION", "did_you_mean"]
 
 #: What ``chatter-gym --help`` says first (plain text: argparse prints it as it is).
-DESCRIPTION = """\
+DESCRIPTION = f"""\
 chatter-gym: chattering in sliding-mode control. Predict it with harmonic balance (hb, design),
 measure it in simulation (simulate, orbit), regenerate the papers' tables (reproduce, sweep), and
 learn gain schedules against it (train, compare, demo; evaluate scores the baselines).
 
-The first command that simulates compiles the numba kernel once (about 15 s of CPU, said on stderr); later
-runs load it from the cache. 'chatter-gym COMMAND --help' lists a command's options."""
+The first command that simulates compiles the numba kernel once (about {COMPILE_SECONDS['chatter_gym']} s of CPU, said on
+stderr); later runs load it from the cache. 'chatter-gym COMMAND --help' lists a command's options."""
 
 #: The import names each optional extra of pyproject.toml provides.
 EXTRAS = {"rl": ("stable_baselines3", "torch", "yaml"), "ray": ("yaml", "tqdm")}
