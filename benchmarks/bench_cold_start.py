@@ -8,7 +8,8 @@ seconds.
 
 * ``import chatter_gym``;
 * the first ``gym.make("Chattering-v0")`` + ``reset`` + ``step``;
-* the first ``chatter-gym simulate`` (the README's first example);
+* the first ``chatter-gym simulate`` (the README's first example), and the same on a general loop
+  of 4 states (the kernel's generic path);
 * the first super-twisting ``chatter-gym orbit`` (docs/orbits.md's first example), and the same with
   ``--method compiled`` (the whole shooting in one numba call over the kernel).
 
@@ -38,6 +39,10 @@ CALLS = {
                  "env.step(env.action_space.sample())"),
     "simulate": ("from chatter_gym.cli import main\n"
                  "main(['simulate', '--controller', 'fosmc', '--M', '66', '--mu', '0.2', '--json'])"),
+    # a general loop (4 states: the paper's plant 1/s behind 1/(0.01 s + 1)^3) runs the generic path
+    "simulate (4 states)": ("from chatter_gym.cli import main\n"
+                            "main(['simulate', '--k1', '6.726', '--k2', '11', '--plant-num', '1', '--plant-den', '1 0', "
+                            "'--actuator-den', '1e-6 3e-4 0.03 1', '--json'])"),
     "orbit (STA)": ("from chatter_gym.cli import main\n"
                     "main(['orbit', '--mu', '0.01', '--k1', '6.726', '--k2', '11', '--json'])"),
     "orbit compiled": ("from chatter_gym.cli import main\n"

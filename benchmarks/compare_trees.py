@@ -6,7 +6,7 @@ loop (mu = 0.01, F = sin(10 t)) at the env's 32 steps per chattering period: the
 chattering period under STA (HB amplitude-optimal gains) and the ideal relay (M = 1.2), a switch's
 cost in plain steps (ns per step at 32 steps per period less that at 8192, per switch, over the
 latter) and the amplitude's relative error against 2048 steps per period (F = 0: the disturbed STA
-is chaotic); these paper runs once with
+is chaotic); a 4-state loop's STA period (the generic path); these paper runs once with
 ``LoopBatch.advance``'s defaults (the first harmonic on, events to 1e-13) and once in the env's
 setting (the first harmonic off, events to ``chatter_gym.envs.core.EVENT_RTOL`` in a tree that has
 it, else the tree's default), the error always against the default at 2048. Each tree runs in fresh
@@ -69,11 +69,11 @@ except ImportError:
 ENV_KW = {"first_harmonic": False}
 if hasattr(env_core, "EVENT_RTOL") and "event_rtol" in inspect.signature(LoopBatch.advance).parameters:
     ENV_KW["event_rtol"] = env_core.EVENT_RTOL
-def paper_run(ctrl, period, spp, alpha, periods, **kw):
+def paper_run(ctrl, period, spp, alpha, periods, loop=None, **kw):
     """(best seconds of `periods` chattering periods after 20 of settling, the amplitude measured)"""
     best = 1e9
     for _ in range(3):
-        b = LoopBatch(Loop.second_order_actuator(0.01), ctrl, Disturbance(alpha, 10.0), dt=period / spp)
+        b = LoopBatch(loop or Loop.second_order_actuator(0.01), ctrl, Disturbance(alpha, 10.0), dt=period / spp)
         b.advance(20 * period, **kw)
         t = time.perf_counter()
         m = b.advance(periods * period, measure_from=0.0, **kw)
@@ -102,6 +102,11 @@ out = {"kernel 1 loop, ns/step": min(k["kernel_ns_per_step"](1, 0.6) for _ in ra
 d = design_sta(10.0, mu=0.01, objective="amplitude")
 out.update(paper_loop("STA", SuperTwisting(d.k1, d.k2), 2 * math.pi / d.frequency))
 out.update(paper_loop("relay", FirstOrderSMC(1.2), 2 * math.pi * 0.01))  # HB: w = 1/mu
+# the generic path (state dimensions other than 3): STA on the paper's plant behind 1/(0.01 s + 1)^3
+LOOP4 = Loop.from_coefficients([1.0], [1.0, 0.0], [1.0], [1e-6, 3e-4, 3e-2, 1.0])
+T4 = 2 * math.pi / chatter_gym.harmonic_balance(LOOP4, SuperTwisting(6.726, 11.0)).solutions[0].frequency
+t4, _ = paper_run(SuperTwisting(6.726, 11.0), T4, 32, 1.0, 400, loop=LOOP4)
+out["4-state STA period (32 steps), us"] = t4 / 400 * 1e6
 print(json.dumps(out))
 '''
 if len(sys.argv) < 3:
