@@ -13,7 +13,7 @@ from chatter_gym import (Disturbance, FirstOrderSMC, Loop, PowerFractional, Supe
                          simulate_batch)
 from chatter_gym.sim import LoopBatch, realize
 from chatter_gym.sim import batch as batch_mod
-from chatter_gym.sim._kernel.driver import kernels, run_batch_generic
+from chatter_gym.sim._kernel.driver import SCALAR_STATES, kernels, run_batch_generic
 
 CASES = [
     (Loop.second_order_actuator(0.01), SuperTwisting(4.74, 11.0), Disturbance(1.0, 10.0)),
@@ -35,7 +35,7 @@ def test_batch_equals_single_runs_bit_for_bit():
 def test_batch_parallel_and_serial_kernels_agree(no_3_state_loop):
     """The thread-parallel kernel and the one-thread kernel run the same per-loop code (both entry
     points of the generic path alone too: driver.kernels)."""
-    cases = [c for c in CASES if LoopBatch(*c).nx[0] != 3] if no_3_state_loop else CASES
+    cases = [c for c in CASES if LoopBatch(*c).nx[0] != SCALAR_STATES] if no_3_state_loop else CASES
     loops, ctrls, dists = zip(*(cases * 8))
     a = LoopBatch(loops, ctrls, dists)
     b = LoopBatch(loops, ctrls, dists)

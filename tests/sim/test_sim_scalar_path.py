@@ -114,7 +114,10 @@ def test_a_batch_without_3_state_loops_runs_the_generic_kernel_alone(monkeypatch
     for both in (False, True):
         def kernel(serial, args):
             used.append(serial)
-            run_batch_serial(*args, layout.TRUE) if both else serial(*args)
+            if both:  # the same loops through the kernel with both paths compiled
+                run_batch_serial(*args, layout.TRUE)
+            else:
+                serial(*args)
 
         monkeypatch.setattr(batch_mod, "run_kernel", lambda serial, pool, args, *a, **kw: kernel(serial, args))
         b = LoopBatch(loops, ctrls, Disturbance(1.0, 3.0), x0=0.02)
