@@ -21,10 +21,10 @@ import math
 from numba import njit
 
 from .events import _cubic_root, _dip_below, _event_fn, _hermite, _next_mode, _track_extrema
-from .field import _anchors, _disturbance, _o_dist, _rhs_at
-from .layout import (_MAX_EVENTS_PER_STEP, _MAX_NEWTON, ACC_H, ACC_Q, ACC_R, DIP_RTOL, E_C, E_Q, E_S, LONG_STEP,
-                     M_DIVERGED, M_HCNT, M_HSUM, M_NEV, M_Q, M_TDIV, M_TFIRST, M_TLAST, M_ZENO, MERGE_FRACTION,
-                     NEWTON_ATOL, NO_MARK_BELOW, R_FA, R_FB, R_FC, R_Z, R_ZB, R_ZC, ZERO, FALSE)
+from .field import _anchors, _disturbance, _o_ctrl, _o_dist, _rhs_at
+from .layout import (_MAX_EVENTS_PER_STEP, _MAX_NEWTON, ACC_H, ACC_Q, ACC_R, C_K1, DIP_RTOL, E_C, E_Q, E_S,
+                     LONG_STEP, M_DIVERGED, M_HCNT, M_HSUM, M_NEV, M_Q, M_TDIV, M_TFIRST, M_TLAST, M_ZENO, MERGE_FRACTION,
+                     MOVE_MAX, N_EXTRA, NEWTON_ATOL, NO_MARK_BELOW, R_FA, R_FB, R_FC, R_Z, R_ZB, R_ZC, ZERO, FALSE)
 from .steps import _copy_row, _diverged
 from .stretch import _advance
 
@@ -54,7 +54,7 @@ def _accept(W, met, ar, sig, dsig, sb, db, H, ta, n, bound):
 
 @njit(cache=True, error_model="numpy")
 def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start, zero_event,
-                  mode, acc, tmark, tprev, anc, rtol):
+                  mode, acc, tmark, tprev, anc, rtol, smooth):
     """The event time ta + tau in (0, xhi H]: Hermite-cubic guess, then Newton on g of the
     re-integrated sub-step, kept in the bracket. Leaves the state at the event in rows R_ZC, R_FC;
     returns (tau, sigma, dsigma, g) there.
@@ -64,7 +64,10 @@ def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sin
     after 8e-9 s from sigma ~ 1e-48 at a rate of 5e-3); if the last iterate is one, the event is taken
     at the end of the bracket on the valid side. (w leaving its range is no test here: w reaches 0 at
     the end of these sub-steps, and for large m it does inside at a rounding past the zero; it is a test
-    only when Newton ran out of iterations on such a sub-step: docs/simulation.md, "Near tangencies".)"""
+    only when Newton ran out of iterations on such a sub-step: docs/simulation.md, "Near tangencies".)
+
+    Where the mode's field is ``smooth`` (no |sigma|^rho term), Newton's last update is a move
+    of the sub-step's end along its rate instead of one more re-integration (:func:`_move_stops`)."""
     c0, c1, c2, c3 = _hermite(ga, cg * dsig, gb, cg * db, H)
     x = 0.0 if ga <= 0.0 else _cubic_root(c0, c1, c2, c3, 0.0, xhi)
     lo, hi = 0.0, xhi * H
@@ -83,9 +86,21 @@ def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sin
             hi = tau
         slope = cg * dc
         tn = tau - gc / slope if slope != 0.0 else 0.5 * (lo + hi)
-        if not (lo <= tn <= hi):
+        newton = slope != 0.0 and lo <= tn <= hi
+        if not newton:
             tn = 0.5 * (lo + hi)
-        if abs(tn - tau) <= rtol * H + NEWTON_ATOL * abs(ta):
+        tol = rtol * H + NEWTON_ATOL * abs(ta)
+        if smooth and newton and valid:
+            g2 = _cubic_curvature(c2, c3, tau / H, H)
+            if _move_stops(tn - tau, slope, g2, H, tol):
+                d = tn - tau
+                for q in range(n + N_EXTRA):
+                    W[R_ZC, q] = W[R_ZC, q] + d * W[R_FC, q]
+                sc, dc, tau = sc + d * dc, dc + d * cg * g2, tn
+                gc = cg * sc + dg
+                converged = True
+                break
+        if abs(tn - tau) <= tol:
             converged = True
             break
         tau = tn
@@ -96,6 +111,26 @@ def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sin
         sc, dc, _ = _event_substep(W, P, n, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev, anc)
         gc = cg * sc + dg
     return tau, sc, dc, gc
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _cubic_curvature(c2, c3, x, H):
+    """g'' at x of the Hermite cubic p(x) = c0 + c1 x + c2 x^2 + c3 x^3 of the step of length H."""
+    return (2.0 * c2 + 6.0 * c3 * x) / (H * H)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _move_stops(d, slope, g2, H, tol):
+    r"""Whether Newton's update d of the event time may be a move along the rate, with no further
+    re-integration, in a mode whose field is smooth.
+
+    The moved end misses the zero of g by :math:`\tfrac12 g'' d^2`, i.e. the time by
+    :math:`\tfrac12 |g''| d^2 / |g'|`: the move stops where that is within Newton's own tolerance
+    ``tol``. The curvature g'' is the Hermite cubic's (accurate to O(H^2) in a smooth mode); at an
+    inflection, where it vanishes, the cubic term bounds the miss instead, which the cap
+    ``|d| <= MOVE_MAX H`` keeps below 1e-14 H at 32 steps per period (docs/simulation.md, "A move
+    along the rate")."""
+    return abs(d) <= MOVE_MAX * H and 0.5 * abs(g2) * d * d <= abs(slope) * tol
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -219,7 +254,8 @@ def _careful_step(W, P, n, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark
             break
         me = msub_sing if (sing_start or zero_event) else 0
         tau, sc, dc, gc = _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start,
-                                        zero_event, mode, acc, tmark, tprev, anc, event_rtol)
+                                        zero_event, mode, acc, tmark, tprev, anc, event_rtol,
+                                        me == 0 and (mode == 0 or P[_o_ctrl(n) + C_K1] <= 0.0))
         if gb > 0.0 and not crossed and gc > DIP_RTOL * max(ga, gb):  # the cubic's dip was no real double crossing
             sig, dsig, _ = _accept(W, met, ar, sig, dsig, sb, db, H, ta, n, bound)
             sing_start = False

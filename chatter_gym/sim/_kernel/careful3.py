@@ -13,11 +13,11 @@ import math
 
 from numba import njit
 
-from .careful import _flag_diverged, _reachable
+from .careful import _cubic_curvature, _flag_diverged, _move_stops, _reachable
 from .events import _cubic_root, _dip_below, _hermite, _track_extrema
 from .layout import (_MAX_EVENTS_PER_STEP, _MAX_NEWTON, ACC_H, ACC_Q, ACC_R, C_B, C_EPS, DIP_RTOL, LONG_STEP, M_HCNT,
                      M_HSUM, M_NEV, M_Q, M_TFIRST, M_TLAST, M_ZENO, MERGE_FRACTION, NEWTON_ATOL,
-                     NO_MARK_BELOW, R_FA, R_Z, ZERO, FALSE)
+                     NO_MARK_BELOW, R_FA, R_Z, T_K1, ZERO, FALSE)
 from .field import _anchors, _coefficients3, _o_ctrl, _o_dist
 from .law import event_fn, next_mode
 from .steps import _diverged3
@@ -52,17 +52,16 @@ def _leave_frozen_mode3(z, f, mode, sig, dsig, t, acc, tmark, tprev, cf, dist, e
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _event_substep3(z, f, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev, cf, anc):
-    """:func:`~chatter_gym.sim._kernel.careful._event_substep`: (zc, sigma, dsigma, crossed)."""
+    """:func:`~chatter_gym.sim._kernel.careful._event_substep`: (zc, fc, sigma, dsigma, crossed)."""
     if tau <= 0.0:
-        return z, sig, dsig, False
+        return z, f, sig, dsig, False
     nthe = 2 * me if tau > LONG_STEP * h else me
-    zc, _, sc, dc, xc = _advance3(z, f, ta, tau, me, nthe, sing_start, zero_event, mode, acc, tmark, tprev, cf, anc)
-    return zc, sc, dc, xc
+    return _advance3(z, f, ta, tau, me, nthe, sing_start, zero_event, mode, acc, tmark, tprev, cf, anc)
 
 
 @njit(cache=True, error_model="numpy")
 def _locate_event3(z, f, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start, zero_event, mode, acc,
-                   tmark, tprev, cf, anc, rtol):
+                   tmark, tprev, cf, anc, rtol, smooth):
     """:func:`~chatter_gym.sim._kernel.careful._locate_event`: (tau, zc, sigma, dsigma, g) at the event."""
     c0, c1, c2, c3 = _hermite(ga, cg * dsig, gb, cg * db, H)
     x = 0.0 if ga <= 0.0 else _cubic_root(c0, c1, c2, c3, 0.0, xhi)
@@ -72,8 +71,8 @@ def _locate_event3(z, f, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_
     converged = False
     glo = ga  # g at lo
     for _it in range(_MAX_NEWTON):
-        zc, sc, dc, xc = _event_substep3(z, f, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark,
-                                         tprev, cf, anc)
+        zc, fc, sc, dc, xc = _event_substep3(z, f, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc,
+                                             tmark, tprev, cf, anc)
         gc = cg * sc + dg
         valid = _reachable(sig, dsig, sc, dc, tau)
         if gc > 0.0 and valid:
@@ -83,9 +82,21 @@ def _locate_event3(z, f, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_
             hi = tau
         slope = cg * dc
         tn = tau - gc / slope if slope != 0.0 else 0.5 * (lo + hi)
-        if not (lo <= tn <= hi):
+        newton = slope != 0.0 and lo <= tn <= hi
+        if not newton:
             tn = 0.5 * (lo + hi)
-        if abs(tn - tau) <= rtol * H + NEWTON_ATOL * abs(ta):
+        tol = rtol * H + NEWTON_ATOL * abs(ta)
+        if smooth and newton and valid:
+            g2 = _cubic_curvature(c2, c3, tau / H, H)
+            if _move_stops(tn - tau, slope, g2, H, tol):
+                d = tn - tau
+                zc = (zc[0] + d * fc[0], zc[1] + d * fc[1], zc[2] + d * fc[2], zc[3] + d * fc[3],
+                      zc[4] + d * fc[4], zc[5] + d * fc[5], zc[6] + d * fc[6], zc[7] + d * fc[7])
+                sc, dc, tau = sc + d * dc, dc + d * cg * g2, tn
+                gc = cg * sc + dg
+                converged = True
+                break
+        if abs(tn - tau) <= tol:
             converged = True
             break
         tau = tn
@@ -93,8 +104,8 @@ def _locate_event3(z, f, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_
     # end of the bracket: that state is garbage (docs/simulation.md, "Near tangencies"), take lo
     if not valid or (xc and not converged and abs(gc) > glo):
         tau = lo
-        zc, sc, dc, _ = _event_substep3(z, f, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark, tprev,
-                                     cf, anc)
+        zc, _, sc, dc, _ = _event_substep3(z, f, ta, tau, h, sig, dsig, me, sing_start, zero_event, mode, acc, tmark,
+                                           tprev, cf, anc)
         gc = cg * sc + dg
     return tau, zc, sc, dc, gc
 
@@ -184,7 +195,8 @@ def _careful_step3(W, P, met, k, t0, h, can_merge, sig, dsig, mode, acc, tmark, 
             break
         me = msub_sing if (sing_start or zero_event) else 0
         tau, zc, sc, dc, gc = _locate_event3(z, f, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_start,
-                                             zero_event, mode, acc, tmark, tprev, cf, anc, event_rtol)
+                                             zero_event, mode, acc, tmark, tprev, cf, anc, event_rtol,
+                                             me == 0 and (mode == 0 or cf[T_K1] <= 0.0))
         if gb > 0.0 and not crossed and gc > DIP_RTOL * max(ga, gb):  # the cubic's dip was no double crossing
             z, f, sig, dsig, _ = _accept3(met, ar, z, f, sig, dsig, zb, fb, sb, db, H, ta, bound)
             sing_start = False

@@ -60,6 +60,9 @@ LONG_STEP = 1.01
 MERGE_FRACTION = 0.5
 #: Newton on the event time stops when the update is below NEWTON_RTOL H + NEWTON_ATOL |t|
 NEWTON_RTOL, NEWTON_ATOL = 1e-13, 2e-16
+#: in a smooth mode, Newton's last update is a move along the rate when it is below MOVE_MAX H (and
+#: the move's miss below Newton's tolerance): at an inflection of g the cubic term then bounds the miss
+MOVE_MAX = 1e-4
 #: a dip of the event function that stays above DIP_RTOL max(g_a, g_b) was no double crossing
 DIP_RTOL = 1e-9
 #: on the Hermite cubic in x = (t - t_a)/H: the extremum by bisection to CUBIC_XTOL, the root by
