@@ -19,6 +19,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from chatter_gym.envs.registration import ENV_ID, EPISODE_STEPS
+from chatter_gym.envs.sb3 import info_columns
 
 from .rundir import atomic_save_model
 
@@ -175,47 +176,45 @@ class PhysicsLogger(BaseCallback):
     (``M`` when only the STA ran) is not written for it.
     """
 
-    _KEYS = ("amplitude_ratio", "power_ratio", "sta_fraction", "reward_amplitude", "reward_power",
-             "divergence_rate")
-    _GAINS = ("k1", "k2", "M", "c1", "c2", "m")
+    _READ = ("diverged", "sta", "reward_amplitude", "reward_power", "amplitude", "A_ref", "power", "P_ref",
+             "k1", "k2", "Delta", "M", "delta")  # the info keys it reads
 
     def __init__(self):
         super().__init__()
-        self._reset()
-
-    def _reset(self) -> None:
-        self._acc: dict[str, list[float]] = {f"physics/{k}": [] for k in self._KEYS}
-        self._acc.update({f"gains/{k}": [] for k in self._GAINS})
+        self._steps: list[dict[str, np.ndarray]] = []
 
     def _on_step(self) -> bool:
-        acc = self._acc
-        for info in self.locals.get("infos", ()):
-            if "A_ref" not in info:
-                continue
-            diverged, sta = bool(info.get("diverged", False)), bool(info.get("sta", False))
-            acc["physics/divergence_rate"].append(float(diverged))
-            acc["physics/sta_fraction"].append(float(sta))
-            acc["physics/reward_amplitude"].append(float(info["reward_amplitude"]))
-            acc["physics/reward_power"].append(float(info["reward_power"]))
-            if not diverged:
-                acc["physics/amplitude_ratio"].append(float(info["amplitude"]) / float(info["A_ref"]))
-                acc["physics/power_ratio"].append(float(info["power"]) / float(info["P_ref"]))
-            if "k1" not in info:  # an env without the gains in its info: physics only
-                continue
-            if sta:  # the gains were applied, diverged or not
-                k1, k2, Delta = float(info["k1"]), float(info["k2"]), float(info["Delta"])
-                acc["gains/k1"].append(k1)
-                acc["gains/k2"].append(k2)
-                acc["gains/c1"].append(k1 / np.sqrt(Delta))
-                acc["gains/c2"].append(k2 / Delta)
-            else:
-                M = float(info["M"])
-                acc["gains/M"].append(M)
-                acc["gains/m"].append(M / float(info["delta"]))
+        infos = self.locals.get("infos", ())
+        if len(infos):
+            # the SB3 adapter's rows give the step's arrays at once; other envs' dicts are read row by row
+            self._steps.append(info_columns(infos, self._READ) or _columns_of_rows(infos, self._READ))
         return True
 
     def _on_rollout_end(self) -> None:
-        for tag, values in self._acc.items():
-            if values:
+        steps = [c for c in self._steps if len(c["A_ref"])]
+        self._steps = []
+        if not steps:
+            return
+        c = {k: np.concatenate([s[k] for s in steps]) for k in self._READ}
+        diverged, sta = c["diverged"].astype(bool), c["sta"].astype(bool)
+        means = {"physics/divergence_rate": diverged.astype(float), "physics/sta_fraction": sta.astype(float),
+                 "physics/reward_amplitude": c["reward_amplitude"], "physics/reward_power": c["reward_power"]}
+        ok = ~diverged
+        means["physics/amplitude_ratio"] = c["amplitude"][ok] / c["A_ref"][ok]
+        means["physics/power_ratio"] = c["power"][ok] / c["P_ref"][ok]
+        gains = ~np.isnan(c["k1"])  # an env without the gains in its info: physics only
+        s, f = sta & gains, ~sta & gains  # the gains were applied, diverged or not
+        means.update({"gains/k1": c["k1"][s], "gains/k2": c["k2"][s], "gains/c1": c["k1"][s] / np.sqrt(c["Delta"][s]),
+                      "gains/c2": c["k2"][s] / c["Delta"][s], "gains/M": c["M"][f], "gains/m": c["M"][f] / c["delta"][f]})
+        for tag, values in means.items():
+            if len(values):
                 self.logger.record(tag, float(np.mean(values)))
-        self._reset()
+
+
+def _columns_of_rows(infos, keys) -> dict[str, np.ndarray]:
+    """:func:`~chatter_gym.envs.sb3.info_columns` of plain info dicts: the rows with ``A_ref`` (the
+    physics), NaN where a row has no gains (``k1``), False where it has no ``diverged`` or ``sta``."""
+    rows = [info for info in infos if "A_ref" in info]
+    out = {k: np.array([bool(info.get(k, False)) for info in rows], bool) for k in ("diverged", "sta")}
+    out.update({k: np.array([float(info.get(k, np.nan)) for info in rows], float) for k in keys if k not in out})
+    return out

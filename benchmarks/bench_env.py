@@ -11,8 +11,8 @@ default resolution against a fine one.
 
 ``--python-layer`` times the env's Python around the kernel: a reset of k of 16 sub-envs
 (:meth:`ChatteringCore.begin_reset`, no kernel call) and the SB3 adapter's infos of one step
-(``_split``) beside a copy of the same data and beside the same dicts built from Python rows (the
-floor of any eager ``_split``).
+(``_split``) beside a copy of the same arrays, beside what PPO reads of them, and beside the same
+dicts built from Python rows (the floor of an ``_split`` that made a dict per sub-env each step).
 
 ``--breakdown`` runs the recipe's training env (SB3 adapter and ``VecMonitor`` included) under
 random actions with a timer around each part (the kernel call, the metrics' post-processing, the
@@ -148,12 +148,18 @@ def python_layer() -> None:
     venv.action_space.seed(0)
     _, _, _, _, info = venv.step(venv.action_space.sample())
     infos = _split(info, 16)
+
+    def ppo_reads():  # what PPO's rollout reads of every sub-env's info each step
+        for row in _split(info, 16):
+            row.get("episode"), row.get("is_success")
+
     print(f"\nSB3 infos of one step, 16 sub-envs x {len(infos[0])} keys{'us':>13}")
-    print(f"  {'_split (dict of arrays -> list of dicts)':<42}{_cpu_us(lambda: _split(info, 16), 2000):9.1f}")
+    print(f"  {'_split (dict of arrays -> 16 InfoRows)':<42}{_cpu_us(lambda: _split(info, 16), 2000):9.1f}")
     print(f"  {'copy of the arrays ({k: v.copy()})':<42}{_cpu_us(lambda: {k: v.copy() for k, v in info.items()}, 2000):9.1f}")
-    print(f"  {'copy of the list of dicts':<42}{_cpu_us(lambda: [dict(d) for d in infos], 2000):9.1f}")
-    # the floor of any eager _split: the same dicts built from rows already in Python (no numpy at all)
-    keys, rows = list(infos[0]), [list(d.values()) for d in infos]
+    print(f"  {'_split and the reads of PPO':<42}{_cpu_us(ppo_reads, 2000):9.1f}")
+    print(f"  {'_split, every row made a dict':<42}{_cpu_us(lambda: [r.copy() for r in _split(info, 16)], 500):9.1f}")
+    # the floor of an eager _split (a dict per sub-env each step): the same dicts from rows already in Python
+    keys, rows = list(infos[0]), [list(r.values()) for r in infos]
     print(f"  {'the same dicts from Python rows (zip)':<42}{_cpu_us(lambda: [dict(zip(keys, r)) for r in rows], 2000):9.1f}")
 
 

@@ -11,6 +11,7 @@ and ``ep_len_mean``, and ``evaluate_policy`` counts whole episodes (no Monitor w
 
 from __future__ import annotations
 
+from collections.abc import MutableMapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -20,7 +21,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 from .registration import ENV_ID, EPISODE_STEPS, env_kwargs_of
 from .vector import ChatteringVectorEnv
 
-__all__ = ["SB3VecEnv", "make_sb3_vec_env"]
+__all__ = ["InfoRow", "SB3VecEnv", "info_columns", "make_sb3_vec_env"]
 
 
 class SB3VecEnv(VecEnv):
@@ -81,31 +82,164 @@ class SB3VecEnv(VecEnv):
         return [None] * self.num_envs
 
 
-def _split(info: dict, n: int) -> list[dict]:
-    """Gymnasium's dict of arrays (with ``_key`` masks) into SB3's list of per-env dicts.
+class _Deleted:
+    """What a key deleted from an :class:`InfoRow` holds: one object, which pickle and copy keep."""
 
-    One ``tolist()`` per key (Python scalars, as ``.item()`` gives) and one ``dict(zip(...))`` per
-    sub-env over the keys every sub-env has (this runs every step for every sub-env;
-    ``benchmarks/bench_env.py --python-layer`` times it beside a copy of the same data). A key that only
-    some sub-envs have (a partial ``_key`` mask) is added to theirs afterwards."""
-    keys: list[str] = []
-    columns: list[list] = []
-    partial: list[tuple[str, list, np.ndarray]] = []
-    for k, v in info.items():
-        if k.startswith("_") or k in ("final_obs", "final_info"):
-            continue
-        values = v.tolist() if isinstance(v, np.ndarray) and v.ndim == 1 else [
-            x.item() if hasattr(x, "item") else x for x in v]
-        mask = info.get("_" + k)
-        if mask is None or np.count_nonzero(mask) == len(mask):  # (a third of mask.all()'s cost)
-            keys.append(k)
-            columns.append(values)
+    __slots__ = ()
+
+    def __reduce__(self):
+        return "_DELETED"
+
+
+_DELETED = _Deleted()
+
+
+class InfoRow(MutableMapping):
+    """Sub-env ``i``'s info: a mapping over row ``i`` of the vector env's info arrays.
+
+    SB3 wants one dict per sub-env each step, and PPO reads two keys of it (``episode``,
+    ``is_success``; ``terminal_observation`` and ``TimeLimit.truncated`` where an episode ended), so
+    the entries are read from the arrays when asked for (as Python scalars, as ``.item()`` gives)
+    instead of built for every sub-env and key each step. The arrays are the vector env's, which it
+    makes anew each step and never writes again after returning them. Assignment and deletion stay
+    in the row (``VecMonitor``'s ``info["episode"] = ...`` and the adapter's ``terminal_observation``);
+    :meth:`copy` and ``dict(row)`` give a plain dict (for ``json.dumps``, say).
+
+    >>> import numpy as np
+    >>> row = InfoRow({"amplitude": (np.array([0.5, 0.25]), None)}, 1)
+    >>> row["amplitude"], dict(row, episode=1)
+    (0.25, {'amplitude': 0.25, 'episode': 1})
+    """
+
+    __slots__ = ("_columns", "_i", "_own")
+
+    def __init__(self, columns: dict[str, tuple[Any, np.ndarray | None]], i: int):
+        self._columns = columns  # key -> (values, mask or None): shared by the step's rows
+        self._i = i
+        self._own: dict[str, Any] | None = None  # what was assigned or deleted in this row
+
+    def _has(self, k: str) -> bool:
+        mask = self._columns[k][1]
+        return mask is None or bool(mask[self._i])
+
+    def __getitem__(self, k: str) -> Any:
+        own = self._own
+        if own is not None and k in own:
+            v = own[k]
+            if v is _DELETED:
+                raise KeyError(k)
+            return v
+        if k in self._columns and self._has(k):
+            v = self._columns[k][0][self._i]
+            return v.item() if isinstance(v, np.generic) else v
+        raise KeyError(k)
+
+    def get(self, k: str, default: Any = None) -> Any:
+        own = self._own  # __getitem__'s lookups without its KeyError: PPO asks every row for "episode"
+        if own is not None and k in own:
+            v = own[k]
+            return default if v is _DELETED else v
+        col = self._columns.get(k)
+        if col is None or (col[1] is not None and not col[1][self._i]):
+            return default
+        v = col[0][self._i]
+        return v.item() if isinstance(v, np.generic) else v
+
+    def __contains__(self, k: object) -> bool:
+        own = self._own
+        if own is not None and k in own:
+            return own[k] is not _DELETED
+        return k in self._columns and self._has(k)
+
+    def __setitem__(self, k: str, v: Any) -> None:
+        if self._own is None:
+            self._own = {}
+        self._own[k] = v
+
+    def __delitem__(self, k: str) -> None:
+        if k not in self:
+            raise KeyError(k)
+        self[k] = _DELETED
+
+    def __iter__(self):
+        own = self._own or {}
+        for k in self._columns:
+            if k not in own and self._has(k):
+                yield k
+        for k, v in own.items():
+            if v is not _DELETED:
+                yield k
+
+    def __len__(self) -> int:
+        return sum(1 for _ in self)
+
+    def copy(self) -> dict[str, Any]:
+        """A plain dict of the row (``VecMonitor`` copies the info of an episode's end)."""
+        return dict(self.items())
+
+    __copy__ = copy
+
+    def __repr__(self) -> str:
+        return repr(self.copy())
+
+
+def _split(info: dict, n: int) -> list[InfoRow]:
+    """Gymnasium's dict of arrays (with ``_key`` masks) into SB3's list of per-env mappings.
+
+    One :class:`InfoRow` per sub-env over the same columns: nothing is converted until asked for
+    (this runs every step; ``benchmarks/bench_env.py --python-layer`` times it beside a copy of the
+    same arrays). A key whose ``_key`` mask is False for sub-env i is not in its row."""
+    columns = {k: (v, info.get("_" + k)) for k, v in info.items()
+               if not k.startswith("_") and k != "final_obs" and k != "final_info"}
+    return [InfoRow(columns, i) for i in range(n)]
+
+
+def info_columns(rows: Sequence[Any], keys: Sequence[str]) -> dict[str, np.ndarray] | None:
+    """The values of ``keys`` in ``rows`` (a step's infos), one array per key, read from the vector
+    env's arrays behind the rows instead of row by row; ``None`` unless every row is an
+    :class:`InfoRow` that has every key, unassigned (then read the rows themselves).
+
+    A callback that reads a few keys of every sub-env each step (``agents.callbacks.PhysicsLogger``)
+    pays a few numpy calls a key this way, not one Python lookup per sub-env and key.
+
+    >>> import numpy as np
+    >>> rows = _split({"k": np.array([1.0, 2.0]), "_k": np.array([True, True])}, 2)
+    >>> info_columns(rows, ["k"])["k"], info_columns(rows, ["x"])
+    (array([1., 2.]), None)
+    """
+    groups: dict[int, tuple[dict, list[int], list[int]]] = {}
+    for j, row in enumerate(rows):
+        if type(row) is not InfoRow or (row._own is not None and any(k in row._own for k in keys)):
+            return None
+        g = groups.get(id(row._columns))
+        if g is None:
+            g = groups[id(row._columns)] = (row._columns, [], [])
+        g[1].append(j)
+        g[2].append(row._i)
+    n = len(rows)
+    in_order = list(range(n))
+    out: dict[str, np.ndarray] = {}
+    for k in keys:
+        parts = []
+        for columns, js, iis in groups.values():
+            col = columns.get(k)
+            if col is None:
+                return None
+            values, mask = np.asarray(col[0]), col[1]
+            if iis == in_order and len(values) == n:  # the rows are the arrays' own: no gather
+                if mask is not None and not mask.all():
+                    return None
+                parts.append((js, values))
+            else:
+                if mask is not None and not mask[iis].all():
+                    return None
+                parts.append((js, values[iis]))
+        if len(parts) == 1 and parts[0][0] == in_order:
+            out[k] = parts[0][1]
         else:
-            partial.append((k, values, mask))
-    out = [dict(zip(keys, row)) for row in zip(*columns)] if columns else [{} for _ in range(n)]
-    for k, values, mask in partial:
-        for i in np.flatnonzero(mask).tolist():
-            out[i][k] = values[i]
+            out[k] = np.empty(n, np.result_type(*(p for _, p in parts)))
+            for js, p in parts:
+                out[k][js] = p
     return out
 
 
