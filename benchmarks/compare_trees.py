@@ -103,8 +103,9 @@ d = design_sta(10.0, mu=0.01, objective="amplitude")
 out.update(paper_loop("STA", SuperTwisting(d.k1, d.k2), 2 * math.pi / d.frequency))
 out.update(paper_loop("relay", FirstOrderSMC(1.2), 2 * math.pi * 0.01))  # HB: w = 1/mu
 # the generic path (state dimensions other than 3): STA on the paper's plant behind 1/(0.01 s + 1)^3
+from chatter_gym.hb import harmonic_balance  # (not at the top level in every tree)
 LOOP4 = Loop.from_coefficients([1.0], [1.0, 0.0], [1.0], [1e-6, 3e-4, 3e-2, 1.0])
-T4 = 2 * math.pi / chatter_gym.harmonic_balance(LOOP4, SuperTwisting(6.726, 11.0)).solutions[0].frequency
+T4 = 2 * math.pi / harmonic_balance(LOOP4, SuperTwisting(6.726, 11.0)).solutions[0].frequency
 t4, _ = paper_run(SuperTwisting(6.726, 11.0), T4, 32, 1.0, 400, loop=LOOP4)
 out["4-state STA period (32 steps), us"] = t4 / 400 * 1e6
 print(json.dumps(out))

@@ -101,55 +101,55 @@ class InfoRow(MutableMapping):
     ``is_success``; ``terminal_observation`` and ``TimeLimit.truncated`` where an episode ended), so
     the entries are read from the arrays when asked for (as Python scalars, as ``.item()`` gives)
     instead of built for every sub-env and key each step. The arrays are the vector env's, which it
-    makes anew each step and never writes again after returning them. Assignment and deletion stay
-    in the row (``VecMonitor``'s ``info["episode"] = ...`` and the adapter's ``terminal_observation``);
-    :meth:`copy` and ``dict(row)`` give a plain dict (for ``json.dumps``, say).
+    makes anew each step and never writes again after returning them. A key whose ``_key`` mask is
+    False for sub-env i is not in its row; the masks themselves, ``final_obs`` and ``final_info``
+    are no entries. Assignment and deletion stay in the row (``VecMonitor``'s ``info["episode"] =
+    ...`` and the adapter's ``terminal_observation``); :meth:`copy` and ``dict(row)`` give a plain
+    dict (for ``json.dumps``, say).
 
     >>> import numpy as np
-    >>> row = InfoRow({"amplitude": (np.array([0.5, 0.25]), None)}, 1)
+    >>> row = InfoRow({"amplitude": np.array([0.5, 0.25]), "_amplitude": np.array([True, True])}, 1)
     >>> row["amplitude"], dict(row, episode=1)
     (0.25, {'amplitude': 0.25, 'episode': 1})
     """
 
-    __slots__ = ("_columns", "_i", "_own")
+    __slots__ = ("_info", "_i", "_own")
 
-    def __init__(self, columns: dict[str, tuple[Any, np.ndarray | None]], i: int):
-        self._columns = columns  # key -> (values, mask or None): shared by the step's rows
+    def __init__(self, info: dict[str, Any], i: int):
+        self._info = info  # the vector env's info of the step (dict of arrays and masks), shared by its rows
         self._i = i
         self._own: dict[str, Any] | None = None  # what was assigned or deleted in this row
 
-    def _has(self, k: str) -> bool:
-        mask = self._columns[k][1]
-        return mask is None or bool(mask[self._i])
-
-    def __getitem__(self, k: str) -> Any:
-        own = self._own
-        if own is not None and k in own:
-            v = own[k]
-            if v is _DELETED:
-                raise KeyError(k)
-            return v
-        if k in self._columns and self._has(k):
-            v = self._columns[k][0][self._i]
-            return v.item() if isinstance(v, np.generic) else v
-        raise KeyError(k)
+    def _column(self, k: object) -> Any:
+        """Key k's values over the sub-envs if row i has it, else _DELETED."""
+        if type(k) is not str or k[:1] == "_" or k == "final_obs" or k == "final_info":
+            return _DELETED
+        info = self._info
+        values = info.get(k, _DELETED)
+        if values is not _DELETED:
+            mask = info.get("_" + k)
+            if mask is not None and not mask.item(self._i):
+                return _DELETED
+        return values
 
     def get(self, k: str, default: Any = None) -> Any:
-        own = self._own  # __getitem__'s lookups without its KeyError: PPO asks every row for "episode"
+        own = self._own  # PPO asks every row for "episode" each step: no KeyError raised and caught
         if own is not None and k in own:
             v = own[k]
             return default if v is _DELETED else v
-        col = self._columns.get(k)
-        if col is None or (col[1] is not None and not col[1][self._i]):
+        values = self._column(k)
+        if values is _DELETED:
             return default
-        v = col[0][self._i]
-        return v.item() if isinstance(v, np.generic) else v
+        return _entry(values, self._i)
+
+    def __getitem__(self, k: str) -> Any:
+        v = self.get(k, _DELETED)
+        if v is _DELETED:
+            raise KeyError(k)
+        return v
 
     def __contains__(self, k: object) -> bool:
-        own = self._own
-        if own is not None and k in own:
-            return own[k] is not _DELETED
-        return k in self._columns and self._has(k)
+        return self.get(k, _DELETED) is not _DELETED
 
     def __setitem__(self, k: str, v: Any) -> None:
         if self._own is None:
@@ -162,20 +162,27 @@ class InfoRow(MutableMapping):
         self[k] = _DELETED
 
     def __iter__(self):
-        own = self._own or {}
-        for k in self._columns:
-            if k not in own and self._has(k):
-                yield k
-        for k, v in own.items():
-            if v is not _DELETED:
-                yield k
+        return iter(self.copy())
 
     def __len__(self) -> int:
-        return sum(1 for _ in self)
+        return len(self.copy())
 
     def copy(self) -> dict[str, Any]:
-        """A plain dict of the row (``VecMonitor`` copies the info of an episode's end)."""
-        return dict(self.items())
+        """A plain dict of the row (``VecMonitor`` copies the info of an episode's end): its
+        entries in the info's order, then what was assigned to the row."""
+        info, i, out = self._info, self._i, {}
+        for k, values in info.items():
+            if k[:1] == "_" or k == "final_obs" or k == "final_info":
+                continue
+            mask = info.get("_" + k)
+            if mask is None or mask.item(i):
+                out[k] = _entry(values, i)
+        for k, v in (self._own or {}).items():
+            if v is _DELETED:
+                out.pop(k, None)
+            else:
+                out[k] = v
+        return out
 
     __copy__ = copy
 
@@ -183,15 +190,19 @@ class InfoRow(MutableMapping):
         return repr(self.copy())
 
 
-def _split(info: dict, n: int) -> list[InfoRow]:
-    """Gymnasium's dict of arrays (with ``_key`` masks) into SB3's list of per-env mappings.
+def _entry(values: Any, i: int) -> Any:
+    """Entry i of a column, a Python scalar where it is a number (as ``.item()`` gives)."""
+    if type(values) is np.ndarray and values.ndim == 1:
+        return values.item(i)  # one call, not an indexing and an .item()
+    v = values[i]
+    return v.item() if isinstance(v, np.generic) else v
 
-    One :class:`InfoRow` per sub-env over the same columns: nothing is converted until asked for
-    (this runs every step; ``benchmarks/bench_env.py --python-layer`` times it beside a copy of the
-    same arrays). A key whose ``_key`` mask is False for sub-env i is not in its row."""
-    columns = {k: (v, info.get("_" + k)) for k, v in info.items()
-               if not k.startswith("_") and k != "final_obs" and k != "final_info"}
-    return [InfoRow(columns, i) for i in range(n)]
+
+def _split(info: dict, n: int) -> list[InfoRow]:
+    """Gymnasium's dict of arrays (with ``_key`` masks) into SB3's list of per-env mappings: one
+    :class:`InfoRow` per sub-env over the same dict, nothing converted until asked for (this runs
+    every step; ``benchmarks/bench_env.py --python-layer`` times it beside a copy of the arrays)."""
+    return [InfoRow(info, i) for i in range(n)]
 
 
 def info_columns(rows: Sequence[Any], keys: Sequence[str]) -> dict[str, np.ndarray] | None:
@@ -211,9 +222,9 @@ def info_columns(rows: Sequence[Any], keys: Sequence[str]) -> dict[str, np.ndarr
     for j, row in enumerate(rows):
         if type(row) is not InfoRow or (row._own is not None and any(k in row._own for k in keys)):
             return None
-        g = groups.get(id(row._columns))
+        g = groups.get(id(row._info))
         if g is None:
-            g = groups[id(row._columns)] = (row._columns, [], [])
+            g = groups[id(row._info)] = (row._info, [], [])
         g[1].append(j)
         g[2].append(row._i)
     n = len(rows)
@@ -221,11 +232,10 @@ def info_columns(rows: Sequence[Any], keys: Sequence[str]) -> dict[str, np.ndarr
     out: dict[str, np.ndarray] = {}
     for k in keys:
         parts = []
-        for columns, js, iis in groups.values():
-            col = columns.get(k)
-            if col is None:
+        for info, js, iis in groups.values():
+            if k[:1] == "_" or k in ("final_obs", "final_info") or k not in info:
                 return None
-            values, mask = np.asarray(col[0]), col[1]
+            values, mask = np.asarray(info[k]), info.get("_" + k)
             if iis == in_order and len(values) == n:  # the rows are the arrays' own: no gather
                 if mask is not None and not mask.all():
                     return None
