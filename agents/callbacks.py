@@ -181,22 +181,20 @@ class PhysicsLogger(BaseCallback):
 
     def __init__(self):
         super().__init__()
-        self._steps: list[dict[str, np.ndarray]] = []
+        self._rows: list = []  # every step's infos of the rollout, read at its end
 
     def _on_step(self) -> bool:
-        infos = self.locals.get("infos", ())
-        if len(infos):
-            # the SB3 adapter's rows give the step's arrays at once; other envs' dicts are read row by row
-            self._steps.append(info_columns(infos, self._READ) or _columns_of_rows(infos, self._READ))
+        self._rows.extend(self.locals.get("infos", ()))
         return True
 
     def _on_rollout_end(self) -> None:
-        steps = [c for c in self._steps if len(c["A_ref"])]
-        self._steps = []
-        if not steps:
+        c = info_columns(self._rows, self._READ)  # the SB3 adapter's rows: a gather a key for the rollout
+        self._rows = []
+        physics = ~np.isnan(c["A_ref"])  # an env without the physics in its info: nothing logged
+        c = {k: v[physics] for k, v in c.items()}
+        if not len(c["A_ref"]):
             return
-        c = {k: np.concatenate([s[k] for s in steps]) for k in self._READ}
-        diverged, sta = c["diverged"].astype(bool), c["sta"].astype(bool)
+        diverged, sta = c["diverged"] == 1.0, c["sta"] == 1.0  # (NaN: absent, False)
         means = {"physics/divergence_rate": diverged.astype(float), "physics/sta_fraction": sta.astype(float),
                  "physics/reward_amplitude": c["reward_amplitude"], "physics/reward_power": c["reward_power"]}
         ok = ~diverged
@@ -209,12 +207,3 @@ class PhysicsLogger(BaseCallback):
         for tag, values in means.items():
             if len(values):
                 self.logger.record(tag, float(np.mean(values)))
-
-
-def _columns_of_rows(infos, keys) -> dict[str, np.ndarray]:
-    """:func:`~chatter_gym.envs.sb3.info_columns` of plain info dicts: the rows with ``A_ref`` (the
-    physics), NaN where a row has no gains (``k1``), False where it has no ``diverged`` or ``sta``."""
-    rows = [info for info in infos if "A_ref" in info]
-    out = {k: np.array([bool(info.get(k, False)) for info in rows], bool) for k in ("diverged", "sta")}
-    out.update({k: np.array([float(info.get(k, np.nan)) for info in rows], float) for k in keys if k not in out})
-    return out

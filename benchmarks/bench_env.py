@@ -12,7 +12,8 @@ default resolution against a fine one.
 ``--python-layer`` times the env's Python around the kernel: a reset of k of 16 sub-envs
 (:meth:`ChatteringCore.begin_reset`, no kernel call) and the SB3 adapter's infos of one step
 (``_split``) beside a copy of the same arrays, beside what PPO reads of them, and beside the same
-dicts built from Python rows (the floor of an ``_split`` that made a dict per sub-env each step).
+dicts built from Python rows (the floor of an ``_split`` that made a dict per sub-env each step);
+and ``PhysicsLogger`` over a rollout of 64 steps of the SB3 adapter, per timestep.
 
 ``--breakdown`` runs the recipe's training env (SB3 adapter and ``VecMonitor`` included) under
 random actions with a timer around each part (the kernel call, the metrics' post-processing, the
@@ -32,6 +33,7 @@ import argparse
 import functools
 import math
 import time
+from types import SimpleNamespace
 
 import gymnasium as gym
 import numpy as np
@@ -157,10 +159,29 @@ def python_layer() -> None:
     print(f"  {'_split (dict of arrays -> 16 InfoRows)':<42}{_cpu_us(lambda: _split(info, 16), 2000):9.1f}")
     print(f"  {'copy of the arrays ({k: v.copy()})':<42}{_cpu_us(lambda: {k: v.copy() for k, v in info.items()}, 2000):9.1f}")
     print(f"  {'_split and the reads of PPO':<42}{_cpu_us(ppo_reads, 2000):9.1f}")
-    print(f"  {'_split, every row made a dict':<42}{_cpu_us(lambda: [r.copy() for r in _split(info, 16)], 500):9.1f}")
+    print(f"  {'_split, every row made a dict':<42}{_cpu_us(lambda: [r.to_dict() for r in _split(info, 16)], 500):9.1f}")
     # the floor of an eager _split (a dict per sub-env each step): the same dicts from rows already in Python
     keys, rows = list(infos[0]), [list(r.values()) for r in infos]
     print(f"  {'the same dicts from Python rows (zip)':<42}{_cpu_us(lambda: [dict(zip(keys, r)) for r in rows], 2000):9.1f}")
+
+    from agents.callbacks import PhysicsLogger
+    from chatter_gym.envs.sb3 import make_sb3_vec_env
+
+    env = make_sb3_vec_env(16, seed=0)
+    env.reset()
+    rng = np.random.default_rng(0)
+    lo, hi = env.action_space.low, env.action_space.high
+    rollout = [env.step(rng.uniform(lo, hi, (16, *lo.shape)))[3] for _ in range(64)]
+    logger = PhysicsLogger()
+    logger.model = SimpleNamespace(logger=SimpleNamespace(record=lambda *args, **kwargs: None))
+
+    def log_rollout():
+        for infos in rollout:
+            logger.locals = {"infos": infos}
+            logger._on_step()
+        logger._on_rollout_end()
+
+    print(f"  {'PhysicsLogger, a rollout (64 steps), per timestep':<42}{_cpu_us(log_rollout, 20) / 1024:9.2f}")
 
 
 class _PartTimer:
@@ -222,7 +243,8 @@ def breakdown(cfg: dict, vector_steps: int, ppo_steps: int) -> None:
     env.reset()
     rng = np.random.default_rng(0)
     lo, hi = env.action_space.low, env.action_space.high
-    logger = PhysicsLogger()
+    logger = PhysicsLogger()  # its records go nowhere; its rollout's end is timed with its steps
+    logger.model = SimpleNamespace(logger=SimpleNamespace(record=lambda *args, **kwargs: None))
     with use_threads(int(cfg.get("sim_threads", 1))):
         for _ in range(20):  # warm up (the kernel compiled or loaded, the first resets)
             env.step(rng.uniform(lo, hi, (env.num_envs, *lo.shape)))
@@ -230,11 +252,13 @@ def breakdown(cfg: dict, vector_steps: int, ppo_steps: int) -> None:
             timer.exclusive[k] = 0.0
         callback = 0.0
         t0 = time.perf_counter()
-        for _ in range(vector_steps):
+        for step in range(1, vector_steps + 1):
             _, _, _, infos = env.step(rng.uniform(lo, hi, (env.num_envs, *lo.shape)))
             c0 = time.perf_counter()
             logger.locals = {"infos": infos}
             logger._on_step()
+            if step % cfg["n_steps"] == 0 or step == vector_steps:
+                logger._on_rollout_end()
             callback += time.perf_counter() - c0
         total = time.perf_counter() - t0
     per = 1e6 / (vector_steps * env.num_envs)  # s -> us per timestep (one sub-env step)

@@ -104,7 +104,7 @@ class InfoRow(MutableMapping):
     makes anew each step and never writes again after returning them. A key whose ``_key`` mask is
     False for sub-env i is not in its row; the masks themselves, ``final_obs`` and ``final_info``
     are no entries. Assignment and deletion stay in the row (``VecMonitor``'s ``info["episode"] =
-    ...`` and the adapter's ``terminal_observation``); :meth:`copy` and ``dict(row)`` give a plain
+    ...`` and the adapter's ``terminal_observation``); :meth:`to_dict` and ``dict(row)`` give a plain
     dict (for ``json.dumps``, say).
 
     >>> import numpy as np
@@ -162,14 +162,14 @@ class InfoRow(MutableMapping):
         self[k] = _DELETED
 
     def __iter__(self):
-        return iter(self.copy())
+        return iter(self.to_dict())
 
     def __len__(self) -> int:
-        return len(self.copy())
+        return len(self.to_dict())
 
-    def copy(self) -> dict[str, Any]:
-        """A plain dict of the row (``VecMonitor`` copies the info of an episode's end): its
-        entries in the info's order, then what was assigned to the row."""
+    def to_dict(self) -> dict[str, Any]:
+        """A plain dict of the row (for ``json.dumps``, say): its entries in the info's order, then
+        what was assigned to the row."""
         info, i, out = self._info, self._i, {}
         for k, values in info.items():
             if k[:1] == "_" or k == "final_obs" or k == "final_info":
@@ -184,10 +184,18 @@ class InfoRow(MutableMapping):
                 out[k] = v
         return out
 
+    def copy(self) -> InfoRow:
+        """A row of its own over the same arrays (``VecMonitor`` copies the info of an episode's
+        end, then assigns its ``episode``): what is assigned to one is not in the other."""
+        row = InfoRow(self._info, self._i)
+        if self._own:
+            row._own = dict(self._own)
+        return row
+
     __copy__ = copy
 
     def __repr__(self) -> str:
-        return repr(self.copy())
+        return repr(self.to_dict())
 
 
 def _entry(values: Any, i: int) -> Any:
@@ -205,51 +213,65 @@ def _split(info: dict, n: int) -> list[InfoRow]:
     return [InfoRow(info, i) for i in range(n)]
 
 
-def info_columns(rows: Sequence[Any], keys: Sequence[str]) -> dict[str, np.ndarray] | None:
-    """The values of ``keys`` in ``rows`` (a step's infos), one array per key, read from the vector
-    env's arrays behind the rows instead of row by row; ``None`` unless every row is an
-    :class:`InfoRow` that has every key, unassigned (then read the rows themselves).
+def info_columns(rows: Sequence[Any], keys: Sequence[str]) -> dict[str, np.ndarray]:
+    """The values of ``keys`` (numbers) in ``rows`` as float arrays (NaN where a row lacks the key; a bool
+    as 0 or 1): where the rows are :class:`InfoRow` rows, read from the vector env's arrays behind
+    them, one concatenation and one gather a key for all of them, any number of steps at once.
 
     A callback that reads a few keys of every sub-env each step (``agents.callbacks.PhysicsLogger``)
-    pays a few numpy calls a key this way, not one Python lookup per sub-env and key.
+    keeps the step's rows and reads them this way at the end of a rollout, not one Python lookup
+    per sub-env and key. Other mappings (plain dicts, rows with one of ``keys`` assigned) are read
+    row by row.
 
     >>> import numpy as np
-    >>> rows = _split({"k": np.array([1.0, 2.0]), "_k": np.array([True, True])}, 2)
-    >>> info_columns(rows, ["k"])["k"], info_columns(rows, ["x"])
-    (array([1., 2.]), None)
+    >>> rows = _split({"k": np.array([1.0, 2.0]), "_k": np.array([True, False])}, 2)
+    >>> info_columns(rows + [{"k": 5}], ["k", "x"])
+    {'k': array([ 1., nan,  5.]), 'x': array([nan, nan, nan])}
     """
-    groups: dict[int, tuple[dict, list[int], list[int]]] = {}
+    rows = list(rows)
+    infos: dict[int, dict] = {}  # the infos behind the rows, by id
+    size: dict[int, int] = {}  # rows an info has: its arrays' length (or the rows that point into it)
+    where, plain = [], []  # (info id, row index) of the rows read from arrays; the rows read one by one
     for j, row in enumerate(rows):
-        if type(row) is not InfoRow or (row._own is not None and any(k in row._own for k in keys)):
-            return None
-        g = groups.get(id(row._info))
-        if g is None:
-            g = groups[id(row._info)] = (row._info, [], [])
-        g[1].append(j)
-        g[2].append(row._i)
-    n = len(rows)
-    in_order = list(range(n))
+        if type(row) is InfoRow and (row._own is None or not any(k in row._own for k in keys)):
+            key = id(row._info)
+            if key not in infos:
+                infos[key] = row._info
+                size[key] = next((len(v) for k in keys if isinstance(v := row._info.get(k), np.ndarray) and v.ndim),
+                                 0)
+            if row._i >= size[key]:  # an info with no arrays (no key of ours)
+                size[key] = row._i + 1
+            where.append((key, row._i))
+        else:
+            plain.append(j)
+    offset, at = {}, 0
+    for key in infos:
+        offset[key], at = at, at + size[key]
+    pos = np.array([offset[key] + i for key, i in where], dtype=np.int64)
+    from_arrays = np.ones(len(rows), bool)
+    from_arrays[plain] = False
+    everyone = np.ones(max(size.values(), default=0), bool)
     out: dict[str, np.ndarray] = {}
     for k in keys:
-        parts = []
-        for info, js, iis in groups.values():
-            if k[:1] == "_" or k in ("final_obs", "final_info") or k not in info:
-                return None
-            values, mask = np.asarray(info[k]), info.get("_" + k)
-            if iis == in_order and len(values) == n:  # the rows are the arrays' own: no gather
-                if mask is not None and not mask.all():
-                    return None
-                parts.append((js, values))
-            else:
-                if mask is not None and not mask[iis].all():
-                    return None
-                parts.append((js, values[iis]))
-        if len(parts) == 1 and parts[0][0] == in_order:
-            out[k] = parts[0][1]
-        else:
-            out[k] = np.empty(n, np.result_type(*(p for _, p in parts)))
-            for js, p in parts:
-                out[k][js] = p
+        col = np.empty(len(rows))
+        if len(pos):
+            entry = k[:1] != "_" and k != "final_obs" and k != "final_info"
+            parts, masks = [], []  # one concatenation each, for every info at once
+            for key, info in infos.items():
+                values = info.get(k) if entry else None
+                if values is None:
+                    parts.append(np.full(size[key], np.nan))
+                    masks.append(everyone[:size[key]])
+                else:
+                    parts.append(values)
+                    mask = info.get("_" + k)
+                    masks.append(everyone[:size[key]] if mask is None else mask)
+            values, mask = np.concatenate(parts).astype(float), np.concatenate(masks)
+            col[from_arrays] = (values if mask.all() else np.where(mask, values, np.nan))[pos]
+        for j in plain:
+            v = rows[j].get(k)
+            col[j] = np.nan if v is None else float(v)
+        out[k] = col
     return out
 
 

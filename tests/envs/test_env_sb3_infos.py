@@ -40,8 +40,9 @@ def test_a_row_reads_as_the_dict_sb3_expects(steps):
     seen_done = False
     for infos, done in steps:
         for row, d in zip(infos, done):
-            plain = row.copy()
+            plain = row.to_dict()
             assert type(plain) is dict and plain == row and dict(row) == plain and len(row) == len(plain)
+            assert type(row.copy()) is InfoRow and row.copy() == row
             assert list(row) == list(plain) and all(k in row for k in plain) and "nothing" not in row
             assert all(type(row[k]) is type(plain[k]) for k in plain)
             assert type(row["amplitude"]) is float and type(row["sta"]) is bool
@@ -56,7 +57,7 @@ def test_a_row_reads_as_the_dict_sb3_expects(steps):
 def test_a_row_is_a_mutable_mapping_of_its_own():
     (infos, _), = _steps(steps=1)
     a, b = infos[0], infos[1]
-    before_b = b.copy()
+    before_b = b.to_dict()
     a["episode"] = {"r": 1.0}
     a["amplitude"] = -1.0
     del a["power"]
@@ -65,16 +66,18 @@ def test_a_row_is_a_mutable_mapping_of_its_own():
         a["power"]
     with pytest.raises(KeyError):
         del a["power"]
-    assert b.copy() == before_b  # the rows share the arrays, not what is assigned to one
-    plain = a.copy()
+    assert b == before_b  # the rows share the arrays, not what is assigned to one
+    plain, twin = a.to_dict(), a.copy()
     plain["amplitude"] = 3.0
-    assert a["amplitude"] == -1.0
+    twin["amplitude"] = 4.0
+    del twin["episode"]
+    assert a["amplitude"] == -1.0 and "episode" in a and twin["amplitude"] == 4.0 and "episode" not in twin
     assert pickle.loads(pickle.dumps(a)) == a
     deep = copy.deepcopy(a)
     deep["amplitude"] = 5.0
     assert deep == {**plain, "amplitude": 5.0} and a["amplitude"] == -1.0
     assert eval(repr(a), {"inf": np.inf}) == a  # the repr of its dict
-    json.dumps(a.copy())  # a plain dict serialises
+    json.dumps(a.to_dict())  # a plain dict serialises
     with pytest.raises(TypeError):
         json.dumps(a)  # the row itself is refused, not written as {}
 
@@ -87,20 +90,23 @@ def test_a_masked_key_is_not_in_its_row():
     r0, r1 = _split(info, 2)
     assert dict(r0) == {"a": 1.0, "b": 3} and dict(r1) == {"b": 4} and type(r1["b"]) is int
     assert r1.get("a") is None and "a" not in r1 and len(r1) == 1
-    assert info_columns([r0, r1], ["b"])["b"].tolist() == [3, 4] and info_columns([r0, r1], ["a"]) is None
-    assert info_columns([r0, dict(r1)], ["b"]) is None  # not every row is an InfoRow
+    cols = info_columns([r0, r1, {"a": 7}], ["a", "b", "_a"])
+    assert cols["a"][0] == 1.0 and np.isnan(cols["a"][1]) and cols["a"][2] == 7.0
+    assert cols["b"][:2].tolist() == [3.0, 4.0] and np.isnan(cols["b"][2]) and np.isnan(cols["_a"]).all()
 
 
 def test_info_columns_are_the_rows_values(steps):
-    keys = PhysicsLogger._READ
-    for infos, done in steps:
-        cols = info_columns(infos, keys)
-        assert cols is not None
-        for k in keys:
-            assert cols[k].tolist() == [row[k] for row in infos], k
+    keys = PhysicsLogger._READ + ("not_a_key",)
+    rows = [row for infos, _ in steps for row in infos]  # every step's rows at once, two infos a done step
+    cols = info_columns(rows, keys)
+    for k in PhysicsLogger._READ:
+        assert cols[k].tolist() == [float(row[k]) for row in rows], k
+    assert np.isnan(cols["not_a_key"]).all()
+    assert any("terminal_observation" in row for row in rows)  # assigned to the rows, not in keys: the arrays
     (infos, _), = _steps(steps=1)
-    infos[2]["k1"] = 0.5  # assigned in a row: the arrays no longer say it
-    assert info_columns(infos, ["k1"]) is None and info_columns(infos, ["k2"]) is not None
+    infos[2]["k1"] = 0.5  # assigned in a row: read from the row
+    assert info_columns(infos, ["k1"])["k1"][2] == 0.5
+    assert info_columns(infos, ["k1"])["k1"][1] == infos[1]["k1"]
 
 
 class _Records:
@@ -124,7 +130,7 @@ def _logged(rollout):
 def test_the_logger_reads_the_arrays_as_it_reads_the_rows():
     rollout = [infos for infos, _ in _steps(steps=22, seed=9)]
     fast = _logged(rollout)
-    slow = _logged([[row.copy() for row in infos] for infos in rollout])  # plain dicts: row by row
+    slow = _logged([[row.to_dict() for row in infos] for infos in rollout])  # plain dicts: row by row
     assert set(fast) == set(slow) and len(fast) >= 8
     for k in slow:
         assert fast[k] == pytest.approx(slow[k], rel=1e-15, abs=0), k
