@@ -6,7 +6,8 @@ runs the call once in a new process (cold), then again in another new process (w
 the first run wrote). Each figure is the child process's CPU seconds (user + system) and its wall
 seconds.
 
-* ``import chatter_gym``;
+* ``import chatter_gym``; ``chatter-gym --help`` and an argument error (``simulate --mu x``), what
+  every console call pays before it does anything;
 * the first ``gym.make("Chattering-v0")`` + ``reset`` + ``step``;
 * the first ``chatter-gym simulate`` (the README's first example), and the same on a general loop
   of 4 states (the kernel's generic path);
@@ -34,6 +35,10 @@ from pathlib import Path
 
 CALLS = {
     "import": "import chatter_gym",
+    # what every console call pays before it does anything (the console script calls this main)
+    "--help": "from chatter_gym.cli import main\nmain(['--help'])",
+    "bad argument": ("from chatter_gym.cli import main\n"
+                     "try:\n    main(['simulate', '--mu', 'x'])\nexcept SystemExit as e:\n    assert e.code == 2, e.code"),
     "env step": ("import gymnasium as gym, chatter_gym\n"
                  "env = gym.make('Chattering-v0'); env.reset(seed=0); env.action_space.seed(0)\n"
                  "env.step(env.action_space.sample())"),
