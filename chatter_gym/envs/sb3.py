@@ -231,7 +231,7 @@ def info_columns(rows: Sequence[Any], keys: Sequence[str]) -> dict[str, np.ndarr
     rows = list(rows)
     infos: dict[int, dict] = {}  # the infos behind the rows, by id
     size: dict[int, int] = {}  # rows an info has: its arrays' length (or the rows that point into it)
-    where, plain = [], []  # (info id, row index) of the rows read from arrays; the rows read one by one
+    row_info, row_index, plain = [], [], []  # the rows read from arrays (their info's id, index); the others
     for j, row in enumerate(rows):
         if type(row) is InfoRow and (row._own is None or not any(k in row._own for k in keys)):
             key = id(row._info)
@@ -241,13 +241,14 @@ def info_columns(rows: Sequence[Any], keys: Sequence[str]) -> dict[str, np.ndarr
                                  0)
             if row._i >= size[key]:  # an info with no arrays (no key of ours)
                 size[key] = row._i + 1
-            where.append((key, row._i))
+            row_info.append(key)
+            row_index.append(row._i)
         else:
             plain.append(j)
     offset, at = {}, 0
     for key in infos:
         offset[key], at = at, at + size[key]
-    pos = np.array([offset[key] + i for key, i in where], dtype=np.int64)
+    pos = np.array([offset[key] for key in row_info], dtype=np.int64) + np.array(row_index, dtype=np.int64)
     from_arrays = np.ones(len(rows), bool)
     from_arrays[plain] = False
     everyone = np.ones(max(size.values(), default=0), bool)
