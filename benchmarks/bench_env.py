@@ -135,6 +135,12 @@ def _cpu_us(f, n: int, repeats: int = 5) -> float:
     return best
 
 
+def _quiet(callback):
+    """An SB3 callback run outside a model: its records go nowhere."""
+    callback.model = SimpleNamespace(logger=SimpleNamespace(record=lambda *args, **kwargs: None))
+    return callback
+
+
 def python_layer() -> None:
     """CPU microseconds of the Python layer: resets of k sub-envs, and the SB3 infos of one step."""
     from chatter_gym.envs.sb3 import _split
@@ -172,8 +178,7 @@ def python_layer() -> None:
     rng = np.random.default_rng(0)
     lo, hi = env.action_space.low, env.action_space.high
     rollout = [env.step(rng.uniform(lo, hi, (16, *lo.shape)))[3] for _ in range(64)]
-    logger = PhysicsLogger()
-    logger.model = SimpleNamespace(logger=SimpleNamespace(record=lambda *args, **kwargs: None))
+    logger = _quiet(PhysicsLogger())
 
     def log_rollout():
         for infos in rollout:
@@ -243,8 +248,7 @@ def breakdown(cfg: dict, vector_steps: int, ppo_steps: int) -> None:
     env.reset()
     rng = np.random.default_rng(0)
     lo, hi = env.action_space.low, env.action_space.high
-    logger = PhysicsLogger()  # its records go nowhere; its rollout's end is timed with its steps
-    logger.model = SimpleNamespace(logger=SimpleNamespace(record=lambda *args, **kwargs: None))
+    logger = _quiet(PhysicsLogger())  # its rollout's end is timed with its steps
     with use_threads(int(cfg.get("sim_threads", 1))):
         for _ in range(20):  # warm up (the kernel compiled or loaded, the first resets)
             env.step(rng.uniform(lo, hi, (env.num_envs, *lo.shape)))

@@ -122,7 +122,7 @@ class InfoRow(MutableMapping):
 
     def _column(self, k: object) -> Any:
         """Key k's values over the sub-envs if row i has it, else _DELETED."""
-        if type(k) is not str or k[:1] == "_" or k == "final_obs" or k == "final_info":
+        if not _is_entry(k):
             return _DELETED
         info = self._info
         values = info.get(k, _DELETED)
@@ -170,13 +170,11 @@ class InfoRow(MutableMapping):
     def to_dict(self) -> dict[str, Any]:
         """A plain dict of the row (for ``json.dumps``, say): its entries in the info's order, then
         what was assigned to the row."""
-        info, i, out = self._info, self._i, {}
-        for k, values in info.items():
-            if k[:1] == "_" or k == "final_obs" or k == "final_info":
-                continue
-            mask = info.get("_" + k)
-            if mask is None or mask.item(i):
-                out[k] = _entry(values, i)
+        out = {}
+        for k in self._info:
+            values = self._column(k)
+            if values is not _DELETED:
+                out[k] = _entry(values, self._i)
         for k, v in (self._own or {}).items():
             if v is _DELETED:
                 out.pop(k, None)
@@ -196,6 +194,12 @@ class InfoRow(MutableMapping):
 
     def __repr__(self) -> str:
         return repr(self.to_dict())
+
+
+def _is_entry(k: object) -> bool:
+    """Whether info key k is an entry of a sub-env's row: not a ``_key`` mask, ``final_obs`` or
+    ``final_info`` (Gymnasium's vector-info bookkeeping, which SB3's infos carry otherwise)."""
+    return type(k) is str and k[:1] != "_" and k != "final_obs" and k != "final_info"
 
 
 def _entry(values: Any, i: int) -> Any:
@@ -256,7 +260,7 @@ def info_columns(rows: Sequence[Any], keys: Sequence[str]) -> dict[str, np.ndarr
     for k in keys:
         col = np.empty(len(rows))
         if len(pos):
-            entry = k[:1] != "_" and k != "final_obs" and k != "final_info"
+            entry = _is_entry(k)
             parts, masks = [], []  # one concatenation each, for every info at once
             for key, info in infos.items():
                 values = info.get(k) if entry else None
