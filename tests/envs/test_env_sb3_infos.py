@@ -38,6 +38,7 @@ def steps():
 
 def test_a_row_reads_as_the_dict_sb3_expects(steps):
     seen_done = False
+    obs_shape = ChatteringVectorEnv(1).single_observation_space.shape
     for infos, done in steps:
         for row, d in zip(infos, done):
             plain = row.to_dict()
@@ -49,7 +50,7 @@ def test_a_row_reads_as_the_dict_sb3_expects(steps):
             assert ("terminal_observation" in row) == bool(d)
             if d:
                 seen_done = True
-                assert row["terminal_observation"].shape == ChatteringVectorEnv(1).single_observation_space.shape
+                assert row["terminal_observation"].shape == obs_shape
                 assert isinstance(row["TimeLimit.truncated"], bool)
     assert seen_done
 
