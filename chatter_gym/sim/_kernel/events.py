@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 from .field import _o_ctrl
@@ -33,7 +35,30 @@ def _hermite(sa, da, sb, db, H):
 
 @njit(cache=True, error_model="numpy")
 def _cubic_extremum(c0, c1, c2, c3):
-    """Point x in (0, 1) where p'(x) = c1 + 2 c2 x + 3 c3 x^2 changes sign (given p'(0) p'(1) < 0)."""
+    """Point x in (0, 1) where p'(x) = c1 + 2 c2 x + 3 c3 x^2 changes sign (given p'(0) p'(1) < 0).
+
+    The quadratic p' has exactly one root in (0, 1) then: the root formula that avoids cancellation
+    (the smaller root as c / q), a few ulps from the root, where bisection to 1e-15 took ~50 steps
+    (~330 ns, at two extrema a period: benchmarks/bench_kernel.py). Bisection where rounding leaves
+    neither root, or both, in [0, 1]."""
+    a, b = 3.0 * c3, 2.0 * c2
+    if a != 0.0:
+        q = -0.5 * (b + math.copysign(math.sqrt(max(b * b - 4.0 * a * c1, 0.0)), b))
+        x1 = q / a
+        x2 = c1 / q if q != 0.0 else x1
+        in1, in2 = 0.0 <= x1 <= 1.0, 0.0 <= x2 <= 1.0
+        if in1 != in2:
+            return x1 if in1 else x2
+    elif b != 0.0:
+        x = -c1 / b
+        if 0.0 <= x <= 1.0:
+            return x
+    return _bisected_extremum(c1, c2, c3)
+
+
+@njit(cache=True, error_model="numpy")
+def _bisected_extremum(c1, c2, c3):
+    """:func:`_cubic_extremum` by bisection to CUBIC_XTOL."""
     lo, hi = 0.0, 1.0
     flo = c1
     x = 0.5
@@ -51,19 +76,26 @@ def _cubic_extremum(c0, c1, c2, c3):
 
 @njit(cache=True, error_model="numpy")
 def _cubic_root(c0, c1, c2, c3, lo, hi):
-    """Root of p in [lo, hi] given p(lo) > 0 >= p(hi): Newton safeguarded by bisection."""
+    """Root of p in [lo, hi] given p(lo) > 0 >= p(hi): Newton from the midpoint, safeguarded by
+    bisection, until p is 0 or an update is within CUBIC_ROOT_XTOL (a few ulps of x in [0, 1]).
+    With a tolerance below an ulp, and an iterate where p = 0 taken as a bracket's end, it took ~15
+    iterations for ~5, most of them halving a bracket around the root already found. (The secant's
+    root as a start saves one more, but moved real sliding's amplitude 4x,
+    tests/sim/test_sim_cli_limits.py: where a trial's cubic has three roots it may pick another.)"""
     x = 0.5 * (lo + hi)
     for _ in range(_MAX_CUBIC_NEWTON):
         p = c0 + x * (c1 + x * (c2 + x * c3))
+        if p == 0.0:  # the root to rounding (the bracket would shut on it by halves: ~15 more steps)
+            return x
         if p > 0.0:
             lo = x
         else:
             hi = x
         dp = c1 + x * (2.0 * c2 + 3.0 * c3 * x)
         xn = x - p / dp if dp != 0.0 else 0.5 * (lo + hi)
-        if not (lo < xn < hi):
+        if not (lo <= xn <= hi):
             xn = 0.5 * (lo + hi)
-        if abs(xn - x) < CUBIC_ROOT_XTOL or hi - lo < CUBIC_ROOT_XTOL:
+        if abs(xn - x) <= CUBIC_ROOT_XTOL or hi - lo <= CUBIC_ROOT_XTOL:
             x = xn
             break
         x = xn

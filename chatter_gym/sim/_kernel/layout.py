@@ -65,7 +65,8 @@ NEWTON_RTOL, NEWTON_ATOL = 1e-13, 2e-16
 MOVE_MAX = 1e-4
 #: a dip of the event function that stays above DIP_RTOL max(g_a, g_b) was no double crossing
 DIP_RTOL = 1e-9
-#: on the Hermite cubic in x = (t - t_a)/H: the extremum by bisection to CUBIC_XTOL, the root by
-#: safeguarded Newton to CUBIC_ROOT_XTOL (iteration caps _MAX_BISECTIONS, _MAX_CUBIC_NEWTON)
-CUBIC_XTOL, CUBIC_ROOT_XTOL = 1e-15, 1e-16
+#: on the Hermite cubic in x = (t - t_a)/H: the extremum in closed form (by bisection to CUBIC_XTOL
+#: where rounding puts it outside [0, 1]), the root by safeguarded Newton to CUBIC_ROOT_XTOL, two
+#: ulps of x near 1 (iteration caps _MAX_BISECTIONS, _MAX_CUBIC_NEWTON)
+CUBIC_XTOL, CUBIC_ROOT_XTOL = 1e-15, 4.4e-16
 _MAX_BISECTIONS, _MAX_CUBIC_NEWTON = 60, 80
