@@ -52,12 +52,13 @@ def _root_before(c0, c1, c2, c3, lo, hi):
 
 @njit(cache=True)
 def _root_iterations(c0, c1, c2, c3, lo, hi):
-    """The kernel's rule (``_cubic_root``'s loop, the same steps) counting its iterations."""
+    """The kernel's rule (``_cubic_root``'s loop, the same steps) counting its iterations: (root,
+    iterations); :func:`main` checks that the root is ``_cubic_root``'s, bit for bit."""
     x = 0.5 * (lo + hi)
     for it in range(1, _MAX_CUBIC_NEWTON + 1):
         p = c0 + x * (c1 + x * (c2 + x * c3))
         if p == 0.0:
-            return it
+            return x, it
         if p > 0.0:
             lo = x
         else:
@@ -67,9 +68,9 @@ def _root_iterations(c0, c1, c2, c3, lo, hi):
         if not (lo <= xn <= hi):
             xn = 0.5 * (lo + hi)
         if abs(xn - x) <= CUBIC_ROOT_XTOL or hi - lo <= CUBIC_ROOT_XTOL:
-            return it
+            return xn, it
         x = xn
-    return _MAX_CUBIC_NEWTON
+    return x, _MAX_CUBIC_NEWTON
 
 
 def _cubics(rng, n, event):
@@ -115,7 +116,10 @@ def main() -> None:
             _loop(C, k)
             best[k] = min(best[k], time.perf_counter() - t0)
     ns = {k: 1e9 * best[k] / CALLS for k in best}
-    n_new = np.mean([_root_iterations(*c, 0.0, 1.0) for c in ev[:20000]])
+    counted = [_root_iterations(*c, 0.0, 1.0) for c in ev[:20000]]
+    if any(x != _cubic_root(*c, 0.0, 1.0) for (x, _), c in zip(counted, ev)):
+        raise AssertionError("the counting copy is no longer the kernel's _cubic_root: update it")
+    n_new = np.mean([it for _, it in counted])
     n_old = np.mean([_root_before(*c, 0.0, 1.0)[1] for c in ev[:20000]])
     moved = max(abs(_cubic_root(*c, 0.0, 1.0) - _root_before(*c, 0.0, 1.0)[0]) for c in ev[:20000])
     print(f"extremum, closed form          {ns[0]:6.1f} ns per call")
