@@ -90,17 +90,17 @@ def _locate_event(W, P, n, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sin
         if not newton:
             tn = 0.5 * (lo + hi)
         tol = rtol * H + NEWTON_ATOL * abs(ta)
+        d = tn - tau
         if smooth and newton and valid:
             g2 = _cubic_curvature(c2, c3, tau / H, H)
-            if _move_stops(tn - tau, slope, g2, H, tol):
-                d = tn - tau
+            if _move_stops(d, slope, g2, H, tol):
                 for q in range(n + N_EXTRA):
                     W[R_ZC, q] = W[R_ZC, q] + d * W[R_FC, q]
                 sc, dc, tau = sc + d * dc, dc + d * cg * g2, tn
                 gc = cg * sc + dg
                 converged = True
                 break
-        if abs(tn - tau) <= tol:
+        if abs(d) <= tol:
             converged = True
             break
         tau = tn

@@ -86,17 +86,17 @@ def _locate_event3(z, f, ta, H, h, sig, dsig, ga, gb, cg, dg, db, xhi, me, sing_
         if not newton:
             tn = 0.5 * (lo + hi)
         tol = rtol * H + NEWTON_ATOL * abs(ta)
+        d = tn - tau
         if smooth and newton and valid:
             g2 = _cubic_curvature(c2, c3, tau / H, H)
-            if _move_stops(tn - tau, slope, g2, H, tol):
-                d = tn - tau
+            if _move_stops(d, slope, g2, H, tol):
                 zc = (zc[0] + d * fc[0], zc[1] + d * fc[1], zc[2] + d * fc[2], zc[3] + d * fc[3],
                       zc[4] + d * fc[4], zc[5] + d * fc[5], zc[6] + d * fc[6], zc[7] + d * fc[7])
                 sc, dc, tau = sc + d * dc, dc + d * cg * g2, tn
                 gc = cg * sc + dg
                 converged = True
                 break
-        if abs(tn - tau) <= tol:
+        if abs(d) <= tol:
             converged = True
             break
         tau = tn

@@ -38,9 +38,9 @@ def _cubic_extremum(c0, c1, c2, c3):
     """Point x in (0, 1) where p'(x) = c1 + 2 c2 x + 3 c3 x^2 changes sign (given p'(0) p'(1) < 0).
 
     The quadratic p' has exactly one root in (0, 1) then: the root formula that avoids cancellation
-    (the smaller root as c / q), a few ulps from the root, where bisection to 1e-15 took ~50 steps
-    (~330 ns, at two extrema a period: benchmarks/bench_kernel.py). Bisection where rounding leaves
-    neither root, or both, in [0, 1]."""
+    (the smaller root as c / q), a few ulps from the root, in place of ~50 halvings (the hot loop
+    takes two extrema a measured period; their cost: ``python -m studies.kernel_convergence.cubic_cost``).
+    Bisection where rounding leaves neither root, or both, in [0, 1]."""
     a, b = 3.0 * c3, 2.0 * c2
     if a != 0.0:
         q = -0.5 * (b + math.copysign(math.sqrt(max(b * b - 4.0 * a * c1, 0.0)), b))
@@ -78,14 +78,15 @@ def _bisected_extremum(c1, c2, c3):
 def _cubic_root(c0, c1, c2, c3, lo, hi):
     """Root of p in [lo, hi] given p(lo) > 0 >= p(hi): Newton from the midpoint, safeguarded by
     bisection, until p is 0 or an update is within CUBIC_ROOT_XTOL (a few ulps of x in [0, 1]).
-    With a tolerance below an ulp, and an iterate where p = 0 taken as a bracket's end, it took ~15
-    iterations for ~5, most of them halving a bracket around the root already found. (The secant's
-    root as a start saves one more, but moved real sliding's amplitude 4x,
-    tests/sim/test_sim_cli_limits.py: where a trial's cubic has three roots it may pick another.)"""
+    A tolerance below an ulp, or an iterate where p = 0 taken as a bracket's end, would halve a
+    bracket around the root already found for ~10 more iterations
+    (``python -m studies.kernel_convergence.cubic_cost``). The start stays the midpoint: where a
+    trial's cubic has three roots in the step, as in real sliding, the secant's root may lead Newton
+    to another (tests/sim/test_sim_cli_limits.py)."""
     x = 0.5 * (lo + hi)
     for _ in range(_MAX_CUBIC_NEWTON):
         p = c0 + x * (c1 + x * (c2 + x * c3))
-        if p == 0.0:  # the root to rounding (the bracket would shut on it by halves: ~15 more steps)
+        if p == 0.0:  # the root to rounding (as a bracket's end, Newton's next iterate would be refused)
             return x
         if p > 0.0:
             lo = x
