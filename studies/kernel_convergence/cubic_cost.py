@@ -8,7 +8,7 @@ guess of every switch's time (``events._cubic_root``). Timed side by side in one
 * the extremum in closed form (``_cubic_extremum``) against the bisection it replaced
   (``_bisected_extremum``, kept as its fallback);
 * the root by the kernel's rule (stop at p = 0 or an update within ``CUBIC_ROOT_XTOL``) against the
-  rule before 60b661a (an iterate at p = 0 taken as a bracket's end, a tolerance of 1e-16, below an
+  rule before 161f879 (an iterate at p = 0 taken as a bracket's end, a tolerance of 1e-16, below an
   ulp of x near 1: ``_root_before``, a copy kept here), with the mean number of iterations of each.
 
 Run from the repository root: ``python -m studies.kernel_convergence.cubic_cost``.
@@ -29,7 +29,7 @@ CALLS, REPEATS, SEED = 200_000, 7, 0
 
 @njit(cache=True)
 def _root_before(c0, c1, c2, c3, lo, hi):
-    """``_cubic_root`` as it was before 60b661a, returning (root, iterations)."""
+    """``_cubic_root`` as it was before 161f879, returning (root, iterations)."""
     x = 0.5 * (lo + hi)
     it = 0
     while it < _MAX_CUBIC_NEWTON:
